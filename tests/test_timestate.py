@@ -1,0 +1,119 @@
+"""Time-state controller: LQ design, phase machine, input transformation, and the paper case."""
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from ballplate import plant, reference
+from ballplate.pantograph import KinematicsError, forward
+from ballplate.plant import PlantParams
+from ballplate.timestate import (
+    A, B, ControllerParams, TimeStateController, closed_loop_poles, lq_gains, lq_weights,
+)
+from conftest import random_starts
+
+
+def test_gains_are_the_lq_solutions_for_both_directions_of_tau():
+    Q, R = lq_weights()
+    k_plus, k_minus = lq_gains(Q, R)
+    for a, b, k in ((A, B, k_plus), (-A, -B, k_minus)):
+        p = scipy.linalg.solve_continuous_are(a, b, Q, R)
+        residual = a.T @ p + p @ a - p @ b @ np.linalg.solve(R, b.T) @ p + Q
+        assert np.abs(residual).max() < 1e-9
+        np.testing.assert_allclose(k, np.linalg.solve(R, b.T @ p), atol=1e-9)
+    assert np.abs(k_plus - k_minus).max() > 0.1  # two different designs
+
+
+def test_both_closed_loops_are_hurwitz_per_radian_of_tau():
+    poles_plus, poles_minus = closed_loop_poles(*lq_gains(*lq_weights()))
+    assert poles_plus.real.max() < -0.5 and poles_minus.real.max() < -0.5
+
+
+def test_default_weights_speed_up_the_slow_pair_of_q_identity():
+    slow_identity = closed_loop_poles(*lq_gains(np.eye(4), np.eye(2)))[0].real.max()
+    slow_default = closed_loop_poles(*lq_gains(*lq_weights()))[0].real.max()
+    assert slow_identity > -0.3 and slow_default < -0.5
+
+
+@pytest.mark.parametrize("Q, R", [
+    (np.diag([1, 1, 1, -1.0]), np.eye(2)),
+    (np.eye(4), np.zeros((2, 2))),
+    (np.eye(4), np.diag([1.0, -1.0])),
+    (np.eye(3), np.eye(2)),
+])
+def test_weights_that_are_not_positive_definite_are_rejected(Q, R):
+    with pytest.raises(ValueError, match="LQ weights|must be"):
+        lq_gains(Q, R)
+
+
+@pytest.mark.parametrize("kwargs", [dict(mu3_max=0.0), dict(mu3_max=math.inf), dict(eps_stop=0.0), dict(tau_max=-1.0)])
+def test_bad_controller_parameters_are_rejected(kwargs):
+    with pytest.raises(ValueError):
+        ControllerParams(**kwargs)
+
+
+def test_unreachable_goal_is_rejected():
+    with pytest.raises(KinematicsError):
+        ControllerParams(y_g=0.6)
+
+
+def test_commanded_joint_speeds_give_the_commanded_board_velocity_and_angle_step():
+    ctrl = TimeStateController()
+    pp = PlantParams()
+    s = plant.initial_state(pp, **reference.NOMINAL_START)
+    y = plant.outputs(pp, s)
+    h = 1e-3
+    cmd = ctrl.step(y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2, h)
+    pose = forward(pp.geometry, y.q1, y.q2)
+    # eq. 22-24: J q_dot = (mu1, mu2) mu3
+    assert abs(pose.j11 * cmd.q1_dot + pose.j12 * cmd.q2_dot - cmd.mu1 * cmd.mu3) < 1e-14
+    assert abs(pose.j21 * cmd.q1_dot + pose.j22 * cmd.q2_dot - cmd.mu2 * cmd.mu3) < 1e-14
+    # theta_e advances by exactly mu3 h over the held step
+    y1 = plant.outputs(pp, plant.step(pp, s, cmd.q1_dot, cmd.q2_dot, cmd.q3_dot, h))
+    assert abs(y1.theta_e - (y.theta_e + cmd.mu3 * h)) < 1e-14
+
+
+def test_paper_case_converges_to_1e6_within_30_s_and_stops(paper_run):
+    tr = paper_run.trajectory
+    assert paper_run.converged and paper_run.t_converged < 30.0
+    assert tr.time_to(1e-6) <= paper_run.t_converged
+    stopped = tr["time"] >= paper_run.t_converged
+    assert np.all(tr["phase"][stopped] == 0)
+    assert np.all(tr["q1_dot"][stopped] == 0) and np.all(tr["q3_dot"][stopped] == 0)
+    assert tr["chi_norm"][-1] <= 1e-6
+
+
+def test_paper_case_stays_far_from_singularities_and_on_the_board(paper_run):
+    tr = paper_run.trajectory
+    assert tr["singularity_margin"].min() > 0.3
+    assert np.all(tr["on_board"] == 1)
+
+
+def test_phase_machine_turns_lands_on_tau_zero_and_stops(paper_run):
+    tr = paper_run.trajectory
+    phase, tau = tr["phase"], tr["theta_e"]
+    assert phase[0] == 1
+    changes = np.nonzero(np.diff(phase))[0] + 1
+    assert len(changes) >= 2 and phase[-1] == 0
+    for k in changes:
+        if phase[k - 1] == -1:  # a landing: tau at that sample is 0 to round-off
+            assert abs(tau[k]) < 1e-12
+    assert tau.max() <= 2 * math.pi + 2.0 * 1e-3  # tau_max plus one step
+    assert int(tr["switches"][-1]) == int(np.sum(np.abs(np.diff(phase[phase != 0])) == 2))
+
+
+def test_mu3_magnitude_is_the_paper_value_except_on_landing_steps(paper_run):
+    tr = paper_run.trajectory
+    mu3 = np.abs(tr["mu3"][tr["phase"] != 0])
+    assert mu3.max() == 2.0
+    assert np.mean(mu3 == 2.0) > 0.99
+
+
+def test_fifty_random_starts_converge_within_120_s():
+    times = []
+    for start in random_starts(50):
+        r = reference.run(start=start, t_stop=120.0, stop_when_converged=True)
+        assert r.converged, start
+        times.append(r.t_converged)
+    assert max(times) < 120.0
