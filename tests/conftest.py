@@ -23,3 +23,12 @@ def random_starts(n: int, seed: int = 20261213) -> list[dict]:
         )
         for _ in range(n)
     ]
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory):
+    """Both FMUs, built once per test session into a temporary folder."""
+    from ballplate.build import build_fmus
+
+    paths = build_fmus(tmp_path_factory.mktemp("fmus"))
+    return {name: str(path) for name, path in paths.items()}

@@ -3,32 +3,13 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from ballplate import plant
 from ballplate.pantograph import KinematicsError, SingularityError, forward
 from ballplate.plant import PlantParams, PlantState
-from ballplate.rolling import ball_velocity
+from odes import tight_reference
 
 P = PlantParams()
-
-
-def continuous_rhs(qdot):
-    """Five-bar + rolling equations, state (q1, q2, q3, xb, yb), joint speeds held."""
-
-    def rhs(t, s):
-        p = forward(P.geometry, s[0], s[1])
-        xe_dot = p.j11 * qdot[0] + p.j12 * qdot[1]
-        ye_dot = p.j21 * qdot[0] + p.j22 * qdot[1]
-        theta_dot = p.dphi1_dq1 * qdot[0] + p.dphi1_dq2 * qdot[1] + qdot[2]
-        return [*qdot, *ball_velocity(s[3], s[4], xe_dot, ye_dot, theta_dot)]
-
-    return rhs
-
-
-def tight_reference(state, qdot, t_end):
-    sol = solve_ivp(continuous_rhs(qdot), (0, t_end), [*state], rtol=1e-13, atol=1e-15, method="DOP853")
-    return sol.y[:, -1]
 
 
 def random_cases(n, seed=5):

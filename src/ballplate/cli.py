@@ -6,6 +6,8 @@ import sys
 import time
 from pathlib import Path
 
+DEFAULT_BUILD = Path("build")
+
 
 def _cmd_reference(args: argparse.Namespace) -> int:
     from . import reference
@@ -22,6 +24,14 @@ def _cmd_reference(args: argparse.Namespace) -> int:
     return 0 if result.converged else 1
 
 
+def _cmd_build(args: argparse.Namespace) -> int:
+    from .build import build_fmus
+
+    for model, path in build_fmus(args.dest, force=args.force, quiet=False).items():
+        print(f"{model}: {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ballplate",
@@ -35,6 +45,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--step", type=float, default=1e-3, help="controller sample time h, s (default 0.001)")
     p.add_argument("--out", help="write the trajectory to this CSV file")
     p.set_defaults(func=_cmd_reference)
+
+    p = sub.add_parser("build", help="build BallPlatePlant.fmu and TimeStateController.fmu (only when stale)",
+                       description="Build both FMUs with pythonfmu, bundling the ballplate package in each. "
+                                   "An FMU is rebuilt only when its adapter, the package or pythonfmu changed.")
+    p.add_argument("--dest", default=str(DEFAULT_BUILD), help=f"output folder (default {DEFAULT_BUILD})")
+    p.add_argument("--force", action="store_true", help="rebuild even when up to date")
+    p.set_defaults(func=_cmd_build)
     return parser
 
 

@@ -1,0 +1,162 @@
+"""TimeStateController.fmu, built and loaded the way a user loads it (fmpy)."""
+import math
+
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from ballplate import plant, reference
+from ballplate.plant import PlantParams
+from ballplate.timestate import TimeStateController
+from fmu_helpers import Slave, run_in_subprocess
+
+INPUTS = ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2")
+COMMAND = ("q1_dot", "q2_dot", "q3_dot", "mu1", "mu2", "mu3", "phase", "switches", "chi_norm", "converged")
+CONTRACT = {
+    "l": ("parameter", "fixed", "m"), "d": ("parameter", "fixed", "m"),
+    "x_g": ("parameter", "fixed", "m"), "y_g": ("parameter", "fixed", "m"),
+    "mu3_max": ("parameter", "fixed", "rad/s"), "eps_stop": ("parameter", "fixed", "1"),
+    "q_ball": ("parameter", "fixed", "1"), "q_board": ("parameter", "fixed", "1"),
+    "q_psi": ("parameter", "fixed", "1"), "r_mu": ("parameter", "fixed", "1"),
+    "tau_max": ("parameter", "fixed", "rad"), "turn_margin": ("parameter", "fixed", "1"),
+    **{n: ("input", "continuous", u) for n, u in zip(INPUTS, ("m", "m", "m", "m", "rad", "rad", "rad"))},
+    "q1_dot": ("output", "continuous", "rad/s"), "q2_dot": ("output", "continuous", "rad/s"),
+    "q3_dot": ("output", "continuous", "rad/s"), "mu1": ("output", "continuous", "m/rad"),
+    "mu2": ("output", "continuous", "m/rad"), "mu3": ("output", "continuous", "rad/s"),
+    "phase": ("output", "discrete", None), "switches": ("output", "discrete", None),
+    "chi_norm": ("output", "continuous", "1"), "converged": ("output", "discrete", None),
+}
+
+
+def test_model_description_has_the_contract_and_validates(fmus):
+    md = read_model_description(fmus["TimeStateController"])
+    assert md.modelName == "TimeStateController" and md.description and md.author and md.version
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    found = {v.name: v for v in md.modelVariables}
+    for name, (causality, variability, unit) in CONTRACT.items():
+        v = found[name]
+        assert (v.causality, v.variability) == (causality, variability), name
+        assert v.description, name
+        if v.type == "Real":
+            assert v.unit == unit, name
+    assert found["phase"].type == "Integer" and found["converged"].type == "Boolean"
+    assert validate_fmu(fmus["TimeStateController"]) == []
+
+
+def closed_loop_with_library_plant(ctrl: Slave, n_steps: int, check=None):
+    """Library plant + FMU controller, Gauss-Seidel; calls check(fmu_command, inputs) each step."""
+    params = PlantParams()
+    state = plant.initial_state(params, **reference.NOMINAL_START)
+    h = 1e-3
+    for _ in range(n_steps):
+        y = plant.outputs(params, state)
+        inputs = dict(zip(INPUTS, (y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2)))
+        ctrl.set(**inputs)
+        ctrl.step(h)
+        cmd = ctrl.get(*COMMAND)
+        if check:
+            check(cmd, inputs)
+        if cmd[COMMAND.index("converged")]:
+            break
+        state = plant.step(params, state, cmd[0], cmd[1], cmd[2], h)
+    return cmd
+
+
+def test_outputs_equal_the_library_controller_on_the_same_inputs(fmus):
+    ctrl = Slave(fmus["TimeStateController"])
+    lib = TimeStateController()
+
+    def check(cmd, inputs):
+        expected = lib.step(*inputs.values(), 1e-3)
+        assert cmd == list(expected)
+
+    closed_loop_with_library_plant(ctrl, 3000, check)
+    ctrl.close()
+
+
+def test_phase_machine_seen_through_the_fmu_turns_lands_and_stops(fmus):
+    ctrl = Slave(fmus["TimeStateController"])
+    seen = []
+    closed_loop_with_library_plant(ctrl, 30000, lambda cmd, inputs: seen.append((cmd[6], inputs["theta_e"])))
+    phases = [p for p, _ in seen]
+    assert phases[0] == 1 and phases[-1] == 0 and -1 in phases
+    landings = [seen[k][1] for k in range(1, len(seen)) if seen[k - 1][0] == -1 and seen[k][0] != -1]
+    assert landings and all(abs(tau) < 1e-12 for tau in landings)
+    assert ctrl.get("converged") and ctrl.get("chi_norm") <= 1e-6
+    assert ctrl.get("switches") == sum(1 for a, b in zip(phases, phases[1:]) if a * b == -1)
+    ctrl.close()
+
+
+def test_get_and_set_state_replays_the_phase_machine_bit_identically(fmus):
+    ctrl = Slave(fmus["TimeStateController"])
+    closed_loop_with_library_plant(ctrl, 3200)  # past the first turn at tau_max
+    saved, t = ctrl.fmu.getFMUstate(), ctrl.t
+    serialized = ctrl.fmu.serializeFMUstate(saved)
+    probe = dict(xb=0.001, yb=-0.002, xe=0.01, ye=0.34, theta_e=3.0, q1=2.3, q2=0.97)
+
+    def run_on(s):
+        out = []
+        for k in range(50):
+            s.set(**{**probe, "theta_e": 3.0 - 0.002 * k})
+            s.step()
+            out.append(s.get(*COMMAND))
+        return out
+
+    first = run_on(ctrl)
+    ctrl.fmu.setFMUstate(saved)
+    ctrl.t = t
+    assert run_on(ctrl) == first
+    other = Slave(fmus["TimeStateController"], instance_name="other")
+    other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(serialized))
+    other.t = t
+    assert run_on(other) == first
+    ctrl.fmu.freeFMUstate(saved)
+    ctrl.close()
+    other.close()
+
+
+def test_two_instances_are_independent_and_reset_runs_the_same_again(fmus):
+    a = Slave(fmus["TimeStateController"], instance_name="a")
+    b = Slave(fmus["TimeStateController"], instance_name="b", start=dict(mu3_max=1.0))
+    first = closed_loop_with_library_plant(a, 200)
+    b.set(xb=0.03, yb=-0.02, xe=0.1, ye=0.28, theta_e=0.0, q1=2.1239, q2=0.4637)
+    b.step()
+    assert b.get("mu3") == 1.0 and a.get("mu3") == 2.0
+    a.fmu.reset()
+    a.initialise()
+    assert closed_loop_with_library_plant(a, 200) == first
+    a.close()
+    b.close()
+
+
+def test_bad_parameters_and_nan_inputs_are_discarded_with_a_message_and_the_host_survives(fmus):
+    proc = run_in_subprocess(f"""
+        import sys; sys.path.insert(0, "tests")
+        from fmpy.fmi1 import FMICallException
+        from fmu_helpers import Slave
+
+        def try_step(s):
+            try:
+                s.step(); return "ok"
+            except FMICallException as e:
+                return e.status
+
+        fmu = {fmus["TimeStateController"]!r}
+        for label, start in [("mu3_max", dict(mu3_max=0.0)), ("weights", dict(r_mu=-1.0)),
+                             ("goal", dict(y_g=0.7)), ("eps", dict(eps_stop=0.0))]:
+            s = Slave(fmu, start=start, logging=True)
+            print(label + ":", try_step(s)); s.close()
+        s = Slave(fmu, logging=True)
+        s.set(xb=0.03, yb=-0.02, xe=0.1, ye=0.28, theta_e=0.0, q1=2.1239, q2=0.4637)
+        s.set(theta_e=float("inf"))
+        print("inf input:", try_step(s))
+        s.set(theta_e=0.0)
+        print("after fix:", try_step(s)); s.close()
+        print("alive")
+    """)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    for label in ("mu3_max", "weights", "goal", "eps", "inf input"):
+        assert f"{label}: 2" in out, out
+    assert "after fix: ok" in out and "alive" in out
+    assert "mu3_max = 0.0" in out and "positive definite" in out and "out of reach" in out
+    assert "input theta_e = inf" in out
