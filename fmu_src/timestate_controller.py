@@ -32,6 +32,8 @@ class TimeStateController(Fmi2Slave):
         self.declare("eps_stop", P, 1e-6, "1", "stop when |chi| <= eps_stop at tau = 0 (SI norm of chi)")
         self.declare("tau_max", P, 2 * math.pi, "rad", "largest excursion of tau in one increasing phase")
         self.declare("turn_margin", P, 0.5, "1", "turn when the predicted |xi| at tau = 0 is <= turn_margin * eps_stop")
+        self.declare("command_delay", P, 0, None, "0: command acts over [t, t+h] (Gauss-Seidel, controller first); "
+                     "1: it acts one step late (Jacobi masters), the controller predicts the plant at t+h")
         self.declare("xb", I, 0.0, "m", "ball centre relative to E, world x (plant output xb)")
         self.declare("yb", I, 0.0, "m", "ball centre relative to E, world y (plant output yb)")
         self.declare("xe", I, 0.0, "m", "board centre E, x (plant output xe)")
@@ -56,7 +58,7 @@ class TimeStateController(Fmi2Slave):
         return timestate.ControllerParams(
             Geometry(self.l, self.d), self.x_g, self.y_g, self.mu3_max,
             tuple(map(tuple, Q.tolist())), tuple(map(tuple, R.tolist())),
-            self.eps_stop, self.tau_max, self.turn_margin,
+            self.eps_stop, self.tau_max, self.turn_margin, command_delay=self.command_delay,
         )
 
     def _initialize(self):
@@ -69,9 +71,11 @@ class TimeStateController(Fmi2Slave):
 
     def _model_state(self):
         s = self._controller.state
-        return {"phase": s.phase, "switches": s.switches, "started": s.started, "converged": s.converged}
+        return {"phase": s.phase, "switches": s.switches, "started": s.started, "converged": s.converged,
+                "last_q_dot": list(s.last_q_dot)}
 
     def _restore_model_state(self, state):
         if self._controller is None:
             self._controller = timestate.TimeStateController(self._params())
+        state = dict(state, last_q_dot=tuple(state["last_q_dot"]))
         self._controller.state = timestate.ControllerState(**state)

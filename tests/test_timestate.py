@@ -6,7 +6,7 @@ import pytest
 import scipy.linalg
 
 from ballplate import plant, reference
-from ballplate.pantograph import KinematicsError, forward
+from ballplate.pantograph import KinematicsError, forward, inverse
 from ballplate.plant import PlantParams
 from ballplate.timestate import (
     A, B, ControllerParams, TimeStateController, closed_loop_poles, lq_gains, lq_weights,
@@ -117,3 +117,31 @@ def test_fifty_random_starts_converge_within_120_s():
         assert r.converged, start
         times.append(r.t_converged)
     assert max(times) < 120.0
+
+
+def test_a_stopped_controller_starts_over_when_the_plant_leaves_the_goal():
+    ctrl = TimeStateController()
+    goal = dict(xb=0.0, yb=0.0, xe=0.0, ye=0.35, theta_e=0.0)
+    q1, q2 = inverse(ctrl.params.geometry, 0.0, 0.35)
+    cmd = ctrl.step(*goal.values(), q1, q2, 1e-3)
+    assert cmd.phase == 0 and cmd.converged
+    cmd = ctrl.step(0.002, 0.0, 0.0, 0.35, 0.0, q1, q2, 1e-3)
+    assert cmd.phase == 1 and not cmd.converged and cmd.mu3 == 2.0
+
+
+def test_command_delay_predicts_the_plant_one_step_ahead():
+    """With command_delay = 1 the command from the plant at t equals the undelayed one at t + h."""
+    pp = PlantParams()
+    delayed = TimeStateController(ControllerParams(command_delay=1))
+    direct = TimeStateController()
+    s = plant.initial_state(pp, **reference.NOMINAL_START)
+    y = plant.outputs(pp, s)
+    h = 1e-3
+    first = direct.step(y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2, h)
+    delayed.state.last_q_dot = first[:3]
+    delayed.state.started, delayed.state.phase = True, 1
+    s1 = plant.step(pp, s, *first[:3], h)
+    y1 = plant.outputs(pp, s1)
+    expected = direct.step(y1.xb, y1.yb, y1.xe, y1.ye, y1.theta_e, y1.q1, y1.q2, h)
+    got = delayed.step(y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2, h)
+    assert got == expected

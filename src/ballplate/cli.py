@@ -1,4 +1,8 @@
-"""Command-line interface: `ballplate COMMAND ...` (also `python -m ballplate`)."""
+"""Command-line interface: `ballplate COMMAND ...` (also `python -m ballplate`).
+
+Exit codes: 0 success (and, for runs, converged), 1 error (message on stderr), 3 a run that
+completed but did not converge.
+"""
 from __future__ import annotations
 
 import argparse
@@ -9,19 +13,93 @@ from pathlib import Path
 DEFAULT_BUILD = Path("build")
 
 
+def _progress_bar():
+    """A progress callback drawing on stderr when it is a terminal, else None."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(fraction: float) -> None:
+        n = int(fraction * 40)
+        sys.stderr.write(f"\r[{'#' * n}{'.' * (40 - n)}] {fraction * 100:5.1f}%")
+        if fraction >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    from . import master, scenario
+    from .results import summarise
+
+    sc = scenario.load(args.scenario)
+    scenario.apply_overrides(sc, args.set or [])
+    for attr in ("stop_time", "step", "algorithm", "every"):
+        if getattr(args, attr) is not None:
+            setattr(sc, attr, getattr(args, attr))
+    if sc.algorithm == "jacobi":  # our controller's command then acts one step late: let it predict
+        for comp in sc.components:
+            if comp.fmu == "TimeStateController" and "command_delay" not in comp.start:
+                comp.start["command_delay"] = 1
+                print(f"{comp.name}.command_delay = 1 (Jacobi: the command acts one step late)")
+    csv = args.out or sc.csv
+    png = None if args.no_plot else (args.plot or sc.plot)
+    scenario.resolve_fmus(sc, Path(args.build_dir))
+    t1 = time.perf_counter()
+    result = master.simulate(
+        sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
+        algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=_progress_bar(),
+    )
+    t2 = time.perf_counter()
+    starts = {c.name: c.start for c in sc.components}
+    ctrl = next((s for s in starts.values() if "y_g" in s or "x_g" in s), {})
+    goal = (float(ctrl.get("x_g", 0.0)), float(ctrl.get("y_g", 0.35)))
+    summary = summarise(result.columns, result.data, goal)
+    print(f"{sc.source}: {sc.algorithm}, h = {sc.step:g} s, {result.steps} steps to t = {sc.stop_time:g} s")
+    for line in summary.lines():
+        print(line)
+    if csv:
+        print(f"csv: {csv}")
+    if png and csv:
+        from .pantograph import Geometry
+        from .plot import plot_csv
+
+        plant = next((s for s in starts.values() if "board_half_width" in s or "xe0" in s), {})
+        geometry = Geometry(float(plant.get("l", 0.238)), float(plant.get("d", 0.05)))
+        plot_csv(csv, png, geometry, goal, float(plant.get("board_half_width", 0.15)))
+        print(f"plot: {png}")
+    t3 = time.perf_counter()
+    print(f"wall time: {t3 - t0:.2f} s (setup and build check {t1 - t0:.2f} s, run {t2 - t1:.2f} s, "
+          f"plot {t3 - t2:.2f} s)")
+    return 0 if summary.converged else 3
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .pantograph import Geometry
+    from .plot import plot_csv
+
+    out = args.out or str(Path(args.csv).with_suffix(".png"))
+    plot_csv(args.csv, out, Geometry(args.l, args.d), (args.x_g, args.y_g), args.board_half_width)
+    print(f"plot: {out}")
+    return 0
+
+
 def _cmd_reference(args: argparse.Namespace) -> int:
     from . import reference
-    from .results import write_trajectory_csv
+    from .results import summarise, write_trajectory_csv
 
     t0 = time.perf_counter()
     result = reference.run(h=args.step, t_stop=args.stop_time)
     wall = time.perf_counter() - t0
-    if args.out:
-        write_trajectory_csv(result.trajectory, Path(args.out))
     tr = result.trajectory
-    print(f"converged: {result.converged}  t(|chi|<=1e-6) = {tr.time_to(1e-6):.3f} s  "
-          f"switches = {int(tr['switches'][-1])}  wall = {wall:.2f} s")
-    return 0 if result.converged else 1
+    for line in summarise(list(tr.columns), tr.data).lines():
+        print(line)
+    if args.out:
+        write_trajectory_csv(tr, Path(args.out))
+        print(f"csv: {args.out}")
+    print(f"wall time: {wall:.2f} s")
+    return 0 if result.converged else 3
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -35,9 +113,43 @@ def _cmd_build(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ballplate",
-        description="Time-state control of a ball between a floor and a board: models, FMUs and co-simulation.",
+        description="Time-state control of a ball between a floor and a board: FMI 2.0 co-simulation "
+                    "components (plant, controller), a fixed-step master, plots.",
+        epilog="Exit codes: 0 success, 1 error, 3 a run that completed but did not converge.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser(
+        "simulate", help="co-simulate a scenario (default: the paper case) and write CSV and a plot",
+        description="Co-simulate the FMUs of a scenario with the fixed-step master, stream the outputs to "
+                    "CSV and draw the plot. Built-in FMUs are built first when missing or stale. Without "
+                    "SCENARIO the built-in paper case runs (goal (0, 0.35) m, h = 1 ms, 30 s).",
+        epilog="Exit codes: 0 converged, 1 error, 3 completed without converging.",
+    )
+    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the built-in paper case)")
+    p.add_argument("--stop-time", type=float, help="simulated time, s (default from the scenario: 30)")
+    p.add_argument("--step", type=float, help="communication step h, s (default from the scenario: 0.001)")
+    p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="coupling order (default gauss-seidel)")
+    p.add_argument("--every", type=int, help="log every N-th communication point (default 1)")
+    p.add_argument("--out", help="CSV file (default from the scenario: results/paper.csv)")
+    p.add_argument("--plot", help="PNG file (default from the scenario: results/paper.png)")
+    p.add_argument("--no-plot", action="store_true", help="do not draw the plot")
+    p.add_argument("--set", action="append", metavar="INST.VAR=VALUE",
+                   help="override a start value, e.g. --set plant.xb0=0.01 (repeatable)")
+    p.add_argument("--build-dir", default=str(DEFAULT_BUILD), help=f"where the FMUs are built (default {DEFAULT_BUILD})")
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser("plot", help="draw the figure of a run from its CSV",
+                       description="Draw ball and board offsets, theta_e, joint speeds, |chi| and the plane view "
+                                   "with the pantograph at start and end, from a CSV of `simulate` or `reference`.")
+    p.add_argument("csv", help="CSV file written by `ballplate simulate` or `ballplate reference`")
+    p.add_argument("--out", help="PNG file (default: the CSV's name with .png)")
+    p.add_argument("--l", type=float, default=0.238, help="link length for drawing the pantograph, m (default 0.238)")
+    p.add_argument("--d", type=float, default=0.05, help="distance between the arm roots, m (default 0.05)")
+    p.add_argument("--x-g", type=float, default=0.0, help="goal x, m (default 0)")
+    p.add_argument("--y-g", type=float, default=0.35, help="goal y, m (default 0.35)")
+    p.add_argument("--board-half-width", type=float, default=0.15, help="board half-width, m (default 0.15)")
+    p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("reference", help="run the paper case in the in-process reference loop (no FMI)",
                        description="Run the paper case with the pure-Python plant and controller (no FMI).")
@@ -57,8 +169,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from .master import MasterError
+    from .pantograph import KinematicsError
+
     try:
         return args.func(args)
+    except (MasterError, KinematicsError, ValueError, OSError) as exc:
+        print(f"ballplate {args.command}: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -18,6 +18,8 @@ Switching rule (Sec. 3 steps 1-2, made explicit):
   phase -1 closed loop over the remaining tau), or until tau reaches tau_max; then phase -1.
 - phase -1 runs until tau = 0, landing on it exactly: the last step's mu3 is scaled to -tau/h.
 - at tau = 0: stop (phase 0, all speeds 0) if |chi| <= eps_stop, else phase +1 again.
+- stopped: if |chi| is found above eps_stop again (a disturbance, or a command that acted late),
+  start over with phase +1, so `converged` never claims a goal the plant has left.
 
 Joint speeds (eq. 22-27) with the exact board angle theta_e = phi1 + q3 (see pantograph.py): the
 controller's q3_dot is chosen so that theta_e advances by exactly mu3 h over a step with the joint
@@ -33,6 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import plant
 from .pantograph import Geometry, forward, inverse, joint_speeds
 
 # Time-state form, eq. 20
@@ -105,6 +108,10 @@ class ControllerParams:
     eps_stop: stop when |chi| <= eps_stop at tau = 0. tau_max: largest excursion of tau in one
     phase +1 (rad). turn_margin: turn when the predicted |xi| at tau = 0 is <= turn_margin * eps_stop.
     min_margin: singularity measure below which a commanded motion is refused.
+    command_delay: 0 when the command computed from the plant at t acts over [t, t + h]
+    (Gauss-Seidel, controller first); 1 when it acts one step late, over [t + h, t + 2h] (Jacobi
+    masters): the controller then predicts the plant at t + h from its previous command with the
+    plant model (exact when the plant has the same l and d) and controls that state.
     """
 
     geometry: Geometry = field(default_factory=Geometry)
@@ -117,6 +124,7 @@ class ControllerParams:
     tau_max: float = 2.0 * math.pi
     turn_margin: float = 0.5
     min_margin: float = 0.02
+    command_delay: int = 0
 
     def __post_init__(self) -> None:
         checks = (
@@ -127,6 +135,7 @@ class ControllerParams:
             ("tau_max", self.tau_max, self.tau_max > 0 and not math.isnan(self.tau_max), "> 0 rad (inf allowed)"),
             ("turn_margin", self.turn_margin, 0 < self.turn_margin <= 1, "in (0, 1]"),
             ("min_margin", self.min_margin, 0 <= self.min_margin < 1, "in [0, 1)"),
+            ("command_delay", self.command_delay, self.command_delay in (0, 1), "0 or 1 (steps)"),
         )
         for name, value, ok, allowed in checks:
             if not ok:
@@ -157,6 +166,7 @@ class ControllerState:
     switches: int = 0
     started: bool = False
     converged: bool = False
+    last_q_dot: tuple[float, float, float] = (0.0, 0.0, 0.0)  # command acting now, if command_delay = 1
 
 
 class TimeStateController:
@@ -190,10 +200,28 @@ class TimeStateController:
         KinematicsError when it would leave the workspace within the step.
         """
         p, st = self.params, self.state
+        if p.command_delay:
+            xb, yb, xe, ye, theta_e, q1, q2 = self._predict(xb, yb, theta_e, q1, q2, h)
+        cmd = self._command(xb, yb, xe, ye, theta_e, q1, q2, h)
+        st.last_q_dot = cmd[:3]
+        return cmd
+
+    def _predict(self, xb, yb, theta_e, q1, q2, h):
+        """Plant outputs at t + h from those at t under the command acting over [t, t + h]."""
+        pp = plant.PlantParams(self.params.geometry, min_margin=0.0)
+        q3 = theta_e - forward(pp.geometry, q1, q2).phi1  # theta_e = phi1 + q3
+        s = plant.step(pp, plant.PlantState(q1, q2, q3, xb, yb), *self.state.last_q_dot, h)
+        y = plant.outputs(pp, s)
+        return y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2
+
+    def _command(self, xb, yb, xe, ye, theta_e, q1, q2, h) -> Command:
+        p, st = self.params, self.state
         xi = (xb, yb, xe - p.x_g, ye - p.y_g)  # eq. 15
         tau = theta_e  # eq. 16
         chi_norm = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2 + tau * tau)  # |chi|, eq. 10
 
+        if st.converged and chi_norm > p.eps_stop:  # moved off the goal since the stop: start over
+            st.started = st.converged = False
         if not st.started:
             st.started = True
             if chi_norm <= p.eps_stop:

@@ -1,0 +1,62 @@
+"""The command line, run in a subprocess as a user runs it."""
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from fmpy.util import read_csv
+
+
+def ballplate(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "ballplate", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=600)
+
+
+@pytest.mark.parametrize("command, words", [
+    ((), ["simulate", "plot", "reference", "build", "Exit codes"]),
+    (("simulate",), ["SCENARIO", "--stop-time", "--step", "--algorithm", "--out", "--plot", "--set", "--every"]),
+    (("plot",), ["csv", "--out", "--l", "--d"]),
+    (("reference",), ["--stop-time", "--step", "--out"]),
+    (("build",), ["--dest", "--force"]),
+])
+def test_help_lists_every_option(command, words):
+    proc = ballplate(*command, "--help")
+    assert proc.returncode == 0
+    for w in words:
+        assert w in proc.stdout, w
+
+
+def test_simulate_runs_the_paper_case_end_to_end(fmus, tmp_path):
+    build_dir = Path(fmus["BallPlatePlant"]).parent
+    csv, png = tmp_path / "paper.csv", tmp_path / "paper.png"
+    proc = ballplate("simulate", "--out", str(csv), "--plot", str(png), "--build-dir", str(build_dir))
+    assert proc.returncode == 0, proc.stderr
+    assert "converged: yes" in proc.stdout and "phase switches" in proc.stdout
+    assert len(read_csv(str(csv))) == 30001
+    assert png.stat().st_size > 10_000
+
+
+def test_simulate_that_does_not_converge_exits_3(fmus, tmp_path):
+    build_dir = Path(fmus["BallPlatePlant"]).parent
+    proc = ballplate("simulate", "--stop-time", "1", "--no-plot", "--out", str(tmp_path / "short.csv"),
+                     "--set", "plant.xb0=0.01", "--build-dir", str(build_dir))
+    assert proc.returncode == 3, proc.stderr
+    assert "converged: NO" in proc.stdout
+    assert read_csv(str(tmp_path / "short.csv"))["plant.xb"][0] == 0.01
+
+
+def test_simulate_with_a_scenario_typo_is_one_clear_error(tmp_path):
+    f = tmp_path / "typo.toml"
+    f.write_text('[experiment]\nstep_size = 0.001\n[components.plant]\nfmu = "BallPlatePlant"\n')
+    proc = ballplate("simulate", str(f))
+    assert proc.returncode == 1
+    assert "error:" in proc.stderr and "step_size" in proc.stderr and "allowed:" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_plot_draws_a_png_from_a_reference_csv(tmp_path):
+    csv = tmp_path / "ref.csv"
+    assert ballplate("reference", "--stop-time", "2", "--out", str(csv)).returncode == 3
+    proc = ballplate("plot", str(csv), "--out", str(tmp_path / "ref.png"))
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "ref.png").stat().st_size > 10_000
