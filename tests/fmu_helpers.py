@@ -66,6 +66,17 @@ class Slave:
         self.fmu.freeInstance()
 
 
+def try_step(slave: Slave):
+    """'ok', or the fmi2Status number of a failed doStep."""
+    from fmpy.fmi1 import FMICallException
+
+    try:
+        slave.step()
+        return "ok"
+    except FMICallException as e:
+        return e.status
+
+
 def run_in_subprocess(code: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
     """Run Python code in a fresh interpreter; returns the completed process (stdout+stderr captured)."""
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=timeout)

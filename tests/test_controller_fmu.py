@@ -131,14 +131,7 @@ def test_two_instances_are_independent_and_reset_runs_the_same_again(fmus):
 def test_bad_parameters_and_nan_inputs_are_discarded_with_a_message_and_the_host_survives(fmus):
     proc = run_in_subprocess(f"""
         import sys; sys.path.insert(0, "tests")
-        from fmpy.fmi1 import FMICallException
-        from fmu_helpers import Slave
-
-        def try_step(s):
-            try:
-                s.step(); return "ok"
-            except FMICallException as e:
-                return e.status
+        from fmu_helpers import Slave, try_step
 
         fmu = {fmus["TimeStateController"]!r}
         for label, start in [("mu3_max", dict(mu3_max=0.0)), ("weights", dict(r_mu=-1.0)),

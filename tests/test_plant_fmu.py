@@ -81,36 +81,32 @@ def test_simulate_fmu_runs_it_with_output_interval_as_the_step(fmus):
     assert len(result) == 101 and result["xe"][-1] != result["xe"][0]
 
 
+def run_on(s, n=100):
+    """Outputs over n steps with a varying Motor 3 speed."""
+    out = []
+    for k in range(n):
+        s.set(q3_dot=math.sin(k / 10))
+        s.step()
+        out.append(s.get(*OUTPUTS))
+    return out
+
+
 def test_get_and_set_state_replays_bit_identically(fmus):
     s = Slave(fmus["BallPlatePlant"])
     s.set(**SPEEDS)
     for _ in range(100):
         s.step()
     saved, t_saved = s.fmu.getFMUstate(), s.t
-    first = []
-    for k in range(100):
-        s.set(q3_dot=math.sin(k / 10))
-        s.step()
-        first.append(s.get(*OUTPUTS))
+    first = run_on(s)
     s.fmu.setFMUstate(saved)
     s.t = t_saved
     serialized = s.fmu.serializeFMUstate(saved)
-    again = []
-    for k in range(100):
-        s.set(q3_dot=math.sin(k / 10))
-        s.step()
-        again.append(s.get(*OUTPUTS))
-    assert again == first
+    assert run_on(s) == first
     # serialized and restored into a fresh instance
     other = Slave(fmus["BallPlatePlant"], instance_name="other")
     other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(serialized))
     other.t = t_saved
-    replay = []
-    for k in range(100):
-        other.set(q3_dot=math.sin(k / 10))
-        other.step()
-        replay.append(other.get(*OUTPUTS))
-    assert replay == first
+    assert run_on(other) == first
     s.fmu.freeFMUstate(saved)
     s.close()
     other.close()
@@ -138,14 +134,7 @@ def test_two_instances_are_independent_and_reset_runs_the_same_again(fmus):
 def test_bad_parameters_and_nan_inputs_are_discarded_with_a_message_and_the_host_survives(fmus):
     proc = run_in_subprocess(f"""
         import sys; sys.path.insert(0, "tests")
-        from fmpy.fmi1 import FMICallException
-        from fmu_helpers import Slave
-
-        def try_step(s):
-            try:
-                s.step(); return "ok"
-            except FMICallException as e:
-                return e.status
+        from fmu_helpers import Slave, try_step
 
         s = Slave({fmus["BallPlatePlant"]!r}, start=dict(l=-1.0), logging=True)
         print("negative l:", try_step(s)); s.close()
