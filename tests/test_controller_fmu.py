@@ -1,5 +1,4 @@
 """TimeStateController.fmu, built and loaded the way a user loads it (fmpy)."""
-import math
 
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu

@@ -20,7 +20,6 @@ NAME.partial.csv and never renamed to NAME.csv.
 """
 from __future__ import annotations
 
-import ctypes
 import math
 import os
 import shutil

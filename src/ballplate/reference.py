@@ -37,13 +37,9 @@ class Trajectory:
 
     def time_to(self, eps: float) -> float:
         """First time (s) from which |chi| stays <= eps to the end, or nan if it never does."""
-        chi = self["chi_norm"]
-        above = np.nonzero(chi > eps)[0]
-        if len(above) == 0:
-            return float(self["time"][0])
-        if above[-1] == len(chi) - 1:
-            return math.nan
-        return float(self["time"][above[-1] + 1])
+        from .results import time_to
+
+        return time_to(self["time"], self["chi_norm"], eps)
 
 
 @dataclass

@@ -182,6 +182,7 @@ class TimeStateController:
         self._lam = tuple(complex(x) for x in lam)
         self._v = tuple(tuple(complex(x) for x in row) for row in v)
         self._vinv = tuple(tuple(complex(x) for x in row) for row in np.linalg.inv(v))
+        self._plant_model = plant.PlantParams(self.params.geometry, min_margin=0.0)  # for command_delay = 1
         self.state = ControllerState()
 
     def reset(self) -> None:
@@ -208,7 +209,7 @@ class TimeStateController:
 
     def _predict(self, xb, yb, theta_e, q1, q2, h):
         """Plant outputs at t + h from those at t under the command acting over [t, t + h]."""
-        pp = plant.PlantParams(self.params.geometry, min_margin=0.0)
+        pp = self._plant_model
         q3 = theta_e - forward(pp.geometry, q1, q2).phi1  # theta_e = phi1 + q3
         s = plant.step(pp, plant.PlantState(q1, q2, q3, xb, yb), *self.state.last_q_dot, h)
         y = plant.outputs(pp, s)
