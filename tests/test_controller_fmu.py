@@ -4,6 +4,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from ballplate import plant, reference
+from ballplate.pantograph import Geometry, inverse
 from ballplate.plant import PlantParams
 from ballplate.timestate import TimeStateController
 from fmu_helpers import Slave, run_in_subprocess
@@ -24,6 +25,12 @@ CONTRACT = {
     "phase": ("output", "discrete", None), "switches": ("output", "discrete", None),
     "chi_norm": ("output", "continuous", "1"), "converged": ("output", "discrete", None),
 }
+
+
+def nominal_inputs() -> dict:
+    """The plant outputs at the nominal start, as controller inputs."""
+    y = plant.outputs(PlantParams(), plant.initial_state(PlantParams(), **reference.NOMINAL_START))
+    return dict(zip(INPUTS, (y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2)))
 
 
 def test_model_description_has_the_contract_and_validates(fmus):
@@ -90,7 +97,8 @@ def test_get_and_set_state_replays_the_phase_machine_bit_identically(fmus):
     closed_loop_with_library_plant(ctrl, 3200)  # past the first turn at tau_max
     saved, t = ctrl.fmu.getFMUstate(), ctrl.t
     serialized = ctrl.fmu.serializeFMUstate(saved)
-    probe = dict(xb=0.001, yb=-0.002, xe=0.01, ye=0.34, theta_e=3.0, q1=2.3, q2=0.97)
+    q1, q2 = inverse(Geometry(), 0.01, 0.34)
+    probe = dict(xb=0.001, yb=-0.002, xe=0.01, ye=0.34, theta_e=3.0, q1=q1, q2=q2)
 
     def run_on(s):
         out = []
@@ -117,7 +125,7 @@ def test_two_instances_are_independent_and_reset_runs_the_same_again(fmus):
     a = Slave(fmus["TimeStateController"], instance_name="a")
     b = Slave(fmus["TimeStateController"], instance_name="b", start=dict(mu3_max=1.0))
     first = closed_loop_with_library_plant(a, 200)
-    b.set(xb=0.03, yb=-0.02, xe=0.1, ye=0.28, theta_e=0.0, q1=2.1239, q2=0.4637)
+    b.set(**nominal_inputs())
     b.step()
     assert b.get("mu3") == 1.0 and a.get("mu3") == 2.0
     a.fmu.reset()
@@ -138,7 +146,8 @@ def test_bad_parameters_and_nan_inputs_are_discarded_with_a_message_and_the_host
             s = Slave(fmu, start=start, logging=True)
             print(label + ":", try_step(s)); s.close()
         s = Slave(fmu, logging=True)
-        s.set(xb=0.03, yb=-0.02, xe=0.1, ye=0.28, theta_e=0.0, q1=2.1239, q2=0.4637)
+        from test_controller_fmu import nominal_inputs
+        s.set(**nominal_inputs())
         s.set(theta_e=float("inf"))
         print("inf input:", try_step(s))
         s.set(theta_e=0.0)
@@ -152,3 +161,18 @@ def test_bad_parameters_and_nan_inputs_are_discarded_with_a_message_and_the_host
     assert "after fix: ok" in out and "alive" in out
     assert "mu3_max = 0.0" in out and "positive definite" in out and "out of reach" in out
     assert "input theta_e = inf" in out
+
+
+def test_a_controller_with_another_l_than_the_plant_refuses_to_step_with_a_message(fmus):
+    proc = run_in_subprocess(f"""
+        import sys; sys.path.insert(0, "tests")
+        from fmu_helpers import Slave, try_step
+        from test_controller_fmu import nominal_inputs
+        s = Slave({fmus["TimeStateController"]!r}, start=dict(l=0.239), logging=True)
+        s.set(**nominal_inputs())
+        print("mismatch:", try_step(s)); s.close()
+        print("alive")
+    """)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "mismatch: 2" in out and "plant and controller must have the same l and d" in out and "alive" in out

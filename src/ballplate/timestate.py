@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import plant
-from .pantograph import Geometry, forward, inverse, joint_speeds
+from .pantograph import Geometry, KinematicsError, forward, inverse, joint_speeds
 
 # Time-state form, eq. 20
 A = np.array([
@@ -55,6 +55,7 @@ B = np.array([
 C_PSI = np.hstack([np.eye(2), 0.5 * np.eye(2)])
 
 LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
+MISMATCH_TOL = 1e-6  # m: measured E farther than this from FK(q1, q2) means l or d differ from the plant's
 
 
 def lq_weights(q_ball: float = 1.0, q_board: float = 2.0, q_psi: float = 10.0, r: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -202,15 +203,26 @@ class TimeStateController:
         """
         p, st = self.params, self.state
         if p.command_delay:
-            xb, yb, xe, ye, theta_e, q1, q2 = self._predict(xb, yb, theta_e, q1, q2, h)
+            xb, yb, xe, ye, theta_e, q1, q2 = self._predict(xb, yb, xe, ye, theta_e, q1, q2, h)
         cmd = self._command(xb, yb, xe, ye, theta_e, q1, q2, h)
         st.last_q_dot = cmd[:3]
         return cmd
 
-    def _predict(self, xb, yb, theta_e, q1, q2, h):
+    def _check_consistent(self, pose, xe: float, ye: float) -> None:
+        """The measured board centre must be where q1, q2 put it with this controller's l and d."""
+        if abs(pose.xe - xe) + abs(pose.ye - ye) > MISMATCH_TOL:
+            g = self.params.geometry
+            raise KinematicsError(
+                f"inputs inconsistent with l = {g.l} m, d = {g.d} m: q1, q2 put E at ({pose.xe:.9g}, {pose.ye:.9g}) m "
+                f"but the inputs say ({xe:.9g}, {ye:.9g}) m; plant and controller must have the same l and d"
+            )
+
+    def _predict(self, xb, yb, xe, ye, theta_e, q1, q2, h):
         """Plant outputs at t + h from those at t under the command acting over [t, t + h]."""
         pp = self._plant_model
-        q3 = theta_e - forward(pp.geometry, q1, q2).phi1  # theta_e = phi1 + q3
+        pose = forward(pp.geometry, q1, q2)
+        self._check_consistent(pose, xe, ye)
+        q3 = theta_e - pose.phi1  # theta_e = phi1 + q3
         s = plant.step(pp, plant.PlantState(q1, q2, q3, xb, yb), *self.state.last_q_dot, h)
         y = plant.outputs(pp, s)
         return y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2
@@ -248,6 +260,8 @@ class TimeStateController:
         mu1 = -(k[0][0] * xi[0] + k[0][1] * xi[1] + k[0][2] * xi[2] + k[0][3] * xi[3])
         mu2 = -(k[1][0] * xi[0] + k[1][1] * xi[1] + k[1][2] * xi[2] + k[1][3] * xi[3])
         pose = forward(p.geometry, q1, q2)
+        if not p.command_delay:  # (predicted inputs are consistent by construction)
+            self._check_consistent(pose, xe, ye)
         q1_dot, q2_dot = joint_speeds(pose, mu1 * mu3, mu2 * mu3, p.min_margin)  # eq. 22-24
         phi1_next = forward(p.geometry, q1 + q1_dot * h, q2 + q2_dot * h).phi1
         q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
