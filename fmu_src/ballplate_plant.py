@@ -44,22 +44,17 @@ class BallPlatePlant(Fmi2Slave):
         self._params = None
         self._state = None
 
-    def _publish(self):
-        y = plant.outputs(self._params, self._state)
-        (self.q1, self.q2, self.q3, self.xe, self.ye, self.theta_e, self.xb, self.yb,
-         self.x_ball, self.y_ball, self.on_board, self.singularity_margin) = y
-
     def _initialize(self):
         self._params = plant.PlantParams(Geometry(self.l, self.d), self.board_half_width)
         self._state = plant.initial_state(self._params, self.xe0, self.ye0, self.theta_e0, self.xb0, self.yb0)
-        self._publish()
+        self._publish(plant.outputs(self._params, self._state))
 
     def _step(self, t, h):
         if not self.on_board:
             raise FmuError(f"the ball has left the board (ball at ({self.xb:.4g}, {self.yb:.4g}) m from E, "
                            f"board half-width {self.board_half_width} m)")
         self._state = plant.step(self._params, self._state, self.q1_dot, self.q2_dot, self.q3_dot, h)
-        self._publish()
+        self._publish(plant.outputs(self._params, self._state))
         if not self.on_board:
             raise FmuError(f"the ball left the board during this step (ball at ({self.xb:.4g}, {self.yb:.4g}) m "
                            f"from E, board half-width {self.board_half_width} m)")

@@ -65,9 +65,7 @@ class TimeStateController(Fmi2Slave):
         self._controller = timestate.TimeStateController(self._params())
 
     def _step(self, t, h):
-        cmd = self._controller.step(self.xb, self.yb, self.xe, self.ye, self.theta_e, self.q1, self.q2, h)
-        (self.q1_dot, self.q2_dot, self.q3_dot, self.mu1, self.mu2, self.mu3,
-         self.phase, self.switches, self.chi_norm, self.converged) = cmd
+        self._publish(self._controller.step(self.xb, self.yb, self.xe, self.ye, self.theta_e, self.q1, self.q2, h))
 
     def _model_state(self):
         s = self._controller.state

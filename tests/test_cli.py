@@ -13,11 +13,12 @@ def ballplate(*args, cwd=None):
 
 
 @pytest.mark.parametrize("command, words", [
-    ((), ["simulate", "plot", "reference", "build", "Exit codes"]),
+    ((), ["simulate", "plot", "reference", "build", "bench", "Exit codes"]),
     (("simulate",), ["SCENARIO", "--stop-time", "--step", "--algorithm", "--out", "--plot", "--set", "--every"]),
     (("plot",), ["csv", "--out", "--l", "--d"]),
     (("reference",), ["--stop-time", "--step", "--out"]),
     (("build",), ["--dest", "--force"]),
+    (("bench",), ["--repeats", "--steps", "--cold", "--no-plot"]),
 ])
 def test_help_lists_every_option(command, words):
     proc = ballplate(*command, "--help")
@@ -60,3 +61,14 @@ def test_plot_draws_a_png_from_a_reference_csv(tmp_path):
     proc = ballplate("plot", str(csv), "--out", str(tmp_path / "ref.png"))
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "ref.png").stat().st_size > 10_000
+
+
+def test_bench_prints_every_figure_with_its_ratio(fmus):
+    build_dir = Path(fmus["BallPlatePlant"]).parent
+    proc = ballplate("bench", "--repeats", "1", "--steps", "300", "--cold", "1", "--no-plot", "--build-dir", str(build_dir))
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    for label in ("1. floor", "2. our master", "3. in-process", "4. co-simulation", "fmpy.simulate_fmu", "5. cold start"):
+        assert label in out, label
+    assert "x floor (target <= 1.2)" in out and "x in-process (target <= 2)" in out
+    assert "imports" in out and "run" in out and "csv" in out

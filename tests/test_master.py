@@ -200,3 +200,16 @@ def test_overrides_parse_values_and_reject_unknown_instances():
     assert next(c for c in sc.components if c.name == "plant").start["xb0"] == 0.01
     with pytest.raises(scenario.ScenarioError, match="no instance 'plnt'"):
         scenario.apply_overrides(sc, ["plnt.xb0=0.01"])
+
+
+def test_rows_streamed_in_chunks_equal_the_rows_kept_in_memory(fmus, gauss_seidel_run):
+    sc = paper_system(fmus)
+    chunks = []
+    r = simulate(sc.components, sc.connections, stop_time=5.0, step=1e-3, order=sc.order, keep=False,
+                 on_rows=lambda columns, rows: chunks.append(rows.copy()))
+    assert len(r.data) == 0 and len(chunks) > 2  # more than one chunk of rows
+    streamed = np.concatenate(chunks)
+    assert streamed.shape == (5001, len(r.columns))
+    kept = gauss_seidel_run.data[:5001, [gauss_seidel_run.columns.index(c) for c in r.columns]]
+    assert np.array_equal(streamed, kept)
+    assert set(r.timings) == {"load", "init", "run", "csv"} and r.timings["run"] > 0

@@ -38,6 +38,13 @@ def test_a_long_step_is_as_accurate_as_short_ones():
         assert abs(s1.xb - ref[3]) < 1e-10 and abs(s1.yb - ref[4]) < 1e-10
 
 
+def test_a_full_substep_with_fast_joints_is_within_1e12_m():
+    for s0, qdot in random_cases(5, seed=7):
+        s1 = plant.step(P, s0, *(3 * qdot), plant.MAX_SUBSTEP)  # joints up to 9 rad/s
+        ref = tight_reference(s0, 3 * qdot, plant.MAX_SUBSTEP)
+        assert abs(s1.xb - ref[3]) < 1e-12 and abs(s1.yb - ref[4]) < 1e-12
+
+
 def test_initial_state_puts_board_and_ball_where_asked():
     s = plant.initial_state(P, xe0=0.1, ye0=0.28, theta_e0=0.3, xb0=0.03, yb0=-0.02)
     y = plant.outputs(P, s)

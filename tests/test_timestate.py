@@ -25,6 +25,21 @@ def test_gains_are_the_lq_solutions_for_both_directions_of_tau():
     assert np.abs(k_plus - k_minus).max() > 0.1  # two different designs
 
 
+@pytest.mark.parametrize("weights", [(1, 2, 10, 1), (1, 1, 0, 1), (0.1, 5, 3, 0.2), (20, 0.5, 100, 4)])
+def test_gains_equal_python_control_lqr(weights):
+    import control
+
+    Q, R = lq_weights(*weights)
+    k_plus, k_minus = lq_gains(Q, R)
+    np.testing.assert_allclose(k_plus, control.lqr(A, B, Q, R)[0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(k_minus, control.lqr(-A, -B, Q, R)[0], rtol=1e-9, atol=1e-12)
+
+
+def test_weights_that_leave_the_rotation_unobserved_have_no_lq_solution():
+    with pytest.raises(ValueError, match="no stabilising solution"):
+        lq_gains(np.zeros((4, 4)), np.eye(2))
+
+
 def test_both_closed_loops_are_hurwitz_per_radian_of_tau():
     poles_plus, poles_minus = closed_loop_poles(*lq_gains(*lq_weights()))
     assert poles_plus.real.max() < -0.5 and poles_minus.real.max() < -0.5
@@ -145,3 +160,13 @@ def test_command_delay_predicts_the_plant_one_step_ahead():
     expected = direct.step(y1.xb, y1.yb, y1.xe, y1.ye, y1.theta_e, y1.q1, y1.q2, h)
     got = delayed.step(y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2, h)
     assert got == expected
+
+
+@pytest.mark.parametrize("weights", [(1, 2, 10, 1), (5, 0.1, 0, 1), (1, 1, 0, 1)])
+def test_predicted_landing_is_the_phase_minus_closed_loop_run_back_to_tau_zero(weights):
+    Q, R = lq_weights(*weights)
+    c = TimeStateController(ControllerParams(Q=tuple(map(tuple, Q)), R=tuple(map(tuple, R))))
+    xi = np.array([0.03, -0.02, 0.1, -0.07])
+    for tau in (0.0, 0.4, 1.3, 5.0):
+        expected = np.linalg.norm(scipy.linalg.expm(-(A - B @ c.k_minus) * tau) @ xi)
+        assert c.predicted_landing(tuple(xi), tau) == pytest.approx(expected, rel=1e-12, abs=1e-15)

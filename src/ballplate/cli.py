@@ -30,8 +30,12 @@ def _progress_bar():
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
+    import fmpy.fmi2  # noqa: F401  (imported here so that --timings counts it as an import)
+
     from . import master, scenario
-    from .results import summarise
+    from .results import RunStats
+
+    t_imports = time.perf_counter()
 
     sc = scenario.load(args.scenario)
     scenario.apply_overrides(sc, args.set or [])
@@ -47,15 +51,27 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     png = None if args.no_plot else (args.plot or sc.plot)
     scenario.resolve_fmus(sc, Path(args.build_dir))
     t1 = time.perf_counter()
-    result = master.simulate(
-        sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
-        algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=_progress_bar(),
-    )
-    t2 = time.perf_counter()
     starts = {c.name: c.start for c in sc.components}
     ctrl = next((s for s in starts.values() if "y_g" in s or "x_g" in s), {})
     goal = (float(ctrl.get("x_g", 0.0)), float(ctrl.get("y_g", 0.35)))
-    summary = summarise(result.columns, result.data, goal)
+    n_rows = int(round((sc.stop_time - sc.start_time) / sc.step)) // sc.every + 1
+    kept = _Decimated(n_rows, max_rows=50_000) if png and csv else None
+    stats = []
+
+    def on_rows(columns, rows):  # constant memory: a summary and (for the plot) at most 50 000 rows
+        if not stats:
+            stats.append(RunStats(columns, goal))
+        stats[0].update(rows)
+        if kept is not None:
+            kept.add(rows)
+
+    result = master.simulate(
+        sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
+        algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=_progress_bar(),
+        keep=False, on_rows=on_rows,
+    )
+    t2 = time.perf_counter()
+    summary = stats[0].summary()
     print(f"{sc.source}: {sc.algorithm}, h = {sc.step:g} s, {result.steps} steps to t = {sc.stop_time:g} s")
     for line in summary.lines():
         print(line)
@@ -63,16 +79,45 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(f"csv: {csv}")
     if png and csv:
         from .pantograph import Geometry
-        from .plot import plot_csv
+        from .plot import plot_run
 
         plant = next((s for s in starts.values() if "board_half_width" in s or "xe0" in s), {})
         geometry = Geometry(float(plant.get("l", 0.238)), float(plant.get("d", 0.05)))
-        plot_csv(csv, png, geometry, goal, float(plant.get("board_half_width", 0.15)))
+        title = f"ball between floor and board: {Path(csv).name}" + (
+            f" (every {kept.k}-th row drawn)" if kept.k > 1 else "")
+        plot_run(result.columns, kept.data(), png, geometry, goal, float(plant.get("board_half_width", 0.15)), title)
         print(f"plot: {png}")
     t3 = time.perf_counter()
     print(f"wall time: {t3 - t0:.2f} s (setup and build check {t1 - t0:.2f} s, run {t2 - t1:.2f} s, "
           f"plot {t3 - t2:.2f} s)")
+    if args.timings:
+        tm = result.timings
+        print(f"timings: main={t3 - _MAIN_START:.3f}s, imports={t_imports - _MAIN_START:.3f}s, "
+              f"build_check={t1 - t_imports:.3f}s, load={tm['load'] + tm['init']:.3f}s, run={tm['run']:.3f}s, "
+              f"csv={tm['csv']:.3f}s, summary={t2 - t1 - sum(tm.values()):.3f}s, plot={t3 - t2:.3f}s")
     return 0 if summary.converged else 3
+
+
+class _Decimated:
+    """Every k-th row of a run (and its last), k chosen so that at most max_rows are kept."""
+
+    def __init__(self, n_rows: int, max_rows: int):
+        self.k = max(1, -(-n_rows // max_rows))
+        self.parts, self.seen, self.last = [], 0, None
+
+    def add(self, rows):
+        first = (-self.seen) % self.k
+        self.parts.append(rows[first::self.k])
+        self.seen += len(rows)
+        self.last = rows[-1:]
+
+    def data(self):
+        import numpy as np
+
+        data = np.concatenate(self.parts)
+        if self.last is not None and (self.seen - 1) % self.k:
+            data = np.concatenate([data, self.last])
+        return data
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -137,6 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="INST.VAR=VALUE",
                    help="override a start value, e.g. --set plant.xb0=0.01 (repeatable)")
     p.add_argument("--build-dir", default=str(DEFAULT_BUILD), help=f"where the FMUs are built (default {DEFAULT_BUILD})")
+    p.add_argument("--timings", action="store_true", help="print where the wall time went (imports, load, run, csv, plot)")
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser("plot", help="draw the figure of a run from its CSV",
@@ -164,10 +210,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dest", default=str(DEFAULT_BUILD), help=f"output folder (default {DEFAULT_BUILD})")
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
     p.set_defaults(func=_cmd_build)
+
+    p = sub.add_parser("bench", help="measure the co-simulation against the FMI call floor and the in-process loop",
+                       description="Print a table of medians: raw FMI loop on pass-through FMUs (the floor), our "
+                                   "master on them, the in-process loop, the co-simulation of the paper case, "
+                                   "fmpy.simulate_fmu, and the cold start of `ballplate simulate`.")
+    p.add_argument("--repeats", type=int, default=5, help="runs per figure (default 5)")
+    p.add_argument("--steps", type=int, default=10000, help="steps per run (default 10000, the active 10 s)")
+    p.add_argument("--cold", type=int, default=3, help="fresh `ballplate simulate` processes timed (default 3)")
+    p.add_argument("--no-plot", action="store_true", help="time the cold start without drawing the plot")
+    p.add_argument("--build-dir", default=str(DEFAULT_BUILD), help=f"where the FMUs are built (default {DEFAULT_BUILD})")
+    p.set_defaults(func=_cmd_bench)
     return parser
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import run
+
+    run(Path(args.build_dir), repeats=args.repeats, n_steps=args.steps, cold=args.cold, plot=not args.no_plot)
+    return 0
+
+
+_MAIN_START = time.perf_counter()
+
+
 def main(argv: list[str] | None = None) -> int:
+    global _MAIN_START
+    _MAIN_START = time.perf_counter()
     args = build_parser().parse_args(argv)
     from .master import MasterError
     from .pantograph import KinematicsError

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+from operator import attrgetter
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
@@ -58,6 +59,10 @@ class SafeSlave(Fmi2Slave):
         self._mode = "instantiated"  # -> initialization -> stepping -> terminated
         self._time = 0.0
         self._init_error: str | None = None
+        self._input_vrs: dict[int, str] = {}  # value reference -> name, for the fast set path
+        self._getters: dict[tuple, Any] = {}
+        self._setters: dict[tuple, list[str]] = {}  # value references of Real inputs -> names
+        self._bad_inputs: list[str] | None = None
 
     # -- declaration ---------------------------------------------------------------------
     def declare(self, name: str, kind: str, value: Any, unit: str | None, description: str) -> None:
@@ -77,6 +82,7 @@ class SafeSlave(Fmi2Slave):
         self._names[vr], self._types[vr], self._causality[vr] = name, vtype, kind
         if kind == "input":
             self._inputs.append(name)
+            self._input_vrs[vr] = name
         if unit is not None:
             self._units[name] = unit
 
@@ -139,20 +145,9 @@ class SafeSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            if self._mode != "stepping":
-                raise FmuError(f"doStep called in state '{self._mode}': the FMU must be initialised first "
-                               "(enterInitializationMode, exitInitializationMode)")
-            if self._init_error is not None:
-                raise FmuError(f"cannot step: invalid parameters ({self._init_error})")
-            if not (math.isfinite(step_size) and step_size > 0.0):
-                raise FmuError(f"communicationStepSize = {step_size!r} s: must be finite and > 0")
-            if abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time)):
-                raise FmuError(f"currentCommunicationPoint = {current_time!r} s is not where the last step ended "
-                               f"({self._time!r} s)")
-            for name in self._inputs:
-                value = getattr(self, name)
-                if not math.isfinite(value):
-                    raise FmuError(f"input {name} = {value!r}: must be finite")
+            if not (self._mode == "stepping" and self._init_error is None and self._bad_inputs is None
+                    and 0.0 < step_size < math.inf and abs(current_time - self._time) <= 1e-9 * max(1.0, abs(self._time))):
+                self._refuse_step(current_time, step_size)
             self._step(current_time, step_size)
             self._time = current_time + step_size
             return True
@@ -160,19 +155,52 @@ class SafeSlave(Fmi2Slave):
             self._error(f"step at t = {current_time!r} s refused: {exc}")
             return False
 
+    def _refuse_step(self, current_time: float, step_size: float) -> None:
+        """Raise FmuError saying why a doStep cannot run."""
+        if self._mode != "stepping":
+            raise FmuError(f"doStep called in state '{self._mode}': the FMU must be initialised first "
+                           "(enterInitializationMode, exitInitializationMode)")
+        if self._init_error is not None:
+            raise FmuError(f"cannot step: invalid parameters ({self._init_error})")
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            raise FmuError(f"communicationStepSize = {step_size!r} s: must be finite and > 0")
+        if abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time)):
+            raise FmuError(f"currentCommunicationPoint = {current_time!r} s is not where the last step ended "
+                           f"({self._time!r} s)")
+        bad = ", ".join(f"{name} = {getattr(self, name)!r}" for name in self._inputs if not math.isfinite(getattr(self, name)))
+        raise FmuError(f"input {bad}: must be finite")
+
     # -- variable access (fast, and no exception escapes) --------------------------------
     def _get(self, vrs: list[int], vtype: type) -> list:
         try:
-            names = self._names
-            return [vtype(getattr(self, names[vr])) for vr in vrs]
+            getter = self._getters.get(tuple(vrs))
+            if getter is None:
+                getter = self._make_getter(vrs, vtype)
+            values = getter(self)
+            return list(values) if len(vrs) > 1 else [values]
         except Exception:
             bad = [vr for vr in vrs if self._types.get(vr) is not vtype]
             self._error(f"get{vtype.__name__.capitalize()}: value references {bad} are not {vtype.__name__} variables")
             fallback = {float: math.nan, int: 0, bool: False}[vtype]
-            return [getattr(self, self._names[vr]) if self._types.get(vr) is vtype else fallback for vr in vrs]
+            return [vtype(getattr(self, self._names[vr])) if self._types.get(vr) is vtype else fallback for vr in vrs]
+
+    def _make_getter(self, vrs: list[int], vtype: type):
+        """attrgetter of the variables (cached per list of value references; all of type vtype)."""
+        if not vrs or any(self._types.get(vr) is not vtype for vr in vrs):
+            raise FmuError("wrong type")
+        getter = attrgetter(*[self._names[vr] for vr in vrs])
+        if len(self._getters) < 64:  # a host uses a few fixed lists
+            self._getters[tuple(vrs)] = getter
+        return getter
 
     def _set(self, vrs: list[int], values: list, vtype: type) -> None:
         try:
+            names = self._setters.get(tuple(vrs)) if vtype is float else None
+            if names is not None and math.isfinite(sum(values)):  # fast path: finite Real inputs
+                self.__dict__.update(zip(names, values))
+                if self._bad_inputs is not None:
+                    self._check_inputs()
+                return
             for vr, value in zip(vrs, values):
                 name = self._names.get(vr)
                 if name is None or self._types[vr] is not vtype:
@@ -184,8 +212,21 @@ class SafeSlave(Fmi2Slave):
                                 f"value {value!r} ignored")
                 else:
                     setattr(self, name, vtype(value))
+            if vtype is float and vrs and len(self._setters) < 64 and all(
+                    vr in self._input_vrs and self._types[vr] is float for vr in vrs):
+                self._setters[tuple(vrs)] = [self._input_vrs[vr] for vr in vrs]
+            self._check_inputs()
         except Exception as exc:
             self._error(f"set{vtype.__name__.capitalize()}: {exc}")
+
+    def _publish(self, outputs: tuple) -> None:
+        """Set the output variables from a NamedTuple whose fields are named like them."""
+        self.__dict__.update(zip(outputs._fields, outputs))
+
+    def _check_inputs(self) -> None:
+        """Note non-finite inputs (stored, so getReal shows them; the next doStep discards)."""
+        bad = [name for name in self._inputs if isinstance(getattr(self, name), float) and not math.isfinite(getattr(self, name))]
+        self._bad_inputs = bad or None
 
     def get_real(self, vrs):
         return self._get(vrs, float)
@@ -237,6 +278,7 @@ class SafeSlave(Fmi2Slave):
             self._mode, self._time, self._init_error = state["mode"], state["time"], state["init_error"]
             if state["model"] is not None:
                 self._restore_model_state(state["model"])
+            self._check_inputs()
         except Exception as exc:
             self._error(f"setFMUstate: {exc}; state not (fully) restored")
 

@@ -24,11 +24,14 @@ import math
 import os
 import shutil
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
 
 import numpy as np
+
+from .csvout import CsvWriter
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
@@ -64,12 +67,14 @@ class Connection:
 
 @dataclass
 class RunResult:
-    """What a run produced: column names, the logged samples, the CSV path (None if not written)."""
+    """What a run produced: column names, the logged samples (empty unless kept), the CSV path (None if
+    not written), the number of steps, and where the wall time went."""
 
     columns: list[str]
     data: np.ndarray
     csv: Path | None
     steps: int
+    timings: dict[str, float] = field(default_factory=dict)  # s: load, init, run (CSV excluded), csv
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[:, self.columns.index(name)]
@@ -178,38 +183,70 @@ def _set_start(inst: _Instance, name: str, value) -> None:
 
 
 class _Block:
-    """Values of one type read from one instance per step: the logged outputs and connection sources."""
+    """Values of one type read from one instance per step: its outputs (logged) and connection sources.
+
+    The buffer lives inside the master's row buffer, so a get writes straight into the logged row.
+    """
 
     def __init__(self, inst: _Instance, vtype: str, names: list[str]):
-        from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
-
         self.inst, self.vtype, self.names = inst, vtype, names
-        n = len(names)
-        self.n = n
-        self.vrs = (fmi2ValueReference * n)(*[inst.vars[x].valueReference for x in names])
-        ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}[vtype]
-        self.buf = (ctype * n)()
-        self.view = np.ctypeslib.as_array(self.buf)
-        self.get = _raw(inst.fmu, f"fmi2Get{vtype}")
+        self.n = len(names)
+        self.vr_list = [inst.vars[x].valueReference for x in names]
         self.index = {x: i for i, x in enumerate(names)}
+        self.get = _raw(inst.fmu, f"fmi2Get{vtype}")
+
+    def bind(self, row: bytearray, offset: int) -> None:
+        from fmpy.fmi2 import fmi2ValueReference
+
+        self.vrs = (fmi2ValueReference * self.n)(*self.vr_list)
+        self.buf = (_CTYPES[self.vtype] * self.n).from_buffer(row, offset)
 
 
 class _Link:
-    """Values copied from one block to one instance's inputs each time the block is read."""
+    """Values passed from one block to one instance's inputs each time the block is read.
+
+    When the inputs take the block's first values in order, the block's buffer is passed as is;
+    otherwise the values are gathered into a buffer of the link's own.
+    """
 
     def __init__(self, block: _Block, dst: _Instance, pairs: list[tuple[str, str]]):
-        from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
-
-        n = len(pairs)
-        self.n = n
-        self.dst = dst
-        self.src_index = np.array([block.index[s] for s, _ in pairs], dtype=np.intp)
-        self.vrs = (fmi2ValueReference * n)(*[dst.vars[d].valueReference for _, d in pairs])
-        ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}[block.vtype]
-        self.buf = (ctype * n)()
-        self.view = np.ctypeslib.as_array(self.buf)
+        self.block, self.dst, self.pairs = block, dst, pairs
+        self.n = len(pairs)
         self.set = _raw(dst.fmu, f"fmi2Set{block.vtype}")
-        self.block = block
+
+    def bind(self) -> None:
+        from fmpy.fmi2 import fmi2ValueReference
+
+        self.vrs = (fmi2ValueReference * self.n)(*[self.dst.vars[d].valueReference for _, d in self.pairs])
+        src_index = [self.block.index[s] for s, _ in self.pairs]
+        if src_index == list(range(self.n)):
+            self.buf, self.gather = self.block.buf, None
+        else:
+            self.buf = (_CTYPES[self.block.vtype] * self.n)()
+            src, dst = self.block.buf, self.buf
+
+            def gather() -> None:
+                for i, j in enumerate(src_index):
+                    dst[i] = src[j]
+
+            self.gather = gather
+
+
+def _ctypes():
+    from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real
+
+    return {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
+
+
+class _LazyCtypes(dict):
+    def __missing__(self, key):
+        self.update(_ctypes())
+        return self[key]
+
+
+_CTYPES = _LazyCtypes()
+_NUMPY_TYPES = {"Real": "<f8", "Integer": "<i4", "Boolean": "<i4"}
+CHUNK_ROWS = 2000  # rows kept before they are converted, written to CSV and passed on
 
 
 def simulate(
@@ -224,13 +261,18 @@ def simulate(
     every: int = 1,
     progress: Callable[[float], None] | None = None,
     log_to: Callable[[str], None] | None = None,
+    keep: bool = True,
+    on_rows: Callable[[list[str], np.ndarray], None] | None = None,
 ) -> RunResult:
     """Co-simulate `components` coupled by `connections` from start_time to stop_time (s) with step h (s).
 
     Every output (and every connection's source) of every instance is logged at every `every`-th
-    communication point. `order` is the Gauss-Seidel stepping order (default: as listed).
+    communication point: kept in memory (RunResult.data) when `keep`, streamed to `csv`, and passed
+    in chunks of rows to `on_rows(columns, rows)`; memory stays constant when keep is False.
+    `order` is the Gauss-Seidel stepping order (default: as listed).
     Raises MasterError with one clear line (and the FMU's log) on any failure.
     """
+    t_begin = time.perf_counter()
     if algorithm not in ("gauss-seidel", "jacobi"):
         raise MasterError(f"algorithm {algorithm!r}: expected 'gauss-seidel' or 'jacobi'")
     if not (math.isfinite(step) and step > 0):
@@ -239,6 +281,7 @@ def simulate(
         raise MasterError(f"start/stop time {start_time!r}/{stop_time!r} s: need finite values with stop >= start")
     if int(every) != every or every < 1:
         raise MasterError(f"every = {every!r}: must be a whole number >= 1")
+    every = int(every)
     names = [c.name for c in components]
     if len(set(names)) != len(names) or any(not n or "." in n for n in names):
         raise MasterError(f"instance names {names}: must be unique, non-empty and without '.'")
@@ -255,6 +298,8 @@ def simulate(
     workdir = Path(tempfile.mkdtemp(prefix="ballplate_"))
     instances: dict[str, _Instance] = {}
     writer = None
+    timings = dict(load=0.0, init=0.0, run=0.0, csv=0.0)
+    log = _RowLog(keep, on_rows, timings)
     try:
         for comp in components:
             instances[comp.name] = _Instance(comp, workdir, log_to)
@@ -264,7 +309,7 @@ def simulate(
         for c in conns:
             si, sv = c.src.split(".", 1)
             di, dv = c.dst.split(".", 1)
-            for inst_name, text in ((si, c.src), (di, c.dst)):
+            for inst_name in (si, di):
                 if inst_name not in instances:
                     raise MasterError(f"connection {c.src} -> {c.dst}: no instance {inst_name!r} (instances: {', '.join(names)})")
             src_var = instances[si].variable(sv, ("output",))
@@ -273,19 +318,31 @@ def simulate(
                 raise MasterError(f"connection {c.src} -> {c.dst}: {src_var.type} output to {dst_var.type} input")
             groups.setdefault((si, di, src_var.type), []).append((sv, dv))
 
-        # blocks: per instance and type, every output plus connection sources
+        # blocks: per instance and type, every output; the first link's sources first, in its order
         blocks: dict[tuple[str, str], _Block] = {}
-        for name, inst in instances.items():
-            for vtype in ("Real", "Integer", "Boolean"):
+        for vtype in ("Real", "Integer", "Boolean"):  # Reals first: 8-byte aligned in the row
+            for name, inst in instances.items():
                 logged = [v.name for v in inst.md.modelVariables if v.causality == "output" and v.type == vtype]
+                first = next((pairs for (si, _, t), pairs in groups.items() if si == name and t == vtype), [])
+                head = list(dict.fromkeys(s for s, _ in first))
                 if logged:
-                    blocks[(name, vtype)] = _Block(inst, vtype, logged)
+                    blocks[(name, vtype)] = _Block(inst, vtype, head + [x for x in logged if x not in head])
         links_from: dict[str, list[_Link]] = {n: [] for n in names}
         for (si, di, vtype), pairs in groups.items():
             links_from[si].append(_Link(blocks[(si, vtype)], instances[di], pairs))
         blocks_of = {n: [b for (i, _), b in blocks.items() if i == n] for n in names}
 
-        columns = ["time"] + [f"{b.inst.name}.{x}" for b in blocks.values() for x in b.names]
+        # one row buffer holds every block's values: logging a row is one copy of it
+        dtype = np.dtype([(f"b{i}", _NUMPY_TYPES[b.vtype], (b.n,)) for i, b in enumerate(blocks.values())])
+        row_buf = bytearray(dtype.itemsize)
+        for i, b in enumerate(blocks.values()):
+            b.bind(row_buf, dtype.fields[f"b{i}"][1])
+        for links in links_from.values():
+            for link in links:
+                link.bind()
+        log.setup(["time"] + [f"{b.inst.name}.{x}" for b in blocks.values() for x in b.names], dtype,
+                  start_time, every * step)
+        timings["load"] = time.perf_counter() - t_begin
 
         # initialisation
         for comp in components:
@@ -301,84 +358,81 @@ def simulate(
             except Exception as exc:
                 raise MasterError(inst.failure(f"initialisation failed ({exc})")) from None
 
-        n_rows = n_steps // every + 1
-        data = np.empty((n_rows, len(columns)))
-        row = flushed = 0
-        slices = []
-        col = 1
-        for b in blocks.values():
-            slices.append((b, slice(col, col + b.n)))
-            col += b.n
         if csv_path is not None:
             csv_path.parent.mkdir(parents=True, exist_ok=True)
             for stale in (csv_path, partial):
                 if stale.exists():
                     stale.unlink()
-            writer = _CsvWriter(partial, columns)
+            writer = CsvWriter(partial, log.columns)
+            log.writer = writer
 
-        def read(name: str) -> None:
-            for b in blocks_of[name]:
-                status = b.get(b.inst.fmu.component, b.vrs, b.n, b.buf)
+        # the step loop's calls, bound once
+        def gets(name):
+            return [(b.get, b.inst.fmu.component, b.vrs, b.n, b.buf, b.inst, f"fmi2Get{b.vtype}") for b in blocks_of[name]]
+
+        def sets(name):
+            return [(link.gather, link.set, link.dst.fmu.component, link.vrs, link.n, link.buf, link.dst,
+                     f"fmi2Set{link.block.vtype}") for link in links_from[name]]
+
+        def exchange(calls_get, calls_set, t):
+            for get, comp, vrs, n, buf, inst, fname in calls_get:
+                status = get(comp, vrs, n, buf)
                 if status > 1:
-                    _fail(b.inst, f"fmi2Get{b.vtype}", status, t)
-
-        def push(name: str) -> None:
-            for link in links_from[name]:
-                np.take(link.block.view, link.src_index, out=link.view)
-                status = link.set(link.dst.fmu.component, link.vrs, link.n, link.buf)
+                    _fail(inst, fname, status, t)
+            for gather, set_, comp, vrs, n, buf, inst, fname in calls_set:
+                if gather is not None:
+                    gather()
+                status = set_(comp, vrs, n, buf)
                 if status > 1:
-                    _fail(link.dst, f"fmi2Set{link.block.vtype}", status, t)
+                    _fail(inst, fname, status, t)
 
-        def record(row: int, t: float) -> None:
-            data[row, 0] = t
-            for b, s in slices:
-                data[row, s] = b.view
-
-        # initial outputs, propagated before the first step
+        all_gets = [g for n in names for g in gets(n)]
+        all_sets = [x for n in names for x in sets(n)]
         t = start_time
-        for name in names:
-            read(name)
-        for name in names:
-            push(name)
-        record(0, t)
-        row = 1
+        exchange(all_gets, all_sets, t)  # initial outputs, propagated before the first step
+        history = log.history
+        history.extend(row_buf)
+        timings["init"] = time.perf_counter() - t_begin - timings["load"]
 
-        steppers = [(instances[n], _raw(instances[n].fmu, "fmi2DoStep"), instances[n].fmu.component, n) for n in order]
+        t_loop = time.perf_counter()
+        if algorithm == "gauss-seidel":
+            stages = [(_raw(instances[n].fmu, "fmi2DoStep"), instances[n].fmu.component, instances[n], gets(n), sets(n))
+                      for n in order]
+        else:
+            stages = [(_raw(instances[n].fmu, "fmi2DoStep"), instances[n].fmu.component, instances[n], [], [])
+                      for n in order]
+        jacobi = algorithm == "jacobi"
         progress_every = max(1, n_steps // 100)
+        show = progress if progress is not None else (lambda fraction: None)
+        chunk_bytes = CHUNK_ROWS * dtype.itemsize
+        countdown = every
         for k in range(n_steps):
             t = start_time + k * step
-            if algorithm == "gauss-seidel":
-                for inst, do_step, comp, name in steppers:
-                    status = do_step(comp, t, step, 1)
-                    if status > 1:
-                        _fail(inst, "fmi2DoStep", status, t)
-                    read(name)
-                    push(name)
-            else:
-                for inst, do_step, comp, name in steppers:
-                    status = do_step(comp, t, step, 1)
-                    if status > 1:
-                        _fail(inst, "fmi2DoStep", status, t)
-                for name in names:
-                    read(name)
-                for name in names:
-                    push(name)
-            if (k + 1) % every == 0:
-                record(row, start_time + (k + 1) * step)
-                row += 1
-                if writer is not None and row - flushed >= 2000:
-                    writer.write(data[flushed:row])
-                    flushed = row
-            if progress is not None and k % progress_every == 0:
-                progress(k / n_steps)
+            for do_step, comp, inst, calls_get, calls_set in stages:
+                status = do_step(comp, t, step, 1)
+                if status > 1:
+                    _fail(inst, "fmi2DoStep", status, t)
+                if calls_get:
+                    exchange(calls_get, calls_set, t)
+            if jacobi:
+                exchange(all_gets, all_sets, t)
+            countdown -= 1
+            if not countdown:
+                countdown = every
+                history.extend(row_buf)
+                if len(history) >= chunk_bytes:
+                    log.flush()
+            if k % progress_every == 0:
+                show(k / n_steps)
+        log.flush()
+        timings["run"] = time.perf_counter() - t_loop - timings["csv"]
         if writer is not None:
-            writer.write(data[flushed:row])
             writer.close()
             writer = None
             os.replace(partial, csv_path)
         if progress is not None:
             progress(1.0)
-        return RunResult(columns, data[:row], csv_path, n_steps)
+        return RunResult(log.columns, log.data(), csv_path, n_steps, timings)
     except MasterError:
         raise
     except Exception as exc:  # anything unexpected still frees the instances and names itself
@@ -386,7 +440,7 @@ def simulate(
     finally:
         if writer is not None:
             try:
-                writer.write(data[flushed:row])
+                log.flush()
             except Exception:
                 pass
             writer.close()
@@ -395,25 +449,51 @@ def simulate(
         shutil.rmtree(workdir, ignore_errors=True)
 
 
+class _RowLog:
+    """Logged rows: raw bytes per step, converted per chunk to float rows for CSV, callback and memory."""
+
+    def __init__(self, keep: bool, on_rows, timings: dict):
+        self.keep, self.on_rows, self.timings = keep, on_rows, timings
+        self.history = bytearray()
+        self.kept: list[np.ndarray] = []
+        self.rows = 0
+        self.writer = None
+        self.columns: list[str] = []
+
+    def setup(self, columns: list[str], dtype: np.dtype, t0: float, dt: float) -> None:
+        self.columns, self.dtype, self.t0, self.dt = columns, dtype, t0, dt
+
+    def flush(self) -> None:
+        if not self.history:
+            return
+        raw = np.frombuffer(self.history, dtype=self.dtype)
+        rows = np.empty((len(raw), len(self.columns)))
+        rows[:, 0] = self.t0 + np.arange(self.rows, self.rows + len(raw)) * self.dt
+        col = 1
+        for name in self.dtype.names:
+            n = self.dtype[name].shape[0]
+            rows[:, col:col + n] = raw[name]
+            col += n
+        del raw
+        self.history.clear()
+        self.rows += len(rows)
+        if self.writer is not None:
+            t = time.perf_counter()
+            self.writer.write(rows)
+            self.timings["csv"] += time.perf_counter() - t
+        if self.on_rows is not None:
+            self.on_rows(self.columns, rows)
+        if self.keep:
+            self.kept.append(rows)
+
+    def data(self) -> np.ndarray:
+        if not self.kept:
+            return np.empty((0, len(self.columns)))
+        return np.concatenate(self.kept) if len(self.kept) > 1 else self.kept[0]
+
+
 def _fail(inst: _Instance, function: str, status: int, t: float) -> None:
     if status >= 4:
         inst.fatal = True
     name = STATUS[status] if 0 <= status < len(STATUS) else str(status)
     raise MasterError(inst.failure(f"{function} returned {name} at t = {t:.9g} s"))
-
-
-class _CsvWriter:
-    """Streams rows to a CSV file (cross-check rules; %.17g round-trips every double)."""
-
-    def __init__(self, path: Path, columns: list[str]):
-        self.f = open(path, "w", newline="")
-        self.f.write(",".join(f'"{c}"' for c in columns) + "\n")
-
-    def write(self, rows: np.ndarray) -> None:
-        if len(rows):
-            np.savetxt(self.f, rows, fmt="%.17g", delimiter=",")
-            self.f.flush()
-
-    def close(self) -> None:
-        if not self.f.closed:
-            self.f.close()

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import NamedTuple
 
 
@@ -69,19 +70,20 @@ class Pose(NamedTuple):
     serial_1: float
     serial_2: float
     parallel: float
-
-    @property
-    def margin(self) -> float:
-        """Smallest of the three singularity measures (1)."""
-        return min(self.serial_1, self.serial_2, self.parallel)
+    margin: float  # smallest of the three singularity measures, 1
 
 
 def forward(geometry: Geometry, q1: float, q2: float) -> Pose:
     """Forward kinematics, Jacobian and singularity measures at motor angles q1, q2 (rad).
 
     Raises KinematicsError when the distal links cannot meet (elbows more than 2 l apart).
+    The last few poses are cached: in a step the plant and the controller meet the same angles.
     """
-    l, d = geometry.l, geometry.d
+    return _forward(geometry.l, geometry.d, q1, q2)
+
+
+@lru_cache(maxsize=8)
+def _forward(l: float, d: float, q1: float, q2: float) -> Pose:
     c1, s1 = math.cos(q1), math.sin(q1)
     c2, s2 = math.cos(q2), math.sin(q2)
     a1x, a1y = l * c1, l * s1
@@ -119,7 +121,7 @@ def forward(geometry: Geometry, q1: float, q2: float) -> Pose:
         math.atan2(u1y, u1x), math.atan2(u2y, u2x),
         j11, j12, j21, j22,
         dphi1_dq1, dphi1_dq2,
-        abs(g1), abs(g2), abs(det),
+        abs(g1), abs(g2), abs(det), min(abs(g1), abs(g2), abs(det)),
     )
 
 

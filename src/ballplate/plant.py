@@ -13,8 +13,8 @@ is linear in z and has the exact solution
 
     z(h) = exp(i (theta(h) - theta(0))/2) z0 - 1/2 int_0^h exp(i (theta(h) - theta(s))/2) E_dot(s) ds,
 
-whose integral is evaluated by Gauss-Legendre quadrature (smooth integrand; error far below 1e-12 m
-for steps up to the sub-step length).
+whose integral is evaluated by 3-point Gauss-Legendre quadrature (smooth integrand; measured against
+a tight ODE solution: 1e-17 m for 1 ms steps, 1.3e-13 m for a 5 ms sub-step with joints at 9 rad/s).
 """
 from __future__ import annotations
 
@@ -27,11 +27,11 @@ import numpy as np
 
 from .pantograph import Geometry, KinematicsError, Pose, SingularityError, forward, inverse
 
-# Gauss-Legendre nodes and weights on [0, 1], 4 points (exact for polynomials of degree 7)
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(4)
+# Gauss-Legendre nodes and weights on [0, 1], 3 points (exact for polynomials of degree 5)
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(3)
 GL_NODES = tuple(float(0.5 * (x + 1.0)) for x in _GL_X)
 GL_WEIGHTS = tuple(float(0.5 * w) for w in _GL_W)
-MAX_SUBSTEP = 0.005  # s: longer steps are split so the quadrature stays far below 1e-12 m
+MAX_SUBSTEP = 0.005  # s: longer steps are split so the quadrature error stays below 1e-12 m
 
 
 @dataclass(frozen=True)
@@ -88,6 +88,8 @@ def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q
     Raises KinematicsError / SingularityError (state not advanced) when the motion leaves the
     workspace or comes within the singularity margin.
     """
+    if q1_dot == 0.0 and q2_dot == 0.0 and q3_dot == 0.0:
+        return state  # nothing moves: board at rest, so the ball is too (eq. 12-13)
     g = params.geometry
     n_sub = max(1, math.ceil(h / MAX_SUBSTEP - 1e-9))
     dt = h / n_sub

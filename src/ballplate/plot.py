@@ -1,7 +1,8 @@
 """The figure of a run: ball and board against time, joint speeds, |chi|, and the plane view.
 
-Reads a CSV written by the master (columns `instance.variable`) or by `ballplate reference`
-(plain variable names). Written to PNG without a display (matplotlib's Agg backend).
+Takes the rows of a run in memory or reads a CSV written by the master (columns
+`instance.variable`) or by `ballplate reference` (plain variable names). Written to PNG without a
+display (matplotlib's Agg canvas, no pyplot).
 """
 from __future__ import annotations
 
@@ -13,35 +14,49 @@ import numpy as np
 from .pantograph import Geometry
 
 
-def _column(data, names: list[str], var: str) -> np.ndarray | None:
-    for n in names:
+def _column(data: np.ndarray, names: list[str], var: str) -> np.ndarray | None:
+    for i, n in enumerate(names):
         if n == var or n.endswith("." + var):
-            return np.asarray(data[n], dtype=float)
+            return data[:, i]
     return None
+
+
+def read_run_csv(csv: Path | str) -> tuple[list[str], np.ndarray]:
+    """Column names and a float array (rows x columns) of a CSV written by `simulate` or `reference`."""
+    with open(csv) as f:
+        names = [n.strip().strip('"') for n in f.readline().strip().split(",")]
+        data = np.loadtxt(f, delimiter=",", ndmin=2)
+    if data.shape[1] != len(names):
+        raise ValueError(f"{csv}: {len(names)} column names but {data.shape[1]} values per row")
+    return names, data
 
 
 def plot_csv(csv: Path | str, png: Path | str, geometry: Geometry = Geometry(), goal=(0.0, 0.35),
              board_half_width: float = 0.15, title: str | None = None) -> Path:
     """Draw the run in `csv` to `png`; returns the PNG path. Raises ValueError if columns are missing."""
-    import matplotlib
+    names, data = read_run_csv(csv)
+    return plot_run(names, data, png, geometry, goal, board_half_width, title or f"ball between floor and board: {Path(csv).name}")
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from fmpy.util import read_csv
 
-    data = read_csv(str(csv))
-    names = list(data.dtype.names)
+def plot_run(names: list[str], data: np.ndarray, png: Path | str, geometry: Geometry = Geometry(), goal=(0.0, 0.35),
+             board_half_width: float = 0.15, title: str = "ball between floor and board") -> Path:
+    """Draw a run given as column names and rows (SI units) to `png`. Raises ValueError if columns are missing."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     col = {v: _column(data, names, v) for v in
            ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "q1_dot", "q2_dot", "q3_dot", "x_ball", "y_ball", "phase")}
     missing = [v for v in ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2") if col[v] is None]
-    if missing:
-        raise ValueError(f"{csv}: no column for {', '.join(missing)} (need the plant outputs)")
-    t = np.asarray(data["time"], dtype=float)
+    if missing or "time" not in names:
+        raise ValueError(f"no column for {', '.join(missing or ['time'])} (need time and the plant outputs)")
+    t = data[:, names.index("time")]
     xg, yg = goal
     chi = np.sqrt(col["xb"] ** 2 + col["yb"] ** 2 + (col["xe"] - xg) ** 2 + (col["ye"] - yg) ** 2 + col["theta_e"] ** 2)
 
-    fig = plt.figure(figsize=(13, 9), constrained_layout=True)
-    gs = fig.add_gridspec(4, 2, width_ratios=[1.3, 1])
+    fig = Figure(figsize=(13, 9))
+    FigureCanvasAgg(fig)
+    gs = fig.add_gridspec(4, 2, width_ratios=[1.3, 1], left=0.07, right=0.97, bottom=0.06, top=0.93,
+                          wspace=0.22, hspace=0.12)
     ax = [fig.add_subplot(gs[i, 0]) for i in range(4)]
     for a in ax[1:]:
         a.sharex(ax[0])
@@ -67,6 +82,7 @@ def plot_csv(csv: Path | str, png: Path | str, geometry: Geometry = Geometry(), 
     ax[3].set_ylabel(r"$\|\chi\|$")
     ax[3].set_xlabel("time [s]")
     for a in ax[:3]:
+        a.tick_params(labelbottom=False)
         a.legend(loc="upper right", fontsize=8)
         a.grid(alpha=0.3)
     ax[3].grid(alpha=0.3, which="both")
@@ -96,9 +112,8 @@ def plot_csv(csv: Path | str, png: Path | str, geometry: Geometry = Geometry(), 
     plane.grid(alpha=0.3)
     plane.legend(loc="lower right", fontsize=8)
     plane.set_title("plane view (board drawn as its square outline)", fontsize=10)
-    fig.suptitle(title or f"ball between floor and board: {Path(csv).name}")
+    fig.suptitle(title)
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=110)
-    plt.close(fig)
     return png

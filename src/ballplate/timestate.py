@@ -72,13 +72,40 @@ def lq_weights(q_ball: float = 1.0, q_board: float = 2.0, q_psi: float = 10.0, r
     return Q, R
 
 
+def care(a: np.ndarray, b: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Stabilising solution P of the continuous algebraic Riccati equation
+    a' P + P a - P b R^-1 b' P + Q = 0, from the stable invariant subspace of the Hamiltonian.
+
+    numpy only (python-control and scipy.linalg cost 0.5-2.5 s to import; the tests check this
+    against control.lqr). Falls back to scipy.linalg.solve_continuous_are when the residual is not
+    small. Raises ValueError when there is no stabilising solution.
+    """
+    n = a.shape[0]
+    g = b @ np.linalg.solve(R, b.T)
+    hamiltonian = np.block([[a, -g], [-Q, -a.T]])
+    lam, vec = np.linalg.eig(hamiltonian)
+    scale = max(1.0, np.abs(hamiltonian).max())
+    stable = lam.real < -1e-9 * scale
+    if stable.sum() != n or np.any(np.abs(lam.real) <= 1e-9 * scale):
+        raise ValueError("LQ design has no stabilising solution: the Hamiltonian has eigenvalues on the "
+                         "imaginary axis (Q leaves a mode of A unobserved, or (A, B) is not stabilisable)")
+    u1, u2 = vec[:n, stable], vec[n:, stable]
+    P = np.real(np.linalg.solve(u1.T, u2.T).T)  # u2 u1^-1
+    P = 0.5 * (P + P.T)
+    residual = a.T @ P + P @ a - P @ g @ P + Q
+    if np.abs(residual).max() > 1e-10 * max(1.0, np.abs(P).max()):
+        import scipy.linalg  # ill-conditioned case: the Schur method
+
+        P = scipy.linalg.solve_continuous_are(a, b, Q, R)
+    return P
+
+
 def lq_gains(Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """LQ gains (K+, K-), each 2 x 4, for tau increasing and tau decreasing; mu = -K xi.
 
+    K = R^-1 B' P with P from `care` on (A, B) and on (-A, -B) (the same as control.lqr).
     Raises ValueError when Q is not symmetric positive semidefinite or R not positive definite.
     """
-    import control  # heavy import, needed once per design
-
     Q = np.asarray(Q, dtype=float)
     R = np.asarray(R, dtype=float)
     if Q.shape != (4, 4) or R.shape != (2, 2):
@@ -92,9 +119,9 @@ def lq_gains(Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             f"LQ weights: Q must be positive semidefinite (smallest eigenvalue {np.linalg.eigvalsh(Q).min():.3g}) "
             f"and R positive definite (smallest eigenvalue {np.linalg.eigvalsh(R).min():.3g})"
         )
-    k_plus, _, _ = control.lqr(A, B, Q, R)
-    k_minus, _, _ = control.lqr(-A, -B, Q, R)
-    return np.asarray(k_plus), np.asarray(k_minus)
+    k_plus = np.linalg.solve(R, B.T @ care(A, B, Q, R))
+    k_minus = np.linalg.solve(R, -B.T @ care(-A, -B, Q, R))
+    return k_plus, k_minus
 
 
 def closed_loop_poles(k_plus: np.ndarray, k_minus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -178,11 +205,15 @@ class TimeStateController:
         self.k_plus, self.k_minus = lq_gains(np.array(self.params.Q), np.array(self.params.R))
         self._kp = tuple(map(tuple, self.k_plus.tolist()))
         self._km = tuple(map(tuple, self.k_minus.tolist()))
-        # Prediction xi(0) = expm(-F- tau) xi(tau), F- = A - B K-, via F- = V diag(lam) V^-1
+        # Prediction xi(0) = expm(-F- tau) xi(tau), F- = A - B K-, from its modes F- = V diag(lam) V^-1:
+        # one of each complex-conjugate pair, counted twice (real part), real eigenvalues once.
         lam, v = np.linalg.eig(A - B @ self.k_minus)
-        self._lam = tuple(complex(x) for x in lam)
-        self._v = tuple(tuple(complex(x) for x in row) for row in v)
-        self._vinv = tuple(tuple(complex(x) for x in row) for row in np.linalg.inv(v))
+        vinv = np.linalg.inv(v)
+        self._modes = tuple(
+            (2.0 if lam[i].imag > 0 else 1.0, complex(lam[i]), tuple(complex(x) for x in vinv[i]),
+             tuple(complex(x) for x in v[:, i]))
+            for i in range(len(lam)) if lam[i].imag >= 0
+        )
         self._plant_model = plant.PlantParams(self.params.geometry, min_margin=0.0)  # for command_delay = 1
         self.state = ControllerState()
 
@@ -192,8 +223,12 @@ class TimeStateController:
 
     def predicted_landing(self, xi: tuple[float, float, float, float], tau: float) -> float:
         """|xi| on arrival at tau = 0 if phase -1 started now at tau (m), continuous-time closed loop."""
-        w = [sum(r[j] * xi[j] for j in range(4)) * cmath.exp(-lam * tau) for r, lam in zip(self._vinv, self._lam)]
-        return math.sqrt(sum(sum(r[j] * w[j] for j in range(4)).real ** 2 for r in self._v))
+        x0, x1, x2, x3 = xi
+        y0 = y1 = y2 = y3 = 0.0
+        for weight, lam, (a, b, c, d), (v0, v1, v2, v3) in self._modes:  # xi(0) = sum of modes of expm(-F- tau) xi
+            w = weight * (a * x0 + b * x1 + c * x2 + d * x3) * cmath.exp(-lam * tau)
+            y0, y1, y2, y3 = y0 + (v0 * w).real, y1 + (v1 * w).real, y2 + (v2 * w).real, y3 + (v3 * w).real
+        return math.sqrt(y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
 
     def step(self, xb: float, yb: float, xe: float, ye: float, theta_e: float, q1: float, q2: float, h: float) -> Command:
         """Command for the step [t, t + h] from the plant outputs at t (m, rad; h in s).
