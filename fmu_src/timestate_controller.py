@@ -3,9 +3,11 @@
 In doStep(t, h) it reads its inputs (the plant at t) and sets the joint speeds to hold over
 [t, t + h]: step it before the plant (Gauss-Seidel) to reproduce the in-process loop exactly.
 """
+import dataclasses
 import math
 
 from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
 from ballplate.fmu_adapter import SafeSlave as Fmi2Slave  # the base every ballplate FMU shares
 from ballplate.pantograph import Geometry
@@ -65,12 +67,14 @@ class TimeStateController(Fmi2Slave):
         self._controller = timestate.TimeStateController(self._params())
 
     def _step(self, t, h):
+        held = self._controller.state.held_start
         self._publish(self._controller.step(self.xb, self.yb, self.xe, self.ye, self.theta_e, self.q1, self.q2, h))
+        if self._controller.state.held_start and not held:
+            self.log(f"{self.instance_name}: the inputs at t = {t!r} s are not a plant state (did the importer pass "
+                     "the plant's initial outputs on?); holding still for this first step", Fmi2Status.warning)
 
     def _model_state(self):
-        s = self._controller.state
-        return {"phase": s.phase, "switches": s.switches, "started": s.started, "converged": s.converged,
-                "last_q_dot": list(s.last_q_dot)}
+        return dataclasses.asdict(self._controller.state)
 
     def _restore_model_state(self, state):
         if self._controller is None:

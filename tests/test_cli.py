@@ -72,3 +72,20 @@ def test_bench_prints_every_figure_with_its_ratio(fmus):
         assert label in out, label
     assert "x floor (target <= 1.2)" in out and "x in-process (target <= 2)" in out
     assert "imports" in out and "run" in out and "csv" in out
+
+
+def test_validate_reports_no_problem_for_the_fmus_and_the_ssp(fmus):
+    build_dir = Path(fmus["BallPlatePlant"]).parent
+    proc = ballplate("validate", "--build-dir", str(build_dir))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.count(": ok") == 3 and "BallPlate.ssp: ok" in proc.stdout
+
+
+def test_validate_reports_a_broken_ssp_and_exits_1(tmp_path):
+    import zipfile
+
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(bad, "w") as z:
+        z.writestr("SystemStructure.ssd", "<notssd/>")
+    proc = ballplate("validate", "--ssp", str(bad))
+    assert proc.returncode == 1 and "bad.ssp: 1 problem(s)" in proc.stdout

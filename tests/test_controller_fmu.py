@@ -163,16 +163,31 @@ def test_bad_parameters_and_nan_inputs_are_discarded_with_a_message_and_the_host
     assert "input theta_e = inf" in out
 
 
-def test_a_controller_with_another_l_than_the_plant_refuses_to_step_with_a_message(fmus):
+def test_a_controller_with_another_l_than_the_plant_holds_the_first_step_then_refuses_with_a_message(fmus):
     proc = run_in_subprocess(f"""
         import sys; sys.path.insert(0, "tests")
         from fmu_helpers import Slave, try_step
         from test_controller_fmu import nominal_inputs
         s = Slave({fmus["TimeStateController"]!r}, start=dict(l=0.239), logging=True)
         s.set(**nominal_inputs())
+        print("first:", try_step(s), s.get("q1_dot", "q2_dot", "q3_dot"))
         print("mismatch:", try_step(s)); s.close()
         print("alive")
     """)
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
+    assert "first: ok [0.0, 0.0, 0.0]" in out and "holding still for this first step" in out
     assert "mismatch: 2" in out and "plant and controller must have the same l and d" in out and "alive" in out
+
+
+def test_zero_inputs_on_the_first_step_are_held_then_the_plant_state_is_controlled(fmus):
+    from fmu_helpers import Slave, try_step
+
+    s = Slave(fmus["TimeStateController"])
+    try:
+        assert try_step(s) == "ok"  # inputs still at their start values 0: not a plant state
+        assert s.get("q1_dot", "q2_dot", "q3_dot", "phase") == [0.0, 0.0, 0.0, 0]
+        s.set(**nominal_inputs())
+        assert try_step(s) == "ok" and s.get("phase") == 1
+    finally:
+        s.close()

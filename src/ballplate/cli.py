@@ -155,6 +155,10 @@ def _cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_build_dir(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--build-dir", default=str(DEFAULT_BUILD), help=f"where the FMUs are built (default {DEFAULT_BUILD})")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ballplate",
@@ -181,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plot", action="store_true", help="do not draw the plot")
     p.add_argument("--set", action="append", metavar="INST.VAR=VALUE",
                    help="override a start value, e.g. --set plant.xb0=0.01 (repeatable)")
-    p.add_argument("--build-dir", default=str(DEFAULT_BUILD), help=f"where the FMUs are built (default {DEFAULT_BUILD})")
+    _add_build_dir(p)
     p.add_argument("--timings", action="store_true", help="print where the wall time went (imports, load, run, csv, plot)")
     p.set_defaults(func=_cmd_simulate)
 
@@ -211,6 +215,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
     p.set_defaults(func=_cmd_build)
 
+    p = sub.add_parser("export-ssp", help="write an SSP 1.0 package of the coupled system (both FMUs inside)",
+                       description="Write SystemStructure.ssd (components, connectors with units, connections, "
+                                   "the scenario's start values, default experiment with the step) and both FMUs "
+                                   "into one .ssp, for SSP importers such as libcosim and fmpy.ssp. These step "
+                                   "Jacobi-style, so the controller gets command_delay = 1.")
+    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the built-in paper case)")
+    p.add_argument("--out", help="SSP file (default BUILD_DIR/BallPlate.ssp)")
+    _add_build_dir(p)
+    p.set_defaults(func=_cmd_export_ssp)
+
+    p = sub.add_parser("export-crosscheck", help="write FMI cross-check artefacts (_in.csv, _ref.csv, _ref.opt) per FMU",
+                       description="Write DIR/{Model}/ with {Model}.fmu, {Model}_in.csv, {Model}_ref.csv, "
+                                   "{Model}_ref.opt and ReadMe.md for both FMUs, per the FMI cross-check rules; "
+                                   "the signals come from the paper case run by the library.")
+    p.add_argument("dir", help="output folder")
+    p.add_argument("--stop-time", type=float, default=5.0, help="length of the signals, s (default 5)")
+    _add_build_dir(p)
+    p.set_defaults(func=_cmd_export_crosscheck)
+
+    p = sub.add_parser("validate", help="run fmpy's validation on the FMUs and the SSP schema check on the SSP",
+                       description="Validate FMUs with fmpy.validation.validate_fmu and SSPs against the SSP 1.0 "
+                                   "schema (fmpy.ssp); print every problem. Default: both built-in FMUs and "
+                                   "BUILD_DIR/BallPlate.ssp (written first from those FMUs). Exit 1 if any problem.")
+    p.add_argument("--fmu", dest="fmus", action="append", help="an FMU to validate (repeatable)")
+    p.add_argument("--ssp", action="append", help="an SSP to validate (repeatable)")
+    _add_build_dir(p)
+    p.set_defaults(func=_cmd_validate)
+
     p = sub.add_parser("bench", help="measure the co-simulation against the FMI call floor and the in-process loop",
                        description="Print a table of medians: raw FMI loop on pass-through FMUs (the floor), our "
                                    "master on them, the in-process loop, the co-simulation of the paper case, "
@@ -219,9 +251,67 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=int, default=10000, help="steps per run (default 10000, the active 10 s)")
     p.add_argument("--cold", type=int, default=3, help="fresh `ballplate simulate` processes timed (default 3)")
     p.add_argument("--no-plot", action="store_true", help="time the cold start without drawing the plot")
-    p.add_argument("--build-dir", default=str(DEFAULT_BUILD), help=f"where the FMUs are built (default {DEFAULT_BUILD})")
+    _add_build_dir(p)
     p.set_defaults(func=_cmd_bench)
     return parser
+
+
+def _cmd_export_ssp(args: argparse.Namespace) -> int:
+    from . import scenario, ssp
+
+    sc = ssp.jacobi_scenario(scenario.load(args.scenario))
+    scenario.resolve_fmus(sc, Path(args.build_dir))
+    out = Path(args.out) if args.out else Path(args.build_dir) / "BallPlate.ssp"
+    print(f"ssp: {ssp.export_ssp(sc, {c.name: Path(c.fmu) for c in sc.components}, out)}")
+    return 0
+
+
+def _cmd_export_crosscheck(args: argparse.Namespace) -> int:
+    from .build import build_fmus
+    from .crosscheck import export_crosscheck
+
+    for model, folder in export_crosscheck(args.dir, build_fmus(Path(args.build_dir)), args.stop_time).items():
+        print(f"{model}: {folder}")
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from fmpy.ssp.ssd import read_ssd
+    from fmpy.validation import validate_fmu
+
+    from .build import build_fmus
+
+    fmus = [Path(f) for f in args.fmus] if args.fmus else list(build_fmus(Path(args.build_dir)).values())
+    ssps = [Path(f) for f in args.ssp] if args.ssp else []
+    if not args.fmus and not args.ssp:
+        ssps = [Path(args.build_dir) / "BallPlate.ssp"]
+        _cmd_export_ssp(argparse.Namespace(scenario=None, build_dir=args.build_dir, out=None))  # from these FMUs
+    n_problems = 0
+    for fmu in fmus:
+        n_problems += _report(fmu, validate_fmu(str(fmu)))
+    for path in ssps:
+        try:
+            ssd = read_ssd(str(path), validate=True)  # the SSP 1.0 schema
+            problems = [f"component source {c.source} is not in the SSP" for c in ssd.system.elements
+                        if not _in_zip(path, c.source)]
+        except Exception as exc:
+            problems = [str(exc)]
+        n_problems += _report(path, problems)
+    return 0 if n_problems == 0 else 1
+
+
+def _report(path: Path, problems: list[str]) -> int:
+    print(f"{path}: {'ok' if not problems else f'{len(problems)} problem(s)'}")
+    for p in problems:
+        print(f"  {p}")
+    return len(problems)
+
+
+def _in_zip(path: Path, member: str) -> bool:
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        return member in z.namelist()
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:

@@ -125,6 +125,14 @@ def _forward(l: float, d: float, q1: float, q2: float) -> Pose:
     )
 
 
+def forward_or_none(geometry: Geometry, q1: float, q2: float) -> Pose | None:
+    """`forward`, or None where the linkage cannot be assembled (or the angles are not finite)."""
+    try:
+        return forward(geometry, q1, q2)
+    except (KinematicsError, TypeError):
+        return None
+
+
 def inverse(geometry: Geometry, xe: float, ye: float) -> tuple[float, float]:
     """Motor angles (q1, q2) in rad that put the board centre at (xe, ye) m, elbows out.
 

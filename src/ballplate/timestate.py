@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import plant
-from .pantograph import Geometry, KinematicsError, forward, inverse, joint_speeds
+from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inverse, joint_speeds
 
 # Time-state form, eq. 20
 A = np.array([
@@ -195,6 +195,7 @@ class ControllerState:
     started: bool = False
     converged: bool = False
     last_q_dot: tuple[float, float, float] = (0.0, 0.0, 0.0)  # command acting now, if command_delay = 1
+    held_start: bool = False  # the first sample was not a plant state (importer without initial values)
 
 
 class TimeStateController:
@@ -237,15 +238,26 @@ class TimeStateController:
         KinematicsError when it would leave the workspace within the step.
         """
         p, st = self.params, self.state
+        if not st.started and not st.held_start and not self._consistent(forward_or_none(p.geometry, q1, q2), xe, ye):
+            # Importers that do not pass the initial outputs on (fmpy.ssp) give zeros on the first
+            # step: hold still once; the next sample is the plant at rest, and a real mismatch of l
+            # or d is reported then.
+            st.held_start, st.last_q_dot = True, (0.0, 0.0, 0.0)
+            chi_norm = math.sqrt(xb * xb + yb * yb + (xe - p.x_g) ** 2 + (ye - p.y_g) ** 2 + theta_e * theta_e)
+            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, chi_norm, False)
         if p.command_delay:
             xb, yb, xe, ye, theta_e, q1, q2 = self._predict(xb, yb, xe, ye, theta_e, q1, q2, h)
         cmd = self._command(xb, yb, xe, ye, theta_e, q1, q2, h)
         st.last_q_dot = cmd[:3]
         return cmd
 
+    @staticmethod
+    def _consistent(pose, xe: float, ye: float) -> bool:
+        return pose is not None and abs(pose.xe - xe) + abs(pose.ye - ye) <= MISMATCH_TOL
+
     def _check_consistent(self, pose, xe: float, ye: float) -> None:
         """The measured board centre must be where q1, q2 put it with this controller's l and d."""
-        if abs(pose.xe - xe) + abs(pose.ye - ye) > MISMATCH_TOL:
+        if not self._consistent(pose, xe, ye):
             g = self.params.geometry
             raise KinematicsError(
                 f"inputs inconsistent with l = {g.l} m, d = {g.d} m: q1, q2 put E at ({pose.xe:.9g}, {pose.ye:.9g}) m "
