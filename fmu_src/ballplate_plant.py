@@ -21,6 +21,7 @@ class BallPlatePlant(Fmi2Slave):
         self.declare("l", P, 0.238, "m", "length of every pantograph link")
         self.declare("d", P, 0.05, "m", "distance between the roots of Arm 1 (at the origin) and Arm 2")
         self.declare("board_half_width", P, 0.15, "m", "half-width of the square board centred on E")
+        self.declare("max_joint_speed", P, 50.0, "rad/s", "largest |q_dot| a motor accepts; a faster command is refused")
         self.declare("xe0", P, 0.10, "m", "initial board centre E, x")
         self.declare("ye0", P, 0.28, "m", "initial board centre E, y")
         self.declare("theta_e0", P, 0.0, "rad", "initial board angle")
@@ -45,7 +46,7 @@ class BallPlatePlant(Fmi2Slave):
         self._state = None
 
     def _initialize(self):
-        self._params = plant.PlantParams(Geometry(self.l, self.d), self.board_half_width)
+        self._params = self._plant_params()
         self._state = plant.initial_state(self._params, self.xe0, self.ye0, self.theta_e0, self.xb0, self.yb0)
         self._publish(plant.outputs(self._params, self._state))
 
@@ -63,5 +64,8 @@ class BallPlatePlant(Fmi2Slave):
         return {"state": list(self._state)}
 
     def _restore_model_state(self, state):
-        self._params = plant.PlantParams(Geometry(self.l, self.d), self.board_half_width)
+        self._params = self._plant_params()
         self._state = plant.PlantState(*state["state"])
+
+    def _plant_params(self):
+        return plant.PlantParams(Geometry(self.l, self.d), self.board_half_width, max_joint_speed=self.max_joint_speed)

@@ -68,7 +68,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     result = master.simulate(
         sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
         algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=_progress_bar(),
-        keep=False, on_rows=on_rows,
+        keep=False, on_rows=on_rows, checkpoint=args.checkpoint, resume=args.resume,
     )
     t2 = time.perf_counter()
     summary = stats[0].summary()
@@ -187,6 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a start value, e.g. --set plant.xb0=0.01 (repeatable)")
     _add_build_dir(p)
     p.add_argument("--timings", action="store_true", help="print where the wall time went (imports, load, run, csv, plot)")
+    p.add_argument("--checkpoint", metavar="FILE", help="write the FMU states at the end of the run to FILE")
+    p.add_argument("--resume", metavar="FILE", help="continue the run saved in FILE (by --checkpoint) up to the stop time; "
+                   "the CSV then holds the rows after the checkpoint")
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser("plot", help="draw the figure of a run from its CSV",

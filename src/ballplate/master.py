@@ -263,6 +263,8 @@ def simulate(
     log_to: Callable[[str], None] | None = None,
     keep: bool = True,
     on_rows: Callable[[list[str], np.ndarray], None] | None = None,
+    checkpoint: Path | str | None = None,
+    resume: Path | str | None = None,
 ) -> RunResult:
     """Co-simulate `components` coupled by `connections` from start_time to stop_time (s) with step h (s).
 
@@ -270,6 +272,10 @@ def simulate(
     communication point: kept in memory (RunResult.data) when `keep`, streamed to `csv`, and passed
     in chunks of rows to `on_rows(columns, rows)`; memory stays constant when keep is False.
     `order` is the Gauss-Seidel stepping order (default: as listed).
+    `checkpoint`: a file to which the serialized FMU states are written at the end of the run;
+    `resume`: such a file, to continue that run from where it ended up to stop_time (same
+    components, step, every and algorithm): the rows then start after the checkpoint's time, and
+    the two runs' rows together are those of one uninterrupted run, bit for bit.
     Raises MasterError with one clear line (and the FMU's log) on any failure.
     """
     t_begin = time.perf_counter()
@@ -289,8 +295,12 @@ def simulate(
     if sorted(order) != sorted(names):
         raise MasterError(f"order {order}: must list every instance {names} once")
     conns = [Connection.parse(c) if isinstance(c, str) else c for c in connections]
-    n_steps = int(round((stop_time - start_time) / step))
-    if abs(n_steps * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
+    saved = _read_checkpoint(resume, names, step, every, algorithm, start_time) if resume is not None else None
+    k0 = saved["steps"] if saved else 0  # steps already done before this run
+    n_steps = int(round((stop_time - start_time) / step)) - k0
+    if n_steps < 0:
+        raise MasterError(f"stop_time = {stop_time!r} s is before the checkpoint's time {start_time + k0 * step!r} s")
+    if abs((n_steps + k0) * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
         raise MasterError(f"stop_time - start_time = {stop_time - start_time!r} s is not a whole number of steps of {step!r} s")
 
     csv_path = Path(csv) if csv is not None else None
@@ -348,11 +358,13 @@ def simulate(
         for comp in components:
             inst = instances[comp.name]
             try:
-                inst.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+                inst.fmu.setupExperiment(startTime=start_time + k0 * step, stopTime=stop_time)
                 inst.fmu.enterInitializationMode()
                 for var, value in comp.start.items():
                     _set_start(inst, var, value)
                 inst.fmu.exitInitializationMode()
+                if saved:
+                    _restore(inst, saved["states"][comp.name])
             except MasterError:
                 raise
             except Exception as exc:
@@ -388,10 +400,13 @@ def simulate(
 
         all_gets = [g for n in names for g in gets(n)]
         all_sets = [x for n in names for x in sets(n)]
-        t = start_time
+        t = start_time + k0 * step
         exchange(all_gets, all_sets, t)  # initial outputs, propagated before the first step
         history = log.history
-        history.extend(row_buf)
+        if saved:
+            log.rows = k0 // every + 1  # the row at the checkpoint's time was logged by the first run
+        else:
+            history.extend(row_buf)
         timings["init"] = time.perf_counter() - t_begin - timings["load"]
 
         t_loop = time.perf_counter()
@@ -406,7 +421,7 @@ def simulate(
         show = progress if progress is not None else (lambda fraction: None)
         chunk_bytes = CHUNK_ROWS * dtype.itemsize
         countdown = every
-        for k in range(n_steps):
+        for k in range(k0, k0 + n_steps):
             t = start_time + k * step
             for do_step, comp, inst, calls_get, calls_set in stages:
                 status = do_step(comp, t, step, 1)
@@ -423,13 +438,15 @@ def simulate(
                 if len(history) >= chunk_bytes:
                     log.flush()
             if k % progress_every == 0:
-                show(k / n_steps)
+                show((k - k0) / n_steps)
         log.flush()
         timings["run"] = time.perf_counter() - t_loop - timings["csv"]
         if writer is not None:
             writer.close()
             writer = None
             os.replace(partial, csv_path)
+        if checkpoint is not None:
+            _write_checkpoint(Path(checkpoint), instances, start_time, step, every, algorithm, k0 + n_steps)
         if progress is not None:
             progress(1.0)
         return RunResult(log.columns, log.data(), csv_path, n_steps, timings)
@@ -490,6 +507,55 @@ class _RowLog:
         if not self.kept:
             return np.empty((0, len(self.columns)))
         return np.concatenate(self.kept) if len(self.kept) > 1 else self.kept[0]
+
+
+def _write_checkpoint(path: Path, instances: dict[str, _Instance], start_time: float, step: float, every: int,
+                      algorithm: str, steps: int) -> None:
+    import json
+
+    states = {}
+    for name, inst in instances.items():
+        if not inst.md.coSimulation.canSerializeFMUstate:
+            raise MasterError(f"{name} ({inst.path.name}) cannot serialize its state: no checkpoint possible")
+        try:
+            state = inst.fmu.getFMUstate()
+            states[name] = bytes(inst.fmu.serializeFMUstate(state)).hex()
+            inst.fmu.freeFMUstate(state)
+        except Exception as exc:
+            raise MasterError(inst.failure(f"saving the FMU state failed ({exc})")) from None
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(dict(start_time=start_time, step=step, every=every, algorithm=algorithm, steps=steps,
+                                   states=states)))
+    os.replace(tmp, path)
+
+
+def _read_checkpoint(path, names, step, every, algorithm, start_time) -> dict:
+    import json
+
+    try:
+        saved = json.loads(Path(path).read_text())
+        mismatch = [f"{key} {saved[key]!r} (this run: {ours!r})" for key, ours in
+                    (("step", step), ("every", every), ("algorithm", algorithm), ("start_time", start_time))
+                    if saved[key] != ours]
+        if sorted(saved["states"]) != sorted(names):
+            mismatch.append(f"instances {sorted(saved['states'])} (this run: {sorted(names)})")
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise MasterError(f"checkpoint {path}: not readable ({exc})") from None
+    if mismatch:
+        raise MasterError(f"checkpoint {path} is of another run: " + "; ".join(mismatch))
+    if saved["steps"] % every:
+        raise MasterError(f"checkpoint {path}: {saved['steps']} steps is not a multiple of every = {every}")
+    return saved
+
+
+def _restore(inst: _Instance, hex_state: str) -> None:
+    try:
+        state = inst.fmu.deSerializeFMUstate(bytes.fromhex(hex_state))
+        inst.fmu.setFMUstate(state)
+        inst.fmu.freeFMUstate(state)
+    except Exception as exc:
+        raise MasterError(inst.failure(f"restoring the FMU state failed ({exc})")) from None
 
 
 def _fail(inst: _Instance, function: str, status: int, t: float) -> None:

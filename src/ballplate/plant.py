@@ -37,17 +37,21 @@ MAX_SUBSTEP = 0.005  # s: longer steps are split so the quadrature error stays b
 @dataclass(frozen=True)
 class PlantParams:
     """Plant parameters: pantograph geometry, board half-width (m, square board centred on E),
-    and the singularity margin (1) below which a step is refused."""
+    the singularity margin (1) below which a step is refused, and the largest joint speed a motor
+    accepts (rad/s)."""
 
     geometry: Geometry = field(default_factory=Geometry)
     board_half_width: float = 0.15
     min_margin: float = 1e-3
+    max_joint_speed: float = 50.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.board_half_width) and self.board_half_width > 0.0):
             raise ValueError(f"board_half_width = {self.board_half_width!r} m: must be finite and > 0")
         if not (math.isfinite(self.min_margin) and 0.0 <= self.min_margin < 1.0):
             raise ValueError(f"min_margin = {self.min_margin!r}: must be in [0, 1)")
+        if not (math.isfinite(self.max_joint_speed) and self.max_joint_speed > 0.0):
+            raise ValueError(f"max_joint_speed = {self.max_joint_speed!r} rad/s: must be finite and > 0")
 
 
 class PlantState(NamedTuple):
@@ -86,8 +90,16 @@ def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q
     """State after h seconds with the joint speeds (rad/s) held constant.
 
     Raises KinematicsError / SingularityError (state not advanced) when the motion leaves the
-    workspace or comes within the singularity margin.
+    workspace or comes within the singularity margin, ValueError for a speed beyond max_joint_speed
+    or a step that is not finite and > 0.
     """
+    v_max = params.max_joint_speed
+    if not (-v_max <= q1_dot <= v_max and -v_max <= q2_dot <= v_max and -v_max <= q3_dot <= v_max):
+        name, value = next((n, v) for n, v in (("q1_dot", q1_dot), ("q2_dot", q2_dot), ("q3_dot", q3_dot))
+                           if not -v_max <= v <= v_max)
+        raise ValueError(f"{name} = {value!r} rad/s: must be within +/-{v_max:g} rad/s (max_joint_speed)")
+    if not 0.0 < h < math.inf:
+        raise ValueError(f"h = {h!r} s: must be finite and > 0")
     if q1_dot == 0.0 and q2_dot == 0.0 and q3_dot == 0.0:
         return state  # nothing moves: board at rest, so the ball is too (eq. 12-13)
     g = params.geometry

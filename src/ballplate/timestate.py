@@ -56,6 +56,7 @@ C_PSI = np.hstack([np.eye(2), 0.5 * np.eye(2)])
 
 LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
 MISMATCH_TOL = 1e-6  # m: measured E farther than this from FK(q1, q2) means l or d differ from the plant's
+ANGLE_LIMIT = 1e3  # rad: inputs theta_e, q1, q2 beyond this are refused (not a state of the plant)
 
 
 def lq_weights(q_ball: float = 1.0, q_board: float = 2.0, q_psi: float = 10.0, r: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -238,6 +239,7 @@ class TimeStateController:
         KinematicsError when it would leave the workspace within the step.
         """
         p, st = self.params, self.state
+        _check_inputs(p.geometry, xb, yb, xe, ye, theta_e, q1, q2, h)
         if not st.started and not st.held_start and not self._consistent(forward_or_none(p.geometry, q1, q2), xe, ye):
             # Importers that do not pass the initial outputs on (fmpy.ssp) give zeros on the first
             # step: hold still once; the next sample is the plant at rest, and a real mismatch of l
@@ -313,3 +315,15 @@ class TimeStateController:
         phi1_next = forward(p.geometry, q1 + q1_dot * h, q2 + q2_dot * h).phi1
         q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
         return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, chi_norm, st.converged)
+
+
+def _check_inputs(g: Geometry, xb, yb, xe, ye, theta_e, q1, q2, h) -> None:
+    """Refuse inputs that cannot be a state of the plant: not finite, beyond its reach, absurd angles."""
+    reach = 2.0 * g.l + g.d  # m: no point of the plant (or a ball on its board) is this far out
+    for name, value, limit, unit in (("xb", xb, reach, "m"), ("yb", yb, reach, "m"), ("xe", xe, reach, "m"),
+                                     ("ye", ye, reach, "m"), ("theta_e", theta_e, ANGLE_LIMIT, "rad"),
+                                     ("q1", q1, ANGLE_LIMIT, "rad"), ("q2", q2, ANGLE_LIMIT, "rad")):
+        if not -limit <= value <= limit:
+            raise ValueError(f"input {name} = {value!r} {unit}: must be finite and within +/-{limit:g} {unit}")
+    if not 0.0 < h < math.inf:
+        raise ValueError(f"h = {h!r} s: must be finite and > 0")
