@@ -13,7 +13,10 @@ def ballplate(*args, cwd=None):
 
 
 @pytest.mark.parametrize("command, words", [
-    ((), ["simulate", "plot", "reference", "build", "bench", "Exit codes"]),
+    ((), ["simulate", "plot", "reference", "build", "bench", "export-ssp", "export-crosscheck", "validate",
+          "sweep", "sweep-plot", "Exit codes"]),
+    (("sweep",), ["robustness", "--scheduler", "--workers", "--out", "--resume"]),
+    (("simulate",), ["--checkpoint", "--resume", "--timings"]),
     (("simulate",), ["SCENARIO", "--stop-time", "--step", "--algorithm", "--out", "--plot", "--set", "--every"]),
     (("plot",), ["csv", "--out", "--l", "--d"]),
     (("reference",), ["--stop-time", "--step", "--out"]),

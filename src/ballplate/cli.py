@@ -246,6 +246,28 @@ def build_parser() -> argparse.ArgumentParser:
     _add_build_dir(p)
     p.set_defaults(func=_cmd_validate)
 
+    p = sub.add_parser("sweep", help="run a sweep of co-simulations on Dask (built-in: robustness)",
+                       description="Run every run of a sweep file (grids and seeded random samples over start "
+                                   "values of either FMU and the step) as a full co-simulation in Dask worker "
+                                   "processes, one row of metrics per run. Rows go to NAME.csv as they finish "
+                                   "and to NAME.parquet at the end; --resume skips runs already in the CSV.")
+    p.add_argument("sweep", help="sweep TOML file, or the name of a built-in sweep (robustness)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (default: a local cluster)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes of the local cluster (default 2)")
+    p.add_argument("--out", help="Parquet file (default results/NAME.parquet; the CSV is next to it)")
+    p.add_argument("--resume", action="store_true", help="keep the rows already in the CSV and run only the others")
+    _add_build_dir(p)
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("sweep-plot", help="draw the map and the distributions of a sweep's results",
+                       description="Time to converge over two swept start values (failures marked with x) and "
+                                   "histograms of the metrics, from a sweep's Parquet or CSV.")
+    p.add_argument("results", help="results of `ballplate sweep` (.parquet or .csv)")
+    p.add_argument("--x", help="column for the horizontal axis (default: the first swept one)")
+    p.add_argument("--y", help="column for the vertical axis (default: the second swept one)")
+    p.add_argument("--out", help="PNG file (default: next to the results)")
+    p.set_defaults(func=_cmd_sweep_plot)
+
     p = sub.add_parser("bench", help="measure the co-simulation against the FMI call floor and the in-process loop",
                        description="Print a table of medians: raw FMI loop on pass-through FMUs (the floor), our "
                                    "master on them, the in-process loop, the co-simulation of the paper case, "
@@ -317,6 +339,31 @@ def _in_zip(path: Path, member: str) -> bool:
         return member in z.namelist()
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from . import sweep as sweeps
+
+    sw = sweeps.load(args.sweep)
+    out = Path(args.out) if args.out else Path("results") / f"{sw.name}.parquet"
+    n = len(sw.runs())
+    where = args.scheduler or f"a local cluster of {args.workers} worker process(es)"
+    print(f"{sw.source}: {n} runs on {where}; rows to {out.with_suffix('.csv')} as they finish")
+    t0 = time.perf_counter()
+    rows = sweeps.run_sweep(sw, Path(args.build_dir), out, scheduler=args.scheduler, workers=args.workers,
+                            resume=args.resume, progress=sys.stderr.isatty())
+    for line in sweeps.summary_lines(rows):
+        print(line)
+    print(f"results: {out} and {out.with_suffix('.csv')}   wall time: {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def _cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from .sweep import plot_results
+
+    out = args.out or str(Path(args.results).with_suffix(".png"))
+    print(f"plot: {plot_results(args.results, out, args.x, args.y)}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run
 
@@ -336,7 +383,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         return args.func(args)
-    except (MasterError, KinematicsError, ValueError, OSError) as exc:
+    except (MasterError, KinematicsError, ValueError, OSError) as exc:  # SweepError, ScenarioError are ValueErrors
         print(f"ballplate {args.command}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -265,6 +265,7 @@ def simulate(
     on_rows: Callable[[list[str], np.ndarray], None] | None = None,
     checkpoint: Path | str | None = None,
     resume: Path | str | None = None,
+    stop_when: str | None = None,
 ) -> RunResult:
     """Co-simulate `components` coupled by `connections` from start_time to stop_time (s) with step h (s).
 
@@ -276,6 +277,8 @@ def simulate(
     `resume`: such a file, to continue that run from where it ended up to stop_time (same
     components, step, every and algorithm): the rows then start after the checkpoint's time, and
     the two runs' rows together are those of one uninterrupted run, bit for bit.
+    `stop_when`: an output "instance.variable"; the run ends at the first logged row where it is
+    nonzero (e.g. "controller.converged"), instead of at stop_time.
     Raises MasterError with one clear line (and the FMU's log) on any failure.
     """
     t_begin = time.perf_counter()
@@ -417,6 +420,15 @@ def simulate(
             stages = [(_raw(instances[n].fmu, "fmi2DoStep"), instances[n].fmu.component, instances[n], [], [])
                       for n in order]
         jacobi = algorithm == "jacobi"
+        stop_buf, stop_i = None, 0
+        if stop_when is not None:
+            si, sv = stop_when.split(".", 1) if "." in stop_when else (stop_when, "")
+            if si not in instances:
+                raise MasterError(f"stop_when {stop_when!r}: no instance {si!r}")
+            var = instances[si].variable(sv, ("output",))
+            block = blocks[(si, var.type)]
+            stop_buf, stop_i = block.buf, block.index[sv]
+        steps_done = n_steps
         progress_every = max(1, n_steps // 100)
         show = progress if progress is not None else (lambda fraction: None)
         chunk_bytes = CHUNK_ROWS * dtype.itemsize
@@ -437,6 +449,9 @@ def simulate(
                 history.extend(row_buf)
                 if len(history) >= chunk_bytes:
                     log.flush()
+                if stop_buf is not None and stop_buf[stop_i]:
+                    steps_done = k + 1 - k0
+                    break
             if k % progress_every == 0:
                 show((k - k0) / n_steps)
         log.flush()
@@ -446,10 +461,10 @@ def simulate(
             writer = None
             os.replace(partial, csv_path)
         if checkpoint is not None:
-            _write_checkpoint(Path(checkpoint), instances, start_time, step, every, algorithm, k0 + n_steps)
+            _write_checkpoint(Path(checkpoint), instances, start_time, step, every, algorithm, k0 + steps_done)
         if progress is not None:
             progress(1.0)
-        return RunResult(log.columns, log.data(), csv_path, n_steps, timings)
+        return RunResult(log.columns, log.data(), csv_path, steps_done, timings)
     except MasterError:
         raise
     except Exception as exc:  # anything unexpected still frees the instances and names itself
