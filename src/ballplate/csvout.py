@@ -35,14 +35,23 @@ class CsvWriter:
         self.path, self.n_cols = Path(path), len(columns)
         with open(self.path, "w", newline="") as f:
             f.write(header_line(columns))
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "ballplate.csvout", str(self.path), str(self.n_cols)],
-            stdin=subprocess.PIPE, stderr=subprocess.PIPE,
-            env=_child_env(),
-        )
+        self.file = None
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "ballplate.csvout", str(self.path), str(self.n_cols)],
+                stdin=subprocess.PIPE, stderr=subprocess.PIPE,
+                env=_child_env(),
+            )
+        except OSError:  # no interpreter to start (an embedded host): format in this process
+            self.proc = None
+            self.file = open(self.path, "a", newline="")
 
     def write(self, rows) -> None:
         if len(rows) == 0:
+            return
+        if self.proc is None:
+            self.file.write(format_rows(rows.ravel().tolist(), self.n_cols))
+            self.file.flush()
             return
         data = rows.astype("<f8", copy=False).tobytes()
         try:
@@ -52,6 +61,10 @@ class CsvWriter:
 
     def close(self) -> None:
         """Wait until every row is on disk; raise OSError if the writer failed."""
+        if self.proc is None:
+            if not self.file.closed:
+                self.file.close()
+            return
         if self.proc.stdin and not self.proc.stdin.closed:
             try:
                 self.proc.stdin.close()
