@@ -239,7 +239,7 @@ class TimeStateController:
         KinematicsError when it would leave the workspace within the step.
         """
         p, st = self.params, self.state
-        _check_inputs(p.geometry, xb, yb, xe, ye, theta_e, q1, q2, h)
+        _check_plant_inputs(p.geometry, xb, yb, xe, ye, theta_e, q1, q2, h)
         if not st.started and not st.held_start and not self._consistent(forward_or_none(p.geometry, q1, q2), xe, ye):
             # Importers that do not pass the initial outputs on (fmpy.ssp) give zeros on the first
             # step: hold still once; the next sample is the plant at rest, and a real mismatch of l
@@ -317,7 +317,7 @@ class TimeStateController:
         return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, chi_norm, st.converged)
 
 
-def _check_inputs(g: Geometry, xb, yb, xe, ye, theta_e, q1, q2, h) -> None:
+def _check_plant_inputs(g: Geometry, xb, yb, xe, ye, theta_e, q1, q2, h) -> None:
     """Refuse inputs that cannot be a state of the plant: not finite, beyond its reach, absurd angles."""
     reach = 2.0 * g.l + g.d  # m: no point of the plant (or a ball on its board) is this far out
     for name, value, limit, unit in (("xb", xb, reach, "m"), ("yb", yb, reach, "m"), ("xe", xe, reach, "m"),
