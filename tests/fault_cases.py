@@ -17,7 +17,6 @@ from fmpy import calloc, free
 
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
-PLANT_OK = dict()
 CONTROLLER_OK = dict(xb=0.03, yb=-0.02, xe=0.1, ye=0.28, theta_e=0.0)  # q1, q2 filled in at run time
 
 

@@ -66,6 +66,26 @@ class Slave:
         self.fmu.freeInstance()
 
 
+def replay_from_state(slave: Slave, fmu: str, run_on) -> tuple:
+    """run_on(slave) from the slave's state now, again after restoring that state, and on a fresh
+    instance restored from its serialized form: the three results."""
+    saved, t = slave.fmu.getFMUstate(), slave.t
+    serialized = slave.fmu.serializeFMUstate(saved)
+    first = run_on(slave)
+    slave.fmu.setFMUstate(saved)
+    slave.t = t
+    again = run_on(slave)
+    other = Slave(fmu, instance_name="other")
+    try:
+        other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(serialized))
+        other.t = t
+        restored = run_on(other)
+    finally:
+        slave.fmu.freeFMUstate(saved)
+        other.close()
+    return first, again, restored
+
+
 def try_step(slave: Slave):
     """'ok', or the fmi2Status number of a failed doStep."""
     from fmpy.fmi1 import FMICallException

@@ -7,7 +7,7 @@ from ballplate import plant, reference
 from ballplate.pantograph import Geometry, inverse
 from ballplate.plant import PlantParams
 from ballplate.timestate import TimeStateController
-from fmu_helpers import Slave, run_in_subprocess
+from fmu_helpers import Slave, replay_from_state, run_in_subprocess
 
 INPUTS = ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2")
 COMMAND = ("q1_dot", "q2_dot", "q3_dot", "mu1", "mu2", "mu3", "phase", "switches", "chi_norm", "converged")
@@ -95,8 +95,6 @@ def test_phase_machine_seen_through_the_fmu_turns_lands_and_stops(fmus):
 def test_get_and_set_state_replays_the_phase_machine_bit_identically(fmus):
     ctrl = Slave(fmus["TimeStateController"])
     closed_loop_with_library_plant(ctrl, 3200)  # past the first turn at tau_max
-    saved, t = ctrl.fmu.getFMUstate(), ctrl.t
-    serialized = ctrl.fmu.serializeFMUstate(saved)
     q1, q2 = inverse(Geometry(), 0.01, 0.34)
     probe = dict(xb=0.001, yb=-0.002, xe=0.01, ye=0.34, theta_e=3.0, q1=q1, q2=q2)
 
@@ -108,17 +106,10 @@ def test_get_and_set_state_replays_the_phase_machine_bit_identically(fmus):
             out.append(s.get(*COMMAND))
         return out
 
-    first = run_on(ctrl)
-    ctrl.fmu.setFMUstate(saved)
-    ctrl.t = t
-    assert run_on(ctrl) == first
-    other = Slave(fmus["TimeStateController"], instance_name="other")
-    other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(serialized))
-    other.t = t
-    assert run_on(other) == first
-    ctrl.fmu.freeFMUstate(saved)
+    first, again, restored = replay_from_state(ctrl, fmus["TimeStateController"], run_on)
     ctrl.close()
-    other.close()
+    assert again == first
+    assert restored == first
 
 
 def test_two_instances_are_independent_and_reset_runs_the_same_again(fmus):

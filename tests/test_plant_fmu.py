@@ -7,7 +7,7 @@ from fmpy.validation import validate_fmu
 
 from ballplate import plant
 from ballplate.plant import PlantParams
-from fmu_helpers import Slave, run_in_subprocess
+from fmu_helpers import Slave, replay_from_state, run_in_subprocess
 from odes import tight_reference
 
 CONTRACT = {
@@ -96,20 +96,10 @@ def test_get_and_set_state_replays_bit_identically(fmus):
     s.set(**SPEEDS)
     for _ in range(100):
         s.step()
-    saved, t_saved = s.fmu.getFMUstate(), s.t
-    first = run_on(s)
-    s.fmu.setFMUstate(saved)
-    s.t = t_saved
-    serialized = s.fmu.serializeFMUstate(saved)
-    assert run_on(s) == first
-    # serialized and restored into a fresh instance
-    other = Slave(fmus["BallPlatePlant"], instance_name="other")
-    other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(serialized))
-    other.t = t_saved
-    assert run_on(other) == first
-    s.fmu.freeFMUstate(saved)
+    first, again, restored = replay_from_state(s, fmus["BallPlatePlant"], run_on)
     s.close()
-    other.close()
+    assert again == first
+    assert restored == first  # serialized and restored into a fresh instance
 
 
 def test_two_instances_are_independent_and_reset_runs_the_same_again(fmus):

@@ -199,7 +199,7 @@ class _Block:
         from fmpy.fmi2 import fmi2ValueReference
 
         self.vrs = (fmi2ValueReference * self.n)(*self.vr_list)
-        self.buf = (_CTYPES[self.vtype] * self.n).from_buffer(row, offset)
+        self.buf = (_ctype(self.vtype) * self.n).from_buffer(row, offset)
 
 
 class _Link:
@@ -222,7 +222,7 @@ class _Link:
         if src_index == list(range(self.n)):
             self.buf, self.gather = self.block.buf, None
         else:
-            self.buf = (_CTYPES[self.block.vtype] * self.n)()
+            self.buf = (_ctype(self.block.vtype) * self.n)()
             src, dst = self.block.buf, self.buf
 
             def gather() -> None:
@@ -232,19 +232,13 @@ class _Link:
             self.gather = gather
 
 
-def _ctypes():
+def _ctype(vtype: str):
+    """The ctypes type of an FMI 2.0 variable type (fmpy imported only when a run starts)."""
     from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real
 
-    return {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
+    return {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}[vtype]
 
 
-class _LazyCtypes(dict):
-    def __missing__(self, key):
-        self.update(_ctypes())
-        return self[key]
-
-
-_CTYPES = _LazyCtypes()
 _NUMPY_TYPES = {"Real": "<f8", "Integer": "<i4", "Boolean": "<i4"}
 CHUNK_ROWS = 2000  # rows kept before they are converted, written to CSV and passed on
 

@@ -83,7 +83,8 @@ class RunStats:
         self.peak_joints = [0.0, 0.0, 0.0]
         self.min_margin = math.inf
         self.left_board = False
-        self.last = None
+        self.last = None  # the last row seen
+        self.final_chi = math.nan
 
     def update(self, rows: np.ndarray) -> "RunStats":
         if len(rows) == 0:
