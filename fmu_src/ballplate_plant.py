@@ -1,13 +1,32 @@
-"""FMU adapter: the ball-plate plant (five-bar pantograph, board, rolling ball), ballplate.plant.
+"""FMU adapter: the ball-plate plant (five-bar pantograph, board, rolling ball), ballplate.model.plant.
 
-Joint speeds q1_dot, q2_dot, q3_dot are held over each communication step.
+Joint speeds q1_dot, q2_dot, q3_dot are held over each communication step. Every start value is
+the library's default (PlantParams, InitialPose); the outputs start at the default initial pose.
 """
+from dataclasses import asdict
+from typing import NamedTuple
+
 from pythonfmu import DefaultExperiment
 
-from ballplate import plant
-from ballplate.fmu_adapter import FmuError
-from ballplate.fmu_adapter import SafeSlave as Fmi2Slave  # the base every ballplate FMU shares
-from ballplate.pantograph import Geometry
+from ballplate.fmu.slave import SafeSlave as Fmi2Slave  # the base every ballplate FMU shares
+from ballplate.model import plant
+from ballplate.model.pantograph import Geometry
+
+DEFAULTS = plant.PlantParams()
+START = plant.InitialPose()
+
+
+class JointSpeeds(NamedTuple):
+    q1_dot: float = 0.0
+    q2_dot: float = 0.0
+    q3_dot: float = 0.0
+
+
+INPUT_DOC = {
+    "q1_dot": ("rad/s", "Motor 1 speed (link 1 of Arm 1)"),
+    "q2_dot": ("rad/s", "Motor 2 speed (link 1 of Arm 2)"),
+    "q3_dot": ("rad/s", "Motor 3 speed (board relative to Arm 1's distal link)"),
+}
 
 
 class BallPlatePlant(Fmi2Slave):
@@ -17,31 +36,19 @@ class BallPlatePlant(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        P, I, O = "parameter", "input", "output"
-        self.declare("l", P, 0.238, "m", "length of every pantograph link")
-        self.declare("d", P, 0.05, "m", "distance between the roots of Arm 1 (at the origin) and Arm 2")
-        self.declare("board_half_width", P, 0.15, "m", "half-width of the square board centred on E")
-        self.declare("max_joint_speed", P, 50.0, "rad/s", "largest |q_dot| a motor accepts; a faster command is refused")
-        self.declare("xe0", P, 0.10, "m", "initial board centre E, x")
-        self.declare("ye0", P, 0.28, "m", "initial board centre E, y")
-        self.declare("theta_e0", P, 0.0, "rad", "initial board angle")
-        self.declare("xb0", P, 0.03, "m", "initial ball centre relative to E, world x")
-        self.declare("yb0", P, -0.02, "m", "initial ball centre relative to E, world y")
-        self.declare("q1_dot", I, 0.0, "rad/s", "Motor 1 speed (link 1 of Arm 1)")
-        self.declare("q2_dot", I, 0.0, "rad/s", "Motor 2 speed (link 1 of Arm 2)")
-        self.declare("q3_dot", I, 0.0, "rad/s", "Motor 3 speed (board relative to Arm 1's distal link)")
-        self.declare("q1", O, 0.0, "rad", "absolute angle of link 1 of Arm 1")
-        self.declare("q2", O, 0.0, "rad", "absolute angle of link 1 of Arm 2")
-        self.declare("q3", O, 0.0, "rad", "board angle relative to Arm 1's distal link")
-        self.declare("xe", O, 0.0, "m", "board centre E, x")
-        self.declare("ye", O, 0.0, "m", "board centre E, y")
-        self.declare("theta_e", O, 0.0, "rad", "board angle, phi1 + q3")
-        self.declare("xb", O, 0.0, "m", "ball centre relative to E, world x")
-        self.declare("yb", O, 0.0, "m", "ball centre relative to E, world y")
-        self.declare("x_ball", O, 0.0, "m", "ball centre, world x")
-        self.declare("y_ball", O, 0.0, "m", "ball centre, world y")
-        self.declare("on_board", O, True, None, "ball centre within the board")
-        self.declare("singularity_margin", O, 1.0, "1", "smallest pantograph singularity measure (0 = singular)")
+        P = "parameter"
+        self.declare("l", P, DEFAULTS.geometry.l, "m", "length of every pantograph link")
+        self.declare("d", P, DEFAULTS.geometry.d, "m", "distance between the roots of Arm 1 (at the origin) and Arm 2")
+        self.declare("board_half_width", P, DEFAULTS.board_half_width, "m", "half-width of the square board centred on E")
+        self.declare("max_joint_speed", P, DEFAULTS.max_joint_speed, "rad/s",
+                     "largest |q_dot| a motor accepts; a faster command is refused")
+        self.declare("xe0", P, START.xe0, "m", "initial board centre E, x")
+        self.declare("ye0", P, START.ye0, "m", "initial board centre E, y")
+        self.declare("theta_e0", P, START.theta_e0, "rad", "initial board angle")
+        self.declare("xb0", P, START.xb0, "m", "initial ball centre relative to E, world x")
+        self.declare("yb0", P, START.yb0, "m", "initial ball centre relative to E, world y")
+        self.declare_inputs(JointSpeeds(), INPUT_DOC)
+        self.declare_outputs(plant.outputs(DEFAULTS, plant.initial_state(DEFAULTS, **asdict(START))), plant.OUTPUT_DOC)
         self._params = None
         self._state = None
 
@@ -51,14 +58,13 @@ class BallPlatePlant(Fmi2Slave):
         self._publish(plant.outputs(self._params, self._state))
 
     def _step(self, t, h):
-        if not self.on_board:
-            raise FmuError(f"the ball has left the board (ball at ({self.xb:.4g}, {self.yb:.4g}) m from E, "
-                           f"board half-width {self.board_half_width} m)")
-        self._state = plant.step(self._params, self._state, self.q1_dot, self.q2_dot, self.q3_dot, h)
-        self._publish(plant.outputs(self._params, self._state))
-        if not self.on_board:
-            raise FmuError(f"the ball left the board during this step (ball at ({self.xb:.4g}, {self.yb:.4g}) m "
-                           f"from E, board half-width {self.board_half_width} m)")
+        try:
+            self._state = plant.step(self._params, self._state, self.q1_dot, self.q2_dot, self.q3_dot, h)
+        except plant.BallLeftBoard as exc:  # the step completes, and is reported as refused
+            self._state = exc.state
+            raise
+        finally:
+            self._publish(plant.outputs(self._params, self._state))
 
     def _model_state(self):
         return {"state": list(self._state)}

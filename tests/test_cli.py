@@ -1,6 +1,8 @@
 """The command line, run in a subprocess as a user runs it."""
 import subprocess
 import sys
+import zipfile
+from importlib import resources
 from pathlib import Path
 
 import pytest
@@ -92,3 +94,33 @@ def test_validate_reports_a_broken_ssp_and_exits_1(tmp_path):
         z.writestr("SystemStructure.ssd", "<notssd/>")
     proc = ballplate("validate", "--ssp", str(bad))
     assert proc.returncode == 1 and "bad.ssp: 1 problem(s)" in proc.stdout
+
+
+@pytest.mark.parametrize("fault", ["missing", "not a zip", "no model description", "bad connection", "typo"])
+def test_cli_faults_give_one_error_line_exit_1_and_no_complete_csv(fmus, tmp_path, fault):
+    build_dir = Path(fmus["BallPlatePlant"]).parent
+    toml = tmp_path / "s.toml"
+    text = resources.files("ballplate.analysis").joinpath("scenarios", "paper.toml").read_text()
+    text = text.replace('csv = "results/paper.csv"', f'csv = "{tmp_path / "out.csv"}"')
+    if fault == "missing":
+        text = text.replace('fmu = "BallPlatePlant"', f'fmu = "{tmp_path / "nope.fmu"}"')
+    elif fault == "not a zip":
+        (tmp_path / "junk.fmu").write_bytes(b"junk")
+        text = text.replace('fmu = "BallPlatePlant"', f'fmu = "{tmp_path / "junk.fmu"}"')
+    elif fault == "no model description":
+        with zipfile.ZipFile(tmp_path / "empty.fmu", "w") as z:
+            z.writestr("resources/x", "x")
+        text = text.replace('fmu = "BallPlatePlant"', f'fmu = "{tmp_path / "empty.fmu"}"')
+    elif fault == "bad connection":
+        text = text.replace('"plant.xb -> controller.xb"', '"plant.xbb -> controller.xb"')
+    else:
+        text = text.replace("stop_time =", "stop_tme =")
+    toml.write_text(text)
+    proc = ballplate("simulate", str(toml), "--no-plot", "--build-dir", str(build_dir))
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    first = proc.stderr.strip().splitlines()[0]
+    assert first.startswith("ballplate simulate: error:") and "Traceback" not in proc.stderr
+    expected = {"missing": "nope.fmu", "not a zip": "junk.fmu", "no model description": "empty.fmu",
+                "bad connection": "xbb", "typo": "stop_tme"}[fault]
+    assert expected in first
+    assert not (tmp_path / "out.csv").exists()

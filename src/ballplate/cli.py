@@ -1,7 +1,8 @@
 """Command-line interface: `ballplate COMMAND ...` (also `python -m ballplate`).
 
-Exit codes: 0 success (and, for runs, converged), 1 error (message on stderr), 3 a run that
-completed but did not converge.
+Each command parses its arguments and makes one call into ballplate.analysis (or fmu.build);
+what it prints is the result. Exit codes: 0 success (and, for runs, converged), 1 error
+(message on stderr), 3 a run that completed but did not converge.
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import time
 from pathlib import Path
 
 DEFAULT_BUILD = Path("build")
+_MAIN_START = time.perf_counter()
 
 
 def _progress_bar():
@@ -32,126 +34,131 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     import fmpy.fmi2  # noqa: F401  (imported here so that --timings counts it as an import)
 
-    from . import master, scenario
-    from .results import RunStats
+    from .analysis import case
+    from .cosim.scenario import apply_overrides
 
     t_imports = time.perf_counter()
-
-    sc = scenario.load(args.scenario)
-    scenario.apply_overrides(sc, args.set or [])
+    sc = case.load_scenario(args.scenario)
+    apply_overrides(sc, args.set or [])
     for attr in ("stop_time", "step", "algorithm", "every"):
         if getattr(args, attr) is not None:
             setattr(sc, attr, getattr(args, attr))
-    if sc.algorithm == "jacobi":  # our controller's command then acts one step late: let it predict
-        for comp in sc.components:
-            if comp.fmu == "TimeStateController" and "command_delay" not in comp.start:
-                comp.start["command_delay"] = 1
-                print(f"{comp.name}.command_delay = 1 (Jacobi: the command acts one step late)")
-    csv = args.out or sc.csv
-    png = None if args.no_plot else (args.plot or sc.plot)
-    scenario.resolve_fmus(sc, Path(args.build_dir))
+    if sc.algorithm == "jacobi":
+        for line in case.for_jacobi(sc):
+            print(line)
+    case.resolve_fmus(sc, Path(args.build_dir))
     t1 = time.perf_counter()
-    starts = {c.name: c.start for c in sc.components}
-    ctrl = next((s for s in starts.values() if "y_g" in s or "x_g" in s), {})
-    goal = (float(ctrl.get("x_g", 0.0)), float(ctrl.get("y_g", 0.35)))
-    n_rows = int(round((sc.stop_time - sc.start_time) / sc.step)) // sc.every + 1
-    kept = _Decimated(n_rows, max_rows=50_000) if png and csv else None
-    stats = []
-
-    def on_rows(columns, rows):  # constant memory: a summary and (for the plot) at most 50 000 rows
-        if not stats:
-            stats.append(RunStats(columns, goal))
-        stats[0].update(rows)
-        if kept is not None:
-            kept.add(rows)
-
-    result = master.simulate(
-        sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
-        algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=_progress_bar(),
-        keep=False, on_rows=on_rows, checkpoint=args.checkpoint, resume=args.resume,
-    )
-    t2 = time.perf_counter()
-    summary = stats[0].summary()
-    print(f"{sc.source}: {sc.algorithm}, h = {sc.step:g} s, {result.steps} steps to t = {sc.stop_time:g} s")
-    for line in summary.lines():
+    run = case.run_and_summarise(sc, args.out or sc.csv, None if args.no_plot else (args.plot or sc.plot),
+                                 progress=_progress_bar(), checkpoint=args.checkpoint, resume=args.resume)
+    print(f"{sc.source}: {sc.algorithm}, h = {sc.step:g} s, {run.result.steps} steps to t = {sc.stop_time:g} s")
+    for line in run.summary.lines():
         print(line)
-    if csv:
-        print(f"csv: {csv}")
-    if png and csv:
-        from .pantograph import Geometry
-        from .plot import plot_run
-
-        plant = next((s for s in starts.values() if "board_half_width" in s or "xe0" in s), {})
-        geometry = Geometry(float(plant.get("l", 0.238)), float(plant.get("d", 0.05)))
-        title = f"ball between floor and board: {Path(csv).name}" + (
-            f" (every {kept.k}-th row drawn)" if kept.k > 1 else "")
-        plot_run(result.columns, kept.data(), png, geometry, goal, float(plant.get("board_half_width", 0.15)), title)
-        print(f"plot: {png}")
+    if run.csv:
+        print(f"csv: {run.csv}")
+    if run.png:
+        print(f"plot: {run.png}")
     t3 = time.perf_counter()
-    print(f"wall time: {t3 - t0:.2f} s (setup and build check {t1 - t0:.2f} s, run {t2 - t1:.2f} s, "
-          f"plot {t3 - t2:.2f} s)")
+    print(f"wall time: {t3 - t0:.2f} s (setup and build check {t1 - t0:.2f} s, run {run.seconds['run']:.2f} s, "
+          f"plot {run.seconds['plot']:.2f} s)")
     if args.timings:
-        tm = result.timings
+        tm = run.result.timings
         print(f"timings: main={t3 - _MAIN_START:.3f}s, imports={t_imports - _MAIN_START:.3f}s, "
               f"build_check={t1 - t_imports:.3f}s, load={tm['load'] + tm['init']:.3f}s, run={tm['run']:.3f}s, "
-              f"csv={tm['csv']:.3f}s, summary={t2 - t1 - sum(tm.values()):.3f}s, plot={t3 - t2:.3f}s")
-    return 0 if summary.converged else 3
-
-
-class _Decimated:
-    """Every k-th row of a run (and its last), k chosen so that at most max_rows are kept."""
-
-    def __init__(self, n_rows: int, max_rows: int):
-        self.k = max(1, -(-n_rows // max_rows))
-        self.parts, self.seen, self.last = [], 0, None
-
-    def add(self, rows):
-        first = (-self.seen) % self.k
-        self.parts.append(rows[first::self.k])
-        self.seen += len(rows)
-        self.last = rows[-1:]
-
-    def data(self):
-        import numpy as np
-
-        data = np.concatenate(self.parts)
-        if self.last is not None and (self.seen - 1) % self.k:
-            data = np.concatenate([data, self.last])
-        return data
+              f"csv={tm['csv']:.3f}s, summary={run.seconds['run'] - sum(tm.values()):.3f}s, "
+              f"plot={run.seconds['plot']:.3f}s")
+    return 0 if run.summary.converged else 3
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .pantograph import Geometry
-    from .plot import plot_csv
+    from .analysis.case import draw_csv
 
     out = args.out or str(Path(args.csv).with_suffix(".png"))
-    plot_csv(args.csv, out, Geometry(args.l, args.d), (args.x_g, args.y_g), args.board_half_width)
-    print(f"plot: {out}")
+    print(f"plot: {draw_csv(args.csv, out, args.l, args.d, args.x_g, args.y_g, args.board_half_width)}")
     return 0
 
 
 def _cmd_reference(args: argparse.Namespace) -> int:
-    from . import reference
-    from .results import summarise, write_trajectory_csv
+    from .analysis.case import reference_run
 
-    t0 = time.perf_counter()
-    result = reference.run(h=args.step, t_stop=args.stop_time)
-    wall = time.perf_counter() - t0
-    tr = result.trajectory
-    for line in summarise(list(tr.columns), tr.data).lines():
+    run = reference_run(args.step, args.stop_time, Path(args.out) if args.out else None)
+    for line in run.summary.lines():
         print(line)
     if args.out:
-        write_trajectory_csv(tr, Path(args.out))
         print(f"csv: {args.out}")
-    print(f"wall time: {wall:.2f} s")
-    return 0 if result.converged else 3
+    print(f"wall time: {run.seconds:.2f} s")
+    return 0 if run.converged else 3
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from .build import build_fmus
+    from .fmu.build import build_fmus
 
     for model, path in build_fmus(args.dest, force=args.force, quiet=False).items():
         print(f"{model}: {path}")
+    return 0
+
+
+def _cmd_export_ssp(args: argparse.Namespace) -> int:
+    from .analysis.interop import export_scenario_ssp
+
+    print(f"ssp: {export_scenario_ssp(args.scenario, Path(args.build_dir), Path(args.out) if args.out else None)}")
+    return 0
+
+
+def _cmd_export_crosscheck(args: argparse.Namespace) -> int:
+    from .analysis.crosscheck import export_crosscheck
+    from .fmu.build import build_fmus
+
+    for model, folder in export_crosscheck(args.dir, build_fmus(Path(args.build_dir)), args.stop_time).items():
+        print(f"{model}: {folder}")
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .analysis.interop import export_scenario_ssp, validate
+    from .fmu.build import build_fmus
+
+    build_dir = Path(args.build_dir)
+    fmus = [Path(f) for f in args.fmus] if args.fmus else list(build_fmus(build_dir).values())
+    ssps = [Path(f) for f in args.ssp] if args.ssp else []
+    if not args.fmus and not args.ssp:
+        ssps = [export_scenario_ssp(None, build_dir)]  # from these FMUs
+    n_problems = 0
+    for path, problems in validate(fmus, ssps):
+        print(f"{path}: {'ok' if not problems else f'{len(problems)} problem(s)'}")
+        for p in problems:
+            print(f"  {p}")
+        n_problems += len(problems)
+    return 0 if n_problems == 0 else 1
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .analysis import sweep as sweeps
+
+    sw = sweeps.load(args.sweep)
+    out = Path(args.out) if args.out else Path("results") / f"{sw.name}.parquet"
+    where = args.scheduler or f"a local cluster of {args.workers} worker process(es)"
+    print(f"{sw.source}: {len(sw.runs())} runs on {where}; rows to {out.with_suffix('.csv')} as they finish")
+    t0 = time.perf_counter()
+    rows = sweeps.run_sweep(sw, Path(args.build_dir), out, scheduler=args.scheduler, workers=args.workers,
+                            resume=args.resume, progress=sys.stderr.isatty())
+    for line in sweeps.summary_lines(rows):
+        print(line)
+    print(f"results: {out} and {out.with_suffix('.csv')}   wall time: {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def _cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from .analysis.sweep import plot_results
+
+    out = args.out or str(Path(args.results).with_suffix(".png"))
+    print(f"plot: {plot_results(args.results, out, args.x, args.y)}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .analysis.bench import run
+
+    run(Path(args.build_dir), repeats=args.repeats, n_steps=args.steps, cold=args.cold, plot=not args.no_plot)
     return 0
 
 
@@ -159,15 +166,7 @@ def _add_build_dir(p: argparse.ArgumentParser) -> None:
     p.add_argument("--build-dir", default=str(DEFAULT_BUILD), help=f"where the FMUs are built (default {DEFAULT_BUILD})")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="ballplate",
-        description="Time-state control of a ball between a floor and a board: FMI 2.0 co-simulation "
-                    "components (plant, controller), a fixed-step master, plots.",
-        epilog="Exit codes: 0 success, 1 error, 3 a run that completed but did not converge.",
-    )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
+def _add_simulate(sub) -> None:
     p = sub.add_parser(
         "simulate", help="co-simulate a scenario (default: the paper case) and write CSV and a plot",
         description="Co-simulate the FMUs of a scenario with the fixed-step master, stream the outputs to "
@@ -192,16 +191,18 @@ def build_parser() -> argparse.ArgumentParser:
                    "the CSV then holds the rows after the checkpoint")
     p.set_defaults(func=_cmd_simulate)
 
+
+def _add_plot_and_reference(sub) -> None:
     p = sub.add_parser("plot", help="draw the figure of a run from its CSV",
                        description="Draw ball and board offsets, theta_e, joint speeds, |chi| and the plane view "
                                    "with the pantograph at start and end, from a CSV of `simulate` or `reference`.")
     p.add_argument("csv", help="CSV file written by `ballplate simulate` or `ballplate reference`")
     p.add_argument("--out", help="PNG file (default: the CSV's name with .png)")
-    p.add_argument("--l", type=float, default=0.238, help="link length for drawing the pantograph, m (default 0.238)")
-    p.add_argument("--d", type=float, default=0.05, help="distance between the arm roots, m (default 0.05)")
-    p.add_argument("--x-g", type=float, default=0.0, help="goal x, m (default 0)")
-    p.add_argument("--y-g", type=float, default=0.35, help="goal y, m (default 0.35)")
-    p.add_argument("--board-half-width", type=float, default=0.15, help="board half-width, m (default 0.15)")
+    p.add_argument("--l", type=float, help="link length for drawing the pantograph, m (default: the plant's)")
+    p.add_argument("--d", type=float, help="distance between the arm roots, m (default: the plant's)")
+    p.add_argument("--x-g", type=float, help="goal x, m (default: the controller's)")
+    p.add_argument("--y-g", type=float, help="goal y, m (default: the controller's)")
+    p.add_argument("--board-half-width", type=float, help="board half-width, m (default: the plant's)")
     p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("reference", help="run the paper case in the in-process reference loop (no FMI)",
@@ -211,9 +212,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the trajectory to this CSV file")
     p.set_defaults(func=_cmd_reference)
 
+
+def _add_fmu_commands(sub) -> None:
     p = sub.add_parser("build", help="build BallPlatePlant.fmu and TimeStateController.fmu (only when stale)",
-                       description="Build both FMUs with pythonfmu, bundling the ballplate package in each. "
-                                   "An FMU is rebuilt only when its adapter, the package or pythonfmu changed.")
+                       description="Build both FMUs with pythonfmu, bundling what runs inside them (ballplate.model "
+                                   "and the adapter base). An FMU is rebuilt only when one of those files changed.")
     p.add_argument("--dest", default=str(DEFAULT_BUILD), help=f"output folder (default {DEFAULT_BUILD})")
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
     p.set_defaults(func=_cmd_build)
@@ -246,6 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_build_dir(p)
     p.set_defaults(func=_cmd_validate)
 
+
+def _add_sweeps_and_bench(sub) -> None:
     p = sub.add_parser("sweep", help="run a sweep of co-simulations on Dask (built-in: robustness)",
                        description="Run every run of a sweep file (grids and seeded random samples over start "
                                    "values of either FMU and the step) as a full co-simulation in Dask worker "
@@ -278,108 +283,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plot", action="store_true", help="time the cold start without drawing the plot")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_bench)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ballplate",
+        description="Time-state control of a ball between a floor and a board: FMI 2.0 co-simulation "
+                    "components (plant, controller), a fixed-step master, plots.",
+        epilog="Exit codes: 0 success, 1 error, 3 a run that completed but did not converge.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_simulate(sub)
+    _add_plot_and_reference(sub)
+    _add_fmu_commands(sub)
+    _add_sweeps_and_bench(sub)
     return parser
-
-
-def _cmd_export_ssp(args: argparse.Namespace) -> int:
-    from . import scenario, ssp
-
-    sc = ssp.jacobi_scenario(scenario.load(args.scenario))
-    scenario.resolve_fmus(sc, Path(args.build_dir))
-    out = Path(args.out) if args.out else Path(args.build_dir) / "BallPlate.ssp"
-    print(f"ssp: {ssp.export_ssp(sc, {c.name: Path(c.fmu) for c in sc.components}, out)}")
-    return 0
-
-
-def _cmd_export_crosscheck(args: argparse.Namespace) -> int:
-    from .build import build_fmus
-    from .crosscheck import export_crosscheck
-
-    for model, folder in export_crosscheck(args.dir, build_fmus(Path(args.build_dir)), args.stop_time).items():
-        print(f"{model}: {folder}")
-    return 0
-
-
-def _cmd_validate(args: argparse.Namespace) -> int:
-    from fmpy.ssp.ssd import read_ssd
-    from fmpy.validation import validate_fmu
-
-    from .build import build_fmus
-
-    fmus = [Path(f) for f in args.fmus] if args.fmus else list(build_fmus(Path(args.build_dir)).values())
-    ssps = [Path(f) for f in args.ssp] if args.ssp else []
-    if not args.fmus and not args.ssp:
-        ssps = [Path(args.build_dir) / "BallPlate.ssp"]
-        _cmd_export_ssp(argparse.Namespace(scenario=None, build_dir=args.build_dir, out=None))  # from these FMUs
-    n_problems = 0
-    for fmu in fmus:
-        n_problems += _report(fmu, validate_fmu(str(fmu)))
-    for path in ssps:
-        try:
-            ssd = read_ssd(str(path), validate=True)  # the SSP 1.0 schema
-            problems = [f"component source {c.source} is not in the SSP" for c in ssd.system.elements
-                        if not _in_zip(path, c.source)]
-        except Exception as exc:
-            problems = [str(exc)]
-        n_problems += _report(path, problems)
-    return 0 if n_problems == 0 else 1
-
-
-def _report(path: Path, problems: list[str]) -> int:
-    print(f"{path}: {'ok' if not problems else f'{len(problems)} problem(s)'}")
-    for p in problems:
-        print(f"  {p}")
-    return len(problems)
-
-
-def _in_zip(path: Path, member: str) -> bool:
-    import zipfile
-
-    with zipfile.ZipFile(path) as z:
-        return member in z.namelist()
-
-
-def _cmd_sweep(args: argparse.Namespace) -> int:
-    from . import sweep as sweeps
-
-    sw = sweeps.load(args.sweep)
-    out = Path(args.out) if args.out else Path("results") / f"{sw.name}.parquet"
-    n = len(sw.runs())
-    where = args.scheduler or f"a local cluster of {args.workers} worker process(es)"
-    print(f"{sw.source}: {n} runs on {where}; rows to {out.with_suffix('.csv')} as they finish")
-    t0 = time.perf_counter()
-    rows = sweeps.run_sweep(sw, Path(args.build_dir), out, scheduler=args.scheduler, workers=args.workers,
-                            resume=args.resume, progress=sys.stderr.isatty())
-    for line in sweeps.summary_lines(rows):
-        print(line)
-    print(f"results: {out} and {out.with_suffix('.csv')}   wall time: {time.perf_counter() - t0:.1f} s")
-    return 0
-
-
-def _cmd_sweep_plot(args: argparse.Namespace) -> int:
-    from .sweep import plot_results
-
-    out = args.out or str(Path(args.results).with_suffix(".png"))
-    print(f"plot: {plot_results(args.results, out, args.x, args.y)}")
-    return 0
-
-
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import run
-
-    run(Path(args.build_dir), repeats=args.repeats, n_steps=args.steps, cold=args.cold, plot=not args.no_plot)
-    return 0
-
-
-_MAIN_START = time.perf_counter()
 
 
 def main(argv: list[str] | None = None) -> int:
     global _MAIN_START
     _MAIN_START = time.perf_counter()
     args = build_parser().parse_args(argv)
-    from .master import MasterError
-    from .pantograph import KinematicsError
+    from .cosim.system import MasterError
+    from .model.pantograph import KinematicsError
 
     try:
         return args.func(args)

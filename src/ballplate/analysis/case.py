@@ -1,0 +1,164 @@
+"""The paper case in one place: its FMUs and scenario, which instance is the plant and which the
+controller, the goal and geometry a scenario gives them, the Jacobi rule, and "run and summarise".
+
+Paper case: goal (0, 0.35) m, d = 0.05 m, l = 0.238 m, |mu3| = 2 rad/s, h = 1 ms, 30 s. Every
+default comes from the library's dataclasses (PlantParams, InitialPose, ControllerParams); the
+built-in scenario file restates them, and a test checks that it agrees.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Callable
+
+from ..cosim import scenario as scenarios
+from ..cosim.master import Component, RunResult, simulate
+from ..cosim.scenario import Scenario
+from ..fmu.build import FMUS, build_fmus
+from ..model.pantograph import Geometry
+from ..model.plant import PlantParams
+from ..model.timestate import ControllerParams
+from .results import Decimated, RunStats, Summary
+
+PLANT, CONTROLLER = "BallPlatePlant", "TimeStateController"  # model identifiers of the built-in FMUs
+PLOT_ROWS = 50_000  # rows drawn at most (every k-th row of a longer run)
+
+
+def load_scenario(path: str | Path | None = None) -> Scenario:
+    """A scenario file, or the built-in paper case when path is None; the built-in FMUs stay names."""
+    if path is None:
+        text = resources.files("ballplate.analysis").joinpath("scenarios", "paper.toml").read_text()
+        return scenarios.parse(text, "<built-in paper>", Path.cwd(), FMUS)
+    return scenarios.load(path, FMUS)
+
+
+def resolve_fmus(sc: Scenario, build_dir: Path) -> None:
+    """Build the built-in FMUs the scenario names (if missing or stale) and point the components at them."""
+    if sc.named_fmus:
+        scenarios.resolve(sc, build_fmus(build_dir))
+
+
+def paper_scenario(build_dir: Path) -> Scenario:
+    """The built-in paper case with its FMUs built into build_dir."""
+    sc = load_scenario()
+    resolve_fmus(sc, build_dir)
+    return sc
+
+
+def component(sc: Scenario, model: str) -> Component | None:
+    """The instance of the built-in FMU `model` (by name, or by the file name Model.fmu), if any."""
+    return next((c for c in sc.components if c.fmu == model or Path(str(c.fmu)).stem == model), None)
+
+
+def goal(sc: Scenario) -> tuple[float, float]:
+    """The controller's goal (x_g, y_g) in m: its start values, else the library default."""
+    ctrl = component(sc, CONTROLLER)
+    start = ctrl.start if ctrl else {}
+    defaults = ControllerParams()
+    return float(start.get("x_g", defaults.x_g)), float(start.get("y_g", defaults.y_g))
+
+
+def plant_drawing(sc: Scenario) -> tuple[Geometry, float]:
+    """The plant's geometry and board half-width (m): its start values, else the library defaults."""
+    p = component(sc, PLANT)
+    start = p.start if p else {}
+    defaults = PlantParams()
+    geometry = Geometry(float(start.get("l", defaults.geometry.l)), float(start.get("d", defaults.geometry.d)))
+    return geometry, float(start.get("board_half_width", defaults.board_half_width))
+
+
+def for_jacobi(sc: Scenario) -> list[str]:
+    """Make the scenario Jacobi: the controller's command then acts one step late, so unless the
+    scenario says otherwise it predicts one step (command_delay = 1). Returns what was set."""
+    sc.algorithm = "jacobi"
+    ctrl = component(sc, CONTROLLER)
+    if ctrl is None or "command_delay" in ctrl.start:
+        return []
+    ctrl.start["command_delay"] = 1
+    return [f"{ctrl.name}.command_delay = 1 (Jacobi: the command acts one step late)"]
+
+
+def stop_when_converged(sc: Scenario) -> str | None:
+    """The output that ends a run once the controller has stopped at the goal, if there is a controller."""
+    ctrl = component(sc, CONTROLLER)
+    return f"{ctrl.name}.converged" if ctrl else None
+
+
+@dataclass
+class CaseRun:
+    """A scenario run with its summary, files written and where the time went (s)."""
+
+    result: RunResult
+    summary: Summary
+    csv: Path | None
+    png: Path | None
+    seconds: dict[str, float]
+
+
+def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | None,
+                      progress: Callable[[float], None] | None = None, checkpoint=None, resume=None) -> CaseRun:
+    """Co-simulate the scenario (FMUs resolved), stream the rows to CSV, summarise them in constant
+    memory and draw the plot (at most PLOT_ROWS rows) when both csv and png are given."""
+    from .plot import plot_run
+
+    t0 = time.perf_counter()
+    n_rows = int(round((sc.stop_time - sc.start_time) / sc.step)) // sc.every + 1
+    kept = Decimated(n_rows, PLOT_ROWS) if png and csv else None
+    stats: list[RunStats] = []
+
+    def on_rows(columns, rows):
+        if not stats:
+            stats.append(RunStats(columns, goal(sc)))
+        stats[0].update(rows)
+        if kept is not None:
+            kept.add(rows)
+
+    result = simulate(sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
+                      algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=progress,
+                      keep=False, on_rows=on_rows, checkpoint=checkpoint, resume=resume)
+    t1 = time.perf_counter()
+    drawn = None
+    if kept is not None:
+        geometry, half_width = plant_drawing(sc)
+        title = f"ball between floor and board: {Path(csv).name}" + (
+            f" (every {kept.k}-th row drawn)" if kept.k > 1 else "")
+        drawn = plot_run(result.columns, kept.data(), png, geometry, goal(sc), half_width, title)
+    seconds = dict(run=t1 - t0, plot=time.perf_counter() - t1)
+    return CaseRun(result, stats[0].summary(), Path(csv) if csv else None, drawn, seconds)
+
+
+def draw_csv(csv: str | Path, png: str | Path, l: float | None = None, d: float | None = None,
+             x_g: float | None = None, y_g: float | None = None, board_half_width: float | None = None) -> Path:
+    """Draw the run in a CSV to png; lengths and goal (m) not given are the library defaults."""
+    from .plot import plot_csv
+
+    p, c = PlantParams(), ControllerParams()
+    geometry = Geometry(p.geometry.l if l is None else l, p.geometry.d if d is None else d)
+    target = (c.x_g if x_g is None else x_g, c.y_g if y_g is None else y_g)
+    return plot_csv(csv, png, geometry, target, p.board_half_width if board_half_width is None else board_half_width)
+
+
+@dataclass
+class ReferenceRun:
+    """The paper case in the in-process loop: converged or not, its summary, the wall time (s)."""
+
+    converged: bool
+    summary: Summary
+    seconds: float
+
+
+def reference_run(h: float, t_stop: float, csv: Path | None = None) -> ReferenceRun:
+    """The paper case (library defaults) in the in-process reference loop, step h up to t_stop (s);
+    the trajectory written to csv when given."""
+    from ..model import reference
+    from .results import summarise, write_trajectory_csv
+
+    t0 = time.perf_counter()
+    result = reference.run(h=h, t_stop=t_stop)
+    seconds = time.perf_counter() - t0
+    tr = result.trajectory
+    if csv is not None:
+        write_trajectory_csv(tr, csv)
+    return ReferenceRun(result.converged, summarise(list(tr.columns), tr.data, goal(load_scenario())), seconds)

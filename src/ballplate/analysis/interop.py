@@ -1,0 +1,40 @@
+"""The components for other tools: the SSP of a scenario as SSP importers run it, and validation
+of FMUs (fmpy's validate_fmu) and SSPs (the SSP 1.0 schema)."""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+from ..cosim.ssp import export_ssp
+from . import case
+
+DESCRIPTION = "ball between floor and board, pantograph plant and time-state controller"
+
+
+def export_scenario_ssp(scenario: str | Path | None, build_dir: Path, out: Path | None = None) -> Path:
+    """Write the SSP of a scenario (default: the paper case) as SSP importers step it (Jacobi, see
+    `case.for_jacobi`), with its FMUs, to out (default BUILD_DIR/BallPlate.ssp)."""
+    sc = case.load_scenario(scenario)
+    case.for_jacobi(sc)
+    case.resolve_fmus(sc, build_dir)
+    out = Path(out) if out else build_dir / "BallPlate.ssp"
+    return export_ssp(sc, {c.name: Path(c.fmu) for c in sc.components}, out, DESCRIPTION)
+
+
+def validate(fmus: list[Path], ssps: list[Path]) -> list[tuple[Path, list[str]]]:
+    """The problems found in each FMU and each SSP (empty lists: none)."""
+    from fmpy.ssp.ssd import read_ssd
+    from fmpy.validation import validate_fmu
+
+    found = [(fmu, list(validate_fmu(str(fmu)))) for fmu in fmus]
+    for path in ssps:
+        try:
+            ssd = read_ssd(str(path), validate=True)  # the SSP 1.0 schema
+            with zipfile.ZipFile(path) as z:
+                members = set(z.namelist())
+            problems = [f"component source {c.source} is not in the SSP" for c in ssd.system.elements
+                        if c.source not in members]
+        except Exception as exc:
+            problems = [str(exc)]
+        found.append((path, problems))
+    return found

@@ -1,0 +1,119 @@
+"""The figure of a run: ball and board against time, joint speeds, |chi|, and the plane view.
+
+Takes the rows of a run in memory or reads a CSV written by the master (columns
+`instance.variable`) or by `ballplate reference` (plain variable names). Written to PNG without a
+display (matplotlib's Agg canvas, no pyplot).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..model.pantograph import Geometry
+
+
+def _column(data: np.ndarray, names: list[str], var: str) -> np.ndarray | None:
+    for i, n in enumerate(names):
+        if n == var or n.endswith("." + var):
+            return data[:, i]
+    return None
+
+
+def read_run_csv(csv: Path | str) -> tuple[list[str], np.ndarray]:
+    """Column names and a float array (rows x columns) of a CSV written by `simulate` or `reference`."""
+    with open(csv) as f:
+        names = [n.strip().strip('"') for n in f.readline().strip().split(",")]
+        data = np.loadtxt(f, delimiter=",", ndmin=2)
+    if data.shape[1] != len(names):
+        raise ValueError(f"{csv}: {len(names)} column names but {data.shape[1]} values per row")
+    return names, data
+
+
+def plot_csv(csv: Path | str, png: Path | str, geometry: Geometry, goal: tuple[float, float],
+             board_half_width: float, title: str | None = None) -> Path:
+    """Draw the run in `csv` to `png`; returns the PNG path. Raises ValueError if columns are missing."""
+    names, data = read_run_csv(csv)
+    return plot_run(names, data, png, geometry, goal, board_half_width, title or f"ball between floor and board: {Path(csv).name}")
+
+
+def plot_run(names: list[str], data: np.ndarray, png: Path | str, geometry: Geometry, goal: tuple[float, float],
+             board_half_width: float, title: str = "ball between floor and board") -> Path:
+    """Draw a run given as column names and rows (SI units) to `png`. Raises ValueError if columns are missing."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    col = {v: _column(data, names, v) for v in
+           ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "q1_dot", "q2_dot", "q3_dot", "x_ball", "y_ball", "phase")}
+    missing = [v for v in ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2") if col[v] is None]
+    if missing or "time" not in names:
+        raise ValueError(f"no column for {', '.join(missing or ['time'])} (need time and the plant outputs)")
+    t = data[:, names.index("time")]
+    xg, yg = goal
+    chi = np.sqrt(col["xb"] ** 2 + col["yb"] ** 2 + (col["xe"] - xg) ** 2 + (col["ye"] - yg) ** 2 + col["theta_e"] ** 2)
+
+    fig = Figure(figsize=(13, 9))
+    FigureCanvasAgg(fig)
+    gs = fig.add_gridspec(4, 2, width_ratios=[1.3, 1], left=0.07, right=0.97, bottom=0.06, top=0.93,
+                          wspace=0.22, hspace=0.12)
+    ax = [fig.add_subplot(gs[i, 0]) for i in range(4)]
+    for a in ax[1:]:
+        a.sharex(ax[0])
+
+    ax[0].plot(t, col["xb"] * 100, label="$x_b$")
+    ax[0].plot(t, col["yb"] * 100, label="$y_b$")
+    ax[0].set_ylabel("ball offset\nfrom E [cm]")
+    ax[1].plot(t, (col["xe"] - xg) * 100, label="$x_e - x_g$")
+    ax[1].plot(t, (col["ye"] - yg) * 100, label="$y_e - y_g$")
+    ax[1].set_ylabel("board offset\nfrom goal [cm]")
+    twin = ax[1].twinx()
+    twin.plot(t, col["theta_e"], color="C2", lw=1, label=r"$\theta_e = \tau$")
+    twin.set_ylabel(r"$\theta_e$ [rad]", color="C2")
+    lines = ax[1].get_lines() + twin.get_lines()
+    ax[1].legend(lines, [l.get_label() for l in lines], loc="upper right", fontsize=8)
+    if col["q1_dot"] is not None:
+        for k in (1, 2, 3):
+            ax[2].plot(t, col[f"q{k}_dot"], lw=1, label=rf"$\dot q_{k}$")
+    ax[2].set_ylabel("joint speeds\n[rad/s]")
+    ax[3].semilogy(t, np.maximum(chi, 1e-12), color="k", lw=1)
+    for eps in (1e-3, 1e-6):
+        ax[3].axhline(eps, color="gray", ls=":", lw=0.8)
+    ax[3].set_ylabel(r"$\|\chi\|$")
+    ax[3].set_xlabel("time [s]")
+    for a in ax[:3]:
+        a.tick_params(labelbottom=False)
+        a.legend(loc="upper right", fontsize=8)
+        a.grid(alpha=0.3)
+    ax[3].grid(alpha=0.3, which="both")
+
+    plane = fig.add_subplot(gs[:, 1])
+    xball = col["x_ball"] if col["x_ball"] is not None else col["xe"] + col["xb"]
+    yball = col["y_ball"] if col["y_ball"] is not None else col["ye"] + col["yb"]
+    plane.plot(col["xe"], col["ye"], color="C1", lw=1, label="board centre E")
+    plane.plot(xball, yball, color="C0", lw=1, label="ball centre")
+    l, d = geometry.l, geometry.d
+    for k, style, label in ((0, dict(color="0.6", ls="--"), "start"), (-1, dict(color="k", ls="-"), "end")):
+        q1, q2, xe, ye, th = col["q1"][k], col["q2"][k], col["xe"][k], col["ye"][k], col["theta_e"][k]
+        a1 = (l * math.cos(q1), l * math.sin(q1))
+        a2 = (d + l * math.cos(q2), l * math.sin(q2))
+        plane.plot([0, a1[0], xe], [0, a1[1], ye], marker="o", ms=3, lw=2, **style, label=f"pantograph at {label}")
+        plane.plot([d, a2[0], xe], [0, a2[1], ye], marker="o", ms=3, lw=2, **style)
+        w = board_half_width
+        corners = np.array([[-w, -w], [w, -w], [w, w], [-w, w], [-w, -w]])
+        c, s = math.cos(th), math.sin(th)
+        rot = corners @ np.array([[c, s], [-s, c]])
+        plane.plot(xe + rot[:, 0], ye + rot[:, 1], lw=0.8, **style)
+    plane.plot(xball[0], yball[0], "o", color="C0", ms=5)
+    plane.plot(xg, yg, "*", color="r", ms=12, label="goal")
+    plane.set_aspect("equal")
+    plane.set_xlabel("x [m]")
+    plane.set_ylabel("y [m]")
+    plane.grid(alpha=0.3)
+    plane.legend(loc="lower right", fontsize=8)
+    plane.set_title("plane view (board drawn as its square outline)", fontsize=10)
+    fig.suptitle(title)
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    return png

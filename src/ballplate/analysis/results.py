@@ -1,0 +1,162 @@
+"""Writing and summarising results: trajectories to CSV, figures of merit of a run.
+
+|chi| is computed from the plant outputs of each row and the goal: the controller's own output
+chi_norm describes the sample it last stepped on, which in a co-simulation's row at t is t - h.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..cosim.csvout import format_rows, header_line
+from ..model.reference import time_to
+
+__all__ = ["Decimated", "RunStats", "Summary", "summarise", "time_to", "write_trajectory_csv"]
+
+
+def write_trajectory_csv(trajectory, path: Path) -> None:
+    """Write a reference.Trajectory to CSV at path (cross-check rules; parent folders created)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        f.write(header_line(list(trajectory.columns)))
+        f.write(format_rows(trajectory.data.ravel().tolist(), trajectory.data.shape[1]))
+
+
+@dataclass
+class Summary:
+    """Figures of merit of a closed-loop run (SI units)."""
+
+    converged: bool
+    t_1e3: float  # s, from when |chi| stays <= 1e-3; nan if never
+    t_1e6: float
+    switches: int
+    peak_board_speed: float  # m/s
+    peak_joint_speeds: tuple[float, float, float]  # rad/s
+    final_chi: float
+    min_margin: float = math.nan  # smallest pantograph singularity measure, 1
+    left_board: bool = False  # the ball was off the board at some sample
+
+    def lines(self) -> list[str]:
+        return [
+            f"converged: {'yes' if self.converged else 'NO'}   final |chi| = {self.final_chi:.3g}",
+            f"time to |chi| <= 1e-3: {self.t_1e3:.3f} s   to 1e-6: {self.t_1e6:.3f} s   phase switches: {self.switches}",
+            f"peak board speed: {self.peak_board_speed:.3f} m/s   peak joint speeds: "
+            + ", ".join(f"{v:.3f}" for v in self.peak_joint_speeds) + " rad/s",
+            f"smallest singularity margin: {self.min_margin:.3f}   ball left the board: {'YES' if self.left_board else 'no'}",
+        ]
+
+
+def _find(columns: list[str], var: str) -> int | None:
+    for i, c in enumerate(columns):
+        if c == var or c.endswith("." + var):
+            return i
+    return None
+
+
+class RunStats:
+    """Summary of a run accumulated over chunks of rows, in constant memory.
+
+    Columns are `instance.variable` or plain names; |chi| (eq. 10) is recomputed from the plant
+    outputs and the goal (m).
+    """
+
+    EPS = (1e-3, 1e-6)
+
+    def __init__(self, columns: list[str], goal: tuple[float, float]):
+        self.i = {v: _find(columns, v) for v in
+                  ("xb", "yb", "xe", "ye", "theta_e", "q1_dot", "q2_dot", "q3_dot", "converged", "switches",
+                   "singularity_margin", "on_board")}
+        missing = [v for v in ("xb", "yb", "xe", "ye", "theta_e") if self.i[v] is None]
+        if missing:
+            raise ValueError(f"no column for {', '.join(missing)} (need the plant outputs)")
+        self.goal = goal
+        self.t0 = math.nan
+        self.after_above = {eps: None for eps in self.EPS}  # time of the row after the last one above eps
+        self.pending = {eps: False for eps in self.EPS}  # the last row seen was above eps
+        self.peak_speed = 0.0
+        self.peak_joints = [0.0, 0.0, 0.0]
+        self.min_margin = math.inf
+        self.left_board = False
+        self.last = None  # the last row seen
+        self.final_chi = math.nan
+
+    def update(self, rows: np.ndarray) -> "RunStats":
+        if len(rows) == 0:
+            return self
+        i = self.i
+        t = rows[:, 0]
+        if self.last is None:
+            self.t0 = float(t[0])
+        xe, ye = rows[:, i["xe"]], rows[:, i["ye"]]
+        chi = np.sqrt(rows[:, i["xb"]] ** 2 + rows[:, i["yb"]] ** 2 + (xe - self.goal[0]) ** 2
+                      + (ye - self.goal[1]) ** 2 + rows[:, i["theta_e"]] ** 2)
+        for eps in self.EPS:
+            if self.pending[eps]:
+                self.after_above[eps], self.pending[eps] = float(t[0]), False
+            above = np.nonzero(chi > eps)[0]
+            if len(above):
+                if above[-1] + 1 < len(t):
+                    self.after_above[eps] = float(t[above[-1] + 1])
+                else:
+                    self.pending[eps] = True
+        if self.last is not None:
+            t, xe, ye = np.r_[self.last[0], t], np.r_[self.last[i["xe"]], xe], np.r_[self.last[i["ye"]], ye]
+        if len(t) > 1:
+            self.peak_speed = max(self.peak_speed, float((np.hypot(np.diff(xe), np.diff(ye)) / np.diff(t)).max()))
+        for k, name in enumerate(("q1_dot", "q2_dot", "q3_dot")):
+            if i[name] is not None:
+                self.peak_joints[k] = max(self.peak_joints[k], float(np.abs(rows[:, i[name]]).max()))
+        if i["singularity_margin"] is not None:
+            self.min_margin = min(self.min_margin, float(rows[:, i["singularity_margin"]].min()))
+        if i["on_board"] is not None:
+            self.left_board = self.left_board or bool((rows[:, i["on_board"]] == 0).any())
+        self.last = rows[-1].copy()
+        self.final_chi = float(chi[-1])
+        return self
+
+    def summary(self) -> Summary:
+        if self.last is None:
+            raise ValueError("no rows")
+        i = self.i
+
+        def time_to_eps(eps):
+            if self.pending[eps]:
+                return math.nan
+            return self.t0 if self.after_above[eps] is None else self.after_above[eps]
+
+        converged = bool(self.last[i["converged"]]) if i["converged"] is not None else self.final_chi <= 1e-6
+        return Summary(
+            converged, time_to_eps(1e-3), time_to_eps(1e-6),
+            int(self.last[i["switches"]]) if i["switches"] is not None else -1,
+            self.peak_speed, tuple(v if i[n] is not None else math.nan
+                                   for v, n in zip(self.peak_joints, ("q1_dot", "q2_dot", "q3_dot"))),
+            self.final_chi, self.min_margin if i["singularity_margin"] is not None else math.nan, self.left_board,
+        )
+
+
+def summarise(columns: list[str], data: np.ndarray, goal: tuple[float, float]) -> Summary:
+    """Summary of a run from its logged columns (`instance.variable` or plain names)."""
+    return RunStats(columns, goal).update(data).summary()
+
+
+class Decimated:
+    """Every k-th row of a run (and its last), k chosen so that at most max_rows are kept."""
+
+    def __init__(self, n_rows: int, max_rows: int):
+        self.k = max(1, -(-n_rows // max_rows))
+        self.parts, self.seen, self.last = [], 0, None
+
+    def add(self, rows: np.ndarray) -> None:
+        first = (-self.seen) % self.k
+        self.parts.append(rows[first::self.k])
+        self.seen += len(rows)
+        self.last = rows[-1:]
+
+    def data(self) -> np.ndarray:
+        data = np.concatenate(self.parts)
+        if self.last is not None and (self.seen - 1) % self.k:
+            data = np.concatenate([data, self.last])
+        return data

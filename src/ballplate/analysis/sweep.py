@@ -1,0 +1,371 @@
+"""Scenario sweeps on Dask: many full co-simulations, one row of metrics each.
+
+A sweep file (TOML) names a base scenario and the axes:
+
+    [sweep]
+    name = "robustness"          # results/NAME.parquet and results/NAME.csv by default
+    scenario = "paper"           # the built-in paper case, or a scenario file (relative to this file)
+    samples = 400                # seeded random draws of the `uniform` axes (per grid point)
+    seed = 20261213
+    stop_time = 30.0             # s, at most: a run ends when the controller reports converged
+    step = 0.001                 # s, the default step (an axis "experiment.step" overrides it)
+
+    [axes]
+    "plant.xb0" = { uniform = [-0.03, 0.03] }        # m
+    "controller.q_psi" = { grid = [1.0, 10.0] }      # every value, crossed with the other grids
+    "experiment.step" = { grid = [0.001, 0.002] }
+
+Every run is a co-simulation of the FMUs through our master in a Dask worker process (pythonfmu
+holds the GIL in every call, so one thread per worker). The FMU files are sent to the workers as
+bytes and written to each worker's temporary folder: no shared disk is assumed. Each run returns
+metrics, not its trajectory; a failed run is a row with its error message.
+"""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+import os
+import tempfile
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+BUILTIN = Path(__file__).resolve().parent / "sweeps"  # built-in sweep files, by name
+METRICS = ("converged", "t_1e3", "t_1e6", "switches", "peak_board_speed", "peak_q1_dot", "peak_q2_dot",
+           "peak_q3_dot", "min_margin", "left_board", "final_chi", "sim_time", "wall_time", "error")
+_SWEEP_KEYS = {"name", "scenario", "samples", "seed", "stop_time", "step"}
+
+
+class SweepError(ValueError):
+    """A sweep file that cannot be run (names the file and the key)."""
+
+
+@dataclass
+class Sweep:
+    name: str
+    scenario: str | None  # None: the built-in paper case
+    stop_time: float
+    step: float
+    samples: int
+    seed: int
+    grids: dict[str, list] = field(default_factory=dict)
+    uniforms: dict[str, tuple[float, float]] = field(default_factory=dict)
+    source: str = "<sweep>"
+
+    def runs(self) -> list[dict]:
+        """Every run's settings, {"run": id, axis: value, ...}, in a fixed order."""
+        rng = np.random.default_rng(self.seed)
+        names = list(self.grids)
+        out = []
+        for point in itertools.product(*(self.grids[n] for n in names)) if names else [()]:
+            draws = max(1, self.samples) if self.uniforms else 1
+            for _ in range(draws):
+                run = dict(zip(names, point))
+                for axis, (lo, hi) in self.uniforms.items():
+                    run[axis] = float(rng.uniform(lo, hi))
+                run["run"] = len(out)
+                out.append(run)
+        return out
+
+
+def load(path: Path | str) -> Sweep:
+    """Read a sweep file, or a built-in sweep by name (e.g. "robustness"). Raises SweepError."""
+    path = Path(path)
+    if not path.suffix and (BUILTIN / f"{path.name}.toml").exists():
+        path = BUILTIN / f"{path.name}.toml"
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise SweepError(f"{path}: {exc}") from None
+    unknown = set(data) - {"sweep", "axes"}
+    if unknown:
+        raise SweepError(f"{path}: unknown table(s) {sorted(unknown)}; allowed: [sweep], [axes]")
+    sw = data.get("sweep", {})
+    bad = set(sw) - _SWEEP_KEYS
+    if bad:
+        raise SweepError(f"{path}: unknown key(s) {sorted(bad)} in [sweep]; allowed: {sorted(_SWEEP_KEYS)}")
+    scen = sw.get("scenario", "paper")
+    sweep = Sweep(
+        name=str(sw.get("name", path.stem)),
+        scenario=None if scen == "paper" else str((path.parent / scen).resolve()),
+        stop_time=float(sw.get("stop_time", 30.0)), step=float(sw.get("step", 1e-3)),
+        samples=int(sw.get("samples", 1)), seed=int(sw.get("seed", 0)), source=str(path),
+    )
+    for axis, spec in data.get("axes", {}).items():
+        if "." not in axis:
+            raise SweepError(f"{path}: axis {axis!r}: expected 'instance.variable' or 'experiment.step'")
+        if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in ("grid", "uniform"):
+            raise SweepError(f"{path}: axis {axis!r}: expected {{ grid = [...] }} or {{ uniform = [low, high] }}")
+        kind, values = next(iter(spec.items()))
+        if kind == "grid":
+            if not isinstance(values, list) or not values:
+                raise SweepError(f"{path}: axis {axis!r}: grid must be a non-empty list")
+            sweep.grids[axis] = values
+        else:
+            if not (isinstance(values, list) and len(values) == 2 and values[0] <= values[1]):
+                raise SweepError(f"{path}: axis {axis!r}: uniform must be [low, high] with low <= high")
+            sweep.uniforms[axis] = (float(values[0]), float(values[1]))
+    return sweep
+
+
+# -- one run, in a worker ------------------------------------------------------------------------
+_WORKER_FMUS: dict[str, Path] = {}
+
+
+def _fmu_files(fmu_data: dict[str, bytes]) -> dict[str, Path]:
+    """The FMUs as files in this process's temporary folder (written once per content)."""
+    out = {}
+    for model, data in fmu_data.items():
+        key = hashlib.sha256(data).hexdigest()[:16]
+        path = _WORKER_FMUS.get(key)
+        if path is None or not path.exists():
+            folder = Path(tempfile.gettempdir()) / f"ballplate_sweep_{os.getpid()}" / key
+            folder.mkdir(parents=True, exist_ok=True)
+            path = folder / model  # the file keeps its name: the paper case finds its FMUs by it
+            path.write_bytes(data)
+            _WORKER_FMUS[key] = path
+        out[model] = path
+    return out
+
+
+def prepare(sweep: Sweep, build_dir: Path) -> tuple:
+    """The base scenario with each component's FMU named by a key, and the FMU files' bytes by key.
+
+    Both travel to the workers, which read no file of ours.
+    """
+    from . import case
+
+    sc = case.load_scenario(sweep.scenario)
+    case.resolve_fmus(sc, Path(build_dir))
+    fmu_data = {}
+    for comp in sc.components:
+        key = Path(comp.fmu).name
+        fmu_data[key] = Path(comp.fmu).read_bytes()
+        comp.fmu = key
+    return sc, fmu_data
+
+
+def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[str, bytes]) -> dict:
+    """Co-simulate one run (the base scenario with the settings applied); return its row of settings and metrics."""
+    import copy
+
+    from ..cosim import master
+    from . import case
+    from .results import RunStats
+
+    t0 = time.perf_counter()
+    row = dict(settings)
+    row.update({m: math.nan for m in METRICS})
+    row.update(converged=False, left_board=False, switches=-1, error="")
+    try:
+        sc = copy.deepcopy(base)
+        files = _fmu_files(fmu_data)
+        for comp in sc.components:
+            comp.fmu = str(files[comp.fmu])
+        for axis, value in settings.items():
+            if axis == "run":
+                continue
+            inst, var = axis.split(".", 1)
+            if inst == "experiment":
+                if var != "step":
+                    raise SweepError(f"axis {axis!r}: only experiment.step can be swept")
+                step = float(value)
+                continue
+            comp = next((c for c in sc.components if c.name == inst), None)
+            if comp is None:
+                raise SweepError(f"axis {axis!r}: no instance {inst!r} (instances: {[c.name for c in sc.components]})")
+            comp.start[var] = value
+        stats = []
+
+        def on_rows(columns, rows):
+            if not stats:
+                stats.append(RunStats(columns, case.goal(sc)))
+            stats[0].update(rows)
+
+        n = int(round(stop_time / step))
+        r = master.simulate(sc.components, sc.connections, stop_time=n * step, step=step, start_time=0.0,
+                            algorithm=sc.algorithm, order=sc.order, keep=False, on_rows=on_rows,
+                            stop_when=case.stop_when_converged(sc))
+        s = stats[0].summary()
+        row.update(converged=s.converged, t_1e3=s.t_1e3, t_1e6=s.t_1e6, switches=s.switches,
+                   peak_board_speed=s.peak_board_speed, peak_q1_dot=s.peak_joint_speeds[0],
+                   peak_q2_dot=s.peak_joint_speeds[1], peak_q3_dot=s.peak_joint_speeds[2], min_margin=s.min_margin,
+                   left_board=s.left_board, final_chi=s.final_chi, sim_time=r.steps * step)
+    except Exception as exc:  # a failed run is a row with its message, never dropped
+        row["error"] = " ".join(f"{type(exc).__name__}: {exc}".split())[:2000]
+    row["wall_time"] = time.perf_counter() - t0
+    return row
+
+
+# -- the sweep ------------------------------------------------------------------------------------
+def _read_done(csv_path: Path) -> list[dict]:
+    import csv
+
+    if not csv_path.exists():
+        return []
+    with open(csv_path, newline="") as f:
+        return [_typed(r) for r in csv.DictReader(f)]
+
+
+def _typed(r: dict) -> dict:
+    out = {}
+    for k, v in r.items():
+        if k == "error":
+            out[k] = v
+        elif k in ("converged", "left_board"):
+            out[k] = v == "True"
+        elif k in ("run", "switches"):
+            out[k] = int(float(v)) if v not in ("", "nan") else -1
+        else:
+            try:
+                out[k] = float(v)
+            except ValueError:
+                out[k] = v
+    return out
+
+
+def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = None, workers: int = 2,
+              resume: bool = False, progress: bool = True) -> list[dict]:
+    """Run every run of the sweep on Dask; rows go to out.with_suffix('.csv') as they finish, and to
+    `out` (Parquet) at the end. With resume, runs already in the CSV are not run again."""
+    import csv
+
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    runs = sweep.runs()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    csv_path = out.with_suffix(".csv")
+    done = _read_done(csv_path) if resume else []
+    if not resume:
+        for stale in (csv_path, out):
+            if stale.exists():
+                stale.unlink()
+    done_ids = {int(r["run"]) for r in done}
+    todo = [r for r in runs if r["run"] not in done_ids]
+    base, fmu_data = prepare(sweep, build_dir)
+    columns = ["run", *[a for a in runs[0] if a != "run"], *METRICS]
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    client = Client(scheduler or cluster)
+    rows = list(done)
+    try:
+        data_future = client.scatter(fmu_data, broadcast=True)
+        futures = [client.submit(run_one, r, base, sweep.stop_time, sweep.step, data_future,
+                                 key=f"run-{sweep.name}-{r['run']}", pure=False) for r in todo]
+        new = not csv_path.exists()
+        with open(csv_path, "a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=columns)
+            if new:
+                writer.writeheader()
+            bar = _bar(len(runs), len(done)) if progress else None
+            for fut in as_completed(futures):
+                row = fut.result()
+                rows.append(row)
+                writer.writerow({c: row.get(c) for c in columns})
+                f.flush()
+                if bar:
+                    bar.update(1)
+            if bar:
+                bar.close()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    rows.sort(key=lambda r: int(r["run"]))
+    write_parquet(rows, columns, out)
+    return rows
+
+
+def _bar(total: int, initial: int):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="run", dynamic_ncols=True)
+
+
+def write_parquet(rows: list[dict], columns: list[str], path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table({c: [r.get(c) for r in rows] for c in columns})
+    tmp = path.with_name(path.name + ".tmp")
+    pq.write_table(table, tmp)
+    tmp.replace(path)
+
+
+def read_results(path: Path | str) -> dict[str, np.ndarray]:
+    """Columns of a sweep's results (Parquet or CSV) as arrays."""
+    path = Path(path)
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        return {c: np.asarray(table.column(c).to_pylist()) for c in table.column_names}
+    rows = _read_done(path)
+    return {c: np.asarray([r[c] for r in rows]) for c in rows[0]} if rows else {}
+
+
+def summary_lines(rows: list[dict]) -> list[str]:
+    n = len(rows)
+    ok = [r for r in rows if r["converged"]]
+    failed = [r for r in rows if r["error"]]
+    t = np.array([r["t_1e6"] for r in ok])
+    lines = [f"runs: {n}   converged: {len(ok)} ({100 * len(ok) / max(n, 1):.1f} %)   failed with an error: {len(failed)}"]
+    if len(t):
+        lines.append(f"time to |chi| <= 1e-6: median {np.median(t):.2f} s, worst {t.max():.2f} s, best {t.min():.2f} s")
+        lines.append(f"switches: median {np.median([r['switches'] for r in ok]):.0f}, worst {max(r['switches'] for r in ok)}"
+                     f"   smallest singularity margin: {min(r['min_margin'] for r in ok):.3f}")
+    for r in failed[:5]:
+        lines.append(f"  run {r['run']}: {r['error'][:160]}")
+    return lines
+
+
+def plot_results(path: Path | str, png: Path | str, x: str | None = None, y: str | None = None) -> Path:
+    """Map of the time to converge over two swept axes (failures marked), and distributions of the metrics."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    r = read_results(path)
+    if not r:
+        raise ValueError(f"{path}: no rows")
+    swept = [c for c in r if c not in METRICS and c != "run" and np.ptp(np.asarray(r[c], dtype=float)) > 0]
+    axes = sorted(swept, key=lambda c: -len(np.unique(r[c])))  # default: the axes with the most distinct values
+    x = x or (axes[0] if axes else None)
+    y = y or (axes[1] if len(axes) > 1 else None)
+    for name in (x, y):
+        if name is None or name not in r:
+            raise ValueError(f"{path}: need two swept columns for the map, got {x!r}, {y!r} (columns: {list(r)})")
+    ok = np.asarray(r["converged"], dtype=bool)
+    t = np.asarray(r["t_1e6"], dtype=float)
+    fig = Figure(figsize=(13, 8))
+    FigureCanvasAgg(fig)
+    gs = fig.add_gridspec(2, 3, left=0.06, right=0.97, bottom=0.08, top=0.9, wspace=0.3, hspace=0.35)
+    ax = fig.add_subplot(gs[:, :2])
+    xs, ys = np.asarray(r[x], dtype=float), np.asarray(r[y], dtype=float)
+    sc = ax.scatter(xs[ok], ys[ok], c=t[ok], cmap="viridis", s=28)
+    fig.colorbar(sc, ax=ax, label="time to |chi| <= 1e-6 [s]")
+    if (~ok).any():
+        ax.scatter(xs[~ok], ys[~ok], marker="x", color="r", s=50, label=f"not converged ({(~ok).sum()})")
+        ax.legend(loc="upper right")
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(f"{len(t)} runs, {ok.sum()} converged")
+    ax.grid(alpha=0.3)
+    for k, (name, label) in enumerate((("t_1e6", "time to 1e-6 [s]"), ("switches", "phase switches"),
+                                       ("min_margin", "smallest singularity margin"),
+                                       ("peak_board_speed", "peak board speed [m/s]"))[:2]):
+        a = fig.add_subplot(gs[k, 2])
+        v = np.asarray(r[name], dtype=float)[ok]
+        a.hist(v[np.isfinite(v)], bins=30 if name != "switches" else np.arange(-0.5, v.max() + 1.5 if len(v) else 1.5, 1))
+        a.set_xlabel(label)
+        a.set_ylabel("runs")
+    fig.suptitle(f"sweep {Path(path).stem}")
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=100)
+    return png

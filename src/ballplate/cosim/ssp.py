@@ -1,0 +1,104 @@
+"""SSP 1.0 package of a scenario's coupled system, for FMI/SSP tools (fmpy.ssp, libcosim, ...).
+
+`export_ssp` writes NAME.ssp: SystemStructure.ssd with every component, a connector for every
+parameter, input and output (with units), every connection of the scenario, the start values as
+inline parameter bindings, a default experiment (start, stop, and the fixed step as an OSP
+annotation that libcosim reads), and the FMUs under resources/. SSP importers step Jacobi-style.
+"""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
+
+from .scenario import Scenario
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+for _prefix, _uri in NS.items():
+    register_namespace(_prefix, _uri)
+KINDS = {"parameter": "parameter", "input": "input", "output": "output"}
+
+
+def _q(tag: str) -> str:
+    prefix, name = tag.split(":")
+    return f"{{{NS[prefix]}}}{name}"
+
+
+def _value_text(value, vtype: str) -> str:
+    if vtype == "Real":
+        return repr(float(value))
+    if vtype == "Integer":
+        return str(int(value))
+    return "true" if value else "false"
+
+
+def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, description: str = "") -> bytes:
+    """The SystemStructure.ssd of scenario `sc` whose components use the FMUs in fmu_paths (instance -> file)."""
+    from fmpy import read_model_description
+
+    root = Element(_q("ssd:SystemStructureDescription"), {"version": "1.0", "name": name})
+    system = SubElement(root, _q("ssd:System"), {"name": name, "description": description} if description
+                        else {"name": name})
+    elements = SubElement(system, _q("ssd:Elements"))
+    units: dict[str, dict[str, str]] = {}
+    for comp in sc.components:
+        md = read_model_description(str(fmu_paths[comp.name]))
+        for u in md.unitDefinitions:
+            b = u.baseUnit
+            units[u.name] = {k: str(getattr(b, k)) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+                             if b is not None and getattr(b, k)}
+        by_name = {v.name: v for v in md.modelVariables}
+        unknown = sorted(set(comp.start) - set(by_name))
+        if unknown:
+            raise ValueError(f"{comp.name}: start values for unknown variables {unknown}")
+        el = SubElement(elements, _q("ssd:Component"), {
+            "name": comp.name, "type": "application/x-fmu-sharedlibrary",
+            "source": f"resources/{Path(fmu_paths[comp.name]).name}"})
+        connectors = SubElement(el, _q("ssd:Connectors"))
+        for v in md.modelVariables:
+            if v.causality not in KINDS:
+                continue
+            c = SubElement(connectors, _q("ssd:Connector"), {"name": v.name, "kind": KINDS[v.causality]})
+            SubElement(c, _q(f"ssc:{v.type}"), {"unit": v.unit} if v.type == "Real" and v.unit else {})
+        if comp.start:
+            bindings = SubElement(el, _q("ssd:ParameterBindings"))
+            values = SubElement(SubElement(bindings, _q("ssd:ParameterBinding")), _q("ssd:ParameterValues"))
+            pset = SubElement(values, _q("ssv:ParameterSet"), {"version": "1.0", "name": f"{comp.name}_start"})
+            params = SubElement(pset, _q("ssv:Parameters"))
+            for var, value in comp.start.items():
+                vtype = by_name[var].type
+                p = SubElement(params, _q("ssv:Parameter"), {"name": var})
+                SubElement(p, _q(f"ssv:{vtype}"), {"value": _value_text(value, vtype)})
+    connections = SubElement(system, _q("ssd:Connections"))
+    for c in sc.connections:
+        si, sv, di, dv = c.ends()
+        SubElement(connections, _q("ssd:Connection"), {
+            "startElement": si, "startConnector": sv, "endElement": di, "endConnector": dv})
+    if units:
+        u_el = SubElement(root, _q("ssd:Units"))
+        for uname, base in units.items():
+            SubElement(SubElement(u_el, _q("ssc:Unit"), {"name": uname}), _q("ssc:BaseUnit"), base)
+    exp = SubElement(root, _q("ssd:DefaultExperiment"), {"startTime": repr(sc.start_time), "stopTime": repr(sc.stop_time)})
+    ann = SubElement(SubElement(exp, _q("ssd:Annotations")), _q("ssc:Annotation"), {"type": "com.opensimulationplatform"})
+    SubElement(SubElement(ann, _q("osp:Algorithm")), _q("osp:FixedStepAlgorithm"), {"baseStepSize": repr(sc.step)})
+    indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
+
+
+def export_ssp(sc: Scenario, fmu_paths: dict[str, Path], dest: Path | str, description: str = "") -> Path:
+    """Write the SSP of scenario `sc` (instance -> FMU file in fmu_paths) to dest; returns its path."""
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    ssd = system_description(sc, fmu_paths, dest.stem, description)
+    tmp = dest.with_name(dest.stem + ".tmp.ssp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", ssd)
+        for path in dict.fromkeys(Path(p) for p in fmu_paths.values()):
+            z.write(path, f"resources/{path.name}")
+    tmp.replace(dest)
+    return dest

@@ -1,0 +1,129 @@
+"""Shared base of the pythonfmu adapters in fmu_src/: lifecycle and errors.
+
+pythonfmu turns any exception escaping a callback into fmi2Fatal and frees the Python object,
+after which the host may crash. This base lets no exception escape: it logs a message naming
+the variable, the value and what is allowed, and reports the failure the only way pythonfmu
+allows besides Fatal, by returning fmi2Discard from fmi2DoStep. The rules (variable access in
+variables.py, FMU state in state.py):
+
+- invalid parameters (checked at exitInitializationMode): logged at error level; every doStep
+  discards with the message until the instance is reset.
+- doStep before initialisation, with a non-positive or non-finite step, or whose
+  currentCommunicationPoint is not where the last step ended, or with non-finite inputs: logged,
+  discarded.
+- a step the model refuses (singularity, workspace edge, ball off the board): logged, discarded;
+  the outputs stay readable.
+
+Subclasses declare variables (`declare`, `declare_inputs`, `declare_outputs`) and implement
+`_initialize`, `_step`, `_model_state` and `_restore_model_state`; they hold no physics or
+control logic of their own.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+from xml.etree.ElementTree import Element
+
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.fmi2slave import Fmi2Slave
+
+from .. import __version__
+from .state import StateStore
+from .units import add_units
+from .variables import Variables
+
+
+class FmuError(Exception):
+    """A failure to report to the host as a logged error and a discarded step."""
+
+
+class SafeSlave(Variables, StateStore, Fmi2Slave):
+    """Fmi2Slave that never lets an exception escape and keeps the FMI lifecycle."""
+
+    author = "ballplate developers"
+    version = __version__
+    license = "MIT"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._init_variables()
+        self._mode = "instantiated"  # -> initialization -> stepping -> terminated
+        self._time = 0.0
+        self._init_error: str | None = None
+
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
+        """pythonfmu's model description plus units (<UnitDefinitions>, unit= on each Real)."""
+        root = super().to_xml(model_options)
+        add_units(root, self._units)
+        return root
+
+    # -- hooks for subclasses ------------------------------------------------------------
+    def _initialize(self) -> None:
+        """Check parameters and build the model (raise with a clear message on bad input)."""
+        raise NotImplementedError
+
+    def _step(self, t: float, h: float) -> None:
+        """Advance the model over [t, t + h] (raise FmuError or a ValueError to refuse the step)."""
+        raise NotImplementedError
+
+    def _model_state(self) -> dict:
+        """Everything besides the registered variables that decides the future, JSON-serialisable."""
+        raise NotImplementedError
+
+    def _restore_model_state(self, state: dict) -> None:
+        raise NotImplementedError
+
+    # -- messages ------------------------------------------------------------------------
+    def _error(self, message: str) -> None:
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+
+    def _warning(self, message: str) -> None:
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
+
+    # -- lifecycle -----------------------------------------------------------------------
+    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        try:
+            self._time = float(start_time)
+        except Exception as exc:  # never escape
+            self._error(f"setupExperiment: {exc}")
+
+    def enter_initialization_mode(self) -> None:
+        self._mode = "initialization"
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self._initialize()
+            self._init_error = None
+        except Exception as exc:
+            self._init_error = str(exc)
+            self._error(f"invalid parameters: {exc}")
+        self._mode = "stepping"
+
+    def terminate(self) -> None:
+        self._mode = "terminated"
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            if not (self._mode == "stepping" and self._init_error is None and self._bad_inputs is None
+                    and 0.0 < step_size < math.inf and abs(current_time - self._time) <= 1e-9 * max(1.0, abs(self._time))):
+                self._refuse_step(current_time, step_size)
+            self._step(current_time, step_size)
+            self._time = current_time + step_size
+            return True
+        except Exception as exc:
+            self._error(f"step at t = {current_time!r} s refused: {exc}")
+            return False
+
+    def _refuse_step(self, current_time: float, step_size: float) -> None:
+        """Raise FmuError saying why a doStep cannot run."""
+        if self._mode != "stepping":
+            raise FmuError(f"doStep called in state '{self._mode}': the FMU must be initialised first "
+                           "(enterInitializationMode, exitInitializationMode)")
+        if self._init_error is not None:
+            raise FmuError(f"cannot step: invalid parameters ({self._init_error})")
+        if not (math.isfinite(step_size) and step_size > 0.0):
+            raise FmuError(f"communicationStepSize = {step_size!r} s: must be finite and > 0")
+        if abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time)):
+            raise FmuError(f"currentCommunicationPoint = {current_time!r} s is not where the last step ended "
+                           f"({self._time!r} s)")
+        raise FmuError(f"input {self._non_finite_inputs()}: must be finite")

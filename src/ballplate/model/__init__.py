@@ -1,0 +1,12 @@
+"""Pure models of the ball between floor and board, no FMI: exactly what an FMU carries.
+
+- rolling: the rolling constraint, eq. 12-14 (the continuous-time equations; the tests check the
+  plant and the time-state form against it);
+- pantograph: five-bar kinematics, Jacobian and singularity measures, Sec. 4.1, eq. 22-27;
+- plant: pantograph, board and ball under joint speeds held over a step (zero-order hold);
+- lq: the time-state form (eq. 20) and the LQ design for tau increasing and decreasing;
+- timestate: the sampled time-state controller, Sec. 3 and 4.3;
+- reference: the in-process closed loop that a co-simulation must reproduce.
+
+Units are SI (m, rad, s). Nothing here imports another part of ballplate.
+"""

@@ -1,0 +1,306 @@
+"""Time-state control of the ball between floor and board (Sec. 3, Sec. 4.3, eq. 15-27).
+
+Coordinates (eq. 15-16): xi = (xb, yb, xe - xg, ye - yg) in m, tau = theta_e in rad.
+Inputs (eq. 17-19): mu1 = u1/u3, mu2 = u2/u3 (m/rad), mu3 = u3 = theta_e_dot (rad/s).
+The time-state form (eq. 20) and the two LQ gains K+ (tau increasing) and K- (tau decreasing)
+are in lq.py.
+
+Switching rule (Sec. 3 steps 1-2, made explicit):
+- phase +1 runs until the decreasing phase, started now, is predicted to bring |xi| to at most
+  turn_margin * eps_stop on its arrival at tau = 0 (the prediction is the matrix exponential of the
+  phase -1 closed loop over the remaining tau), or until tau reaches tau_max; then phase -1.
+- phase -1 runs until tau = 0, landing on it exactly: the last step's mu3 is scaled to -tau/h.
+- at tau = 0: stop (phase 0, all speeds 0) if |chi| <= eps_stop, else phase +1 again.
+- stopped: if |chi| is found above eps_stop again (a disturbance, or a command that acted late),
+  start over with phase +1, so `converged` never claims a goal the plant has left.
+
+Joint speeds (eq. 22-27) with the exact board angle theta_e = phi1 + q3 (see pantograph.py): the
+controller's q3_dot is chosen so that theta_e advances by exactly mu3 h over a step with the joint
+speeds held, q3_dot = mu3 - (phi1(q + q_dot h) - phi1(q)) / h, the sampled form of
+q3_dot = mu3 - grad(phi1) . nu mu3 (the paper's eq. 26 has nu2 for grad(phi1) . nu, true for d = 0).
+"""
+from __future__ import annotations
+
+import cmath
+import math
+import sys
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from . import plant
+from .lq import A, B, LqWeights, lq_gains
+from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inverse, joint_speeds
+
+LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
+MISMATCH_TOL = 1e-6  # m: measured E farther than this from FK(q1, q2) means l or d differ from the plant's
+ANGLE_LIMIT = 1e3  # rad: inputs theta_e, q1, q2 beyond this are refused (not a state of the plant)
+
+
+def _matrix(m: np.ndarray) -> tuple:
+    return tuple(map(tuple, m.tolist()))
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Time-state controller parameters. Lengths m, angles rad, speeds rad/s.
+
+    x_g, y_g: goal of the board centre and the ball. mu3_max: speed |mu3| of the new time axis.
+    Q, R: LQ weights (default `LqWeights()`). eps_stop: stop when |chi| <= eps_stop at tau = 0.
+    tau_max: largest excursion of tau in one phase +1 (rad). turn_margin: turn when the predicted
+    |xi| at tau = 0 is <= turn_margin * eps_stop. min_margin: singularity measure below which a
+    commanded motion is refused.
+    command_delay: 0 when the command computed from the plant at t acts over [t, t + h]
+    (Gauss-Seidel, controller first); 1 when it acts one step late, over [t + h, t + 2h] (Jacobi
+    masters): the controller then predicts the plant at t + h from its previous command with the
+    plant model (exact when the plant has the same l and d) and controls that state.
+    """
+
+    geometry: Geometry = field(default_factory=Geometry)
+    x_g: float = 0.0
+    y_g: float = 0.35
+    mu3_max: float = 2.0
+    Q: tuple = field(default_factory=lambda: _matrix(LqWeights().matrices()[0]))
+    R: tuple = field(default_factory=lambda: _matrix(LqWeights().matrices()[1]))
+    eps_stop: float = 1e-6
+    tau_max: float = 2.0 * math.pi
+    turn_margin: float = 0.5
+    min_margin: float = 0.02
+    command_delay: int = 0
+
+    @classmethod
+    def from_weights(cls, weights: LqWeights, **kwargs) -> "ControllerParams":
+        """Parameters with Q and R from scalar LQ weights."""
+        Q, R = weights.matrices()
+        return cls(Q=_matrix(Q), R=_matrix(R), **kwargs)
+
+    def __post_init__(self) -> None:
+        checks = (
+            ("x_g", self.x_g, math.isfinite(self.x_g), "finite"),
+            ("y_g", self.y_g, math.isfinite(self.y_g), "finite"),
+            ("mu3_max", self.mu3_max, math.isfinite(self.mu3_max) and self.mu3_max > 0, "finite and > 0 rad/s"),
+            ("eps_stop", self.eps_stop, math.isfinite(self.eps_stop) and self.eps_stop > 0, "finite and > 0"),
+            ("tau_max", self.tau_max, self.tau_max > 0 and not math.isnan(self.tau_max), "> 0 rad (inf allowed)"),
+            ("turn_margin", self.turn_margin, 0 < self.turn_margin <= 1, "in (0, 1]"),
+            ("min_margin", self.min_margin, 0 <= self.min_margin < 1, "in [0, 1)"),
+            ("command_delay", self.command_delay, self.command_delay in (0, 1), "0 or 1 (steps)"),
+        )
+        for name, value, ok, allowed in checks:
+            if not ok:
+                raise ValueError(f"{name} = {value!r}: must be {allowed}")
+        inverse(self.geometry, self.x_g, self.y_g)  # goal must be reachable (KinematicsError if not)
+
+
+class Measurement(NamedTuple):
+    """What the controller reads of the plant at a sample: plant outputs of the same names."""
+
+    xb: float  # ball centre relative to E, world axes, m
+    yb: float
+    xe: float  # board centre E, m
+    ye: float
+    theta_e: float  # board angle, rad
+    q1: float  # motor angles, rad
+    q2: float
+
+    @classmethod
+    def of(cls, y: plant.PlantOutputs) -> "Measurement":
+        """The measurement in the plant outputs y."""
+        return cls(y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2)
+
+
+# unit and meaning of each measured plant output (the controller FMU's inputs)
+MEASUREMENT_DOC = {
+    "xb": ("m", "ball centre relative to E, world x"),
+    "yb": ("m", "ball centre relative to E, world y"),
+    "xe": ("m", "board centre E, x"),
+    "ye": ("m", "board centre E, y"),
+    "theta_e": ("rad", "board angle"),
+    "q1": ("rad", "Motor 1 angle"),
+    "q2": ("rad", "Motor 2 angle"),
+}
+
+
+class Command(NamedTuple):
+    """What the controller commands for the next step, and its diagnostics."""
+
+    q1_dot: float  # rad/s
+    q2_dot: float
+    q3_dot: float
+    mu1: float  # m/rad
+    mu2: float
+    mu3: float  # rad/s
+    phase: int  # +1 tau increasing, -1 tau decreasing, 0 stopped
+    switches: int  # reversals of the direction of tau so far
+    chi_norm: float  # |chi| at the sample, chi of eq. 10
+    converged: bool
+
+
+# unit (None: not a Real) and meaning of each command field (the controller FMU's outputs)
+COMMAND_DOC = {
+    "q1_dot": ("rad/s", "Motor 1 speed to hold over the step"),
+    "q2_dot": ("rad/s", "Motor 2 speed to hold over the step"),
+    "q3_dot": ("rad/s", "Motor 3 speed to hold over the step"),
+    "mu1": ("m/rad", "board x velocity per board angular velocity, u1/u3 (eq. 17)"),
+    "mu2": ("m/rad", "board y velocity per board angular velocity, u2/u3 (eq. 18)"),
+    "mu3": ("rad/s", "board angular velocity, speed of the time axis (eq. 19)"),
+    "phase": (None, "+1 tau increasing, -1 tau decreasing, 0 stopped"),
+    "switches": (None, "reversals of the direction of tau so far"),
+    "chi_norm": ("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)"),
+    "converged": (None, "stopped at the goal with |chi| <= eps_stop"),
+}
+
+
+@dataclass
+class ControllerState:
+    """Everything that decides the controller's future besides its parameters."""
+
+    phase: int = 0
+    switches: int = 0
+    started: bool = False
+    converged: bool = False
+    last_q_dot: tuple[float, float, float] = (0.0, 0.0, 0.0)  # command acting now, if command_delay = 1
+    held_start: bool = False  # the first sample was not a plant state (importer without initial values)
+
+    def to_dict(self) -> dict:
+        """A JSON-serialisable copy."""
+        return dict(vars(self), last_q_dot=list(self.last_q_dot))
+
+    @classmethod
+    def from_dict(cls, state: dict) -> "ControllerState":
+        """The state saved by `to_dict`."""
+        return cls(**dict(state, last_q_dot=tuple(state["last_q_dot"])))
+
+
+class TimeStateController:
+    """Sampled time-state controller: reads the plant at t_k and commands joint speeds for [t_k, t_k + h]."""
+
+    def __init__(self, params: ControllerParams | None = None) -> None:
+        self.params = params or ControllerParams()
+        self.k_plus, self.k_minus = lq_gains(np.array(self.params.Q), np.array(self.params.R))
+        self._kp = _matrix(self.k_plus)
+        self._km = _matrix(self.k_minus)
+        # Prediction xi(0) = expm(-F- tau) xi(tau), F- = A - B K-, from its modes F- = V diag(lam) V^-1:
+        # one of each complex-conjugate pair, counted twice (real part), real eigenvalues once.
+        lam, v = np.linalg.eig(A - B @ self.k_minus)
+        vinv = np.linalg.inv(v)
+        self._modes = tuple(
+            (2.0 if lam[i].imag > 0 else 1.0, complex(lam[i]), tuple(complex(x) for x in vinv[i]),
+             tuple(complex(x) for x in v[:, i]))
+            for i in range(len(lam)) if lam[i].imag >= 0
+        )
+        # for command_delay = 1: the plant's motion, without its singularity guard or (in effect) board edge
+        self._plant_model = plant.PlantParams(self.params.geometry, board_half_width=sys.float_info.max, min_margin=0.0)
+        self.state = ControllerState()
+
+    def reset(self) -> None:
+        """Back to the start: not started, no switches."""
+        self.state = ControllerState()
+
+    def predicted_landing(self, xi: tuple[float, float, float, float], tau: float) -> float:
+        """|xi| on arrival at tau = 0 if phase -1 started now at tau (m), continuous-time closed loop."""
+        x0, x1, x2, x3 = xi
+        y0 = y1 = y2 = y3 = 0.0
+        for weight, lam, (a, b, c, d), (v0, v1, v2, v3) in self._modes:  # xi(0) = sum of modes of expm(-F- tau) xi
+            w = weight * (a * x0 + b * x1 + c * x2 + d * x3) * cmath.exp(-lam * tau)
+            y0, y1, y2, y3 = y0 + (v0 * w).real, y1 + (v1 * w).real, y2 + (v2 * w).real, y3 + (v3 * w).real
+        return math.sqrt(y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+
+    def step(self, y: Measurement, h: float) -> Command:
+        """Command for the step [t, t + h] (h in s) from the plant measured at t.
+
+        Raises SingularityError when the commanded motion starts too close to a singularity,
+        KinematicsError when it would leave the workspace within the step or when the inputs do
+        not fit this controller's l and d, ValueError for inputs that cannot be a plant state.
+        """
+        p, st = self.params, self.state
+        _check_measurement(p.geometry, y, h)
+        if not st.started and not st.held_start and not self._consistent(forward_or_none(p.geometry, y.q1, y.q2), y):
+            # Importers that do not pass the initial outputs on (fmpy.ssp) give zeros on the first
+            # step: hold still once; the next sample is the plant at rest, and a real mismatch of l
+            # or d is reported then.
+            st.held_start, st.last_q_dot = True, (0.0, 0.0, 0.0)
+            chi_norm = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e ** 2)
+            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, chi_norm, False)
+        if p.command_delay:
+            y = self._predict(y, h)
+        cmd = self._command(y, h)
+        st.last_q_dot = cmd[:3]
+        return cmd
+
+    @staticmethod
+    def _consistent(pose, y: Measurement) -> bool:
+        return pose is not None and abs(pose.xe - y.xe) + abs(pose.ye - y.ye) <= MISMATCH_TOL
+
+    def _check_consistent(self, pose, y: Measurement) -> None:
+        """The measured board centre must be where q1, q2 put it with this controller's l and d."""
+        if not self._consistent(pose, y):
+            g = self.params.geometry
+            raise KinematicsError(
+                f"inputs inconsistent with l = {g.l} m, d = {g.d} m: q1, q2 put E at ({pose.xe:.9g}, {pose.ye:.9g}) m "
+                f"but the inputs say ({y.xe:.9g}, {y.ye:.9g}) m; plant and controller must have the same l and d"
+            )
+
+    def _predict(self, y: Measurement, h: float) -> Measurement:
+        """The plant measured at t + h, from y at t under the command acting over [t, t + h]."""
+        pp = self._plant_model
+        pose = forward(pp.geometry, y.q1, y.q2)
+        self._check_consistent(pose, y)
+        q3 = y.theta_e - pose.phi1  # theta_e = phi1 + q3
+        s = plant.step(pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb), *self.state.last_q_dot, h)
+        return Measurement.of(plant.outputs(pp, s))
+
+    def _turn_or_land(self, xi: tuple, tau: float, chi_norm: float) -> None:
+        """The phase machine at a sample (Sec. 3 steps 1-2): start, turn, land, stop or start over."""
+        p, st = self.params, self.state
+        if st.converged and chi_norm > p.eps_stop:  # moved off the goal since the stop: start over
+            st.started = st.converged = False
+        if not st.started:
+            st.started = True
+            if chi_norm <= p.eps_stop:
+                st.converged = True
+            else:
+                st.phase = 1
+        if st.phase == 1 and tau > 0.0 and (
+            tau >= p.tau_max or self.predicted_landing(xi, tau) <= p.turn_margin * p.eps_stop
+        ):
+            st.phase, st.switches = -1, st.switches + 1
+        elif st.phase == -1 and tau <= LAND_TOL:
+            if chi_norm <= p.eps_stop:
+                st.phase, st.converged = 0, True
+            else:
+                st.phase, st.switches = 1, st.switches + 1
+
+    def _command(self, y: Measurement, h: float) -> Command:
+        p, st = self.params, self.state
+        xi = (y.xb, y.yb, y.xe - p.x_g, y.ye - p.y_g)  # eq. 15
+        tau = y.theta_e  # eq. 16
+        chi_norm = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2 + tau * tau)  # |chi|, eq. 10
+        self._turn_or_land(xi, tau, chi_norm)
+        if st.phase == 0:
+            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, chi_norm, st.converged)
+        if st.phase == 1:
+            k, mu3 = self._kp, p.mu3_max
+        else:
+            k, mu3 = self._km, -min(p.mu3_max, tau / h)  # land on tau = 0 exactly
+        mu1 = -(k[0][0] * xi[0] + k[0][1] * xi[1] + k[0][2] * xi[2] + k[0][3] * xi[3])
+        mu2 = -(k[1][0] * xi[0] + k[1][1] * xi[1] + k[1][2] * xi[2] + k[1][3] * xi[3])
+        pose = forward(p.geometry, y.q1, y.q2)
+        if not p.command_delay:  # (predicted inputs are consistent by construction)
+            self._check_consistent(pose, y)
+        q1_dot, q2_dot = joint_speeds(pose, mu1 * mu3, mu2 * mu3, p.min_margin)  # eq. 22-24
+        phi1_next = forward(p.geometry, y.q1 + q1_dot * h, y.q2 + q2_dot * h).phi1
+        q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
+        return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, chi_norm, st.converged)
+
+
+def _check_measurement(g: Geometry, y: Measurement, h: float) -> None:
+    """Refuse inputs that cannot be a state of the plant: not finite, beyond its reach, absurd angles."""
+    reach = 2.0 * g.l + g.d  # m: no point of the plant (or a ball on its board) is this far out
+    limits = (reach, reach, reach, reach, ANGLE_LIMIT, ANGLE_LIMIT, ANGLE_LIMIT)
+    for name, value, limit in zip(Measurement._fields, y, limits):
+        if not -limit <= value <= limit:
+            unit = MEASUREMENT_DOC[name][0]
+            raise ValueError(f"input {name} = {value!r} {unit}: must be finite and within +/-{limit:g} {unit}")
+    if not 0.0 < h < math.inf:
+        raise ValueError(f"h = {h!r} s: must be finite and > 0")

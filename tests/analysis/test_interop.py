@@ -1,0 +1,148 @@
+"""The FMUs in importers no one here wrote: libcosim, fmpy.ssp, fmpy.simulate_fmu; the SSP; cross-check files."""
+import gc
+import json
+import sysconfig
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import simulate_fmu
+from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
+from fmpy.ssp.simulation import simulate_ssp
+from fmpy.util import read_csv, validate_result
+
+from ballplate.analysis import case, crosscheck, interop
+from ballplate.cosim import ssp
+from ballplate.cosim.master import simulate
+from helpers.fmu import run_script
+from helpers.inputs import nominal_inputs
+from helpers.systems import paper_system
+
+T = 16.0  # s: past the paper case's convergence at 15.32 s
+H = 1e-3
+
+
+@pytest.fixture(scope="module")
+def system(fmus):
+    """The paper case as SSP importers run it (Jacobi, command_delay = 1), with its FMU files."""
+    sc = paper_system(fmus)
+    case.for_jacobi(sc)
+    return sc
+
+
+@pytest.fixture(scope="module")
+def ssp_file(system, tmp_path_factory):
+    return ssp.export_ssp(system, {c.name: Path(c.fmu) for c in system.components},
+                          tmp_path_factory.mktemp("ssp") / "BallPlate.ssp", interop.DESCRIPTION)
+
+
+@pytest.fixture(scope="module")
+def jacobi_run(system):
+    return simulate(system.components, system.connections, stop_time=T, step=H, algorithm="jacobi")
+
+
+def test_the_ssp_passes_the_ssp_schema_and_holds_both_fmus_every_connection_and_the_start_values(ssp_file, system):
+    ssd = read_ssd(str(ssp_file), validate=True)
+    comps = {c.name: c for c in ssd.system.elements}
+    assert set(comps) == {"plant", "controller"}
+    with zipfile.ZipFile(ssp_file) as z:
+        assert all(c.source in z.namelist() for c in comps.values())
+    pairs = {(a.parent.name + "." + a.name, b.parent.name + "." + b.name) for a, b in
+             __import__("fmpy.ssp.ssd", fromlist=["get_connections"]).get_connections(ssd.system)}
+    assert pairs == {(c.src, c.dst) for c in system.connections} and len(pairs) == 10
+    values = {(name, p.name): p.value for name, c in comps.items() for b in c.parameterBindings
+              for pv in b.parameterValues for p in pv.parameters}
+    assert values[("plant", "xe0")] == "0.1" and values[("controller", "y_g")] == "0.35"
+    assert values[("controller", "command_delay")] == "1"
+
+
+def test_libcosim_runs_the_ssp_and_equals_our_jacobi_master_to_the_last_bit(ssp_file, jacobi_run):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_ssp_file(str(ssp_file))  # the step size comes from the SSP's OSP annotation
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    names = {"plant": ["xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "q3"],
+             "controller": ["q1_dot", "q2_dot", "q3_dot", "mu3", "chi_norm"]}
+    refs = {inst: {v.name.decode(): v.reference for v in ex.slave_variables(index[inst])} for inst in names}
+    worst = 0.0
+    try:
+        for k in range(100, int(round(T / H)) + 1, 100):
+            assert ex.simulate_until(int(round(k * H * 1e9)))
+            for inst, vs in names.items():
+                got = obs.last_real_values(index[inst], [refs[inst][v] for v in vs])
+                ours = [jacobi_run[f"{inst}.{v}"][k] for v in vs]
+                worst = max(worst, float(np.max(np.abs(np.subtract(got, ours)))))
+        converged = obs.last_boolean_values(index["controller"], [refs["controller"]["converged"]])
+    finally:  # free the slaves now, while Python runs (libcosim steps them from its own threads)
+        del obs, ex
+        gc.collect()
+    assert worst <= 1e-12
+    assert converged == [True]
+
+
+def test_fmpy_ssp_equals_our_jacobi_master_row_for_row(ssp_file, jacobi_run):
+    ssd = read_ssd(str(ssp_file))
+    start = ParameterSet(name="start")  # fmpy.ssp does not apply the SSD's bindings itself: pass them
+    for comp in ssd.system.elements:
+        for b in comp.parameterBindings:
+            for pv in b.parameterValues:
+                for p in pv.parameters:
+                    q = Parameter(name=f"{comp.name}.{p.name}")
+                    q.type, q.value = p.type, p.value
+                    start.parameters.append(q)
+    r = simulate_ssp(str(ssp_file), stop_time=T, step_size=H, parameter_set=start)
+    # fmpy.ssp starts connectors at 0 (the controller holds the first step still), and it labels the
+    # values after a step with the step's start time: the two one-step shifts cancel.
+    n = int(round(T / H))
+    for name in ("plant.xb", "plant.yb", "plant.xe", "plant.ye", "plant.theta_e", "controller.q1_dot",
+                 "controller.q3_dot", "controller.phase"):
+        assert np.array_equal(r[name][1:n], jacobi_run[name][1:n]), name
+    assert r["controller.converged"][n - 1] and not r["controller.converged"][n - 1000]
+
+
+@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
+def test_fmu_runs_from_its_bundled_copy_when_ballplate_is_not_importable(fmus, model, tmp_path):
+    # -S: no site module, so the editable install of ballplate (a .pth hook) is not seen; the packages
+    # the FMU needs (numpy, fmpy) come from site-packages put on the path by hand.
+    start = {"q1_dot": 0.1} if model == "BallPlatePlant" else nominal_inputs()
+    proc = run_script("bundled_copy.py", fmus[model], json.dumps(start), sysconfig.get_paths()["purelib"],
+                      python_flags=("-S",), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "rows 51" in proc.stdout
+    assert "/resources/ballplate/__init__.py" in proc.stdout  # the copy inside the extracted FMU
+
+
+@pytest.fixture(scope="module")
+def crosscheck_dir(fmus, tmp_path_factory):
+    return crosscheck.export_crosscheck(tmp_path_factory.mktemp("xc"), {k: Path(v) for k, v in fmus.items()})
+
+
+@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
+def test_fmpy_simulate_fmu_on_the_crosscheck_input_reproduces_the_reference(crosscheck_dir, model):
+    folder = crosscheck_dir[model]
+    opts = crosscheck.read_opt(folder / f"{model}_ref.opt")
+    assert set(opts) == {"StartTime", "StopTime", "StepSize", "RelTol"}
+    ref = read_csv(str(folder / f"{model}_ref.csv"))
+    inputs = read_csv(str(folder / f"{model}_in.csv"))
+    result = simulate_fmu(str(folder / f"{model}.fmu"), start_time=opts["StartTime"], stop_time=opts["StopTime"],
+                          output_interval=opts["StepSize"], input=inputs, output=list(ref.dtype.names[1:]))
+    assert validate_result(result, ref, stop_time=opts["StopTime"]) == 0  # no sample outside the tube
+    worst = max(np.abs(result[n] - ref[n]).max() for n in ref.dtype.names[1:])
+    assert worst < 1e-9  # and far inside it: the same arithmetic up to the step sizes fmpy computes
+
+
+def test_fmpys_tube_test_rejects_a_reference_1_cm_off(crosscheck_dir):
+    # the tube is wide (1 mm off still passes it), hence the 1e-9 bound in the test above
+    folder = crosscheck_dir["BallPlatePlant"]
+    ref = read_csv(str(folder / "BallPlatePlant_ref.csv"))
+    result = simulate_fmu(str(folder / "BallPlatePlant.fmu"), stop_time=5.0, output_interval=1e-3,
+                          input=read_csv(str(folder / "BallPlatePlant_in.csv")), output=list(ref.dtype.names[1:]))
+    assert validate_result(result, ref, stop_time=5.0) == 0
+    ref["xb"] = ref["xb"] + 1e-2
+    assert validate_result(result, ref, stop_time=5.0) > 0.5

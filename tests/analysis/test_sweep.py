@@ -1,0 +1,117 @@
+"""Sweeps on Dask: the same rows as sequential runs, failures kept, resumable; sweep files; the plot."""
+import math
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from ballplate.analysis import sweep as sweeps
+
+SMALL = textwrap.dedent("""
+    [sweep]
+    name = "small"
+    samples = 3
+    seed = 7
+    stop_time = 20.0
+
+    [axes]
+    "plant.xb0" = { uniform = [-0.03, 0.03] }
+    "plant.ye0" = { uniform = [0.25, 0.45] }
+    "controller.q_psi" = { grid = [10.0, -50.0] }
+""")
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    path = tmp_path_factory.mktemp("sweep") / "small.toml"
+    path.write_text(SMALL)
+    return sweeps.load(path)
+
+
+@pytest.fixture(scope="module")
+def build_dir(fmus):
+    return Path(fmus["BallPlatePlant"]).parent
+
+
+@pytest.fixture(scope="module")
+def dask_rows(small, build_dir, tmp_path_factory):
+    out = tmp_path_factory.mktemp("out") / "small.parquet"
+    return out, sweeps.run_sweep(small, build_dir, out, workers=2, progress=False)
+
+
+def same(a, b):
+    return a == b or (isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b))
+
+
+def test_a_sweep_on_two_workers_gives_exactly_the_rows_of_the_same_runs_in_sequence(small, build_dir, dask_rows):
+    _, rows = dask_rows
+    base, data = sweeps.prepare(small, build_dir)
+    sequential = [sweeps.run_one(r, base, small.stop_time, small.step, data) for r in small.runs()]
+    assert len(rows) == len(sequential) == 6
+    for got, want in zip(rows, sequential):
+        for key in want:
+            if key != "wall_time":
+                assert same(got[key], want[key]), (key, got[key], want[key])
+
+
+def test_failed_runs_are_rows_with_their_message_and_the_others_converge(dask_rows):
+    _, rows = dask_rows
+    failed = [r for r in rows if r["error"]]
+    assert [r["controller.q_psi"] for r in failed] == [-50.0] * 3
+    assert all("positive semidefinite" in r["error"] and not r["converged"] for r in failed)
+    ok = [r for r in rows if not r["error"]]
+    assert all(r["converged"] and 10 < r["t_1e6"] < 20 and r["sim_time"] == pytest.approx(r["t_1e6"], abs=2e-3) for r in ok)
+
+
+def test_results_are_in_parquet_and_csv_with_the_same_rows(dask_rows):
+    out, rows = dask_rows
+    pq = sweeps.read_results(out)
+    csv = sweeps.read_results(out.with_suffix(".csv"))
+    assert sorted(pq["run"].tolist()) == sorted(csv["run"].tolist()) == list(range(6))
+    assert pq["t_1e6"].tolist() == pytest.approx([r["t_1e6"] for r in rows], nan_ok=True)
+
+
+def test_an_interrupted_sweep_resumes_with_the_rows_it_kept(small, build_dir, dask_rows, tmp_path):
+    out, rows = dask_rows
+    csv = tmp_path / "small.csv"
+    lines = out.with_suffix(".csv").read_text().splitlines(keepends=True)
+    csv.write_text("".join(lines[:3]))  # header and two finished runs, as after an interruption
+    kept = {int(float(line.split(",")[0])) for line in lines[1:3]}
+    resumed = sweeps.run_sweep(small, build_dir, tmp_path / "small.parquet", workers=2, resume=True, progress=False)
+    assert [r["run"] for r in resumed] == list(range(6))
+    by_run = {r["run"]: r for r in rows}
+    for r in resumed:
+        assert same(r["t_1e6"], by_run[r["run"]]["t_1e6"]) and r["error"] == by_run[r["run"]]["error"]
+    assert len(csv.read_text().splitlines()) == 7 and kept <= {r["run"] for r in resumed}
+
+
+def test_runs_are_seeded_and_cross_every_grid_value_with_the_samples(small):
+    runs = small.runs()
+    assert runs == small.runs()
+    assert [r["controller.q_psi"] for r in runs] == [10.0] * 3 + [-50.0] * 3
+    assert all(-0.03 <= r["plant.xb0"] <= 0.03 and 0.25 <= r["plant.ye0"] <= 0.45 for r in runs)
+
+
+def test_the_builtin_robustness_sweep_has_400_starts_in_the_box():
+    runs = sweeps.load("robustness").runs()
+    assert len(runs) == 400
+    assert all(abs(r["plant.theta_e0"]) <= math.pi / 4 and abs(r["plant.xe0"]) <= 0.1 for r in runs)
+
+
+@pytest.mark.parametrize("text, word", [
+    ('[sweep]\nsampels = 3\n', "sampels"),
+    ('[axes]\n"plant.xb0" = { normal = [0, 1] }\n', "plant.xb0"),
+    ('[axes]\n"xb0" = { grid = [0.0] }\n', "xb0"),
+    ('[sweeep]\n', "sweeep"),
+])
+def test_a_bad_sweep_file_is_one_error_naming_the_key(tmp_path, text, word):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(sweeps.SweepError, match=word):
+        sweeps.load(f)
+
+
+def test_sweep_plot_draws_the_map_and_distributions(dask_rows, tmp_path):
+    out, _ = dask_rows
+    png = sweeps.plot_results(out, tmp_path / "map.png")
+    assert png.stat().st_size > 20_000

@@ -1,0 +1,210 @@
+"""The co-simulation master on our FMUs and on small test FMUs."""
+import math
+import textwrap
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv
+from scipy.integrate import solve_ivp
+
+from ballplate.analysis import case
+from ballplate.cosim import scenario
+from ballplate.cosim.master import Component, Connection, MasterError, simulate
+from ballplate.model import reference
+from ballplate.model.rolling import chi_dot
+from ballplate.model.timestate import TimeStateController
+from helpers.systems import paper_system
+
+PLANT_COLUMNS = ("q1", "q2", "q3", "xe", "ye", "theta_e", "xb", "yb", "x_ball", "y_ball", "singularity_margin")
+
+
+@pytest.fixture(scope="module")
+def gauss_seidel_run(fmus, tmp_path_factory):
+    sc = paper_system(fmus)
+    csv = tmp_path_factory.mktemp("gs") / "paper.csv"
+    return simulate(sc.components, sc.connections, stop_time=30.0, step=1e-3, order=sc.order, csv=csv)
+
+
+def test_gauss_seidel_equals_the_in_process_reference_loop_to_the_last_bit(gauss_seidel_run, paper_run):
+    ref = paper_run.trajectory
+    for name in PLANT_COLUMNS:
+        assert np.array_equal(gauss_seidel_run[f"plant.{name}"], ref[name]), name
+    # the controller's outputs after the step ending at t_k are the command computed at t_{k-1}
+    for name in ("q1_dot", "q2_dot", "q3_dot", "mu3", "phase", "switches"):
+        assert np.array_equal(gauss_seidel_run[f"controller.{name}"][1:], ref[name][:-1]), name
+
+
+def test_gauss_seidel_paper_case_converges_within_30_s(gauss_seidel_run):
+    assert gauss_seidel_run["controller.converged"][-1] == 1
+    assert gauss_seidel_run["controller.chi_norm"][-1] <= 1e-6
+
+
+def test_csv_follows_the_cross_check_rules_and_reads_back(gauss_seidel_run):
+    csv = gauss_seidel_run.csv
+    header = csv.read_text().splitlines()[0]
+    assert header.startswith('"time","plant.') or header.startswith('"time","controller.')
+    data = read_csv(str(csv))
+    assert data.dtype.names[0] == "time" and len(data) == 30001
+    assert np.array_equal(data["plant.xb"], gauss_seidel_run["plant.xb"])  # %.17g round-trips
+    assert not csv.with_name("paper.partial.csv").exists()
+
+
+def test_jacobi_with_command_delay_converges_and_lags_gauss_seidel_by_one_step(fmus, gauss_seidel_run):
+    sc = paper_system(fmus, controller={"command_delay": 1})
+    r = simulate(sc.components, sc.connections, stop_time=30.0, step=1e-3, algorithm="jacobi")
+    assert r["controller.converged"][-1] == 1
+    chi = np.sqrt(r["plant.xb"] ** 2 + r["plant.yb"] ** 2 + r["plant.xe"] ** 2 + (r["plant.ye"] - 0.35) ** 2
+                  + r["plant.theta_e"] ** 2)
+    assert chi[-1] <= 1e-6
+    # the first step holds the initial (zero) command; from then on the same motion, one step later
+    gs = gauss_seidel_run["plant.theta_e"]
+    assert np.abs(r["plant.theta_e"][1:] - gs[:-1]).max() < 1e-9
+
+
+def test_jacobi_without_command_delay_does_not_claim_a_goal_it_missed(fmus):
+    sc = paper_system(fmus)
+    r = simulate(sc.components, sc.connections, stop_time=30.0, step=1e-3, algorithm="jacobi")
+    chi = np.sqrt(r["plant.xb"] ** 2 + r["plant.yb"] ** 2 + r["plant.xe"] ** 2 + (r["plant.ye"] - 0.35) ** 2
+                  + r["plant.theta_e"] ** 2)
+    if r["controller.converged"][-1]:
+        assert chi[-1] <= 1e-6
+
+
+def test_logging_every_nth_point_keeps_those_rows(fmus, gauss_seidel_run):
+    sc = paper_system(fmus)
+    r = simulate(sc.components, sc.connections, stop_time=1.0, step=1e-3, order=sc.order, every=10)
+    assert len(r.data) == 101
+    assert np.array_equal(r["plant.xb"], gauss_seidel_run["plant.xb"][:1001:10])
+
+
+def continuous_first_phase(t_end, start):
+    """Tight solution of eq. 14 under the phase +1 law: mu = -K+ xi, mu3 = 2 rad/s (no switching)."""
+    k_plus = TimeStateController().k_plus
+    chi0 = [start["xb0"], start["yb0"], start["xe0"] - 0.0, start["ye0"] - 0.35, start["theta_e0"]]
+
+    def rhs(t, chi):
+        mu = -k_plus @ chi[:4]
+        return chi_dot(chi, np.array([mu[0] * 2.0, mu[1] * 2.0, 2.0]))
+
+    return solve_ivp(rhs, (0, t_end), chi0, rtol=1e-12, atol=1e-14, method="DOP853").y[:, -1]
+
+
+def test_cosimulation_error_against_the_continuous_closed_loop_shrinks_with_h_at_first_order(fmus):
+    exact = continuous_first_phase(1.0, reference.NOMINAL_START)
+    errors = []
+    for h in (8e-3, 4e-3, 2e-3, 1e-3):
+        sc = paper_system(fmus)
+        r = simulate(sc.components, sc.connections, stop_time=1.0, step=h, order=sc.order)
+        final = np.array([r[f"plant.{n}"][-1] for n in ("xb", "yb", "xe", "ye")])
+        errors.append(np.abs(final - (exact[:4] + [0, 0, 0.0, 0.35])).max())
+    orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
+    assert all(0.8 < p < 1.2 for p in orders), (errors, orders)
+
+
+FAILING = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Initial
+
+
+class FailsLater(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.t_fail = 0.05
+        self.y = 0.0
+        self.register_variable(Real("t_fail", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed, initial=Fmi2Initial.exact))
+        self.register_variable(Real("y", causality=Fmi2Causality.output,
+                                    variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact))
+
+    def do_step(self, t, h):
+        if t + h > self.t_fail + 1e-12:
+            self.log("FailsLater: refusing the step on purpose")
+            return False
+        self.y = t + h
+        return True
+'''
+
+
+@pytest.fixture(scope="module")
+def failing_fmu(tmp_path_factory):
+    from pythonfmu.builder import FmuBuilder
+
+    d = tmp_path_factory.mktemp("failing")
+    script = d / "ballplate_test_fails_later.py"
+    script.write_text(textwrap.dedent(FAILING))
+    return str(FmuBuilder.build_FMU(script, dest=d))
+
+
+def test_an_fmu_failing_mid_run_stops_it_with_a_clear_message_and_a_partial_csv(fmus, failing_fmu, tmp_path):
+    sc = paper_system(fmus)
+    comps = sc.components + [Component("bad", failing_fmu)]
+    csv = tmp_path / "run.csv"
+    csv.write_text("old complete-looking file")
+    with pytest.raises(MasterError) as err:
+        simulate(comps, sc.connections, stop_time=1.0, step=1e-3, order=["controller", "plant", "bad"], csv=csv)
+    message = str(err.value)
+    assert "bad (FailsLater.fmu): fmi2DoStep returned Discard at t = 0.05" in message
+    assert "refusing the step on purpose" in message
+    assert not csv.exists()
+    partial = read_csv(str(tmp_path / "run.partial.csv"))
+    assert partial["time"][-1] == pytest.approx(0.05) and len(partial) == 51
+
+
+def test_a_missing_fmu_file_is_one_clear_error(fmus, tmp_path):
+    with pytest.raises(MasterError, match="does not exist"):
+        simulate([Component("plant", tmp_path / "nope.fmu")], [], stop_time=0.1, step=1e-3)
+
+
+@pytest.mark.parametrize("content", [b"not a zip", None])
+def test_a_corrupt_fmu_is_one_clear_error(tmp_path, content):
+    import zipfile
+
+    bad = tmp_path / "bad.fmu"
+    if content is None:
+        with zipfile.ZipFile(bad, "w") as z:
+            z.writestr("resources/x.txt", "no model description")
+    else:
+        bad.write_bytes(content)
+    with pytest.raises(MasterError, match="not a readable FMU"):
+        simulate([Component("plant", bad)], [], stop_time=0.1, step=1e-3)
+
+
+def test_a_connection_to_a_variable_that_does_not_exist_names_it(fmus):
+    sc = paper_system(fmus)
+    conns = sc.connections + [Connection("plant.xbb", "controller.xb")]
+    with pytest.raises(MasterError, match="plant .BallPlatePlant.fmu. has no variable 'xbb'"):
+        simulate(sc.components, conns, stop_time=0.1, step=1e-3)
+
+
+def test_a_start_value_for_an_unknown_variable_names_it(fmus):
+    sc = paper_system(fmus, plant={"xb00": 0.01})
+    with pytest.raises(MasterError, match="no variable 'xb00'"):
+        simulate(sc.components, sc.connections, stop_time=0.1, step=1e-3)
+
+
+def test_a_scenario_with_a_typo_names_the_key(tmp_path):
+    f = tmp_path / "typo.toml"
+    f.write_text('[experiment]\nstop_tme = 3.0\n[components.plant]\nfmu = "BallPlatePlant"\n')
+    with pytest.raises(scenario.ScenarioError, match="unknown key.*stop_tme"):
+        scenario.load(f, named=("BallPlatePlant",))
+
+
+def test_overrides_parse_values_and_reject_unknown_instances():
+    sc = case.load_scenario()
+    scenario.apply_overrides(sc, ["plant.xb0=0.01"])
+    assert next(c for c in sc.components if c.name == "plant").start["xb0"] == 0.01
+    with pytest.raises(scenario.ScenarioError, match="no instance 'plnt'"):
+        scenario.apply_overrides(sc, ["plnt.xb0=0.01"])
+
+
+def test_rows_streamed_in_chunks_equal_the_rows_kept_in_memory(fmus, gauss_seidel_run):
+    sc = paper_system(fmus)
+    chunks = []
+    r = simulate(sc.components, sc.connections, stop_time=5.0, step=1e-3, order=sc.order, keep=False,
+                 on_rows=lambda columns, rows: chunks.append(rows.copy()))
+    assert len(r.data) == 0 and len(chunks) > 2  # more than one chunk of rows
+    streamed = np.concatenate(chunks)
+    assert streamed.shape == (5001, len(r.columns))
+    kept = gauss_seidel_run.data[:5001, [gauss_seidel_run.columns.index(c) for c in r.columns]]
+    assert np.array_equal(streamed, kept)
+    assert set(r.timings) == {"load", "init", "run", "csv"} and r.timings["run"] > 0

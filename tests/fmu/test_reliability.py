@@ -1,0 +1,126 @@
+"""Both FMUs under bad input and random FMI call sequences: never a crash, never a faked number."""
+import json
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from helpers.fmu import Slave, run_script
+from helpers.inputs import nominal_inputs
+
+
+@pytest.fixture(scope="module")
+def fault_table(fmus):
+    proc = run_script("fault_cases.py", fmus["BallPlatePlant"], fmus["TimeStateController"], timeout=600)
+    rows = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    return proc, rows
+
+
+def test_the_host_survives_every_fault_case_and_frees_every_instance(fault_table):
+    proc, rows = fault_table
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert proc.stdout.rstrip().endswith("alive")
+    assert len(rows) == 73 and all(r["freed"] for r in rows)  # every case ran to the end
+
+
+def test_every_fault_is_refused_with_a_discard_or_ignored_never_accepted(fault_table):
+    _, rows = fault_table
+    bad = [(r["fmu"], r["case"], r["status"]) for r in rows if r["status"] not in ("discard", "ignored")]
+    assert bad == []
+
+
+def test_every_refusal_logs_a_message_that_names_the_variable(fault_table):
+    _, rows = fault_table
+    for r in rows:
+        assert r["messages"], r
+        first_word = r["case"].split()[0]
+        if first_word in ("q1_dot", "q2_dot", "q3_dot", "xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "l", "d",
+                          "mu3_max", "eps_stop", "tau_max", "command_delay", "turn_margin", "board_half_width",
+                          "max_joint_speed", "theta_e0"):
+            assert any(first_word in m for m in r["messages"]), r
+
+
+def test_outputs_stay_readable_and_finite_after_every_refusal(fault_table):
+    _, rows = fault_table
+    assert [r["case"] for r in rows if r["readable"] is not True] == []
+
+
+# -- fuzzing the FMI call sequence -------------------------------------------------------------
+VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 1e-3, -1.0, 1e300]))
+CALLS = st.lists(st.one_of(
+    st.tuples(st.just("set"), st.integers(0, 40), VALUES),
+    st.tuples(st.just("step"), st.sampled_from([1e-3, 0.0, -1e-3, math.nan, 0.5]), st.booleans()),
+    st.tuples(st.just("get"), st.integers(0, 40), st.sampled_from(["Real", "Integer", "Boolean"])),
+    st.tuples(st.just("state"), st.booleans(), st.booleans()),
+), max_size=25)
+
+
+def _fuzz(path, calls):
+    from fmpy.fmi1 import FMICallException
+
+    s = Slave(path, logging=False)
+    statuses = []
+    saved = None
+    try:
+        for call in calls:
+            try:
+                if call[0] == "set":
+                    s.fmu.setReal([call[1]], [call[2]])
+                elif call[0] == "step":
+                    s.fmu.doStep(currentCommunicationPoint=s.t if call[2] else s.t + 1.0, communicationStepSize=call[1])
+                    s.t += call[1]
+                elif call[0] == "get":
+                    {"Real": s.fmu.getReal, "Integer": s.fmu.getInteger, "Boolean": s.fmu.getBoolean}[call[2]]([call[1]])
+                elif call[1]:
+                    saved = s.fmu.getFMUstate() if saved is None else saved
+                    if call[2]:
+                        s.fmu.setFMUstate(saved)
+                statuses.append(0)
+            except FMICallException as e:
+                statuses.append(e.status)
+    finally:
+        if saved is not None:
+            s.fmu.freeFMUstate(saved)
+        s.close()
+    return statuses
+
+
+@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
+def test_random_call_sequences_never_crash_and_return_only_ok_or_discard(fmus, model):
+    @settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+    @given(CALLS)
+    def run(calls):
+        assert set(_fuzz(fmus[model], calls)) <= {0, 2}  # OK or Discard, never Error/Fatal
+
+    run()
+    # and a fresh instance afterwards still simulates exactly
+    s = Slave(fmus[model])
+    try:
+        if model == "BallPlatePlant":
+            s.set(q1_dot=0.5, q2_dot=-0.2, q3_dot=1.0)
+        else:
+            s.set(**nominal_inputs())
+        for _ in range(20):
+            s.step()
+        out = s.get("xb" if model == "BallPlatePlant" else "q1_dot")
+    finally:
+        s.close()
+    expected = _library_value(model)
+    assert out == expected
+
+
+def _library_value(model):
+    from ballplate.model import plant, reference, timestate
+
+    if model == "BallPlatePlant":
+        p = plant.PlantParams()
+        s = plant.initial_state(p, **reference.NOMINAL_START)
+        for _ in range(20):
+            s = plant.step(p, s, 0.5, -0.2, 1.0, 1e-3)
+        return plant.outputs(p, s).xb
+    c = timestate.TimeStateController()
+    inputs = nominal_inputs()
+    for _ in range(20):
+        cmd = c.step(timestate.Measurement(**inputs), 1e-3)
+    return cmd.q1_dot

@@ -1,0 +1,122 @@
+"""Time-state controller: phase machine, input transformation, and the paper case."""
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from ballplate.model import plant, reference
+from ballplate.model.pantograph import KinematicsError, forward, inverse
+from ballplate.model.plant import PlantParams
+from ballplate.model.lq import A, B, lq_weights
+from ballplate.model.timestate import ControllerParams, Measurement, TimeStateController
+from helpers.starts import random_starts
+
+
+@pytest.mark.parametrize("kwargs", [dict(mu3_max=0.0), dict(mu3_max=math.inf), dict(eps_stop=0.0), dict(tau_max=-1.0)])
+def test_bad_controller_parameters_are_rejected(kwargs):
+    with pytest.raises(ValueError):
+        ControllerParams(**kwargs)
+
+
+def test_unreachable_goal_is_rejected():
+    with pytest.raises(KinematicsError):
+        ControllerParams(y_g=0.6)
+
+
+def test_commanded_joint_speeds_give_the_commanded_board_velocity_and_angle_step():
+    ctrl = TimeStateController()
+    pp = PlantParams()
+    s = plant.initial_state(pp, **reference.NOMINAL_START)
+    y = plant.outputs(pp, s)
+    h = 1e-3
+    cmd = ctrl.step(Measurement.of(y), h)
+    pose = forward(pp.geometry, y.q1, y.q2)
+    # eq. 22-24: J q_dot = (mu1, mu2) mu3
+    assert abs(pose.j11 * cmd.q1_dot + pose.j12 * cmd.q2_dot - cmd.mu1 * cmd.mu3) < 1e-14
+    assert abs(pose.j21 * cmd.q1_dot + pose.j22 * cmd.q2_dot - cmd.mu2 * cmd.mu3) < 1e-14
+    # theta_e advances by exactly mu3 h over the held step
+    y1 = plant.outputs(pp, plant.step(pp, s, cmd.q1_dot, cmd.q2_dot, cmd.q3_dot, h))
+    assert abs(y1.theta_e - (y.theta_e + cmd.mu3 * h)) < 1e-14
+
+
+def test_paper_case_converges_to_1e6_within_30_s_and_stops(paper_run):
+    tr = paper_run.trajectory
+    assert paper_run.converged and paper_run.t_converged < 30.0
+    assert tr.time_to(1e-6) <= paper_run.t_converged
+    stopped = tr["time"] >= paper_run.t_converged
+    assert np.all(tr["phase"][stopped] == 0)
+    assert np.all(tr["q1_dot"][stopped] == 0) and np.all(tr["q3_dot"][stopped] == 0)
+    assert tr["chi_norm"][-1] <= 1e-6
+
+
+def test_paper_case_stays_far_from_singularities_and_on_the_board(paper_run):
+    tr = paper_run.trajectory
+    assert tr["singularity_margin"].min() > 0.3
+    assert np.all(tr["on_board"] == 1)
+
+
+def test_phase_machine_turns_lands_on_tau_zero_and_stops(paper_run):
+    tr = paper_run.trajectory
+    phase, tau = tr["phase"], tr["theta_e"]
+    assert phase[0] == 1
+    changes = np.nonzero(np.diff(phase))[0] + 1
+    assert len(changes) >= 2 and phase[-1] == 0
+    for k in changes:
+        if phase[k - 1] == -1:  # a landing: tau at that sample is 0 to round-off
+            assert abs(tau[k]) < 1e-12
+    assert tau.max() <= 2 * math.pi + 2.0 * 1e-3  # tau_max plus one step
+    assert int(tr["switches"][-1]) == int(np.sum(np.abs(np.diff(phase[phase != 0])) == 2))
+
+
+def test_mu3_magnitude_is_the_paper_value_except_on_landing_steps(paper_run):
+    tr = paper_run.trajectory
+    mu3 = np.abs(tr["mu3"][tr["phase"] != 0])
+    assert mu3.max() == 2.0
+    assert np.mean(mu3 == 2.0) > 0.99
+
+
+def test_fifty_random_starts_converge_within_120_s():
+    times = []
+    for start in random_starts(50):
+        r = reference.run(start=start, t_stop=120.0, stop_when_converged=True)
+        assert r.converged, start
+        times.append(r.t_converged)
+    assert max(times) < 120.0
+
+
+def test_a_stopped_controller_starts_over_when_the_plant_leaves_the_goal():
+    ctrl = TimeStateController()
+    q1, q2 = inverse(ctrl.params.geometry, 0.0, 0.35)
+    cmd = ctrl.step(Measurement(xb=0.0, yb=0.0, xe=0.0, ye=0.35, theta_e=0.0, q1=q1, q2=q2), 1e-3)
+    assert cmd.phase == 0 and cmd.converged
+    cmd = ctrl.step(Measurement(xb=0.002, yb=0.0, xe=0.0, ye=0.35, theta_e=0.0, q1=q1, q2=q2), 1e-3)
+    assert cmd.phase == 1 and not cmd.converged and cmd.mu3 == 2.0
+
+
+def test_command_delay_predicts_the_plant_one_step_ahead():
+    """With command_delay = 1 the command from the plant at t equals the undelayed one at t + h."""
+    pp = PlantParams()
+    delayed = TimeStateController(ControllerParams(command_delay=1))
+    direct = TimeStateController()
+    s = plant.initial_state(pp, **reference.NOMINAL_START)
+    y = plant.outputs(pp, s)
+    h = 1e-3
+    first = direct.step(Measurement.of(y), h)
+    delayed.state.last_q_dot = first[:3]
+    delayed.state.started, delayed.state.phase = True, 1
+    s1 = plant.step(pp, s, *first[:3], h)
+    y1 = plant.outputs(pp, s1)
+    expected = direct.step(Measurement.of(y1), h)
+    got = delayed.step(Measurement.of(y), h)
+    assert got == expected
+
+
+@pytest.mark.parametrize("weights", [(1, 2, 10, 1), (5, 0.1, 0, 1), (1, 1, 0, 1)])
+def test_predicted_landing_is_the_phase_minus_closed_loop_run_back_to_tau_zero(weights):
+    Q, R = lq_weights(*weights)
+    c = TimeStateController(ControllerParams(Q=tuple(map(tuple, Q)), R=tuple(map(tuple, R))))
+    xi = np.array([0.03, -0.02, 0.1, -0.07])
+    for tau in (0.0, 0.4, 1.3, 5.0):
+        expected = np.linalg.norm(scipy.linalg.expm(-(A - B @ c.k_minus) * tau) @ xi)
+        assert c.predicted_landing(tuple(xi), tau) == pytest.approx(expected, rel=1e-12, abs=1e-15)
