@@ -87,7 +87,17 @@ def plot_run(names: list[str], data: np.ndarray, png: Path | str, geometry: Geom
         a.grid(alpha=0.3)
     ax[3].grid(alpha=0.3, which="both")
 
-    plane = fig.add_subplot(gs[:, 1])
+    _plane_view(fig.add_subplot(gs[:, 1]), col, geometry, goal, board_half_width)
+    fig.suptitle(title)
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    return png
+
+
+def _plane_view(plane, col: dict, geometry: Geometry, goal: tuple[float, float], board_half_width: float) -> None:
+    """Board centre and ball paths, the pantograph and board at start and end, the goal (m)."""
+    xg, yg = goal
     xball = col["x_ball"] if col["x_ball"] is not None else col["xe"] + col["xb"]
     yball = col["y_ball"] if col["y_ball"] is not None else col["ye"] + col["yb"]
     plane.plot(col["xe"], col["ye"], color="C1", lw=1, label="board centre E")
@@ -112,8 +122,3 @@ def plot_run(names: list[str], data: np.ndarray, png: Path | str, geometry: Geom
     plane.grid(alpha=0.3)
     plane.legend(loc="lower right", fontsize=8)
     plane.set_title("plane view (board drawn as its square outline)", fontsize=10)
-    fig.suptitle(title)
-    png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    return png

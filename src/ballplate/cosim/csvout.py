@@ -1,8 +1,8 @@
 """CSV output of a run (FMI cross-check rules: quoted names, `time` first, comma separator).
 
-Values are written with %.17g, which round-trips every double. Formatting costs about 1 µs per
-value, as much as a third of a co-simulation step per row, so `CsvWriter` formats in a child
-process (`python -m ballplate.cosim.csvout PATH NCOLS`) fed with raw rows through a pipe, off the
+Values are written with %.17g, which round-trips every double. Formatting is a sizeable part of a
+step's cost per row (the README has the figures), so `CsvWriter` formats in a child process
+(`python -m ballplate.cosim.csvout PATH NCOLS`) fed with raw rows through a pipe, off the
 simulation's critical path on a machine with two or more cores. The file is the same byte for
 byte as one written in-process (`format_rows` is used by both).
 """

@@ -1,0 +1,72 @@
+"""The paper case in one place: the built-in scenario agrees with the library's defaults, and the
+plant's on-board rule gives the same end in the in-process loop and the co-simulation."""
+import math
+from dataclasses import asdict
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.util import read_csv
+
+from ballplate.analysis import case
+from ballplate.cosim.master import MasterError, simulate
+from ballplate.model import reference
+from ballplate.model.lq import LqWeights
+from ballplate.model.plant import InitialPose, PlantParams
+from ballplate.model.timestate import ControllerParams
+from helpers.systems import paper_system
+
+
+def library_defaults() -> dict[str, dict]:
+    """Start values of each built-in FMU as the library's dataclasses give them."""
+    p, c, w = PlantParams(), ControllerParams(), LqWeights()
+    plant = dict(l=p.geometry.l, d=p.geometry.d, board_half_width=p.board_half_width,
+                 max_joint_speed=p.max_joint_speed, **asdict(InitialPose()))
+    controller = dict(l=c.geometry.l, d=c.geometry.d, x_g=c.x_g, y_g=c.y_g, mu3_max=c.mu3_max, q_ball=w.q_ball,
+                      q_board=w.q_board, q_psi=w.q_psi, r_mu=w.r, eps_stop=c.eps_stop, tau_max=c.tau_max,
+                      turn_margin=c.turn_margin, command_delay=c.command_delay)
+    return {case.PLANT: plant, case.CONTROLLER: controller}
+
+
+def test_the_builtin_scenario_restates_the_library_defaults():
+    sc = case.load_scenario()
+    defaults = library_defaults()
+    for comp in sc.components:
+        for name, value in comp.start.items():
+            assert value == defaults[comp.fmu][name], (comp.name, name)
+    assert case.goal(sc) == (0.0, 0.35)
+
+
+def test_the_fmus_declare_the_library_defaults_as_start_values(fmus):
+    for model, defaults in library_defaults().items():
+        found = {v.name: v for v in read_model_description(fmus[model]).modelVariables}
+        for name, value in defaults.items():
+            assert float(found[name].start) == pytest.approx(value, rel=1e-15), (model, name)
+
+
+def test_the_paper_case_is_found_by_fmu_not_by_instance_name(fmus):
+    sc = paper_system(fmus)
+    for comp in sc.components:
+        comp.name = {"plant": "rig", "controller": "brain"}[comp.name]
+    assert case.component(sc, case.CONTROLLER).name == "brain" and case.stop_when_converged(sc) == "brain.converged"
+    assert case.for_jacobi(sc) == ["brain.command_delay = 1 (Jacobi: the command acts one step late)"]
+    assert sc.algorithm == "jacobi" and case.for_jacobi(sc) == []  # an explicit command_delay is kept
+
+
+OFF_BOARD = dict(xe0=0.10, ye0=0.28, theta_e0=0.0, xb0=0.12, yb0=-0.02)  # ball 3 cm from the edge
+NARROW = 0.13  # m, board half-width
+
+
+def test_the_in_process_loop_and_the_cosimulation_end_alike_when_the_ball_leaves_the_board(fmus, tmp_path):
+    ref = reference.run(PlantParams(board_half_width=NARROW), start=OFF_BOARD, t_stop=5.0)
+    assert ref.stopped and "left the board" in ref.stopped
+    sc = paper_system(fmus, plant=dict(board_half_width=NARROW, **OFF_BOARD))
+    with pytest.raises(MasterError, match="ball left the board during this step") as err:
+        simulate(sc.components, sc.connections, stop_time=5.0, step=1e-3, order=sc.order, csv=tmp_path / "off.csv")
+    rows = read_csv(str(tmp_path / "off.partial.csv"))
+    tr = ref.trajectory
+    assert len(rows) == len(tr.data) and rows["time"][-1] == tr["time"][-1]
+    for name in ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "q3"):
+        assert np.array_equal(rows[f"plant.{name}"], tr[name]), name
+    t_fail = float(str(err.value).split("at t = ")[1].split(" s")[0])
+    assert math.isclose(t_fail, tr["time"][-1], abs_tol=1e-12)

@@ -1,0 +1,42 @@
+"""An installed (non-editable) wheel builds the FMUs and runs the paper case, away from the checkout."""
+import subprocess
+import sys
+import sysconfig
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(*cmd, cwd=None, timeout=600):
+    proc = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, cwd=cwd, timeout=timeout)
+    assert proc.returncode in (0, 3), proc.stdout + proc.stderr
+    return proc
+
+
+def test_a_wheel_installed_in_a_fresh_venv_builds_both_fmus_and_simulates(tmp_path):
+    run(sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", tmp_path / "dist", ROOT)
+    wheel = next((tmp_path / "dist").glob("ballplate-*.whl"))
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+    assert {"ballplate/fmu/adapters/ballplate_plant.py", "ballplate/fmu/adapters/timestate_controller.py",
+            "ballplate/analysis/scenarios/paper.toml"} <= names
+    venv = tmp_path / "venv"
+    run(sys.executable, "-m", "venv", "--without-pip", venv)
+    python = venv / "bin" / "python"
+    run(sys.executable, "-m", "pip", "--python", python, "install", "--quiet", "--no-deps", wheel)
+    # the dependencies from this environment, without its .pth hooks (the editable ballplate stays out)
+    site = Path(run(python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])").stdout.strip())
+    (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    work = tmp_path / "work"
+    work.mkdir()
+    where = run(python, "-c", "import ballplate; print(ballplate.__file__)", cwd=work).stdout
+    assert where.startswith(str(venv)), where
+    run(python, "-m", "ballplate", "build", "--dest", "fmus", cwd=work)
+    for model in ("BallPlatePlant", "TimeStateController"):
+        with zipfile.ZipFile(work / "fmus" / f"{model}.fmu") as z:
+            assert "resources/ballplate/model/plant.py" in z.namelist()
+            assert not any(n.startswith("resources/ballplate/analysis") for n in z.namelist())
+    proc = run(python, "-m", "ballplate", "simulate", "--stop-time", "0.5", "--no-plot", "--build-dir", "fmus",
+               "--out", "short.csv", cwd=work)
+    assert "500 steps" in proc.stdout and (work / "short.csv").is_file()
