@@ -8,7 +8,8 @@ BUNDLED = {
     "resources/ballplate/__init__.py",
     *(f"resources/ballplate/model/{m}.py" for m in ("__init__", "rolling", "pantograph", "plant", "lq", "timestate",
                                                      "reference")),
-    *(f"resources/ballplate/fmu/{m}.py" for m in ("__init__", "slave", "variables", "state", "units")),
+    *(f"resources/ballplate/fmu/{m}.py" for m in ("__init__", "slave", "variables", "state", "units",
+                                                                    "exit_guard")),
 }
 
 

@@ -24,7 +24,7 @@ DEFAULT_DEST = Path("build")
 FMUS = {"BallPlatePlant": "ballplate_plant.py", "TimeStateController": "timestate_controller.py"}
 CAPABILITIES = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
 DIGEST_NAME = "resources/build_digest.txt"
-_RUNTIME_FMU_MODULES = ("__init__.py", "slave.py", "variables.py", "state.py", "units.py")
+_RUNTIME_FMU_MODULES = ("__init__.py", "slave.py", "variables.py", "state.py", "units.py", "exit_guard.py")
 
 
 def bundled_files() -> list[Path]:

@@ -28,6 +28,7 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu.fmi2slave import Fmi2Slave
 
 from .. import __version__
+from . import exit_guard
 from .state import StateStore
 from .units import add_units
 from .variables import Variables
@@ -47,6 +48,7 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._init_variables()
+        exit_guard.install(self.resources, type(self).__name__)  # pythonfmu 0.7.0's exit defect
         self._mode = "instantiated"  # -> initialization -> stepping -> terminated
         self._time = 0.0
         self._init_error: str | None = None

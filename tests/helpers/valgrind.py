@@ -1,0 +1,17 @@
+"""Running a command under valgrind and finding invalid memory accesses inside an FMU binary."""
+import os
+import re
+import shutil
+import subprocess
+
+VALGRIND = shutil.which("valgrind")
+
+
+def fmu_binary_errors(cmd: list[str], timeout: float = 600) -> tuple[subprocess.CompletedProcess, list[str]]:
+    """Run cmd under valgrind (PYTHONMALLOC=malloc, so Python's allocator does not hide the heap);
+    return the process and the error records whose stack passes through an FMU's binary."""
+    env = dict(os.environ, PYTHONMALLOC="malloc")
+    proc = subprocess.run([VALGRIND, "--error-limit=no", *cmd], capture_output=True, text=True, timeout=timeout, env=env)
+    records = re.split(r"\n==\d+== \n", proc.stderr)
+    bad = [r for r in records if re.search(r"Invalid (read|write|free)|Mismatched free", r) and "binaries/linux64/" in r]
+    return proc, bad
