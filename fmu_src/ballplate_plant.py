@@ -29,6 +29,15 @@ INPUT_DOC = {
 }
 
 
+# the parameters each output's initial value is calculated from (exitInitializationMode)
+_POSE = ("l", "d", "xe0", "ye0")
+INITIAL_DEPENDENCIES = {
+    "q1": _POSE, "q2": _POSE, "q3": (*_POSE, "theta_e0"), "xe": _POSE, "ye": _POSE, "theta_e": (*_POSE, "theta_e0"),
+    "xb": ("xb0",), "yb": ("yb0",), "x_ball": (*_POSE, "xb0"), "y_ball": (*_POSE, "yb0"),
+    "on_board": (*_POSE, "theta_e0", "xb0", "yb0", "board_half_width"), "singularity_margin": _POSE,
+}
+
+
 class BallPlatePlant(Fmi2Slave):
     description = ("Ball rolling without slipping between a fixed floor and a board carried by a five-bar "
                    "pantograph (Motors 1, 2) and turned by Motor 3; joint speeds held over each step")
@@ -48,7 +57,8 @@ class BallPlatePlant(Fmi2Slave):
         self.declare("xb0", P, START.xb0, "m", "initial ball centre relative to E, world x")
         self.declare("yb0", P, START.yb0, "m", "initial ball centre relative to E, world y")
         self.declare_inputs(JointSpeeds(), INPUT_DOC)
-        self.declare_outputs(plant.outputs(DEFAULTS, plant.initial_state(DEFAULTS, **asdict(START))), plant.OUTPUT_DOC)
+        self.declare_outputs(plant.outputs(DEFAULTS, plant.initial_state(DEFAULTS, **asdict(START))), plant.OUTPUT_DOC,
+                             depends_on=INITIAL_DEPENDENCIES)
         self._params = None
         self._state = None
 

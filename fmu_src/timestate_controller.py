@@ -39,11 +39,11 @@ class TimeStateController(Fmi2Slave):
         self.declare("turn_margin", P, DEFAULTS.turn_margin, "1",
                      "turn when the predicted |xi| at tau = 0 is <= turn_margin * eps_stop")
         self.declare("command_delay", P, DEFAULTS.command_delay, None,
-                     "0: command acts over [t, t+h] (Gauss-Seidel, controller first); "
-                     "1: it acts one step late (Jacobi masters), the controller predicts the plant at t+h")
+                     "-1: detect from the plant's response whether the command acts at once or one step late; "
+                     "0: it acts over [t, t+h] (Gauss-Seidel); 1: one step late (Jacobi), the plant at t+h is predicted")
         doc = {name: (unit, f"{text} (plant output {name})") for name, (unit, text) in timestate.MEASUREMENT_DOC.items()}
         self.declare_inputs(timestate.Measurement(*[0.0] * len(timestate.Measurement._fields)), doc)
-        self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0, False), timestate.COMMAND_DOC)
+        self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0.0, False), timestate.COMMAND_DOC)
         self._controller = None
         self._read_inputs = attrgetter(*timestate.Measurement._fields)
 

@@ -43,9 +43,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for attr in ("stop_time", "step", "algorithm", "every"):
         if getattr(args, attr) is not None:
             setattr(sc, attr, getattr(args, attr))
-    if sc.algorithm == "jacobi":
-        for line in case.for_jacobi(sc):
-            print(line)
     case.resolve_fmus(sc, Path(args.build_dir))
     t1 = time.perf_counter()
     run = case.run_and_summarise(sc, args.out or sc.csv, None if args.no_plot else (args.plot or sc.plot),
@@ -224,8 +221,8 @@ def _add_fmu_commands(sub) -> None:
     p = sub.add_parser("export-ssp", help="write an SSP 1.0 package of the coupled system (both FMUs inside)",
                        description="Write SystemStructure.ssd (components, connectors with units, connections, "
                                    "the scenario's start values, default experiment with the step) and both FMUs "
-                                   "into one .ssp, for SSP importers such as libcosim and fmpy.ssp. These step "
-                                   "Jacobi-style, so the controller gets command_delay = 1.")
+                                   "into one .ssp, for SSP importers such as libcosim and fmpy.ssp (these step "
+                                   "Jacobi-style; the controller detects that its command acts one step late).")
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the built-in paper case)")
     p.add_argument("--out", help="SSP file (default BUILD_DIR/BallPlate.ssp)")
     _add_build_dir(p)

@@ -49,8 +49,7 @@ def test_the_paper_case_is_found_by_fmu_not_by_instance_name(fmus):
     for comp in sc.components:
         comp.name = {"plant": "rig", "controller": "brain"}[comp.name]
     assert case.component(sc, case.CONTROLLER).name == "brain" and case.stop_when_converged(sc) == "brain.converged"
-    assert case.for_jacobi(sc) == ["brain.command_delay = 1 (Jacobi: the command acts one step late)"]
-    assert sc.algorithm == "jacobi" and case.for_jacobi(sc) == []  # an explicit command_delay is kept
+    assert case.component(sc, case.PLANT).name == "rig" and case.plant_drawing(sc)[0].l == 0.238
 
 
 OFF_BOARD = dict(xe0=0.10, ye0=0.28, theta_e0=0.0, xb0=0.12, yb0=-0.02)  # ball 3 cm from the edge

@@ -25,7 +25,7 @@ H = 1e-3
 
 @pytest.fixture(scope="module")
 def system(fmus):
-    """The paper case as SSP importers run it (Jacobi, command_delay = 1), with its FMU files."""
+    """The paper case as SSP importers run it (Jacobi), with its FMU files."""
     sc = paper_system(fmus)
     case.for_jacobi(sc)
     return sc
@@ -54,7 +54,7 @@ def test_the_ssp_passes_the_ssp_schema_and_holds_both_fmus_every_connection_and_
     values = {(name, p.name): p.value for name, c in comps.items() for b in c.parameterBindings
               for pv in b.parameterValues for p in pv.parameters}
     assert values[("plant", "xe0")] == "0.1" and values[("controller", "y_g")] == "0.35"
-    assert values[("controller", "command_delay")] == "1"
+    assert ("controller", "command_delay") not in values  # the shipped default: detected
 
 
 def test_libcosim_runs_the_ssp_and_equals_our_jacobi_master_to_the_last_bit(ssp_file, jacobi_run):

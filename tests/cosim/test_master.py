@@ -61,8 +61,8 @@ def test_jacobi_with_command_delay_converges_and_lags_gauss_seidel_by_one_step(f
     assert np.abs(r["plant.theta_e"][1:] - gs[:-1]).max() < 1e-9
 
 
-def test_jacobi_without_command_delay_does_not_claim_a_goal_it_missed(fmus):
-    sc = paper_system(fmus)
+def test_jacobi_with_command_delay_forced_to_0_does_not_claim_a_goal_it_missed(fmus):
+    sc = paper_system(fmus, controller={"command_delay": 0})
     r = simulate(sc.components, sc.connections, stop_time=30.0, step=1e-3, algorithm="jacobi")
     chi = np.sqrt(r["plant.xb"] ** 2 + r["plant.yb"] ** 2 + r["plant.xe"] ** 2 + (r["plant.ye"] - 0.35) ** 2
                   + r["plant.theta_e"] ** 2)

@@ -33,8 +33,6 @@ def test_two_runs_of_the_same_scenario_write_byte_identical_csv(fmus, tmp_path):
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_a_run_stopped_at_step_k_and_resumed_from_its_fmu_states_writes_the_same_csv(fmus, tmp_path, algorithm):
     sc = paper_system(fmus)
-    if algorithm == "jacobi":
-        sc.components[1].start["command_delay"] = 1
     kw = dict(step=1e-3, order=sc.order, algorithm=algorithm)
     simulate(sc.components, sc.connections, stop_time=7.0, csv=tmp_path / "full.csv", **kw)
     simulate(sc.components, sc.connections, stop_time=3.141, csv=tmp_path / "p1.csv", checkpoint=tmp_path / "k.json", **kw)

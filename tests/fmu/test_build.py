@@ -9,7 +9,7 @@ BUNDLED = {
     *(f"resources/ballplate/model/{m}.py" for m in ("__init__", "rolling", "pantograph", "plant", "lq", "timestate",
                                                      "reference")),
     *(f"resources/ballplate/fmu/{m}.py" for m in ("__init__", "slave", "variables", "state", "units",
-                                                                    "exit_guard")),
+                                                                    "exit_guard", "structure")),
 }
 
 

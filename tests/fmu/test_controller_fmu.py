@@ -24,6 +24,7 @@ CONTRACT = {
     "q3_dot": ("output", "continuous", "rad/s"), "mu1": ("output", "continuous", "m/rad"),
     "mu2": ("output", "continuous", "m/rad"), "mu3": ("output", "continuous", "rad/s"),
     "phase": ("output", "discrete", None), "switches": ("output", "discrete", None),
+    "delay": ("output", "discrete", None), "command_delay": ("parameter", "fixed", None),
     "chi_norm": ("output", "continuous", "1"), "converged": ("output", "discrete", None),
 }
 

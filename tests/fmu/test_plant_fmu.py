@@ -40,8 +40,8 @@ def test_model_description_has_the_contract_and_validates(fmus):
         assert v.description, name
         if v.type == "Real":
             assert v.unit == unit, name
-        if causality == "output":
-            assert v.initial == "exact", name
+        if causality == "output":  # calculated from the parameters at initialisation
+            assert v.initial == "calculated" and v.start is None, name
     assert validate_fmu(fmus["BallPlatePlant"]) == []
 
 

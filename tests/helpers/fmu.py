@@ -15,14 +15,16 @@ class Slave:
     """An instantiated, initialised FMU with its variables by name."""
 
     def __init__(self, fmu: str, instance_name: str = "instance", start: dict | None = None, h: float = 1e-3,
-                 logging: bool = False):
+                 logging: bool = False, logger=None):
+        """logger: called with (status, message) for every message the FMU logs (else fmpy prints them)."""
         self.md = read_model_description(fmu)
         if fmu not in _extracted:
             _extracted[fmu] = extract(fmu)
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=_extracted[fmu],
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
-        self.fmu.instantiate(loggingOn=logging)
+        self._callbacks = _callbacks(logger) if logger else None
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
         self.t = 0.0
         self.h = h
         self.initialise(start)
@@ -64,6 +66,19 @@ class Slave:
     def close(self):
         self.fmu.terminate()
         self.fmu.freeInstance()
+
+
+def _callbacks(logger):
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
+                                       logger((status, message.decode("utf-8", "replace"))))
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return cb
 
 
 def replay_from_state(slave: Slave, fmu: str, run_on) -> tuple:

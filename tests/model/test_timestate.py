@@ -109,7 +109,33 @@ def test_command_delay_predicts_the_plant_one_step_ahead():
     y1 = plant.outputs(pp, s1)
     expected = direct.step(Measurement.of(y1), h)
     got = delayed.step(Measurement.of(y), h)
-    assert got == expected
+    assert got._replace(delay=0) == expected and got.delay == 1
+
+
+def closed_loop(controller: TimeStateController, late: int, n_steps: int, h: float = 1e-3) -> list:
+    """The library plant under `controller` with the command acting `late` steps late (0 or 1)."""
+    pp = PlantParams()
+    s = plant.initial_state(pp, **reference.NOMINAL_START)
+    acting, rows = (0.0, 0.0, 0.0), []
+    for _ in range(n_steps):
+        cmd = controller.step(Measurement.of(plant.outputs(pp, s)), h)
+        now = cmd[:3] if late == 0 else acting
+        s, acting = plant.step(pp, s, *now, h), cmd[:3]
+        rows.append((s, cmd))
+    return rows
+
+
+@pytest.mark.parametrize("late", [0, 1])
+def test_by_default_the_controller_detects_whether_its_command_acts_at_once_or_one_step_late(late):
+    auto = closed_loop(TimeStateController(), late, 400)
+    told = closed_loop(TimeStateController(ControllerParams(command_delay=late)), late, 400)
+    assert [c.delay for _, c in auto[2:]] == [late] * 398  # known from the first move on
+    assert [s for s, _ in auto] == [s for s, _ in told]  # and then the same run as when told
+
+
+def test_a_command_delay_that_is_not_detect_0_or_1_is_refused():
+    with pytest.raises(ValueError, match="command_delay"):
+        ControllerParams(command_delay=2)
 
 
 @pytest.mark.parametrize("weights", [(1, 2, 10, 1), (5, 0.1, 0, 1), (1, 1, 0, 1)])

@@ -69,15 +69,10 @@ def plant_drawing(sc: Scenario) -> tuple[Geometry, float]:
     return geometry, float(start.get("board_half_width", defaults.board_half_width))
 
 
-def for_jacobi(sc: Scenario) -> list[str]:
-    """Make the scenario Jacobi: the controller's command then acts one step late, so unless the
-    scenario says otherwise it predicts one step (command_delay = 1). Returns what was set."""
+def for_jacobi(sc: Scenario) -> None:
+    """Make the scenario Jacobi (as SSP importers step). The controller needs no setting for it: it
+    detects that its command acts one step late (ControllerParams.command_delay)."""
     sc.algorithm = "jacobi"
-    ctrl = component(sc, CONTROLLER)
-    if ctrl is None or "command_delay" in ctrl.start:
-        return []
-    ctrl.start["command_delay"] = 1
-    return [f"{ctrl.name}.command_delay = 1 (Jacobi: the command acts one step late)"]
 
 
 def stop_when_converged(sc: Scenario) -> str | None:

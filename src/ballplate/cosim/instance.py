@@ -104,9 +104,13 @@ class Instance:
             raise MasterError(f"{self.name}.{name} = {value!r}: not a {v.type} value ({exc})") from None
 
     def failure(self, what: str) -> str:
-        """One line naming the instance and what failed, followed by the last lines of the FMU's log."""
+        """One line naming the instance and what failed, the first error the FMU logged (often the
+        cause, e.g. a call with the wrong type long before), then the last lines of its log."""
+        first_error = next((line for line in self.log if line.startswith(("[Error]", "[Fatal]"))), None)
         log = "".join(f"\n    {line}" for line in self.log[-20:])
-        return f"{self.name} ({self.path.name}): {what}" + (f"\n  FMU log:{log}" if log else "")
+        return (f"{self.name} ({self.path.name}): {what}"
+                + (f"\n  first error logged by the FMU: {first_error}" if first_error else "")
+                + (f"\n  FMU log:{log}" if log else ""))
 
     def fail(self, function: str, status: int, t: float) -> None:
         """Raise the MasterError of a failed FMI call at time t."""

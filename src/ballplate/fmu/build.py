@@ -22,9 +22,14 @@ PACKAGE_DIR = Path(__file__).resolve().parents[1]  # ballplate/
 DEFAULT_DEST = Path("build")
 # model identifier -> adapter script (distinct module names: pythonfmu caches slave modules by name)
 FMUS = {"BallPlatePlant": "ballplate_plant.py", "TimeStateController": "timestate_controller.py"}
-CAPABILITIES = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True)
+# what the FMUs can do, checked against the implementation (tests/fmu/test_capabilities.py): variable steps,
+# state get/set and serialisation; no input interpolation; no external tool (a Python interpreter, not a tool)
+CAPABILITIES = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True, needsExecutionTool=False,
+                    canHandleVariableCommunicationStepSize=True, canInterpolateInputs=False,
+                    canBeInstantiatedOnlyOncePerProcess=False)
 DIGEST_NAME = "resources/build_digest.txt"
-_RUNTIME_FMU_MODULES = ("__init__.py", "slave.py", "variables.py", "state.py", "units.py", "exit_guard.py")
+_RUNTIME_FMU_MODULES = ("__init__.py", "slave.py", "variables.py", "state.py", "units.py", "exit_guard.py",
+                        "structure.py")
 
 
 def bundled_files() -> list[Path]:

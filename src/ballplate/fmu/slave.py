@@ -30,6 +30,7 @@ from pythonfmu.fmi2slave import Fmi2Slave
 from .. import __version__
 from . import exit_guard
 from .state import StateStore
+from .structure import declare_dependencies
 from .units import add_units
 from .variables import Variables
 
@@ -54,9 +55,11 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
         self._init_error: str | None = None
 
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
-        """pythonfmu's model description plus units (<UnitDefinitions>, unit= on each Real)."""
+        """pythonfmu's model description plus units (<UnitDefinitions>, unit= on each Real) and the
+        true dependencies of the outputs (structure.py)."""
         root = super().to_xml(model_options)
         add_units(root, self._units)
+        declare_dependencies(root, self._initial_dependencies)
         return root
 
     # -- hooks for subclasses ------------------------------------------------------------

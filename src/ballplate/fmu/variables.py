@@ -18,6 +18,7 @@ from pythonfmu.variables import Boolean, Integer, Real
 _CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input, "output": Fmi2Causality.output}
 _KIND = {float: Real, int: Integer, bool: Boolean}
 _FALLBACK = {float: math.nan, int: 0, bool: False}
+_FMI_TYPE = {float: "Real", int: "Integer", bool: "Boolean"}
 _CACHE = 64  # lists of value references whose getter/setter is kept (a host uses a few fixed lists)
 
 
@@ -34,19 +35,26 @@ class Variables:
         self._getters: dict[tuple, Any] = {}
         self._setters: dict[tuple, list[str]] = {}  # value references of Real inputs -> names
         self._bad_inputs: list[str] | None = None
+        self._initial_dependencies: dict[str, tuple[str, ...]] = {}  # calculated output -> parameters
 
     # -- declaration ---------------------------------------------------------------------
-    def declare(self, name: str, kind: str, value: Any, unit: str | None, description: str) -> None:
+    def declare(self, name: str, kind: str, value: Any, unit: str | None, description: str,
+                depends_on: tuple[str, ...] | None = None) -> None:
         """Register a variable `name` of kind 'parameter', 'input' or 'output' with its start value.
 
         The value's type (float, int, bool) decides the FMI type; Reals are continuous (parameters
-        fixed), Integers and Booleans discrete; parameters and outputs have initial="exact".
+        fixed), Integers and Booleans discrete. Parameters have initial="exact"; so do outputs,
+        unless `depends_on` names the parameters their initial value is calculated from
+        (initial="calculated", listed in ModelStructure/InitialUnknowns with those dependencies).
         """
         setattr(self, name, value)
         vtype = type(value)
         variability = Fmi2Variability.fixed if kind == "parameter" else (
             Fmi2Variability.continuous if vtype is float else Fmi2Variability.discrete)
         initial = Fmi2Initial.exact if kind in ("parameter", "output") else None
+        if kind == "output" and depends_on is not None:
+            initial = Fmi2Initial.calculated
+            self._initial_dependencies[name] = tuple(depends_on)
         var = _KIND[vtype](name, causality=_CAUSALITY[kind], variability=variability, initial=initial,
                            description=description)
         self.register_variable(var)
@@ -63,10 +71,12 @@ class Variables:
         for name, value in zip(start._fields, start):
             self.declare(name, "input", value, *doc[name])
 
-    def declare_outputs(self, start: NamedTuple, doc: dict[str, tuple[str | None, str]]) -> None:
-        """Register one output per field of `start` (its start value), unit and description from doc."""
+    def declare_outputs(self, start: NamedTuple, doc: dict[str, tuple[str | None, str]],
+                        depends_on: dict[str, tuple[str, ...]] | None = None) -> None:
+        """Register one output per field of `start` (its start value), unit and description from doc;
+        depends_on: output -> the parameters its initial value is calculated from (see `declare`)."""
         for name, value in zip(start._fields, start):
-            self.declare(name, "output", value, *doc[name])
+            self.declare(name, "output", value, *doc[name], depends_on=(depends_on or {}).get(name))
 
     def _publish(self, outputs: NamedTuple) -> None:
         """Set the output variables from a NamedTuple whose fields are named like them."""
@@ -81,8 +91,10 @@ class Variables:
             values = getter(self)
             return list(values) if len(vrs) > 1 else [values]
         except Exception:
-            bad = [vr for vr in vrs if self._types.get(vr) is not vtype]
-            self._error(f"get{vtype.__name__.capitalize()}: value references {bad} are not {vtype.__name__} variables")
+            bad = [f"{self._names[vr]} (value reference {vr}, {_FMI_TYPE[self._types[vr]]})" if vr in self._names
+                   else f"value reference {vr} (no such variable)" for vr in vrs if self._types.get(vr) is not vtype]
+            self._error(f"fmi2Get{_FMI_TYPE[vtype]} on {', '.join(bad)}: wrong type; "
+                        f"{_FALLBACK[vtype]!r} returned for each")
             return [vtype(getattr(self, self._names[vr])) if self._types.get(vr) is vtype else _FALLBACK[vtype]
                     for vr in vrs]
 
@@ -114,8 +126,13 @@ class Variables:
 
     def _set_one(self, vr: int, value, vtype: type) -> None:
         name = self._names.get(vr)
-        if name is None or self._types[vr] is not vtype:
-            self._error(f"set{vtype.__name__.capitalize()}: value reference {vr} is not a {vtype.__name__} variable; ignored")
+        if name is None:
+            self._error(f"fmi2Set{_FMI_TYPE[vtype]}: value reference {vr} is not a variable of this FMU; "
+                        f"value {value!r} ignored")
+        elif self._types[vr] is not vtype:
+            self._error(f"fmi2Set{_FMI_TYPE[vtype]} on {name} (value reference {vr}), which is "
+                        f"{_FMI_TYPE[self._types[vr]]}: wrong type, value {value!r} ignored; "
+                        f"use fmi2Set{_FMI_TYPE[self._types[vr]]}")
         elif self._causality[vr] == "output":
             self._error(f"{name} is an output and cannot be set; value {value!r} ignored")
         elif self._causality[vr] == "parameter" and self._mode in ("stepping", "terminated"):

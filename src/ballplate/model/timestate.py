@@ -36,6 +36,8 @@ from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inv
 LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
 MISMATCH_TOL = 1e-6  # m: measured E farther than this from FK(q1, q2) means l or d differ from the plant's
 ANGLE_LIMIT = 1e3  # rad: inputs theta_e, q1, q2 beyond this are refused (not a state of the plant)
+AUTO_DELAY = -1  # command_delay: detect whether the command acts at once or one step late
+DELAY_TOL = 1e-9  # rad: a board-angle advance this close to mu3 h shows which command acted
 
 
 def _matrix(m: np.ndarray) -> tuple:
@@ -51,10 +53,14 @@ class ControllerParams:
     tau_max: largest excursion of tau in one phase +1 (rad). turn_margin: turn when the predicted
     |xi| at tau = 0 is <= turn_margin * eps_stop. min_margin: singularity measure below which a
     commanded motion is refused.
-    command_delay: 0 when the command computed from the plant at t acts over [t, t + h]
-    (Gauss-Seidel, controller first); 1 when it acts one step late, over [t + h, t + 2h] (Jacobi
-    masters): the controller then predicts the plant at t + h from its previous command with the
-    plant model (exact when the plant has the same l and d) and controls that state.
+    command_delay: AUTO_DELAY (-1, the default) to detect it, or the number of steps by which the
+    command computed from the plant at t acts late: 0 when it acts over [t, t + h] (Gauss-Seidel,
+    either order), 1 when it acts over [t + h, t + 2h] (Jacobi masters). With delay 1 the controller
+    predicts the plant at t + h from the command acting now with the plant model (exact when the
+    plant has the same l and d) and controls that state. Detection: theta_e advances by exactly
+    mu3 h over a held step, so the board angle's advance tells which command moved the plant (the
+    last one: delay 0, the one before: delay 1) whenever those two commands differ in mu3, as
+    they do on the first move; until then delay 0 is assumed.
     """
 
     geometry: Geometry = field(default_factory=Geometry)
@@ -67,7 +73,7 @@ class ControllerParams:
     tau_max: float = 2.0 * math.pi
     turn_margin: float = 0.5
     min_margin: float = 0.02
-    command_delay: int = 0
+    command_delay: int = -1
 
     @classmethod
     def from_weights(cls, weights: LqWeights, **kwargs) -> "ControllerParams":
@@ -84,7 +90,8 @@ class ControllerParams:
             ("tau_max", self.tau_max, self.tau_max > 0 and not math.isnan(self.tau_max), "> 0 rad (inf allowed)"),
             ("turn_margin", self.turn_margin, 0 < self.turn_margin <= 1, "in (0, 1]"),
             ("min_margin", self.min_margin, 0 <= self.min_margin < 1, "in [0, 1)"),
-            ("command_delay", self.command_delay, self.command_delay in (0, 1), "0 or 1 (steps)"),
+            ("command_delay", self.command_delay, self.command_delay in (AUTO_DELAY, 0, 1),
+             f"{AUTO_DELAY} (detect), 0 or 1 (steps)"),
         )
         for name, value, ok, allowed in checks:
             if not ok:
@@ -132,6 +139,7 @@ class Command(NamedTuple):
     mu3: float  # rad/s
     phase: int  # +1 tau increasing, -1 tau decreasing, 0 stopped
     switches: int  # reversals of the direction of tau so far
+    delay: int  # steps by which the command acts late, as used (detected or set): 0 or 1
     chi_norm: float  # |chi| at the sample, chi of eq. 10
     converged: bool
 
@@ -146,6 +154,7 @@ COMMAND_DOC = {
     "mu3": ("rad/s", "board angular velocity, speed of the time axis (eq. 19)"),
     "phase": (None, "+1 tau increasing, -1 tau decreasing, 0 stopped"),
     "switches": (None, "reversals of the direction of tau so far"),
+    "delay": (None, "steps by which the command acts late, as used (detected when command_delay = -1): 0 or 1"),
     "chi_norm": ("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)"),
     "converged": (None, "stopped at the goal with |chi| <= eps_stop"),
 }
@@ -159,17 +168,21 @@ class ControllerState:
     switches: int = 0
     started: bool = False
     converged: bool = False
-    last_q_dot: tuple[float, float, float] = (0.0, 0.0, 0.0)  # command acting now, if command_delay = 1
+    last_q_dot: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the last command's joint speeds, rad/s
     held_start: bool = False  # the first sample was not a plant state (importer without initial values)
+    delay: int = 0  # steps by which the command acts late, as detected (command_delay = -1)
+    theta_prev: float | None = None  # board angle at the previous sample, rad
+    h_prev: float = 0.0  # the previous step, s
+    mu3_sent: tuple[float, float] = (0.0, 0.0)  # mu3 of the last command and of the one before, rad/s
 
     def to_dict(self) -> dict:
         """A JSON-serialisable copy."""
-        return dict(vars(self), last_q_dot=list(self.last_q_dot))
+        return dict(vars(self), last_q_dot=list(self.last_q_dot), mu3_sent=list(self.mu3_sent))
 
     @classmethod
     def from_dict(cls, state: dict) -> "ControllerState":
         """The state saved by `to_dict`."""
-        return cls(**dict(state, last_q_dot=tuple(state["last_q_dot"])))
+        return cls(**dict(state, last_q_dot=tuple(state["last_q_dot"]), mu3_sent=tuple(state["mu3_sent"])))
 
 
 class TimeStateController:
@@ -215,18 +228,32 @@ class TimeStateController:
         """
         p, st = self.params, self.state
         _check_measurement(p.geometry, y, h)
+        if p.command_delay == AUTO_DELAY and st.theta_prev is not None:
+            self._detect_delay(y.theta_e)
+        delay = st.delay if p.command_delay == AUTO_DELAY else p.command_delay
         if not st.started and not st.held_start and not self._consistent(forward_or_none(p.geometry, y.q1, y.q2), y):
             # Importers that do not pass the initial outputs on (fmpy.ssp) give zeros on the first
             # step: hold still once; the next sample is the plant at rest, and a real mismatch of l
             # or d is reported then.
-            st.held_start, st.last_q_dot = True, (0.0, 0.0, 0.0)
+            st.held_start = True
             chi_norm = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e ** 2)
-            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, chi_norm, False)
-        if p.command_delay:
-            y = self._predict(y, h)
-        cmd = self._command(y, h)
+            cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, delay, chi_norm, False)
+        else:
+            cmd = self._command(self._predict(y, h) if delay else y, h, delay)
         st.last_q_dot = cmd[:3]
+        st.theta_prev, st.h_prev, st.mu3_sent = y.theta_e, h, (cmd.mu3, st.mu3_sent[0])
         return cmd
+
+    def _detect_delay(self, theta_e: float) -> None:
+        """Which command moved the board since the last sample: the last one (delay 0) or the one before (1)."""
+        st = self.state
+        advance = theta_e - st.theta_prev
+        off_0 = abs(advance - st.mu3_sent[0] * st.h_prev)
+        off_1 = abs(advance - st.mu3_sent[1] * st.h_prev)
+        if off_0 <= DELAY_TOL < off_1:
+            st.delay = 0
+        elif off_1 <= DELAY_TOL < off_0:
+            st.delay = 1
 
     @staticmethod
     def _consistent(pose, y: Measurement) -> bool:
@@ -271,14 +298,14 @@ class TimeStateController:
             else:
                 st.phase, st.switches = 1, st.switches + 1
 
-    def _command(self, y: Measurement, h: float) -> Command:
+    def _command(self, y: Measurement, h: float, delay: int) -> Command:
         p, st = self.params, self.state
         xi = (y.xb, y.yb, y.xe - p.x_g, y.ye - p.y_g)  # eq. 15
         tau = y.theta_e  # eq. 16
         chi_norm = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2 + tau * tau)  # |chi|, eq. 10
         self._turn_or_land(xi, tau, chi_norm)
         if st.phase == 0:
-            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, chi_norm, st.converged)
+            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, delay, chi_norm, st.converged)
         if st.phase == 1:
             k, mu3 = self._kp, p.mu3_max
         else:
@@ -286,12 +313,13 @@ class TimeStateController:
         mu1 = -(k[0][0] * xi[0] + k[0][1] * xi[1] + k[0][2] * xi[2] + k[0][3] * xi[3])
         mu2 = -(k[1][0] * xi[0] + k[1][1] * xi[1] + k[1][2] * xi[2] + k[1][3] * xi[3])
         pose = forward(p.geometry, y.q1, y.q2)
-        if not p.command_delay:  # (predicted inputs are consistent by construction)
+        if not delay:  # (predicted inputs are consistent by construction)
             self._check_consistent(pose, y)
         q1_dot, q2_dot = joint_speeds(pose, mu1 * mu3, mu2 * mu3, p.min_margin)  # eq. 22-24
         phi1_next = forward(p.geometry, y.q1 + q1_dot * h, y.q2 + q2_dot * h).phi1
         q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
-        return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, chi_norm, st.converged)
+        return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, delay, chi_norm,
+                       st.converged)
 
 
 def _check_measurement(g: Geometry, y: Measurement, h: float) -> None:
