@@ -15,9 +15,12 @@ def ballplate(*args, cwd=None):
 
 
 @pytest.mark.parametrize("command, words", [
-    ((), ["simulate", "plot", "reference", "build", "bench", "export-ssp", "export-crosscheck", "validate",
-          "sweep", "sweep-plot", "Exit codes"]),
-    (("sweep",), ["robustness", "--scheduler", "--workers", "--out", "--resume"]),
+    ((), ["simulate", "plot", "animate", "report", "reference", "build", "bench", "export-ssp", "export-crosscheck",
+          "validate", "sweep", "sweep-plot", "Exit codes"]),
+    (("animate",), ["csv", "--out", "--fps", "--speed", "--ball-radius", "ballplate[video]"]),
+    (("report",), ["csv", "--out"]),
+    (("simulate",), ["--animate", "--fps", "--speed"]),
+    (("sweep",), ["robustness", "--scheduler", "--workers", "--out", "--resume", "--keep-runs"]),
     (("simulate",), ["--checkpoint", "--resume", "--timings"]),
     (("simulate",), ["SCENARIO", "--stop-time", "--step", "--algorithm", "--out", "--plot", "--set", "--every"]),
     (("plot",), ["csv", "--out", "--l", "--d"]),

@@ -54,6 +54,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(f"csv: {run.csv}")
     if run.png:
         print(f"plot: {run.png}")
+    if args.animate and run.csv:
+        out = args.animate if args.animate != "auto" else str(run.csv.with_suffix(".gif"))
+        print(f"animation: {case.animate_csv(run.csv, out, args.fps, args.speed).path}")
     t3 = time.perf_counter()
     print(f"wall time: {t3 - t0:.2f} s (setup and build check {t1 - t0:.2f} s, run {run.seconds['run']:.2f} s, "
           f"plot {run.seconds['plot']:.2f} s)")
@@ -71,6 +74,22 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
     out = args.out or str(Path(args.csv).with_suffix(".png"))
     print(f"plot: {draw_csv(args.csv, out, args.l, args.d, args.x_g, args.y_g, args.board_half_width)}")
+    return 0
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from .analysis.case import animate_csv
+
+    out = args.out or str(Path(args.csv).with_suffix(".gif"))
+    a = animate_csv(args.csv, out, args.fps, args.speed, args.ball_radius)
+    print(f"animation: {a.path} ({a.frames} frames, {a.size[0]} x {a.size[1]} px, {a.seconds:.1f} s)")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .analysis.report import write_report
+
+    print(f"report: {write_report(args.csv, args.out)}")
     return 0
 
 
@@ -137,7 +156,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     print(f"{sw.source}: {len(sw.runs())} runs on {where}; rows to {out.with_suffix('.csv')} as they finish")
     t0 = time.perf_counter()
     rows = sweeps.run_sweep(sw, Path(args.build_dir), out, scheduler=args.scheduler, workers=args.workers,
-                            resume=args.resume, progress=sys.stderr.isatty())
+                            resume=args.resume, progress=sys.stderr.isatty(),
+                            keep_runs=Path(args.keep_runs).resolve() if args.keep_runs else None)
     for line in sweeps.summary_lines(rows):
         print(line)
     print(f"results: {out} and {out.with_suffix('.csv')}   wall time: {time.perf_counter() - t0:.1f} s")
@@ -183,6 +203,9 @@ def _add_simulate(sub) -> None:
                    help="override a start value, e.g. --set plant.xb0=0.01 (repeatable)")
     _add_build_dir(p)
     p.add_argument("--timings", action="store_true", help="print where the wall time went (imports, load, run, csv, plot)")
+    p.add_argument("--animate", nargs="?", const="auto", metavar="FILE",
+                   help="after the run, write its animation to FILE (.gif or .mp4; default: the CSV's name with .gif)")
+    _add_animation_options(p)
     p.add_argument("--checkpoint", metavar="FILE", help="write the FMU states at the end of the run to FILE")
     p.add_argument("--resume", metavar="FILE", help="continue the run saved in FILE (by --checkpoint) up to the stop time; "
                    "the CSV then holds the rows after the checkpoint")
@@ -208,6 +231,33 @@ def _add_plot_and_reference(sub) -> None:
     p.add_argument("--step", type=float, default=1e-3, help="controller sample time h, s (default 0.001)")
     p.add_argument("--out", help="write the trajectory to this CSV file")
     p.set_defaults(func=_cmd_reference)
+
+
+def _add_animation_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fps", type=float, default=20.0, help="frames per second of the animation (default 20)")
+    p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second of the animation (default 1)")
+
+
+def _add_animate_and_report(sub) -> None:
+    p = sub.add_parser("animate", help="animate a run from its CSV (GIF or MP4)",
+                       description="Draw the pantograph, the board and the ball to scale in the plane view, with "
+                                   "fading traces, a caption (time, phase, tau, |chi|) and |chi| against time, frame "
+                                   "by frame. Geometry and goal come from the run information beside the CSV "
+                                   "(NAME.run.json, written by `simulate`), else the library defaults. MP4 needs "
+                                   "the video extra: pip install 'ballplate[video]'.")
+    p.add_argument("csv", help="CSV of a run (`simulate`, `reference`, a sweep's kept run; also NAME.partial.csv)")
+    p.add_argument("--out", help="GIF or MP4 file (default: the CSV's name with .gif)")
+    _add_animation_options(p)
+    p.add_argument("--ball-radius", type=float, help="drawn radius of the ball, m (default 0.02)")
+    p.set_defaults(func=_cmd_animate)
+
+    p = sub.add_parser("report", help="write a one-page HTML report of a run (self-contained)",
+                       description="One HTML file with the images embedded: the summary, the figure, the animation "
+                                   "(10 frames per s at 2 x real time), the scenario and the FMUs used (from "
+                                   "NAME.run.json beside the CSV).")
+    p.add_argument("csv", help="CSV of a run")
+    p.add_argument("--out", help="HTML file (default: the CSV's name with .html)")
+    p.set_defaults(func=_cmd_report)
 
 
 def _add_fmu_commands(sub) -> None:
@@ -258,6 +308,9 @@ def _add_sweeps_and_bench(sub) -> None:
     p.add_argument("--workers", type=int, default=2, help="worker processes of the local cluster (default 2)")
     p.add_argument("--out", help="Parquet file (default results/NAME.parquet; the CSV is next to it)")
     p.add_argument("--resume", action="store_true", help="keep the rows already in the CSV and run only the others")
+    p.add_argument("--keep-runs", metavar="DIR", help="also write each run's CSV (run-N.csv, or run-N.partial.csv for "
+                   "a failed run) and its run information to DIR, to replay or animate it (DIR must be on a disk the "
+                   "workers share)")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_sweep)
 
@@ -292,6 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_simulate(sub)
     _add_plot_and_reference(sub)
+    _add_animate_and_report(sub)
     _add_fmu_commands(sub)
     _add_sweeps_and_bench(sub)
     return parser
@@ -306,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         return args.func(args)
-    except (MasterError, KinematicsError, ValueError, OSError) as exc:  # SweepError, ScenarioError are ValueErrors
+    except (MasterError, KinematicsError, ValueError, OSError) as exc:  # Sweep-, Scenario-, AnimationError: ValueErrors
         print(f"ballplate {args.command}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

@@ -34,9 +34,14 @@ def build_dir(fmus):
 
 
 @pytest.fixture(scope="module")
-def dask_rows(small, build_dir, tmp_path_factory):
+def kept_runs(tmp_path_factory):
+    return tmp_path_factory.mktemp("runs")
+
+
+@pytest.fixture(scope="module")
+def dask_rows(small, build_dir, tmp_path_factory, kept_runs):
     out = tmp_path_factory.mktemp("out") / "small.parquet"
-    return out, sweeps.run_sweep(small, build_dir, out, workers=2, progress=False)
+    return out, sweeps.run_sweep(small, build_dir, out, workers=2, progress=False, keep_runs=kept_runs)
 
 
 def same(a, b):
@@ -115,3 +120,20 @@ def test_sweep_plot_draws_the_map_and_distributions(dask_rows, tmp_path):
     out, _ = dask_rows
     png = sweeps.plot_results(out, tmp_path / "map.png")
     assert png.stat().st_size > 20_000
+
+
+def test_kept_runs_can_be_replayed_and_animated_also_the_failed_ones(dask_rows, kept_runs, tmp_path):
+    from ballplate.analysis import case
+    from ballplate.analysis.plot import read_run_csv
+
+    _, rows = dask_rows
+    for r in rows:
+        name = f"run-{r['run']}" + (".partial.csv" if r["error"] else ".csv")
+        csv = kept_runs / name
+        assert csv.is_file() and (kept_runs / f"run-{r['run']}.run.json").is_file(), name
+        _, data = read_run_csv(csv)
+        if not r["error"]:
+            assert data[-1, 0] == pytest.approx(r["sim_time"])  # the run up to where it stopped
+    failed = next(r for r in rows if r["error"])
+    a = case.animate_csv(kept_runs / f"run-{failed['run']}.partial.csv", tmp_path / "failed.gif", 10.0, 1.0)
+    assert a.frames >= 1 and a.path.stat().st_size > 0

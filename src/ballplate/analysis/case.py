@@ -21,6 +21,7 @@ from ..model.pantograph import Geometry
 from ..model.plant import PlantParams
 from ..model.timestate import ControllerParams
 from .results import Decimated, RunStats, Summary
+from .runinfo import read_run_info, scenario_of, write_run_info
 
 PLANT, CONTROLLER = "BallPlatePlant", "TimeStateController"  # model identifiers of the built-in FMUs
 PLOT_ROWS = 50_000  # rows drawn at most (every k-th row of a longer run)
@@ -95,7 +96,8 @@ class CaseRun:
 def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | None,
                       progress: Callable[[float], None] | None = None, checkpoint=None, resume=None) -> CaseRun:
     """Co-simulate the scenario (FMUs resolved), stream the rows to CSV, summarise them in constant
-    memory and draw the plot (at most PLOT_ROWS rows) when both csv and png are given."""
+    memory and draw the plot (at most PLOT_ROWS rows) when both csv and png are given. The run
+    information (scenario, FMU identities) is written beside the CSV first (runinfo.py)."""
     from .plot import plot_run
 
     t0 = time.perf_counter()
@@ -110,6 +112,8 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
         if kept is not None:
             kept.add(rows)
 
+    if csv:
+        write_run_info(csv, sc)
     result = simulate(sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
                       algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=progress,
                       keep=False, on_rows=on_rows, checkpoint=checkpoint, resume=resume)
@@ -157,3 +161,13 @@ def reference_run(h: float, t_stop: float, csv: Path | None = None) -> Reference
     if csv is not None:
         write_trajectory_csv(tr, csv)
     return ReferenceRun(result.converged, summarise(list(tr.columns), tr.data, goal(load_scenario())), seconds)
+
+
+def animate_csv(csv: str | Path, out: str | Path, fps: float, speed: float, ball_radius: float | None = None):
+    """Animate the run in a CSV (geometry and goal from its run information, else the library defaults)."""
+    from .animate import BALL_RADIUS, animate
+
+    sc = scenario_of(read_run_info(csv))
+    geometry, half_width = plant_drawing(sc)
+    return animate(csv, out, geometry, goal(sc), half_width, fps, speed,
+                   BALL_RADIUS if ball_radius is None else ball_radius)

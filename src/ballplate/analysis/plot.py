@@ -14,7 +14,8 @@ import numpy as np
 from ..model.pantograph import Geometry
 
 
-def _column(data: np.ndarray, names: list[str], var: str) -> np.ndarray | None:
+def column(data: np.ndarray, names: list[str], var: str) -> np.ndarray | None:
+    """The column of variable `var` (named `var` or `instance.var`), or None."""
     for i, n in enumerate(names):
         if n == var or n.endswith("." + var):
             return data[:, i]
@@ -44,7 +45,7 @@ def plot_run(names: list[str], data: np.ndarray, png: Path | str, geometry: Geom
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    col = {v: _column(data, names, v) for v in
+    col = {v: column(data, names, v) for v in
            ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "q1_dot", "q2_dot", "q3_dot", "x_ball", "y_ball", "phase")}
     missing = [v for v in ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2") if col[v] is None]
     if missing or "time" not in names:

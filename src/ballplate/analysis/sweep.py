@@ -149,8 +149,10 @@ def prepare(sweep: Sweep, build_dir: Path) -> tuple:
     return sc, fmu_data
 
 
-def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[str, bytes]) -> dict:
-    """Co-simulate one run (the base scenario with the settings applied); return its row of settings and metrics."""
+def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[str, bytes],
+            keep_runs: Path | None = None) -> dict:
+    """Co-simulate one run (the base scenario with the settings applied); return its row of settings and
+    metrics. With keep_runs, the run's CSV and run information are written there as run-N.*."""
     import copy
 
     from ..cosim import master
@@ -187,9 +189,16 @@ def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[
             stats[0].update(rows)
 
         n = int(round(stop_time / step))
+        csv = None
+        if keep_runs is not None:
+            from .runinfo import write_run_info
+
+            csv = Path(keep_runs) / f"run-{settings['run']}.csv"
+            sc.stop_time, sc.step = n * step, step
+            write_run_info(csv, sc)
         r = master.simulate(sc.components, sc.connections, stop_time=n * step, step=step, start_time=0.0,
                             algorithm=sc.algorithm, order=sc.order, keep=False, on_rows=on_rows,
-                            stop_when=case.stop_when_converged(sc))
+                            stop_when=case.stop_when_converged(sc), csv=csv)
         s = stats[0].summary()
         row.update(converged=s.converged, t_1e3=s.t_1e3, t_1e6=s.t_1e6, switches=s.switches,
                    peak_board_speed=s.peak_board_speed, peak_q1_dot=s.peak_joint_speeds[0],
@@ -229,9 +238,10 @@ def _typed(r: dict) -> dict:
 
 
 def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = None, workers: int = 2,
-              resume: bool = False, progress: bool = True) -> list[dict]:
+              resume: bool = False, progress: bool = True, keep_runs: Path | None = None) -> list[dict]:
     """Run every run of the sweep on Dask; rows go to out.with_suffix('.csv') as they finish, and to
-    `out` (Parquet) at the end. With resume, runs already in the CSV are not run again."""
+    `out` (Parquet) at the end. With resume, runs already in the CSV are not run again. With
+    keep_runs (a folder the workers can write), each run's CSV is kept there (see run_one)."""
     import csv
 
     from dask.distributed import Client, LocalCluster, as_completed
@@ -256,7 +266,7 @@ def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = 
     rows = list(done)
     try:
         data_future = client.scatter(fmu_data, broadcast=True)
-        futures = [client.submit(run_one, r, base, sweep.stop_time, sweep.step, data_future,
+        futures = [client.submit(run_one, r, base, sweep.stop_time, sweep.step, data_future, keep_runs,
                                  key=f"run-{sweep.name}-{r['run']}", pure=False) for r in todo]
         new = not csv_path.exists()
         with open(csv_path, "a", newline="") as f:

@@ -1,0 +1,128 @@
+"""Animations and run reports: files that open, frames that show the library's geometry."""
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from ballplate.analysis import animate as anim
+from ballplate.analysis import case, results
+from ballplate.analysis.plot import read_run_csv
+from ballplate.analysis.report import write_report
+from ballplate.cosim.csvout import format_rows, header_line
+from ballplate.model.pantograph import Geometry
+from helpers.systems import paper_system
+
+G, GOAL, W = Geometry(), (0.0, 0.35), 0.15
+FPS, SPEED = 10.0, 1.0
+
+
+@pytest.fixture(scope="module")
+def run_csv(fmus, tmp_path_factory):
+    """A 2 s run of the paper case through our master, with its run information beside it."""
+    sc = paper_system(fmus)
+    sc.stop_time = 2.0
+    csv = tmp_path_factory.mktemp("anim") / "short.csv"
+    case.run_and_summarise(sc, csv, None)
+    return csv
+
+
+def expected_frames(csv) -> int:
+    _, data = read_run_csv(csv)
+    return int(math.floor((data[-1, 0] - data[0, 0]) / SPEED * FPS + 1e-9)) + 1
+
+
+def test_a_gif_opens_with_the_expected_frame_count_and_size(run_csv, tmp_path):
+    a = case.animate_csv(run_csv, tmp_path / "a.gif", FPS, SPEED)
+    with Image.open(a.path) as im:
+        assert (im.n_frames, im.size) == (expected_frames(run_csv), anim.SIZE) == (21, (768, 672))
+        assert im.info["duration"] == 100  # ms per frame at 10 fps
+
+
+def test_an_mp4_opens_with_the_expected_frame_count_and_size(run_csv, tmp_path):
+    import imageio_ffmpeg
+
+    a = case.animate_csv(run_csv, tmp_path / "a.mp4", FPS, SPEED)
+    reader = imageio_ffmpeg.read_frames(str(a.path))
+    meta = next(reader)
+    assert tuple(meta["size"]) == anim.SIZE and meta["fps"] == FPS
+    assert sum(1 for _ in reader) == expected_frames(run_csv) == a.frames
+
+
+def scene_of(csv):
+    names, data = read_run_csv(csv)
+    return anim.Scene(anim.Run.of(names, data), G, GOAL, W), names, data
+
+
+@pytest.mark.parametrize("which", ["first", "last"])
+def test_the_board_and_arms_in_a_frame_are_the_librarys_geometry(run_csv, which):
+    scene, names, data = scene_of(run_csv)
+    k = anim.frame_rows(scene.run.t, FPS, SPEED)[0 if which == "first" else -1]
+    scene.render(k)
+    row = dict(zip(names, data[k]))
+    xe, ye, th = row["plant.xe"], row["plant.ye"], row["plant.theta_e"]
+    c, s = math.cos(th), math.sin(th)
+    corners = [(xe + c * u * W - s * v * W, ye + s * u * W + c * v * W) for u, v in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    np.testing.assert_allclose(scene.board.get_xy()[:4], corners, atol=1e-9, rtol=0)
+    for arm, root_x in ((scene.arm1, 0.0), (scene.arm2, G.d)):
+        x, y = arm.get_data()
+        assert (x[0], y[0]) == (root_x, 0.0)
+        assert math.hypot(x[1] - x[0], y[1] - y[0]) == pytest.approx(G.l, abs=1e-12)  # proximal link
+        assert math.hypot(x[2] - x[1], y[2] - y[1]) == pytest.approx(G.l, abs=1e-9)  # distal link
+        assert (x[2], y[2]) == pytest.approx((xe, ye), abs=1e-9)  # meets at E
+    ball = scene.ball.center
+    assert ball == pytest.approx((row["plant.x_ball"], row["plant.y_ball"]), abs=1e-12)
+    assert scene.marker.get_data()[0].size == 0  # no quaternion columns: no orientation marker
+
+
+def test_a_run_with_quaternion_columns_gets_an_orientation_marker(run_csv, tmp_path):
+    names, data = read_run_csv(run_csv)
+    turn = np.linspace(0.0, math.pi, len(data))  # about the vertical: body x goes round
+    quat = np.column_stack([np.cos(turn / 2), np.zeros_like(turn), np.zeros_like(turn), np.sin(turn / 2)])
+    csv = tmp_path / "quat.csv"
+    csv.write_text(header_line(names + [f"plant.ball_q{k}" for k in "wxyz"])
+                   + format_rows(np.hstack([data, quat]).ravel().tolist(), len(names) + 4))
+    scene, _, _ = scene_of(csv)
+    k = len(data) // 2
+    scene.render(k)
+    (x0, x1), (y0, y1) = scene.marker.get_data()
+    assert (x1 - x0, y1 - y0) == pytest.approx((anim.BALL_RADIUS * math.cos(turn[k]), anim.BALL_RADIUS * math.sin(turn[k])),
+                                               abs=1e-12)
+
+
+def test_a_csv_without_the_plant_outputs_is_one_clear_error(tmp_path):
+    csv = tmp_path / "bad.csv"
+    csv.write_text('"time","x"\n0,1\n1,2\n')
+    with pytest.raises(anim.AnimationError, match="no column for q1"):
+        anim.animate(csv, tmp_path / "bad.gif", G, GOAL, W)
+
+
+def test_mp4_without_the_video_extra_names_the_extra(run_csv, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # as if not installed
+    with pytest.raises(anim.AnimationError, match=r"ballplate\[video\]"):
+        case.animate_csv(run_csv, tmp_path / "a.mp4", FPS, SPEED)
+
+
+def test_the_report_is_self_contained_and_shows_the_summary_of_its_run(run_csv, tmp_path):
+    page = write_report(run_csv, tmp_path / "report.html").read_text()
+    names, data = read_run_csv(run_csv)
+    s = results.summarise(names, data, GOAL)
+    for value in (f"{s.peak_board_speed:.3f} m/s", f"{s.min_margin:.3f}", f"{s.final_chi:.3g}", "BallPlatePlant",
+                  "TimeStateController", "plant.xb -&gt; controller.xb"):
+        assert value in page, value
+    assert re.search(r"<td>phase switches</td><td>%d</td>" % s.switches, page)
+    sources = re.findall(r"src='([^']{0,40})", page)
+    assert sources and all(src.startswith("data:image/") for src in sources)  # nothing fetched at view time
+    assert "http://" not in page and "https://" not in page
+
+
+def test_animate_and_report_from_the_command_line(run_csv, tmp_path):
+    out = tmp_path / "cli.gif"
+    proc = subprocess.run([sys.executable, "-m", "ballplate", "animate", str(run_csv), "--out", str(out), "--fps", "5"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "11 frames" in proc.stdout and Image.open(out).n_frames == 11
