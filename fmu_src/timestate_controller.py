@@ -9,12 +9,14 @@ from operator import attrgetter
 from pythonfmu import DefaultExperiment
 
 from ballplate.fmu.slave import SafeSlave as Fmi2Slave  # the base every ballplate FMU shares
-from ballplate.model import timestate
+from ballplate.model import schedule, timestate
 from ballplate.model.lq import LqWeights
 from ballplate.model.pantograph import Geometry
 
 DEFAULTS = timestate.ControllerParams()
 WEIGHTS = LqWeights()
+LIMITS = DEFAULTS.limits
+TURN_RULES = timestate.TURN_RULES  # the Integer parameter turn_rule indexes these
 
 
 class TimeStateController(Fmi2Slave):
@@ -38,12 +40,23 @@ class TimeStateController(Fmi2Slave):
         self.declare("tau_max", P, DEFAULTS.tau_max, "rad", "largest excursion of tau in one increasing phase")
         self.declare("turn_margin", P, DEFAULTS.turn_margin, "1",
                      "turn when the predicted |xi| at tau = 0 is <= turn_margin * eps_stop")
+        self.declare("turn_rule", P, TURN_RULES.index(DEFAULTS.turn_rule), None,
+                     "0: the paper's literal rule (turn when |xi| <= eps_stop); 1: predictive (turn when the landing "
+                     "is predicted <= turn_margin eps_stop); 2: scheduled (the fastest safe design of the family)")
+        self.declare("family_size", P, len(DEFAULTS.family), None,
+                     f"designs of the family the scheduler may use, gentlest first (1 to {len(DEFAULTS.family)})")
+        self.declare("safe_margin", P, LIMITS.min_margin, "1", "smallest singularity margin a scheduled path may reach")
+        self.declare("board_half_width", P, LIMITS.board_half_width, "m", "half-width of the plant's board (as the plant)")
+        self.declare("ball_edge", P, LIMITS.ball_edge, "m", "closest a scheduled path may bring the ball to the board edge")
+        self.declare("max_joint_speed", P, LIMITS.max_joint_speed, "rad/s", "largest joint speed a scheduled path may need")
+        self.declare("max_board_speed", P, LIMITS.max_board_speed, "m/s", "largest board speed a scheduled path may need")
+        self.declare("recheck", P, DEFAULTS.recheck, "rad", "the scheduled plan is checked again every recheck rad of tau")
         self.declare("command_delay", P, DEFAULTS.command_delay, None,
                      "-1: detect from the plant's response whether the command acts at once or one step late; "
                      "0: it acts over [t, t+h] (Gauss-Seidel); 1: one step late (Jacobi), the plant at t+h is predicted")
         doc = {name: (unit, f"{text} (plant output {name})") for name, (unit, text) in timestate.MEASUREMENT_DOC.items()}
         self.declare_inputs(timestate.Measurement(*[0.0] * len(timestate.Measurement._fields)), doc)
-        self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0.0, False), timestate.COMMAND_DOC)
+        self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, -1, 0, 0.0, False), timestate.COMMAND_DOC)
         self._controller = None
         self._read_inputs = attrgetter(*timestate.Measurement._fields)
 
@@ -52,8 +65,21 @@ class TimeStateController(Fmi2Slave):
         return timestate.ControllerParams.from_weights(
             weights, geometry=Geometry(self.l, self.d), x_g=self.x_g, y_g=self.y_g, mu3_max=self.mu3_max,
             eps_stop=self.eps_stop, tau_max=self.tau_max, turn_margin=self.turn_margin,
-            command_delay=self.command_delay,
+            command_delay=self.command_delay, turn_rule=self._turn_rule(), family=self._family(),
+            limits=schedule.Limits(self.safe_margin, self.board_half_width, self.ball_edge, self.max_joint_speed,
+                                   self.max_board_speed),
+            recheck=self.recheck,
         )
+
+    def _turn_rule(self):
+        if self.turn_rule not in range(len(TURN_RULES)):
+            raise ValueError(f"turn_rule = {self.turn_rule!r}: must be 0 (paper), 1 (predictive) or 2 (scheduled)")
+        return TURN_RULES[self.turn_rule]
+
+    def _family(self):
+        if not 1 <= self.family_size <= len(DEFAULTS.family):
+            raise ValueError(f"family_size = {self.family_size!r}: must be 1 to {len(DEFAULTS.family)}")
+        return DEFAULTS.family[:self.family_size]
 
     def _initialize(self):
         self._controller = timestate.TimeStateController(self._params())

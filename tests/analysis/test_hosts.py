@@ -36,11 +36,12 @@ def bare(fmus):
 @pytest.mark.parametrize("algorithm, order", [("gauss-seidel", ["controller", "plant"]),
                                               ("gauss-seidel", ["plant", "controller"]),
                                               ("jacobi", None)])
-def test_our_master_with_shipped_defaults_converges_in_every_order(fmus, algorithm, order):
+def test_our_master_with_shipped_defaults_converges_in_every_order(fmus, paper_run, algorithm, order):
     comps, conns = bare(fmus)
     r = simulate(comps, conns, stop_time=T, step=H, algorithm=algorithm, order=order)
     first = assert_converges_and_stays(chi(r), r["controller.converged"].astype(bool))
-    assert 15.0 < r["time"][first] < 15.5  # the paper case's time, give or take a step
+    # the in-process paper case's time (its converged flag shows one row later here), give or take a step
+    assert abs(r["time"][first] - (paper_run.t_converged + H)) <= 1.5 * H
 
 
 @pytest.fixture(scope="module")

@@ -103,7 +103,8 @@ def test_fmpy_ssp_equals_our_jacobi_master_row_for_row(ssp_file, jacobi_run):
     for name in ("plant.xb", "plant.yb", "plant.xe", "plant.ye", "plant.theta_e", "controller.q1_dot",
                  "controller.q3_dot", "controller.phase"):
         assert np.array_equal(r[name][1:n], jacobi_run[name][1:n]), name
-    assert r["controller.converged"][n - 1] and not r["controller.converged"][n - 1000]
+    assert r["controller.converged"][n - 1] and np.array_equal(r["controller.converged"][1:n],
+                                                               jacobi_run["controller.converged"][1:n])
 
 
 @pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])

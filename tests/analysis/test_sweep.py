@@ -65,7 +65,7 @@ def test_failed_runs_are_rows_with_their_message_and_the_others_converge(dask_ro
     assert [r["controller.q_psi"] for r in failed] == [-50.0] * 3
     assert all("positive semidefinite" in r["error"] and not r["converged"] for r in failed)
     ok = [r for r in rows if not r["error"]]
-    assert all(r["converged"] and 10 < r["t_1e6"] < 20 and r["sim_time"] == pytest.approx(r["t_1e6"], abs=2e-3) for r in ok)
+    assert all(r["converged"] and 5 < r["t_1e6"] < 20 and r["sim_time"] == pytest.approx(r["t_1e6"], abs=2e-3) for r in ok)
 
 
 def test_results_are_in_parquet_and_csv_with_the_same_rows(dask_rows):

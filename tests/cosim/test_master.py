@@ -93,7 +93,7 @@ def test_cosimulation_error_against_the_continuous_closed_loop_shrinks_with_h_at
     exact = continuous_first_phase(1.0, reference.NOMINAL_START)
     errors = []
     for h in (8e-3, 4e-3, 2e-3, 1e-3):
-        sc = paper_system(fmus)
+        sc = paper_system(fmus, controller={"turn_rule": 1})  # the fixed design's phase +1 for the first second
         r = simulate(sc.components, sc.connections, stop_time=1.0, step=h, order=sc.order)
         final = np.array([r[f"plant.{n}"][-1] for n in ("xb", "yb", "xe", "ye")])
         errors.append(np.abs(final - (exact[:4] + [0, 0, 0.0, 0.35])).max())

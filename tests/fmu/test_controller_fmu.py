@@ -80,8 +80,9 @@ def test_phase_machine_seen_through_the_fmu_turns_lands_and_stops(fmus):
     seen = []
     closed_loop_with_library_plant(ctrl, 30000, lambda cmd, inputs: seen.append((cmd[6], inputs["theta_e"])))
     phases = [p for p, _ in seen]
-    assert phases[0] == 1 and phases[-1] == 0 and -1 in phases
-    landings = [seen[k][1] for k in range(1, len(seen)) if seen[k - 1][0] == -1 and seen[k][0] != -1]
+    outbound = phases[0]
+    assert outbound in (1, -1) and phases[-1] == 0 and -outbound in phases
+    landings = [seen[k][1] for k in range(1, len(seen)) if seen[k - 1][0] == -outbound and seen[k][0] != -outbound]
     assert landings and all(abs(tau) < 1e-12 for tau in landings)
     assert ctrl.get("converged") and ctrl.get("chi_norm") <= 1e-6
     assert ctrl.get("switches") == sum(1 for a, b in zip(phases, phases[1:]) if a * b == -1)
@@ -114,7 +115,7 @@ def test_two_instances_are_independent_and_reset_runs_the_same_again(fmus):
     first = closed_loop_with_library_plant(a, 200)
     b.set(**nominal_inputs())
     b.step()
-    assert b.get("mu3") == 1.0 and a.get("mu3") == 2.0
+    assert abs(b.get("mu3")) == 1.0 and abs(a.get("mu3")) == 2.0
     a.fmu.reset()
     a.initialise()
     assert closed_loop_with_library_plant(a, 200) == first
@@ -147,6 +148,6 @@ def test_zero_inputs_on_the_first_step_are_held_then_the_plant_state_is_controll
         assert try_step(s) == "ok"  # inputs still at their start values 0: not a plant state
         assert s.get("q1_dot", "q2_dot", "q3_dot", "phase") == [0.0, 0.0, 0.0, 0]
         s.set(**nominal_inputs())
-        assert try_step(s) == "ok" and s.get("phase") == 1
+        assert try_step(s) == "ok" and s.get("phase") in (1, -1)
     finally:
         s.close()

@@ -59,14 +59,32 @@ def test_paper_case_stays_far_from_singularities_and_on_the_board(paper_run):
 def test_phase_machine_turns_lands_on_tau_zero_and_stops(paper_run):
     tr = paper_run.trajectory
     phase, tau = tr["phase"], tr["theta_e"]
-    assert phase[0] == 1
+    outbound = phase[0]
+    assert outbound in (1, -1)
     changes = np.nonzero(np.diff(phase))[0] + 1
     assert len(changes) >= 2 and phase[-1] == 0
     for k in changes:
-        if phase[k - 1] == -1:  # a landing: tau at that sample is 0 to round-off
+        if phase[k - 1] == -outbound:  # a landing: tau at that sample is 0 to round-off
             assert abs(tau[k]) < 1e-12
-    assert tau.max() <= 2 * math.pi + 2.0 * 1e-3  # tau_max plus one step
+    assert np.abs(tau).max() <= ControllerParams().tau_max + 2.0 * 1e-3  # tau_max plus one step
     assert int(tr["switches"][-1]) == int(np.sum(np.abs(np.diff(phase[phase != 0])) == 2))
+
+
+@pytest.mark.parametrize("tau_max, time, switches", [(2 * math.pi, 15.322, 5), (4 * math.pi, 12.568, 1)])
+def test_the_fixed_design_predictive_rule_keeps_its_figures(tau_max, time, switches):
+    r = reference.run(controller_params=ControllerParams(turn_rule="predictive", tau_max=tau_max), t_stop=30.0,
+                      stop_when_converged=True)
+    assert r.t_converged == pytest.approx(time, abs=1e-9) and r.trajectory["switches"][-1] == switches
+
+
+def test_the_papers_literal_rule_turns_once_when_xi_itself_is_small():
+    r = reference.run(controller_params=ControllerParams(turn_rule="paper", tau_max=math.inf), t_stop=40.0,
+                      stop_when_converged=True)
+    tr = r.trajectory
+    assert r.t_converged == pytest.approx(23.058, abs=1e-9) and tr["switches"][-1] == 1
+    turn = int(np.argmax(tr["phase"] == -1))
+    xi = np.sqrt(tr["xb"] ** 2 + tr["yb"] ** 2 + tr["xe"] ** 2 + (tr["ye"] - 0.35) ** 2)
+    assert xi[turn] <= 1e-6 < xi[turn - 2]
 
 
 def test_mu3_magnitude_is_the_paper_value_except_on_landing_steps(paper_run):
@@ -97,8 +115,8 @@ def test_a_stopped_controller_starts_over_when_the_plant_leaves_the_goal():
 def test_command_delay_predicts_the_plant_one_step_ahead():
     """With command_delay = 1 the command from the plant at t equals the undelayed one at t + h."""
     pp = PlantParams()
-    delayed = TimeStateController(ControllerParams(command_delay=1))
-    direct = TimeStateController()
+    delayed = TimeStateController(ControllerParams(command_delay=1, turn_rule="predictive"))
+    direct = TimeStateController(ControllerParams(turn_rule="predictive"))
     s = plant.initial_state(pp, **reference.NOMINAL_START)
     y = plant.outputs(pp, s)
     h = 1e-3

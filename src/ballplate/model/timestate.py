@@ -30,6 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import plant
+from . import schedule
 from .lq import A, B, LqWeights, lq_gains
 from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inverse, joint_speeds
 
@@ -38,6 +39,7 @@ MISMATCH_TOL = 1e-6  # m: measured E farther than this from FK(q1, q2) means l o
 ANGLE_LIMIT = 1e3  # rad: inputs theta_e, q1, q2 beyond this are refused (not a state of the plant)
 AUTO_DELAY = -1  # command_delay: detect whether the command acts at once or one step late
 DELAY_TOL = 1e-9  # rad: a board-angle advance this close to mu3 h shows which command acted
+TURN_RULES = ("paper", "predictive", "scheduled")
 
 
 def _matrix(m: np.ndarray) -> tuple:
@@ -49,10 +51,15 @@ class ControllerParams:
     """Time-state controller parameters. Lengths m, angles rad, speeds rad/s.
 
     x_g, y_g: goal of the board centre and the ball. mu3_max: speed |mu3| of the new time axis.
-    Q, R: LQ weights (default `LqWeights()`). eps_stop: stop when |chi| <= eps_stop at tau = 0.
-    tau_max: largest excursion of tau in one phase +1 (rad). turn_margin: turn when the predicted
-    |xi| at tau = 0 is <= turn_margin * eps_stop. min_margin: singularity measure below which a
-    commanded motion is refused.
+    Q, R: LQ weights of the fixed design (default `LqWeights()`), used by the turn rules "paper"
+    and "predictive". eps_stop: stop when |chi| <= eps_stop at tau = 0. tau_max: largest excursion
+    of tau in one outbound phase (rad). turn_margin: turn when the predicted |xi| at tau = 0 is
+    <= turn_margin * eps_stop. min_margin: singularity measure below which a commanded motion is
+    refused.
+    turn_rule: "paper" (the literal reading: phase +1 until |xi| <= eps_stop, then phase -1),
+    "predictive" (phase +1 until the landing of phase -1 is predicted to be small), "scheduled"
+    (the default: at each excursion's start, and every `recheck` rad of it, the fastest design of
+    `family` and outbound direction whose predicted path keeps `limits`; see schedule.py).
     command_delay: AUTO_DELAY (-1, the default) to detect it, or the number of steps by which the
     command computed from the plant at t acts late: 0 when it acts over [t, t + h] (Gauss-Seidel,
     either order), 1 when it acts over [t + h, t + 2h] (Jacobi masters). With delay 1 the controller
@@ -70,10 +77,14 @@ class ControllerParams:
     Q: tuple = field(default_factory=lambda: _matrix(LqWeights().matrices()[0]))
     R: tuple = field(default_factory=lambda: _matrix(LqWeights().matrices()[1]))
     eps_stop: float = 1e-6
-    tau_max: float = 2.0 * math.pi
+    tau_max: float = 4.0 * math.pi
     turn_margin: float = 0.5
     min_margin: float = 0.02
     command_delay: int = -1
+    turn_rule: str = "scheduled"
+    family: tuple = schedule.FAMILY
+    limits: schedule.Limits = field(default_factory=schedule.Limits)
+    recheck: float = 0.5
 
     @classmethod
     def from_weights(cls, weights: LqWeights, **kwargs) -> "ControllerParams":
@@ -92,6 +103,9 @@ class ControllerParams:
             ("min_margin", self.min_margin, 0 <= self.min_margin < 1, "in [0, 1)"),
             ("command_delay", self.command_delay, self.command_delay in (AUTO_DELAY, 0, 1),
              f"{AUTO_DELAY} (detect), 0 or 1 (steps)"),
+            ("turn_rule", self.turn_rule, self.turn_rule in TURN_RULES, " or ".join(TURN_RULES)),
+            ("family", len(self.family), len(self.family) > 0 or self.turn_rule != "scheduled", "not empty"),
+            ("recheck", self.recheck, self.recheck > 0 and not math.isnan(self.recheck), "> 0 rad"),
         )
         for name, value, ok, allowed in checks:
             if not ok:
@@ -139,6 +153,7 @@ class Command(NamedTuple):
     mu3: float  # rad/s
     phase: int  # +1 tau increasing, -1 tau decreasing, 0 stopped
     switches: int  # reversals of the direction of tau so far
+    design: int  # the design in use: its index in the family (scheduled), or -1 for the fixed Q, R design
     delay: int  # steps by which the command acts late, as used (detected or set): 0 or 1
     chi_norm: float  # |chi| at the sample, chi of eq. 10
     converged: bool
@@ -154,6 +169,7 @@ COMMAND_DOC = {
     "mu3": ("rad/s", "board angular velocity, speed of the time axis (eq. 19)"),
     "phase": (None, "+1 tau increasing, -1 tau decreasing, 0 stopped"),
     "switches": (None, "reversals of the direction of tau so far"),
+    "design": (None, "design in use: index in the family (turn_rule scheduled), -1 the fixed design (q_ball..r_mu)"),
     "delay": (None, "steps by which the command acts late, as used (detected when command_delay = -1): 0 or 1"),
     "chi_norm": ("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)"),
     "converged": (None, "stopped at the goal with |chi| <= eps_stop"),
@@ -174,6 +190,9 @@ class ControllerState:
     theta_prev: float | None = None  # board angle at the previous sample, rad
     h_prev: float = 0.0  # the previous step, s
     mu3_sent: tuple[float, float] = (0.0, 0.0)  # mu3 of the last command and of the one before, rad/s
+    direction: int = 1  # outbound direction of the excursion: +1 tau up first, -1 down first
+    design: int = -1  # index in the family, or -1 for the fixed design
+    recheck_at: float = 0.0  # outbound progress |tau| at which the plan is checked next, rad
 
     def to_dict(self) -> dict:
         """A JSON-serialisable copy."""
@@ -185,25 +204,55 @@ class ControllerState:
         return cls(**dict(state, last_q_dot=tuple(state["last_q_dot"]), mu3_sent=tuple(state["mu3_sent"])))
 
 
+class _Excursion(NamedTuple):
+    """One design flown in one outbound direction: outbound and return gains (2 x 4, as tuples) and
+    the modes of the return closed loop, for the landing prediction."""
+
+    k_out: tuple
+    k_back: tuple
+    landing: tuple
+
+
+def _landing_modes(k_back: np.ndarray) -> tuple:
+    """Modes of F = A - B K_back for xi(0) = expm(-F tau) xi(tau), F = V diag(lam) V^-1: one of each
+    complex-conjugate pair, counted twice (real part), real eigenvalues once."""
+    lam, v = np.linalg.eig(A - B @ k_back)
+    vinv = np.linalg.inv(v)
+    return tuple(
+        (2.0 if lam[i].imag > 0 else 1.0, complex(lam[i]), tuple(complex(x) for x in vinv[i]),
+         tuple(complex(x) for x in v[:, i]))
+        for i in range(len(lam)) if lam[i].imag >= 0
+    )
+
+
+def _excursions(k_plus: np.ndarray, k_minus: np.ndarray) -> dict[int, _Excursion]:
+    """The design's excursion for each outbound direction (+1: K+ out, K- back; -1: the mirror)."""
+    kp, km = _matrix(k_plus), _matrix(k_minus)
+    return {1: _Excursion(kp, km, _landing_modes(k_minus)), -1: _Excursion(km, kp, _landing_modes(k_plus))}
+
+
+def _landing(modes: tuple, xi: tuple[float, float, float, float], tau: float) -> float:
+    """|xi| on arrival at tau = 0 under the return closed loop of `modes`, started at tau."""
+    x0, x1, x2, x3 = xi
+    y0 = y1 = y2 = y3 = 0.0
+    for weight, lam, (a, b, c, d), (v0, v1, v2, v3) in modes:  # xi(0) = sum of modes of expm(-F tau) xi
+        w = weight * (a * x0 + b * x1 + c * x2 + d * x3) * cmath.exp(-lam * tau)
+        y0, y1, y2, y3 = y0 + (v0 * w).real, y1 + (v1 * w).real, y2 + (v2 * w).real, y3 + (v3 * w).real
+    return math.sqrt(y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+
+
 class TimeStateController:
     """Sampled time-state controller: reads the plant at t_k and commands joint speeds for [t_k, t_k + h]."""
 
     def __init__(self, params: ControllerParams | None = None) -> None:
-        self.params = params or ControllerParams()
-        self.k_plus, self.k_minus = lq_gains(np.array(self.params.Q), np.array(self.params.R))
-        self._kp = _matrix(self.k_plus)
-        self._km = _matrix(self.k_minus)
-        # Prediction xi(0) = expm(-F- tau) xi(tau), F- = A - B K-, from its modes F- = V diag(lam) V^-1:
-        # one of each complex-conjugate pair, counted twice (real part), real eigenvalues once.
-        lam, v = np.linalg.eig(A - B @ self.k_minus)
-        vinv = np.linalg.inv(v)
-        self._modes = tuple(
-            (2.0 if lam[i].imag > 0 else 1.0, complex(lam[i]), tuple(complex(x) for x in vinv[i]),
-             tuple(complex(x) for x in v[:, i]))
-            for i in range(len(lam)) if lam[i].imag >= 0
-        )
+        self.params = p = params or ControllerParams()
+        self.k_plus, self.k_minus = lq_gains(np.array(p.Q), np.array(p.R))
+        self._fixed = _excursions(self.k_plus, self.k_minus)
+        self._modes = self._fixed[1].landing
+        self.designs = [schedule.Design(w) for w in p.family] if p.turn_rule == "scheduled" else []
+        self._family = [_excursions(d.k_plus, d.k_minus) for d in self.designs]
         # for command_delay = 1: the plant's motion, without its singularity guard or (in effect) board edge
-        self._plant_model = plant.PlantParams(self.params.geometry, board_half_width=sys.float_info.max, min_margin=0.0)
+        self._plant_model = plant.PlantParams(p.geometry, board_half_width=sys.float_info.max, min_margin=0.0)
         self.state = ControllerState()
 
     def reset(self) -> None:
@@ -211,13 +260,12 @@ class TimeStateController:
         self.state = ControllerState()
 
     def predicted_landing(self, xi: tuple[float, float, float, float], tau: float) -> float:
-        """|xi| on arrival at tau = 0 if phase -1 started now at tau (m), continuous-time closed loop."""
-        x0, x1, x2, x3 = xi
-        y0 = y1 = y2 = y3 = 0.0
-        for weight, lam, (a, b, c, d), (v0, v1, v2, v3) in self._modes:  # xi(0) = sum of modes of expm(-F- tau) xi
-            w = weight * (a * x0 + b * x1 + c * x2 + d * x3) * cmath.exp(-lam * tau)
-            y0, y1, y2, y3 = y0 + (v0 * w).real, y1 + (v1 * w).real, y2 + (v2 * w).real, y3 + (v3 * w).real
-        return math.sqrt(y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+        """|xi| on arrival at tau = 0 if phase -1 of the fixed design started now at tau (m)."""
+        return _landing(self._modes, xi, tau)
+
+    def _excursion(self) -> _Excursion:
+        st = self.state
+        return (self._family[st.design] if st.design >= 0 else self._fixed)[st.direction]
 
     def step(self, y: Measurement, h: float) -> Command:
         """Command for the step [t, t + h] (h in s) from the plant measured at t.
@@ -237,7 +285,7 @@ class TimeStateController:
             # or d is reported then.
             st.held_start = True
             chi_norm = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e ** 2)
-            cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, delay, chi_norm, False)
+            cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, chi_norm, False)
         else:
             cmd = self._command(self._predict(y, h) if delay else y, h, delay)
         st.last_q_dot = cmd[:3]
@@ -278,7 +326,10 @@ class TimeStateController:
         return Measurement.of(plant.outputs(pp, s))
 
     def _turn_or_land(self, xi: tuple, tau: float, chi_norm: float) -> None:
-        """The phase machine at a sample (Sec. 3 steps 1-2): start, turn, land, stop or start over."""
+        """The phase machine at a sample (Sec. 3 steps 1-2): start, turn, land, stop or start over.
+
+        An excursion flies outbound (phase = direction) until it turns, then returns (phase =
+        -direction) and lands on tau = 0; direction +1 is the paper's order."""
         p, st = self.params, self.state
         if st.converged and chi_norm > p.eps_stop:  # moved off the goal since the stop: start over
             st.started = st.converged = False
@@ -287,16 +338,49 @@ class TimeStateController:
             if chi_norm <= p.eps_stop:
                 st.converged = True
             else:
-                st.phase = 1
-        if st.phase == 1 and tau > 0.0 and (
-            tau >= p.tau_max or self.predicted_landing(xi, tau) <= p.turn_margin * p.eps_stop
-        ):
-            st.phase, st.switches = -1, st.switches + 1
-        elif st.phase == -1 and tau <= LAND_TOL:
+                self._start_excursion(xi, tau)
+        sigma = st.direction
+        if st.phase == sigma and sigma * tau > 0.0:
+            if self.designs and sigma * tau >= st.recheck_at:
+                self._recheck(xi, tau)
+            if sigma * tau >= p.tau_max or self._small(xi, tau) <= p.turn_margin * p.eps_stop:
+                st.phase, st.switches = -sigma, st.switches + 1
+        elif st.phase == -sigma and sigma * tau <= LAND_TOL:
             if chi_norm <= p.eps_stop:
                 st.phase, st.converged = 0, True
             else:
-                st.phase, st.switches = 1, st.switches + 1
+                self._start_excursion(xi, tau)
+                if st.direction == sigma:  # tau turns back (else it runs on through 0)
+                    st.switches += 1
+
+    def _small(self, xi: tuple, tau: float) -> float:
+        """What the turn test compares with turn_margin eps_stop: its predicted landing, or for the
+        paper's literal rule |xi| / turn_margin (that is, |xi| itself against eps_stop)."""
+        if self.params.turn_rule == "paper":
+            return math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2) * self.params.turn_margin
+        return _landing(self._excursion().landing, xi, tau)
+
+    def _plan(self, xi: tuple, tau: float, directions: tuple) -> schedule.Plan:
+        p = self.params
+        return schedule.plan(self.designs, p.geometry, (p.x_g, p.y_g), p.limits, xi, tau,
+                             p.turn_margin * p.eps_stop, p.tau_max, p.mu3_max, directions)
+
+    def _start_excursion(self, xi: tuple, tau: float) -> None:
+        """Choose the design and outbound direction of a new excursion (scheduled), or the fixed one."""
+        st = self.state
+        if self.designs:
+            chosen = self._plan(xi, tau, (1, -1))
+            st.design, st.direction = chosen.design, chosen.direction
+            st.recheck_at = st.direction * tau + self.params.recheck
+        else:
+            st.design, st.direction = -1, 1
+        st.phase = st.direction
+
+    def _recheck(self, xi: tuple, tau: float) -> None:
+        """Re-plan the rest of the outbound phase in its direction; take the design it picks."""
+        st = self.state
+        st.design = self._plan(xi, tau, (st.direction,)).design
+        st.recheck_at = st.direction * tau + self.params.recheck
 
     def _command(self, y: Measurement, h: float, delay: int) -> Command:
         p, st = self.params, self.state
@@ -305,11 +389,12 @@ class TimeStateController:
         chi_norm = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2 + tau * tau)  # |chi|, eq. 10
         self._turn_or_land(xi, tau, chi_norm)
         if st.phase == 0:
-            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, delay, chi_norm, st.converged)
-        if st.phase == 1:
-            k, mu3 = self._kp, p.mu3_max
+            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, chi_norm, st.converged)
+        excursion, sigma = self._excursion(), st.direction
+        if st.phase == sigma:
+            k, mu3 = excursion.k_out, sigma * p.mu3_max
         else:
-            k, mu3 = self._km, -min(p.mu3_max, tau / h)  # land on tau = 0 exactly
+            k, mu3 = excursion.k_back, -sigma * min(p.mu3_max, sigma * tau / h)  # land on tau = 0 exactly
         mu1 = -(k[0][0] * xi[0] + k[0][1] * xi[1] + k[0][2] * xi[2] + k[0][3] * xi[3])
         mu2 = -(k[1][0] * xi[0] + k[1][1] * xi[1] + k[1][2] * xi[2] + k[1][3] * xi[3])
         pose = forward(p.geometry, y.q1, y.q2)
@@ -318,7 +403,7 @@ class TimeStateController:
         q1_dot, q2_dot = joint_speeds(pose, mu1 * mu3, mu2 * mu3, p.min_margin)  # eq. 22-24
         phi1_next = forward(p.geometry, y.q1 + q1_dot * h, y.q2 + q2_dot * h).phi1
         q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
-        return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, delay, chi_norm,
+        return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, st.design, delay, chi_norm,
                        st.converged)
 
 
