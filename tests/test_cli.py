@@ -16,7 +16,8 @@ def ballplate(*args, cwd=None):
 
 @pytest.mark.parametrize("command, words", [
     ((), ["simulate", "plot", "animate", "report", "reference", "build", "bench", "export-ssp", "export-crosscheck",
-          "validate", "sweep", "sweep-plot", "Exit codes"]),
+          "validate", "sweep", "sweep-plot", "compare", "Exit codes"]),
+    (("compare",), ["--starts", "--workers", "--out"]),
     (("animate",), ["csv", "--out", "--fps", "--speed", "--ball-radius", "ballplate[video]"]),
     (("report",), ["csv", "--out"]),
     (("simulate",), ["--animate", "--fps", "--speed"]),

@@ -172,6 +172,15 @@ def _cmd_sweep_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .analysis.compare import write
+
+    md, png, text = write(Path(args.out), args.starts, args.workers)
+    print(text, end="")
+    print(f"table: {md}\nfigure: {png}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .analysis.bench import run
 
@@ -322,6 +331,15 @@ def _add_sweeps_and_bench(sub) -> None:
     p.add_argument("--y", help="column for the vertical axis (default: the second swept one)")
     p.add_argument("--out", help="PNG file (default: next to the results)")
     p.set_defaults(func=_cmd_sweep_plot)
+
+    p = sub.add_parser("compare", help="the three turn rules side by side: nominal start and robustness box",
+                       description="Run the nominal start and the starts of the robustness sweep in the in-process "
+                                   "loop under each turn rule (paper, predictive, scheduled); write a Markdown table "
+                                   "(times, switches, peak tau and speeds, smallest margin, ball offset) and a figure.")
+    p.add_argument("--starts", type=int, help="how many starts of the robustness box (default: all 400)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--out", default="results", help="folder for compare.md and compare.png (default results)")
+    p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("bench", help="measure the co-simulation against the FMI call floor and the in-process loop",
                        description="Print a table of medians: raw FMI loop on pass-through FMUs (the floor), our "

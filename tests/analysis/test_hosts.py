@@ -85,3 +85,15 @@ def test_libcosim_on_the_ssp_converges(ssp_file):
     s = np.array(samples, dtype=float)
     rows = {f"plant.{n}": s[:, i] for i, n in enumerate(names)}
     assert_converges_and_stays(chi(rows), s[:, -1].astype(bool))
+
+
+@pytest.mark.parametrize("index, rule", list(enumerate(["paper", "predictive", "scheduled"])))
+def test_every_turn_rule_converges_through_the_fmus_as_in_process(fmus, index, rule):
+    from ballplate.model import reference
+    from ballplate.model.timestate import ControllerParams
+
+    sc = paper_system(fmus, controller={"turn_rule": index})
+    r = simulate(sc.components, sc.connections, stop_time=T, step=H, order=sc.order)
+    first = assert_converges_and_stays(chi(r), r["controller.converged"].astype(bool))
+    ref = reference.run(controller_params=ControllerParams(turn_rule=rule), t_stop=T, stop_when_converged=True)
+    assert r["time"][first] == pytest.approx(ref.t_converged + H, abs=1e-9)  # the flag shows one row later here

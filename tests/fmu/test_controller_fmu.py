@@ -91,7 +91,7 @@ def test_phase_machine_seen_through_the_fmu_turns_lands_and_stops(fmus):
 
 def test_get_and_set_state_replays_the_phase_machine_bit_identically(fmus):
     ctrl = Slave(fmus["TimeStateController"])
-    closed_loop_with_library_plant(ctrl, 3200)  # past the first turn at tau_max
+    closed_loop_with_library_plant(ctrl, 3200)  # 3.2 s into the first excursion
     q1, q2 = inverse(Geometry(), 0.01, 0.34)
     probe = dict(xb=0.001, yb=-0.002, xe=0.01, ye=0.34, theta_e=3.0, q1=q1, q2=q2)
 

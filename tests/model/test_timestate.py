@@ -78,8 +78,7 @@ def test_the_fixed_design_predictive_rule_keeps_its_figures(tau_max, time, switc
 
 
 def test_the_papers_literal_rule_turns_once_when_xi_itself_is_small():
-    r = reference.run(controller_params=ControllerParams(turn_rule="paper", tau_max=math.inf), t_stop=40.0,
-                      stop_when_converged=True)
+    r = reference.run(controller_params=ControllerParams(turn_rule="paper"), t_stop=40.0, stop_when_converged=True)
     tr = r.trajectory
     assert r.t_converged == pytest.approx(23.058, abs=1e-9) and tr["switches"][-1] == 1
     turn = int(np.argmax(tr["phase"] == -1))

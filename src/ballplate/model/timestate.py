@@ -56,7 +56,8 @@ class ControllerParams:
     of tau in one outbound phase (rad). turn_margin: turn when the predicted |xi| at tau = 0 is
     <= turn_margin * eps_stop. min_margin: singularity measure below which a commanded motion is
     refused.
-    turn_rule: "paper" (the literal reading: phase +1 until |xi| <= eps_stop, then phase -1),
+    turn_rule: "paper" (the literal reading: phase +1 until |xi| <= eps_stop, then phase -1; the
+    paper bounds no excursion, so tau_max does not apply),
     "predictive" (phase +1 until the landing of phase -1 is predicted to be small), "scheduled"
     (the default: at each excursion's start, and every `recheck` rad of it, the fastest design of
     `family` and outbound direction whose predicted path keeps `limits`; see schedule.py).
@@ -343,7 +344,8 @@ class TimeStateController:
         if st.phase == sigma and sigma * tau > 0.0:
             if self.designs and sigma * tau >= st.recheck_at:
                 self._recheck(xi, tau)
-            if sigma * tau >= p.tau_max or self._small(xi, tau) <= p.turn_margin * p.eps_stop:
+            bounded = sigma * tau >= p.tau_max and p.turn_rule != "paper"
+            if bounded or self._small(xi, tau) <= p.turn_margin * p.eps_stop:
                 st.phase, st.switches = -sigma, st.switches + 1
         elif st.phase == -sigma and sigma * tau <= LAND_TOL:
             if chi_norm <= p.eps_stop:

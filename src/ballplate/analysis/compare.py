@@ -1,0 +1,132 @@
+"""The three turn rules side by side (`ballplate compare`): the nominal start and the robustness
+box in the in-process loop, as a Markdown table and a figure.
+
+For each rule ("paper", "predictive", "scheduled"; see model/timestate.py) with the library
+defaults otherwise: the nominal start's time to converge and switches, and over the starts of
+the built-in robustness sweep: how many converge, median and worst time, most switches, peak
+|tau|, peak board and joint speeds, smallest singularity margin and largest ball offset from E.
+"""
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..model import reference
+from ..model.timestate import TURN_RULES, ControllerParams
+
+T_STOP = 30.0  # s, at most per run
+H = 1e-3  # s
+
+
+@dataclass
+class Outcome:
+    """One run of one rule from one start (SI units; nan where it did not converge)."""
+
+    converged: bool
+    time: float
+    switches: int
+    peak_tau: float
+    peak_board_speed: float
+    peak_joint_speed: float
+    min_margin: float
+    max_ball_offset: float
+    error: str = ""
+
+
+def run_rule(rule: str, start: dict) -> Outcome:
+    """The in-process loop under one rule from one start, until it converges or T_STOP."""
+    try:
+        r = reference.run(controller_params=ControllerParams(turn_rule=rule), start=start, h=H, t_stop=T_STOP,
+                          stop_when_converged=True)
+    except Exception as exc:  # a refused step is an outcome, not a crash of the comparison
+        return Outcome(False, math.nan, -1, math.nan, math.nan, math.nan, math.nan, math.nan, f"{type(exc).__name__}: {exc}")
+    tr = r.trajectory
+    speed = np.hypot(np.diff(tr["xe"]), np.diff(tr["ye"])) / H
+    joints = np.abs(np.column_stack([tr["q1_dot"], tr["q2_dot"], tr["q3_dot"]]))
+    return Outcome(r.converged, r.t_converged, int(tr["switches"][-1]), float(np.abs(tr["theta_e"]).max()),
+                   float(speed.max()) if len(speed) else 0.0, float(joints.max()),
+                   float(tr["singularity_margin"].min()), float(np.hypot(tr["xb"], tr["yb"]).max()))
+
+
+def box_starts(n: int | None = None) -> list[dict]:
+    """The starts of the built-in robustness sweep (the first n), as plant start keyword arguments."""
+    from .sweep import load
+
+    runs = load("robustness").runs()[:n]
+    return [{k.split(".", 1)[1]: v for k, v in r.items() if k != "run"} for r in runs]
+
+
+def _run(args):
+    return run_rule(*args)
+
+
+def compare(n_starts: int | None = None, workers: int = 2) -> dict[str, dict]:
+    """Outcomes per rule: {"nominal": Outcome, "box": [Outcome, ...]}."""
+    starts = box_starts(n_starts)
+    jobs = [(rule, reference.NOMINAL_START) for rule in TURN_RULES] + [(rule, s) for rule in TURN_RULES for s in starts]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        outcomes = list(pool.map(_run, jobs, chunksize=8))
+    n = len(starts)
+    return {rule: dict(nominal=outcomes[i], box=outcomes[len(TURN_RULES) + i * n:len(TURN_RULES) + (i + 1) * n])
+            for i, rule in enumerate(TURN_RULES)}
+
+
+def table(results: dict[str, dict]) -> str:
+    """The Markdown table of a comparison."""
+    head = ("| rule | nominal: time to 1e-6, s (switches) | box: converged | median, s | worst, s | most switches* "
+            "| peak \\|tau\\|, rad | peak board speed, m/s | peak joint speed, rad/s | smallest margin "
+            "| largest ball offset, m |")
+    lines = [head, "|" + "---|" * 11]
+    for rule, r in results.items():
+        nom, box = r["nominal"], r["box"]
+        ok = [o for o in box if o.converged]
+        times = np.array([o.time for o in ok]) if ok else np.array([math.nan])
+        every = [nom] + [o for o in box if not o.error]
+        lines.append(
+            f"| {rule} | {nom.time:.3f} ({nom.switches}) | {len(ok)}/{len(box)} | {np.median(times):.2f} "
+            f"| {times.max():.2f} | {max(o.switches for o in every)} | {max(o.peak_tau for o in every):.2f} "
+            f"| {max(o.peak_board_speed for o in every):.3f} | {max(o.peak_joint_speed for o in every):.2f} "
+            f"| {min(o.min_margin for o in every):.3f} | {max(o.max_ball_offset for o in every):.3f} |")
+    return "\n".join(lines) + "\n\n*: this and the columns after it over the nominal start and the whole box.\n"
+
+
+def figure(results: dict[str, dict], png: Path) -> Path:
+    """|chi| against time for the nominal start (one line per rule) and the distribution of times over the box."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12, 4.8))
+    FigureCanvasAgg(fig)
+    left, right = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for rule in results:
+        tr = reference.run(controller_params=ControllerParams(turn_rule=rule), h=H, t_stop=T_STOP).trajectory
+        left.semilogy(tr["time"], np.maximum(tr["chi_norm"], 1e-12), lw=1, label=rule)
+        times = [o.time for o in results[rule]["box"] if o.converged]
+        right.hist(times, bins=40, alpha=0.6, label=f"{rule} ({len(times)}/{len(results[rule]['box'])})")
+    left.axhline(1e-6, color="gray", ls=":", lw=0.8)
+    left.set_xlabel("time [s]")
+    left.set_ylabel(r"$\|\chi\|$, nominal start")
+    left.legend()
+    left.grid(alpha=0.3, which="both")
+    right.set_xlabel("time to |chi| <= 1e-6 [s], robustness box")
+    right.set_ylabel("starts")
+    right.legend()
+    fig.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=100)
+    return png
+
+
+def write(out_dir: Path, n_starts: int | None = None, workers: int = 2) -> tuple[Path, Path, str]:
+    """Run the comparison; write out_dir/compare.md and compare.png; return both paths and the table."""
+    results = compare(n_starts, workers)
+    text = table(results)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    md = out_dir / "compare.md"
+    md.write_text(f"# Turn rules compared ({len(next(iter(results.values()))['box'])} starts of the robustness box)\n\n"
+                  + text)
+    return md, figure(results, out_dir / "compare.png"), text

@@ -1,0 +1,110 @@
+"""Safe predictive scheduling: the predicted paths, the choice, and the controller that flies it."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ballplate.model import reference, schedule
+from ballplate.model.lq import A, B, LqWeights
+from ballplate.model.pantograph import Geometry, KinematicsError, forward, inverse
+from ballplate.model.timestate import TURN_RULES, ControllerParams
+
+G, GOAL, LIMITS = Geometry(), (0.0, 0.35), schedule.Limits()
+DESIGNS = [schedule.Design(w) for w in schedule.FAMILY]
+THRESHOLD = 0.5e-6
+
+
+@pytest.mark.parametrize("weights", schedule.FAMILY)
+def test_every_design_of_the_family_is_the_lq_solution_of_python_control(weights):
+    import control
+
+    d = schedule.Design(weights)
+    Q, R = weights.matrices()
+    np.testing.assert_allclose(d.k_plus, control.lqr(A, B, Q, R)[0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(d.k_minus, control.lqr(-A, -B, Q, R)[0], rtol=1e-9, atol=1e-12)
+
+
+def test_the_vectorised_margins_are_the_pantographs():
+    rng = np.random.default_rng(4)
+    xe, ye = rng.uniform(-0.15, 0.15, 300), rng.uniform(0.2, 0.46, 300)
+    got = schedule.margins(G, xe, ye)
+    for x, y, m in zip(xe, ye, got):
+        try:
+            expected = forward(G, *inverse(G, x, y)).margin
+        except KinematicsError:
+            expected = 0.0
+        assert m == pytest.approx(expected, abs=1e-12)
+
+
+def test_the_predicted_path_is_the_matrix_exponential_of_the_closed_loop():
+    import scipy.linalg
+
+    d, xi0 = DESIGNS[3], np.array([0.03, -0.02, 0.1, -0.07])
+    xi, tau, tau_turn = schedule.predict(d, 1, xi0, 0.0, THRESHOLD, 4 * math.pi, 0.05)
+    k = int(np.searchsorted(tau, 2.0))  # a point of the outbound phase
+    np.testing.assert_allclose(xi[k], scipy.linalg.expm((A - B @ d.k_plus) * tau[k]) @ xi0, atol=1e-13)
+    landed = scipy.linalg.expm(-(A - B @ d.k_minus) * tau_turn) @ xi[np.searchsorted(tau, tau_turn)]
+    assert np.linalg.norm(landed) <= THRESHOLD and abs(tau[-1]) == 0.0
+    np.testing.assert_allclose(xi[-1], landed, atol=1e-12)
+
+
+STATES = st.tuples(st.floats(-0.03, 0.03), st.floats(-0.03, 0.03), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1),
+                   st.floats(-math.pi / 4, math.pi / 4))
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+@given(STATES)
+def test_the_scheduler_never_picks_a_path_below_the_margin_it_was_given(state):
+    *xi, tau = state
+    chosen = schedule.plan(DESIGNS, G, GOAL, LIMITS, xi, tau, THRESHOLD, 4 * math.pi, 2.0)
+    # the chosen path again, checked independently against the pantograph's own kinematics
+    path, taus, _ = schedule.predict(DESIGNS[chosen.design], chosen.direction, np.array(xi), tau, THRESHOLD,
+                                     4 * math.pi, LIMITS.grid)
+    smallest = min(_margin(xe + GOAL[0], ye + GOAL[1]) for xe, ye in path[:, 2:4])
+    assert smallest == pytest.approx(chosen.min_margin, abs=1e-12)
+    if chosen.safe:
+        assert smallest >= LIMITS.min_margin
+    else:  # nothing was safe: the gentlest path
+        others = [schedule.plan([d], G, GOAL, LIMITS, xi, tau, THRESHOLD, 4 * math.pi, 2.0) for d in DESIGNS]
+        assert not any(o.safe for o in others) and chosen.min_margin >= max(o.min_margin for o in others) - 1e-12
+
+
+def _margin(xe, ye):
+    try:
+        return forward(G, *inverse(G, xe, ye)).margin
+    except KinematicsError:
+        return 0.0
+
+
+def test_the_scheduler_is_faster_than_a_safe_candidate_it_did_not_pick():
+    xi, tau = [0.03, -0.02, 0.1, -0.07], 0.0
+    chosen = schedule.plan(DESIGNS, G, GOAL, LIMITS, xi, tau, THRESHOLD, 4 * math.pi, 2.0)
+    gentle = schedule.plan(DESIGNS[:1], G, GOAL, LIMITS, xi, tau, THRESHOLD, 4 * math.pi, 2.0, directions=(1,))
+    assert chosen.safe and gentle.safe and chosen.duration < gentle.duration
+
+
+@pytest.mark.parametrize("rule", TURN_RULES)
+def test_every_rule_converges_on_the_nominal_start_in_process(rule):
+    r = reference.run(controller_params=ControllerParams(turn_rule=rule), t_stop=30.0, stop_when_converged=True)
+    assert r.converged and r.trajectory["chi_norm"][-1] <= 1e-6
+
+
+def test_the_scheduled_controller_flies_the_design_and_direction_it_planned(paper_run):
+    tr = paper_run.trajectory
+    flying = tr["phase"] != 0
+    designs = set(tr["design"][flying].astype(int))
+    assert designs <= set(range(len(schedule.FAMILY))) and len(designs) >= 1
+    assert tr["singularity_margin"].min() >= LIMITS.min_margin
+    assert np.abs(tr["mu3"]).max() <= ControllerParams().mu3_max
+
+
+def test_bad_limits_and_rules_are_refused():
+    with pytest.raises(ValueError, match="turn_rule"):
+        ControllerParams(turn_rule="fast")
+    with pytest.raises(ValueError, match="ball_edge"):
+        schedule.Limits(ball_edge=0.2)
+    with pytest.raises(ValueError, match="recheck"):
+        ControllerParams(recheck=0.0)
+    assert ControllerParams(family=(LqWeights(),)).family == (LqWeights(),)
