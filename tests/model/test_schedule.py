@@ -108,3 +108,23 @@ def test_bad_limits_and_rules_are_refused():
     with pytest.raises(ValueError, match="recheck"):
         ControllerParams(recheck=0.0)
     assert ControllerParams(family=(LqWeights(),)).family == (LqWeights(),)
+
+
+def test_a_recheck_replans_when_the_design_being_flown_is_no_longer_safe():
+    from helpers.starts import random_starts
+
+    from ballplate.model import plant
+    from ballplate.model.timestate import Measurement, TimeStateController
+
+    start = random_starts(50)[25]  # far edge of the box: the fast design drives Arm 2 into a singularity
+    gentle, fast = LqWeights(1.0, 2.0, 10.0, 1.0), LqWeights(1.0, 1.0, 10.0, 1.0)
+    c = TimeStateController(ControllerParams(family=(gentle, fast), command_delay=0))  # y is held: no detection
+    pp = plant.PlantParams()
+    y = Measurement.of(plant.outputs(pp, plant.initial_state(pp, **start)))
+    c.step(y, 1e-3)
+    st = c.state
+    st.design, st.direction, st.phase, st.recheck_at = 1, 1, 1, 0.0  # as if the fast one had been chosen, tau up
+    cmd = c.step(y, 1e-3)
+    assert cmd.design == 0 and st.recheck_at == pytest.approx(y.theta_e + c.params.recheck)
+    st.recheck_at = 0.0
+    assert c.step(y, 1e-3).design == 0  # the gentle one, still safe, is kept

@@ -59,8 +59,9 @@ class ControllerParams:
     turn_rule: "paper" (the literal reading: phase +1 until |xi| <= eps_stop, then phase -1; the
     paper bounds no excursion, so tau_max does not apply),
     "predictive" (phase +1 until the landing of phase -1 is predicted to be small), "scheduled"
-    (the default: at each excursion's start, and every `recheck` rad of it, the fastest design of
-    `family` and outbound direction whose predicted path keeps `limits`; see schedule.py).
+    (the default: at each excursion's start the fastest design of `family` and outbound direction
+    whose predicted path keeps `limits`; every `recheck` rad of the outbound phase the rest of the
+    path is predicted again, and re-planned if it no longer keeps them; see schedule.py).
     command_delay: AUTO_DELAY (-1, the default) to detect it, or the number of steps by which the
     command computed from the plant at t acts late: 0 when it acts over [t, t + h] (Gauss-Seidel,
     either order), 1 when it acts over [t + h, t + 2h] (Jacobi masters). With delay 1 the controller
@@ -379,10 +380,14 @@ class TimeStateController:
         st.phase = st.direction
 
     def _recheck(self, xi: tuple, tau: float) -> None:
-        """Re-plan the rest of the outbound phase in its direction; take the design it picks."""
-        st = self.state
-        st.design = self._plan(xi, tau, (st.direction,)).design
-        st.recheck_at = st.direction * tau + self.params.recheck
+        """Check that the rest of the excursion, as predicted from here, still keeps the limits; if
+        not, re-plan it in its direction and take the design that picks."""
+        st, p = self.state, self.params
+        current = schedule.plan([self.designs[st.design]], p.geometry, (p.x_g, p.y_g), p.limits, xi, tau,
+                                p.turn_margin * p.eps_stop, p.tau_max, p.mu3_max, (st.direction,))
+        if not current.safe:
+            st.design = self._plan(xi, tau, (st.direction,)).design
+        st.recheck_at = st.direction * tau + p.recheck
 
     def _command(self, y: Measurement, h: float, delay: int) -> Command:
         p, st = self.params, self.state
