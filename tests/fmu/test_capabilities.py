@@ -11,7 +11,6 @@ from ballplate.model import plant, reference
 from ballplate.model.plant import PlantParams
 from ballplate.model.timestate import Command, Measurement, TimeStateController
 from helpers.fmu import Slave
-from helpers.inputs import nominal_inputs
 from helpers.systems import paper_system
 
 STEPS = [1e-3, 3e-3, 0.5e-3, 7e-3, 2e-3, 1e-3, 11e-3]  # s: a variable communication step
