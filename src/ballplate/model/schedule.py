@@ -107,36 +107,36 @@ class Plan(NamedTuple):
     safe: bool
 
 
+def _arms(geometry: Geometry, xe: np.ndarray, ye: np.ndarray):
+    """Per arm (root at (0, 0), then (d, 0)): E relative to the root (rx, ry), the elbow relative to
+    the root (ax, ay), elbows out as in pantograph.inverse, and l^2 - r^2/4 (> 0 where reachable)."""
+    l = geometry.l
+    for root, side in ((0.0, 1.0), (geometry.d, -1.0)):
+        rx, ry = xe - root, ye
+        h_sq = l * l - 0.25 * (rx * rx + ry * ry)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            k = side * np.sqrt(np.maximum(h_sq, 0.0) / (rx * rx + ry * ry))
+        yield rx, ry, 0.5 * rx - k * ry, 0.5 * ry + k * rx, h_sq
+
+
 def margins(geometry: Geometry, xe: np.ndarray, ye: np.ndarray) -> np.ndarray:
     """Smallest singularity measure (serial_1, serial_2, parallel; see pantograph.py) with the board
     centre at (xe, ye), elbows out; 0 where the pantograph cannot reach."""
-    l, d = geometry.l, geometry.d
-    out, units = [], []
-    for root, side in ((0.0, 1.0), (d, -1.0)):
-        rx, ry = xe - root, ye
-        r_sq = rx * rx + ry * ry
-        h_sq = l * l - 0.25 * r_sq
-        with np.errstate(invalid="ignore", divide="ignore"):
-            serial = np.sqrt(r_sq) / l * np.sqrt(np.maximum(h_sq, 0.0)) / l  # sin of the elbow angle
-            k = side * np.sqrt(np.maximum(h_sq, 0.0) / r_sq)
-        ax, ay = root + 0.5 * rx - k * ry, 0.5 * ry + k * rx
-        units.append(((xe - ax) / l, (ye - ay) / l))
-        out.append(np.where(h_sq > 0, serial, 0.0))
+    l = geometry.l
+    serials, units = [], []
+    for rx, ry, ax, ay, h_sq in _arms(geometry, xe, ye):
+        # sin of the elbow angle: r / l * sqrt(1 - r^2 / 4 l^2)
+        serials.append(np.where(h_sq > 0, np.hypot(rx, ry) / l * np.sqrt(np.maximum(h_sq, 0.0)) / l, 0.0))
+        units.append(((rx - ax) / l, (ry - ay) / l))  # distal link direction
     (u1x, u1y), (u2x, u2y) = units
     parallel = np.abs(u1x * u2y - u1y * u2x)
-    return np.nan_to_num(np.minimum(np.minimum(out[0], out[1]), parallel), nan=0.0)
+    return np.nan_to_num(np.minimum(np.minimum(serials[0], serials[1]), parallel), nan=0.0)
 
 
 def _joint_and_board_speeds(geometry: Geometry, e: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Largest |q1_dot|, |q2_dot| (rad/s) that move E (rows of e) at v (m/s), and |v| (m/s)."""
-    l, d = geometry.l, geometry.d
     q_dots = []
-    for root, side in ((0.0, 1.0), (d, -1.0)):
-        rx, ry = e[:, 0] - root, e[:, 1]
-        r_sq = rx * rx + ry * ry
-        h = np.sqrt(np.maximum(l * l - 0.25 * r_sq, 0.0))
-        k = side * h / np.sqrt(r_sq)
-        ax, ay = 0.5 * rx - k * ry, 0.5 * ry + k * rx  # elbow relative to the root
+    for rx, ry, ax, ay, _ in _arms(geometry, e[:, 0], e[:, 1]):
         ux, uy = rx - ax, ry - ay  # distal link (length l)
         # E_dot . u = A_dot . u with A_dot = q_dot (-ay, ax): q_dot = (v . u) / (ax uy - ay ux)
         with np.errstate(divide="ignore", invalid="ignore"):
