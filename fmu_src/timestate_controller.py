@@ -51,12 +51,18 @@ class TimeStateController(Fmi2Slave):
         self.declare("max_joint_speed", P, LIMITS.max_joint_speed, "rad/s", "largest joint speed a scheduled path may need")
         self.declare("max_board_speed", P, LIMITS.max_board_speed, "m/s", "largest board speed a scheduled path may need")
         self.declare("recheck", P, DEFAULTS.recheck, "rad", "the scheduled plan is checked again every recheck rad of tau")
+        self.declare("eps_restart", P, 0.0, "1", "once stopped, start over only when |chi| exceeds this "
+                     "(hysteresis, >= eps_stop; 0: eps_stop)")
+        self.declare("max_restarts", P, DEFAULTS.max_restarts, None,
+                     "excursions allowed after the first; past it the controller holds still (-1: no limit)")
+        self.declare("mismatch_tol", P, DEFAULTS.mismatch_tol, "m", "measured E farther than this from where q1, q2 "
+                     "put it with l and d is refused as a geometry mismatch with the plant")
         self.declare("command_delay", P, DEFAULTS.command_delay, None,
                      "-1: detect from the plant's response whether the command acts at once or one step late; "
                      "0: it acts over [t, t+h] (Gauss-Seidel); 1: one step late (Jacobi), the plant at t+h is predicted")
         doc = {name: (unit, f"{text} (plant output {name})") for name, (unit, text) in timestate.MEASUREMENT_DOC.items()}
         self.declare_inputs(timestate.Measurement(*[0.0] * len(timestate.Measurement._fields)), doc)
-        self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, -1, 0, 0.0, False), timestate.COMMAND_DOC)
+        self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, -1, 0, 0, False, 0.0, False), timestate.COMMAND_DOC)
         self._controller = None
         self._read_inputs = attrgetter(*timestate.Measurement._fields)
 
@@ -68,7 +74,8 @@ class TimeStateController(Fmi2Slave):
             command_delay=self.command_delay, turn_rule=self._turn_rule(), family=self._family(),
             limits=schedule.Limits(self.safe_margin, self.board_half_width, self.ball_edge, self.max_joint_speed,
                                    self.max_board_speed),
-            recheck=self.recheck,
+            recheck=self.recheck, eps_restart=self.eps_restart or None, max_restarts=self.max_restarts,
+            mismatch_tol=self.mismatch_tol,
         )
 
     def _turn_rule(self):
@@ -85,11 +92,14 @@ class TimeStateController(Fmi2Slave):
         self._controller = timestate.TimeStateController(self._params())
 
     def _step(self, t, h):
-        held = self._controller.state.held_start
+        held, holding = self._controller.state.held_start, self._controller.state.holding
         self._publish(self._controller.step(timestate.Measurement._make(self._read_inputs(self)), h))
         if self._controller.state.held_start and not held:
             self._warning(f"the inputs at t = {t!r} s are not a plant state (did the importer pass the plant's "
                           "initial outputs on?); holding still for this first step")
+        if self._controller.state.holding and not holding:
+            self._warning(f"t = {t!r} s: max_restarts = {self.max_restarts} excursions after the first did not reach "
+                          f"|chi| <= eps_stop (|chi| = {self.chi_norm:.3g}); holding still (output holding)")
 
     def _model_state(self):
         return self._controller.state.to_dict()

@@ -25,6 +25,9 @@ CONTRACT = {
     "mu2": ("output", "continuous", "m/rad"), "mu3": ("output", "continuous", "rad/s"),
     "phase": ("output", "discrete", None), "switches": ("output", "discrete", None),
     "delay": ("output", "discrete", None), "command_delay": ("parameter", "fixed", None),
+    "restarts": ("output", "discrete", None), "holding": ("output", "discrete", None),
+    "eps_restart": ("parameter", "fixed", "1"), "max_restarts": ("parameter", "fixed", None),
+    "mismatch_tol": ("parameter", "fixed", "m"),
     "chi_norm": ("output", "continuous", "1"), "converged": ("output", "discrete", None),
 }
 
@@ -151,3 +154,16 @@ def test_zero_inputs_on_the_first_step_are_held_then_the_plant_state_is_controll
         assert try_step(s) == "ok" and s.get("phase") in (1, -1)
     finally:
         s.close()
+
+
+def test_past_max_restarts_the_fmu_holds_still_and_warns(fmus):
+    from ballplate.cosim.master import simulate
+    from helpers.systems import paper_system
+
+    sc = paper_system(fmus, controller=dict(turn_rule=1, tau_max=6.283185307179586, max_restarts=1))
+    log = []
+    r = simulate(sc.components, sc.connections, stop_time=14.0, step=1e-3, order=sc.order, log_to=log.append)
+    k = int(r["controller.holding"].argmax())
+    assert k > 0 and r["controller.holding"][-1] == 1 and r["controller.restarts"][-1] == 1
+    assert (r["controller.q1_dot"][k + 1:] == 0).all() and r["controller.converged"].sum() == 0
+    assert any("max_restarts = 1" in line and "holding still" in line for line in log), log[-3:]

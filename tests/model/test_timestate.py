@@ -155,6 +155,13 @@ def test_a_command_delay_that_is_not_detect_0_or_1_is_refused():
         ControllerParams(command_delay=2)
 
 
+@pytest.mark.parametrize("kwargs, name", [(dict(eps_restart=1e-7), "eps_restart"), (dict(max_restarts=-2), "max_restarts"),
+                                          (dict(mismatch_tol=0.0), "mismatch_tol")])
+def test_bad_stop_and_mismatch_parameters_are_refused(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        ControllerParams(**kwargs)
+
+
 @pytest.mark.parametrize("weights", [(1, 2, 10, 1), (5, 0.1, 0, 1), (1, 1, 0, 1)])
 def test_predicted_landing_is_the_phase_minus_closed_loop_run_back_to_tau_zero(weights):
     Q, R = lq_weights(*weights)
@@ -163,3 +170,40 @@ def test_predicted_landing_is_the_phase_minus_closed_loop_run_back_to_tau_zero(w
     for tau in (0.0, 0.4, 1.3, 5.0):
         expected = np.linalg.norm(scipy.linalg.expm(-(A - B @ c.k_minus) * tau) @ xi)
         assert c.predicted_landing(tuple(xi), tau) == pytest.approx(expected, rel=1e-12, abs=1e-15)
+
+
+def stopped_at_goal(**kwargs) -> tuple[TimeStateController, float, float]:
+    ctrl = TimeStateController(ControllerParams(**kwargs))
+    q1, q2 = inverse(ctrl.params.geometry, 0.0, 0.35)
+    assert ctrl.step(Measurement(0.0, 0.0, 0.0, 0.35, 0.0, q1, q2), 1e-3).converged
+    return ctrl, q1, q2
+
+
+def test_with_hysteresis_a_stopped_controller_stays_stopped_inside_the_restart_band():
+    ctrl, q1, q2 = stopped_at_goal(eps_restart=1e-4)
+    cmd = ctrl.step(Measurement(5e-5, 0.0, 0.0, 0.35, 0.0, q1, q2), 1e-3)  # above eps_stop, inside the band
+    assert cmd.phase == 0 and cmd.converged and cmd.q1_dot == 0.0 and cmd.restarts == 0
+    cmd = ctrl.step(Measurement(2e-4, 0.0, 0.0, 0.35, 0.0, q1, q2), 1e-3)  # beyond it: start over
+    assert cmd.phase != 0 and not cmd.converged and ctrl.state.excursions == 1
+
+
+def test_past_max_restarts_the_controller_holds_still_and_says_so():
+    p = ControllerParams(turn_rule="predictive", tau_max=2 * math.pi, max_restarts=1)  # needs 3 excursions
+    tr = reference.run(controller_params=p, t_stop=30.0).trajectory
+    k = int(np.argmax(tr["holding"] == 1))
+    assert k > 0 and np.all(tr["holding"][k:] == 1) and not tr["converged"].any()
+    assert np.all(tr["phase"][k:] == 0) and all(np.all(tr[n][k:] == 0.0) for n in ("q1_dot", "q2_dot", "q3_dot"))
+    assert tr["restarts"][-1] == 1 and abs(tr["theta_e"][k]) < 1e-12  # it stopped on a landing
+
+
+def test_the_geometry_mismatch_tolerance_is_a_parameter():
+    from ballplate.model.pantograph import Geometry
+
+    pp = PlantParams(Geometry(0.2381, 0.05))  # 0.1 mm longer links than the controller assumes
+    y = Measurement.of(plant.outputs(pp, plant.initial_state(pp, **reference.NOMINAL_START)))
+    with pytest.raises(KinematicsError, match="same l and d"):
+        strict = TimeStateController()
+        strict.step(y, 1e-3)  # (the first sample is held) ...
+        strict.step(y, 1e-3)  # ... the second is refused
+    tolerant = TimeStateController(ControllerParams(mismatch_tol=1e-3))
+    assert tolerant.step(y, 1e-3).phase != 0

@@ -143,7 +143,9 @@ def main(plant_fmu, controller_fmu):
                         ("l = 0", dict(l=0.0)), ("d = 2 l", dict(d=0.476)), ("unreachable goal", dict(y_g=0.7)),
                         ("tau_max = 0", dict(tau_max=0.0)), ("command_delay = 2", dict(command_delay=2)),
                         ("turn_margin = 2", dict(turn_margin=2.0)), ("turn_rule = 5", dict(turn_rule=5)),
-                        ("family_size = 0", dict(family_size=0)), ("ball_edge = 0.2", dict(ball_edge=0.2))]:
+                        ("family_size = 0", dict(family_size=0)), ("ball_edge = 0.2", dict(ball_edge=0.2)),
+                        ("eps_restart below eps_stop", dict(eps_restart=1e-7)), ("max_restarts = -2", dict(max_restarts=-2)),
+                        ("mismatch_tol = 0", dict(mismatch_tol=0.0))]:
         case(controller_fmu, name, lambda s, start=start: (s.init(**start), s.set(**ok), s.step())[2])
     case(controller_fmu, "another l than the plant (second step)",
          lambda s: (s.init(l=0.239), s.set(**ok), s.step(), s.step())[3])

@@ -35,7 +35,6 @@ from .lq import A, B, LqWeights, lq_gains
 from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inverse, joint_speeds
 
 LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
-MISMATCH_TOL = 1e-6  # m: measured E farther than this from FK(q1, q2) means l or d differ from the plant's
 ANGLE_LIMIT = 1e3  # rad: inputs theta_e, q1, q2 beyond this are refused (not a state of the plant)
 AUTO_DELAY = -1  # command_delay: detect whether the command acts at once or one step late
 DELAY_TOL = 1e-9  # rad: a board-angle advance this close to mu3 h shows which command acted
@@ -62,6 +61,11 @@ class ControllerParams:
     (the default: at each excursion's start the fastest design of `family` and outbound direction
     whose predicted path keeps `limits`; every `recheck` rad of the outbound phase the rest of the
     path is predicted again, and re-planned if it no longer keeps them; see schedule.py).
+    eps_restart: once stopped, start over only when |chi| exceeds this (hysteresis; None: eps_stop).
+    max_restarts: excursions allowed after the first (-1: no limit); past it the controller holds
+    still and says so (`holding`) instead of turning the board forever.
+    mismatch_tol: measured E farther than this (m) from where q1, q2 put it with this l and d is
+    refused as a geometry mismatch with the plant.
     command_delay: AUTO_DELAY (-1, the default) to detect it, or the number of steps by which the
     command computed from the plant at t acts late: 0 when it acts over [t, t + h] (Gauss-Seidel,
     either order), 1 when it acts over [t + h, t + 2h] (Jacobi masters). With delay 1 the controller
@@ -84,6 +88,9 @@ class ControllerParams:
     min_margin: float = 0.02
     command_delay: int = -1
     turn_rule: str = "scheduled"
+    eps_restart: float | None = None
+    max_restarts: int = -1
+    mismatch_tol: float = 1e-6
     family: tuple = schedule.FAMILY
     limits: schedule.Limits = field(default_factory=schedule.Limits)
     recheck: float = 0.5
@@ -108,6 +115,11 @@ class ControllerParams:
             ("turn_rule", self.turn_rule, self.turn_rule in TURN_RULES, " or ".join(TURN_RULES)),
             ("family", len(self.family), len(self.family) > 0 or self.turn_rule != "scheduled", "not empty"),
             ("recheck", self.recheck, self.recheck > 0 and not math.isnan(self.recheck), "> 0 rad"),
+            ("eps_restart", self.eps_restart, self.eps_restart is None or (
+                math.isfinite(self.eps_restart) and self.eps_restart >= self.eps_stop), ">= eps_stop (or None)"),
+            ("max_restarts", self.max_restarts, self.max_restarts >= -1, ">= 0, or -1 for no limit"),
+            ("mismatch_tol", self.mismatch_tol, math.isfinite(self.mismatch_tol) and self.mismatch_tol > 0,
+             "finite and > 0 m"),
         )
         for name, value, ok, allowed in checks:
             if not ok:
@@ -157,6 +169,8 @@ class Command(NamedTuple):
     switches: int  # reversals of the direction of tau so far
     design: int  # the design in use: its index in the family (scheduled), or -1 for the fixed Q, R design
     delay: int  # steps by which the command acts late, as used (detected or set): 0 or 1
+    restarts: int  # excursions started after the first
+    holding: bool  # past max_restarts: holding still
     chi_norm: float  # |chi| at the sample, chi of eq. 10
     converged: bool
 
@@ -173,6 +187,8 @@ COMMAND_DOC = {
     "switches": (None, "reversals of the direction of tau so far"),
     "design": (None, "design in use: index in the family (turn_rule scheduled), -1 the fixed design (q_ball..r_mu)"),
     "delay": (None, "steps by which the command acts late, as used (detected when command_delay = -1): 0 or 1"),
+    "restarts": (None, "excursions started after the first"),
+    "holding": (None, "more than max_restarts excursions would be needed: holding still"),
     "chi_norm": ("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)"),
     "converged": (None, "stopped at the goal with |chi| <= eps_stop"),
 }
@@ -195,6 +211,8 @@ class ControllerState:
     direction: int = 1  # outbound direction of the excursion: +1 tau up first, -1 down first
     design: int = -1  # index in the family, or -1 for the fixed design
     recheck_at: float = 0.0  # outbound progress |tau| at which the plan is checked next, rad
+    excursions: int = 0  # excursions started so far
+    holding: bool = False  # past max_restarts: holding still until reset
 
     def to_dict(self) -> dict:
         """A JSON-serialisable copy."""
@@ -287,7 +305,7 @@ class TimeStateController:
             # or d is reported then.
             st.held_start = True
             chi_norm = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e ** 2)
-            cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, chi_norm, False)
+            cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, 0, False, chi_norm, False)
         else:
             cmd = self._command(self._predict(y, h) if delay else y, h, delay)
         st.last_q_dot = cmd[:3]
@@ -305,9 +323,8 @@ class TimeStateController:
         elif off_1 <= DELAY_TOL < off_0:
             st.delay = 1
 
-    @staticmethod
-    def _consistent(pose, y: Measurement) -> bool:
-        return pose is not None and abs(pose.xe - y.xe) + abs(pose.ye - y.ye) <= MISMATCH_TOL
+    def _consistent(self, pose, y: Measurement) -> bool:
+        return pose is not None and abs(pose.xe - y.xe) + abs(pose.ye - y.ye) <= self.params.mismatch_tol
 
     def _check_consistent(self, pose, y: Measurement) -> None:
         """The measured board centre must be where q1, q2 put it with this controller's l and d."""
@@ -333,7 +350,10 @@ class TimeStateController:
         An excursion flies outbound (phase = direction) until it turns, then returns (phase =
         -direction) and lands on tau = 0; direction +1 is the paper's order."""
         p, st = self.params, self.state
-        if st.converged and chi_norm > p.eps_stop:  # moved off the goal since the stop: start over
+        if st.holding:
+            return
+        restart = p.eps_stop if p.eps_restart is None else p.eps_restart
+        if st.converged and chi_norm > restart:  # moved off the goal since the stop: start over
             st.started = st.converged = False
         if not st.started:
             st.started = True
@@ -353,7 +373,7 @@ class TimeStateController:
                 st.phase, st.converged = 0, True
             else:
                 self._start_excursion(xi, tau)
-                if st.direction == sigma:  # tau turns back (else it runs on through 0)
+                if st.phase == sigma:  # tau turns back (else it runs on through 0, or holds)
                     st.switches += 1
 
     def _small(self, xi: tuple, tau: float) -> float:
@@ -369,8 +389,13 @@ class TimeStateController:
                              p.turn_margin * p.eps_stop, p.tau_max, p.mu3_max, directions)
 
     def _start_excursion(self, xi: tuple, tau: float) -> None:
-        """Choose the design and outbound direction of a new excursion (scheduled), or the fixed one."""
+        """Choose the design and outbound direction of a new excursion (scheduled), or the fixed one;
+        past max_restarts, hold still instead."""
         st = self.state
+        if 0 <= self.params.max_restarts < st.excursions:
+            st.holding, st.phase = True, 0
+            return
+        st.excursions += 1
         if self.designs:
             chosen = self._plan(xi, tau, (1, -1))
             st.design, st.direction = chosen.design, chosen.direction
@@ -396,7 +421,8 @@ class TimeStateController:
         chi_norm = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2 + tau * tau)  # |chi|, eq. 10
         self._turn_or_land(xi, tau, chi_norm)
         if st.phase == 0:
-            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, chi_norm, st.converged)
+            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, max(st.excursions - 1, 0),
+                           st.holding, chi_norm, st.converged)
         excursion, sigma = self._excursion(), st.direction
         if st.phase == sigma:
             k, mu3 = excursion.k_out, sigma * p.mu3_max
@@ -410,8 +436,8 @@ class TimeStateController:
         q1_dot, q2_dot = joint_speeds(pose, mu1 * mu3, mu2 * mu3, p.min_margin)  # eq. 22-24
         phi1_next = forward(p.geometry, y.q1 + q1_dot * h, y.q2 + q2_dot * h).phi1
         q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
-        return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, st.design, delay, chi_norm,
-                       st.converged)
+        return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, st.design, delay,
+                       max(st.excursions - 1, 0), st.holding, chi_norm, st.converged)
 
 
 def _check_measurement(g: Geometry, y: Measurement, h: float) -> None:
