@@ -12,8 +12,8 @@ from pathlib import Path
 from .. import __version__
 from ..cosim.master import Component, Connection
 from ..cosim.scenario import Scenario
+from ..fmu.build import DIGEST_NAME
 
-DIGEST_NAME = "resources/build_digest.txt"  # as ballplate.fmu.build writes it
 
 
 def info_path(csv: str | Path) -> Path:

@@ -383,10 +383,11 @@ class TimeStateController:
             return math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2) * self.params.turn_margin
         return _landing(self._excursion().landing, xi, tau)
 
-    def _plan(self, xi: tuple, tau: float, directions: tuple) -> schedule.Plan:
+    def _plan(self, xi: tuple, tau: float, directions: tuple, designs: list | None = None) -> schedule.Plan:
+        """The scheduler's choice among `designs` (default: the whole family) from (xi, tau)."""
         p = self.params
-        return schedule.plan(self.designs, p.geometry, (p.x_g, p.y_g), p.limits, xi, tau,
-                             p.turn_margin * p.eps_stop, p.tau_max, p.mu3_max, directions)
+        return schedule.plan(self.designs if designs is None else designs, p.geometry, (p.x_g, p.y_g), p.limits,
+                             xi, tau, p.turn_margin * p.eps_stop, p.tau_max, p.mu3_max, directions)
 
     def _start_excursion(self, xi: tuple, tau: float) -> None:
         """Choose the design and outbound direction of a new excursion (scheduled), or the fixed one;
@@ -407,12 +408,10 @@ class TimeStateController:
     def _recheck(self, xi: tuple, tau: float) -> None:
         """Check that the rest of the excursion, as predicted from here, still keeps the limits; if
         not, re-plan it in its direction and take the design that picks."""
-        st, p = self.state, self.params
-        current = schedule.plan([self.designs[st.design]], p.geometry, (p.x_g, p.y_g), p.limits, xi, tau,
-                                p.turn_margin * p.eps_stop, p.tau_max, p.mu3_max, (st.direction,))
-        if not current.safe:
+        st = self.state
+        if not self._plan(xi, tau, (st.direction,), [self.designs[st.design]]).safe:
             st.design = self._plan(xi, tau, (st.direction,)).design
-        st.recheck_at = st.direction * tau + p.recheck
+        st.recheck_at = st.direction * tau + self.params.recheck
 
     def _command(self, y: Measurement, h: float, delay: int) -> Command:
         p, st = self.params, self.state
