@@ -57,6 +57,8 @@ class TimeStateController(Fmi2Slave):
                      "excursions allowed after the first; past it the controller holds still (-1: no limit)")
         self.declare("mismatch_tol", P, DEFAULTS.mismatch_tol, "m", "measured E farther than this from where q1, q2 "
                      "put it with l and d is refused as a geometry mismatch with the plant")
+        self.declare("motor_lag", P, DEFAULTS.motor_lag, "s", "the motors' first-order lag as the controller assumes "
+                     "it (0: none); it then controls the state the plant would come to rest in")
         self.declare("command_delay", P, DEFAULTS.command_delay, None,
                      "-1: detect from the plant's response whether the command acts at once or one step late; "
                      "0: it acts over [t, t+h] (Gauss-Seidel); 1: one step late (Jacobi), the plant at t+h is predicted")
@@ -75,7 +77,7 @@ class TimeStateController(Fmi2Slave):
             limits=schedule.Limits(self.safe_margin, self.board_half_width, self.ball_edge, self.max_joint_speed,
                                    self.max_board_speed),
             recheck=self.recheck, eps_restart=self.eps_restart or None, max_restarts=self.max_restarts,
-            mismatch_tol=self.mismatch_tol,
+            mismatch_tol=self.mismatch_tol, motor_lag=self.motor_lag,
         )
 
     def _turn_rule(self):

@@ -116,7 +116,7 @@ def test_cli_faults_give_one_error_line_exit_1_and_no_complete_csv(fmus, tmp_pat
             z.writestr("resources/x", "x")
         text = text.replace('fmu = "BallPlatePlant"', f'fmu = "{tmp_path / "empty.fmu"}"')
     elif fault == "bad connection":
-        text = text.replace('"plant.xb -> controller.xb"', '"plant.xbb -> controller.xb"')
+        text = text.replace('"plant.xb_sensed -> controller.xb"', '"plant.xbb -> controller.xb"')
     else:
         text = text.replace("stop_time =", "stop_tme =")
     toml.write_text(text)

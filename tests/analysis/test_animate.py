@@ -75,11 +75,15 @@ def test_the_board_and_arms_in_a_frame_are_the_librarys_geometry(run_csv, which)
         assert (x[2], y[2]) == pytest.approx((xe, ye), abs=1e-9)  # meets at E
     ball = scene.ball.center
     assert ball == pytest.approx((row["plant.x_ball"], row["plant.y_ball"]), abs=1e-12)
-    assert scene.marker.get_data()[0].size == 0  # no quaternion columns: no orientation marker
+    (x0, x1), (y0, y1) = scene.marker.get_data()  # the ball's body x axis, from the plant's quaternion
+    ux, uy = anim.body_x_in_world(*(row[f"plant.ball_q{c}"] for c in "wxyz"))
+    assert (x0, y0, x1 - x0, y1 - y0) == pytest.approx((*ball, anim.BALL_RADIUS * ux, anim.BALL_RADIUS * uy), abs=1e-12)
 
 
 def test_a_run_with_quaternion_columns_gets_an_orientation_marker(run_csv, tmp_path):
     names, data = read_run_csv(run_csv)
+    keep = [i for i, n in enumerate(names) if not n.startswith("plant.ball_q")]
+    names, data = [names[i] for i in keep], data[:, keep]
     turn = np.linspace(0.0, math.pi, len(data))  # about the vertical: body x goes round
     quat = np.column_stack([np.cos(turn / 2), np.zeros_like(turn), np.zeros_like(turn), np.sin(turn / 2)])
     csv = tmp_path / "quat.csv"
@@ -91,6 +95,16 @@ def test_a_run_with_quaternion_columns_gets_an_orientation_marker(run_csv, tmp_p
     (x0, x1), (y0, y1) = scene.marker.get_data()
     assert (x1 - x0, y1 - y0) == pytest.approx((anim.BALL_RADIUS * math.cos(turn[k]), anim.BALL_RADIUS * math.sin(turn[k])),
                                                abs=1e-12)
+
+
+def test_a_run_without_quaternion_columns_gets_no_orientation_marker(run_csv, tmp_path):
+    names, data = read_run_csv(run_csv)
+    keep = [i for i, n in enumerate(names) if not n.startswith("plant.ball_q")]
+    csv = tmp_path / "plain.csv"
+    csv.write_text(header_line([names[i] for i in keep]) + format_rows(data[:, keep].ravel().tolist(), len(keep)))
+    scene, _, _ = scene_of(csv)
+    scene.render(len(data) // 2)
+    assert len(scene.marker.get_data()[0]) == 0
 
 
 def test_a_csv_without_the_plant_outputs_is_one_clear_error(tmp_path):
@@ -111,7 +125,7 @@ def test_the_report_is_self_contained_and_shows_the_summary_of_its_run(run_csv, 
     names, data = read_run_csv(run_csv)
     s = results.summarise(names, data, GOAL)
     for value in (f"{s.peak_board_speed:.3f} m/s", f"{s.min_margin:.3f}", f"{s.final_chi:.3g}", "BallPlatePlant",
-                  "TimeStateController", "plant.xb -&gt; controller.xb"):
+                  "TimeStateController", "plant.xb_sensed -&gt; controller.xb"):
         assert value in page, value
     assert re.search(r"<td>phase switches</td><td>%d</td>" % s.switches, page)
     sources = re.findall(r"src='([^']{0,40})", page)

@@ -12,19 +12,23 @@ from ballplate.analysis import case
 from ballplate.cosim.master import MasterError, simulate
 from ballplate.model import reference
 from ballplate.model.lq import LqWeights
-from ballplate.model.plant import InitialPose, PlantParams
+from ballplate.model.plant import SPEED_LIMIT_MODES, InitialPose, PlantParams
+from ballplate.model.sensor import SensorParams
 from ballplate.model.timestate import ControllerParams
 from helpers.systems import paper_system
 
 
 def library_defaults() -> dict[str, dict]:
     """Start values of each built-in FMU as the library's dataclasses give them."""
-    p, c, w = PlantParams(), ControllerParams(), LqWeights()
+    p, c, w, s = PlantParams(), ControllerParams(), LqWeights(), SensorParams()
     plant = dict(l=p.geometry.l, d=p.geometry.d, board_half_width=p.board_half_width,
-                 max_joint_speed=p.max_joint_speed, **asdict(InitialPose()))
+                 max_joint_speed=p.max_joint_speed, **asdict(InitialPose()),
+                 speed_limit_mode=SPEED_LIMIT_MODES.index(p.speed_limit_mode), ball_radius=p.ball_radius,
+                 rolling_ratio=p.rolling_ratio, motor_lag=p.motor_lag, sensor_noise=s.noise_std, sensor_seed=s.seed,
+                 sensor_delay=s.delay_steps)
     controller = dict(l=c.geometry.l, d=c.geometry.d, x_g=c.x_g, y_g=c.y_g, mu3_max=c.mu3_max, q_ball=w.q_ball,
                       q_board=w.q_board, q_psi=w.q_psi, r_mu=w.r, eps_stop=c.eps_stop, tau_max=c.tau_max,
-                      turn_margin=c.turn_margin, command_delay=c.command_delay)
+                      turn_margin=c.turn_margin, command_delay=c.command_delay, motor_lag=c.motor_lag)
     return {case.PLANT: plant, case.CONTROLLER: controller}
 
 

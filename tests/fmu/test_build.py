@@ -6,7 +6,7 @@ from ballplate.fmu.build import DIGEST_NAME, adapter_script, build_fmus, source_
 # what an FMU carries of ballplate: the package __init__, model/ and the adapter base
 BUNDLED = {
     "resources/ballplate/__init__.py",
-    *(f"resources/ballplate/model/{m}.py" for m in ("__init__", "rolling", "pantograph", "plant", "lq", "schedule",
+    *(f"resources/ballplate/model/{m}.py" for m in ("__init__", "rolling", "pantograph", "plant", "lq", "schedule", "orientation", "sensor",
                                                      "timestate", "reference")),
     *(f"resources/ballplate/fmu/{m}.py" for m in ("__init__", "slave", "variables", "state", "units",
                                                                     "exit_guard", "structure")),

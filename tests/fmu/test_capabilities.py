@@ -33,7 +33,9 @@ def test_outputs_declare_no_direct_dependency_on_inputs(fmus, model):
 def test_the_plants_initial_outputs_are_calculated_from_the_start_pose_parameters(fmus):
     md = read_model_description(fmus["BallPlatePlant"])
     deps = {u.variable.name: {v.name for v in u.dependencies} for u in md.initialUnknowns}
-    assert set(deps) == {v.name for v in md.modelVariables if v.causality == "output"}
+    constant = {f"ball_q{c}" for c in "wxyz"} | {"ball_angle", "q1_dot_motor", "q2_dot_motor", "q3_dot_motor"}
+    assert set(deps) == {v.name for v in md.modelVariables if v.causality == "output"} - constant  # those start exact
+    assert deps["xb_sensed"] == {"xb0", "sensor_noise", "sensor_seed"}
     assert deps["xb"] == {"xb0"} and deps["theta_e"] == {"l", "d", "xe0", "ye0", "theta_e0"}
     assert "board_half_width" in deps["on_board"]
     s = Slave(fmus["BallPlatePlant"], start=dict(xb0=0.01))

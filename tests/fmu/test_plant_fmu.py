@@ -71,7 +71,8 @@ def test_constant_joint_speeds_agree_with_a_tight_ode_solution(fmus):
     for _ in range(500):
         s.step()
     ref = tight_reference(s0, list(SPEEDS.values()), 0.5)
-    np.testing.assert_allclose(s.get("q1", "q2", "q3", "xb", "yb"), ref, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s.get("q1", "q2", "q3", "xb", "yb"), ref[:5], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(s.get("ball_qw", "ball_qx", "ball_qy", "ball_qz"), ref[5:9], rtol=0, atol=1e-9)
     s.close()
 
 

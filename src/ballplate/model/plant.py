@@ -1,20 +1,23 @@
 """The plant: pantograph, board and rolling ball under joint speeds held over a step (ZOH).
 
-State: motor angles q1, q2, q3 (rad) and the ball centre relative to the board centre E in
-world axes, xb, yb (m). Board pose (xe, ye, theta_e) follows from the angles (pantograph.py).
+State: motor angles q1, q2, q3 (rad), the ball centre relative to the board centre E in world
+axes, xb, yb (m), the ball's orientation (orientation.py) and the joint speeds the motors deliver.
+Board pose (xe, ye, theta_e) follows from the angles (pantograph.py).
 
-With the joint speeds constant over [0, h], the angles are exact (q(s) = q0 + q_dot s), and so
-are E(s) and theta_e(s) = phi1(q(s)) + q3(s). The ball's equation (eq. 12-13), written with
-z = xb + i yb and E_dot = xe_dot + i ye_dot,
+With the joint speeds constant over [0, h], the angles are exact (q(s) = q0 + q_dot s; with a
+motor lag T, q_dot(s) = u + (w0 - u) exp(-s/T), integrated exactly), and so are E(s) and
+theta_e(s) = phi1(q(s)) + q3(s). The ball's equation (eq. 12-13), written with z = xb + i yb,
+E_dot = xe_dot + i ye_dot and the rolling ratio rho (ball centre velocity = rho x board velocity
+at the contact; 1/2 when neither contact slips),
 
-    dz/ds = (i/2) theta_e_dot(s) z - E_dot(s)/2,
+    dz/ds = i rho theta_e_dot(s) z - (1 - rho) E_dot(s),
 
 is linear in z and has the exact solution
 
-    z(h) = exp(i (theta(h) - theta(0))/2) z0 - 1/2 int_0^h exp(i (theta(h) - theta(s))/2) E_dot(s) ds,
+    z(h) = exp(i rho (theta(h) - theta(0))) z0 - (1 - rho) int_0^h exp(i rho (theta(h) - theta(s))) E_dot(s) ds,
 
 whose integral is evaluated by 3-point Gauss-Legendre quadrature (smooth integrand; steps longer
-than MAX_SUBSTEP are split; the README gives the measured error).
+than MAX_SUBSTEP, or half the motor lag, are split; the README gives the measured error).
 
 The board is a square of half-width board_half_width centred on E. A step that starts with the
 ball off the board is refused; a step during which it leaves the board raises BallLeftBoard,
@@ -29,6 +32,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import orientation
 from .pantograph import Geometry, KinematicsError, Pose, SingularityError, forward, inverse
 
 # Gauss-Legendre nodes and weights on [0, 1], 3 points (exact for polynomials of degree 5)
@@ -36,26 +40,45 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(3)
 GL_NODES = tuple(float(0.5 * (x + 1.0)) for x in _GL_X)
 GL_WEIGHTS = tuple(float(0.5 * w) for w in _GL_W)
 MAX_SUBSTEP = 0.005  # s: longer steps are split so the quadrature error stays below 1e-12 m
+# cubic Hermite basis (h00, h10, h01, h11) at the nodes: z(c dt) from z, dt dz/ds at both ends
+HERMITE_AT_NODES = tuple((2 * c**3 - 3 * c**2 + 1, c**3 - 2 * c**2 + c, -2 * c**3 + 3 * c**2, c**3 - c**2)
+                         for c in GL_NODES)
+SPEED_LIMIT_MODES = ("refuse", "saturate")  # the Integer parameter speed_limit_mode indexes these
 
 
 @dataclass(frozen=True)
 class PlantParams:
     """Plant parameters: pantograph geometry, board half-width (m, square board centred on E),
-    the singularity margin (1) below which a step is refused, and the largest joint speed a motor
-    accepts (rad/s)."""
+    the singularity margin (1) below which a step is refused, the largest joint speed a motor
+    accepts (rad/s) and what happens to a faster command (`speed_limit_mode` "refuse": the step is
+    refused; "saturate": the speed is clamped), the ball radius (m, for its orientation only), and
+    two imperfections, ideal by default: `rolling_ratio` (1; ball centre velocity over the board
+    velocity at the contact, 1/2 without slip, eq. 12-13) and `motor_lag` (s; time constant of a
+    first-order lag from each commanded joint speed to the speed the motor delivers, 0: none)."""
 
     geometry: Geometry = field(default_factory=Geometry)
     board_half_width: float = 0.15
     min_margin: float = 1e-3
     max_joint_speed: float = 50.0
+    speed_limit_mode: str = "refuse"
+    ball_radius: float = 0.02
+    rolling_ratio: float = 0.5
+    motor_lag: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.board_half_width) and self.board_half_width > 0.0):
-            raise ValueError(f"board_half_width = {self.board_half_width!r} m: must be finite and > 0")
-        if not (math.isfinite(self.min_margin) and 0.0 <= self.min_margin < 1.0):
-            raise ValueError(f"min_margin = {self.min_margin!r}: must be in [0, 1)")
-        if not (math.isfinite(self.max_joint_speed) and self.max_joint_speed > 0.0):
-            raise ValueError(f"max_joint_speed = {self.max_joint_speed!r} rad/s: must be finite and > 0")
+        checks = (
+            ("board_half_width", self.board_half_width, "m", self.board_half_width > 0.0, "finite and > 0"),
+            ("min_margin", self.min_margin, "", 0.0 <= self.min_margin < 1.0, "in [0, 1)"),
+            ("max_joint_speed", self.max_joint_speed, "rad/s", self.max_joint_speed > 0.0, "finite and > 0"),
+            ("ball_radius", self.ball_radius, "m", self.ball_radius > 0.0, "finite and > 0"),
+            ("rolling_ratio", self.rolling_ratio, "", 0.0 < self.rolling_ratio <= 1.0, "in (0, 1]"),
+            ("motor_lag", self.motor_lag, "s", 0.0 <= self.motor_lag <= 10.0, "in [0, 10]"),
+        )
+        for name, value, unit, ok, rule in checks:
+            if not (math.isfinite(value) and ok):
+                raise ValueError(f"{name} = {value!r}{' ' + unit if unit else ''}: must be {rule}")
+        if self.speed_limit_mode not in SPEED_LIMIT_MODES:
+            raise ValueError(f"speed_limit_mode = {self.speed_limit_mode!r}: must be one of {SPEED_LIMIT_MODES}")
 
 
 @dataclass(frozen=True)
@@ -79,13 +102,23 @@ class BallLeftBoard(KinematicsError):
 
 
 class PlantState(NamedTuple):
-    """Plant state: motor angles (rad) and ball offset from E in world axes (m)."""
+    """Plant state: motor angles (rad), ball offset from E in world axes (m), the ball's orientation
+    (unit quaternion, body to world, scalar first) and the angle it has rolled through (rad), and the
+    joint speeds the motors deliver (rad/s; the commanded ones unless motor_lag > 0)."""
 
     q1: float
     q2: float
     q3: float
     xb: float
     yb: float
+    qw: float = 1.0
+    qx: float = 0.0
+    qy: float = 0.0
+    qz: float = 0.0
+    ball_angle: float = 0.0
+    w1: float = 0.0
+    w2: float = 0.0
+    w3: float = 0.0
 
 
 def initial_state(params: PlantParams, xe0: float, ye0: float, theta_e0: float, xb0: float, yb0: float) -> PlantState:
@@ -121,52 +154,112 @@ def _check_margin(params: PlantParams, pose: Pose) -> None:
         )
 
 
-def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q3_dot: float, h: float) -> PlantState:
-    """State after h seconds with the joint speeds (rad/s) held constant.
+def _applied(params: PlantParams, q1_dot: float, q2_dot: float, q3_dot: float) -> tuple[float, float, float]:
+    """The joint speeds the motors are asked for (rad/s): refused beyond max_joint_speed, or clamped to it
+    (speed_limit_mode "saturate"); a speed that is not a number is always refused."""
+    v_max = params.max_joint_speed
+    commanded = (("q1_dot", q1_dot), ("q2_dot", q2_dot), ("q3_dot", q3_dot))
+    if -v_max <= q1_dot <= v_max and -v_max <= q2_dot <= v_max and -v_max <= q3_dot <= v_max:
+        return q1_dot, q2_dot, q3_dot
+    name, value = next((n, v) for n, v in commanded if not -v_max <= v <= v_max)
+    if params.speed_limit_mode == "refuse" or math.isnan(value) or any(math.isnan(v) for _, v in commanded):
+        raise ValueError(f"{name} = {value!r} rad/s: must be within +/-{v_max:g} rad/s (max_joint_speed, "
+                         f"speed_limit_mode {params.speed_limit_mode!r})")
+    return tuple(min(max(v, -v_max), v_max) for _, v in commanded)
 
+
+def _joint(w: float, u: float, lag: float, s: float) -> tuple[float, float]:
+    """How far a joint turns (rad) in s seconds from speed w (rad/s) under the command u (rad/s), and its
+    speed then: w -> u with time constant lag (s), exact; lag 0: the speed is u at once."""
+    if lag == 0.0:
+        return u * s, u
+    decay = math.expm1(-s / lag)  # e^(-s/lag) - 1
+    return u * s - (w - u) * lag * decay, u + (w - u) * (1.0 + decay)
+
+
+def _rates(p: Pose, w1: float, w2: float, w3: float) -> tuple[complex, float]:
+    """E_dot (m/s, as x + i y) and theta_e_dot (rad/s) at pose p under joint speeds w (rad/s)."""
+    return (complex(p.j11 * w1 + p.j12 * w2, p.j21 * w1 + p.j22 * w2),
+            p.dphi1_dq1 * w1 + p.dphi1_dq2 * w2 + w3)
+
+
+def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q3_dot: float, h: float,
+         attitude: bool = True) -> PlantState:
+    """State after h seconds with the joint speeds (rad/s) commanded constant.
+
+    attitude=False leaves the ball's orientation as it is (for a predictor that needs only the position).
     Raises KinematicsError / SingularityError (state not advanced) when the motion leaves the
     workspace or comes within the singularity margin, or the ball is off the board at the start;
     BallLeftBoard (with the state reached) when the ball leaves the board during the step;
-    ValueError for a speed beyond max_joint_speed or a step that is not finite and > 0.
+    ValueError for a refused speed (see speed_limit_mode) or a step that is not finite and > 0.
     """
-    v_max = params.max_joint_speed
-    if not (-v_max <= q1_dot <= v_max and -v_max <= q2_dot <= v_max and -v_max <= q3_dot <= v_max):
-        name, value = next((n, v) for n, v in (("q1_dot", q1_dot), ("q2_dot", q2_dot), ("q3_dot", q3_dot))
-                           if not -v_max <= v <= v_max)
-        raise ValueError(f"{name} = {value!r} rad/s: must be within +/-{v_max:g} rad/s (max_joint_speed)")
+    u1, u2, u3 = _applied(params, q1_dot, q2_dot, q3_dot)
     if not 0.0 < h < math.inf:
         raise ValueError(f"h = {h!r} s: must be finite and > 0")
-    g = params.geometry
+    g, lag, rho = params.geometry, params.motor_lag, params.rolling_ratio
     pose0 = forward(g, state.q1, state.q2)
     if not _on_board(params, pose0.phi1 + state.q3, state.xb, state.yb):
         raise KinematicsError(f"the ball has left the board ({_where(params, state)})")
-    if q1_dot == 0.0 and q2_dot == 0.0 and q3_dot == 0.0:
-        return state  # nothing moves: board at rest, so the ball is too (eq. 12-13)
-    n_sub = max(1, math.ceil(h / MAX_SUBSTEP - 1e-9))
+    w1, w2, w3 = (u1, u2, u3) if lag == 0.0 else (state.w1, state.w2, state.w3)
+    if u1 == 0.0 and u2 == 0.0 and u3 == 0.0 and w1 == 0.0 and w2 == 0.0 and w3 == 0.0:
+        return state._replace(w1=0.0, w2=0.0, w3=0.0)  # nothing moves: board at rest, so the ball is too (eq. 12-13)
+    substep = MAX_SUBSTEP if lag == 0.0 else min(MAX_SUBSTEP, 0.5 * lag)  # the lag's exponential is smooth on it
+    n_sub = max(1, math.ceil(h / substep - 1e-9))
     dt = h / n_sub
     q1, q2, q3 = state.q1, state.q2, state.q3
     z = complex(state.xb, state.yb)
+    quat, turned = (state.qw, state.qx, state.qy, state.qz), state.ball_angle
     for _ in range(n_sub):
         theta0 = pose0.phi1 + q3
         integral = 0j
+        at_nodes = []
         for x, w in zip(GL_NODES, GL_WEIGHTS):
             s = x * dt
-            p = forward(g, q1 + q1_dot * s, q2 + q2_dot * s)
+            (a1, r1), (a2, r2), (a3, r3) = _joint(w1, u1, lag, s), _joint(w2, u2, lag, s), _joint(w3, u3, lag, s)
+            p = forward(g, q1 + a1, q2 + a2)
             if p.margin <= params.min_margin:
                 _check_margin(params, p)
-            e_dot = complex(p.j11 * q1_dot + p.j12 * q2_dot, p.j21 * q1_dot + p.j22 * q2_dot)
-            integral += w * cmath.exp(-0.5j * (p.phi1 + q3 + q3_dot * s - theta0)) * e_dot
-        q1, q2, q3 = q1 + q1_dot * dt, q2 + q2_dot * dt, q3 + q3_dot * dt
-        pose1 = forward(g, q1, q2)
+            e_dot, theta_dot = _rates(p, r1, r2, r3)
+            integral += w * cmath.exp(complex(0.0, -rho * (p.phi1 + q3 + a3 - theta0))) * e_dot  # eq. 12-13, exact form
+            at_nodes.append((e_dot, theta_dot))
+        (a1, w1n), (a2, w2n), (a3, w3n) = _joint(w1, u1, lag, dt), _joint(w2, u2, lag, dt), _joint(w3, u3, lag, dt)
+        q1n, q2n, q3n = q1 + a1, q2 + a2, q3 + a3
+        pose1 = forward(g, q1n, q2n)
         if pose1.margin <= params.min_margin:
             _check_margin(params, pose1)
-        rot = cmath.exp(0.5j * (pose1.phi1 + q3 - theta0))
-        z = rot * (z - 0.5 * dt * integral)
-        pose0 = pose1
-    reached = PlantState(q1, q2, q3, z.real, z.imag)
+        rot = cmath.exp(complex(0.0, rho * (pose1.phi1 + q3n - theta0)))
+        z1 = rot * (z - (1.0 - rho) * dt * integral)
+        if attitude:
+            quat, turned = _turn_ball(params, quat, turned, (pose0, (w1, w2, w3), z, theta0),
+                                      (pose1, (w1n, w2n, w3n), z1, pose1.phi1 + q3n), at_nodes, dt)
+        q1, q2, q3, w1, w2, w3, z, pose0 = q1n, q2n, q3n, w1n, w2n, w3n, z1, pose1
+    reached = PlantState(q1, q2, q3, z.real, z.imag, *quat, turned, w1, w2, w3)
     if not _on_board(params, pose0.phi1 + q3, reached.xb, reached.yb):
         raise BallLeftBoard(f"the ball left the board during this step ({_where(params, reached)})", reached)
     return reached
+
+
+def _turn_ball(params: PlantParams, quat: tuple, turned: float, start: tuple, end: tuple, at_nodes: list,
+               dt: float) -> tuple[tuple, float]:
+    """The ball's orientation and rolled angle after a substep (orientation.py): the integral of omega
+    exactly, the commutator from omega at the nodes, the ball offset there from the cubic Hermite
+    interpolant of z (its error, O(dt^4), enters only the commutator)."""
+    rho, r = params.rolling_ratio, params.ball_radius
+    (pose0, w_0, z0, theta0), (pose1, w_1, z1, theta1) = start, end
+    e0, th0 = _rates(pose0, *w_0)
+    e1, th1 = _rates(pose1, *w_1)
+    dz0 = dt * (1j * rho * th0 * z0 - (1.0 - rho) * e0)  # dt dz/ds at the ends (eq. 12-13)
+    dz1 = dt * (1j * rho * th1 * z1 - (1.0 - rho) * e1)
+    omegas = []
+    for (h00, h10, h01, h11), (e_dot, theta_dot) in zip(HERMITE_AT_NODES, at_nodes):
+        zc = h00 * z0 + h10 * dz0 + h01 * z1 + h11 * dz1
+        v = rho * (e_dot + 1j * theta_dot * zc)  # ball centre velocity, world axes
+        omegas.append(orientation.angular_velocity(v.real, v.imag, theta_dot, r))
+    moved = complex(pose1.xe - pose0.xe + z1.real - z0.real, pose1.ye - pose0.ye + z1.imag - z0.imag)
+    first = orientation.integral_of_omega(moved.real, moved.imag, theta1 - theta0, r)
+    second = orientation.commutator_term(*omegas, dt)
+    rotation = (first[0] + second[0], first[1] + second[1], first[2] + second[2])
+    return orientation.advance(quat, rotation), turned + math.sqrt(sum(c * c for c in rotation))
 
 
 class PlantOutputs(NamedTuple):
@@ -184,6 +277,14 @@ class PlantOutputs(NamedTuple):
     y_ball: float
     on_board: bool
     singularity_margin: float  # smallest singularity measure, 1
+    ball_qw: float  # ball orientation, body to world, scalar first
+    ball_qx: float
+    ball_qy: float
+    ball_qz: float
+    ball_angle: float  # angle the ball has rolled through since the start, rad
+    q1_dot_motor: float  # joint speeds the motors deliver, rad/s
+    q2_dot_motor: float
+    q3_dot_motor: float
 
 
 def outputs(params: PlantParams, state: PlantState) -> PlantOutputs:
@@ -197,6 +298,8 @@ def outputs(params: PlantParams, state: PlantState) -> PlantOutputs:
         pose.xe + state.xb, pose.ye + state.yb,
         _on_board(params, theta_e, state.xb, state.yb),
         pose.margin,
+        state.qw, state.qx, state.qy, state.qz, state.ball_angle,
+        state.w1, state.w2, state.w3,
     )
 
 
@@ -214,9 +317,17 @@ OUTPUT_DOC = {
     "y_ball": ("m", "ball centre, world y"),
     "on_board": (None, "ball centre within the board"),
     "singularity_margin": ("1", "smallest pantograph singularity measure (0 = singular)"),
+    "ball_qw": ("1", "ball orientation quaternion (body to world axes, identity at the start), w"),
+    "ball_qx": ("1", "ball orientation quaternion, x"),
+    "ball_qy": ("1", "ball orientation quaternion, y"),
+    "ball_qz": ("1", "ball orientation quaternion, z"),
+    "ball_angle": ("rad", "angle the ball has rolled through since the start (integral of |omega|)"),
+    "q1_dot_motor": ("rad/s", "speed Motor 1 delivers (the command after saturation and motor lag)"),
+    "q2_dot_motor": ("rad/s", "speed Motor 2 delivers"),
+    "q3_dot_motor": ("rad/s", "speed Motor 3 delivers"),
 }
 
 __all__ = [
-    "BallLeftBoard", "InitialPose", "KinematicsError", "OUTPUT_DOC", "PlantOutputs", "PlantParams", "PlantState",
+    "BallLeftBoard", "InitialPose", "KinematicsError", "OUTPUT_DOC", "SPEED_LIMIT_MODES", "PlantOutputs", "PlantParams", "PlantState",
     "SingularityError", "initial_state", "outputs", "step",
 ]

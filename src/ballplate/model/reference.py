@@ -14,12 +14,13 @@ import numpy as np
 
 from . import plant
 from .plant import BallLeftBoard, InitialPose, PlantOutputs, PlantParams, PlantState
+from .sensor import Sensor, SensorOutputs, SensorParams
 from .timestate import Command, ControllerParams, Measurement, TimeStateController
 
 # Nominal start of the paper case: board centre, board angle, ball offset from E
 NOMINAL_START = asdict(InitialPose())
 
-COLUMNS = ("time", *PlantOutputs._fields, *Command._fields)
+COLUMNS = ("time", *PlantOutputs._fields, *SensorOutputs._fields, *Command._fields)
 
 
 def time_to(t: np.ndarray, chi: np.ndarray, eps: float) -> float:
@@ -63,10 +64,13 @@ def run(
     h: float = 1e-3,
     t_stop: float = 30.0,
     stop_when_converged: bool = False,
+    sensor_params: SensorParams | None = None,
 ) -> ReferenceResult:
-    """Run the closed loop from `start` (keys of NOMINAL_START, SI) with step h (s) up to t_stop (s)."""
+    """Run the closed loop from `start` (keys of NOMINAL_START, SI) with step h (s) up to t_stop (s);
+    the controller reads the ball through the sensor (ideal by default)."""
     plant_params = plant_params or PlantParams()
     controller = TimeStateController(controller_params)
+    sensor = Sensor(sensor_params)
     state = plant.initial_state(plant_params, **(start or NOMINAL_START))
     n_steps = int(round(t_stop / h))
     rows = []
@@ -75,8 +79,9 @@ def run(
     for k in range(n_steps + 1):
         t = k * h
         y = plant.outputs(plant_params, state)
-        cmd = controller.step(Measurement.of(y), h)
-        rows.append((t, *y, *cmd))
+        seen = sensor.read(y.xb, y.yb)
+        cmd = controller.step(Measurement.of(y)._replace(xb=seen.xb_sensed, yb=seen.yb_sensed), h)
+        rows.append((t, *y, *seen, *cmd))
         if cmd.converged and math.isnan(t_conv):
             t_conv = t
             if stop_when_converged:

@@ -18,11 +18,13 @@ from __future__ import annotations
 import numpy as np
 
 
-def ball_velocity(xb: float, yb: float, xe_dot: float, ye_dot: float, theta_e_dot: float) -> tuple[float, float]:
-    """Ball-centre velocity relative to E in world axes, m/s (eq. 12-13)."""
+def ball_velocity(xb: float, yb: float, xe_dot: float, ye_dot: float, theta_e_dot: float,
+                  ratio: float = 0.5) -> tuple[float, float]:
+    """Ball-centre velocity relative to E in world axes, m/s (eq. 12-13); `ratio` is the ball centre's
+    velocity over the board's at the contact (1/2 without slip; other values model slip)."""
     return (
-        -0.5 * yb * theta_e_dot - 0.5 * xe_dot,  # eq. 12
-        0.5 * xb * theta_e_dot - 0.5 * ye_dot,  # eq. 13
+        -ratio * yb * theta_e_dot - (1.0 - ratio) * xe_dot,  # eq. 12
+        ratio * xb * theta_e_dot - (1.0 - ratio) * ye_dot,  # eq. 13
     )
 
 

@@ -74,6 +74,11 @@ class ControllerParams:
     mu3 h over a held step, so the board angle's advance tells which command moved the plant (the
     last one: delay 0, the one before: delay 1) whenever those two commands differ in mu3, as
     they do on the first move; until then delay 0 is assumed.
+    motor_lag: the time constant (s) of a first-order lag of each motor behind its command, as the
+    controller assumes it (0: none). The controller then tracks the motors' speeds w from its own
+    commands and controls the state the plant would come to rest in if the commands stopped now,
+    q + motor_lag w (per joint, with the board and ball moved accordingly to first order, eq.
+    12-13): that state obeys d/dt (q + T w) = u exactly, so the lag drops out of the loop.
     """
 
     geometry: Geometry = field(default_factory=Geometry)
@@ -94,6 +99,7 @@ class ControllerParams:
     family: tuple = schedule.FAMILY
     limits: schedule.Limits = field(default_factory=schedule.Limits)
     recheck: float = 0.5
+    motor_lag: float = 0.0
 
     @classmethod
     def from_weights(cls, weights: LqWeights, **kwargs) -> "ControllerParams":
@@ -120,6 +126,7 @@ class ControllerParams:
             ("max_restarts", self.max_restarts, self.max_restarts >= -1, ">= 0, or -1 for no limit"),
             ("mismatch_tol", self.mismatch_tol, math.isfinite(self.mismatch_tol) and self.mismatch_tol > 0,
              "finite and > 0 m"),
+            ("motor_lag", self.motor_lag, 0 <= self.motor_lag <= 10, "in [0, 10] s"),
         )
         for name, value, ok, allowed in checks:
             if not ok:
@@ -213,15 +220,18 @@ class ControllerState:
     recheck_at: float = 0.0  # outbound progress |tau| at which the plan is checked next, rad
     excursions: int = 0  # excursions started so far
     holding: bool = False  # past max_restarts: holding still until reset
+    motor_speeds: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the motors' speeds as modelled (motor_lag), rad/s
 
     def to_dict(self) -> dict:
         """A JSON-serialisable copy."""
-        return dict(vars(self), last_q_dot=list(self.last_q_dot), mu3_sent=list(self.mu3_sent))
+        return dict(vars(self), last_q_dot=list(self.last_q_dot), mu3_sent=list(self.mu3_sent),
+                    motor_speeds=list(self.motor_speeds))
 
     @classmethod
     def from_dict(cls, state: dict) -> "ControllerState":
         """The state saved by `to_dict`."""
-        return cls(**dict(state, last_q_dot=tuple(state["last_q_dot"]), mu3_sent=tuple(state["mu3_sent"])))
+        return cls(**dict(state, last_q_dot=tuple(state["last_q_dot"]), mu3_sent=tuple(state["mu3_sent"]),
+                          motor_speeds=tuple(state.get("motor_speeds", (0.0, 0.0, 0.0)))))
 
 
 class _Excursion(NamedTuple):
@@ -307,7 +317,12 @@ class TimeStateController:
             chi_norm = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e ** 2)
             cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, 0, False, chi_norm, False)
         else:
-            cmd = self._command(self._predict(y, h) if delay else y, h, delay)
+            seen = self._predict(y, h) if delay else y
+            if p.motor_lag > 0.0:
+                seen = self._at_rest(seen, self._lagged(st.last_q_dot, h) if delay else st.motor_speeds)
+            cmd = self._command(seen, h, delay)
+        if p.motor_lag > 0.0:  # the motors over [t, t + h] follow the command acting then
+            st.motor_speeds = self._lagged(st.last_q_dot if delay else cmd[:3], h)
         st.last_q_dot = cmd[:3]
         st.theta_prev, st.h_prev, st.mu3_sent = y.theta_e, h, (cmd.mu3, st.mu3_sent[0])
         return cmd
@@ -341,8 +356,29 @@ class TimeStateController:
         pose = forward(pp.geometry, y.q1, y.q2)
         self._check_consistent(pose, y)
         q3 = y.theta_e - pose.phi1  # theta_e = phi1 + q3
-        s = plant.step(pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb), *self.state.last_q_dot, h)
+        s = plant.step(pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb), *self.state.last_q_dot, h,
+                       attitude=False)
         return Measurement.of(plant.outputs(pp, s))
+
+    def _lagged(self, u: tuple, h: float) -> tuple[float, float, float]:
+        """The modelled motor speeds (rad/s) after h s of the command u (rad/s), from motor_speeds."""
+        decay = math.exp(-h / self.params.motor_lag)
+        return tuple(ui + (wi - ui) * decay for ui, wi in zip(u, self.state.motor_speeds))
+
+    def _at_rest(self, y: Measurement, w: tuple) -> Measurement:
+        """Where the plant measured as y would come to rest if the command stopped now: each joint
+        turns on by motor_lag * w (the integral of w e^(-t/T)); E and theta_e follow from the
+        pantograph, the ball from eq. 12-13 over that motion to first order. y itself when the rest
+        pose is out of reach."""
+        g, lag = self.params.geometry, self.params.motor_lag
+        pose = forward(g, y.q1, y.q2)
+        q1, q2 = y.q1 + lag * w[0], y.q2 + lag * w[1]
+        rest = forward_or_none(g, q1, q2)
+        if rest is None:
+            return y
+        theta = rest.phi1 + (y.theta_e - pose.phi1) + lag * w[2]  # theta_e = phi1 + q3
+        z = cmath.exp(0.5j * (theta - y.theta_e)) * complex(y.xb, y.yb) - 0.5 * complex(rest.xe - pose.xe, rest.ye - pose.ye)
+        return Measurement(z.real, z.imag, rest.xe, rest.ye, theta, q1, q2)
 
     def _turn_or_land(self, xi: tuple, tau: float, chi_norm: float) -> None:
         """The phase machine at a sample (Sec. 3 steps 1-2): start, turn, land, stop or start over.

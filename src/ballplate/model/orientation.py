@@ -1,0 +1,99 @@
+"""Orientation of the rolling ball: unit quaternions and their exact advance over a step.
+
+Contacts: the floor contact (below the centre, at -r e_z) is at rest, so the centre velocity is
+v_c = r omega x e_z, which fixes the horizontal angular velocity (world axes, rad/s):
+
+    omega_x = -v_cy / r,   omega_y = v_cx / r.
+
+The board contact only fixes v_c (eq. 12-13); neither contact fixes the spin omega_z about the
+vertical. Assumption (stated, tested): each contact resists spin with the same torsional
+(drilling) friction coefficient, proportional to the relative spin, and the ball's spin inertia
+is negligible on the time scale of a step. The torques k (0 - omega_z) from the floor and
+k (theta_e_dot - omega_z) from the board then balance, so
+
+    omega_z = theta_e_dot / 2.
+
+Quaternions are scalar first, (w, x, y, z), the rotation from the ball's body axes to world axes
+(x_world = q x_body q*), with dq/dt = 1/2 omega_world (x) q. Over a step the rotation vector is
+the Magnus expansion to fourth order: its first term, the integral of omega, is exact from the
+displacement of the centre and the change of the board angle; the second term (the commutator)
+is evaluated at the 3 Gauss-Legendre nodes the plant already uses for the position.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+IDENTITY = (1.0, 0.0, 0.0, 0.0)
+_SQRT15_36 = math.sqrt(15.0) / 36.0  # commutator weight for the nodes 1/2 -+ sqrt(15)/10
+
+
+class Quaternion(NamedTuple):
+    w: float
+    x: float
+    y: float
+    z: float
+
+
+def angular_velocity(vx: float, vy: float, theta_e_dot: float, radius: float) -> tuple[float, float, float]:
+    """Ball angular velocity (world axes, rad/s) from its centre velocity (m/s) and the board's turn rate."""
+    return (-vy / radius, vx / radius, 0.5 * theta_e_dot)
+
+
+def integral_of_omega(dx: float, dy: float, dtheta_e: float, radius: float) -> tuple[float, float, float]:
+    """The exact integral of the angular velocity (rad) over an interval in which the centre moved
+    by (dx, dy) m in world axes and the board turned by dtheta_e rad."""
+    return (-dy / radius, dx / radius, 0.5 * dtheta_e)
+
+
+def commutator_term(omega_1: tuple, omega_2: tuple, omega_3: tuple, dt: float) -> tuple[float, float, float]:
+    """Second Magnus term (rad) from omega at the Gauss-Legendre nodes 1/2 - sqrt(15)/10, 1/2, 1/2 + sqrt(15)/10
+    of a step of dt s: dt^2 sqrt(15)/36 (omega_3 - omega_1) x omega_2 (fourth order with the exact first term)."""
+    ax, ay, az = omega_3[0] - omega_1[0], omega_3[1] - omega_1[1], omega_3[2] - omega_1[2]
+    bx, by, bz = omega_2
+    c = dt * dt * _SQRT15_36
+    return (c * (ay * bz - az * by), c * (az * bx - ax * bz), c * (ax * by - ay * bx))
+
+
+def from_rotation_vector(rx: float, ry: float, rz: float) -> Quaternion:
+    """The rotation by |r| rad about r/|r| (world axes)."""
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if angle < 1e-8:  # sin(a/2)/a = 1/2 - a^2/48 + ...: the series is exact to rounding here
+        k = 0.5 - angle * angle / 48.0
+        return Quaternion(1.0 - angle * angle / 8.0, k * rx, k * ry, k * rz)
+    k = math.sin(0.5 * angle) / angle
+    return Quaternion(math.cos(0.5 * angle), k * rx, k * ry, k * rz)
+
+
+def multiply(a: tuple, b: tuple) -> Quaternion:
+    """Hamilton product a (x) b: the rotation b followed by a."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return Quaternion(
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def normalised(q: tuple) -> Quaternion:
+    """q / |q|."""
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return Quaternion(q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def advance(q: tuple, rotation: tuple) -> Quaternion:
+    """q after the world-axes rotation vector `rotation` (rad), normalised."""
+    return normalised(multiply(from_rotation_vector(*rotation), q))
+
+
+def rotate(q: tuple, v: tuple) -> tuple[float, float, float]:
+    """The body-axes vector v in world axes: q v q*."""
+    w, x, y, z = q
+    p = multiply(multiply(q, (0.0, *v)), (w, -x, -y, -z))
+    return (p.x, p.y, p.z)
+
+
+__all__ = ["IDENTITY", "Quaternion", "advance", "angular_velocity", "commutator_term", "from_rotation_vector",
+           "integral_of_omega", "multiply", "normalised", "rotate"]

@@ -1,0 +1,107 @@
+"""The ball sensor: what the controller is told of the ball offset (xb, yb), with noise and latency.
+
+The sensor stands for a board-mounted ball detector (touch panel or camera) whose reading is
+turned into world axes with the exact encoder angles, so noise and latency act on the offset
+(xb, yb) from E (m, world axes) only; the joint encoders are exact. Ideal by default: the reading
+is the true offset, bit for bit.
+
+- noise: independent zero-mean Gaussian samples of standard deviation noise_std (m) on xb and yb,
+  drawn from a counter-based generator (splitmix64 of the seed and the sample index, Box-Muller),
+  so the n-th reading's noise depends on (seed, n) only: reruns, rollback and checkpoints repeat it
+  bit for bit, and the sensor's whole state is the sample index and the readings in the pipe.
+- latency: delay_steps whole communication steps; until that many readings exist the sensor
+  repeats its first one.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+_MASK = (1 << 64) - 1
+_TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Ball sensor: noise standard deviation (m) on each axis, its seed, latency (communication steps)."""
+
+    noise_std: float = 0.0
+    seed: int = 1
+    delay_steps: int = 0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.noise_std) and self.noise_std >= 0.0):
+            raise ValueError(f"sensor_noise (noise_std) = {self.noise_std!r} m: must be finite and >= 0")
+        if not 0 <= self.seed < 2**63:
+            raise ValueError(f"sensor_seed (seed) = {self.seed!r}: must be in [0, 2^63)")
+        if not 0 <= self.delay_steps <= 1000:
+            raise ValueError(f"sensor_delay (delay_steps) = {self.delay_steps!r}: must be a whole number of steps in [0, 1000]")
+
+    @property
+    def ideal(self) -> bool:
+        return self.noise_std == 0.0 and self.delay_steps == 0
+
+
+class SensorOutputs(NamedTuple):
+    """The ball offset as the sensor reports it (m, world axes)."""
+
+    xb_sensed: float
+    yb_sensed: float
+
+
+SENSOR_DOC = {
+    "xb_sensed": ("m", "ball centre relative to E, world x, as the ball sensor reports it (noise, latency)"),
+    "yb_sensed": ("m", "ball centre relative to E, world y, as the ball sensor reports it (noise, latency)"),
+}
+
+
+def _splitmix64(x: int) -> int:
+    x = (x + 0x9E3779B97F4A7C15) & _MASK
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK
+    return x ^ (x >> 31)
+
+
+def gaussian_pair(seed: int, n: int) -> tuple[float, float]:
+    """Two independent standard normal samples, a function of (seed, n) only."""
+    a = _splitmix64(_splitmix64(seed) ^ (2 * n))
+    b = _splitmix64(a ^ (2 * n + 1))
+    u1 = ((a >> 11) + 1) * 2.0**-53  # in (0, 1]
+    u2 = (b >> 11) * 2.0**-53  # in [0, 1)
+    r = math.sqrt(-2.0 * math.log(u1))
+    return r * math.cos(_TWO_PI * u2), r * math.sin(_TWO_PI * u2)
+
+
+class Sensor:
+    """The sensor's state: readings taken so far and those still in the pipe."""
+
+    def __init__(self, params: SensorParams | None = None) -> None:
+        self.params = params or SensorParams()
+        self.samples = 0  # readings taken
+        self.pipe: list[tuple[float, float]] = []  # the last delay_steps + 1 noisy readings, oldest first
+
+    def read(self, xb: float, yb: float) -> SensorOutputs:
+        """Take the reading of the true offset (m) at this sample and report the one due now."""
+        p = self.params
+        if p.ideal:
+            self.samples += 1
+            return SensorOutputs(xb, yb)
+        if p.noise_std > 0.0:
+            nx, ny = gaussian_pair(p.seed, self.samples)
+            xb, yb = xb + p.noise_std * nx, yb + p.noise_std * ny
+        self.samples += 1
+        self.pipe.append((xb, yb))
+        if len(self.pipe) > p.delay_steps + 1:
+            del self.pipe[0]
+        return SensorOutputs(*self.pipe[0])
+
+    def to_dict(self) -> dict:
+        return {"samples": self.samples, "pipe": [list(r) for r in self.pipe]}
+
+    def restore(self, state: dict) -> None:
+        self.samples = int(state["samples"])
+        self.pipe = [(float(x), float(y)) for x, y in state["pipe"]]
+
+
+__all__ = ["SENSOR_DOC", "Sensor", "SensorOutputs", "SensorParams", "gaussian_pair"]

@@ -1,0 +1,60 @@
+"""Ball sensor: ideal by default, seeded noise of the stated size, whole-step latency, restorable."""
+import numpy as np
+import pytest
+
+from ballplate.model.sensor import Sensor, SensorParams, gaussian_pair
+
+TRUE = [(0.01 * k, -0.002 * k) for k in range(50)]
+
+
+def readings(params, values=TRUE):
+    sensor = Sensor(params)
+    return [sensor.read(x, y) for x, y in values]
+
+
+def test_the_ideal_sensor_reports_the_true_offset_bit_for_bit():
+    assert readings(SensorParams()) == TRUE
+
+
+def test_noise_is_reproducible_from_its_seed_and_differs_between_seeds():
+    a, b = readings(SensorParams(noise_std=1e-4, seed=7)), readings(SensorParams(noise_std=1e-4, seed=7))
+    assert a == b
+    assert a != readings(SensorParams(noise_std=1e-4, seed=8))
+
+
+def test_noise_has_the_stated_standard_deviation_and_no_bias():
+    n, sigma = 40000, 1e-4
+    err = np.array([r for r in readings(SensorParams(noise_std=sigma, seed=3), [(0.0, 0.0)] * n)])
+    assert abs(err.std(axis=0) / sigma - 1).max() < 0.02  # the std's standard error is 0.35 %
+    assert abs(err.mean(axis=0)).max() < 4 * sigma / np.sqrt(n)
+    assert abs(np.corrcoef(err[:, 0], err[:, 1])[0, 1]) < 0.02
+    assert abs(np.corrcoef(err[:-1, 0], err[1:, 0])[0, 1]) < 0.02  # white
+
+
+def test_gaussian_pairs_depend_on_the_seed_and_the_sample_only():
+    assert gaussian_pair(5, 123) == gaussian_pair(5, 123)
+    assert gaussian_pair(5, 123) != gaussian_pair(5, 124)
+
+
+@pytest.mark.parametrize("delay", [1, 3])
+def test_latency_reports_the_reading_of_delay_steps_ago_and_the_first_one_until_then(delay):
+    r = readings(SensorParams(delay_steps=delay))
+    assert r[:delay + 1] == [TRUE[0]] * (delay + 1)
+    assert r[delay:] == TRUE[:len(TRUE) - delay]
+
+
+def test_a_restored_sensor_continues_exactly_as_the_original():
+    params = SensorParams(noise_std=1e-3, seed=11, delay_steps=2)
+    original = Sensor(params)
+    first = [original.read(x, y) for x, y in TRUE[:20]]
+    copy = Sensor(params)
+    copy.restore(original.to_dict())
+    assert [copy.read(x, y) for x, y in TRUE[20:]] == [original.read(x, y) for x, y in TRUE[20:]]
+    assert first == readings(params, TRUE[:20])
+
+
+@pytest.mark.parametrize("kwargs", [dict(noise_std=-1e-3), dict(noise_std=float("inf")), dict(delay_steps=-1),
+                                    dict(seed=-1)])
+def test_a_sensor_setting_out_of_range_is_a_clear_error(kwargs):
+    with pytest.raises(ValueError, match="must be"):
+        SensorParams(**kwargs)
