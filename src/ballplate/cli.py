@@ -168,7 +168,10 @@ def _cmd_sweep_plot(args: argparse.Namespace) -> int:
     from .analysis.sweep import plot_results
 
     out = args.out or str(Path(args.results).with_suffix(".png"))
-    print(f"plot: {plot_results(args.results, out, args.x, args.y)}")
+    maps = [tuple(m.split(",")) for m in args.map] if args.map else None
+    if maps and any(len(m) != 2 for m in maps):
+        raise SystemExit(f"ballplate sweep-plot: --map takes two columns, X,Y (got {args.map})")
+    print(f"plot: {plot_results(args.results, out, args.x, args.y, maps)}")
     return 0
 
 
@@ -323,12 +326,15 @@ def _add_sweeps_and_bench(sub) -> None:
     _add_build_dir(p)
     p.set_defaults(func=_cmd_sweep)
 
-    p = sub.add_parser("sweep-plot", help="draw the map and the distributions of a sweep's results",
-                       description="Time to converge over two swept start values (failures marked with x) and "
-                                   "histograms of the metrics, from a sweep's Parquet or CSV.")
+    p = sub.add_parser("sweep-plot", help="draw the maps or the distributions of a sweep's results",
+                       description="From a sweep's Parquet or CSV. A gridded sweep (e.g. imperfections): maps of the "
+                                   "worst final |chi| over pairs of grid axes, failed runs marked. Otherwise: time to "
+                                   "converge over two swept start values (failures marked with x) and histograms.")
     p.add_argument("results", help="results of `ballplate sweep` (.parquet or .csv)")
     p.add_argument("--x", help="column for the horizontal axis (default: the first swept one)")
     p.add_argument("--y", help="column for the vertical axis (default: the second swept one)")
+    p.add_argument("--map", action="append", metavar="X,Y", help="draw a map of the worst final |chi| over columns X "
+                   "and Y (repeat for more maps; default for a gridded sweep: consecutive pairs of its grid axes)")
     p.add_argument("--out", help="PNG file (default: next to the results)")
     p.set_defaults(func=_cmd_sweep_plot)
 

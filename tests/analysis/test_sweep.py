@@ -137,3 +137,81 @@ def test_kept_runs_can_be_replayed_and_animated_also_the_failed_ones(dask_rows, 
     failed = next(r for r in rows if r["error"])
     a = case.animate_csv(kept_runs / f"run-{failed['run']}.partial.csv", tmp_path / "failed.gif", 10.0, 1.0)
     assert a.frames >= 1 and a.path.stat().st_size > 0
+
+
+LINKED = textwrap.dedent("""
+    [axes]
+    "plant.sensor_noise" = { grid = [0.0, 1e-4, 1e-3], with = { "controller.eps_stop" = [1e-6, 5e-4, 5e-3] } }
+    "plant.motor_lag" = { grid = [0.0, 0.01] }
+""")
+
+
+def test_a_with_axis_is_set_alongside_its_grid_value_by_value_not_crossed(tmp_path):
+    f = tmp_path / "linked.toml"
+    f.write_text(LINKED)
+    runs = sweeps.load(f).runs()
+    assert len(runs) == 6
+    pairs = {(r["plant.sensor_noise"], r["controller.eps_stop"]) for r in runs}
+    assert pairs == {(0.0, 1e-6), (1e-4, 5e-4), (1e-3, 5e-3)}
+
+
+def test_a_with_list_of_the_wrong_length_is_one_error_naming_both_axes(tmp_path):
+    f = tmp_path / "bad.toml"
+    f.write_text('[axes]\n"plant.motor_lag" = { grid = [0.0, 0.01], with = { "controller.motor_lag" = [0.0] } }\n')
+    with pytest.raises(sweeps.SweepError, match="plant.motor_lag.*controller.motor_lag"):
+        sweeps.load(f)
+
+
+def test_the_builtin_imperfections_sweep_crosses_the_four_imperfections_from_three_starts():
+    runs = sweeps.load("imperfections").runs()
+    assert len(runs) == 5 * 4 * 4 * 4 * 3
+    assert {r["plant.rolling_ratio"] for r in runs} == {0.45, 0.475, 0.5, 0.525, 0.55}
+    assert {r["plant.sensor_delay"] for r in runs} == {0, 1, 2, 3}
+    assert max(r["plant.sensor_noise"] for r in runs) == 1e-3 and max(r["plant.motor_lag"] for r in runs) == 0.05
+    assert all(r["controller.motor_lag"] == r["plant.motor_lag"] for r in runs)  # the controller is told the lag
+    assert all(r["controller.eps_stop"] >= 5 * r["plant.sensor_noise"] for r in runs)  # a band above the noise
+    nominal = [r for r in runs if r["plant.xb0"] == 0.03]
+    assert len(nominal) == 320 and all((r["plant.yb0"], r["plant.xe0"], r["plant.ye0"]) == (-0.02, 0.10, 0.28)
+                                       for r in nominal)
+
+
+def test_settle_lets_a_run_go_on_after_the_controller_has_stopped(small, build_dir):
+    base, data = sweeps.prepare(small, build_dir)
+    settings = dict(small.runs()[0], **{"controller.q_psi": 10.0})
+    at_stop = sweeps.run_one(settings, base, small.stop_time, small.step, data)
+    settled = sweeps.run_one(settings, base, small.stop_time, small.step, data, settle=0.5)
+    assert at_stop["converged"] and settled["converged"]
+    assert settled["sim_time"] == pytest.approx(at_stop["sim_time"] + 0.5, abs=1e-9)
+    assert settled["final_chi"] <= settled["band"] and settled["restarts"] == 0
+
+
+def _gridded_results(tmp_path):
+    rows, k = [], 0
+    for ratio in (0.45, 0.5, 0.55):
+        for lag in (0.0, 0.05):
+            for noise, eps in ((0.0, 1e-6), (1e-3, 5e-3)):
+                for delay in (0, 3):
+                    fail = ratio == 0.45 and delay == 3
+                    rows.append({"run": k, "plant.rolling_ratio": ratio, "plant.motor_lag": lag,
+                                 "plant.sensor_noise": noise, "plant.sensor_delay": delay, "controller.eps_stop": eps,
+                                 "converged": not fail, "left_board": False, "holding": False,
+                                 "final_chi": 2 * eps + lag * 1e-4, "error": ""})
+                    k += 1
+    path = tmp_path / "grid.parquet"
+    sweeps.write_parquet(rows, list(rows[0]), path)
+    return path
+
+
+def test_a_gridded_sweep_maps_consecutive_pairs_of_its_own_axes_not_the_ones_set_alongside(tmp_path):
+    from ballplate.analysis import sweepmaps
+
+    r = sweeps.read_results(_gridded_results(tmp_path))
+    settings = [c for c in r if c not in sweeps.METRICS and c != "run"]
+    assert sweepmaps.default_maps(r, settings) == [("plant.rolling_ratio", "plant.motor_lag"),
+                                                    ("plant.sensor_noise", "plant.sensor_delay")]
+    assert sweepmaps.failed(r).sum() == 4  # ratio 0.45 with delay 3: 2 lags x 2 noises
+
+
+def test_sweep_plot_draws_the_maps_of_a_gridded_sweep(tmp_path):
+    png = sweeps.plot_results(_gridded_results(tmp_path), tmp_path / "maps.png")
+    assert png.stat().st_size > 20_000

@@ -38,6 +38,10 @@ class Summary:
     final_chi: float
     min_margin: float = math.nan  # smallest pantograph singularity measure, 1
     left_board: bool = False  # the ball was off the board at some sample
+    band: float = math.nan  # the narrowest band of BANDS that |chi| stays within to the end; nan if none
+    t_band: float = math.nan  # s, from when |chi| stays within `band`
+    restarts: int = -1  # excursions after the first (-1: no controller column)
+    holding: bool = False  # the controller ran out of restarts and holds still
 
     def lines(self) -> list[str]:
         return [
@@ -46,6 +50,8 @@ class Summary:
             f"peak board speed: {self.peak_board_speed:.3f} m/s   peak joint speeds: "
             + ", ".join(f"{v:.3f}" for v in self.peak_joint_speeds) + " rad/s",
             f"smallest singularity margin: {self.min_margin:.3f}   ball left the board: {'YES' if self.left_board else 'no'}",
+            f"settled within |chi| <= {self.band:.0e} from {self.t_band:.3f} s   restarts: {self.restarts}"
+            + ("   HOLDING (out of restarts)" if self.holding else ""),
         ]
 
 
@@ -56,6 +62,10 @@ def _find(columns: list[str], var: str) -> int | None:
     return None
 
 
+# |chi| thresholds tracked for every run: 1-2-5 steps from 1e-7 to 1 (t_1e3, t_1e6 and the band reached)
+BANDS = tuple(float(f"{m}e{e}") for e in range(-7, 0) for m in (1, 2, 5)) + (1.0,)
+
+
 class RunStats:
     """Summary of a run accumulated over chunks of rows, in constant memory.
 
@@ -63,12 +73,12 @@ class RunStats:
     outputs and the goal (m).
     """
 
-    EPS = (1e-3, 1e-6)
+    EPS = BANDS
 
     def __init__(self, columns: list[str], goal: tuple[float, float]):
         self.i = {v: _find(columns, v) for v in
                   ("xb", "yb", "xe", "ye", "theta_e", "q1_dot", "q2_dot", "q3_dot", "converged", "switches",
-                   "singularity_margin", "on_board")}
+                   "singularity_margin", "on_board", "restarts", "holding")}
         missing = [v for v in ("xb", "yb", "xe", "ye", "theta_e") if self.i[v] is None]
         if missing:
             raise ValueError(f"no column for {', '.join(missing)} (need the plant outputs)")
@@ -128,12 +138,16 @@ class RunStats:
             return self.t0 if self.after_above[eps] is None else self.after_above[eps]
 
         converged = bool(self.last[i["converged"]]) if i["converged"] is not None else self.final_chi <= 1e-6
+        band = next((eps for eps in self.EPS if not math.isnan(time_to_eps(eps))), math.nan)
         return Summary(
             converged, time_to_eps(1e-3), time_to_eps(1e-6),
             int(self.last[i["switches"]]) if i["switches"] is not None else -1,
             self.peak_speed, tuple(v if i[n] is not None else math.nan
                                    for v, n in zip(self.peak_joints, ("q1_dot", "q2_dot", "q3_dot"))),
             self.final_chi, self.min_margin if i["singularity_margin"] is not None else math.nan, self.left_board,
+            band, math.nan if math.isnan(band) else time_to_eps(band),
+            int(self.last[i["restarts"]]) if i["restarts"] is not None else -1,
+            bool(self.last[i["holding"]]) if i["holding"] is not None else False,
         )
 
 

@@ -8,12 +8,15 @@ A sweep file (TOML) names a base scenario and the axes:
     samples = 400                # seeded random draws of the `uniform` axes (per grid point)
     seed = 20261213
     stop_time = 30.0             # s, at most: a run ends when the controller reports converged
+    settle = 0.0                 # s the run goes on after that (a lagging plant coasts on)
     step = 0.001                 # s, the default step (an axis "experiment.step" overrides it)
 
     [axes]
     "plant.xb0" = { uniform = [-0.03, 0.03] }        # m
     "controller.q_psi" = { grid = [1.0, 10.0] }      # every value, crossed with the other grids
     "experiment.step" = { grid = [0.001, 0.002] }
+    "plant.sensor_noise" = { grid = [0.0, 1e-4], with = { "controller.eps_stop" = [1e-6, 5e-4] } }
+                                                     # `with`: set alongside, value by value (not crossed)
 
 Every run is a co-simulation of the FMUs through our master in a Dask worker process (pythonfmu
 holds the GIL in every call, so one thread per worker). The FMU files are sent to the workers as
@@ -36,8 +39,9 @@ import numpy as np
 
 BUILTIN = Path(__file__).resolve().parent / "sweeps"  # built-in sweep files, by name
 METRICS = ("converged", "t_1e3", "t_1e6", "switches", "peak_board_speed", "peak_q1_dot", "peak_q2_dot",
-           "peak_q3_dot", "min_margin", "left_board", "final_chi", "sim_time", "wall_time", "error")
-_SWEEP_KEYS = {"name", "scenario", "samples", "seed", "stop_time", "step"}
+           "peak_q3_dot", "min_margin", "left_board", "final_chi", "band", "t_band", "restarts", "holding",
+           "sim_time", "wall_time", "error")
+_SWEEP_KEYS = {"name", "scenario", "samples", "seed", "stop_time", "settle", "step"}
 
 
 class SweepError(ValueError):
@@ -55,16 +59,20 @@ class Sweep:
     grids: dict[str, list] = field(default_factory=dict)
     uniforms: dict[str, tuple[float, float]] = field(default_factory=dict)
     source: str = "<sweep>"
+    settle: float = 0.0
+    linked: dict[str, dict[str, list]] = field(default_factory=dict)  # grid axis -> axes set alongside it
 
     def runs(self) -> list[dict]:
         """Every run's settings, {"run": id, axis: value, ...}, in a fixed order."""
         rng = np.random.default_rng(self.seed)
         names = list(self.grids)
         out = []
-        for point in itertools.product(*(self.grids[n] for n in names)) if names else [()]:
+        for point in itertools.product(*(range(len(self.grids[n])) for n in names)) if names else [()]:
             draws = max(1, self.samples) if self.uniforms else 1
             for _ in range(draws):
-                run = dict(zip(names, point))
+                run = {n: self.grids[n][j] for n, j in zip(names, point)}
+                for n, j in zip(names, point):
+                    run.update({other: values[j] for other, values in self.linked.get(n, {}).items()})
                 for axis, (lo, hi) in self.uniforms.items():
                     run[axis] = float(rng.uniform(lo, hi))
                 run["run"] = len(out)
@@ -94,17 +102,27 @@ def load(path: Path | str) -> Sweep:
         scenario=None if scen == "paper" else str((path.parent / scen).resolve()),
         stop_time=float(sw.get("stop_time", 30.0)), step=float(sw.get("step", 1e-3)),
         samples=int(sw.get("samples", 1)), seed=int(sw.get("seed", 0)), source=str(path),
+        settle=float(sw.get("settle", 0.0)),
     )
     for axis, spec in data.get("axes", {}).items():
         if "." not in axis:
             raise SweepError(f"{path}: axis {axis!r}: expected 'instance.variable' or 'experiment.step'")
-        if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in ("grid", "uniform"):
-            raise SweepError(f"{path}: axis {axis!r}: expected {{ grid = [...] }} or {{ uniform = [low, high] }}")
+        if not isinstance(spec, dict) or not ({"grid"} <= set(spec) <= {"grid", "with"} or set(spec) == {"uniform"}):
+            raise SweepError(f"{path}: axis {axis!r}: expected {{ grid = [...] }}, {{ grid = [...], with = {{ ... }} }} "
+                             f"or {{ uniform = [low, high] }}")
         kind, values = next(iter(spec.items()))
-        if kind == "grid":
+        if "grid" in spec:
+            values = spec["grid"]
             if not isinstance(values, list) or not values:
                 raise SweepError(f"{path}: axis {axis!r}: grid must be a non-empty list")
             sweep.grids[axis] = values
+            linked = spec.get("with", {})
+            for other, other_values in linked.items():
+                if "." not in other or not isinstance(other_values, list) or len(other_values) != len(values):
+                    raise SweepError(f"{path}: axis {axis!r}: with {other!r} needs a list of {len(values)} values "
+                                     f"for an 'instance.variable'")
+            if linked:
+                sweep.linked[axis] = dict(linked)
         else:
             if not (isinstance(values, list) and len(values) == 2 and values[0] <= values[1]):
                 raise SweepError(f"{path}: axis {axis!r}: uniform must be [low, high] with low <= high")
@@ -150,9 +168,10 @@ def prepare(sweep: Sweep, build_dir: Path) -> tuple:
 
 
 def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[str, bytes],
-            keep_runs: Path | None = None) -> dict:
+            keep_runs: Path | None = None, settle: float = 0.0) -> dict:
     """Co-simulate one run (the base scenario with the settings applied); return its row of settings and
-    metrics. With keep_runs, the run's CSV and run information are written there as run-N.*."""
+    metrics. The run ends `settle` s after the controller reports converged, or at stop_time. With
+    keep_runs, the run's CSV and run information are written there as run-N.*."""
     import copy
 
     from ..cosim import master
@@ -162,7 +181,7 @@ def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[
     t0 = time.perf_counter()
     row = dict(settings)
     row.update({m: math.nan for m in METRICS})
-    row.update(converged=False, left_board=False, switches=-1, error="")
+    row.update(converged=False, left_board=False, holding=False, switches=-1, restarts=-1, error="")
     try:
         sc = copy.deepcopy(base)
         files = _fmu_files(fmu_data)
@@ -198,12 +217,13 @@ def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[
             write_run_info(csv, sc)
         r = master.simulate(sc.components, sc.connections, stop_time=n * step, step=step, start_time=0.0,
                             algorithm=sc.algorithm, order=sc.order, keep=False, on_rows=on_rows,
-                            stop_when=case.stop_when_converged(sc), csv=csv)
+                            stop_when=case.stop_when_converged(sc), stop_after=settle, csv=csv)
         s = stats[0].summary()
         row.update(converged=s.converged, t_1e3=s.t_1e3, t_1e6=s.t_1e6, switches=s.switches,
                    peak_board_speed=s.peak_board_speed, peak_q1_dot=s.peak_joint_speeds[0],
                    peak_q2_dot=s.peak_joint_speeds[1], peak_q3_dot=s.peak_joint_speeds[2], min_margin=s.min_margin,
-                   left_board=s.left_board, final_chi=s.final_chi, sim_time=r.steps * step)
+                   left_board=s.left_board, final_chi=s.final_chi, band=s.band, t_band=s.t_band,
+                   restarts=s.restarts, holding=s.holding, sim_time=r.steps * step)
     except Exception as exc:  # a failed run is a row with its message, never dropped
         row["error"] = " ".join(f"{type(exc).__name__}: {exc}".split())[:2000]
     row["wall_time"] = time.perf_counter() - t0
@@ -225,9 +245,9 @@ def _typed(r: dict) -> dict:
     for k, v in r.items():
         if k == "error":
             out[k] = v
-        elif k in ("converged", "left_board"):
+        elif k in ("converged", "left_board", "holding"):
             out[k] = v == "True"
-        elif k in ("run", "switches"):
+        elif k in ("run", "switches", "restarts"):
             out[k] = int(float(v)) if v not in ("", "nan") else -1
         else:
             try:
@@ -266,7 +286,7 @@ def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = 
     rows = list(done)
     try:
         data_future = client.scatter(fmu_data, broadcast=True)
-        futures = [client.submit(run_one, r, base, sweep.stop_time, sweep.step, data_future, keep_runs,
+        futures = [client.submit(run_one, r, base, sweep.stop_time, sweep.step, data_future, keep_runs, sweep.settle,
                                  key=f"run-{sweep.name}-{r['run']}", pure=False) for r in todo]
         new = not csv_path.exists()
         with open(csv_path, "a", newline="") as f:
@@ -335,15 +355,25 @@ def summary_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
-def plot_results(path: Path | str, png: Path | str, x: str | None = None, y: str | None = None) -> Path:
-    """Map of the time to converge over two swept axes (failures marked), and distributions of the metrics."""
+def plot_results(path: Path | str, png: Path | str, x: str | None = None, y: str | None = None,
+                 maps: list[tuple[str, str]] | None = None) -> Path:
+    """The figure of a sweep's results. A gridded sweep (two or more grid axes, or `maps` given):
+    maps of the worst final |chi| over pairs of axes (sweepmaps.py). Otherwise: the time to converge
+    over two swept axes (failures marked) and distributions of the metrics."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
+    from . import sweepmaps
 
     r = read_results(path)
     if not r:
         raise ValueError(f"{path}: no rows")
-    swept = [c for c in r if c not in METRICS and c != "run" and np.ptp(np.asarray(r[c], dtype=float)) > 0]
+    settings = [c for c in r if c not in METRICS and c != "run"]
+    if maps is None and x is None and y is None:
+        maps = sweepmaps.default_maps(r, settings)
+    if maps:
+        return sweepmaps.plot_maps(r, png, maps, f"sweep {Path(path).stem}")
+    swept = [c for c in settings if np.ptp(np.asarray(r[c], dtype=float)) > 0]
     axes = sorted(swept, key=lambda c: -len(np.unique(r[c])))  # default: the axes with the most distinct values
     x = x or (axes[0] if axes else None)
     y = y or (axes[1] if len(axes) > 1 else None)

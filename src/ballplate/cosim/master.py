@@ -90,6 +90,7 @@ def simulate(
     checkpoint: Path | str | None = None,
     resume: Path | str | None = None,
     stop_when: str | None = None,
+    stop_after: float = 0.0,
 ) -> RunResult:
     """Co-simulate `components` coupled by `connections` from start_time to stop_time (s) with step h (s).
 
@@ -102,11 +103,15 @@ def simulate(
     components, step, every and algorithm): the rows then start after the checkpoint's time, and
     the two runs' rows together are those of one uninterrupted run, bit for bit.
     `stop_when`: an output "instance.variable"; the run ends at the first logged row where it is
-    nonzero (e.g. "controller.converged"), instead of at stop_time.
+    nonzero (e.g. "controller.converged"), instead of at stop_time; with `stop_after` (s), at the
+    first logged row at least that long after it first was (to let a plant settle), still at most
+    at stop_time.
     `log_to` receives every FMU log line as it comes. Raises MasterError with one clear line (and
     the FMU's log) on any failure.
     """
     t_begin = time.perf_counter()
+    if not 0.0 <= stop_after < math.inf:
+        raise MasterError(f"stop_after = {stop_after!r} s: must be finite and >= 0")
     run = _validate(components, connections, stop_time, step, start_time, algorithm, order, every, resume)
     csv_path = Path(csv) if csv is not None else None
     workdir = Path(tempfile.mkdtemp(prefix="ballplate_"))
@@ -124,7 +129,7 @@ def simulate(
         _first_row(plan, log, run)
         timings["init"] = time.perf_counter() - t_begin - timings["load"]
         t_loop = time.perf_counter()
-        steps_done = _loop(plan, log, run, stop_when, progress)
+        steps_done = _loop(plan, log, run, stop_when, progress, stop_after)
         log.flush()
         timings["run"] = time.perf_counter() - t_loop - timings["csv"]
         _finish_csv(log, csv_path)
@@ -216,7 +221,7 @@ def _first_row(plan: Plan, log: RowLog, run: Run) -> None:
         log.history.extend(plan.row)
 
 
-def _loop(plan: Plan, log: RowLog, run: Run, stop_when: str | None, progress) -> int:
+def _loop(plan: Plan, log: RowLog, run: Run, stop_when: str | None, progress, stop_after: float = 0.0) -> int:
     """The steps; returns how many were done (fewer than run.n_steps when stop_when fired)."""
     jacobi = run.algorithm == "jacobi"
     stages = plan.stages(run.order, exchange_after_each=not jacobi)
@@ -227,6 +232,7 @@ def _loop(plan: Plan, log: RowLog, run: Run, stop_when: str | None, progress) ->
     start_time, step, k0, n_steps, every = run.start_time, run.step, run.k0, run.n_steps, run.every
     progress_every = max(1, n_steps // 100)
     countdown = every
+    linger, stop_at = int(round(stop_after / step)), None  # steps after stop_when first fired
     for k in range(k0, k0 + n_steps):
         t = start_time + k * step
         for do_step, component, inst, gets, sets in stages:
@@ -243,8 +249,10 @@ def _loop(plan: Plan, log: RowLog, run: Run, stop_when: str | None, progress) ->
             history.extend(row)
             if len(history) >= chunk_bytes:
                 log.flush()
-            if stop_buf is not None and stop_buf[stop_i]:
-                return k + 1 - k0
+            if stop_buf is not None and (stop_at is not None or stop_buf[stop_i]):
+                stop_at = k + linger if stop_at is None else stop_at
+                if k >= stop_at:
+                    return k + 1 - k0
         if progress is not None and k % progress_every == 0:
             progress((k - k0) / n_steps)
     return n_steps
