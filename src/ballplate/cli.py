@@ -158,7 +158,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     rows = sweeps.run_sweep(sw, Path(args.build_dir), out, scheduler=args.scheduler, workers=args.workers,
                             resume=args.resume, progress=sys.stderr.isatty(),
                             keep_runs=Path(args.keep_runs).resolve() if args.keep_runs else None)
-    for line in sweeps.summary_lines(rows):
+    for line in sweeps.summary_lines(rows) + (sweeps.table_lines(rows) if args.table else []):
         print(line)
     print(f"results: {out} and {out.with_suffix('.csv')}   wall time: {time.perf_counter() - t0:.1f} s")
     return 0
@@ -310,16 +310,19 @@ def _add_fmu_commands(sub) -> None:
 
 
 def _add_sweeps_and_bench(sub) -> None:
-    p = sub.add_parser("sweep", help="run a sweep of co-simulations on Dask (built-in: robustness)",
+    p = sub.add_parser("sweep", help="run a sweep of co-simulations on Dask (built-in: robustness, imperfections, "
+                       "each-alone)",
                        description="Run every run of a sweep file (grids and seeded random samples over start "
                                    "values of either FMU and the step) as a full co-simulation in Dask worker "
                                    "processes, one row of metrics per run. Rows go to NAME.csv as they finish "
                                    "and to NAME.parquet at the end; --resume skips runs already in the CSV.")
-    p.add_argument("sweep", help="sweep TOML file, or the name of a built-in sweep (robustness)")
+    p.add_argument("sweep", help="sweep TOML file, or the name of a built-in sweep (robustness, imperfections, "
+                   "each-alone)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (default: a local cluster)")
     p.add_argument("--workers", type=int, default=2, help="worker processes of the local cluster (default 2)")
     p.add_argument("--out", help="Parquet file (default results/NAME.parquet; the CSV is next to it)")
     p.add_argument("--resume", action="store_true", help="keep the rows already in the CSV and run only the others")
+    p.add_argument("--table", action="store_true", help="also print a Markdown table of every run")
     p.add_argument("--keep-runs", metavar="DIR", help="also write each run's CSV (run-N.csv, or run-N.partial.csv for "
                    "a failed run) and its run information to DIR, to replay or animate it (DIR must be on a disk the "
                    "workers share)")

@@ -215,3 +215,29 @@ def test_a_gridded_sweep_maps_consecutive_pairs_of_its_own_axes_not_the_ones_set
 def test_sweep_plot_draws_the_maps_of_a_gridded_sweep(tmp_path):
     png = sweeps.plot_results(_gridded_results(tmp_path), tmp_path / "maps.png")
     assert png.stat().st_size > 20_000
+
+
+IDEAL = {"plant.rolling_ratio": 0.5, "plant.sensor_noise": 0.0, "plant.motor_lag": 0.0, "plant.sensor_delay": 0}
+
+
+def test_the_builtin_each_alone_sweep_has_one_imperfection_per_run_at_the_issues_sizes():
+    runs = sweeps.load("each-alone").runs()
+    changed = [{k: r[k] for k, ideal in IDEAL.items() if r[k] != ideal} for r in runs]
+    assert changed == [{}, {"plant.sensor_noise": 1e-4}, {"plant.rolling_ratio": 0.49}, {"plant.rolling_ratio": 0.51},
+                       {"plant.motor_lag": 0.01}, {"plant.motor_lag": 0.01}, {"plant.sensor_delay": 1}]
+    assert [r["controller.motor_lag"] for r in runs] == [0, 0, 0, 0, 0.01, 0, 0]  # told, then not told
+
+
+def test_the_builtin_lag_mismatch_sweep_crosses_true_and_assumed_lag():
+    runs = sweeps.load("lag-mismatch").runs()
+    assert len({(r["plant.motor_lag"], r["controller.motor_lag"]) for r in runs}) == len(runs) == 36
+    assert all(r["controller.max_restarts"] == 5 for r in runs)
+
+
+def test_the_table_shows_the_settings_that_differ_and_the_metrics():
+    rows = [dict(run=k, **{"plant.motor_lag": lag, "plant.xb0": 0.03}, converged=True, final_chi=1e-7 * (k + 1),
+                 band=1e-6, t_band=9.5, switches=1, restarts=0, holding=False, min_margin=0.7, left_board=False,
+                 error="") for k, lag in enumerate((0.0, 0.01))]
+    lines = sweeps.table_lines(rows)
+    assert lines[0].startswith("| run | plant.motor_lag | converged | final_chi |") and "plant.xb0" not in lines[0]
+    assert lines[3] == "| 1 | 0.01 | True | 2e-07 | 1e-06 | 9.5 | 1 | 0 | False | 0.7 | False |"

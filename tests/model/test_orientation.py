@@ -38,7 +38,7 @@ def test_the_ball_turns_as_its_centre_path_says(paper_run):
     expected = np.column_stack([-vy / r, vx / r, np.diff(tr["theta_e"])[moving] / (2 * h)])
     assert len(moving) > 5000
     # the rotation vector of a step differs from the integral of omega by the commutator term, O(h^3 |omega| |omega_dot|)
-    assert np.abs(rotvec / h - expected).max() <= 1e-5 * np.abs(expected).max()
+    assert np.abs(rotvec / h - expected).max() <= 3e-6 * np.abs(expected).max()  # 8.8e-7 measured
 
 
 def test_one_step_matches_an_independent_ode_solution_of_the_orientation():

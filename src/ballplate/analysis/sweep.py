@@ -345,13 +345,42 @@ def summary_lines(rows: list[dict]) -> list[str]:
     ok = [r for r in rows if r["converged"]]
     failed = [r for r in rows if r["error"]]
     t = np.array([r["t_1e6"] for r in ok])
+    t = t[np.isfinite(t)]
     lines = [f"runs: {n}   converged: {len(ok)} ({100 * len(ok) / max(n, 1):.1f} %)   failed with an error: {len(failed)}"]
     if len(t):
-        lines.append(f"time to |chi| <= 1e-6: median {np.median(t):.2f} s, worst {t.max():.2f} s, best {t.min():.2f} s")
+        lines.append(f"time to |chi| <= 1e-6 ({len(t)} runs): median {np.median(t):.2f} s, worst {t.max():.2f} s, "
+                     f"best {t.min():.2f} s")
+    if ok:
+        band = np.array([r.get("band", math.nan) for r in ok], dtype=float)
         lines.append(f"switches: median {np.median([r['switches'] for r in ok]):.0f}, worst {max(r['switches'] for r in ok)}"
                      f"   smallest singularity margin: {min(r['min_margin'] for r in ok):.3f}")
+        if np.isfinite(band).any():
+            lines.append(f"band reached: median {np.nanmedian(band):.0e}, worst {np.nanmax(band):.0e}   most restarts: "
+                         f"{max(int(r.get('restarts', -1)) for r in ok)}   holding: {sum(bool(r.get('holding')) for r in rows)}"
+                         f"   ball left the board: {sum(bool(r['left_board']) for r in rows)}")
     for r in failed[:5]:
         lines.append(f"  run {r['run']}: {r['error'][:160]}")
+    return lines
+
+
+TABLE_METRICS = ("converged", "final_chi", "band", "t_band", "switches", "restarts", "holding", "min_margin",
+                 "left_board")
+
+
+def table_lines(rows: list[dict]) -> list[str]:
+    """A Markdown table of the runs: the settings that differ between them and the main metrics."""
+    settings = [c for c in rows[0] if c not in METRICS and c != "run"
+                and len({repr(r[c]) for r in rows}) > 1] if rows else []
+
+    def cell(v):
+        if isinstance(v, bool) or isinstance(v, (int, np.integer)):
+            return str(v)
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    head = ["run", *settings, *TABLE_METRICS]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in sorted(rows, key=lambda r: int(r["run"])):
+        lines.append("| " + " | ".join(cell(r.get(c)) for c in head) + " |")
     return lines
 
 

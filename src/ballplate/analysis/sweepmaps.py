@@ -3,7 +3,7 @@
 Each cell of a map gathers every run with that pair of values (all values of the other axes and
 every start) and shows the largest final |chi| of those that did not fail; a failed run (an
 error, the ball off the board, not converged, or holding still out of restarts) marks its cell
-with a red cross and the count.
+with a red cross, the count and the largest final |chi| those reached.
 """
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ def plot_maps(r: dict[str, np.ndarray], png: Path | str, maps: list[tuple[str, s
     chi = np.asarray(r["final_chi"], dtype=float)
     good = chi[~bad & np.isfinite(chi)]
     norm = LogNorm(vmin=max(good.min(), 1e-9) if len(good) else 1e-7, vmax=max(good.max(), 1e-6) if len(good) else 1.0)
-    fig = Figure(figsize=(6.5 * len(maps), 5.6))
+    fig = Figure(figsize=(max(6.5 * len(maps), 8.0), 6.0))
     FigureCanvasAgg(fig)
     image = None
     for k, (x, y) in enumerate(maps):
@@ -82,8 +82,11 @@ def plot_maps(r: dict[str, np.ndarray], png: Path | str, maps: list[tuple[str, s
                 if not math.isnan(worst[i, j]):
                     ax.text(j, i + 0.18, f"{worst[i, j]:.0e}", ha="center", va="center", fontsize=7, color="w")
                 if n_bad:
-                    ax.plot(j, i - 0.1, "x", color="r", ms=12, mew=2.5)
-                    ax.text(j, i - 0.32, f"{n_bad}/{n}", ha="center", va="center", fontsize=7, color="r")
+                    reached = chi[cell & bad]
+                    reached = reached[np.isfinite(reached)]
+                    ax.plot(j, i - 0.05, "x", color="r", ms=12, mew=2.5)
+                    ax.text(j, i - 0.3, f"{n_bad}/{n}" + (f" ({reached.max():.0e})" if len(reached) else ""),
+                            ha="center", va="center", fontsize=7, color="r")
         image = ax.imshow(worst, origin="lower", cmap="viridis", norm=norm, aspect="auto")
         ax.set_xticks(range(len(xv)), [_label(v) for v in xv])
         ax.set_yticks(range(len(yv)), [_label(v) for v in yv])
@@ -92,7 +95,8 @@ def plot_maps(r: dict[str, np.ndarray], png: Path | str, maps: list[tuple[str, s
         ax.set_title(f"worst final |chi| over the other axes ({len(xs)} runs)", fontsize=10)
     if image is not None:
         fig.colorbar(image, ax=fig.axes, label="final |chi| (runs that did not fail)", shrink=0.9)
-    fig.suptitle(f"{title}: {int(bad.sum())} of {len(bad)} runs failed (red x: failed/runs in the cell)")
+    fig.suptitle(f"{title}: {int(bad.sum())} of {len(bad)} runs failed\n(red x: failed/runs in the cell, "
+                 f"and the worst final |chi| they reached)", fontsize=11)
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=100)
