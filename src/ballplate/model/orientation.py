@@ -25,7 +25,7 @@ import math
 from typing import NamedTuple
 
 IDENTITY = (1.0, 0.0, 0.0, 0.0)
-_SQRT15_36 = math.sqrt(15.0) / 36.0  # commutator weight for the nodes 1/2 -+ sqrt(15)/10
+COMMUTATOR_WEIGHT = math.sqrt(15.0) / 36.0  # of the second Magnus term, nodes 1/2 -+ sqrt(15)/10 and 1/2
 
 
 class Quaternion(NamedTuple):
@@ -51,7 +51,7 @@ def commutator_term(omega_1: tuple, omega_2: tuple, omega_3: tuple, dt: float) -
     of a step of dt s: dt^2 sqrt(15)/36 (omega_3 - omega_1) x omega_2 (fourth order with the exact first term)."""
     ax, ay, az = omega_3[0] - omega_1[0], omega_3[1] - omega_1[1], omega_3[2] - omega_1[2]
     bx, by, bz = omega_2
-    c = dt * dt * _SQRT15_36
+    c = dt * dt * COMMUTATOR_WEIGHT
     return (c * (ay * bz - az * by), c * (az * bx - ax * bz), c * (ax * by - ay * bx))
 
 
@@ -83,9 +83,23 @@ def normalised(q: tuple) -> Quaternion:
     return Quaternion(q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
-def advance(q: tuple, rotation: tuple) -> Quaternion:
-    """q after the world-axes rotation vector `rotation` (rad), normalised."""
-    return normalised(multiply(from_rotation_vector(*rotation), q))
+def advance(q: tuple, rotation: tuple) -> tuple[float, float, float, float]:
+    """q after the world-axes rotation vector `rotation` (rad), normalised:
+    normalised(multiply(from_rotation_vector(*rotation), q)), written out (the plant's hot path)."""
+    rx, ry, rz = rotation
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if angle < 1e-8:
+        aw, k = 1.0 - angle * angle / 8.0, 0.5 - angle * angle / 48.0
+    else:
+        aw, k = math.cos(0.5 * angle), math.sin(0.5 * angle) / angle
+    ax, ay, az = k * rx, k * ry, k * rz
+    bw, bx, by, bz = q
+    w = aw * bw - ax * bx - ay * by - az * bz
+    x = aw * bx + ax * bw + ay * bz - az * by
+    y = aw * by - ax * bz + ay * bw + az * bx
+    z = aw * bz + ax * by - ay * bx + az * bw
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    return (w / n, x / n, y / n, z / n)
 
 
 def rotate(q: tuple, v: tuple) -> tuple[float, float, float]:

@@ -177,10 +177,22 @@ def _joint(w: float, u: float, lag: float, s: float) -> tuple[float, float]:
     return u * s - (w - u) * lag * decay, u + (w - u) * (1.0 + decay)
 
 
-def _rates(p: Pose, w1: float, w2: float, w3: float) -> tuple[complex, float]:
-    """E_dot (m/s, as x + i y) and theta_e_dot (rad/s) at pose p under joint speeds w (rad/s)."""
-    return (complex(p.j11 * w1 + p.j12 * w2, p.j21 * w1 + p.j22 * w2),
-            p.dphi1_dq1 * w1 + p.dphi1_dq2 * w2 + w3)
+def _motion(w: tuple, u: tuple, lag: float, dt: float) -> tuple[list, tuple]:
+    """The joints over a sub-step of dt s from speeds w under the command u (rad/s): per Gauss node
+    (weight, turned by a1, a2, a3 rad, speeds r1, r2, r3 rad/s), and (turned, speeds) at its end."""
+    if lag == 0.0:  # written out: this is once per step of the paper case
+        u1, u2, u3 = u
+        s1, s2, s3 = GL_NODES[0] * dt, GL_NODES[1] * dt, GL_NODES[2] * dt
+        return ([(GL_WEIGHTS[0], u1 * s1, u2 * s1, u3 * s1, u1, u2, u3),
+                 (GL_WEIGHTS[1], u1 * s2, u2 * s2, u3 * s2, u1, u2, u3),
+                 (GL_WEIGHTS[2], u1 * s3, u2 * s3, u3 * s3, u1, u2, u3)], (u1 * dt, u2 * dt, u3 * dt, u1, u2, u3))
+    nodes = []
+    for x, weight in zip(GL_NODES, GL_WEIGHTS):
+        s = x * dt
+        (a1, r1), (a2, r2), (a3, r3) = _joint(w[0], u[0], lag, s), _joint(w[1], u[1], lag, s), _joint(w[2], u[2], lag, s)
+        nodes.append((weight, a1, a2, a3, r1, r2, r3))
+    (a1, r1), (a2, r2), (a3, r3) = _joint(w[0], u[0], lag, dt), _joint(w[1], u[1], lag, dt), _joint(w[2], u[2], lag, dt)
+    return nodes, (a1, a2, a3, r1, r2, r3)
 
 
 def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q3_dot: float, h: float,
@@ -193,15 +205,15 @@ def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q
     BallLeftBoard (with the state reached) when the ball leaves the board during the step;
     ValueError for a refused speed (see speed_limit_mode) or a step that is not finite and > 0.
     """
-    u1, u2, u3 = _applied(params, q1_dot, q2_dot, q3_dot)
+    u = _applied(params, q1_dot, q2_dot, q3_dot)
     if not 0.0 < h < math.inf:
         raise ValueError(f"h = {h!r} s: must be finite and > 0")
-    g, lag, rho = params.geometry, params.motor_lag, params.rolling_ratio
+    g, lag, rho, min_margin = params.geometry, params.motor_lag, params.rolling_ratio, params.min_margin
     pose0 = forward(g, state.q1, state.q2)
     if not _on_board(params, pose0.phi1 + state.q3, state.xb, state.yb):
         raise KinematicsError(f"the ball has left the board ({_where(params, state)})")
-    w1, w2, w3 = (u1, u2, u3) if lag == 0.0 else (state.w1, state.w2, state.w3)
-    if u1 == 0.0 and u2 == 0.0 and u3 == 0.0 and w1 == 0.0 and w2 == 0.0 and w3 == 0.0:
+    w = u if lag == 0.0 else (state.w1, state.w2, state.w3)
+    if u == (0.0, 0.0, 0.0) and w == (0.0, 0.0, 0.0):
         return state._replace(w1=0.0, w2=0.0, w3=0.0)  # nothing moves: board at rest, so the ball is too (eq. 12-13)
     substep = MAX_SUBSTEP if lag == 0.0 else min(MAX_SUBSTEP, 0.5 * lag)  # the lag's exponential is smooth on it
     n_sub = max(1, math.ceil(h / substep - 1e-9))
@@ -209,57 +221,63 @@ def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q
     q1, q2, q3 = state.q1, state.q2, state.q3
     z = complex(state.xb, state.yb)
     quat, turned = (state.qw, state.qx, state.qy, state.qz), state.ball_angle
+    motion = _motion(w, u, lag, dt) if lag == 0.0 else None  # the same on every sub-step without lag
     for _ in range(n_sub):
+        nodes, (a1, a2, a3, w1n, w2n, w3n) = motion if motion is not None else _motion(w, u, lag, dt)
         theta0 = pose0.phi1 + q3
         integral = 0j
-        at_nodes = []
-        for x, w in zip(GL_NODES, GL_WEIGHTS):
-            s = x * dt
-            (a1, r1), (a2, r2), (a3, r3) = _joint(w1, u1, lag, s), _joint(w2, u2, lag, s), _joint(w3, u3, lag, s)
-            p = forward(g, q1 + a1, q2 + a2)
-            if p.margin <= params.min_margin:
+        rates = []
+        for weight, b1, b2, b3, r1, r2, r3 in nodes:
+            p = forward(g, q1 + b1, q2 + b2)
+            if p.margin <= min_margin:
                 _check_margin(params, p)
-            e_dot, theta_dot = _rates(p, r1, r2, r3)
-            integral += w * cmath.exp(complex(0.0, -rho * (p.phi1 + q3 + a3 - theta0))) * e_dot  # eq. 12-13, exact form
-            at_nodes.append((e_dot, theta_dot))
-        (a1, w1n), (a2, w2n), (a3, w3n) = _joint(w1, u1, lag, dt), _joint(w2, u2, lag, dt), _joint(w3, u3, lag, dt)
+            e_dot = complex(p.j11 * r1 + p.j12 * r2, p.j21 * r1 + p.j22 * r2)
+            integral += weight * cmath.exp(complex(0.0, -rho * (p.phi1 + q3 + b3 - theta0))) * e_dot  # eq. 12-13
+            if attitude:
+                rates.append((e_dot, p.dphi1_dq1 * r1 + p.dphi1_dq2 * r2 + r3))
         q1n, q2n, q3n = q1 + a1, q2 + a2, q3 + a3
         pose1 = forward(g, q1n, q2n)
-        if pose1.margin <= params.min_margin:
+        if pose1.margin <= min_margin:
             _check_margin(params, pose1)
         rot = cmath.exp(complex(0.0, rho * (pose1.phi1 + q3n - theta0)))
         z1 = rot * (z - (1.0 - rho) * dt * integral)
+        w1 = (w1n, w2n, w3n)
         if attitude:
-            quat, turned = _turn_ball(params, quat, turned, (pose0, (w1, w2, w3), z, theta0),
-                                      (pose1, (w1n, w2n, w3n), z1, pose1.phi1 + q3n), at_nodes, dt)
-        q1, q2, q3, w1, w2, w3, z, pose0 = q1n, q2n, q3n, w1n, w2n, w3n, z1, pose1
-    reached = PlantState(q1, q2, q3, z.real, z.imag, *quat, turned, w1, w2, w3)
+            quat, turned = _turn_ball(params, quat, turned, (pose0, w, z, theta0), (pose1, w1, z1, pose1.phi1 + q3n),
+                                      rates, dt)
+        q1, q2, q3, w, z, pose0 = q1n, q2n, q3n, w1, z1, pose1
+    reached = PlantState(q1, q2, q3, z.real, z.imag, *quat, turned, *w)
     if not _on_board(params, pose0.phi1 + q3, reached.xb, reached.yb):
         raise BallLeftBoard(f"the ball left the board during this step ({_where(params, reached)})", reached)
     return reached
 
 
-def _turn_ball(params: PlantParams, quat: tuple, turned: float, start: tuple, end: tuple, at_nodes: list,
+def _turn_ball(params: PlantParams, quat: tuple, turned: float, start: tuple, end: tuple, rates: list,
                dt: float) -> tuple[tuple, float]:
-    """The ball's orientation and rolled angle after a substep (orientation.py): the integral of omega
-    exactly, the commutator from omega at the nodes, the ball offset there from the cubic Hermite
-    interpolant of z (its error, O(dt^4), enters only the commutator)."""
+    """The ball's orientation and rolled angle after a sub-step (orientation.py, written out in floats
+    for speed): the integral of omega exactly (orientation.integral_of_omega), the commutator term
+    (orientation.commutator_term) from omega (orientation.angular_velocity) at the nodes (rates:
+    E_dot, theta_e_dot there), the ball offset there from the cubic Hermite interpolant of z (its
+    error, O(dt^4), enters only the commutator)."""
     rho, r = params.rolling_ratio, params.ball_radius
-    (pose0, w_0, z0, theta0), (pose1, w_1, z1, theta1) = start, end
-    e0, th0 = _rates(pose0, *w_0)
-    e1, th1 = _rates(pose1, *w_1)
-    dz0 = dt * (1j * rho * th0 * z0 - (1.0 - rho) * e0)  # dt dz/ds at the ends (eq. 12-13)
-    dz1 = dt * (1j * rho * th1 * z1 - (1.0 - rho) * e1)
-    omegas = []
-    for (h00, h10, h01, h11), (e_dot, theta_dot) in zip(HERMITE_AT_NODES, at_nodes):
-        zc = h00 * z0 + h10 * dz0 + h01 * z1 + h11 * dz1
-        v = rho * (e_dot + 1j * theta_dot * zc)  # ball centre velocity, world axes
-        omegas.append(orientation.angular_velocity(v.real, v.imag, theta_dot, r))
-    moved = complex(pose1.xe - pose0.xe + z1.real - z0.real, pose1.ye - pose0.ye + z1.imag - z0.imag)
-    first = orientation.integral_of_omega(moved.real, moved.imag, theta1 - theta0, r)
-    second = orientation.commutator_term(*omegas, dt)
-    rotation = (first[0] + second[0], first[1] + second[1], first[2] + second[2])
-    return orientation.advance(quat, rotation), turned + math.sqrt(sum(c * c for c in rotation))
+    (pose0, (w1, w2, w3), z0, theta0), (pose1, (v1, v2, v3), z1, theta1) = start, end
+    spin, slip = 1j * rho, 1.0 - rho
+    dz0 = dt * (spin * (pose0.dphi1_dq1 * w1 + pose0.dphi1_dq2 * w2 + w3) * z0  # dt dz/ds at the ends (eq. 12-13)
+                - slip * complex(pose0.j11 * w1 + pose0.j12 * w2, pose0.j21 * w1 + pose0.j22 * w2))
+    dz1 = dt * (spin * (pose1.dphi1_dq1 * v1 + pose1.dphi1_dq2 * v2 + v3) * z1
+                - slip * complex(pose1.j11 * v1 + pose1.j12 * v2, pose1.j21 * v1 + pose1.j22 * v2))
+    (c1, c2, c3), ((e1, t1), (e2, t2), (e3, t3)) = HERMITE_AT_NODES, rates
+    # ball centre velocity at the nodes (world axes, m/s); omega = (-v_y, v_x, theta_e_dot r / 2) / r
+    u1 = rho * (e1 + 1j * t1 * (c1[0] * z0 + c1[1] * dz0 + c1[2] * z1 + c1[3] * dz1))
+    u2 = rho * (e2 + 1j * t2 * (c2[0] * z0 + c2[1] * dz0 + c2[2] * z1 + c2[3] * dz1))
+    u3 = rho * (e3 + 1j * t3 * (c3[0] * z0 + c3[1] * dz0 + c3[2] * z1 + c3[3] * dz1))
+    ax, ay, az = (u1.imag - u3.imag) / r, (u3.real - u1.real) / r, 0.5 * (t3 - t1)  # omega_3 - omega_1
+    bx, by, bz = -u2.imag / r, u2.real / r, 0.5 * t2  # omega_2
+    k = dt * dt * orientation.COMMUTATOR_WEIGHT
+    rx = (z0.imag - z1.imag + pose0.ye - pose1.ye) / r + k * (ay * bz - az * by)
+    ry = (z1.real - z0.real + pose1.xe - pose0.xe) / r + k * (az * bx - ax * bz)
+    rz = 0.5 * (theta1 - theta0) + k * (ax * by - ay * bx)
+    return orientation.advance(quat, (rx, ry, rz)), turned + math.sqrt(rx * rx + ry * ry + rz * rz)
 
 
 class PlantOutputs(NamedTuple):
