@@ -4,6 +4,7 @@ In doStep(t, h) it reads its inputs (the plant at t) and sets the joint speeds t
 [t, t + h]: step it before the plant (Gauss-Seidel) to reproduce the in-process loop exactly.
 Every start value is the library's default (ControllerParams, LqWeights, Geometry).
 """
+import math
 from operator import attrgetter
 
 from pythonfmu import DefaultExperiment
@@ -55,6 +56,8 @@ class TimeStateController(Fmi2Slave):
                      "(hysteresis, >= eps_stop; 0: eps_stop)")
         self.declare("max_restarts", P, DEFAULTS.max_restarts, None,
                      "excursions allowed after the first; past it the controller holds still (-1: no limit)")
+        self.declare("time_budget", P, 0.0, "s", "stop at the goal within this long, else hold still "
+                     "(output holding; 0: no limit)")
         self.declare("mismatch_tol", P, DEFAULTS.mismatch_tol, "m", "measured E farther than this from where q1, q2 "
                      "put it with l and d is refused as a geometry mismatch with the plant")
         self.declare("motor_lag", P, DEFAULTS.motor_lag, "s", "the motors' first-order lag as the controller assumes "
@@ -77,7 +80,7 @@ class TimeStateController(Fmi2Slave):
             limits=schedule.Limits(self.safe_margin, self.board_half_width, self.ball_edge, self.max_joint_speed,
                                    self.max_board_speed),
             recheck=self.recheck, eps_restart=self.eps_restart or None, max_restarts=self.max_restarts,
-            mismatch_tol=self.mismatch_tol, motor_lag=self.motor_lag,
+            mismatch_tol=self.mismatch_tol, motor_lag=self.motor_lag, time_budget=self.time_budget or math.inf,
         )
 
     def _turn_rule(self):
@@ -100,8 +103,9 @@ class TimeStateController(Fmi2Slave):
             self._warning(f"the inputs at t = {t!r} s are not a plant state (did the importer pass the plant's "
                           "initial outputs on?); holding still for this first step")
         if self._controller.state.holding and not holding:
-            self._warning(f"t = {t!r} s: max_restarts = {self.max_restarts} excursions after the first did not reach "
-                          f"|chi| <= eps_stop (|chi| = {self.chi_norm:.3g}); holding still (output holding)")
+            why = (f"time_budget = {self.time_budget} s ran out" if self._controller.state.elapsed > self.time_budget > 0
+                   else f"max_restarts = {self.max_restarts} excursions after the first did not reach |chi| <= eps_stop")
+            self._warning(f"t = {t!r} s: {why} (|chi| = {self.chi_norm:.3g}); holding still (output holding)")
 
     def _model_state(self):
         return self._controller.state.to_dict()

@@ -1,5 +1,6 @@
 """TimeStateController.fmu, built and loaded the way a user loads it (fmpy)."""
 
+import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
@@ -27,7 +28,8 @@ CONTRACT = {
     "delay": ("output", "discrete", None), "command_delay": ("parameter", "fixed", None),
     "restarts": ("output", "discrete", None), "holding": ("output", "discrete", None),
     "eps_restart": ("parameter", "fixed", "1"), "max_restarts": ("parameter", "fixed", None),
-    "mismatch_tol": ("parameter", "fixed", "m"),
+    "mismatch_tol": ("parameter", "fixed", "m"), "motor_lag": ("parameter", "fixed", "s"),
+    "time_budget": ("parameter", "fixed", "s"),
     "chi_norm": ("output", "continuous", "1"), "converged": ("output", "discrete", None),
 }
 
@@ -167,3 +169,17 @@ def test_past_max_restarts_the_fmu_holds_still_and_warns(fmus):
     assert k > 0 and r["controller.holding"][-1] == 1 and r["controller.restarts"][-1] == 1
     assert (r["controller.q1_dot"][k + 1:] == 0).all() and r["controller.converged"].sum() == 0
     assert any("max_restarts = 1" in line and "holding still" in line for line in log), log[-3:]
+
+
+def test_past_its_time_budget_the_fmu_holds_still_wherever_it_is_and_warns(fmus):
+    from ballplate.cosim.master import simulate
+    from helpers.systems import paper_system
+
+    sc = paper_system(fmus, controller=dict(time_budget=4.0))  # the paper case needs 9.5 s
+    log = []
+    r = simulate(sc.components, sc.connections, stop_time=6.0, step=1e-3, order=sc.order, log_to=log.append)
+    k = int(r["controller.holding"].argmax())
+    assert r["time"][k] == pytest.approx(4.001, abs=1.5e-3)  # the command of the sample at 4 s, read after it
+    assert (r["controller.q3_dot"][k:] == 0).all() and r["controller.phase"][-1] == 0
+    assert r["controller.converged"].sum() == 0
+    assert any("time_budget = 4.0 s ran out" in line for line in log), log[-3:]

@@ -74,3 +74,16 @@ def test_the_lag_model_is_part_of_the_controller_state():
     saved = c.state.to_dict()
     assert saved["motor_speeds"] != [0.0, 0.0, 0.0] and ControllerState.from_dict(saved) == c.state
     assert math.isfinite(sum(saved["motor_speeds"]))
+
+
+def test_past_its_time_budget_the_controller_holds_still_mid_excursion_and_says_so():
+    _, tr = run(PlantParams(motor_lag=0.01), t_stop=8.0, time_budget=5.0)
+    k = int(np.argmax(tr["holding"]))
+    assert tr["time"][k] == pytest.approx(5.0, abs=1e-9)
+    assert tr["holding"][-1] and not tr["converged"].any() and np.all(tr["q3_dot"][k:] == 0.0)
+    assert np.all(tr["phase"][k:] == 0) and abs(tr["theta_e"][k]) > 0.1  # it stopped where it was
+
+
+def test_a_time_budget_that_is_not_positive_is_a_clear_error():
+    with pytest.raises(ValueError, match="time_budget"):
+        ControllerParams(time_budget=0.0)

@@ -64,6 +64,8 @@ class ControllerParams:
     eps_restart: once stopped, start over only when |chi| exceeds this (hysteresis; None: eps_stop).
     max_restarts: excursions allowed after the first (-1: no limit); past it the controller holds
     still and says so (`holding`) instead of turning the board forever.
+    time_budget: seconds of steps (from the first) within which it must have stopped at the goal
+    (inf: no limit); past it, it holds still and says so (`holding`), wherever it is.
     mismatch_tol: measured E farther than this (m) from where q1, q2 put it with this l and d is
     refused as a geometry mismatch with the plant.
     command_delay: AUTO_DELAY (-1, the default) to detect it, or the number of steps by which the
@@ -100,6 +102,7 @@ class ControllerParams:
     limits: schedule.Limits = field(default_factory=schedule.Limits)
     recheck: float = 0.5
     motor_lag: float = 0.0
+    time_budget: float = math.inf
 
     @classmethod
     def from_weights(cls, weights: LqWeights, **kwargs) -> "ControllerParams":
@@ -127,6 +130,7 @@ class ControllerParams:
             ("mismatch_tol", self.mismatch_tol, math.isfinite(self.mismatch_tol) and self.mismatch_tol > 0,
              "finite and > 0 m"),
             ("motor_lag", self.motor_lag, 0 <= self.motor_lag <= 10, "in [0, 10] s"),
+            ("time_budget", self.time_budget, self.time_budget > 0, "> 0 s (inf: no limit)"),
         )
         for name, value, ok, allowed in checks:
             if not ok:
@@ -221,6 +225,7 @@ class ControllerState:
     excursions: int = 0  # excursions started so far
     holding: bool = False  # past max_restarts: holding still until reset
     motor_speeds: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the motors' speeds as modelled (motor_lag), rad/s
+    elapsed: float = 0.0  # s of steps taken so far (time_budget)
 
     def to_dict(self) -> dict:
         """A JSON-serialisable copy."""
@@ -308,6 +313,9 @@ class TimeStateController:
         _check_measurement(p.geometry, y, h)
         if p.command_delay == AUTO_DELAY and st.theta_prev is not None:
             self._detect_delay(y.theta_e)
+        if st.elapsed >= p.time_budget and not st.converged:  # out of time: hold still, wherever it is
+            st.holding, st.phase = True, 0
+        st.elapsed += h
         delay = st.delay if p.command_delay == AUTO_DELAY else p.command_delay
         if not st.started and not st.held_start and not self._consistent(forward_or_none(p.geometry, y.q1, y.q2), y):
             # Importers that do not pass the initial outputs on (fmpy.ssp) give zeros on the first
