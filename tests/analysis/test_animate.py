@@ -139,3 +139,22 @@ def test_animate_and_report_from_the_command_line(run_csv, tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "11 frames" in proc.stdout and Image.open(out).n_frames == 11
+
+
+def test_the_ball_is_drawn_at_the_plants_ball_radius_from_the_run_information(run_csv, tmp_path, monkeypatch):
+    import json
+    import shutil
+
+    from ballplate.analysis import animate as animate_module
+    from ballplate.analysis.runinfo import info_path
+
+    csv = tmp_path / "big.csv"
+    shutil.copyfile(run_csv, csv)
+    info = json.loads(info_path(run_csv).read_text())
+    next(c for c in info["components"] if c["name"] == "plant")["start"]["ball_radius"] = 0.035
+    info_path(csv).write_text(json.dumps(info))
+    drawn = []
+    monkeypatch.setattr(animate_module, "animate", lambda *args: drawn.append(args[-1]))
+    case.animate_csv(csv, tmp_path / "big.gif", FPS, SPEED)
+    case.animate_csv(run_csv, tmp_path / "default.gif", FPS, SPEED)
+    assert drawn == [0.035, anim.BALL_RADIUS]

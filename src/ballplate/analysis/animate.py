@@ -20,7 +20,7 @@ import numpy as np
 from ..model.pantograph import Geometry, forward
 from .plot import column, read_run_csv
 
-BALL_RADIUS = 0.02  # m, drawn size of the ball (the plant's kinematics do not depend on it)
+BALL_RADIUS = 0.02  # m, drawn size of the ball by default (case.animate_csv draws the plant's ball_radius)
 TRACE_SECONDS = 3.0  # s of simulated time shown as fading traces
 TRACE_POINTS = 150  # at most, per trace
 SIZE = (768, 672)  # px, a multiple of 16 each (video encoders work on 16 x 16 blocks)

@@ -164,10 +164,13 @@ def reference_run(h: float, t_stop: float, csv: Path | None = None) -> Reference
 
 
 def animate_csv(csv: str | Path, out: str | Path, fps: float, speed: float, ball_radius: float | None = None):
-    """Animate the run in a CSV (geometry and goal from its run information, else the library defaults)."""
-    from .animate import BALL_RADIUS, animate
+    """Animate the run in a CSV (geometry, ball radius and goal from its run information, else the
+    library defaults)."""
+    from .animate import animate
 
     sc = scenario_of(read_run_info(csv))
     geometry, half_width = plant_drawing(sc)
-    return animate(csv, out, geometry, goal(sc), half_width, fps, speed,
-                   BALL_RADIUS if ball_radius is None else ball_radius)
+    if ball_radius is None:
+        p = component(sc, PLANT)
+        ball_radius = float((p.start if p else {}).get("ball_radius", PlantParams().ball_radius))
+    return animate(csv, out, geometry, goal(sc), half_width, fps, speed, ball_radius)
