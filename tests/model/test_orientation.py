@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from ballplate.model import orientation, plant, reference
+from ballplate.model.pantograph import forward, inverse
 from ballplate.model.plant import PlantParams
 from helpers.odes import tight_reference
 
@@ -92,3 +93,33 @@ def test_a_predictor_step_without_attitude_leaves_the_orientation_alone():
     s0 = plant.initial_state(P, xe0=0.1, ye0=0.28, theta_e0=0.0, xb0=0.03, yb0=-0.02)
     a, b = plant.step(P, s0, 1.0, -0.5, 2.0, 1e-3), plant.step(P, s0, 1.0, -0.5, 2.0, 1e-3, attitude=False)
     assert a[:5] == b[:5] and (b.qw, b.ball_angle) == (1.0, 0.0) and a.qw != 1.0
+
+
+def test_the_plants_written_out_magnus_step_is_the_orientation_modules_formulas():
+    rng = np.random.default_rng(4)
+    g = P.geometry
+    for _ in range(20):
+        q1, q2 = inverse(g, rng.uniform(-0.1, 0.1), rng.uniform(0.25, 0.45))
+        w, v = tuple(rng.uniform(-3, 3, 3)), tuple(rng.uniform(-3, 3, 3))
+        p0, p1 = forward(g, q1, q2), forward(g, q1 + 0.001 * v[0], q2 + 0.001 * v[1])
+        z0, z1 = complex(*rng.uniform(-0.05, 0.05, 2)), complex(*rng.uniform(-0.05, 0.05, 2))
+        th0, th1, dt = 0.3, 0.302, 1e-3
+        rates = [(complex(*rng.uniform(-0.5, 0.5, 2)), rng.uniform(-3, 3)) for _ in range(3)]
+        quat = orientation.normalised(rng.normal(size=4))
+        got, turned = plant._turn_ball(P, quat, 0.0, (p0, w, z0, th0), (p1, v, z1, th1), rates, dt)
+        # the same step from orientation.py's functions
+        rho, r = P.rolling_ratio, P.ball_radius
+
+        def dz(p, s, z):
+            return dt * (1j * rho * (p.dphi1_dq1 * s[0] + p.dphi1_dq2 * s[1] + s[2]) * z
+                         - (1 - rho) * complex(p.j11 * s[0] + p.j12 * s[1], p.j21 * s[0] + p.j22 * s[1]))
+
+        omegas = []
+        for (h00, h10, h01, h11), (e_dot, theta_dot) in zip(plant.HERMITE_AT_NODES, rates):
+            vel = rho * (e_dot + 1j * theta_dot * (h00 * z0 + h10 * dz(p0, w, z0) + h01 * z1 + h11 * dz(p1, v, z1)))
+            omegas.append(orientation.angular_velocity(vel.real, vel.imag, theta_dot, r))
+        first = orientation.integral_of_omega(p1.xe - p0.xe + (z1 - z0).real, p1.ye - p0.ye + (z1 - z0).imag, th1 - th0, r)
+        second = orientation.commutator_term(*omegas, dt)
+        rotation = tuple(a + b for a, b in zip(first, second))
+        np.testing.assert_allclose(got, orientation.advance(quat, rotation), rtol=0, atol=1e-15)
+        assert turned == pytest.approx(math.hypot(*rotation), rel=1e-14)

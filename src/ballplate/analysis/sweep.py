@@ -110,7 +110,6 @@ def load(path: Path | str) -> Sweep:
         if not isinstance(spec, dict) or not ({"grid"} <= set(spec) <= {"grid", "with"} or set(spec) == {"uniform"}):
             raise SweepError(f"{path}: axis {axis!r}: expected {{ grid = [...] }}, {{ grid = [...], with = {{ ... }} }} "
                              f"or {{ uniform = [low, high] }}")
-        kind, values = next(iter(spec.items()))
         if "grid" in spec:
             values = spec["grid"]
             if not isinstance(values, list) or not values:
@@ -124,6 +123,7 @@ def load(path: Path | str) -> Sweep:
             if linked:
                 sweep.linked[axis] = dict(linked)
         else:
+            values = spec["uniform"]
             if not (isinstance(values, list) and len(values) == 2 and values[0] <= values[1]):
                 raise SweepError(f"{path}: axis {axis!r}: uniform must be [low, high] with low <= high")
             sweep.uniforms[axis] = (float(values[0]), float(values[1]))
