@@ -102,3 +102,15 @@ def test_an_imperfection_out_of_range_refuses_the_step_naming_it(fmus, name, val
     finally:
         s.close()
     assert status != "ok" and any(name in m for m in messages), messages
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_a_controller_told_the_motor_lag_lands_the_paper_case_in_either_master(fmus, algorithm):
+    # Jacobi: the command acts one step late; the controller detects it and predicts the rest state
+    sc = paper_system(fmus, plant=dict(motor_lag=0.01), controller=dict(motor_lag=0.01))
+    r = simulate(sc.components, sc.connections, stop_time=12.0, step=1e-3, order=sc.order, algorithm=algorithm,
+                 stop_when="controller.converged", stop_after=0.5)
+    chi = np.sqrt(r["plant.xb"] ** 2 + r["plant.yb"] ** 2 + r["plant.xe"] ** 2 + (r["plant.ye"] - 0.35) ** 2
+                  + r["plant.theta_e"] ** 2)
+    assert r["controller.converged"][-1] and r["controller.restarts"][-1] == 0
+    assert chi[-1] <= 1e-6 and r["controller.delay"][-1] == (1 if algorithm == "jacobi" else 0)

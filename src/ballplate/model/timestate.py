@@ -325,10 +325,10 @@ class TimeStateController:
             chi_norm = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e ** 2)
             cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, 0, False, chi_norm, False)
         else:
-            seen = self._predict(y, h) if delay else y
-            if p.motor_lag > 0.0:
-                seen = self._at_rest(seen, self._lagged(st.last_q_dot, h) if delay else st.motor_speeds)
-            cmd = self._command(seen, h, delay)
+            # with a motor lag, control the rest state q + T w: its rate is the command exactly, so
+            # with delay 1 it is predicted at t + h from the command acting now like the lag-free plant
+            seen = self._at_rest(y, st.motor_speeds) if p.motor_lag > 0.0 else y
+            cmd = self._command(self._predict(seen, h) if delay else seen, h, delay)
         if p.motor_lag > 0.0:  # the motors over [t, t + h] follow the command acting then
             st.motor_speeds = self._lagged(st.last_q_dot if delay else cmd[:3], h)
         st.last_q_dot = cmd[:3]
