@@ -65,7 +65,9 @@ class TimeStateController(Fmi2Slave):
         self.declare("command_delay", P, DEFAULTS.command_delay, None,
                      "-1: detect from the plant's response whether the command acts at once or one step late; "
                      "0: it acts over [t, t+h] (Gauss-Seidel); 1: one step late (Jacobi), the plant at t+h is predicted")
-        doc = {name: (unit, f"{text} (plant output {name})") for name, (unit, text) in timestate.MEASUREMENT_DOC.items()}
+        source = {"xb": "xb_sensed, the ball sensor (or xb)", "yb": "yb_sensed, the ball sensor (or yb)"}
+        doc = {name: (unit, f"{text} (plant output {source.get(name, name)})")
+               for name, (unit, text) in timestate.MEASUREMENT_DOC.items()}
         self.declare_inputs(timestate.Measurement(*[0.0] * len(timestate.Measurement._fields)), doc)
         self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, -1, 0, 0, False, 0.0, False), timestate.COMMAND_DOC)
         self._controller = None
