@@ -21,7 +21,7 @@ def test_the_host_survives_every_fault_case_and_frees_every_instance(fault_table
     proc, rows = fault_table
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert proc.stdout.rstrip().endswith("alive")
-    assert len(rows) == 79 and all(r["freed"] for r in rows)  # every case ran to the end
+    assert len(rows) == 90 and all(r["freed"] for r in rows)  # every case ran to the end
 
 
 def test_every_fault_is_refused_with_a_discard_or_ignored_never_accepted(fault_table):
@@ -38,7 +38,8 @@ def test_every_refusal_logs_a_message_that_names_the_variable(fault_table):
         if first_word in ("q1_dot", "q2_dot", "q3_dot", "xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "l", "d",
                           "mu3_max", "eps_stop", "tau_max", "command_delay", "turn_margin", "board_half_width", "turn_rule",
                           "family_size", "ball_edge", "max_restarts", "mismatch_tol",
-                          "max_joint_speed", "theta_e0"):
+                          "max_joint_speed", "theta_e0", "rolling_ratio", "motor_lag", "ball_radius", "sensor_noise",
+                          "sensor_delay", "sensor_seed", "speed_limit_mode", "time_budget"):
             assert any(first_word in m for m in r["messages"]), r
 
 

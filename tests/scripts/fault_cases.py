@@ -100,8 +100,14 @@ def main(plant_fmu, controller_fmu):
                         ("max_joint_speed = 0", dict(max_joint_speed=0.0)),
                         ("unreachable initial pose", dict(xe0=0.0, ye0=0.6)),
                         ("initial pose at a singularity", dict(xe0=0.025, ye0=0.475342986)),
-                        ("theta_e0 = nan", dict(theta_e0=math.nan)), ("l = inf", dict(l=math.inf))]:
+                        ("theta_e0 = nan", dict(theta_e0=math.nan)), ("l = inf", dict(l=math.inf)),
+                        ("rolling_ratio = nan", dict(rolling_ratio=math.nan)), ("rolling_ratio = 0", dict(rolling_ratio=0.0)),
+                        ("motor_lag = inf", dict(motor_lag=math.inf)), ("ball_radius = -0.02", dict(ball_radius=-0.02)),
+                        ("sensor_noise = nan", dict(sensor_noise=math.nan)), ("sensor_delay = 5000", dict(sensor_delay=5000)),
+                        ("sensor_seed = -1", dict(sensor_seed=-1)), ("speed_limit_mode = 7", dict(speed_limit_mode=7))]:
         case(plant_fmu, name, lambda s, start=start: (s.init(**start), s.step())[1])
+    case(plant_fmu, "q1_dot = nan (saturating)",
+         lambda s: (s.init(speed_limit_mode=1), s.set(q1_dot=math.nan), s.step())[2])
     # -- plant: call order ---------------------------------------------------------------------
     case(plant_fmu, "doStep before initialisation", lambda s: s.step())
     case(plant_fmu, "doStep not where the last step ended", lambda s: (s.init(), s.step(), s.step(t=0.5))[2])
@@ -145,7 +151,8 @@ def main(plant_fmu, controller_fmu):
                         ("turn_margin = 2", dict(turn_margin=2.0)), ("turn_rule = 5", dict(turn_rule=5)),
                         ("family_size = 0", dict(family_size=0)), ("ball_edge = 0.2", dict(ball_edge=0.2)),
                         ("eps_restart below eps_stop", dict(eps_restart=1e-7)), ("max_restarts = -2", dict(max_restarts=-2)),
-                        ("mismatch_tol = 0", dict(mismatch_tol=0.0))]:
+                        ("mismatch_tol = 0", dict(mismatch_tol=0.0)), ("motor_lag = -0.01", dict(motor_lag=-0.01)),
+                        ("time_budget = nan", dict(time_budget=math.nan))]:
         case(controller_fmu, name, lambda s, start=start: (s.init(**start), s.set(**ok), s.step())[2])
     case(controller_fmu, "another l than the plant (second step)",
          lambda s: (s.init(l=0.239), s.set(**ok), s.step(), s.step())[3])
