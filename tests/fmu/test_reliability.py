@@ -49,19 +49,20 @@ def test_outputs_stay_readable_and_finite_after_every_refusal(fault_table):
 
 
 # -- fuzzing the FMI call sequence -------------------------------------------------------------
+IMPERFECT = dict(rolling_ratio=0.48, motor_lag=0.01, sensor_noise=1e-4, sensor_delay=2, speed_limit_mode=1)
 VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 1e-3, -1.0, 1e300]))
 CALLS = st.lists(st.one_of(
-    st.tuples(st.just("set"), st.integers(0, 40), VALUES),
+    st.tuples(st.just("set"), st.integers(0, 50), VALUES),
     st.tuples(st.just("step"), st.sampled_from([1e-3, 0.0, -1e-3, math.nan, 0.5]), st.booleans()),
-    st.tuples(st.just("get"), st.integers(0, 40), st.sampled_from(["Real", "Integer", "Boolean"])),
+    st.tuples(st.just("get"), st.integers(0, 50), st.sampled_from(["Real", "Integer", "Boolean"])),
     st.tuples(st.just("state"), st.booleans(), st.booleans()),
 ), max_size=25)
 
 
-def _fuzz(path, calls):
+def _fuzz(path, calls, start=None):
     from fmpy.fmi1 import FMICallException
 
-    s = Slave(path, logging=False)
+    s = Slave(path, logging=False, start=start)
     statuses = []
     saved = None
     try:
@@ -96,6 +97,14 @@ def test_random_call_sequences_never_crash_and_return_only_ok_or_discard(fmus, m
         assert set(_fuzz(fmus[model], calls)) <= {0, 2}  # OK or Discard, never Error/Fatal
 
     run()
+    if model == "BallPlatePlant":  # the imperfect plant too: its sensor and motor state go through get/setFMUstate
+
+        @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
+        @given(CALLS)
+        def run_imperfect(calls):
+            assert set(_fuzz(fmus[model], calls, IMPERFECT)) <= {0, 2}
+
+        run_imperfect()
     # and a fresh instance afterwards still simulates exactly
     s = Slave(fmus[model])
     try:
