@@ -158,11 +158,11 @@ def _applied(params: PlantParams, q1_dot: float, q2_dot: float, q3_dot: float) -
     """The joint speeds the motors are asked for (rad/s): refused beyond max_joint_speed, or clamped to it
     (speed_limit_mode "saturate"); a speed that is not a number is always refused."""
     v_max = params.max_joint_speed
-    commanded = (("q1_dot", q1_dot), ("q2_dot", q2_dot), ("q3_dot", q3_dot))
     if -v_max <= q1_dot <= v_max and -v_max <= q2_dot <= v_max and -v_max <= q3_dot <= v_max:
         return q1_dot, q2_dot, q3_dot
+    commanded = (("q1_dot", q1_dot), ("q2_dot", q2_dot), ("q3_dot", q3_dot))
     name, value = next((n, v) for n, v in commanded if not -v_max <= v <= v_max)
-    if params.speed_limit_mode == "refuse" or math.isnan(value) or any(math.isnan(v) for _, v in commanded):
+    if params.speed_limit_mode == "refuse" or any(math.isnan(v) for _, v in commanded):
         raise ValueError(f"{name} = {value!r} rad/s: must be within +/-{v_max:g} rad/s (max_joint_speed, "
                          f"speed_limit_mode {params.speed_limit_mode!r})")
     return tuple(min(max(v, -v_max), v_max) for _, v in commanded)

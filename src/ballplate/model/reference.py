@@ -80,7 +80,7 @@ def run(
         t = k * h
         y = plant.outputs(plant_params, state)
         seen = sensor.read(y.xb, y.yb)
-        cmd = controller.step(Measurement(seen.xb_sensed, seen.yb_sensed, y.xe, y.ye, y.theta_e, y.q1, y.q2), h)
+        cmd = controller.step(Measurement.of(y, seen), h)
         rows.append((t, *y, *seen, *cmd))
         if cmd.converged and math.isnan(t_conv):
             t_conv = t

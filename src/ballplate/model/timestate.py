@@ -150,9 +150,11 @@ class Measurement(NamedTuple):
     q2: float
 
     @classmethod
-    def of(cls, y: plant.PlantOutputs) -> "Measurement":
-        """The measurement in the plant outputs y."""
-        return cls(y.xb, y.yb, y.xe, y.ye, y.theta_e, y.q1, y.q2)
+    def of(cls, y: plant.PlantOutputs, ball: tuple[float, float] | None = None) -> "Measurement":
+        """The measurement in the plant outputs y; `ball`: the ball offset (m) as a sensor reports it
+        instead of y's true xb, yb."""
+        xb, yb = (y.xb, y.yb) if ball is None else ball
+        return cls(xb, yb, y.xe, y.ye, y.theta_e, y.q1, y.q2)
 
 
 # unit and meaning of each measured plant output (the controller FMU's inputs)
@@ -228,15 +230,13 @@ class ControllerState:
     elapsed: float = 0.0  # s of steps taken so far (time_budget)
 
     def to_dict(self) -> dict:
-        """A JSON-serialisable copy."""
-        return dict(vars(self), last_q_dot=list(self.last_q_dot), mu3_sent=list(self.mu3_sent),
-                    motor_speeds=list(self.motor_speeds))
+        """A JSON-serialisable copy (tuples as lists)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self).items()}
 
     @classmethod
     def from_dict(cls, state: dict) -> "ControllerState":
-        """The state saved by `to_dict`."""
-        return cls(**dict(state, last_q_dot=tuple(state["last_q_dot"]), mu3_sent=tuple(state["mu3_sent"]),
-                          motor_speeds=tuple(state.get("motor_speeds", (0.0, 0.0, 0.0)))))
+        """The state saved by `to_dict` (its lists are this state's tuples)."""
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in state.items()})
 
 
 class _Excursion(NamedTuple):
