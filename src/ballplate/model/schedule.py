@@ -114,9 +114,10 @@ def _arms(geometry: Geometry, xe: np.ndarray, ye: np.ndarray):
     for root, side in ((0.0, 1.0), (geometry.d, -1.0)):
         rx, ry = xe - root, ye
         h_sq = l * l - 0.25 * (rx * rx + ry * ry)
-        with np.errstate(invalid="ignore", divide="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore"):  # E at the root: no elbow (NaN), margin 0
             k = side * np.sqrt(np.maximum(h_sq, 0.0) / (rx * rx + ry * ry))
-        yield rx, ry, 0.5 * rx - k * ry, 0.5 * ry + k * rx, h_sq
+            arm = rx, ry, 0.5 * rx - k * ry, 0.5 * ry + k * rx, h_sq
+        yield arm
 
 
 def margins(geometry: Geometry, xe: np.ndarray, ye: np.ndarray) -> np.ndarray:
