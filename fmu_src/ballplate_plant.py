@@ -9,11 +9,9 @@ the sensor reports it is in xb_sensed, yb_sensed (the controller's xb, yb are co
 from dataclasses import asdict
 from typing import NamedTuple
 
-from pythonfmu import DefaultExperiment
-
-from ballplate.fmu.slave import SafeSlave as Fmi2Slave  # the base every ballplate FMU shares
-from ballplate.model import plant, sensor
-from ballplate.model.pantograph import Geometry
+from ..slave import DefaultExperiment, SafeSlave  # the base every ballplate FMU shares
+from ...model import plant, sensor
+from ...model.pantograph import Geometry
 
 DEFAULTS = plant.PlantParams()
 START = plant.InitialPose()
@@ -44,7 +42,7 @@ INITIAL_DEPENDENCIES = {
 }
 
 
-class BallPlatePlant(Fmi2Slave):
+class BallPlatePlant(SafeSlave):
     description = ("Ball rolling without slipping between a fixed floor and a board carried by a five-bar "
                    "pantograph (Motors 1, 2) and turned by Motor 3; joint speeds held over each step")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=0.001)

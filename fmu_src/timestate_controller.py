@@ -5,22 +5,25 @@ In doStep(t, h) it reads its inputs (the plant at t) and sets the joint speeds t
 Every start value is the library's default (ControllerParams, LqWeights, Geometry).
 """
 import math
+from dataclasses import asdict
 from operator import attrgetter
 
-from pythonfmu import DefaultExperiment
-
-from ballplate.fmu.slave import SafeSlave as Fmi2Slave  # the base every ballplate FMU shares
-from ballplate.model import schedule, timestate
-from ballplate.model.lq import LqWeights
-from ballplate.model.pantograph import Geometry
+from ..slave import DefaultExperiment, SafeSlave  # the base every ballplate FMU shares
+from ...model import plant, schedule, timestate
+from ...model.lq import LqWeights
+from ...model.pantograph import Geometry
 
 DEFAULTS = timestate.ControllerParams()
 WEIGHTS = LqWeights()
 LIMITS = DEFAULTS.limits
 TURN_RULES = timestate.TURN_RULES  # the Integer parameter turn_rule indexes these
+# the inputs start at the plant's initial outputs for its default pose, so that a tool running the
+# controller alone (unconnected, as a checker does) steps from a plant state
+_PLANT = plant.PlantParams()
+START_INPUTS = timestate.Measurement.of(plant.outputs(_PLANT, plant.initial_state(_PLANT, **asdict(plant.InitialPose()))))
 
 
-class TimeStateController(Fmi2Slave):
+class TimeStateController(SafeSlave):
     description = ("Time-state controller (board angle as time axis, LQ feedback for tau increasing and "
                    "decreasing) commanding the joint speeds of the ball-plate pantograph")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=0.001)
@@ -68,7 +71,7 @@ class TimeStateController(Fmi2Slave):
         source = {"xb": "xb_sensed, the ball sensor (or xb)", "yb": "yb_sensed, the ball sensor (or yb)"}
         doc = {name: (unit, f"{text} (plant output {source.get(name, name)})")
                for name, (unit, text) in timestate.MEASUREMENT_DOC.items()}
-        self.declare_inputs(timestate.Measurement(*[0.0] * len(timestate.Measurement._fields)), doc)
+        self.declare_inputs(START_INPUTS, doc)
         self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, -1, 0, 0, False, 0.0, False), timestate.COMMAND_DOC)
         self._controller = None
         self._read_inputs = attrgetter(*timestate.Measurement._fields)
@@ -99,8 +102,13 @@ class TimeStateController(Fmi2Slave):
         self._controller = timestate.TimeStateController(self._params())
 
     def _step(self, t, h):
-        held, holding = self._controller.state.held_start, self._controller.state.holding
+        held, holding, stalled = (self._controller.state.held_start, self._controller.state.holding,
+                                  self._controller.state.stalled)
         self._publish(self._controller.step(timestate.Measurement._make(self._read_inputs(self)), h))
+        if self._controller.state.stalled and not stalled:
+            self._warning(f"t = {t!r} s: the board angle theta_e has not moved over the last step although the "
+                          "commands turned it: the plant does not follow (are the inputs connected to the plant's "
+                          "outputs?)")
         if self._controller.state.held_start and not held:
             self._warning(f"the inputs at t = {t!r} s are not a plant state (did the importer pass the plant's "
                           "initial outputs on?); holding still for this first step")

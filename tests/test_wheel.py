@@ -35,8 +35,8 @@ def test_a_wheel_installed_in_a_fresh_venv_builds_both_fmus_and_simulates(tmp_pa
     run(python, "-m", "ballplate", "build", "--dest", "fmus", cwd=work)
     for model in ("BallPlatePlant", "TimeStateController"):
         with zipfile.ZipFile(work / "fmus" / f"{model}.fmu") as z:
-            assert "resources/ballplate/model/plant.py" in z.namelist()
-            assert not any(n.startswith("resources/ballplate/analysis") for n in z.namelist())
+            inside = [n.split("/", 2)[2] for n in z.namelist() if n.startswith("resources/ballplate_")]
+            assert "model/plant.py" in inside and not any(n.startswith(("analysis/", "cosim/")) for n in inside)
     proc = run(python, "-m", "ballplate", "simulate", "--stop-time", "0.5", "--no-plot", "--build-dir", "fmus",
                "--out", "short.csv", cwd=work)
     assert "500 steps" in proc.stdout and (work / "short.csv").is_file()

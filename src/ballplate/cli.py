@@ -383,11 +383,12 @@ def main(argv: list[str] | None = None) -> int:
     _MAIN_START = time.perf_counter()
     args = build_parser().parse_args(argv)
     from .cosim.system import MasterError
+    from .fmu.build import BuildError
     from .model.pantograph import KinematicsError
 
     try:
         return args.func(args)
-    except (MasterError, KinematicsError, ValueError, OSError) as exc:  # Sweep-, Scenario-, AnimationError: ValueErrors
+    except (MasterError, KinematicsError, BuildError, ValueError, OSError) as exc:  # Sweep-, Scenario-, AnimationError: ValueErrors
         print(f"ballplate {args.command}: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

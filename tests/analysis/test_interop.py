@@ -1,7 +1,5 @@
 """The FMUs in importers no one here wrote: libcosim, fmpy.ssp, fmpy.simulate_fmu; the SSP; cross-check files."""
 import gc
-import json
-import sysconfig
 import zipfile
 from pathlib import Path
 
@@ -15,8 +13,6 @@ from fmpy.util import read_csv, validate_result
 from ballplate.analysis import case, crosscheck, interop
 from ballplate.cosim import ssp
 from ballplate.cosim.master import simulate
-from helpers.fmu import run_script
-from helpers.inputs import nominal_inputs
 from helpers.systems import paper_system
 
 T = 16.0  # s: past the paper case's convergence at 15.32 s
@@ -105,18 +101,6 @@ def test_fmpy_ssp_equals_our_jacobi_master_row_for_row(ssp_file, jacobi_run):
         assert np.array_equal(r[name][1:n], jacobi_run[name][1:n]), name
     assert r["controller.converged"][n - 1] and np.array_equal(r["controller.converged"][1:n],
                                                                jacobi_run["controller.converged"][1:n])
-
-
-@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
-def test_fmu_runs_from_its_bundled_copy_when_ballplate_is_not_importable(fmus, model, tmp_path):
-    # -S: no site module, so the editable install of ballplate (a .pth hook) is not seen; the packages
-    # the FMU needs (numpy, fmpy) come from site-packages put on the path by hand.
-    start = {"q1_dot": 0.1} if model == "BallPlatePlant" else nominal_inputs()
-    proc = run_script("bundled_copy.py", fmus[model], json.dumps(start), sysconfig.get_paths()["purelib"],
-                      python_flags=("-S",), cwd=tmp_path)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "rows 51" in proc.stdout
-    assert "/resources/ballplate/__init__.py" in proc.stdout  # the copy inside the extracted FMU
 
 
 @pytest.fixture(scope="module")

@@ -1,16 +1,32 @@
-"""Building the FMUs: outputs in place, rebuilt only when stale, carrying only what runs inside them."""
+"""Building the FMUs: outputs in place, rebuilt only when stale, carrying only what runs inside them,
+under names private to each build, with our loader as the linux64 binary."""
+import os
+import subprocess
+import sys
 import zipfile
 
-from ballplate.fmu.build import DIGEST_NAME, adapter_script, build_fmus, source_digest
+import pytest
 
-# what an FMU carries of ballplate: the package __init__, model/ and the adapter base
-BUNDLED = {
-    "resources/ballplate/__init__.py",
-    *(f"resources/ballplate/model/{m}.py" for m in ("__init__", "rolling", "pantograph", "plant", "lq", "schedule", "orientation", "sensor",
-                                                     "timestate", "reference")),
-    *(f"resources/ballplate/fmu/{m}.py" for m in ("__init__", "slave", "variables", "state", "units",
-                                                                    "exit_guard", "structure")),
-}
+from ballplate.fmu import native
+from ballplate.fmu.build import DIGEST_NAME, FMUS, adapter_script, build_fmus, private_names, source_digest
+
+MODELS = tuple(FMUS)
+# what an FMU carries of ballplate (under its private package): the package __init__, model/, the
+# adapter base, its own adapter script, and pythonfmu's runtime
+MODEL_FILES = ("__init__", "rolling", "pantograph", "plant", "lq", "schedule", "orientation", "sensor", "timestate",
+               "reference")
+BASE_FILES = ("__init__", "fmi2", "slave", "variables", "state", "units", "structure")
+PYTHONFMU_FILES = ("__init__", "fmi2slave", "enums", "variables", "logmsg", "default_experiment", "_version")
+
+
+def bundled(model: str) -> set[str]:
+    return {"__init__.py", *(f"model/{m}.py" for m in MODEL_FILES), *(f"fmu/{m}.py" for m in BASE_FILES),
+            "fmu/adapters/__init__.py", f"fmu/adapters/{FMUS[model]}", *(f"fmu/_pythonfmu/{m}.py" for m in PYTHONFMU_FILES)}
+
+
+def names(fmu: str) -> set[str]:
+    with zipfile.ZipFile(fmu) as z:
+        return set(z.namelist())
 
 
 def test_build_is_skipped_when_up_to_date_and_redone_when_forced(fmus, tmp_path):
@@ -22,18 +38,64 @@ def test_build_is_skipped_when_up_to_date_and_redone_when_forced(fmus, tmp_path)
     assert all(p.stat().st_mtime_ns != stamps[m] for m, p in forced.items())
 
 
-def test_each_fmu_carries_exactly_the_model_and_the_adapter_base_and_its_script(fmus):
-    for model, script in (("BallPlatePlant", "ballplate_plant.py"), ("TimeStateController", "timestate_controller.py")):
-        with zipfile.ZipFile(fmus[model]) as z:
-            names = set(z.namelist())
-        ours = {n for n in names if n.startswith("resources/ballplate/")}
-        assert ours == BUNDLED, sorted(ours ^ BUNDLED)
-        assert f"resources/{script}" in names and f"binaries/linux64/{model}.so" in names
-        assert not any("__pycache__" in n for n in names)
+@pytest.mark.parametrize("model", MODELS)
+def test_each_fmu_carries_exactly_the_model_the_adapter_base_its_script_and_pythonfmus_runtime(fmus, model):
+    package, _ = private_names(model, source_digest(adapter_script(model)))
+    inside = {n.removeprefix(f"resources/{package}/") for n in names(fmus[model]) if n.startswith(f"resources/{package}/")}
+    assert inside == bundled(model), sorted(inside ^ bundled(model))
 
 
-def test_the_digest_covers_the_script_and_the_bundled_files(fmus):
-    for model in ("BallPlatePlant", "TimeStateController"):
+@pytest.mark.parametrize("model", MODELS)
+def test_nothing_is_bundled_under_a_name_a_host_could_import(fmus, model):
+    package, entry = private_names(model, source_digest(adapter_script(model)))
+    top = {n.split("/")[1] for n in names(fmus[model]) if n.startswith("resources/")}
+    assert top == {package, f"{entry}.py", "slavemodule.txt", "build_digest.txt"}
+    assert not any("__pycache__" in n for n in names(fmus[model]))
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_the_linux64_binary_is_the_loader_and_the_wrapper_sits_beside_it(fmus, model):
+    with zipfile.ZipFile(fmus[model]) as z:
+        loader = z.read(f"binaries/linux64/{model}.so")
+        wrapper = z.read(f"binaries/linux64/{model}{native.WRAPPER_SUFFIX}")
+        assert f"binaries/win64/{model}.dll" in z.namelist()
+    assert b"fmi2DoStep" in loader and native.ENVIRONMENT_VARIABLE.encode() in loader  # ours: forwards fmi2 ...
+    assert b"_Py_NoneStruct" not in loader  # ... and needs no Python symbol to load
+    assert b"_Py_NoneStruct" in wrapper  # pythonfmu's wrapper does
+
+
+def test_the_private_names_differ_between_the_fmus_and_follow_the_digest(fmus):
+    digests = {m: source_digest(adapter_script(m)) for m in MODELS}
+    for model in MODELS:
         with zipfile.ZipFile(fmus[model]) as z:
-            assert z.read(DIGEST_NAME).decode() == source_digest(adapter_script(model))
-    assert source_digest(adapter_script("BallPlatePlant")) != source_digest(adapter_script("TimeStateController"))
+            assert z.read(DIGEST_NAME).decode() == digests[model]
+            assert z.read("resources/slavemodule.txt").decode() == private_names(model, digests[model])[1]
+    assert private_names(MODELS[0], digests[MODELS[0]])[0] != private_names(MODELS[1], digests[MODELS[1]])[0]
+
+
+def test_the_digest_covers_the_build_python_and_the_loader_settings():
+    script = adapter_script(MODELS[0])
+    assert source_digest(script, "/usr/bin/python3") != source_digest(script, sys.executable)
+
+
+def test_the_loader_compiles_without_a_warning(tmp_path):
+    cc = native.find_compiler()
+    proc = subprocess.run([*cc, *native.FLAGS, "-Werror", *native.defines(sys.executable), "-o", str(tmp_path / "l.so"),
+                           *map(str, (native.HERE / s for s in native.SOURCES)), *native.LIBS], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_without_a_c_compiler_the_build_stops_with_one_clear_line(tmp_path):
+    env = {"PATH": str(tmp_path), "HOME": os.environ.get("HOME", "/tmp"), "CC": ""}
+    proc = subprocess.run([sys.executable, "-m", "ballplate", "build", "--dest", str(tmp_path / "out")],
+                          capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert proc.returncode == 1
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("ballplate build: error: no C compiler found"), proc.stderr
+    assert "apt install gcc" in lines[0] and "CC" in lines[0]
+    assert not list((tmp_path / "out").glob("*.fmu"))
+
+
+def test_a_compiler_named_in_cc_that_does_not_exist_is_named_in_the_error():
+    with pytest.raises(native.CompilerError, match="CC=no-such-cc"):
+        native.find_compiler({"PATH": "/nonexistent", "CC": "no-such-cc"})

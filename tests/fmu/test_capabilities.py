@@ -25,6 +25,20 @@ def test_the_capability_flags_are_the_ones_the_build_claims(fmus, model):
 
 
 @pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
+def test_every_real_start_value_in_the_model_description_reads_back_as_the_fmus_own_default(fmus, model):
+    # a master that sets every start value from the XML (fmi2SetReal) must run the shipped defaults
+    md = read_model_description(fmus[model])
+    s = Slave(fmus[model])
+    try:
+        reals = [v for v in md.modelVariables if v.type == "Real" and v.start is not None and v.causality != "output"]
+        assert {v.name: float(v.start) for v in reals} == {v.name: s.get(v.name) for v in reals}
+        if model == "TimeStateController":  # 4 pi and the input xe (0.10000000000000002) are not exact in %.16g
+            assert all(float(f"{s.get(name):.16g}") != s.get(name) for name in ("tau_max", "xe"))
+    finally:
+        s.close()
+
+
+@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
 def test_outputs_declare_no_direct_dependency_on_inputs(fmus, model):
     md = read_model_description(fmus[model])
     assert md.outputs and all(u.dependencies == [] for u in md.outputs)

@@ -148,9 +148,9 @@ def test_a_controller_with_another_l_than_the_plant_holds_the_first_step_then_re
 
 
 def test_zero_inputs_on_the_first_step_are_held_then_the_plant_state_is_controlled(fmus):
-    s = Slave(fmus["TimeStateController"])
+    s = Slave(fmus["TimeStateController"], start={name: 0.0 for name in nominal_inputs()})  # as fmpy.ssp gives them
     try:
-        assert try_step(s) == "ok"  # inputs still at their start values 0: not a plant state
+        assert try_step(s) == "ok"  # zeros: not a plant state
         assert s.get("q1_dot", "q2_dot", "q3_dot", "phase") == [0.0, 0.0, 0.0, 0]
         s.set(**nominal_inputs())
         assert try_step(s) == "ok" and s.get("phase") in (1, -1)
@@ -183,3 +183,25 @@ def test_past_its_time_budget_the_fmu_holds_still_wherever_it_is_and_warns(fmus)
     assert (r["controller.q3_dot"][k:] == 0).all() and r["controller.phase"][-1] == 0
     assert r["controller.converged"].sum() == 0
     assert any("time_budget = 4.0 s ran out" in line for line in log), log[-3:]
+
+
+def test_the_inputs_start_at_the_plants_initial_outputs(fmus):
+    plant = Slave(fmus["BallPlatePlant"])
+    inputs = {v.name: float(v.start) for v in Slave(fmus["TimeStateController"]).md.modelVariables
+              if v.causality == "input"}
+    try:
+        assert inputs == {name: plant.get(name) for name in inputs}  # xb, yb: the ideal sensor reads the truth
+    finally:
+        plant.close()
+
+
+def test_alone_with_its_defaults_it_steps_and_warns_once_that_the_plant_does_not_follow(fmus):
+    log = []
+    s = Slave(fmus["TimeStateController"], logging=True, logger=log.append)
+    try:
+        assert [try_step(s) for _ in range(200)] == ["ok"] * 200
+        warnings = [m for status, m in log if status == 1]
+        assert len(warnings) == 1 and "the plant does not follow" in warnings[0], log
+        assert not [m for status, m in log if status >= 2]
+    finally:
+        s.close()

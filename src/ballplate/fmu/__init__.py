@@ -1,6 +1,8 @@
-"""The FMU side: the pythonfmu adapter base that every ballplate FMU shares, and the build.
+"""The FMU side: the pythonfmu adapter base that every ballplate FMU shares, its binary, and the build.
 
-Inside an FMU run only `slave`, `variables`, `state` and `units` (with `ballplate.model`); `build`
-runs on the developer's side. The adapter scripts themselves are in the top-level `fmu_src/`,
-installed with the package as `ballplate.fmu.adapters`.
+Inside an FMU run only `fmi2` (pythonfmu's classes), `slave`, `variables`, `state`, `units` and
+`structure` (with `ballplate.model`), from the FMU's private copy; `build` and `native` (the C
+loader that is the FMU's linux64 binary, compiled by the build) run on the developer's side. The
+adapter scripts themselves are in the top-level `fmu_src/`, installed with the package as
+`ballplate.fmu.adapters`.
 """

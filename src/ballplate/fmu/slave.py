@@ -13,6 +13,13 @@ variables.py, FMU state in state.py):
   discarded.
 - a step the model refuses (singularity, workspace edge, ball off the board): logged, discarded;
   the outputs stay readable.
+- a Python warning raised by the model (numpy's, say) goes to the FMI logger at warning level,
+  never to the host's stderr.
+
+pythonfmu puts each new instance's resources folder first on sys.path and leaves it there. By the
+time the instance is created its code is imported (from the FMU's private package), so the folder
+is taken off again: the host's own imports never find an FMU's files, and sys.path does not grow
+with every instantiation.
 
 Subclasses declare variables (`declare`, `declare_inputs`, `declare_outputs`) and implement
 `_initialize`, `_step`, `_model_state` and `_restore_model_state`; they hold no physics or
@@ -21,18 +28,21 @@ control logic of their own.
 from __future__ import annotations
 
 import math
+import sys
+import warnings
+from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element
 
-from pythonfmu.enums import Fmi2Status
-from pythonfmu.fmi2slave import Fmi2Slave
-
 from .. import __version__
-from . import exit_guard
+from .fmi2 import DefaultExperiment, Fmi2Slave, Fmi2Status
 from .state import StateStore
 from .structure import declare_dependencies
 from .units import add_units
 from .variables import Variables
+
+
+__all__ = ["DefaultExperiment", "FmuError", "SafeSlave"]
 
 
 class FmuError(Exception):
@@ -48,16 +58,17 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
+        _forget_import_path(self.resources)
         self._init_variables()
-        exit_guard.install(self.resources, type(self).__name__)  # pythonfmu 0.7.0's exit defect
         self._mode = "instantiated"  # -> initialization -> stepping -> terminated
         self._time = 0.0
         self._init_error: str | None = None
 
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
-        """pythonfmu's model description plus units (<UnitDefinitions>, unit= on each Real) and the
-        true dependencies of the outputs (structure.py)."""
+        """pythonfmu's model description plus units (<UnitDefinitions>, unit= on each Real), start
+        values that read back exactly, and the true dependencies of the outputs (structure.py)."""
         root = super().to_xml(model_options)
+        self._exact_starts(root)
         add_units(root, self._units)
         declare_dependencies(root, self._initial_dependencies)
         return root
@@ -85,6 +96,18 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
     def _warning(self, message: str) -> None:
         self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
 
+    def _python_warning(self, message, category, filename, lineno, file=None, line=None) -> None:
+        """warnings.showwarning while model code runs: to the FMI logger."""
+        self._warning(f"Python {category.__name__} at {Path(filename).name}:{lineno}: {message}")
+
+    def _call_model(self, fn, *args):
+        """fn(*args) with Python warnings sent to the FMI logger (the host's filters still decide which)."""
+        shown, warnings.showwarning = warnings.showwarning, self._python_warning
+        try:
+            return fn(*args)
+        finally:
+            warnings.showwarning = shown
+
     # -- lifecycle -----------------------------------------------------------------------
     def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
         try:
@@ -97,7 +120,7 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
 
     def exit_initialization_mode(self) -> None:
         try:
-            self._initialize()
+            self._call_model(self._initialize)
             self._init_error = None
         except Exception as exc:
             self._init_error = str(exc)
@@ -112,7 +135,7 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
             if not (self._mode == "stepping" and self._init_error is None and self._bad_inputs is None
                     and 0.0 < step_size < math.inf and abs(current_time - self._time) <= 1e-9 * max(1.0, abs(self._time))):
                 self._refuse_step(current_time, step_size)
-            self._step(current_time, step_size)
+            self._call_model(self._step, current_time, step_size)
             self._time = current_time + step_size
             return True
         except Exception as exc:
@@ -132,3 +155,9 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
             raise FmuError(f"currentCommunicationPoint = {current_time!r} s is not where the last step ended "
                            f"({self._time!r} s)")
         raise FmuError(f"input {self._non_finite_inputs()}: must be finite")
+
+
+def _forget_import_path(resources: str | None) -> None:
+    """Take an FMU's resources folder off sys.path again (pythonfmu puts it there for every instance)."""
+    if resources:
+        sys.path[:] = [p for p in sys.path if p != resources]

@@ -35,7 +35,7 @@ class StateStore:
                 setattr(self, name, value)
             self._mode, self._time, self._init_error = state["mode"], state["time"], state["init_error"]
             if state["model"] is not None:
-                self._restore_model_state(state["model"])
+                self._call_model(self._restore_model_state, state["model"])
             self._check_inputs()
         except Exception as exc:
             self._error(f"setFMUstate: {exc}; state not (fully) restored")

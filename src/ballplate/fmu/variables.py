@@ -12,8 +12,7 @@ import math
 from operator import attrgetter
 from typing import Any, NamedTuple
 
-from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Variability
-from pythonfmu.variables import Boolean, Integer, Real
+from .fmi2 import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
 
 _CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input, "output": Fmi2Causality.output}
 _KIND = {float: Real, int: Integer, bool: Boolean}
@@ -77,6 +76,15 @@ class Variables:
         depends_on: output -> the parameters its initial value is calculated from (see `declare`)."""
         for name, value in zip(start._fields, start):
             self.declare(name, "output", value, *doc[name], depends_on=(depends_on or {}).get(name))
+
+    def _exact_starts(self, root) -> None:
+        """Write each Real start value of a model description in shortest round-trip form (repr):
+        pythonfmu writes %.16g, which gives some doubles back changed (4 pi, 0.10000000000000002), so a
+        host that sets every start value from the XML would run other parameters than the defaults."""
+        for sv in root.find("ModelVariables"):
+            real = sv.find("Real")
+            if real is not None and real.get("start") is not None:
+                real.set("start", repr(float(getattr(self, sv.get("name")))))
 
     def _publish(self, outputs: NamedTuple) -> None:
         """Set the output variables from a NamedTuple whose fields are named like them."""

@@ -228,6 +228,7 @@ class ControllerState:
     holding: bool = False  # past max_restarts: holding still until reset
     motor_speeds: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the motors' speeds as modelled (motor_lag), rad/s
     elapsed: float = 0.0  # s of steps taken so far (time_budget)
+    stalled: bool = False  # the board did not move over the last step although both commands turned it
 
     def to_dict(self) -> dict:
         """A JSON-serialisable copy (tuples as lists)."""
@@ -336,9 +337,11 @@ class TimeStateController:
         return cmd
 
     def _detect_delay(self, theta_e: float) -> None:
-        """Which command moved the board since the last sample: the last one (delay 0) or the one before (1)."""
+        """Which command moved the board since the last sample: the last one (delay 0) or the one before (1);
+        and whether it moved at all (not: the plant does not follow, or the inputs are not connected)."""
         st = self.state
         advance = theta_e - st.theta_prev
+        st.stalled = advance == 0.0 and st.mu3_sent[0] != 0.0 and st.mu3_sent[1] != 0.0
         off_0 = abs(advance - st.mu3_sent[0] * st.h_prev)
         off_1 = abs(advance - st.mu3_sent[1] * st.h_prev)
         if off_0 <= DELAY_TOL < off_1:

@@ -1,0 +1,86 @@
+"""The C side of the FMUs: the linux64 binary every ballplate FMU ships as binaries/linux64/MODEL.so.
+
+pythonfmu's wrapper library (which runs the FMU's Python code) does not link libpython, so a host
+not written in Python cannot load it. Our binary is a small loader in front of it: `pyhost.c`
+gives the process a Python (the host's own, or one it finds and starts, pinned to that Python's
+home) and makes the process exit safe; `fmi2.c` forwards every FMI 2.0 function to the wrapper,
+which ships beside it as MODEL.pythonfmu.so. `compile_loader` builds it with the system C compiler.
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+SOURCES = ("pyhost.c", "fmi2.c")
+HEADERS = ("pyhost.h",)
+FLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-fPIC", "-shared", "-fvisibility=hidden",
+         "-Wl,-z,nodelete", "-Wl,-z,defs")  # nodelete: a host's dlclose never unloads it (nor the wrapper)
+LIBS = ("-ldl", "-lpthread")
+WRAPPER_SUFFIX = ".pythonfmu.so"  # pythonfmu's wrapper beside the loader: MODEL.pythonfmu.so
+ENVIRONMENT_VARIABLE = "BALLPLATE_PYTHON"  # the user's choice of Python (pyhost.c)
+MIN_PYTHON = (3, 11)  # the FMUs' Python code needs this or newer (requires-python)
+HERE = Path(__file__).resolve().parent
+
+
+class CompilerError(RuntimeError):
+    """No C compiler, or the loader did not compile."""
+
+
+def source_files() -> list[Path]:
+    """The C sources and headers of the loader, in a fixed order."""
+    return [HERE / name for name in (*HEADERS, *SOURCES)]
+
+
+def find_compiler(environ: dict[str, str] | None = None) -> list[str]:
+    """The C compiler command: $CC (may carry flags), else cc, else gcc on PATH."""
+    env = os.environ if environ is None else environ
+    path = env.get("PATH", "")
+    tried = []
+    if env.get("CC"):
+        command = shlex.split(env["CC"])
+        found = shutil.which(command[0], path=path)
+        if found:
+            return [found, *command[1:]]
+        tried.append(f"CC={env['CC']} (not found)")
+    for name in ("cc", "gcc"):
+        found = shutil.which(name, path=path)
+        if found:
+            return [found]
+        tried.append(f"{name} (not on PATH)")
+    raise CompilerError(
+        "no C compiler found to build the FMUs' linux64 loader (tried " + ", ".join(tried) + "). It lets hosts "
+        "not written in Python load the FMUs; install gcc (Debian, Ubuntu: apt install gcc) or set CC.")
+
+
+def _c_string(text: str) -> str:
+    """text as a C string literal (octal escapes for anything but printable ASCII)."""
+    out = []
+    for byte in os.fsencode(text):
+        ch = chr(byte)
+        out.append(ch if 32 <= byte < 127 and ch not in '"\\?' else f"\\{byte:03o}")
+    return '"' + "".join(out) + '"'
+
+
+def defines(build_python: str) -> list[str]:
+    """The compile-time settings of the loader: the build's interpreter, the oldest Python allowed,
+    the variable that names the user's choice, the wrapper's file name."""
+    if MIN_PYTHON[0] != 3:
+        raise ValueError(f"MIN_PYTHON {MIN_PYTHON}: the loader knows Python 3 only")
+    return [f"-DPYHOST_BUILD_PYTHON={_c_string(build_python)}", f"-DPYHOST_MIN_MINOR={MIN_PYTHON[1]}",
+            f"-DPYHOST_ENV={_c_string(ENVIRONMENT_VARIABLE)}", f"-DPYHOST_WRAPPER_SUFFIX={_c_string(WRAPPER_SUFFIX)}"]
+
+
+def compile_loader(out: Path, build_python: str = sys.executable, compiler: list[str] | None = None) -> Path:
+    """Compile the loader into the shared library `out`; CompilerError with the compiler's output if it fails."""
+    if not sys.platform.startswith("linux"):
+        raise CompilerError(f"the FMUs' linux64 loader can be built on Linux only (this is {sys.platform})")
+    cc = compiler or find_compiler()
+    cmd = [*cc, *FLAGS, *defines(build_python), "-o", str(out), *(str(HERE / s) for s in SOURCES), *LIBS]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0 or not out.is_file():
+        raise CompilerError(f"compiling the FMUs' loader failed ({shlex.join(cmd)}):\n{proc.stderr.strip()}")
+    return out
