@@ -31,7 +31,7 @@ def test_summary_over_chunks_equals_the_summary_of_the_whole_run(chunk):
     stats = RunStats(COLUMNS, GOAL)
     for i in range(0, len(rows), chunk):
         stats.update(rows[i:i + chunk])
-    assert stats.summary() == whole
+    assert stats.summary().differences(whole) == []  # NaN (never reached) equal to NaN
 
 
 def test_time_to_eps_is_the_row_after_the_last_one_above():
@@ -57,3 +57,10 @@ def test_peaks_margin_and_board_flags_are_taken_over_every_row():
     assert s.peak_joint_speeds[0] == np.abs(rows[:, 6]).max() and math.isnan(s.peak_joint_speeds[1])
     assert s.min_margin == rows[:, 9].min() and s.left_board
     assert s.switches == 5 and s.converged
+
+
+def test_summaries_that_differ_say_in_which_field_and_nan_equals_nan():
+    s = summarise(COLUMNS, synthetic_run(), GOAL)
+    assert math.isnan(s.t_1e6) and s.differences(summarise(COLUMNS, synthetic_run(), GOAL)) == []
+    other = summarise(COLUMNS, synthetic_run(seed=4), GOAL)
+    assert [d.split(":")[0] for d in s.differences(other)] == ["peak_joint_speeds", "min_margin"]

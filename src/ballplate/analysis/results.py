@@ -6,7 +6,7 @@ chi_norm describes the sample it last stepped on, which in a co-simulation's row
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +43,14 @@ class Summary:
     restarts: int = -1  # excursions after the first (-1: no controller column)
     holding: bool = False  # the controller ran out of restarts and holds still
 
+    def differences(self, other: "Summary") -> list[str]:
+        """The fields in which two summaries differ, as "name: mine != theirs". NaN equals NaN here (a
+        time that was never reached, a margin not logged), unlike in ==, which since Python 3.13
+        compares dataclass fields one by one."""
+        return [f"{name}: {mine!r} != {theirs!r}" for name, mine, theirs in
+                ((f.name, getattr(self, f.name), getattr(other, f.name)) for f in fields(self))
+                if not _same(mine, theirs)]
+
     def lines(self) -> list[str]:
         return [
             f"converged: {'yes' if self.converged else 'NO'}   final |chi| = {self.final_chi:.3g}",
@@ -53,6 +61,15 @@ class Summary:
             f"settled within |chi| <= {self.band:.0e} from {self.t_band:.3f} s   restarts: {self.restarts}"
             + ("   HOLDING (out of restarts)" if self.holding else ""),
         ]
+
+
+def _same(a, b) -> bool:
+    """a == b, with NaN equal to NaN, element by element through tuples."""
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(map(_same, a, b))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
 
 
 def _find(columns: list[str], var: str) -> int | None:
