@@ -1,18 +1,153 @@
 """Command-line interface: `ballplate COMMAND ...` (also `python -m ballplate`).
 
 Each command parses its arguments and makes one call into ballplate.analysis (or fmu.build);
-what it prints is the result. Exit codes: 0 success (and, for runs, converged), 1 error
-(message on stderr), 3 a run that completed but did not converge.
+what it prints is the result. Every bad argument or file ends in one line on stderr,
+`ballplate COMMAND: error: ...`, never a traceback (`--debug` or BALLPLATE_DEBUG=1 shows it for
+an unexpected error). Exit codes: 0 success (and, for runs, converged), 1 error, 2 a bad command
+line (an unknown option, a value out of range), 3 a run that completed but did not converge.
 """
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
+import tempfile
 import time
+import traceback
 from pathlib import Path
 
+from . import __version__
+
 DEFAULT_BUILD = Path("build")
+MAX_STEPS = 10**9  # communication steps in one run (a day of wall time at 50 us a step)
+EXIT_CODES = "Exit codes: 0 success, 1 error, 2 bad command line, 3 a run that completed but did not converge."
 _MAIN_START = time.perf_counter()
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one line: `ballplate COMMAND: error: MESSAGE`, exit code 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def parse_known_args(self, args=None, namespace=None):
+        ns, extras = super().parse_known_args(args, namespace)
+        for action in self._actions:  # argparse drops a lone "--" value (--stop-time=--) and keeps a list
+            if (action.nargs is None and action.type is not None and not isinstance(action, argparse._AppendAction)
+                    and isinstance(getattr(ns, action.dest, None), list)):
+                self.error(f"argument {'/'.join(action.option_strings)}: expected one value")
+        return ns, extras
+
+
+def _describe(low, high, low_open, unit):
+    parts = [f"> {low:g}" if low_open else f">= {low:g}"] if low is not None else []
+    parts += [f"<= {high:g}"] if high is not None else []
+    return "a finite number" + (" " + " and ".join(parts) if parts else "") + (f" {unit}" if unit else "")
+
+
+def _number(low: float | None = None, high: float | None = None, low_open: bool = True, unit: str = ""):
+    """argparse type: a finite float in the range (low, high] (or [low, high] with low_open False)."""
+    def number(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: not a number; must be {_describe(low, high, low_open, unit)}") from None
+        if not (math.isfinite(value) and (low is None or value > low or (not low_open and value == low))
+                and (high is None or value <= high)):
+            raise argparse.ArgumentTypeError(f"{text}: must be {_describe(low, high, low_open, unit)}")
+        return value
+    return number
+
+
+def _whole(low: int, high: int):
+    """argparse type: a whole number from low to high."""
+    def whole(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; must be {low} to {high}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{text}: must be a whole number from {low} to {high}")
+        return value
+    return whole
+
+
+def _input_file(text: str) -> str:
+    """argparse type: an existing file (not a folder)."""
+    path = Path(text)
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"{text}: no such file")
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"{text}: a folder, not a file")
+    return text
+
+
+def _writable_folder(path: Path, text: str) -> None:
+    """Raise ArgumentTypeError unless files can be made in path (created with its parents if need be)."""
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: cannot be made, {existing} is a file")
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(f"{text}: cannot write in {existing} ({exc.strerror or exc})") from None
+
+
+def _output_file(*suffixes: str):
+    """argparse type: a file that can be written, with one of the suffixes (any if none given)."""
+    def output_file(text: str) -> str:
+        path = Path(text)
+        if not text or path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text!r}: a folder; give a file name")
+        if suffixes and path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{text}: must end in {' or '.join(suffixes)}")
+        _writable_folder(path.parent, text)
+        return text
+    return output_file
+
+
+def _output_folder(text: str) -> str:
+    """argparse type: a folder that exists or can be made, and can be written in."""
+    path = Path(text)
+    if not text:
+        raise argparse.ArgumentTypeError("'': give a folder")
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text}: a file, not a folder")
+    _writable_folder(path, text)
+    return text
+
+
+def _sweep_file(text: str) -> str:
+    """argparse type: a sweep file, or the name of a built-in sweep."""
+    from .analysis.sweep import BUILTIN
+
+    if text and not Path(text).suffix and (BUILTIN / f"{text}.toml").is_file():
+        return text
+    try:
+        return _input_file(text)
+    except argparse.ArgumentTypeError:
+        names = ", ".join(sorted(p.stem for p in BUILTIN.glob("*.toml")))
+        raise argparse.ArgumentTypeError(f"{text!r}: no such file nor built-in sweep ({names})") from None
+
+
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")  # what the figures can be written as
+
+
+def _animation_file(text: str) -> str:
+    """argparse type of --animate and animate --out: a .gif or .mp4 file ("auto" for --animate's default)."""
+    return text if text == "auto" else _output_file(".gif", ".mp4")(text)
+
+
+def _check_steps(stop_time: float, step: float, start_time: float = 0.0) -> None:
+    """A run of at least one and at most MAX_STEPS steps (ValueError naming both options)."""
+    n = (stop_time - start_time) / step
+    if not 0.5 <= n <= MAX_STEPS:
+        raise ValueError(f"--stop-time {stop_time:g} s with --step {step:g} s gives {n:.3g} steps; "
+                         f"must be 1 to {MAX_STEPS:.0e}")
 
 
 def _progress_bar():
@@ -43,6 +178,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for attr in ("stop_time", "step", "algorithm", "every"):
         if getattr(args, attr) is not None:
             setattr(sc, attr, getattr(args, attr))
+    _check_steps(sc.stop_time, sc.step, sc.start_time)
     case.resolve_fmus(sc, Path(args.build_dir))
     t1 = time.perf_counter()
     run = case.run_and_summarise(sc, args.out or sc.csv, None if args.no_plot else (args.plot or sc.plot),
@@ -96,6 +232,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _cmd_reference(args: argparse.Namespace) -> int:
     from .analysis.case import reference_run
 
+    _check_steps(args.stop_time, args.step)
     run = reference_run(args.step, args.stop_time, Path(args.out) if args.out else None)
     for line in run.summary.lines():
         print(line)
@@ -108,7 +245,7 @@ def _cmd_reference(args: argparse.Namespace) -> int:
 def _cmd_build(args: argparse.Namespace) -> int:
     from .fmu.build import build_fmus
 
-    for model, path in build_fmus(args.dest, force=args.force, quiet=False).items():
+    for model, path in build_fmus(args.build_dir, force=args.force, quiet=False).items():
         print(f"{model}: {path}")
     return 0
 
@@ -170,7 +307,7 @@ def _cmd_sweep_plot(args: argparse.Namespace) -> int:
     out = args.out or str(Path(args.results).with_suffix(".png"))
     maps = [tuple(m.split(",")) for m in args.map] if args.map else None
     if maps and any(len(m) != 2 for m in maps):
-        raise SystemExit(f"ballplate sweep-plot: --map takes two columns, X,Y (got {args.map})")
+        raise ValueError(f"--map takes two columns, X,Y (got {args.map})")
     print(f"plot: {plot_results(args.results, out, args.x, args.y, maps)}")
     return 0
 
@@ -191,8 +328,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_build_dir(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--build-dir", default=str(DEFAULT_BUILD), help=f"where the FMUs are built (default {DEFAULT_BUILD})")
+def _add_build_dir(p: argparse.ArgumentParser, *aliases: str) -> None:
+    p.add_argument("--build-dir", *aliases, type=_output_folder, default=str(DEFAULT_BUILD),
+                   help=f"where the FMUs are built (default {DEFAULT_BUILD})")
 
 
 def _add_simulate(sub) -> None:
@@ -201,25 +339,25 @@ def _add_simulate(sub) -> None:
         description="Co-simulate the FMUs of a scenario with the fixed-step master, stream the outputs to "
                     "CSV and draw the plot. Built-in FMUs are built first when missing or stale. Without "
                     "SCENARIO the built-in paper case runs (goal (0, 0.35) m, h = 1 ms, 30 s).",
-        epilog="Exit codes: 0 converged, 1 error, 3 completed without converging.",
+        epilog="Exit codes: 0 converged, 1 error, 2 bad command line, 3 completed without converging.",
     )
-    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the built-in paper case)")
-    p.add_argument("--stop-time", type=float, help="simulated time, s (default from the scenario: 30)")
-    p.add_argument("--step", type=float, help="communication step h, s (default from the scenario: 0.001)")
+    p.add_argument("scenario", nargs="?", type=_input_file, help="scenario TOML file (default: the built-in paper case)")
+    p.add_argument("--stop-time", type=_number(0, unit="s"), help="simulated time, s (default from the scenario: 30)")
+    p.add_argument("--step", type=_number(0, unit="s"), help="communication step h, s (default from the scenario: 0.001)")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="coupling order (default gauss-seidel)")
-    p.add_argument("--every", type=int, help="log every N-th communication point (default 1)")
-    p.add_argument("--out", help="CSV file (default from the scenario: results/paper.csv)")
-    p.add_argument("--plot", help="PNG file (default from the scenario: results/paper.png)")
+    p.add_argument("--every", type=_whole(1, MAX_STEPS), help="log every N-th communication point (default 1)")
+    p.add_argument("--out", type=_output_file(".csv"), help="CSV file (default from the scenario: results/paper.csv)")
+    p.add_argument("--plot", type=_output_file(*PLOT_SUFFIXES), help="PNG file (default from the scenario: results/paper.png)")
     p.add_argument("--no-plot", action="store_true", help="do not draw the plot")
     p.add_argument("--set", action="append", metavar="INST.VAR=VALUE",
                    help="override a start value, e.g. --set plant.xb0=0.01 (repeatable)")
     _add_build_dir(p)
     p.add_argument("--timings", action="store_true", help="print where the wall time went (imports, load, run, csv, plot)")
-    p.add_argument("--animate", nargs="?", const="auto", metavar="FILE",
+    p.add_argument("--animate", nargs="?", const="auto", metavar="FILE", type=_animation_file,
                    help="after the run, write its animation to FILE (.gif or .mp4; default: the CSV's name with .gif)")
     _add_animation_options(p)
-    p.add_argument("--checkpoint", metavar="FILE", help="write the FMU states at the end of the run to FILE")
-    p.add_argument("--resume", metavar="FILE", help="continue the run saved in FILE (by --checkpoint) up to the stop time; "
+    p.add_argument("--checkpoint", metavar="FILE", type=_output_file(), help="write the FMU states at the end of the run to FILE")
+    p.add_argument("--resume", metavar="FILE", type=_input_file, help="continue the run saved in FILE (by --checkpoint) up to the stop time; "
                    "the CSV then holds the rows after the checkpoint")
     p.set_defaults(func=_cmd_simulate)
 
@@ -228,26 +366,28 @@ def _add_plot_and_reference(sub) -> None:
     p = sub.add_parser("plot", help="draw the figure of a run from its CSV",
                        description="Draw ball and board offsets, theta_e, joint speeds, |chi| and the plane view "
                                    "with the pantograph at start and end, from a CSV of `simulate` or `reference`.")
-    p.add_argument("csv", help="CSV file written by `ballplate simulate` or `ballplate reference`")
-    p.add_argument("--out", help="PNG file (default: the CSV's name with .png)")
-    p.add_argument("--l", type=float, help="link length for drawing the pantograph, m (default: the plant's)")
-    p.add_argument("--d", type=float, help="distance between the arm roots, m (default: the plant's)")
-    p.add_argument("--x-g", type=float, help="goal x, m (default: the controller's)")
-    p.add_argument("--y-g", type=float, help="goal y, m (default: the controller's)")
-    p.add_argument("--board-half-width", type=float, help="board half-width, m (default: the plant's)")
+    p.add_argument("csv", type=_input_file, help="CSV file written by `ballplate simulate` or `ballplate reference`")
+    p.add_argument("--out", type=_output_file(*PLOT_SUFFIXES), help="PNG file (default: the CSV's name with .png)")
+    p.add_argument("--l", type=_number(0, 10, unit="m"), help="link length for drawing the pantograph, m (default: the plant's)")
+    p.add_argument("--d", type=_number(0, 10, low_open=False, unit="m"),
+                   help="distance between the arm roots, m (default: the plant's)")
+    p.add_argument("--x-g", type=_number(-10, 10, unit="m"), help="goal x, m (default: the controller's)")
+    p.add_argument("--y-g", type=_number(-10, 10, unit="m"), help="goal y, m (default: the controller's)")
+    p.add_argument("--board-half-width", type=_number(0, 10, unit="m"), help="board half-width, m (default: the plant's)")
     p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("reference", help="run the paper case in the in-process reference loop (no FMI)",
                        description="Run the paper case with the pure-Python plant and controller (no FMI).")
-    p.add_argument("--stop-time", type=float, default=30.0, help="simulated time, s (default 30)")
-    p.add_argument("--step", type=float, default=1e-3, help="controller sample time h, s (default 0.001)")
-    p.add_argument("--out", help="write the trajectory to this CSV file")
+    p.add_argument("--stop-time", type=_number(0, unit="s"), default=30.0, help="simulated time, s (default 30)")
+    p.add_argument("--step", type=_number(0, unit="s"), default=1e-3, help="controller sample time h, s (default 0.001)")
+    p.add_argument("--out", type=_output_file(".csv"), help="write the trajectory to this CSV file")
     p.set_defaults(func=_cmd_reference)
 
 
 def _add_animation_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--fps", type=float, default=20.0, help="frames per second of the animation (default 20)")
-    p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second of the animation (default 1)")
+    p.add_argument("--fps", type=_number(0, 100), default=20.0, help="frames per second of the animation (default 20)")
+    p.add_argument("--speed", type=_number(0, 1000), default=1.0,
+                   help="simulated seconds per second of the animation (default 1)")
 
 
 def _add_animate_and_report(sub) -> None:
@@ -257,18 +397,18 @@ def _add_animate_and_report(sub) -> None:
                                    "by frame. Geometry and goal come from the run information beside the CSV "
                                    "(NAME.run.json, written by `simulate`), else the library defaults. MP4 needs "
                                    "the video extra: pip install 'ballplate[video]'.")
-    p.add_argument("csv", help="CSV of a run (`simulate`, `reference`, a sweep's kept run; also NAME.partial.csv)")
-    p.add_argument("--out", help="GIF or MP4 file (default: the CSV's name with .gif)")
+    p.add_argument("csv", type=_input_file, help="CSV of a run (`simulate`, `reference`, a sweep's kept run; also NAME.partial.csv)")
+    p.add_argument("--out", type=_animation_file, help="GIF or MP4 file (default: the CSV's name with .gif)")
     _add_animation_options(p)
-    p.add_argument("--ball-radius", type=float, help="drawn radius of the ball, m (default 0.02)")
+    p.add_argument("--ball-radius", type=_number(0, 1, unit="m"), help="drawn radius of the ball, m (default 0.02)")
     p.set_defaults(func=_cmd_animate)
 
     p = sub.add_parser("report", help="write a one-page HTML report of a run (self-contained)",
                        description="One HTML file with the images embedded: the summary, the figure, the animation "
                                    "(10 frames per s at 2 x real time), the scenario and the FMUs used (from "
                                    "NAME.run.json beside the CSV).")
-    p.add_argument("csv", help="CSV of a run")
-    p.add_argument("--out", help="HTML file (default: the CSV's name with .html)")
+    p.add_argument("csv", type=_input_file, help="CSV of a run")
+    p.add_argument("--out", type=_output_file(".html", ".htm"), help="HTML file (default: the CSV's name with .html)")
     p.set_defaults(func=_cmd_report)
 
 
@@ -276,7 +416,7 @@ def _add_fmu_commands(sub) -> None:
     p = sub.add_parser("build", help="build BallPlatePlant.fmu and TimeStateController.fmu (only when stale)",
                        description="Build both FMUs with pythonfmu, bundling what runs inside them (ballplate.model "
                                    "and the adapter base). An FMU is rebuilt only when one of those files changed.")
-    p.add_argument("--dest", default=str(DEFAULT_BUILD), help=f"output folder (default {DEFAULT_BUILD})")
+    _add_build_dir(p, "--dest")  # --dest: the older spelling
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
     p.set_defaults(func=_cmd_build)
 
@@ -285,8 +425,8 @@ def _add_fmu_commands(sub) -> None:
                                    "the scenario's start values, default experiment with the step) and both FMUs "
                                    "into one .ssp, for SSP importers such as libcosim and fmpy.ssp (these step "
                                    "Jacobi-style; the controller detects that its command acts one step late).")
-    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the built-in paper case)")
-    p.add_argument("--out", help="SSP file (default BUILD_DIR/BallPlate.ssp)")
+    p.add_argument("scenario", nargs="?", type=_input_file, help="scenario TOML file (default: the built-in paper case)")
+    p.add_argument("--out", type=_output_file(".ssp"), help="SSP file (default BUILD_DIR/BallPlate.ssp)")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_export_ssp)
 
@@ -294,8 +434,8 @@ def _add_fmu_commands(sub) -> None:
                        description="Write DIR/{Model}/ with {Model}.fmu, {Model}_in.csv, {Model}_ref.csv, "
                                    "{Model}_ref.opt and ReadMe.md for both FMUs, per the FMI cross-check rules; "
                                    "the signals come from the paper case run by the library.")
-    p.add_argument("dir", help="output folder")
-    p.add_argument("--stop-time", type=float, default=5.0, help="length of the signals, s (default 5)")
+    p.add_argument("dir", type=_output_folder, help="output folder")
+    p.add_argument("--stop-time", type=_number(0, 1000, unit="s"), default=5.0, help="length of the signals, s (default 5)")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_export_crosscheck)
 
@@ -303,8 +443,8 @@ def _add_fmu_commands(sub) -> None:
                        description="Validate FMUs with fmpy.validation.validate_fmu and SSPs against the SSP 1.0 "
                                    "schema (fmpy.ssp); print every problem. Default: both built-in FMUs and "
                                    "BUILD_DIR/BallPlate.ssp (written first from those FMUs). Exit 1 if any problem.")
-    p.add_argument("--fmu", dest="fmus", action="append", help="an FMU to validate (repeatable)")
-    p.add_argument("--ssp", action="append", help="an SSP to validate (repeatable)")
+    p.add_argument("--fmu", dest="fmus", action="append", type=_input_file, help="an FMU to validate (repeatable)")
+    p.add_argument("--ssp", action="append", type=_input_file, help="an SSP to validate (repeatable)")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_validate)
 
@@ -316,14 +456,15 @@ def _add_sweeps_and_bench(sub) -> None:
                                    "values of either FMU and the step) as a full co-simulation in Dask worker "
                                    "processes, one row of metrics per run. Rows go to NAME.csv as they finish "
                                    "and to NAME.parquet at the end; --resume skips runs already in the CSV.")
-    p.add_argument("sweep", help="sweep TOML file, or the name of a built-in sweep (robustness, imperfections, "
-                   "each-alone)")
+    p.add_argument("sweep", type=_sweep_file, help="sweep TOML file, or the name of a built-in sweep (robustness, "
+                   "imperfections, each-alone, lag-mismatch)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (default: a local cluster)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes of the local cluster (default 2)")
-    p.add_argument("--out", help="Parquet file (default results/NAME.parquet; the CSV is next to it)")
+    p.add_argument("--workers", type=_whole(1, 256), default=2, help="worker processes of the local cluster (default 2)")
+    p.add_argument("--out", type=_output_file(".parquet"),
+                   help="Parquet file (default results/NAME.parquet; the CSV is next to it)")
     p.add_argument("--resume", action="store_true", help="keep the rows already in the CSV and run only the others")
     p.add_argument("--table", action="store_true", help="also print a Markdown table of every run")
-    p.add_argument("--keep-runs", metavar="DIR", help="also write each run's CSV (run-N.csv, or run-N.partial.csv for "
+    p.add_argument("--keep-runs", metavar="DIR", type=_output_folder, help="also write each run's CSV (run-N.csv, or run-N.partial.csv for "
                    "a failed run) and its run information to DIR, to replay or animate it (DIR must be on a disk the "
                    "workers share)")
     _add_build_dir(p)
@@ -333,55 +474,78 @@ def _add_sweeps_and_bench(sub) -> None:
                        description="From a sweep's Parquet or CSV. A gridded sweep (e.g. imperfections): maps of the "
                                    "worst final |chi| over pairs of grid axes, failed runs marked. Otherwise: time to "
                                    "converge over two swept start values (failures marked with x) and histograms.")
-    p.add_argument("results", help="results of `ballplate sweep` (.parquet or .csv)")
+    p.add_argument("results", type=_input_file, help="results of `ballplate sweep` (.parquet or .csv)")
     p.add_argument("--x", help="column for the horizontal axis (default: the first swept one)")
     p.add_argument("--y", help="column for the vertical axis (default: the second swept one)")
     p.add_argument("--map", action="append", metavar="X,Y", help="draw a map of the worst final |chi| over columns X "
                    "and Y (repeat for more maps; default for a gridded sweep: consecutive pairs of its grid axes)")
-    p.add_argument("--out", help="PNG file (default: next to the results)")
+    p.add_argument("--out", type=_output_file(*PLOT_SUFFIXES), help="PNG file (default: next to the results)")
     p.set_defaults(func=_cmd_sweep_plot)
 
     p = sub.add_parser("compare", help="the three turn rules side by side: nominal start and robustness box",
                        description="Run the nominal start and the starts of the robustness sweep in the in-process "
                                    "loop under each turn rule (paper, predictive, scheduled); write a Markdown table "
                                    "(times, switches, peak tau and speeds, smallest margin, ball offset) and a figure.")
-    p.add_argument("--starts", type=int, help="how many starts of the robustness box (default: all 400)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    p.add_argument("--out", default="results", help="folder for compare.md and compare.png (default results)")
+    p.add_argument("--starts", type=_whole(1, 400), help="how many starts of the robustness box (default: all 400)")
+    p.add_argument("--workers", type=_whole(1, 256), default=2, help="worker processes (default 2)")
+    p.add_argument("--out", type=_output_folder, default="results",
+                   help="folder for compare.md and compare.png (default results)")
     p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("bench", help="measure the co-simulation against the FMI call floor and the in-process loop",
                        description="Print a table of medians: raw FMI loop on pass-through FMUs (the floor), our "
                                    "master on them, the in-process loop, the co-simulation of the paper case, "
                                    "fmpy.simulate_fmu, and the cold start of `ballplate simulate`.")
-    p.add_argument("--repeats", type=int, default=5, help="runs per figure (default 5)")
-    p.add_argument("--steps", type=int, default=10000, help="steps per run (default 10000, the active 10 s)")
-    p.add_argument("--cold", type=int, default=3, help="fresh `ballplate simulate` processes timed (default 3)")
+    p.add_argument("--repeats", type=_whole(1, 1000), default=5, help="runs per figure (default 5)")
+    p.add_argument("--steps", type=_whole(1, 10**7), default=10000, help="steps per run (default 10000, the active 10 s)")
+    p.add_argument("--cold", type=_whole(0, 100), default=3, help="fresh `ballplate simulate` processes timed (default 3)")
     p.add_argument("--no-plot", action="store_true", help="time the cold start without drawing the plot")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_bench)
 
 
+# exit codes each command can give, shown in its --help
+_EXITS = {
+    "simulate": "0 converged, 1 error, 2 bad command line, 3 completed without converging",
+    "reference": "0 converged, 1 error, 2 bad command line, 3 completed without converging",
+    "validate": "0 no problem, 1 a problem found (each printed) or an error, 2 bad command line",
+}
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="ballplate",
         description="Time-state control of a ball between a floor and a board: FMI 2.0 co-simulation "
                     "components (plant, controller), a fixed-step master, plots.",
-        epilog="Exit codes: 0 success, 1 error, 3 a run that completed but did not converge.",
+        epilog=f"{EXIT_CODES} Every error is one line on stderr; --debug (or BALLPLATE_DEBUG=1) adds the "
+               "traceback of an unexpected one.",
     )
+    parser.add_argument("--version", action="version", version=f"ballplate {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error "
+                        "(also BALLPLATE_DEBUG=1)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_simulate(sub)
     _add_plot_and_reference(sub)
     _add_animate_and_report(sub)
     _add_fmu_commands(sub)
     _add_sweeps_and_bench(sub)
+    for name, p in sub.choices.items():
+        p.epilog = f"Exit codes: {_EXITS.get(name, '0 success, 1 error, 2 bad command line')}."
     return parser
 
 
+def _debug(args: argparse.Namespace | None) -> bool:
+    return bool(getattr(args, "debug", False)) or os.environ.get("BALLPLATE_DEBUG", "") not in ("", "0")
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; its exit code. Never raises (but for KeyboardInterrupt, as 130)."""
     global _MAIN_START
     _MAIN_START = time.perf_counter()
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) or a bad command line (2), already printed
+        return exc.code if isinstance(exc.code, int) else 2
     from .cosim.system import MasterError
     from .fmu.build import BuildError
     from .model.pantograph import KinematicsError
@@ -394,3 +558,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug: still one line, with the traceback only on request
+        if _debug(args):
+            traceback.print_exc()
+        where = "" if _debug(args) else " (--debug or BALLPLATE_DEBUG=1 shows the traceback)"
+        print(f"ballplate {args.command}: error: unexpected {type(exc).__name__}: {exc}{where}", file=sys.stderr)
+        return 1

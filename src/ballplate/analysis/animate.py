@@ -27,6 +27,9 @@ SIZE = (768, 672)  # px, a multiple of 16 each (video encoders work on 16 x 16 b
 DPI = 96
 
 
+MAX_FRAMES = 20_000  # frames in one animation (about 1.3 GB of RGB at 768 x 672 px, if a writer held them)
+
+
 class AnimationError(ValueError):
     """An animation that cannot be made (missing columns, missing video extra, bad settings)."""
 
@@ -91,6 +94,9 @@ def frame_rows(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
     if not (fps > 0 and math.isfinite(fps) and speed > 0 and math.isfinite(speed)):
         raise AnimationError(f"fps = {fps!r}, speed = {speed!r}: both must be finite and > 0")
     n = int(math.floor((t[-1] - t[0]) / speed * fps + 1e-9)) + 1
+    if n > MAX_FRAMES:
+        raise AnimationError(f"{t[-1] - t[0]:g} s at fps = {fps:g} and speed = {speed:g} makes {n} frames, more than "
+                             f"{MAX_FRAMES}: raise the speed or lower the frame rate")
     times = t[0] + np.arange(n) * (speed / fps)
     return np.maximum(np.searchsorted(t, times + 1e-12, side="right") - 1, 0)
 

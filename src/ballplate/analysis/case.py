@@ -7,6 +7,8 @@ built-in scenario file restates them, and a test checks that it agrees.
 """
 from __future__ import annotations
 
+import math
+
 import time
 from dataclasses import dataclass
 from importlib import resources
@@ -97,10 +99,13 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
                       progress: Callable[[float], None] | None = None, checkpoint=None, resume=None) -> CaseRun:
     """Co-simulate the scenario (FMUs resolved), stream the rows to CSV, summarise them in constant
     memory and draw the plot (at most PLOT_ROWS rows) when both csv and png are given. The run
-    information (scenario, FMU identities) is written beside the CSV first (runinfo.py)."""
+    information (scenario, FMU identities) is written beside the CSV once the settings are checked,
+    before the run starts (runinfo.py)."""
     from .plot import plot_run
 
     t0 = time.perf_counter()
+    if not (math.isfinite(sc.stop_time - sc.start_time) and math.isfinite(sc.step) and sc.step > 0):
+        raise ValueError(f"stop time {sc.stop_time!r} s, step {sc.step!r} s: both must be finite, the step > 0")
     n_rows = int(round((sc.stop_time - sc.start_time) / sc.step)) // sc.every + 1
     kept = Decimated(n_rows, PLOT_ROWS) if png and csv else None
     stats: list[RunStats] = []
@@ -112,11 +117,10 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
         if kept is not None:
             kept.add(rows)
 
-    if csv:
-        write_run_info(csv, sc)
     result = simulate(sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
                       algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=progress,
-                      keep=False, on_rows=on_rows, checkpoint=checkpoint, resume=resume)
+                      keep=False, on_rows=on_rows, checkpoint=checkpoint, resume=resume,
+                      on_start=(lambda: write_run_info(csv, sc)) if csv else None)
     t1 = time.perf_counter()
     drawn = None
     if kept is not None:

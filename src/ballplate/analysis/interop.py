@@ -26,7 +26,7 @@ def validate(fmus: list[Path], ssps: list[Path]) -> list[tuple[Path, list[str]]]
     from fmpy.ssp.ssd import read_ssd
     from fmpy.validation import validate_fmu
 
-    found = [(fmu, list(validate_fmu(str(fmu)))) for fmu in fmus]
+    found = [(fmu, _fmu_problems(fmu, validate_fmu)) for fmu in fmus]
     for path in ssps:
         try:
             ssd = read_ssd(str(path), validate=True)  # the SSP 1.0 schema
@@ -38,3 +38,13 @@ def validate(fmus: list[Path], ssps: list[Path]) -> list[tuple[Path, list[str]]]
             problems = [str(exc)]
         found.append((path, problems))
     return found
+
+
+def _fmu_problems(fmu: Path, validate_fmu) -> list[str]:
+    """fmpy's problems with an FMU file, or why it is not an FMU at all."""
+    if not zipfile.is_zipfile(fmu):
+        return ["not an FMU: not a zip archive"]
+    try:
+        return list(validate_fmu(str(fmu)))
+    except Exception as exc:  # fmpy raises for what it cannot read at all
+        return [f"not a readable FMU: {exc}"]

@@ -7,6 +7,7 @@ display (matplotlib's Agg canvas, no pyplot).
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +24,20 @@ def column(data: np.ndarray, names: list[str], var: str) -> np.ndarray | None:
 
 
 def read_run_csv(csv: Path | str) -> tuple[list[str], np.ndarray]:
-    """Column names and a float array (rows x columns) of a CSV written by `simulate` or `reference`."""
-    with open(csv) as f:
-        names = [n.strip().strip('"') for n in f.readline().strip().split(",")]
-        data = np.loadtxt(f, delimiter=",", ndmin=2)
+    """Column names and a float array (rows x columns) of a CSV written by `simulate` or `reference`.
+    Raises ValueError naming the file for anything else (not text, no rows, rows cut short)."""
+    try:
+        with open(csv, encoding="utf-8") as f:
+            names = [n.strip().strip('"') for n in f.readline().strip().split(",")]
+            with warnings.catch_warnings():  # no rows: said below, not warned about
+                warnings.simplefilter("ignore", UserWarning)
+                data = np.loadtxt(f, delimiter=",", ndmin=2)
+    except UnicodeDecodeError:
+        raise ValueError(f"{csv}: not a CSV of a run (not text)") from None
+    except ValueError as exc:
+        raise ValueError(f"{csv}: not a CSV of a run ({exc})") from None
+    if data.size == 0:
+        raise ValueError(f"{csv}: not a CSV of a run (no rows)")
     if data.shape[1] != len(names):
         raise ValueError(f"{csv}: {len(names)} column names but {data.shape[1]} values per row")
     return names, data

@@ -329,15 +329,26 @@ def write_parquet(rows: list[dict], columns: list[str], path: Path) -> None:
 
 
 def read_results(path: Path | str) -> dict[str, np.ndarray]:
-    """Columns of a sweep's results (Parquet or CSV) as arrays."""
+    """Columns of a sweep's results (Parquet or CSV) as arrays. Raises ValueError naming the file when
+    it is not the results of a sweep (not readable, no rows, or without the metrics columns)."""
     path = Path(path)
-    if path.suffix == ".parquet":
-        import pyarrow.parquet as pq
+    try:
+        if path.suffix == ".parquet":
+            import pyarrow.parquet as pq
 
-        table = pq.read_table(path)
-        return {c: np.asarray(table.column(c).to_pylist()) for c in table.column_names}
-    rows = _read_done(path)
-    return {c: np.asarray([r[c] for r in rows]) for c in rows[0]} if rows else {}
+            table = pq.read_table(path)
+            columns = {c: np.asarray(table.column(c).to_pylist()) for c in table.column_names}
+        else:
+            rows = _read_done(path)
+            columns = {c: np.asarray([r[c] for r in rows]) for c in rows[0]} if rows else {}
+    except (OSError, ValueError, KeyError, TypeError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+        raise ValueError(f"{path}: not the results of a sweep ({type(exc).__name__}: {exc})") from None
+    if not columns:
+        raise ValueError(f"{path}: not the results of a sweep (no rows)")
+    missing = [m for m in ("converged", "final_chi", "left_board", "error") if m not in columns]
+    if missing:
+        raise ValueError(f"{path}: not the results of a sweep (no column {', '.join(missing)})")
+    return columns
 
 
 def summary_lines(rows: list[dict]) -> list[str]:
@@ -395,8 +406,6 @@ def plot_results(path: Path | str, png: Path | str, x: str | None = None, y: str
     from . import sweepmaps
 
     r = read_results(path)
-    if not r:
-        raise ValueError(f"{path}: no rows")
     settings = [c for c in r if c not in METRICS and c != "run"]
     if maps is None and x is None and y is None:
         maps = sweepmaps.default_maps(r, settings)

@@ -91,6 +91,7 @@ def simulate(
     resume: Path | str | None = None,
     stop_when: str | None = None,
     stop_after: float = 0.0,
+    on_start: Callable[[], None] | None = None,
 ) -> RunResult:
     """Co-simulate `components` coupled by `connections` from start_time to stop_time (s) with step h (s).
 
@@ -106,13 +107,16 @@ def simulate(
     nonzero (e.g. "controller.converged"), instead of at stop_time; with `stop_after` (s), at the
     first logged row at least that long after it first was (to let a plant settle), still at most
     at stop_time.
-    `log_to` receives every FMU log line as it comes. Raises MasterError with one clear line (and
-    the FMU's log) on any failure.
+    `log_to` receives every FMU log line as it comes. `on_start()` is called once the settings are
+    checked (a resume file included), before any FMU is loaded. Raises MasterError with one clear
+    line (and the FMU's log) on any failure.
     """
     t_begin = time.perf_counter()
     if not 0.0 <= stop_after < math.inf:
         raise MasterError(f"stop_after = {stop_after!r} s: must be finite and >= 0")
     run = _validate(components, connections, stop_time, step, start_time, algorithm, order, every, resume)
+    if on_start is not None:
+        on_start()
     csv_path = Path(csv) if csv is not None else None
     workdir = Path(tempfile.mkdtemp(prefix="ballplate_"))
     instances: dict[str, Instance] = {}

@@ -116,6 +116,8 @@ def apply_overrides(scenario: Scenario, overrides: list[str]) -> None:
             value = tomllib.loads(f"v = {raw.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             raise ScenarioError(f"--set {text!r}: {raw.strip()!r} is not a number or true/false") from None
+        if not isinstance(value, (int, float, bool)) or value != value:  # value != value: NaN
+            raise ScenarioError(f"--set {text!r}: {raw.strip()!r} is not a number (NaN neither) or true/false")
         by_name[inst].start[var] = value
 
 
