@@ -56,18 +56,26 @@ def test_jacobi_with_command_delay_converges_and_lags_gauss_seidel_by_one_step(f
     chi = np.sqrt(r["plant.xb"] ** 2 + r["plant.yb"] ** 2 + r["plant.xe"] ** 2 + (r["plant.ye"] - 0.35) ** 2
                   + r["plant.theta_e"] ** 2)
     assert chi[-1] <= 1e-6
-    # the first step holds the initial (zero) command; from then on the same motion, one step later
-    gs = gauss_seidel_run["plant.theta_e"]
-    assert np.abs(r["plant.theta_e"][1:] - gs[:-1]).max() < 1e-9
+    # the first step holds the initial (zero) command; from then on the same motion, one step later, to
+    # round-off (not bit for bit: the controller predicts the plant's step from its outputs)
+    plant = [c for c in r.columns if c.startswith("plant.")]
+    worst = max(np.abs(r[c][1:] - gauss_seidel_run[c][:-1]).max() for c in plant)
+    assert 0 < worst <= 1e-12  # 8.9e-13 (in q3_dot_motor), README
 
 
-def test_jacobi_with_command_delay_forced_to_0_does_not_claim_a_goal_it_missed(fmus):
+def test_jacobi_with_command_delay_forced_to_0_never_settles_each_stop_is_undone_by_the_late_command(fmus):
+    # forced to 0 under Jacobi, the controller stops on a sample at the goal while its last command still
+    # acts: the plant moves on, it starts over. The flag in a row judges the sample of the row before.
     sc = paper_system(fmus, controller={"command_delay": 0})
     r = simulate(sc.components, sc.connections, stop_time=30.0, step=1e-3, algorithm="jacobi")
     chi = np.sqrt(r["plant.xb"] ** 2 + r["plant.yb"] ** 2 + r["plant.xe"] ** 2 + (r["plant.ye"] - 0.35) ** 2
                   + r["plant.theta_e"] ** 2)
-    if r["controller.converged"][-1]:
-        assert chi[-1] <= 1e-6
+    flagged = np.nonzero(r["controller.converged"])[0]
+    assert len(flagged) > 100
+    assert chi[flagged - 1].max() <= 1e-6  # the sample judged was at the goal ...
+    assert chi[flagged].min() > 1e-3  # ... and the late command had moved the plant off it by then
+    assert not np.any(np.diff(flagged) == 1)  # never two rows in a row: it starts over each time
+    assert r["controller.restarts"][-1] >= len(flagged)
 
 
 def test_logging_every_nth_point_keeps_those_rows(fmus, gauss_seidel_run):

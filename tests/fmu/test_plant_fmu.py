@@ -1,5 +1,6 @@
 """BallPlatePlant.fmu, built and loaded the way a user loads it (fmpy)."""
 import math
+from dataclasses import asdict
 
 import numpy as np
 from fmpy import read_model_description, simulate_fmu
@@ -79,7 +80,15 @@ def test_constant_joint_speeds_agree_with_a_tight_ode_solution(fmus):
 def test_simulate_fmu_runs_it_with_output_interval_as_the_step(fmus):
     result = simulate_fmu(fmus["BallPlatePlant"], stop_time=0.1, output_interval=1e-3,
                           start_values=dict(q1_dot=0.4), output=["xe", "theta_e"])
-    assert len(result) == 101 and result["xe"][-1] != result["xe"][0]
+    params = PlantParams()
+    s = plant.initial_state(params, **asdict(plant.InitialPose()))
+    expected = [plant.outputs(params, s)]
+    for _ in range(100):  # the library plant with the same speed held over steps of 1 ms
+        s = plant.step(params, s, 0.4, 0.0, 0.0, 1e-3)
+        expected.append(plant.outputs(params, s))
+    assert len(result) == 101 and np.allclose(result["time"], np.arange(101) * 1e-3, rtol=0, atol=1e-12)
+    assert np.array_equal(result["xe"], [y.xe for y in expected])
+    assert np.array_equal(result["theta_e"], [y.theta_e for y in expected])
 
 
 def run_on(s, n=100):

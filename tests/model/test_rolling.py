@@ -1,10 +1,14 @@
 """Rolling kinematics (eq. 12-14) and why the paper needs the time-state form."""
+import cmath
 import math
 
 import numpy as np
+import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
+from ballplate.model import plant
+from ballplate.model.plant import PlantParams
 from ballplate.model.rolling import ball_velocity, chi_dot, input_matrix
 from ballplate.model.lq import A, B
 
@@ -72,3 +76,16 @@ def test_time_state_form_is_exact_not_a_linearisation():
     xi = e[:4, :4] @ chi0[:4] + e[:4, 4:] @ mu
     np.testing.assert_allclose(sol.y[:4, -1], xi, atol=1e-11)
     assert abs(sol.y[4, -1] - tau) < 1e-11
+
+
+def test_the_default_plant_turns_the_ball_about_e_by_half_the_boards_angle_as_eq_12_13_say():
+    # eq. 12-13 written out with their own 1/2: with E still (Motors 1, 2 at rest) and the board turned
+    # by Motor 3, d(xb + i yb)/dt = i theta_e_dot (xb + i yb) / 2, so z(t) = z0 exp(i theta_e / 2)
+    params = PlantParams()  # the defaults under test
+    s = plant.initial_state(params, xe0=0.10, ye0=0.28, theta_e0=0.0, xb0=0.03, yb0=-0.02)
+    e0 = plant.outputs(params, s)
+    for _ in range(700):
+        s = plant.step(params, s, 0.0, 0.0, 1.5, 1e-3)
+    y = plant.outputs(params, s)
+    assert (y.xe, y.ye) == (e0.xe, e0.ye) and y.theta_e == pytest.approx(1.05, abs=1e-12)
+    assert abs(complex(y.xb, y.yb) - complex(0.03, -0.02) * cmath.exp(0.5j * y.theta_e)) < 1e-14

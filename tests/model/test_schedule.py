@@ -92,12 +92,20 @@ def test_every_rule_converges_on_the_nominal_start_in_process(rule):
 
 
 def test_the_scheduled_controller_flies_the_design_and_direction_it_planned(paper_run):
+    # the plan made from the nominal start (the paper case needs one excursion, with no re-plan)
+    p = ControllerParams()
+    start = reference.NOMINAL_START
+    xi0 = (start["xb0"], start["yb0"], start["xe0"] - p.x_g, start["ye0"] - p.y_g)
+    planned = schedule.plan(DESIGNS, G, GOAL, LIMITS, xi0, start["theta_e0"], p.turn_margin * p.eps_stop, p.tau_max,
+                            p.mu3_max)
     tr = paper_run.trajectory
     flying = tr["phase"] != 0
-    designs = set(tr["design"][flying].astype(int))
-    assert designs <= set(range(len(schedule.FAMILY))) and len(designs) >= 1
+    assert planned.safe and set(tr["design"][flying].astype(int)) == {planned.design}
+    assert tr["phase"][0] == planned.direction  # the outbound direction
+    turn = int(np.argmax(tr["phase"] == -planned.direction))
+    assert tr["theta_e"][turn] == pytest.approx(planned.tau_turn, abs=0.03)  # the predicted turn (0.02 rad grid)
     assert tr["singularity_margin"].min() >= LIMITS.min_margin
-    assert np.abs(tr["mu3"]).max() <= ControllerParams().mu3_max
+    assert np.abs(tr["mu3"]).max() <= p.mu3_max
 
 
 def test_bad_limits_and_rules_are_refused():

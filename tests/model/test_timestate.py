@@ -9,7 +9,7 @@ from ballplate.model import plant, reference
 from ballplate.model.pantograph import KinematicsError, forward, inverse
 from ballplate.model.plant import PlantParams
 from ballplate.model.lq import A, B, lq_weights
-from ballplate.model.timestate import ControllerParams, Measurement, TimeStateController
+from ballplate.model.timestate import LAND_TOL, ControllerParams, Measurement, TimeStateController
 from helpers.starts import random_starts
 
 
@@ -70,20 +70,59 @@ def test_phase_machine_turns_lands_on_tau_zero_and_stops(paper_run):
     assert int(tr["switches"][-1]) == int(np.sum(np.abs(np.diff(phase[phase != 0])) == 2))
 
 
+def test_from_a_start_off_the_step_grid_the_last_step_of_each_return_lands_exactly_on_tau_zero():
+    # theta_e0 = 0.3001 rad: tau is no whole number of steps of mu3 h = 0.002 rad from 0, so only the
+    # last return step's scaled mu3 lands it; without the scaling the loop never converges
+    r = reference.run(start={**reference.NOMINAL_START, "theta_e0": 0.3001}, t_stop=15.0, stop_when_converged=True)
+    tr = r.trajectory
+    assert r.converged and r.t_converged == pytest.approx(9.514, abs=1e-3)
+    phase, tau, mu3 = tr["phase"], tr["theta_e"], tr["mu3"]
+    outbound = phase[0]
+    landings = [k for k in np.nonzero(np.diff(phase))[0] + 1 if phase[k - 1] == -outbound]
+    assert landings
+    for k in landings:
+        assert abs(tau[k]) <= LAND_TOL  # exactly on 0 but for round-off
+        assert 0 < abs(mu3[k - 1]) < ControllerParams().mu3_max - 1e-9  # the landing step was scaled
+
+
+# Regression pins: the figures of the fixed-design rules on the nominal start, as found on 2026-12-13;
+# each next to a test that derives or bounds it from the closed-form time-state solution.
 @pytest.mark.parametrize("tau_max, time, switches", [(2 * math.pi, 15.322, 5), (4 * math.pi, 12.568, 1)])
-def test_the_fixed_design_predictive_rule_keeps_its_figures(tau_max, time, switches):
+def test_regression_pin_of_the_fixed_design_predictive_rule(tau_max, time, switches):
     r = reference.run(controller_params=ControllerParams(turn_rule="predictive", tau_max=tau_max), t_stop=30.0,
                       stop_when_converged=True)
     assert r.t_converged == pytest.approx(time, abs=1e-9) and r.trajectory["switches"][-1] == switches
 
 
-def test_the_papers_literal_rule_turns_once_when_xi_itself_is_small():
-    r = reference.run(controller_params=ControllerParams(turn_rule="paper"), t_stop=40.0, stop_when_converged=True)
+@pytest.mark.parametrize("tau_max", [2 * math.pi, 4 * math.pi])
+def test_the_predictive_rule_flies_whole_excursions_of_tau_max_but_the_last(tau_max):
+    # each excursion that does not turn early goes out to tau_max and back: 2 tau_max / mu3 s; the
+    # time to converge is that per excursion but the last, plus the last one's own, plus a step
+    p = ControllerParams(turn_rule="predictive", tau_max=tau_max)
+    r = reference.run(controller_params=p, t_stop=30.0, stop_when_converged=True)
+    excursions = (int(r.trajectory["switches"][-1]) + 1) // 2
+    whole = 2 * tau_max / p.mu3_max
+    assert (excursions - 1) * whole < r.t_converged <= excursions * whole + 2e-3
+
+
+def test_regression_pin_of_the_papers_literal_rule_and_its_derivation():
+    p = ControllerParams(turn_rule="paper")
+    r = reference.run(controller_params=p, t_stop=40.0, stop_when_converged=True)
     tr = r.trajectory
-    assert r.t_converged == pytest.approx(23.058, abs=1e-9) and tr["switches"][-1] == 1
+    assert r.t_converged == pytest.approx(23.058, abs=1e-9) and tr["switches"][-1] == 1  # the pin
     turn = int(np.argmax(tr["phase"] == -1))
     xi = np.sqrt(tr["xb"] ** 2 + tr["yb"] ** 2 + tr["xe"] ** 2 + (tr["ye"] - 0.35) ** 2)
     assert xi[turn] <= 1e-6 < xi[turn - 2]
+    # derived: the outbound closed loop d xi/d tau = (A - B K+) xi from xi0 in closed form; |xi| first
+    # falls to eps_stop at tau_turn, and the run is tau_turn out and tau_turn back at |mu3|
+    c = TimeStateController(p)
+    start = reference.NOMINAL_START
+    xi0 = np.array([start["xb0"], start["yb0"], start["xe0"] - p.x_g, start["ye0"] - p.y_g])
+    taus = np.arange(0.0, 30.0, 1e-4)
+    lam, v = np.linalg.eig(A - B @ c.k_plus)
+    path = np.real((v * np.exp(np.outer(taus, lam))[:, None, :]) @ np.linalg.solve(v, xi0))
+    tau_turn = taus[np.argmax(np.linalg.norm(path, axis=1) <= p.eps_stop)]
+    assert r.t_converged == pytest.approx(2 * tau_turn / p.mu3_max, abs=5e-3)
 
 
 def test_mu3_magnitude_is_the_paper_value_except_on_landing_steps(paper_run):
