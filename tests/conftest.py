@@ -1,7 +1,44 @@
-"""Session fixtures: the paper case in the in-process loop, and both FMUs built once."""
+"""Session fixtures: the paper case in the in-process loop, and both FMUs built once. A test run
+writes only to temporary folders: the session fails if it left a new file in the checkout."""
+import os
+import sys
+import tempfile
+from pathlib import Path
+
 import pytest
+from hypothesis import settings
+from hypothesis.configuration import set_hypothesis_home_dir
 
 from ballplate.model import reference
+
+ROOT = Path(__file__).resolve().parents[1]
+# no .hypothesis/ folder in the checkout: no example database, and its other caches in a temporary folder
+set_hypothesis_home_dir(tempfile.mkdtemp(prefix="ballplate_hypothesis_"))
+settings.register_profile("ballplate", database=None)
+settings.load_profile("ballplate")
+
+
+def _checkout_files() -> set[str]:
+    """Every file of the checkout but git's, the virtual environments' and Python's bytecode caches."""
+    found = set()
+    for folder, subfolders, names in os.walk(ROOT):
+        subfolders[:] = [d for d in subfolders if d not in (".git", "__pycache__") and not d.startswith(".venv")]
+        found.update(os.path.join(folder, n) for n in names)
+    return found
+
+
+def pytest_sessionstart(session):
+    session.config.stash[_BEFORE] = _checkout_files()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    new = sorted(_checkout_files() - session.config.stash.get(_BEFORE, set()))
+    if new:
+        print(f"\nthe tests left {len(new)} new file(s) in the checkout, e.g. {new[:5]}", file=sys.stderr)
+        session.exitstatus = 1
+
+
+_BEFORE = pytest.StashKey[set]()
 
 
 @pytest.fixture(scope="session")

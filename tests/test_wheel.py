@@ -1,4 +1,5 @@
 """An installed (non-editable) wheel builds the FMUs and runs the paper case, away from the checkout."""
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -15,7 +16,14 @@ def run(*cmd, cwd=None, timeout=600):
 
 
 def test_a_wheel_installed_in_a_fresh_venv_builds_both_fmus_and_simulates(tmp_path):
-    run(sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", tmp_path / "dist", ROOT)
+    # built from a copy of the sources: setuptools writes build/ and *.egg-info beside them
+    src = tmp_path / "src"
+    src.mkdir()
+    for name in ("pyproject.toml", "README.md", "src", "fmu_src"):
+        copy = shutil.copytree if (ROOT / name).is_dir() else shutil.copyfile
+        copy(ROOT / name, src / name, **({"ignore": shutil.ignore_patterns("__pycache__", "*.egg-info")}
+                                        if (ROOT / name).is_dir() else {}))
+    run(sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", tmp_path / "dist", src)
     wheel = next((tmp_path / "dist").glob("ballplate-*.whl"))
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
