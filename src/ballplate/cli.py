@@ -178,12 +178,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     for attr in ("stop_time", "step", "algorithm", "every"):
         if getattr(args, attr) is not None:
             setattr(sc, attr, getattr(args, attr))
+    if args.order is not None:
+        sc.order = [name.strip() for name in args.order.split(",")]
     _check_steps(sc.stop_time, sc.step, sc.start_time)
     case.resolve_fmus(sc, Path(args.build_dir))
     t1 = time.perf_counter()
     run = case.run_and_summarise(sc, args.out or sc.csv, None if args.no_plot else (args.plot or sc.plot),
                                  progress=_progress_bar(), checkpoint=args.checkpoint, resume=args.resume)
     print(f"{sc.source}: {sc.algorithm}, h = {sc.step:g} s, {run.result.steps} steps to t = {sc.stop_time:g} s")
+    if args.resume:
+        print("summary of the whole run (from its checkpoint's summary and the resumed part)" if run.whole_run else
+              f"summary of the resumed part only ({case.stats_path(args.resume)} was not found)")
     for line in run.summary.lines():
         print(line)
     if run.csv:
@@ -344,7 +349,9 @@ def _add_simulate(sub) -> None:
     p.add_argument("scenario", nargs="?", type=_input_file, help="scenario TOML file (default: the built-in paper case)")
     p.add_argument("--stop-time", type=_number(0, unit="s"), help="simulated time, s (default from the scenario: 30)")
     p.add_argument("--step", type=_number(0, unit="s"), help="communication step h, s (default from the scenario: 0.001)")
-    p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="coupling order (default gauss-seidel)")
+    p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="coupling (default gauss-seidel)")
+    p.add_argument("--order", metavar="INST,INST", help="Gauss-Seidel stepping order, e.g. plant,controller "
+                   "(default from the scenario: controller,plant)")
     p.add_argument("--every", type=_whole(1, MAX_STEPS), help="log every N-th communication point (default 1)")
     p.add_argument("--out", type=_output_file(".csv"), help="CSV file (default from the scenario: results/paper.csv)")
     p.add_argument("--plot", type=_output_file(*PLOT_SUFFIXES), help="PNG file (default from the scenario: results/paper.png)")
@@ -451,7 +458,7 @@ def _add_fmu_commands(sub) -> None:
 
 def _add_sweeps_and_bench(sub) -> None:
     p = sub.add_parser("sweep", help="run a sweep of co-simulations on Dask (built-in: robustness, imperfections, "
-                       "each-alone)",
+                       "each-alone, lag-mismatch)",
                        description="Run every run of a sweep file (grids and seeded random samples over start "
                                    "values of either FMU and the step) as a full co-simulation in Dask worker "
                                    "processes, one row of metrics per run. Rows go to NAME.csv as they finish "

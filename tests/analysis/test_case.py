@@ -73,3 +73,25 @@ def test_the_in_process_loop_and_the_cosimulation_end_alike_when_the_ball_leaves
         assert np.array_equal(rows[f"plant.{name}"], tr[name]), name
     t_fail = float(str(err.value).split("at t = ")[1].split(" s")[0])
     assert math.isclose(t_fail, tr["time"][-1], abs_tol=1e-12)
+
+
+def test_a_run_that_stops_before_it_settles_says_so_not_nan(fmus, tmp_path):
+    sc = paper_system(fmus)
+    sc.stop_time = 2.0
+    lines = case.run_and_summarise(sc, tmp_path / "short.csv", None).summary.lines()
+    assert not any("nan" in line for line in lines), lines
+    assert "did not settle" in lines[-1] and "to 1e-6: never" in lines[1]
+
+
+def test_a_resumed_runs_summary_is_the_whole_runs(fmus, tmp_path):
+    whole = paper_system(fmus)
+    whole.stop_time = 12.0
+    one_go = case.run_and_summarise(whole, tmp_path / "whole.csv", None)
+    first, second = paper_system(fmus), paper_system(fmus)
+    first.stop_time, second.stop_time = 6.0, 12.0  # the first part ends before the controller settles
+    case.run_and_summarise(first, tmp_path / "a.csv", None, checkpoint=tmp_path / "ck.json")
+    resumed = case.run_and_summarise(second, tmp_path / "b.csv", None, resume=tmp_path / "ck.json")
+    assert resumed.whole_run and resumed.summary.differences(one_go.summary) == []
+    case.stats_path(tmp_path / "ck.json").unlink()  # without the summary beside the checkpoint: this part's only
+    part = case.run_and_summarise(second, tmp_path / "d.csv", None, resume=tmp_path / "ck.json")
+    assert not part.whole_run and part.summary.min_margin > one_go.summary.min_margin

@@ -7,8 +7,8 @@ built-in scenario file restates them, and a test checks that it agrees.
 """
 from __future__ import annotations
 
+import json
 import math
-
 import time
 from dataclasses import dataclass
 from importlib import resources
@@ -93,6 +93,7 @@ class CaseRun:
     csv: Path | None
     png: Path | None
     seconds: dict[str, float]
+    whole_run: bool = True  # False: a resumed run whose earlier part's summary was not found (this part's only)
 
 
 def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | None,
@@ -108,11 +109,13 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
         raise ValueError(f"stop time {sc.stop_time!r} s, step {sc.step!r} s: both must be finite, the step > 0")
     n_rows = int(round((sc.stop_time - sc.start_time) / sc.step)) // sc.every + 1
     kept = Decimated(n_rows, PLOT_ROWS) if png and csv else None
+    earlier = _read_stats(resume) if resume is not None else None  # the resumed run's part before
     stats: list[RunStats] = []
 
     def on_rows(columns, rows):
         if not stats:
-            stats.append(RunStats(columns, goal(sc)))
+            stats.append(earlier if earlier is not None and earlier.columns == list(columns)
+                         else RunStats(columns, goal(sc)))
         stats[0].update(rows)
         if kept is not None:
             kept.add(rows)
@@ -129,7 +132,31 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
             f" (every {kept.k}-th row drawn)" if kept.k > 1 else "")
         drawn = plot_run(result.columns, kept.data(), png, geometry, goal(sc), half_width, title)
     seconds = dict(run=t1 - t0, plot=time.perf_counter() - t1)
-    return CaseRun(result, stats[0].summary(), Path(csv) if csv else None, drawn, seconds)
+    if checkpoint is not None:
+        _write_stats(checkpoint, stats[0])
+    whole = resume is None or (earlier is not None and stats[0] is earlier)
+    return CaseRun(result, stats[0].summary(), Path(csv) if csv else None, drawn, seconds, whole)
+
+
+def stats_path(checkpoint: str | Path) -> Path:
+    """CHECKPOINT.summary.json: the summary state of the run up to a checkpoint, beside it."""
+    return Path(f"{checkpoint}.summary.json")
+
+
+def _write_stats(checkpoint: str | Path, stats: RunStats) -> None:
+    steps = json.loads(Path(checkpoint).read_text())["steps"]
+    stats_path(checkpoint).write_text(json.dumps(dict(steps=steps, stats=stats.to_dict())))
+
+
+def _read_stats(resume: str | Path) -> RunStats | None:
+    """The summary state saved with the checkpoint `resume`, if it is there and of that checkpoint."""
+    try:
+        saved = json.loads(stats_path(resume).read_text())
+        if saved["steps"] != json.loads(Path(resume).read_text())["steps"]:
+            return None
+        return RunStats.from_dict(saved["stats"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def draw_csv(csv: str | Path, png: str | Path, l: float | None = None, d: float | None = None,

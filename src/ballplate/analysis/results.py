@@ -52,15 +52,20 @@ class Summary:
                 if not _same(mine, theirs)]
 
     def lines(self) -> list[str]:
+        settled = ("did not settle (|chi| never stayed within 1 to the end)" if math.isnan(self.band)
+                   else f"settled within |chi| <= {self.band:.0e} from {self.t_band:.3f} s")
         return [
             f"converged: {'yes' if self.converged else 'NO'}   final |chi| = {self.final_chi:.3g}",
-            f"time to |chi| <= 1e-3: {self.t_1e3:.3f} s   to 1e-6: {self.t_1e6:.3f} s   phase switches: {self.switches}",
+            f"time to |chi| <= 1e-3: {_when(self.t_1e3)}   to 1e-6: {_when(self.t_1e6)}   phase switches: {self.switches}",
             f"peak board speed: {self.peak_board_speed:.3f} m/s   peak joint speeds: "
             + ", ".join(f"{v:.3f}" for v in self.peak_joint_speeds) + " rad/s",
             f"smallest singularity margin: {self.min_margin:.3f}   ball left the board: {'YES' if self.left_board else 'no'}",
-            f"settled within |chi| <= {self.band:.0e} from {self.t_band:.3f} s   restarts: {self.restarts}"
-            + ("   HOLDING (out of restarts)" if self.holding else ""),
+            f"{settled}   restarts: {self.restarts}" + ("   HOLDING (out of restarts)" if self.holding else ""),
         ]
+
+
+def _when(t: float) -> str:
+    return "never (not to the end)" if math.isnan(t) else f"{t:.3f} s"
 
 
 def _same(a, b) -> bool:
@@ -99,6 +104,7 @@ class RunStats:
         missing = [v for v in ("xb", "yb", "xe", "ye", "theta_e") if self.i[v] is None]
         if missing:
             raise ValueError(f"no column for {', '.join(missing)} (need the plant outputs)")
+        self.columns = list(columns)
         self.goal = goal
         self.t0 = math.nan
         self.after_above = {eps: None for eps in self.EPS}  # time of the row after the last one above eps
@@ -143,6 +149,30 @@ class RunStats:
         self.last = rows[-1].copy()
         self.final_chi = float(chi[-1])
         return self
+
+    def to_dict(self) -> dict:
+        """The accumulated state, JSON-serialisable (NaN and infinities as JSON extensions), to go on
+        with the same run later (a resumed run's summary is the whole run's)."""
+        return dict(columns=self.columns, goal=list(self.goal), t0=self.t0,
+                    after_above=[self.after_above[e] for e in self.EPS], pending=[self.pending[e] for e in self.EPS],
+                    peak_speed=self.peak_speed, peak_joints=list(self.peak_joints), min_margin=self.min_margin,
+                    left_board=self.left_board, last=None if self.last is None else self.last.tolist(),
+                    final_chi=self.final_chi)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RunStats":
+        """The state saved by to_dict (ValueError if it is not one)."""
+        try:
+            stats = cls(list(d["columns"]), tuple(d["goal"]))
+            stats.t0, stats.peak_speed, stats.min_margin = float(d["t0"]), float(d["peak_speed"]), float(d["min_margin"])
+            stats.after_above = dict(zip(cls.EPS, d["after_above"], strict=True))
+            stats.pending = dict(zip(cls.EPS, map(bool, d["pending"]), strict=True))
+            stats.peak_joints = [float(v) for v in d["peak_joints"]]
+            stats.left_board, stats.final_chi = bool(d["left_board"]), float(d["final_chi"])
+            stats.last = None if d["last"] is None else np.asarray(d["last"], dtype=float)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"not the summary state of a run ({exc})") from None
+        return stats
 
     def summary(self) -> Summary:
         if self.last is None:
