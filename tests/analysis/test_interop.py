@@ -53,7 +53,7 @@ def test_the_ssp_passes_the_ssp_schema_and_holds_both_fmus_every_connection_and_
     assert ("controller", "command_delay") not in values  # the shipped default: detected
 
 
-def test_libcosim_runs_the_ssp_and_equals_our_jacobi_master_to_the_last_bit(ssp_file, jacobi_run):
+def test_libcosim_runs_the_ssp_and_equals_our_jacobi_master_to_round_off(ssp_file, jacobi_run):
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
@@ -78,7 +78,7 @@ def test_libcosim_runs_the_ssp_and_equals_our_jacobi_master_to_the_last_bit(ssp_
     finally:  # free the slaves now, while Python runs (libcosim steps them from its own threads)
         del obs, ex
         gc.collect()
-    assert worst <= 1e-12
+    assert worst <= 1e-12  # 5.6e-13: libcosim's steps, from integer nanoseconds, differ from 1 ms in the last bits
     assert converged == [True]
 
 
