@@ -1,10 +1,39 @@
-"""One loaded, instantiated FMU (fmpy): its variables by name, its log, its raw FMI functions."""
+"""One loaded, instantiated FMU (fmpy): its variables by name, its log, its raw FMI functions.
+
+Each FMU file is unpacked once per process, into a folder named after its content, and every run
+instantiates it from there. FMU binaries are often never unloaded (glibc keeps a library with
+GNU_UNIQUE symbols, like pythonfmu's, for good): unpacked anew for every run, each run would map
+another copy of them, and a process running many runs (a sweep's worker) would grow by that much
+every time. The folders are removed when the process exits.
+"""
 from __future__ import annotations
 
+import atexit
+import hashlib
+import shutil
+import tempfile
 from pathlib import Path
 from typing import Callable, Iterable
 
 from .system import Component, MasterError
+
+_UNPACKED: dict[str, str] = {}  # SHA-256 of an FMU file -> the folder it is unpacked in
+_ROOT: list[Path] = []  # the process's folder of unpacked FMUs, made on first use
+
+
+def unpacked(path: Path) -> str:
+    """The folder in which the FMU file at path is unpacked (once per content and process)."""
+    from fmpy import extract
+
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    folder = _UNPACKED.get(digest)
+    if folder is None or not Path(folder).is_dir():
+        if not _ROOT:
+            _ROOT.append(Path(tempfile.mkdtemp(prefix="ballplate_fmus_")))
+            atexit.register(shutil.rmtree, _ROOT[0], True)
+        folder = extract(str(path), unzipdir=str(_ROOT[0] / digest[:32]))
+        _UNPACKED[digest] = folder
+    return folder
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
@@ -14,10 +43,10 @@ def status_name(status: int) -> str:
 
 
 class Instance:
-    """An FMU loaded from its file, extracted into workdir and instantiated with logging on."""
+    """An FMU loaded from its file (unpacked once per process, see `unpacked`) and instantiated with logging on."""
 
-    def __init__(self, comp: Component, workdir: Path, log_to: Callable[[str], None] | None):
-        from fmpy import extract, read_model_description
+    def __init__(self, comp: Component, log_to: Callable[[str], None] | None):
+        from fmpy import read_model_description
 
         self.name = comp.name
         self.path = Path(comp.fmu)
@@ -36,7 +65,7 @@ class Instance:
                               f"(fmiVersion {self.md.fmiVersion!r})")
         self.vars = {v.name: v for v in self.md.modelVariables}
         try:
-            unzipdir = extract(str(self.path), unzipdir=str(workdir / self.name))
+            unzipdir = unpacked(self.path)
         except Exception as exc:
             raise MasterError(f"{self.name}: cannot extract {self.path} ({exc})") from None
         self._callbacks = self._make_callbacks(log_to)

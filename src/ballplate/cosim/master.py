@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -118,13 +116,12 @@ def simulate(
     if on_start is not None:
         on_start()
     csv_path = Path(csv) if csv is not None else None
-    workdir = Path(tempfile.mkdtemp(prefix="ballplate_"))
     instances: dict[str, Instance] = {}
     timings = dict(load=0.0, init=0.0, run=0.0, csv=0.0)
     log = RowLog(keep, on_rows, timings)
     try:
         for comp in components:
-            instances[comp.name] = Instance(comp, workdir, log_to)
+            instances[comp.name] = Instance(comp, log_to)
         plan = Plan(instances, run.connections)
         log.setup(plan.columns, plan.dtype, start_time, every * step)
         timings["load"] = time.perf_counter() - t_begin
@@ -150,7 +147,6 @@ def simulate(
         _close_partial(log)
         for inst in instances.values():
             inst.free()
-        shutil.rmtree(workdir, ignore_errors=True)
 
 
 def _validate(components, connections, stop_time, step, start_time, algorithm, order, every, resume) -> Run:
