@@ -297,9 +297,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     where = args.scheduler or f"a local cluster of {args.workers} worker process(es)"
     print(f"{sw.source}: {len(sw.runs())} runs on {where}; rows to {out.with_suffix('.csv')} as they finish")
     t0 = time.perf_counter()
+    tls = (args.tls_ca, args.tls_cert, args.tls_key)
+    if any(tls) and not all(tls):
+        raise ValueError("--tls-ca, --tls-cert and --tls-key go together (the client's CA, certificate and key)")
     rows = sweeps.run_sweep(sw, Path(args.build_dir), out, scheduler=args.scheduler, workers=args.workers,
                             resume=args.resume, progress=sys.stderr.isatty(),
-                            keep_runs=Path(args.keep_runs).resolve() if args.keep_runs else None)
+                            keep_runs=Path(args.keep_runs).resolve() if args.keep_runs else None,
+                            run_timeout=args.run_timeout, tls=tls if all(tls) else None)
     for line in sweeps.summary_lines(rows) + (sweeps.table_lines(rows) if args.table else []):
         print(line)
     print(f"results: {out} and {out.with_suffix('.csv')}   wall time: {time.perf_counter() - t0:.1f} s")
@@ -327,8 +331,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .analysis.bench import run
+    from .analysis.bench import run, sweep_memory
 
+    if args.sweep_runs:
+        from .fmu.build import build_fmus
+
+        build_fmus(Path(args.build_dir))
+        sweep_memory(Path(args.build_dir), runs=args.sweep_runs, every=max(1, args.sweep_runs // 10))
+        return 0
     run(Path(args.build_dir), repeats=args.repeats, n_steps=args.steps, cold=args.cold, plot=not args.no_plot)
     return 0
 
@@ -465,7 +475,14 @@ def _add_sweeps_and_bench(sub) -> None:
                                    "and to NAME.parquet at the end; --resume skips runs already in the CSV.")
     p.add_argument("sweep", type=_sweep_file, help="sweep TOML file, or the name of a built-in sweep (robustness, "
                    "imperfections, each-alone, lag-mismatch)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (default: a local cluster)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://host:8786 or "
+                   "tls://host:8786 (default: a local cluster)")
+    p.add_argument("--tls-ca", metavar="FILE", type=_input_file, help="the CA certificate of a tls:// scheduler")
+    p.add_argument("--tls-cert", metavar="FILE", type=_input_file, help="this client's certificate for a tls:// scheduler")
+    p.add_argument("--tls-key", metavar="FILE", type=_input_file, help="the key of that certificate")
+    p.add_argument("--run-timeout", metavar="SECONDS", type=_number(0, low_open=False, unit="s"),
+                   help="wall-time limit of each run; a run past it is stopped and is a row with the error "
+                        "'timed out after N s' (default: 10 x the run's simulated time, at least 60 s; 0: none)")
     p.add_argument("--workers", type=_whole(1, 256), default=2, help="worker processes of the local cluster (default 2)")
     p.add_argument("--out", type=_output_file(".parquet"),
                    help="Parquet file (default results/NAME.parquet; the CSV is next to it)")
@@ -507,6 +524,9 @@ def _add_sweeps_and_bench(sub) -> None:
     p.add_argument("--steps", type=_whole(1, 10**7), default=10000, help="steps per run (default 10000, the active 10 s)")
     p.add_argument("--cold", type=_whole(0, 100), default=3, help="fresh `ballplate simulate` processes timed (default 3)")
     p.add_argument("--no-plot", action="store_true", help="time the cold start without drawing the plot")
+    p.add_argument("--sweep-runs", type=_whole(0, 100_000), default=0, metavar="N",
+                   help="instead: N short runs one after another as one sweep worker runs them, with the worker's "
+                        "and its runner child's resident memory every N/10 runs (e.g. 1000)")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_bench)
 

@@ -280,3 +280,41 @@ def run(build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, 
     out(f"5. cold start, `ballplate simulate` paper case (30 s at 1 ms, FMUs built{', with plot' if plot else ''}), "
         f"median of {cold}: " + ", ".join(f"{k} {cold_med[k]:.2f} s" for k in keys))
     return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}}
+
+
+def rss_mb(pid: int | str = "self") -> float:
+    """Resident memory of a process (MB), from /proc; nan where there is none."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return next(int(line.split()[1]) / 1024 for line in f if line.startswith("VmRSS"))
+    except (OSError, StopIteration):
+        return float("nan")
+
+
+def sweep_memory(build_dir: Path, runs: int = 1000, every: int = 100, stop_time: float = 0.05,
+                 out=print) -> list[tuple[int, float, float]]:
+    """Run `runs` short runs of the paper case one after another as one sweep worker does (each in the
+    worker's runner child, with a time limit), and print the worker's and the child's resident
+    memory every `every` runs; returns (runs done, worker MB, child MB) rows."""
+    from . import sweep as sweeps
+
+    sw = sweeps.load(sweeps.BUILTIN / "robustness.toml")
+    base, data = sweeps.prepare(sw, build_dir)
+    marks = []
+    t0 = time.perf_counter()
+    out(f"{runs} runs of {stop_time:g} s of the paper case in one sweep worker; resident memory every {every} runs")
+    for k in range(runs + 1):
+        if k % every == 0:
+            runner = sweeps._RUNNER
+            marks.append((k, rss_mb(), rss_mb(runner.pid) if runner and runner.pid else float("nan")))
+            out(f"  after {k:5d} runs: worker {marks[-1][1]:6.1f} MB, its runner child {marks[-1][2]:6.1f} MB "
+                f"({time.perf_counter() - t0:.0f} s)")
+        if k < runs:
+            row = sweeps.run_one({"run": k, "plant.xb0": 0.01 + 1e-5 * k}, base, stop_time, sw.step, data,
+                                 run_timeout=60.0)
+            if row["error"]:
+                raise RuntimeError(f"run {k} failed: {row['error']}")
+    (k0, w0, c0), (k1, w1, c1) = marks[1], marks[-1]
+    out(f"growth from run {k0} to run {k1}: worker {w1 - w0:+.1f} MB, child {c1 - c0:+.1f} MB "
+        f"({(c1 - c0) * 1024 / max(1, k1 - k0):.1f} kB per run)")
+    return marks

@@ -34,6 +34,7 @@ import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -167,77 +168,129 @@ def prepare(sweep: Sweep, build_dir: Path) -> tuple:
     return sc, fmu_data
 
 
+_RUNNER = None  # this worker's runner.Runner, made on the first run with a time limit
+
+
 def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[str, bytes],
-            keep_runs: Path | None = None, settle: float = 0.0) -> dict:
+            keep_runs: Path | None = None, settle: float = 0.0, run_timeout: float = 0.0) -> dict:
     """Co-simulate one run (the base scenario with the settings applied); return its row of settings and
     metrics. The run ends `settle` s after the controller reports converged, or at stop_time. With
-    keep_runs, the run's CSV and run information are written there as run-N.*."""
-    import copy
-
-    from ..cosim import master
-    from . import case
-    from .results import RunStats
-
+    keep_runs, the run's CSV and run information are written there as run-N.*. With run_timeout > 0
+    (s of wall time), the run goes in this process's runner child (runner.py) and, past the limit, is
+    stopped: its row says "timed out after N s" with the metrics it had reached."""
+    global _RUNNER
     t0 = time.perf_counter()
     row = dict(settings)
     row.update({m: math.nan for m in METRICS})
     row.update(converged=False, left_board=False, holding=False, switches=-1, restarts=-1, error="")
     try:
-        sc = copy.deepcopy(base)
-        files = _fmu_files(fmu_data)
-        for comp in sc.components:
-            comp.fmu = str(files[comp.fmu])
-        for axis, value in settings.items():
-            if axis == "run":
-                continue
-            inst, var = axis.split(".", 1)
-            if inst == "experiment":
-                if var != "step":
-                    raise SweepError(f"axis {axis!r}: only experiment.step can be swept")
-                step = float(value)
-                continue
-            comp = next((c for c in sc.components if c.name == inst), None)
-            if comp is None:
-                raise SweepError(f"axis {axis!r}: no instance {inst!r} (instances: {[c.name for c in sc.components]})")
-            comp.start[var] = value
-        stats = []
+        files = {model: str(path) for model, path in _fmu_files(fmu_data).items()}
+        job = (settings, base, stop_time, step, files, keep_runs, settle)
+        if run_timeout > 0:
+            from .runner import Runner
 
-        def on_rows(columns, rows):
-            if not stats:
-                stats.append(RunStats(columns, case.goal(sc)))
-            stats[0].update(rows)
-
-        n = int(round(stop_time / step))
-        csv = None
-        if keep_runs is not None:
-            from .runinfo import write_run_info
-
-            csv = Path(keep_runs) / f"run-{settings['run']}.csv"
-            sc.stop_time, sc.step = n * step, step
-            write_run_info(csv, sc)
-        r = master.simulate(sc.components, sc.connections, stop_time=n * step, step=step, start_time=0.0,
-                            algorithm=sc.algorithm, order=sc.order, keep=False, on_rows=on_rows,
-                            stop_when=case.stop_when_converged(sc), stop_after=settle, csv=csv)
-        s = stats[0].summary()
-        row.update(converged=s.converged, t_1e3=s.t_1e3, t_1e6=s.t_1e6, switches=s.switches,
-                   peak_board_speed=s.peak_board_speed, peak_q1_dot=s.peak_joint_speeds[0],
-                   peak_q2_dot=s.peak_joint_speeds[1], peak_q3_dot=s.peak_joint_speeds[2], min_margin=s.min_margin,
-                   left_board=s.left_board, final_chi=s.final_chi, band=s.band, t_band=s.t_band,
-                   restarts=s.restarts, holding=s.holding, sim_time=r.steps * step)
+            _RUNNER = _RUNNER or Runner()
+            kind, payload = _RUNNER.run(_simulate, job, run_timeout)
+            if kind == "failed":  # what the run raised, as an inline run gives it
+                row["error"] = " ".join(payload.split())[:2000]
+            elif kind == "done":
+                row.update(payload)
+            else:  # stopped, or its process ended: the metrics it had reached
+                row.update(payload or {})
+                why = f"timed out after {run_timeout:g} s" if kind == "timeout" else "the run's process ended"
+                reached = (payload or {}).get("sim_time")
+                row["error"] = why + (f" (at t = {reached:.6g} s of the run)" if reached is not None else "")
+        else:
+            row.update(_simulate(*job))
     except Exception as exc:  # a failed run is a row with its message, never dropped
         row["error"] = " ".join(f"{type(exc).__name__}: {exc}".split())[:2000]
     row["wall_time"] = time.perf_counter() - t0
     return row
 
 
+def _simulate(settings: dict, base, stop_time: float, step: float, files: dict[str, str], keep_runs: Path | None,
+              settle: float, report: Callable[[dict], None] | None = None) -> dict:
+    """The metrics of one run (raises on failure); `report(metrics so far)` as it goes on."""
+    import copy
+
+    from ..cosim import master
+    from . import case
+    from .results import RunStats
+
+    sc = copy.deepcopy(base)
+    for comp in sc.components:
+        comp.fmu = files[comp.fmu]
+    for axis, value in settings.items():
+        if axis == "run":
+            continue
+        inst, var = axis.split(".", 1)
+        if inst == "experiment":
+            if var != "step":
+                raise SweepError(f"axis {axis!r}: only experiment.step can be swept")
+            step = float(value)
+            continue
+        comp = next((c for c in sc.components if c.name == inst), None)
+        if comp is None:
+            raise SweepError(f"axis {axis!r}: no instance {inst!r} (instances: {[c.name for c in sc.components]})")
+        comp.start[var] = value
+    stats = []
+    n = int(round(stop_time / step))
+
+    def metrics(sim_time: float) -> dict:
+        out = dict(sim_time=sim_time)
+        if stats:
+            s = stats[0].summary()
+            out.update(converged=s.converged, t_1e3=s.t_1e3, t_1e6=s.t_1e6, switches=s.switches,
+                       peak_board_speed=s.peak_board_speed, peak_q1_dot=s.peak_joint_speeds[0],
+                       peak_q2_dot=s.peak_joint_speeds[1], peak_q3_dot=s.peak_joint_speeds[2], min_margin=s.min_margin,
+                       left_board=s.left_board, final_chi=s.final_chi, band=s.band, t_band=s.t_band,
+                       restarts=s.restarts, holding=s.holding)
+        return out
+
+    def on_rows(columns, rows):
+        if not stats:
+            stats.append(RunStats(columns, case.goal(sc)))
+        stats[0].update(rows)
+        if report is not None:
+            report(metrics(float(rows[-1, 0])))
+
+    def progress(fraction: float) -> None:
+        if report is not None:
+            report({**(metrics(fraction * n * step) if stats else {}), "sim_time": fraction * n * step})
+
+    csv = None
+    if keep_runs is not None:
+        from .runinfo import write_run_info
+
+        csv = Path(keep_runs) / f"run-{settings['run']}.csv"
+        sc.stop_time, sc.step = n * step, step
+        write_run_info(csv, sc)
+    r = master.simulate(sc.components, sc.connections, stop_time=n * step, step=step, start_time=0.0,
+                        algorithm=sc.algorithm, order=sc.order, keep=False, on_rows=on_rows,
+                        stop_when=case.stop_when_converged(sc), stop_after=settle, csv=csv,
+                        progress=progress if report is not None else None)
+    return metrics(r.steps * step)
+
+
 # -- the sweep ------------------------------------------------------------------------------------
-def _read_done(csv_path: Path) -> list[dict]:
+def _read_done(csv_path: Path, repair: bool = False) -> list[dict]:
+    """The rows in a sweep's CSV. A client killed while writing can leave a last line cut short:
+    with repair, the file is cut back to its last whole line first (that run is then run again)."""
     import csv
 
     if not csv_path.exists():
         return []
-    with open(csv_path, newline="") as f:
-        return [_typed(r) for r in csv.DictReader(f)]
+    text = csv_path.read_text()
+    if repair and text and not text.endswith("\n"):
+        text = text[:text.rfind("\n") + 1]
+        csv_path.write_text(text)
+    rows = list(csv.DictReader(text.splitlines()))
+    return [_typed(r) for r in rows if None not in r and None not in r.values()]  # whole rows only
+
+
+def read_rows(csv_path: Path | str) -> list[dict]:
+    """The rows of a sweep's CSV, typed as run_one gives them (whole rows only)."""
+    return _read_done(Path(csv_path))
 
 
 def _typed(r: dict) -> dict:
@@ -257,11 +310,19 @@ def _typed(r: dict) -> dict:
     return out
 
 
+def default_timeout(sweep: Sweep) -> float:
+    """The default wall-time limit of a run, s: 10 x its simulated time, at least a minute."""
+    return max(60.0, 10.0 * (sweep.stop_time + sweep.settle))
+
+
 def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = None, workers: int = 2,
-              resume: bool = False, progress: bool = True, keep_runs: Path | None = None) -> list[dict]:
+              resume: bool = False, progress: bool = True, keep_runs: Path | None = None,
+              run_timeout: float | None = None, tls: tuple[str, str, str] | None = None) -> list[dict]:
     """Run every run of the sweep on Dask; rows go to out.with_suffix('.csv') as they finish, and to
     `out` (Parquet) at the end. With resume, runs already in the CSV are not run again. With
-    keep_runs (a folder the workers can write), each run's CSV is kept there (see run_one)."""
+    keep_runs (a folder the workers can write), each run's CSV is kept there (see run_one).
+    run_timeout: each run's wall-time limit, s (None: `default_timeout`, 0: none). tls: (CA file,
+    certificate, key) of the client for a tls:// scheduler (else Dask's configuration decides)."""
     import csv
 
     from dask.distributed import Client, LocalCluster, as_completed
@@ -270,7 +331,7 @@ def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     csv_path = out.with_suffix(".csv")
-    done = _read_done(csv_path) if resume else []
+    done = _read_done(csv_path, repair=True) if resume else []
     if not resume:
         for stale in (csv_path, out):
             if stale.exists():
@@ -279,15 +340,16 @@ def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = 
     todo = [r for r in runs if r["run"] not in done_ids]
     base, fmu_data = prepare(sweep, build_dir)
     columns = ["run", *[a for a in runs[0] if a != "run"], *METRICS]
+    timeout = default_timeout(sweep) if run_timeout is None else run_timeout
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
-    client = Client(scheduler or cluster)
+    client = _connect(scheduler, tls) if scheduler else Client(cluster)
     rows = list(done)
     try:
         data_future = client.scatter(fmu_data, broadcast=True)
         futures = [client.submit(run_one, r, base, sweep.stop_time, sweep.step, data_future, keep_runs, sweep.settle,
-                                 key=f"run-{sweep.name}-{r['run']}", pure=False) for r in todo]
+                                 timeout, key=f"run-{sweep.name}-{r['run']}", pure=False) for r in todo]
         new = not csv_path.exists()
         with open(csv_path, "a", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=columns)
@@ -310,6 +372,24 @@ def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = 
     rows.sort(key=lambda r: int(r["run"]))
     write_parquet(rows, columns, out)
     return rows
+
+
+def _connect(scheduler: str, tls: tuple[str, str, str] | None):
+    """A client of a running scheduler (SweepError saying why not, e.g. a TLS scheduler without a certificate)."""
+    from dask.distributed import Client
+    from distributed.security import Security
+
+    security = None
+    if tls is not None:
+        ca, cert, key = tls
+        security = Security(tls_ca_file=ca, tls_client_cert=cert, tls_client_key=key, require_encryption=True)
+    try:
+        return Client(scheduler, security=security, timeout=20)
+    except Exception as exc:  # refused, unreachable, a TLS handshake that fails, no certificate for tls://
+        hint = (" (a tls:// scheduler needs the client's certificate: --tls-ca, --tls-cert and --tls-key, or "
+                "Dask's distributed.comm.tls configuration)" if scheduler.startswith("tls://") else "")
+        raise SweepError(f"cannot connect to the Dask scheduler at {scheduler}: {type(exc).__name__}: "
+                         f"{' '.join(str(exc).split())[:300]}{hint}") from None
 
 
 def _bar(total: int, initial: int):
