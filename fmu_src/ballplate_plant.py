@@ -43,6 +43,7 @@ INITIAL_DEPENDENCIES = {
 
 
 class BallPlatePlant(SafeSlave):
+    ARRAYS = {"ball_q": ("ball_qw", "ball_qx", "ball_qy", "ball_qz")}  # one Float64 array in FMI 3.0
     description = ("Ball rolling without slipping between a fixed floor and a board carried by a five-bar "
                    "pantograph (Motors 1, 2) and turned by Motor 3; joint speeds held over each step")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=0.001)
@@ -68,7 +69,7 @@ class BallPlatePlant(SafeSlave):
         self.declare("motor_lag", P, DEFAULTS.motor_lag, "s",
                      "time constant of each motor's first-order lag behind its commanded speed (0: none)")
         self.declare("sensor_noise", P, SENSOR.noise_std, "m", "standard deviation of the ball sensor's noise, each axis")
-        self.declare("sensor_seed", P, SENSOR.seed, None, "seed of the ball sensor's noise")
+        self.declare("sensor_seed", P, SENSOR.seed, None, "seed of the ball sensor's noise", unsigned=True)
         self.declare("sensor_delay", P, SENSOR.delay_steps, None, "latency of the ball sensor, communication steps")
         self.declare_inputs(JointSpeeds(), INPUT_DOC)
         start = plant.initial_state(DEFAULTS, **asdict(START))

@@ -18,12 +18,10 @@ def write_checkpoint(path: Path, instances: dict[str, Instance], start_time: flo
     """Save every instance's serialized state after `steps` steps (MasterError if one cannot)."""
     states = {}
     for name, inst in instances.items():
-        if not inst.md.coSimulation.canSerializeFMUstate:
+        if not inst.can_serialize:
             raise MasterError(f"{name} ({inst.path.name}) cannot serialize its state: no checkpoint possible")
         try:
-            state = inst.fmu.getFMUstate()
-            states[name] = bytes(inst.fmu.serializeFMUstate(state)).hex()
-            inst.fmu.freeFMUstate(state)
+            states[name] = inst.serialized_state().hex()
         except Exception as exc:
             raise MasterError(inst.failure(f"saving the FMU state failed ({exc})")) from None
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -54,8 +52,6 @@ def read_checkpoint(path, names, step, every, algorithm, start_time) -> dict:
 def restore(inst: Instance, hex_state: str) -> None:
     """Set an instance to a state saved by `write_checkpoint`."""
     try:
-        state = inst.fmu.deSerializeFMUstate(bytes.fromhex(hex_state))
-        inst.fmu.setFMUstate(state)
-        inst.fmu.freeFMUstate(state)
+        inst.restore_state(bytes.fromhex(hex_state))
     except Exception as exc:
         raise MasterError(inst.failure(f"restoring the FMU state failed ({exc})")) from None

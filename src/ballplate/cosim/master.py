@@ -1,4 +1,5 @@
-"""A fixed-step FMI 2.0 co-simulation master on fmpy, generic over FMUs.
+"""A fixed-step FMI 2.0 and 3.0 co-simulation master on fmpy, generic over FMUs (both standards may
+be mixed in one system).
 
 It loads FMUs, sets start values, couples outputs to inputs by variable name, steps every
 instance over a fixed communication step h, and streams every (or every N-th) communication
@@ -182,11 +183,10 @@ def _initialise(components: Sequence[Component], instances: dict[str, Instance],
     for comp in components:
         inst = instances[comp.name]
         try:
-            inst.fmu.setupExperiment(startTime=run.start_time + run.k0 * run.step, stopTime=run.stop_time)
-            inst.fmu.enterInitializationMode()
+            inst.enter_initialization(run.start_time + run.k0 * run.step, run.stop_time)
             for var, value in comp.start.items():
                 inst.set_start(var, value)
-            inst.fmu.exitInitializationMode()
+            inst.exit_initialization()
             if run.saved:
                 restore(inst, run.saved["states"][comp.name])
         except MasterError:
@@ -235,10 +235,10 @@ def _loop(plan: Plan, log: RowLog, run: Run, stop_when: str | None, progress, st
     linger, stop_at = int(round(stop_after / step)), None  # steps after stop_when first fired
     for k in range(k0, k0 + n_steps):
         t = start_time + k * step
-        for do_step, component, inst, gets, sets in stages:
-            status = do_step(component, t, step, 1)
+        for do_step, component, extra, inst, gets, sets in stages:
+            status = do_step(component, t, step, *extra)
             if status > 1:
-                inst.fail("fmi2DoStep", status, t)
+                inst.fail(f"{inst.prefix}DoStep", status, t)
             if gets:
                 exchange(gets, sets, t)
         if jacobi:

@@ -4,6 +4,8 @@
 parameter, input and output (with units), every connection of the scenario, the start values as
 inline parameter bindings, a default experiment (start, stop, and the fixed step as an OSP
 annotation that libcosim reads), and the FMUs under resources/. SSP importers step Jacobi-style.
+FMI 3.0 components get the SSP 1.0 type of each variable (Float64: Real, Int32 and UInt64:
+Integer); SSP 1.0 has no arrays, so an FMI 3.0 array variable has no connector.
 """
 from __future__ import annotations
 
@@ -27,6 +29,12 @@ KINDS = {"parameter": "parameter", "input": "input", "output": "output"}
 def _q(tag: str) -> str:
     prefix, name = tag.split(":")
     return f"{{{NS[prefix]}}}{name}"
+
+
+# the SSP 1.0 connector type of each FMI 2.0 and 3.0 type (SSP 1.0 knows Real, Integer, Boolean, String)
+SSP_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String", "Float64": "Real",
+             "Float32": "Real", **{t: "Integer" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32",
+                                                          "Int64", "UInt64")}}
 
 
 def _value_text(value, vtype: str) -> str:
@@ -61,17 +69,18 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
             "source": f"resources/{Path(fmu_paths[comp.name]).name}"})
         connectors = SubElement(el, _q("ssd:Connectors"))
         for v in md.modelVariables:
-            if v.causality not in KINDS:
+            if v.causality not in KINDS or getattr(v, "dimensions", None) or v.type not in SSP_TYPES:
                 continue
+            kind = SSP_TYPES[v.type]
             c = SubElement(connectors, _q("ssd:Connector"), {"name": v.name, "kind": KINDS[v.causality]})
-            SubElement(c, _q(f"ssc:{v.type}"), {"unit": v.unit} if v.type == "Real" and v.unit else {})
+            SubElement(c, _q(f"ssc:{kind}"), {"unit": v.unit} if kind == "Real" and v.unit else {})
         if comp.start:
             bindings = SubElement(el, _q("ssd:ParameterBindings"))
             values = SubElement(SubElement(bindings, _q("ssd:ParameterBinding")), _q("ssd:ParameterValues"))
             pset = SubElement(values, _q("ssv:ParameterSet"), {"version": "1.0", "name": f"{comp.name}_start"})
             params = SubElement(pset, _q("ssv:Parameters"))
             for var, value in comp.start.items():
-                vtype = by_name[var].type
+                vtype = SSP_TYPES[by_name[var].type]
                 p = SubElement(params, _q("ssv:Parameter"), {"name": var})
                 SubElement(p, _q(f"ssv:{vtype}"), {"value": _value_text(value, vtype)})
     connections = SubElement(system, _q("ssd:Connections"))

@@ -1,25 +1,100 @@
-"""The FMI 2.0 side of pythonfmu that the adapters are built on: Fmi2Slave, its variable types and enums.
+"""The FMI 2.0 dialect of the adapter base: pythonfmu's Fmi2Slave, its variable types, accessors and
+model description.
 
-Inside an FMU these come from the copy of pythonfmu's Python modules the FMU carries (`_pythonfmu/`
-beside this module in the FMU's private package, written by the build): the version its binary
-was built with, and never a pythonfmu the host may have imported. Outside an FMU (building, tests)
-they come from the installed pythonfmu.
+Inside an FMU, pythonfmu's classes come from the copy of its Python modules the FMU carries
+(`_pythonfmu/` beside this module in the FMU's private package, written by the build): the version
+its binary was built with, never a pythonfmu the host may have imported. Outside an FMU (building,
+tests) they come from the installed pythonfmu.
 """
+from __future__ import annotations
+
 from pathlib import Path
+from xml.etree.ElementTree import Element
 
 if (Path(__file__).parent / "_pythonfmu").is_dir():  # inside an FMU
-    from ._pythonfmu.default_experiment import DefaultExperiment
     from ._pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
     from ._pythonfmu.fmi2slave import Fmi2Slave
     from ._pythonfmu.variables import Boolean, Integer, Real
 else:
-    from pythonfmu.default_experiment import DefaultExperiment
     from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
     from pythonfmu.fmi2slave import Fmi2Slave
     from pythonfmu.variables import Boolean, Integer, Real
 
-# pythonfmu's modules that an FMU carries (the runtime; not its builder), copied by the build
-RUNTIME_MODULES = ("fmi2slave.py", "enums.py", "variables.py", "logmsg.py", "default_experiment.py", "_version.py")
+from .structure import declare_dependencies
+from .units import add_units
 
-__all__ = ["Boolean", "DefaultExperiment", "Fmi2Causality", "Fmi2Initial", "Fmi2Slave", "Fmi2Status",
-           "Fmi2Variability", "Integer", "Real", "RUNTIME_MODULES"]
+# pythonfmu's modules that an FMU carries (the runtime; not its builder), copied by the build
+RUNTIME_PACKAGE = "pythonfmu"
+RUNTIME_MODULES = ("fmi2slave.py", "enums.py", "variables.py", "logmsg.py", "default_experiment.py", "_version.py")
+# what the FMUs can do, checked against the implementation (tests/fmu/test_capabilities.py): variable steps,
+# state get/set and serialisation; no input interpolation; no external tool (a Python interpreter, not a tool)
+CAPABILITIES = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True, needsExecutionTool=False,
+                    canHandleVariableCommunicationStepSize=True, canInterpolateInputs=False,
+                    canBeInstantiatedOnlyOncePerProcess=False)
+_CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input, "output": Fmi2Causality.output}
+_FMI_TYPE = {float: ("Real", Real), int: ("Integer", Integer), bool: ("Boolean", Boolean)}
+
+__all__ = ["CAPABILITIES", "Fmi2Adapter", "RUNTIME_MODULES", "RUNTIME_PACKAGE"]
+
+
+class Fmi2Adapter(Fmi2Slave):
+    """pythonfmu's Fmi2Slave as the adapter base uses it (mixed in after SafeSlave)."""
+
+    _call_prefix = "fmi2"
+    _arrays = False  # every declared variable is a ScalarVariable
+    _start_from_first_step = False  # fmi2SetupExperiment gives the start time
+    _status_error, _status_warning = Fmi2Status.error, Fmi2Status.warning
+
+    def _declare_standard_variables(self) -> None:
+        """None: FMI 2.0 requires no variable of every FMU."""
+
+    def _register(self, name: str, kind: str, vtype: type, description: str, calculated: bool, unsigned: bool,
+                  size: int) -> tuple[int, str]:
+        fmi_type, cls = _FMI_TYPE[vtype]
+        variability = Fmi2Variability.fixed if kind == "parameter" else (
+            Fmi2Variability.continuous if vtype is float else Fmi2Variability.discrete)
+        initial = None if kind == "input" else (Fmi2Initial.calculated if calculated else Fmi2Initial.exact)
+        var = cls(name, causality=_CAUSALITY[kind], variability=variability, initial=initial, description=description)
+        self.register_variable(var)
+        return var.value_reference, fmi_type
+
+    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+        try:
+            self._time = float(start_time)
+        except Exception as exc:  # never escape
+            self._error(f"setupExperiment: {exc}")
+
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
+        """pythonfmu's model description plus units (<UnitDefinitions>, unit= on each Real), start
+        values that read back exactly, and the true dependencies of the outputs (structure.py)."""
+        root = super().to_xml(model_options)
+        reals = {sv.get("name"): sv.find("Real") for sv in root.find("ModelVariables") if sv.find("Real") is not None}
+        self._exact_starts([(name, e) for name, e in reals.items() if e.get("start") is not None])
+        add_units(root, self._units, reals, after="CoSimulation")
+        declare_dependencies(root, self._initial_dependencies)
+        return root
+
+    def get_real(self, vrs):
+        return self._get(vrs, "Real", float)
+
+    def get_integer(self, vrs):
+        return self._get(vrs, "Integer", int)
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, "Boolean", bool)
+
+    def get_string(self, vrs):
+        self._error(f"getString: value references {list(vrs)}: this FMU has no String variables")
+        return ["" for _ in vrs]
+
+    def set_real(self, vrs, values):
+        self._set(vrs, values, "Real", float)
+
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, "Integer", int)
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, "Boolean", bool)
+
+    def set_string(self, vrs, values):
+        self._error(f"setString: value references {list(vrs)}: this FMU has no String variables; ignored")

@@ -1,10 +1,15 @@
-"""Shared base of the pythonfmu adapters in fmu_src/: lifecycle and errors.
+"""Shared base of the pythonfmu adapters in fmu_src/: lifecycle and errors, for FMI 2.0 and 3.0.
 
-pythonfmu turns any exception escaping a callback into fmi2Fatal and frees the Python object,
-after which the host may crash. This base lets no exception escape: it logs a message naming
-the variable, the value and what is allowed, and reports the failure the only way pythonfmu
-allows besides Fatal, by returning fmi2Discard from fmi2DoStep. The rules (variable access in
-variables.py, FMU state in state.py):
+The standard's own part is a dialect mixed in after this base (fmi2.Fmi2Adapter on pythonfmu,
+fmi3.Fmi3Adapter on pythonfmu3): the pythonfmu base class, the variable types and accessors, the
+model description, where the start time comes from. An FMU's class is the adapter (a SafeSlave)
+and one dialect, composed in the module pythonfmu imports (fmu/build.py).
+
+pythonfmu turns any exception escaping a callback into Fatal and frees the Python object, after
+which the host may crash. This base lets no exception escape: it logs a message naming the
+variable, the value and what is allowed, and reports the failure the only way pythonfmu allows
+besides Fatal, by returning Discard from doStep. The rules (variable access in variables.py, FMU
+state in state.py):
 
 - invalid parameters (checked at exitInitializationMode): logged at error level; every doStep
   discards with the message until the instance is reset.
@@ -32,25 +37,29 @@ import sys
 import warnings
 from pathlib import Path
 from typing import Any
-from xml.etree.ElementTree import Element
 
 from .. import __version__
-from .fmi2 import DefaultExperiment, Fmi2Slave, Fmi2Status
 from .state import StateStore
-from .structure import declare_dependencies
-from .units import add_units
 from .variables import Variables
 
-
 __all__ = ["DefaultExperiment", "FmuError", "SafeSlave"]
+
+
+class DefaultExperiment:
+    """The default experiment of an FMU (s), as pythonfmu and pythonfmu3 read it."""
+
+    def __init__(self, start_time: float | None = None, stop_time: float | None = None,
+                 step_size: float | None = None, tolerance: float | None = None) -> None:
+        self.start_time, self.stop_time, self.step_size, self.tolerance = start_time, stop_time, step_size, tolerance
 
 
 class FmuError(Exception):
     """A failure to report to the host as a logged error and a discarded step."""
 
 
-class SafeSlave(Variables, StateStore, Fmi2Slave):
-    """Fmi2Slave that never lets an exception escape and keeps the FMI lifecycle."""
+class SafeSlave(Variables, StateStore):
+    """An FMU's Python side that never lets an exception escape and keeps the FMI lifecycle (with a
+    dialect mixed in after it)."""
 
     author = "ballplate developers"
     version = __version__
@@ -62,16 +71,9 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
         self._init_variables()
         self._mode = "instantiated"  # -> initialization -> stepping -> terminated
         self._time = 0.0
+        self._time_from_first_step = self._start_from_first_step  # FMI 3.0: the start time never reaches Python
         self._init_error: str | None = None
-
-    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
-        """pythonfmu's model description plus units (<UnitDefinitions>, unit= on each Real), start
-        values that read back exactly, and the true dependencies of the outputs (structure.py)."""
-        root = super().to_xml(model_options)
-        self._exact_starts(root)
-        add_units(root, self._units)
-        declare_dependencies(root, self._initial_dependencies)
-        return root
+        self._declare_standard_variables()  # the dialect's: the variables its standard requires (FMI 3.0: time)
 
     # -- hooks for subclasses ------------------------------------------------------------
     def _initialize(self) -> None:
@@ -91,10 +93,10 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
 
     # -- messages ------------------------------------------------------------------------
     def _error(self, message: str) -> None:
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        self.log(f"{self.instance_name}: {message}", self._status_error)
 
     def _warning(self, message: str) -> None:
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.warning)
+        self.log(f"{self.instance_name}: {message}", self._status_warning)
 
     def _python_warning(self, message, category, filename, lineno, file=None, line=None) -> None:
         """warnings.showwarning while model code runs: to the FMI logger."""
@@ -109,16 +111,12 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
             warnings.showwarning = shown
 
     # -- lifecycle -----------------------------------------------------------------------
-    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
-        try:
-            self._time = float(start_time)
-        except Exception as exc:  # never escape
-            self._error(f"setupExperiment: {exc}")
-
     def enter_initialization_mode(self) -> None:
         self._mode = "initialization"
 
     def exit_initialization_mode(self) -> None:
+        if self._time_from_first_step:
+            self._time = math.nan  # no step is where this is: the first one sets it (_refuse_step)
         try:
             self._call_model(self._initialize)
             self._init_error = None
@@ -151,10 +149,13 @@ class SafeSlave(Variables, StateStore, Fmi2Slave):
             raise FmuError(f"cannot step: invalid parameters ({self._init_error})")
         if not (math.isfinite(step_size) and step_size > 0.0):
             raise FmuError(f"communicationStepSize = {step_size!r} s: must be finite and > 0")
-        if abs(current_time - self._time) > 1e-9 * max(1.0, abs(self._time)):
-            raise FmuError(f"currentCommunicationPoint = {current_time!r} s is not where the last step ended "
-                           f"({self._time!r} s)")
-        raise FmuError(f"input {self._non_finite_inputs()}: must be finite")
+        if self._bad_inputs is not None:
+            raise FmuError(f"input {self._non_finite_inputs()}: must be finite")
+        if self._time_from_first_step and math.isfinite(current_time):  # the first step says where time starts
+            self._time, self._time_from_first_step = current_time, False
+            return
+        raise FmuError(f"currentCommunicationPoint = {current_time!r} s is not where the last step ended "
+                       f"({self._time!r} s)")
 
 
 def _forget_import_path(resources: str | None) -> None:

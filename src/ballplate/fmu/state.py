@@ -15,9 +15,10 @@ class StateStore:
     def _get_fmu_state(self) -> dict:
         try:
             return {
-                "variables": {name: getattr(self, name) for name in self._names.values()},
+                "variables": {name: getattr(self, name) for name in self._declared},
                 "mode": self._mode,
                 "time": self._time,
+                "time_from_first_step": self._time_from_first_step,
                 "init_error": self._init_error,
                 "model": self._model_state() if self._mode == "stepping" and self._init_error is None else None,
             }
@@ -30,10 +31,11 @@ class StateStore:
             if not isinstance(state, dict) or "invalid" in state:
                 raise ValueError(f"not a state of this FMU ({state.get('invalid') if isinstance(state, dict) else state!r})")
             for name, value in state["variables"].items():
-                if name not in self._names.values():
+                if name not in self._declared:
                     raise ValueError(f"state names an unknown variable {name!r}")
                 setattr(self, name, value)
             self._mode, self._time, self._init_error = state["mode"], state["time"], state["init_error"]
+            self._time_from_first_step = bool(state.get("time_from_first_step", False))
             if state["model"] is not None:
                 self._call_model(self._restore_model_state, state["model"])
             self._check_inputs()

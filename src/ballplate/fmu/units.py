@@ -9,10 +9,12 @@ BASE_UNITS = {"m": {"m": "1"}, "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "
               "m/s": {"m": "1", "s": "-1"}, "m/rad": {"m": "1", "rad": "-1"}, "1": {}}
 
 
-def add_units(root: Element, units: dict[str, str]) -> None:
-    """Add <UnitDefinitions> after <CoSimulation> and unit= on each Real of a model description.
+def add_units(root: Element, units: dict[str, str], elements: dict[str, Element], after: str) -> None:
+    """Add <UnitDefinitions> after the element `after` of a model description (the same in FMI 2.0
+    and 3.0) and unit= on each variable's element that carries it (FMI 2.0: its <Real>; 3.0: its
+    <Float64>).
 
-    units: variable name -> unit name (one of UNITS).
+    units: variable name -> unit name (one of UNITS); elements: variable name -> its element.
     """
     unknown = sorted(set(units.values()) - set(UNITS))
     if unknown:
@@ -20,9 +22,7 @@ def add_units(root: Element, units: dict[str, str]) -> None:
     definitions = Element("UnitDefinitions")
     for u in sorted(set(units.values()), key=UNITS.index):
         SubElement(SubElement(definitions, "Unit", name=u), "BaseUnit", BASE_UNITS[u])
-    root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
-    for sv in root.find("ModelVariables"):
-        unit = units.get(sv.get("name"))
-        real = sv.find("Real")
-        if unit is not None and real is not None:
-            real.set("unit", unit)
+    root.insert(list(root).index(root.find(after)) + 1, definitions)
+    for name, element in elements.items():
+        if name in units:
+            element.set("unit", units[name])

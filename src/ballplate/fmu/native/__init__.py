@@ -3,8 +3,10 @@
 pythonfmu's wrapper library (which runs the FMU's Python code) does not link libpython, so a host
 not written in Python cannot load it. Our binary is a small loader in front of it: `pyhost.c`
 gives the process a Python (the host's own, or one it finds and starts, pinned to that Python's
-home) and makes the process exit safe; `fmi2.c` forwards every FMI 2.0 function to the wrapper,
-which ships beside it as MODEL.pythonfmu.so. `compile_loader` builds it with the system C compiler.
+home) and makes the process exit safe; `fmi2.c` forwards every FMI 2.0 function to pythonfmu's
+wrapper, `fmi3.c` every FMI 3.0 function pythonfmu3's implements (and answers the others itself),
+each wrapper shipping beside the loader as MODEL.pythonfmu.so. `compile_loader` builds it with the
+system C compiler.
 """
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-SOURCES = ("pyhost.c", "fmi2.c")
+SOURCES = {2: ("pyhost.c", "fmi2.c"), 3: ("pyhost.c", "fmi3.c")}  # by FMI version
 HEADERS = ("pyhost.h",)
 FLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-fPIC", "-shared", "-fvisibility=hidden",
          "-Wl,-z,nodelete", "-Wl,-z,defs")  # nodelete: a host's dlclose never unloads it (nor the wrapper)
@@ -30,9 +32,9 @@ class CompilerError(RuntimeError):
     """No C compiler, or the loader did not compile."""
 
 
-def source_files() -> list[Path]:
-    """The C sources and headers of the loader, in a fixed order."""
-    return [HERE / name for name in (*HEADERS, *SOURCES)]
+def source_files(fmi: int) -> list[Path]:
+    """The C sources and headers of the loader for FMI version `fmi`, in a fixed order."""
+    return [HERE / name for name in (*HEADERS, *SOURCES[fmi])]
 
 
 def find_compiler(environ: dict[str, str] | None = None) -> list[str]:
@@ -74,12 +76,13 @@ def defines(build_python: str) -> list[str]:
             f"-DPYHOST_ENV={_c_string(ENVIRONMENT_VARIABLE)}", f"-DPYHOST_WRAPPER_SUFFIX={_c_string(WRAPPER_SUFFIX)}"]
 
 
-def compile_loader(out: Path, build_python: str = sys.executable, compiler: list[str] | None = None) -> Path:
-    """Compile the loader into the shared library `out`; CompilerError with the compiler's output if it fails."""
+def compile_loader(out: Path, fmi: int = 2, build_python: str = sys.executable, compiler: list[str] | None = None) -> Path:
+    """Compile the loader of FMI version `fmi` into the shared library `out`; CompilerError with the
+    compiler's output if it fails."""
     if not sys.platform.startswith("linux"):
         raise CompilerError(f"the FMUs' linux64 loader can be built on Linux only (this is {sys.platform})")
     cc = compiler or find_compiler()
-    cmd = [*cc, *FLAGS, *defines(build_python), "-o", str(out), *(str(HERE / s) for s in SOURCES), *LIBS]
+    cmd = [*cc, *FLAGS, *defines(build_python), "-o", str(out), *(str(HERE / s) for s in SOURCES[fmi]), *LIBS]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0 or not out.is_file():
         raise CompilerError(f"compiling the FMUs' loader failed ({shlex.join(cmd)}):\n{proc.stderr.strip()}")

@@ -1,0 +1,324 @@
+/* The FMI 3.0 binary of a ballplate FMU (binaries/x86_64-linux/MODEL.so): every fmi3 function, for
+ * a co-simulation FMU. Those pythonfmu3's wrapper implements are forwarded to it once pyhost has
+ * given the process a Python and loaded the wrapper (in fmi3InstantiateCoSimulation). The others
+ * the wrapper would answer with a C++ exception thrown across the C interface, which aborts the host
+ * (fmi3GetFloat32, clocks, binaries, dependencies, ...), and those of Model Exchange and Scheduled
+ * Execution, are answered here: fmi3Error and one message through the instance's logger. */
+#include "pyhost.h"
+
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The FMI 3.0 types (fmi3PlatformTypes.h, fmi3FunctionTypes.h of the standard), as used here. */
+typedef void *fmi3Instance;
+typedef void *fmi3InstanceEnvironment;
+typedef void *fmi3FMUState;
+typedef uint32_t fmi3ValueReference;
+typedef float fmi3Float32;
+typedef double fmi3Float64;
+typedef int8_t fmi3Int8;
+typedef uint8_t fmi3UInt8;
+typedef int16_t fmi3Int16;
+typedef uint16_t fmi3UInt16;
+typedef int32_t fmi3Int32;
+typedef uint32_t fmi3UInt32;
+typedef int64_t fmi3Int64;
+typedef uint64_t fmi3UInt64;
+typedef bool fmi3Boolean;
+typedef const char *fmi3String;
+typedef uint8_t fmi3Byte;
+typedef const fmi3Byte *fmi3Binary;
+typedef bool fmi3Clock;
+typedef enum { fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal } fmi3Status;
+typedef enum { fmi3Independent, fmi3Constant, fmi3Fixed, fmi3Tunable, fmi3Discrete, fmi3Dependent } fmi3DependencyKind;
+typedef enum { fmi3IntervalNotYetKnown, fmi3IntervalUnchanged, fmi3IntervalChanged } fmi3IntervalQualifier;
+typedef void (*fmi3LogMessageCallback)(fmi3InstanceEnvironment, fmi3Status, fmi3String category, fmi3String message);
+typedef void (*fmi3IntermediateUpdateCallback)(fmi3InstanceEnvironment, fmi3Float64, fmi3Boolean, fmi3Boolean,
+                                               fmi3Boolean, fmi3Boolean, fmi3Boolean *, fmi3Float64 *);
+typedef void (*fmi3ClockUpdateCallback)(fmi3InstanceEnvironment);
+typedef void (*fmi3LockPreemptionCallback)(void);
+typedef void (*fmi3UnlockPreemptionCallback)(void);
+
+#define EXPORT __attribute__((visibility("default")))
+typedef const fmi3ValueReference *VRS;
+
+/* X(name, parameters, arguments): forwarded to the wrapper, with the instance first. */
+#define FMI3_FORWARDED(X)                                                                                          \
+    X(fmi3SetDebugLogging, (fmi3Instance c, fmi3Boolean on, size_t n, const fmi3String categories[]),              \
+      (c, on, n, categories))                                                                                      \
+    X(fmi3EnterInitializationMode, (fmi3Instance c, fmi3Boolean tolerance_defined, fmi3Float64 tolerance,          \
+      fmi3Float64 start, fmi3Boolean stop_defined, fmi3Float64 stop), (c, tolerance_defined, tolerance, start,     \
+      stop_defined, stop))                                                                                         \
+    X(fmi3ExitInitializationMode, (fmi3Instance c), (c))                                                           \
+    X(fmi3EnterStepMode, (fmi3Instance c), (c))                                                                    \
+    X(fmi3EnterConfigurationMode, (fmi3Instance c), (c))                                                           \
+    X(fmi3ExitConfigurationMode, (fmi3Instance c), (c))                                                            \
+    X(fmi3Terminate, (fmi3Instance c), (c))                                                                        \
+    X(fmi3Reset, (fmi3Instance c), (c))                                                                            \
+    X(fmi3GetFloat64, (fmi3Instance c, VRS vr, size_t nvr, fmi3Float64 v[], size_t n), (c, vr, nvr, v, n))         \
+    X(fmi3GetInt32, (fmi3Instance c, VRS vr, size_t nvr, fmi3Int32 v[], size_t n), (c, vr, nvr, v, n))             \
+    X(fmi3GetInt64, (fmi3Instance c, VRS vr, size_t nvr, fmi3Int64 v[], size_t n), (c, vr, nvr, v, n))             \
+    X(fmi3GetUInt64, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt64 v[], size_t n), (c, vr, nvr, v, n))           \
+    X(fmi3GetBoolean, (fmi3Instance c, VRS vr, size_t nvr, fmi3Boolean v[], size_t n), (c, vr, nvr, v, n))         \
+    X(fmi3GetString, (fmi3Instance c, VRS vr, size_t nvr, fmi3String v[], size_t n), (c, vr, nvr, v, n))           \
+    X(fmi3SetFloat64, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Float64 v[], size_t n), (c, vr, nvr, v, n))   \
+    X(fmi3SetInt32, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Int32 v[], size_t n), (c, vr, nvr, v, n))       \
+    X(fmi3SetInt64, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Int64 v[], size_t n), (c, vr, nvr, v, n))       \
+    X(fmi3SetUInt64, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt64 v[], size_t n), (c, vr, nvr, v, n))     \
+    X(fmi3SetBoolean, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Boolean v[], size_t n), (c, vr, nvr, v, n))   \
+    X(fmi3SetString, (fmi3Instance c, VRS vr, size_t nvr, const fmi3String v[], size_t n), (c, vr, nvr, v, n))     \
+    X(fmi3GetFMUState, (fmi3Instance c, fmi3FMUState *state), (c, state))                                          \
+    X(fmi3SetFMUState, (fmi3Instance c, fmi3FMUState state), (c, state))                                           \
+    X(fmi3FreeFMUState, (fmi3Instance c, fmi3FMUState *state), (c, state))                                         \
+    X(fmi3SerializedFMUStateSize, (fmi3Instance c, fmi3FMUState state, size_t *size), (c, state, size))            \
+    X(fmi3SerializeFMUState, (fmi3Instance c, fmi3FMUState state, fmi3Byte bytes[], size_t size),                  \
+      (c, state, bytes, size))                                                                                     \
+    X(fmi3DeserializeFMUState, (fmi3Instance c, const fmi3Byte bytes[], size_t size, fmi3FMUState *state),         \
+      (c, bytes, size, state))                                                                                     \
+    X(fmi3DoStep, (fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_prior_state, fmi3Boolean *event,   \
+      fmi3Boolean *terminate, fmi3Boolean *early, fmi3Float64 *last), (c, t, h, no_prior_state, event, terminate,  \
+      early, last))
+
+/* X(name, parameters, what the message says): answered here, fmi3Error. */
+#define FMI3_REFUSED(X)                                                                                            \
+    X(fmi3GetFloat32, (fmi3Instance c, VRS vr, size_t nvr, fmi3Float32 v[], size_t n), "no Float32 variables")     \
+    X(fmi3GetInt8, (fmi3Instance c, VRS vr, size_t nvr, fmi3Int8 v[], size_t n), "no Int8 variables")              \
+    X(fmi3GetUInt8, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt8 v[], size_t n), "no UInt8 variables")           \
+    X(fmi3GetInt16, (fmi3Instance c, VRS vr, size_t nvr, fmi3Int16 v[], size_t n), "no Int16 variables")           \
+    X(fmi3GetUInt16, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt16 v[], size_t n), "no UInt16 variables")        \
+    X(fmi3GetUInt32, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt32 v[], size_t n), "no UInt32 variables")        \
+    X(fmi3SetFloat32, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Float32 v[], size_t n), "no Float32 variables") \
+    X(fmi3SetInt8, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Int8 v[], size_t n), "no Int8 variables")        \
+    X(fmi3SetUInt8, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt8 v[], size_t n), "no UInt8 variables")     \
+    X(fmi3SetInt16, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Int16 v[], size_t n), "no Int16 variables")     \
+    X(fmi3SetUInt16, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt16 v[], size_t n), "no UInt16 variables")  \
+    X(fmi3SetUInt32, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt32 v[], size_t n), "no UInt32 variables")  \
+    X(fmi3GetBinary, (fmi3Instance c, VRS vr, size_t nvr, size_t sizes[], fmi3Binary v[], size_t n),               \
+      "no Binary variables")                                                                                       \
+    X(fmi3SetBinary, (fmi3Instance c, VRS vr, size_t nvr, const size_t sizes[], const fmi3Binary v[], size_t n),   \
+      "no Binary variables")                                                                                       \
+    X(fmi3GetClock, (fmi3Instance c, VRS vr, size_t nvr, fmi3Clock v[]), "no clocks")                              \
+    X(fmi3SetClock, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Clock v[]), "no clocks")                        \
+    X(fmi3GetNumberOfVariableDependencies, (fmi3Instance c, fmi3ValueReference vr, size_t *n),                     \
+      "no per-element dependencies (providesPerElementDependencies=\"false\"); the model description has them")   \
+    X(fmi3GetVariableDependencies, (fmi3Instance c, fmi3ValueReference dependent, size_t element[],                \
+      fmi3ValueReference independents[], size_t elements[], fmi3DependencyKind kinds[], size_t n),                \
+      "no per-element dependencies (providesPerElementDependencies=\"false\"); the model description has them")   \
+    X(fmi3GetDirectionalDerivative, (fmi3Instance c, VRS unknowns, size_t nu, VRS knowns, size_t nk,              \
+      const fmi3Float64 seed[], size_t ns, fmi3Float64 sensitivity[], size_t n), "no directional derivatives")     \
+    X(fmi3GetAdjointDerivative, (fmi3Instance c, VRS unknowns, size_t nu, VRS knowns, size_t nk,                  \
+      const fmi3Float64 seed[], size_t ns, fmi3Float64 sensitivity[], size_t n), "no adjoint derivatives")         \
+    X(fmi3GetOutputDerivatives, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Int32 orders[], fmi3Float64 v[],    \
+      size_t n), "no output derivatives (maxOutputDerivativeOrder=\"0\")")                                         \
+    X(fmi3GetIntervalDecimal, (fmi3Instance c, VRS vr, size_t nvr, fmi3Float64 v[], fmi3IntervalQualifier q[]),    \
+      "no clocks")                                                                                                 \
+    X(fmi3GetIntervalFraction, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt64 counters[], fmi3UInt64 res[],       \
+      fmi3IntervalQualifier q[]), "no clocks")                                                                     \
+    X(fmi3GetShiftDecimal, (fmi3Instance c, VRS vr, size_t nvr, fmi3Float64 v[]), "no clocks")                     \
+    X(fmi3GetShiftFraction, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt64 counters[], fmi3UInt64 res[]),         \
+      "no clocks")                                                                                                 \
+    X(fmi3SetIntervalDecimal, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Float64 v[]), "no clocks")            \
+    X(fmi3SetIntervalFraction, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt64 counters[],                   \
+      const fmi3UInt64 res[]), "no clocks")                                                                        \
+    X(fmi3SetShiftDecimal, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Float64 v[]), "no clocks")               \
+    X(fmi3SetShiftFraction, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt64 counters[],                      \
+      const fmi3UInt64 res[]), "no clocks")                                                                        \
+    X(fmi3EvaluateDiscreteStates, (fmi3Instance c), "no event mode (hasEventMode=\"false\")")                      \
+    X(fmi3EnterEventMode, (fmi3Instance c), "no event mode (hasEventMode=\"false\")")                              \
+    X(fmi3UpdateDiscreteStates, (fmi3Instance c, fmi3Boolean *update, fmi3Boolean *terminate,                      \
+      fmi3Boolean *nominals_changed, fmi3Boolean *values_changed, fmi3Boolean *next_defined, fmi3Float64 *next),   \
+      "no event mode (hasEventMode=\"false\")")                                                                    \
+    X(fmi3ActivateModelPartition, (fmi3Instance c, fmi3ValueReference clock, fmi3Float64 t),                       \
+      "a co-simulation FMU, not for Scheduled Execution")                                                          \
+    X(fmi3EnterContinuousTimeMode, (fmi3Instance c), "a co-simulation FMU, not for Model Exchange")                \
+    X(fmi3CompletedIntegratorStep, (fmi3Instance c, fmi3Boolean no_prior_state, fmi3Boolean *event,                \
+      fmi3Boolean *terminate), "a co-simulation FMU, not for Model Exchange")                                      \
+    X(fmi3SetTime, (fmi3Instance c, fmi3Float64 t), "a co-simulation FMU, not for Model Exchange")                 \
+    X(fmi3SetContinuousStates, (fmi3Instance c, const fmi3Float64 x[], size_t n),                                  \
+      "a co-simulation FMU, not for Model Exchange")                                                               \
+    X(fmi3GetContinuousStateDerivatives, (fmi3Instance c, fmi3Float64 dx[], size_t n),                             \
+      "a co-simulation FMU, not for Model Exchange")                                                               \
+    X(fmi3GetEventIndicators, (fmi3Instance c, fmi3Float64 z[], size_t n),                                         \
+      "a co-simulation FMU, not for Model Exchange")                                                               \
+    X(fmi3GetContinuousStates, (fmi3Instance c, fmi3Float64 x[], size_t n),                                        \
+      "a co-simulation FMU, not for Model Exchange")                                                               \
+    X(fmi3GetNominalsOfContinuousStates, (fmi3Instance c, fmi3Float64 x[], size_t n),                              \
+      "a co-simulation FMU, not for Model Exchange")                                                               \
+    X(fmi3GetNumberOfEventIndicators, (fmi3Instance c, size_t *n), "a co-simulation FMU, not for Model Exchange")  \
+    X(fmi3GetNumberOfContinuousStates, (fmi3Instance c, size_t *n), "a co-simulation FMU, not for Model Exchange")
+
+/* The wrapper's functions, set once by resolve_wrapper. */
+static struct {
+#define SLOT(name, params, args) fmi3Status(*name) params;
+    FMI3_FORWARDED(SLOT)
+#undef SLOT
+    fmi3Instance (*fmi3InstantiateCoSimulation)(fmi3String, fmi3String, fmi3String, fmi3Boolean, fmi3Boolean,
+                                                fmi3Boolean, fmi3Boolean, const fmi3ValueReference[], size_t,
+                                                fmi3InstanceEnvironment, fmi3LogMessageCallback,
+                                                fmi3IntermediateUpdateCallback);
+    void (*fmi3FreeInstance)(fmi3Instance);
+} wrapped;
+
+/* Each live instance's logger, for the messages of the functions answered here. */
+typedef struct instance_log {
+    fmi3Instance instance;
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log;
+    struct instance_log *next;
+} instance_log;
+static instance_log *instances;
+static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+
+/* Where a message of pyhost goes while an instance is being made. */
+typedef struct {
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log;
+    fmi3Boolean logging_on;
+} logger_t;
+
+static void report(void *context, int level, const char *message)
+{
+    const logger_t *log = context;
+    if (!log->log || (level == PYHOST_INFO && !log->logging_on)) return;
+    static const fmi3Status status[] = {fmi3OK, fmi3Warning, fmi3Error};
+    static const char *const category[] = {"logAll", "logStatusWarning", "logStatusError"};
+    log->log(log->environment, status[level], category[level], message);
+}
+
+static void refuse(fmi3Instance c, const char *function, const char *why)
+{
+    pthread_mutex_lock(&lock);
+    instance_log *entry = instances;
+    while (entry && entry->instance != c) entry = entry->next;
+    if (entry && entry->log) {
+        char message[512];
+        snprintf(message, sizeof message, "%s: not supported by this FMU: %s", function, why);
+        entry->log(entry->environment, fmi3Error, "logStatusError", message);
+    }
+    pthread_mutex_unlock(&lock);
+}
+
+static int resolve_wrapper(void *lib, logger_t *log)
+{
+    char missing[2048] = "";
+    size_t used = 0;
+#define LOOKUP(name, params, args)                                                                        \
+    if (!(wrapped.name = (__typeof__(wrapped.name))dlsym(lib, #name)))                                    \
+        used += (size_t)snprintf(missing + used, used < sizeof missing ? sizeof missing - used : 0, " %s", #name);
+    FMI3_FORWARDED(LOOKUP)
+    LOOKUP(fmi3InstantiateCoSimulation, , )
+    LOOKUP(fmi3FreeInstance, , )
+#undef LOOKUP
+    if (!missing[0]) return 0;
+    char message[4096];
+    snprintf(message, sizeof message, "ballplate: pythonfmu3's wrapper lacks the FMI functions%s", missing);
+    report(log, PYHOST_ERROR, message);
+    return -1;
+}
+
+EXPORT const char *fmi3GetVersion(void) { return "3.0"; }
+
+EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources,
+                                                fmi3Boolean visible, fmi3Boolean logging_on, fmi3Boolean event_mode,
+                                                fmi3Boolean early_return, const fmi3ValueReference required[],
+                                                size_t n_required, fmi3InstanceEnvironment environment,
+                                                fmi3LogMessageCallback log_message,
+                                                fmi3IntermediateUpdateCallback intermediate)
+{
+    static int resolved = 0;
+    logger_t log = {environment, log_message, logging_on};
+    void *lib = pyhost_wrapper(report, &log);
+    if (!lib) return NULL;
+    pthread_mutex_lock(&lock);
+    if (!resolved) resolved = resolve_wrapper(lib, &log) == 0;
+    int ready = resolved;
+    pthread_mutex_unlock(&lock);
+    if (!ready) return NULL;
+    instance_log *entry = malloc(sizeof *entry);
+    if (!entry) {
+        report(&log, PYHOST_ERROR, "ballplate: out of memory");
+        return NULL;
+    }
+    report(&log, PYHOST_INFO, pyhost_choice());
+    fmi3Instance c = wrapped.fmi3InstantiateCoSimulation(name, token, resources, visible, logging_on, event_mode,
+                                                         early_return, required, n_required, environment,
+                                                         log_message, intermediate);
+    if (!c) {
+        free(entry);
+        return NULL;
+    }
+    *entry = (instance_log){c, environment, log_message, NULL};
+    pthread_mutex_lock(&lock);
+    entry->next = instances;
+    instances = entry;
+    pthread_mutex_unlock(&lock);
+    return c;
+}
+
+EXPORT fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi3String resources,
+                                                 fmi3Boolean visible, fmi3Boolean logging_on,
+                                                 fmi3InstanceEnvironment environment,
+                                                 fmi3LogMessageCallback log_message)
+{
+    (void)name, (void)token, (void)resources, (void)visible, (void)logging_on;
+    if (log_message)
+        log_message(environment, fmi3Error, "logStatusError", "fmi3InstantiateModelExchange: this is a "
+                    "co-simulation FMU; use fmi3InstantiateCoSimulation");
+    return NULL;
+}
+
+EXPORT fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resources,
+                                                      fmi3Boolean visible, fmi3Boolean logging_on,
+                                                      fmi3InstanceEnvironment environment,
+                                                      fmi3LogMessageCallback log_message,
+                                                      fmi3ClockUpdateCallback clock_update,
+                                                      fmi3LockPreemptionCallback lock_preemption,
+                                                      fmi3UnlockPreemptionCallback unlock_preemption)
+{
+    (void)name, (void)token, (void)resources, (void)visible, (void)logging_on, (void)clock_update;
+    (void)lock_preemption, (void)unlock_preemption;
+    if (log_message)
+        log_message(environment, fmi3Error, "logStatusError", "fmi3InstantiateScheduledExecution: this is a "
+                    "co-simulation FMU; use fmi3InstantiateCoSimulation");
+    return NULL;
+}
+
+EXPORT void fmi3FreeInstance(fmi3Instance c)
+{
+    if (!c) return;
+    pthread_mutex_lock(&lock);
+    for (instance_log **p = &instances; *p; p = &(*p)->next) {
+        if ((*p)->instance == c) {
+            instance_log *gone = *p;
+            *p = gone->next;
+            free(gone);
+            break;
+        }
+    }
+    pthread_mutex_unlock(&lock);
+    if (wrapped.fmi3FreeInstance) wrapped.fmi3FreeInstance(c);
+}
+
+#define FORWARD(name, params, args) \
+    EXPORT fmi3Status name params { return wrapped.name ? wrapped.name args : fmi3Error; }
+FMI3_FORWARDED(FORWARD)
+#undef FORWARD
+
+/* (their parameters go unused: they say only why not) */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#define REFUSE(name, params, why)      \
+    EXPORT fmi3Status name params      \
+    {                                  \
+        refuse(c, #name, why);         \
+        return fmi3Error;              \
+    }
+FMI3_REFUSED(REFUSE)
+#undef REFUSE
+#pragma GCC diagnostic pop
