@@ -54,3 +54,12 @@ def fmus(tmp_path_factory):
 
     paths = build_fmus(tmp_path_factory.mktemp("fmus"))
     return {name: str(path) for name, path in paths.items()}
+
+
+@pytest.fixture(scope="session")
+def fmus3(tmp_path_factory):
+    """Both FMUs as FMI 3.0 FMUs (pythonfmu3), built once per test session into a temporary folder."""
+    from ballplate.fmu.build import build_fmus
+
+    paths = build_fmus(tmp_path_factory.mktemp("fmus3"), fmi=3)
+    return {name: str(path) for name, path in paths.items()}

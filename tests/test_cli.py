@@ -26,7 +26,8 @@ def ballplate(*args, cwd=None):
     (("simulate",), ["SCENARIO", "--stop-time", "--step", "--algorithm", "--out", "--plot", "--set", "--every"]),
     (("plot",), ["csv", "--out", "--l", "--d"]),
     (("reference",), ["--stop-time", "--step", "--out"]),
-    (("build",), ["--dest", "--force"]),
+    (("build",), ["--build-dir", "--dest", "--force", "--fmi"]),
+    (("simulate",), ["--fmi", "--order"]),
     (("bench",), ["--repeats", "--steps", "--cold", "--no-plot"]),
 ])
 def test_help_lists_every_option(command, words):

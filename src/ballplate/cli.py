@@ -181,7 +181,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.order is not None:
         sc.order = [name.strip() for name in args.order.split(",")]
     _check_steps(sc.stop_time, sc.step, sc.start_time)
-    case.resolve_fmus(sc, Path(args.build_dir))
+    case.resolve_fmus(sc, Path(args.build_dir), args.fmi)
     t1 = time.perf_counter()
     run = case.run_and_summarise(sc, args.out or sc.csv, None if args.no_plot else (args.plot or sc.plot),
                                  progress=_progress_bar(), checkpoint=args.checkpoint, resume=args.resume)
@@ -250,7 +250,10 @@ def _cmd_reference(args: argparse.Namespace) -> int:
 def _cmd_build(args: argparse.Namespace) -> int:
     from .fmu.build import build_fmus
 
-    for model, path in build_fmus(args.build_dir, force=args.force, quiet=False).items():
+    from .analysis.case import fmu_folder
+
+    for model, path in build_fmus(fmu_folder(args.build_dir, args.fmi), force=args.force, quiet=False,
+                                  fmi=args.fmi).items():
         print(f"{model}: {path}")
     return 0
 
@@ -258,28 +261,32 @@ def _cmd_build(args: argparse.Namespace) -> int:
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
     from .analysis.interop import export_scenario_ssp
 
-    print(f"ssp: {export_scenario_ssp(args.scenario, Path(args.build_dir), Path(args.out) if args.out else None)}")
+    print(f"ssp: {export_scenario_ssp(args.scenario, Path(args.build_dir), Path(args.out) if args.out else None, args.fmi)}")
     return 0
 
 
 def _cmd_export_crosscheck(args: argparse.Namespace) -> int:
+    from .analysis.case import fmu_folder
     from .analysis.crosscheck import export_crosscheck
     from .fmu.build import build_fmus
 
-    for model, folder in export_crosscheck(args.dir, build_fmus(Path(args.build_dir)), args.stop_time).items():
+    fmus = build_fmus(fmu_folder(Path(args.build_dir), args.fmi), fmi=args.fmi)
+    for model, folder in export_crosscheck(args.dir, fmus, args.stop_time, fmi=args.fmi).items():
         print(f"{model}: {folder}")
     return 0
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from .analysis.case import fmu_folder
     from .analysis.interop import export_scenario_ssp, validate
     from .fmu.build import build_fmus
 
     build_dir = Path(args.build_dir)
-    fmus = [Path(f) for f in args.fmus] if args.fmus else list(build_fmus(build_dir).values())
+    fmus = [Path(f) for f in args.fmus] if args.fmus else list(
+        build_fmus(fmu_folder(build_dir, args.fmi), fmi=args.fmi).values())
     ssps = [Path(f) for f in args.ssp] if args.ssp else []
     if not args.fmus and not args.ssp:
-        ssps = [export_scenario_ssp(None, build_dir)]  # from these FMUs
+        ssps = [export_scenario_ssp(None, build_dir, fmi=args.fmi)]  # from these FMUs
     n_problems = 0
     for path, problems in validate(fmus, ssps):
         print(f"{path}: {'ok' if not problems else f'{len(problems)} problem(s)'}")
@@ -343,6 +350,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_fmi(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--fmi", type=int, choices=[2, 3], default=2, help="FMI version of the built-in FMUs: 2 "
+                   "(pythonfmu, in BUILD_DIR) or 3 (pythonfmu3, in BUILD_DIR/fmi3); default 2")
+
+
 def _add_build_dir(p: argparse.ArgumentParser, *aliases: str) -> None:
     p.add_argument("--build-dir", *aliases, type=_output_folder, default=str(DEFAULT_BUILD),
                    help=f"where the FMUs are built (default {DEFAULT_BUILD})")
@@ -357,6 +369,7 @@ def _add_simulate(sub) -> None:
         epilog="Exit codes: 0 converged, 1 error, 2 bad command line, 3 completed without converging.",
     )
     p.add_argument("scenario", nargs="?", type=_input_file, help="scenario TOML file (default: the built-in paper case)")
+    _add_fmi(p)
     p.add_argument("--stop-time", type=_number(0, unit="s"), help="simulated time, s (default from the scenario: 30)")
     p.add_argument("--step", type=_number(0, unit="s"), help="communication step h, s (default from the scenario: 0.001)")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="coupling (default gauss-seidel)")
@@ -434,6 +447,7 @@ def _add_fmu_commands(sub) -> None:
                        description="Build both FMUs with pythonfmu, bundling what runs inside them (ballplate.model "
                                    "and the adapter base). An FMU is rebuilt only when one of those files changed.")
     _add_build_dir(p, "--dest")  # --dest: the older spelling
+    _add_fmi(p)
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
     p.set_defaults(func=_cmd_build)
 
@@ -443,15 +457,19 @@ def _add_fmu_commands(sub) -> None:
                                    "into one .ssp, for SSP importers such as libcosim and fmpy.ssp (these step "
                                    "Jacobi-style; the controller detects that its command acts one step late).")
     p.add_argument("scenario", nargs="?", type=_input_file, help="scenario TOML file (default: the built-in paper case)")
-    p.add_argument("--out", type=_output_file(".ssp"), help="SSP file (default BUILD_DIR/BallPlate.ssp)")
+    p.add_argument("--out", type=_output_file(".ssp"), help="SSP file (default BallPlate.ssp beside the FMUs: "
+                   "BUILD_DIR/, or BUILD_DIR/fmi3/ with --fmi 3)")
+    _add_fmi(p)
     _add_build_dir(p)
     p.set_defaults(func=_cmd_export_ssp)
 
     p = sub.add_parser("export-crosscheck", help="write FMI cross-check artefacts (_in.csv, _ref.csv, _ref.opt) per FMU",
-                       description="Write DIR/{Model}/ with {Model}.fmu, {Model}_in.csv, {Model}_ref.csv, "
-                                   "{Model}_ref.opt and ReadMe.md for both FMUs, per the FMI cross-check rules; "
-                                   "the signals come from the paper case run by the library.")
+                       description="Write DIR/fmus/{2.0|3.0}/cs/{platform}/ballplate/{version}/{Model}/ with "
+                                   "{Model}.fmu, {Model}_in.csv, {Model}_ref.csv, {Model}_ref.opt and ReadMe.md for "
+                                   "both FMUs, per the FMI cross-check rules; the signals come from the paper case "
+                                   "run by the library.")
     p.add_argument("dir", type=_output_folder, help="output folder")
+    _add_fmi(p)
     p.add_argument("--stop-time", type=_number(0, 1000, unit="s"), default=5.0, help="length of the signals, s (default 5)")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_export_crosscheck)
@@ -462,6 +480,7 @@ def _add_fmu_commands(sub) -> None:
                                    "BUILD_DIR/BallPlate.ssp (written first from those FMUs). Exit 1 if any problem.")
     p.add_argument("--fmu", dest="fmus", action="append", type=_input_file, help="an FMU to validate (repeatable)")
     p.add_argument("--ssp", action="append", type=_input_file, help="an SSP to validate (repeatable)")
+    _add_fmi(p)
     _add_build_dir(p)
     p.set_defaults(func=_cmd_validate)
 

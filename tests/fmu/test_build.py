@@ -78,10 +78,12 @@ def test_the_digest_covers_the_build_python_and_the_loader_settings():
     assert source_digest(script, "/usr/bin/python3") != source_digest(script, sys.executable)
 
 
-def test_the_loader_compiles_without_a_warning(tmp_path):
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_the_loader_compiles_without_a_warning(tmp_path, fmi):
     cc = native.find_compiler()
     proc = subprocess.run([*cc, *native.FLAGS, "-Werror", *native.defines(sys.executable), "-o", str(tmp_path / "l.so"),
-                           *map(str, (native.HERE / s for s in native.SOURCES)), *native.LIBS], capture_output=True, text=True)
+                           *map(str, (native.HERE / s for s in native.SOURCES[fmi])), *native.LIBS],
+                          capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
 
 

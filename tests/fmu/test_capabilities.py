@@ -6,7 +6,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from ballplate.cosim.master import MasterError, simulate
-from ballplate.fmu.build import CAPABILITIES
+from ballplate.fmu.fmi2 import CAPABILITIES
 from ballplate.model import plant, reference
 from ballplate.model.plant import PlantParams
 from ballplate.model.timestate import Command, Measurement, TimeStateController

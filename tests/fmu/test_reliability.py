@@ -10,28 +10,30 @@ from helpers.fmu import Slave, run_script
 from helpers.inputs import nominal_inputs
 
 
-@pytest.fixture(scope="module")
-def fault_table(fmus):
-    proc = run_script("fault_cases.py", fmus["BallPlatePlant"], fmus["TimeStateController"], timeout=600)
+@pytest.fixture(scope="module", params=[2, 3], ids=["FMI2", "FMI3"])
+def fault_table(request, fmus, fmus3):
+    f = fmus if request.param == 2 else fmus3
+    proc = run_script("fault_cases.py", f["BallPlatePlant"], f["TimeStateController"], timeout=600)
     rows = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
-    return proc, rows
+    return proc, rows, request.param
 
 
 def test_the_host_survives_every_fault_case_and_frees_every_instance(fault_table):
-    proc, rows = fault_table
+    proc, rows, fmi = fault_table
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert proc.stdout.rstrip().endswith("alive")
-    assert len(rows) == 90 and all(r["freed"] for r in rows)  # every case ran to the end
+    # every case ran to the end (FMI 3.0 has no sensor_seed = -1: the seed is a UInt64)
+    assert len(rows) == (90 if fmi == 2 else 89) and all(r["freed"] for r in rows)
 
 
 def test_every_fault_is_refused_with_a_discard_or_ignored_never_accepted(fault_table):
-    _, rows = fault_table
+    _, rows, _ = fault_table
     bad = [(r["fmu"], r["case"], r["status"]) for r in rows if r["status"] not in ("discard", "ignored")]
     assert bad == []
 
 
 def test_every_refusal_logs_a_message_that_names_the_variable(fault_table):
-    _, rows = fault_table
+    _, rows, _ = fault_table
     for r in rows:
         assert r["messages"], r
         first_word = r["case"].split()[0]
@@ -44,7 +46,7 @@ def test_every_refusal_logs_a_message_that_names_the_variable(fault_table):
 
 
 def test_outputs_stay_readable_and_finite_after_every_refusal(fault_table):
-    _, rows = fault_table
+    _, rows, _ = fault_table
     assert [r["case"] for r in rows if r["readable"] is not True] == []
 
 
@@ -54,43 +56,47 @@ VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_fr
 CALLS = st.lists(st.one_of(
     st.tuples(st.just("set"), st.integers(0, 50), VALUES),
     st.tuples(st.just("step"), st.sampled_from([1e-3, 0.0, -1e-3, math.nan, 0.5]), st.booleans()),
-    st.tuples(st.just("get"), st.integers(0, 50), st.sampled_from(["Real", "Integer", "Boolean"])),
+    st.tuples(st.just("get"), st.integers(0, 50), st.integers(0, 3)),  # one of the standard's types
     st.tuples(st.just("state"), st.booleans(), st.booleans()),
 ), max_size=25)
+GET_TYPES = {2: ("Real", "Integer", "Boolean", "Real"), 3: ("Float64", "Int32", "Boolean", "UInt64")}
 
 
 def _fuzz(path, calls, start=None):
     from fmpy.fmi1 import FMICallException
 
     s = Slave(path, logging=False, start=start)
+    real = "Real" if s.version == 2 else "Float64"
     statuses = []
     saved = None
     try:
         for call in calls:
             try:
                 if call[0] == "set":
-                    s.fmu.setReal([call[1]], [call[2]])
+                    getattr(s.fmu, f"set{real}")([call[1]], [call[2]])
                 elif call[0] == "step":
                     s.fmu.doStep(currentCommunicationPoint=s.t if call[2] else s.t + 1.0, communicationStepSize=call[1])
                     s.t += call[1]
                 elif call[0] == "get":
-                    {"Real": s.fmu.getReal, "Integer": s.fmu.getInteger, "Boolean": s.fmu.getBoolean}[call[2]]([call[1]])
+                    getattr(s.fmu, f"get{GET_TYPES[s.version][call[2]]}")([call[1]])
                 elif call[1]:
-                    saved = s.fmu.getFMUstate() if saved is None else saved
+                    saved = s.get_state() if saved is None else saved
                     if call[2]:
-                        s.fmu.setFMUstate(saved)
+                        s.set_state(saved)
                 statuses.append(0)
             except FMICallException as e:
                 statuses.append(e.status)
     finally:
         if saved is not None:
-            s.fmu.freeFMUstate(saved)
+            s.free_state(saved)
         s.close()
     return statuses
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
-def test_random_call_sequences_never_crash_and_return_only_ok_or_discard(fmus, model):
+def test_random_call_sequences_never_crash_and_return_only_ok_or_discard(fmus, fmus3, model, fmi):
+    fmus = fmus if fmi == 2 else fmus3
     @settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
     @given(CALLS)
     def run(calls):

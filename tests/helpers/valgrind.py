@@ -15,5 +15,5 @@ def fmu_binary_errors(cmd: list[str], timeout: float = 600, env: dict[str, str] 
     env = dict(os.environ if env is None else env, PYTHONMALLOC="malloc")
     proc = subprocess.run([VALGRIND, "--error-limit=no", *cmd], capture_output=True, text=True, timeout=timeout, env=env)
     records = re.split(r"\n==\d+== \n", proc.stderr)
-    bad = [r for r in records if re.search(r"Invalid (read|write|free)|Mismatched free", r) and "binaries/linux64/" in r]
+    bad = [r for r in records if re.search(r"Invalid (read|write|free)|Mismatched free", r) and ("binaries/linux64/" in r or "binaries/x86_64-linux/" in r)]
     return proc, bad

@@ -1,6 +1,6 @@
 """Every bad input and out-of-order call we know of, tried on a fresh FMU instance each.
 
-Run as `python tests/scripts/fault_cases.py PLANT_FMU CONTROLLER_FMU`: prints one JSON line per case
+Run as `python tests/scripts/fault_cases.py PLANT_FMU CONTROLLER_FMU` (FMI 2.0 or 3.0): prints one JSON line per case
 (fmu, case, the status of the call that should fail, the messages logged at error or warning level,
 whether the instance could be freed), then "alive". tests/fmu/test_reliability.py runs it in a
 subprocess and checks the table.
@@ -13,6 +13,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave
 from fmpy import calloc, free
 
 STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
@@ -23,37 +24,43 @@ CONTROLLER_OK = dict(xb=0.03, yb=-0.02, xe=0.1, ye=0.28, theta_e=0.0)  # q1, q2 
 class Instance:
     def __init__(self, path, unzipped):
         self.md = read_model_description(path)
+        self.version = int(self.md.fmiVersion[0])
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.log = []
 
-        def logger(env, name, status, category, message):
+        def logger(status, message):
             if status >= 1:
                 self.log.append(message.decode("utf-8", "replace"))
 
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._cb = cb
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipped,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="case")
-        self.fmu.instantiate(callbacks=cb, loggingOn=True)
+        cls = FMU2Slave if self.version == 2 else FMU3Slave
+        self.fmu = cls(guid=self.md.guid, unzipDirectory=unzipped, modelIdentifier=self.md.coSimulation.modelIdentifier,
+                       instanceName="case")
+        if self.version == 2:
+            cb = fmi2CallbackFunctions()
+            cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message: logger(status, message))
+            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            self._cb = cb
+            self.fmu.instantiate(callbacks=cb, loggingOn=True)
+        else:
+            self.fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message: logger(status, message))
         self.t = 0.0
 
     def set(self, **values):
         for name, value in values.items():
             v = self.vars[name]
-            {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean}[v.type](
-                [v.valueReference], [value])
+            getattr(self.fmu, f"set{v.type}")([v.valueReference], [value])
 
     def get(self, name):
         v = self.vars[name]
-        return {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger, "Boolean": self.fmu.getBoolean}[v.type](
-            [v.valueReference])[0]
+        return getattr(self.fmu, f"get{v.type}")([v.valueReference])[0]
 
     def init(self, **start):
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
+        if self.version == 2:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
+        else:
+            self.fmu.enterInitializationMode(startTime=0.0)
         self.set(**start)
         self.fmu.exitInitializationMode()
 
@@ -74,6 +81,7 @@ class Instance:
 
 def main(plant_fmu, controller_fmu):
     unz = {plant_fmu: extract(plant_fmu), controller_fmu: extract(controller_fmu)}
+    fmi = int(read_model_description(plant_fmu).fmiVersion[0])
 
     def case(fmu, name, run):
         inst = Instance(fmu, unz[fmu])
@@ -104,7 +112,8 @@ def main(plant_fmu, controller_fmu):
                         ("rolling_ratio = nan", dict(rolling_ratio=math.nan)), ("rolling_ratio = 0", dict(rolling_ratio=0.0)),
                         ("motor_lag = inf", dict(motor_lag=math.inf)), ("ball_radius = -0.02", dict(ball_radius=-0.02)),
                         ("sensor_noise = nan", dict(sensor_noise=math.nan)), ("sensor_delay = 5000", dict(sensor_delay=5000)),
-                        ("sensor_seed = -1", dict(sensor_seed=-1)), ("speed_limit_mode = 7", dict(speed_limit_mode=7))]:
+                        *([("sensor_seed = -1", dict(sensor_seed=-1))] if fmi == 2 else []),  # FMI 3.0: a UInt64
+                        ("speed_limit_mode = 7", dict(speed_limit_mode=7))]:
         case(plant_fmu, name, lambda s, start=start: (s.init(**start), s.step())[1])
     case(plant_fmu, "q1_dot = nan (saturating)",
          lambda s: (s.init(speed_limit_mode=1), s.set(q1_dot=math.nan), s.step())[2])
@@ -117,7 +126,7 @@ def main(plant_fmu, controller_fmu):
     def fixed_after_init(s):
         s.init()
         s.set(l=0.3)
-        return "ignored" if s.fmu.getReal([s.vars["l"].valueReference])[0] == 0.238 else "ACCEPTED"
+        return "ignored" if s.get("l") == 0.238 else "ACCEPTED"
     case(plant_fmu, "set a fixed parameter after initialisation", fixed_after_init)
 
     def set_output(s):

@@ -18,7 +18,7 @@ from typing import Callable
 from ..cosim import scenario as scenarios
 from ..cosim.master import Component, RunResult, simulate
 from ..cosim.scenario import Scenario
-from ..fmu.build import FMUS, build_fmus
+from ..fmu.build import FMUS, STANDARDS, build_fmus
 from ..model.pantograph import Geometry
 from ..model.plant import PlantParams
 from ..model.timestate import ControllerParams
@@ -37,10 +37,16 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     return scenarios.load(path, FMUS)
 
 
-def resolve_fmus(sc: Scenario, build_dir: Path) -> None:
-    """Build the built-in FMUs the scenario names (if missing or stale) and point the components at them."""
+def fmu_folder(build_dir: Path, fmi: int = 2) -> Path:
+    """Where the built-in FMUs of FMI version `fmi` are built under a build folder: it, or it/fmi3."""
+    return Path(build_dir) / STANDARDS[fmi].folder
+
+
+def resolve_fmus(sc: Scenario, build_dir: Path, fmi: int = 2) -> None:
+    """Build the built-in FMUs the scenario names, of FMI version `fmi` (if missing or stale), and point
+    the components at them."""
     if sc.named_fmus:
-        scenarios.resolve(sc, build_fmus(build_dir))
+        scenarios.resolve(sc, build_fmus(fmu_folder(build_dir, fmi), fmi=fmi))
 
 
 def paper_scenario(build_dir: Path) -> Scenario:

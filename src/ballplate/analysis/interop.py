@@ -11,13 +11,14 @@ from . import case
 DESCRIPTION = "ball between floor and board, pantograph plant and time-state controller"
 
 
-def export_scenario_ssp(scenario: str | Path | None, build_dir: Path, out: Path | None = None) -> Path:
+def export_scenario_ssp(scenario: str | Path | None, build_dir: Path, out: Path | None = None, fmi: int = 2) -> Path:
     """Write the SSP of a scenario (default: the paper case) as SSP importers step it (Jacobi, see
-    `case.for_jacobi`), with its FMUs, to out (default BUILD_DIR/BallPlate.ssp)."""
+    `case.for_jacobi`), with its FMUs (the built-in ones of FMI version `fmi`), to out (default
+    BallPlate.ssp beside those FMUs: BUILD_DIR/ or BUILD_DIR/fmi3/)."""
     sc = case.load_scenario(scenario)
     case.for_jacobi(sc)
-    case.resolve_fmus(sc, build_dir)
-    out = Path(out) if out else build_dir / "BallPlate.ssp"
+    case.resolve_fmus(sc, build_dir, fmi)
+    out = Path(out) if out else case.fmu_folder(build_dir, fmi) / "BallPlate.ssp"
     return export_ssp(sc, {c.name: Path(c.fmu) for c in sc.components}, out, DESCRIPTION)
 
 

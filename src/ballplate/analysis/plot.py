@@ -15,11 +15,17 @@ import numpy as np
 from ..model.pantograph import Geometry
 
 
+# the FMI 3.0 plant logs the quaternion as one array: ball_qw is its first value, ball_q[1]
+_FMI3_NAMES = {f"ball_q{c}": f"ball_q[{i}]" for i, c in enumerate("wxyz", start=1)}
+
+
 def column(data: np.ndarray, names: list[str], var: str) -> np.ndarray | None:
-    """The column of variable `var` (named `var` or `instance.var`), or None."""
-    for i, n in enumerate(names):
-        if n == var or n.endswith("." + var):
-            return data[:, i]
+    """The column of variable `var` (named `var` or `instance.var`, or as the FMI 3.0 plant names
+    it), or None."""
+    for candidate in (var, _FMI3_NAMES.get(var)):
+        for i, n in enumerate(names):
+            if candidate and (n == candidate or n.endswith("." + candidate)):
+                return data[:, i]
     return None
 
 
