@@ -97,8 +97,10 @@ def test_validate_reports_a_broken_ssp_and_exits_1(tmp_path):
     bad = tmp_path / "bad.ssp"
     with zipfile.ZipFile(bad, "w") as z:
         z.writestr("SystemStructure.ssd", "<notssd/>")
-    proc = ballplate("validate", "--ssp", str(bad))
+    proc = ballplate("validate", "--ssp", str(bad), cwd=tmp_path)
     assert proc.returncode == 1 and "bad.ssp: 1 problem(s)" in proc.stdout
+    assert ".fmu" not in proc.stdout  # the SSP named, nothing else: no FMU built or checked
+    assert not (tmp_path / "build").exists()
 
 
 @pytest.mark.parametrize("fault", ["missing", "not a zip", "no model description", "bad connection", "typo"])

@@ -282,11 +282,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from .fmu.build import build_fmus
 
     build_dir = Path(args.build_dir)
-    fmus = [Path(f) for f in args.fmus] if args.fmus else list(
-        build_fmus(fmu_folder(build_dir, args.fmi), fmi=args.fmi).values())
+    fmus = [Path(f) for f in args.fmus] if args.fmus else []
     ssps = [Path(f) for f in args.ssp] if args.ssp else []
-    if not args.fmus and not args.ssp:
-        ssps = [export_scenario_ssp(None, build_dir, fmi=args.fmi)]  # from these FMUs
+    if not args.fmus and not args.ssp:  # nothing named: our FMUs (built when stale) and the SSP of them
+        fmus = list(build_fmus(fmu_folder(build_dir, args.fmi), fmi=args.fmi).values())
+        ssps = [export_scenario_ssp(None, build_dir, fmi=args.fmi)]
     n_problems = 0
     for path, problems in validate(fmus, ssps):
         print(f"{path}: {'ok' if not problems else f'{len(problems)} problem(s)'}")
