@@ -1,19 +1,61 @@
 """Ball sensor: ideal by default, seeded noise of the stated size, whole-step latency, restorable."""
+import math
+
 import numpy as np
 import pytest
 
+from ballplate.model import orientation
 from ballplate.model.sensor import Sensor, SensorParams, gaussian_pair
 
 TRUE = [(0.01 * k, -0.002 * k) for k in range(50)]
+TURNING = [orientation.from_rotation_vector(0.1 * k, -0.05 * k, 0.02 * k) for k in range(50)]
 
 
 def readings(params, values=TRUE):
+    """The offsets the sensor reports."""
     sensor = Sensor(params)
-    return [sensor.read(x, y) for x, y in values]
+    return [tuple(sensor.read(x, y)[:2]) for x, y in values]
+
+
+def attitudes(params, values=TURNING):
+    """The orientations the sensor reports of a ball at rest at E turning through `values`."""
+    sensor = Sensor(params)
+    return [tuple(sensor.read(0.0, 0.0, q)[2:]) for q in values]
 
 
 def test_the_ideal_sensor_reports_the_true_offset_bit_for_bit():
     assert readings(SensorParams()) == TRUE
+
+
+def test_the_ideal_sensor_reports_the_true_orientation_bit_for_bit():
+    assert attitudes(SensorParams()) == [tuple(q) for q in TURNING]
+
+
+def test_orientation_noise_is_a_rotation_of_the_stated_size_about_each_world_axis_and_unbiased():
+    n, sigma = 20000, 0.1  # deg
+    q = TURNING[7]
+    err = np.array([orientation.rotation_vector(orientation.multiply(r, orientation.conjugate(q)))
+                    for r in attitudes(SensorParams(orientation_noise=sigma, seed=5), [q] * n)])
+    assert abs(err.std(axis=0) / math.radians(sigma) - 1).max() < 0.03  # the std's standard error is 0.5 %
+    assert abs(err.mean(axis=0)).max() < 4 * math.radians(sigma) / np.sqrt(n)
+    assert abs(np.corrcoef(err.T) - np.eye(3)).max() < 0.03
+
+
+def test_orientation_noise_leaves_the_offset_noise_as_it_is():
+    plain = SensorParams(noise_std=1e-4, seed=9)
+    assert readings(plain) == readings(SensorParams(noise_std=1e-4, seed=9, orientation_noise=0.5))
+
+
+def test_latency_delays_the_orientation_with_the_offset():
+    sensor = Sensor(SensorParams(delay_steps=2))
+    r = [sensor.read(x, y, q) for (x, y), q in zip(TRUE, TURNING)]
+    assert [tuple(v) for v in r[2:]] == [(*TRUE[k], *TURNING[k]) for k in range(len(TRUE) - 2)]
+
+
+def test_a_sensor_state_saved_before_orientations_were_read_restores_with_the_identity():
+    sensor = Sensor(SensorParams(delay_steps=1))
+    sensor.restore({"samples": 3, "pipe": [[0.01, 0.02]]})
+    assert tuple(sensor.read(0.0, 0.0, TURNING[3])) == (0.01, 0.02, *orientation.IDENTITY)
 
 
 def test_noise_is_reproducible_from_its_seed_and_differs_between_seeds():
@@ -46,15 +88,17 @@ def test_latency_reports_the_reading_of_delay_steps_ago_and_the_first_one_until_
 def test_a_restored_sensor_continues_exactly_as_the_original():
     params = SensorParams(noise_std=1e-3, seed=11, delay_steps=2)
     original = Sensor(params)
-    first = [original.read(x, y) for x, y in TRUE[:20]]
+    first = [tuple(original.read(x, y)[:2]) for x, y in TRUE[:20]]
     copy = Sensor(params)
     copy.restore(original.to_dict())
     assert [copy.read(x, y) for x, y in TRUE[20:]] == [original.read(x, y) for x, y in TRUE[20:]]
+    assert copy.to_dict() == original.to_dict()
     assert first == readings(params, TRUE[:20])
 
 
 @pytest.mark.parametrize("kwargs", [dict(noise_std=-1e-3), dict(noise_std=float("inf")), dict(delay_steps=-1),
-                                    dict(seed=-1)])
+                                    dict(seed=-1), dict(orientation_noise=-0.1), dict(orientation_noise=math.nan),
+                                    dict(orientation_noise=11.0)])
 def test_a_sensor_setting_out_of_range_is_a_clear_error(kwargs):
     with pytest.raises(ValueError, match="must be"):
         SensorParams(**kwargs)

@@ -109,5 +109,42 @@ def rotate(q: tuple, v: tuple) -> tuple[float, float, float]:
     return (p.x, p.y, p.z)
 
 
-__all__ = ["IDENTITY", "Quaternion", "advance", "angular_velocity", "commutator_term", "from_rotation_vector",
-           "integral_of_omega", "multiply", "normalised", "rotate"]
+def conjugate(q: tuple) -> Quaternion:
+    """The inverse rotation of the unit quaternion q."""
+    return Quaternion(q[0], -q[1], -q[2], -q[3])
+
+
+def rotation_vector(q: tuple) -> tuple[float, float, float]:
+    """The rotation vector (rad, |r| <= pi) of the unit quaternion q: the inverse of from_rotation_vector."""
+    w, x, y, z = q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-12:  # 2 atan2(s, w) / s = 2 / w (1 - s^2 / (3 w^2) + ...): exact to rounding here
+        k = 2.0 / w
+    else:
+        k = 2.0 * math.atan2(s, w) / s
+    return (k * x, k * y, k * z)
+
+
+def angle_between(a: tuple, b: tuple) -> float:
+    """The geodesic angle (rad, in [0, pi]) between the rotations a and b: of a (x) b*."""
+    w = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]  # scalar part of a (x) b*
+    d = multiply(a, conjugate(b))
+    return 2.0 * math.atan2(math.sqrt(d.x * d.x + d.y * d.y + d.z * d.z), abs(w))
+
+
+def body_z(q: tuple) -> tuple[float, float, float]:
+    """The ball's body z axis in world axes: q e_z q*."""
+    w, x, y, z = q
+    return (2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
+
+
+def tilt_between(a: tuple, b: tuple) -> float:
+    """The angle (rad, in [0, pi]) between the body z axes of the rotations a and b (world axes)."""
+    (ax, ay, az), (bx, by, bz) = body_z(a), body_z(b)
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
+
+
+__all__ = ["IDENTITY", "Quaternion", "advance", "angle_between", "angular_velocity", "body_z", "commutator_term",
+           "conjugate", "from_rotation_vector", "integral_of_omega", "multiply", "normalised", "rotate",
+           "rotation_vector", "tilt_between"]

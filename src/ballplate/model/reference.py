@@ -79,7 +79,7 @@ def run(
     for k in range(n_steps + 1):
         t = k * h
         y = plant.outputs(plant_params, state)
-        seen = sensor.read(y.xb, y.yb)
+        seen = sensor.read(y.xb, y.yb, (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz))
         cmd = controller.step(Measurement.of(y, seen), h)
         rows.append((t, *y, *seen, *cmd))
         if cmd.converged and math.isnan(t_conv):

@@ -150,11 +150,18 @@ def _check(geometry: Geometry, goal: tuple[float, float], limits: Limits, xi: np
     """Smallest margin on a path (rows xi at angles tau, flown with mu = -K xi at |mu3|) and
     whether it keeps every limit."""
     e = xi[:, 2:4] + goal
-    margin = margins(geometry, e[:, 0], e[:, 1])
     c, s = np.cos(tau), np.sin(tau)
     bx, by = c * xi[:, 0] + s * xi[:, 1], -s * xi[:, 0] + c * xi[:, 1]  # ball in board axes
-    edge = limits.board_half_width - limits.ball_edge
     v = -(xi @ gain.T) * mu3  # board velocity (mu1, mu2) mu3
+    return keeps_limits(geometry, limits, e, v, bx, by)
+
+
+def keeps_limits(geometry: Geometry, limits: Limits, e: np.ndarray, v: np.ndarray, bx: np.ndarray,
+                 by: np.ndarray) -> tuple[float, bool]:
+    """Smallest singularity margin on a path of the board centre (rows e, m) moving at the rows v
+    (m/s), with the ball at (bx, by) m in board axes, and whether the path keeps every limit."""
+    margin = margins(geometry, e[:, 0], e[:, 1])
+    edge = limits.board_half_width - limits.ball_edge
     q_dot, board_speed = _joint_and_board_speeds(geometry, e, v)
     smallest = float(margin.min()) if len(margin) else 1.0
     safe = bool(smallest >= limits.min_margin and np.all(np.abs(bx) <= edge) and np.all(np.abs(by) <= edge)

@@ -1,16 +1,21 @@
-"""The ball sensor: what the controller is told of the ball offset (xb, yb), with noise and latency.
+"""The ball sensor: what the controller is told of the ball offset (xb, yb) and of the ball's
+orientation, with noise and latency.
 
 The sensor stands for a board-mounted ball detector (touch panel or camera) whose reading is
 turned into world axes with the exact encoder angles, so noise and latency act on the offset
-(xb, yb) from E (m, world axes) only; the joint encoders are exact. Ideal by default: the reading
-is the true offset, bit for bit.
+(xb, yb) from E (m, world axes) and on the orientation (a camera's estimate of the ball's
+markings) only; the joint encoders are exact. Ideal by default: the reading is the truth, bit for bit.
 
 - noise: independent zero-mean Gaussian samples of standard deviation noise_std (m) on xb and yb,
   drawn from a counter-based generator (splitmix64 of the seed and the sample index, Box-Muller),
   so the n-th reading's noise depends on (seed, n) only: reruns, rollback and checkpoints repeat it
   bit for bit, and the sensor's whole state is the sample index and the readings in the pipe.
-- latency: delay_steps whole communication steps; until that many readings exist the sensor
-  repeats its first one.
+- orientation noise: the reading is the true orientation turned by a small world rotation whose
+  rotation vector has independent zero-mean Gaussian components of standard deviation
+  orientation_noise (deg), from a second stream of the same generator (the position noise is the
+  same with or without it).
+- latency: delay_steps whole communication steps, the same for the whole reading; until that many
+  readings exist the sensor repeats its first one.
 """
 from __future__ import annotations
 
@@ -18,17 +23,22 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from . import orientation
+
 _MASK = (1 << 64) - 1
 _TWO_PI = 2.0 * math.pi
+_ORIENTATION_STREAM = 0x6F7269656E746174  # xor-ed into the seed for the orientation's noise
 
 
 @dataclass(frozen=True)
 class SensorParams:
-    """Ball sensor: noise standard deviation (m) on each axis, its seed, latency (communication steps)."""
+    """Ball sensor: noise standard deviation (m) on each axis of the offset, its seed, latency
+    (communication steps), noise standard deviation (deg) of the orientation about each world axis."""
 
     noise_std: float = 0.0
     seed: int = 1
     delay_steps: int = 0
+    orientation_noise: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.noise_std) and self.noise_std >= 0.0):
@@ -37,22 +47,33 @@ class SensorParams:
             raise ValueError(f"sensor_seed (seed) = {self.seed!r}: must be in [0, 2^63)")
         if not 0 <= self.delay_steps <= 1000:
             raise ValueError(f"sensor_delay (delay_steps) = {self.delay_steps!r}: must be a whole number of steps in [0, 1000]")
+        if not (math.isfinite(self.orientation_noise) and 0.0 <= self.orientation_noise <= 10.0):
+            raise ValueError(f"orientation_noise = {self.orientation_noise!r} deg: must be in [0, 10]")
 
     @property
     def ideal(self) -> bool:
-        return self.noise_std == 0.0 and self.delay_steps == 0
+        return self.noise_std == 0.0 and self.delay_steps == 0 and self.orientation_noise == 0.0
 
 
 class SensorOutputs(NamedTuple):
-    """The ball offset as the sensor reports it (m, world axes)."""
+    """The ball offset (m, world axes) and orientation (body to world, scalar first) as the sensor
+    reports them."""
 
     xb_sensed: float
     yb_sensed: float
+    ball_qw_sensed: float = 1.0
+    ball_qx_sensed: float = 0.0
+    ball_qy_sensed: float = 0.0
+    ball_qz_sensed: float = 0.0
 
 
 SENSOR_DOC = {
     "xb_sensed": ("m", "ball centre relative to E, world x, as the ball sensor reports it (noise, latency)"),
     "yb_sensed": ("m", "ball centre relative to E, world y, as the ball sensor reports it (noise, latency)"),
+    "ball_qw_sensed": ("1", "ball orientation quaternion as the sensor reports it (noise, latency), w"),
+    "ball_qx_sensed": ("1", "ball orientation quaternion as the sensor reports it, x"),
+    "ball_qy_sensed": ("1", "ball orientation quaternion as the sensor reports it, y"),
+    "ball_qz_sensed": ("1", "ball orientation quaternion as the sensor reports it, z"),
 }
 
 
@@ -79,19 +100,23 @@ class Sensor:
     def __init__(self, params: SensorParams | None = None) -> None:
         self.params = params or SensorParams()
         self.samples = 0  # readings taken
-        self.pipe: list[tuple[float, float]] = []  # the last delay_steps + 1 noisy readings, oldest first
+        self.pipe: list[tuple] = []  # the last delay_steps + 1 noisy readings (xb, yb, qw, qx, qy, qz), oldest first
 
-    def read(self, xb: float, yb: float) -> SensorOutputs:
-        """Take the reading of the true offset (m) at this sample and report the one due now."""
+    def read(self, xb: float, yb: float, q: tuple = orientation.IDENTITY) -> SensorOutputs:
+        """Take the reading of the true offset (m) and orientation q at this sample and report the one due now."""
         p = self.params
         if p.ideal:
             self.samples += 1
-            return SensorOutputs(xb, yb)
+            return SensorOutputs(xb, yb, *q)
         if p.noise_std > 0.0:
             nx, ny = gaussian_pair(p.seed, self.samples)
             xb, yb = xb + p.noise_std * nx, yb + p.noise_std * ny
+        if p.orientation_noise > 0.0:
+            stream, k = p.seed ^ _ORIENTATION_STREAM, math.radians(p.orientation_noise)
+            (n1, n2), (n3, _) = gaussian_pair(stream, 2 * self.samples), gaussian_pair(stream, 2 * self.samples + 1)
+            q = orientation.advance(q, (k * n1, k * n2, k * n3))
         self.samples += 1
-        self.pipe.append((xb, yb))
+        self.pipe.append((xb, yb, *q))
         if len(self.pipe) > p.delay_steps + 1:
             del self.pipe[0]
         return SensorOutputs(*self.pipe[0])
@@ -100,8 +125,10 @@ class Sensor:
         return {"samples": self.samples, "pipe": [list(r) for r in self.pipe]}
 
     def restore(self, state: dict) -> None:
+        """Go on from the state saved by to_dict (readings of offset only, as saved before the
+        orientation was read, get the identity)."""
         self.samples = int(state["samples"])
-        self.pipe = [(float(x), float(y)) for x, y in state["pipe"]]
+        self.pipe = [tuple(float(v) for v in (*r, *orientation.IDENTITY[len(r) - 2:])) for r in state["pipe"]]
 
 
 __all__ = ["SENSOR_DOC", "Sensor", "SensorOutputs", "SensorParams", "gaussian_pair"]

@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import plant
+from . import attitude, orientation, plant
 from . import schedule
 from .lq import A, B, LqWeights, lq_gains
 from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inverse, joint_speeds
@@ -39,6 +39,9 @@ ANGLE_LIMIT = 1e3  # rad: inputs theta_e, q1, q2 beyond this are refused (not a 
 AUTO_DELAY = -1  # command_delay: detect whether the command acts at once or one step late
 DELAY_TOL = 1e-9  # rad: a board-angle advance this close to mu3 h shows which command acted
 TURN_RULES = ("paper", "predictive", "scheduled")
+ORIENTATION_MODES = ("position", "tilt", "attitude")  # the Integer parameter orientation_mode indexes these
+LOOP = 2  # phase: an orientation loop with theta_e held still
+TRACK_GAIN = 0.25  # of the ball's measured distance from its planned path, per step, in a loop
 
 
 def _matrix(m: np.ndarray) -> tuple:
@@ -76,6 +79,16 @@ class ControllerParams:
     mu3 h over a held step, so the board angle's advance tells which command moved the plant (the
     last one: delay 0, the one before: delay 1) whenever those two commands differ in mu3, as
     they do on the first move; until then delay 0 is assumed.
+    orientation_mode: "position" (the default: the paper's goal, the ball's orientation not
+    controlled), "tilt" (also the ball's body z axis to q_goal's) or "attitude" (also the ball's whole
+    orientation to q_goal). Once stopped at the goal, the controller then flies loops of the ball with
+    theta_e held still (attitude.py), measures, and repeats until the orientation is within
+    orientation_tol (deg); the position controller cleans up what a loop left. Each loop counts
+    as an excursion (max_restarts, time_budget). q_goal: the goal orientation, body to world,
+    scalar first (normalised here). ball_radius (m): as the plant's. loop_speed: the ball centre's
+    peak speed in a loop (m/s; the board moves twice as fast). orientation_samples: readings of the
+    orientation averaged (the ball at rest at the goal) for each decision to fly a loop or stop, and
+    for its plan (1: each sample decides; more against a noisy reading, at h s each).
     motor_lag: the time constant (s) of a first-order lag of each motor behind its command, as the
     controller assumes it (0: none). The controller then tracks the motors' speeds w from its own
     commands and controls the state the plant would come to rest in if the commands stopped now,
@@ -103,6 +116,12 @@ class ControllerParams:
     recheck: float = 0.5
     motor_lag: float = 0.0
     time_budget: float = math.inf
+    orientation_mode: str = "position"
+    q_goal: tuple = orientation.IDENTITY
+    orientation_tol: float = 0.1
+    ball_radius: float = 0.02
+    loop_speed: float = 0.25
+    orientation_samples: int = 1
 
     @classmethod
     def from_weights(cls, weights: LqWeights, **kwargs) -> "ControllerParams":
@@ -131,10 +150,22 @@ class ControllerParams:
              "finite and > 0 m"),
             ("motor_lag", self.motor_lag, 0 <= self.motor_lag <= 10, "in [0, 10] s"),
             ("time_budget", self.time_budget, self.time_budget > 0, "> 0 s (inf: no limit)"),
+            ("orientation_mode", self.orientation_mode, self.orientation_mode in ORIENTATION_MODES,
+             " or ".join(ORIENTATION_MODES)),
+            ("q_goal", self.q_goal, len(self.q_goal) == 4 and all(math.isfinite(c) for c in self.q_goal)
+             and math.hypot(*self.q_goal) > 1e-6, "4 finite numbers, not all 0 (w, x, y, z)"),
+            ("orientation_tol", self.orientation_tol, 0 < self.orientation_tol < 180, "in (0, 180) deg"),
+            ("ball_radius", self.ball_radius, math.isfinite(self.ball_radius) and self.ball_radius > 0,
+             "finite and > 0 m"),
+            ("loop_speed", self.loop_speed, math.isfinite(self.loop_speed) and self.loop_speed > 0,
+             "finite and > 0 m/s"),
+            ("orientation_samples", self.orientation_samples, 1 <= self.orientation_samples <= 100_000,
+             "a whole number in [1, 100000]"),
         )
         for name, value, ok, allowed in checks:
             if not ok:
                 raise ValueError(f"{name} = {value!r}: must be {allowed}")
+        object.__setattr__(self, "q_goal", tuple(orientation.normalised(self.q_goal)))
         inverse(self.geometry, self.x_g, self.y_g)  # goal must be reachable (KinematicsError if not)
 
 
@@ -148,13 +179,18 @@ class Measurement(NamedTuple):
     theta_e: float  # board angle, rad
     q1: float  # motor angles, rad
     q2: float
+    ball_qw: float = 1.0  # ball orientation, body to world, scalar first (orientation_mode tilt, attitude)
+    ball_qx: float = 0.0
+    ball_qy: float = 0.0
+    ball_qz: float = 0.0
 
     @classmethod
-    def of(cls, y: plant.PlantOutputs, ball: tuple[float, float] | None = None) -> "Measurement":
-        """The measurement in the plant outputs y; `ball`: the ball offset (m) as a sensor reports it
-        instead of y's true xb, yb."""
-        xb, yb = (y.xb, y.yb) if ball is None else ball
-        return cls(xb, yb, y.xe, y.ye, y.theta_e, y.q1, y.q2)
+    def of(cls, y: plant.PlantOutputs, ball: tuple | None = None) -> "Measurement":
+        """The measurement in the plant outputs y; `ball`: the ball offset (m), and optionally its
+        orientation after it, as a sensor reports them instead of y's true values."""
+        ball = (y.xb, y.yb) if ball is None else tuple(ball)
+        q = ball[2:6] if len(ball) >= 6 else (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
+        return cls(ball[0], ball[1], y.xe, y.ye, y.theta_e, y.q1, y.q2, *q)
 
 
 # unit and meaning of each measured plant output (the controller FMU's inputs)
@@ -166,6 +202,10 @@ MEASUREMENT_DOC = {
     "theta_e": ("rad", "board angle"),
     "q1": ("rad", "Motor 1 angle"),
     "q2": ("rad", "Motor 2 angle"),
+    "ball_qw": ("1", "ball orientation quaternion, body to world, w (used in orientation_mode 1 and 2)"),
+    "ball_qx": ("1", "ball orientation quaternion, x"),
+    "ball_qy": ("1", "ball orientation quaternion, y"),
+    "ball_qz": ("1", "ball orientation quaternion, z"),
 }
 
 
@@ -178,7 +218,7 @@ class Command(NamedTuple):
     mu1: float  # m/rad
     mu2: float
     mu3: float  # rad/s
-    phase: int  # +1 tau increasing, -1 tau decreasing, 0 stopped
+    phase: int  # +1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop (theta_e still)
     switches: int  # reversals of the direction of tau so far
     design: int  # the design in use: its index in the family (scheduled), or -1 for the fixed Q, R design
     delay: int  # steps by which the command acts late, as used (detected or set): 0 or 1
@@ -186,6 +226,8 @@ class Command(NamedTuple):
     holding: bool  # past max_restarts: holding still
     chi_norm: float  # |chi| at the sample, chi of eq. 10
     converged: bool
+    orientation_error: float = math.nan  # deg, geodesic angle from the ball's orientation to q_goal
+    tilt_error: float = math.nan  # deg, angle between the ball's body z axis and q_goal's
 
 
 # unit (None: not a Real) and meaning of each command field (the controller FMU's outputs)
@@ -196,14 +238,17 @@ COMMAND_DOC = {
     "mu1": ("m/rad", "board x velocity per board angular velocity, u1/u3 (eq. 17)"),
     "mu2": ("m/rad", "board y velocity per board angular velocity, u2/u3 (eq. 18)"),
     "mu3": ("rad/s", "board angular velocity, speed of the time axis (eq. 19)"),
-    "phase": (None, "+1 tau increasing, -1 tau decreasing, 0 stopped"),
+    "phase": (None, "+1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop with theta_e held still"),
     "switches": (None, "reversals of the direction of tau so far"),
     "design": (None, "design in use: index in the family (turn_rule scheduled), -1 the fixed design (q_ball..r_mu)"),
     "delay": (None, "steps by which the command acts late, as used (detected when command_delay = -1): 0 or 1"),
     "restarts": (None, "excursions started after the first"),
     "holding": (None, "more than max_restarts excursions would be needed: holding still"),
     "chi_norm": ("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)"),
-    "converged": (None, "stopped at the goal with |chi| <= eps_stop"),
+    "converged": (None, "stopped at the goal with |chi| <= eps_stop (and, in orientation_mode 1 or 2, the "
+                        "orientation within orientation_tol)"),
+    "orientation_error": ("deg", "geodesic angle from the ball's orientation (inputs ball_q*) to the goal q_goal"),
+    "tilt_error": ("deg", "angle between the ball's body z axis and the goal's"),
 }
 
 
@@ -229,6 +274,13 @@ class ControllerState:
     motor_speeds: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the motors' speeds as modelled (motor_lag), rad/s
     elapsed: float = 0.0  # s of steps taken so far (time_budget)
     stalled: bool = False  # the board did not move over the last step although both commands turned it
+    oriented: bool = False  # at the last stop, the orientation was within orientation_tol
+    loops: int = 0  # orientation loops started so far
+    loop: tuple = ()  # the loop being flown (attitude.Loop, flat: its fields then its times), or ()
+    loop_from: tuple = ()  # where it started: q1, q2 (rad), theta_e (rad), ball centre x, y, E x, y (m)
+    loop_time: float = 0.0  # s since the loop started
+    q_sum: tuple = (0.0, 0.0, 0.0, 0.0)  # the orientation readings at rest summed (signs aligned), for their mean
+    q_count: int = 0  # readings in q_sum
 
     def to_dict(self) -> dict:
         """A JSON-serialisable copy (tuples as lists)."""
@@ -314,7 +366,7 @@ class TimeStateController:
         _check_measurement(p.geometry, y, h)
         if p.command_delay == AUTO_DELAY and st.theta_prev is not None:
             self._detect_delay(y.theta_e)
-        if st.elapsed >= p.time_budget and not st.converged:  # out of time: hold still, wherever it is
+        if st.elapsed >= p.time_budget and not self._done():  # out of time: hold still, wherever it is
             st.holding, st.phase = True, 0
         st.elapsed += h
         delay = st.delay if p.command_delay == AUTO_DELAY else p.command_delay
@@ -324,7 +376,8 @@ class TimeStateController:
             # or d is reported then.
             st.held_start = True
             chi_norm = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e ** 2)
-            cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, 0, False, chi_norm, False)
+            cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, 0, False, chi_norm, False,
+                          *self._orientation_errors(y))
         else:
             # with a motor lag, control the rest state q + T w: its rate is the command exactly, so
             # with delay 1 it is predicted at t + h from the command acting now like the lag-free plant
@@ -335,6 +388,11 @@ class TimeStateController:
         st.last_q_dot = cmd[:3]
         st.theta_prev, st.h_prev, st.mu3_sent = y.theta_e, h, (cmd.mu3, st.mu3_sent[0])
         return cmd
+
+    def _done(self) -> bool:
+        """Stopped at the goal: the position, and the orientation as orientation_mode asks."""
+        st = self.state
+        return st.converged and st.phase == 0 and (self.params.orientation_mode == "position" or st.oriented)
 
     def _detect_delay(self, theta_e: float) -> None:
         """Which command moved the board since the last sample: the last one (delay 0) or the one before (1);
@@ -367,8 +425,9 @@ class TimeStateController:
         pose = forward(pp.geometry, y.q1, y.q2)
         self._check_consistent(pose, y)
         q3 = y.theta_e - pose.phi1  # theta_e = phi1 + q3
-        s = plant.step(pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb), *self.state.last_q_dot, h,
-                       attitude=False)
+        q = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
+        turns = 0.5 <= math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) <= 1.5  # a rotation
+        s = plant.step(pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb, *q), *self.state.last_q_dot, h, attitude=turns)
         return Measurement.of(plant.outputs(pp, s))
 
     def _lagged(self, u: tuple, h: float) -> tuple[float, float, float]:
@@ -389,7 +448,7 @@ class TimeStateController:
             return y
         theta = rest.phi1 + (y.theta_e - pose.phi1) + lag * w[2]  # theta_e = phi1 + q3
         z = cmath.exp(0.5j * (theta - y.theta_e)) * complex(y.xb, y.yb) - 0.5 * complex(rest.xe - pose.xe, rest.ye - pose.ye)
-        return Measurement(z.real, z.imag, rest.xe, rest.ye, theta, q1, q2)
+        return y._replace(xb=z.real, yb=z.imag, xe=rest.xe, ye=rest.ye, theta_e=theta, q1=q1, q2=q2)
 
     def _turn_or_land(self, xi: tuple, tau: float, chi_norm: float) -> None:
         """The phase machine at a sample (Sec. 3 steps 1-2): start, turn, land, stop or start over.
@@ -465,10 +524,21 @@ class TimeStateController:
         xi = (y.xb, y.yb, y.xe - p.x_g, y.ye - p.y_g)  # eq. 15
         tau = y.theta_e  # eq. 16
         chi_norm = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2 + tau * tau)  # |chi|, eq. 10
+        errors = self._orientation_errors(y)
+        if st.phase == LOOP:
+            return self._fly(y, h, delay, chi_norm, errors)
         self._turn_or_land(xi, tau, chi_norm)
+        if p.orientation_mode != "position" and st.phase == 0 and st.converged and not st.holding:
+            seen = self._averaged(y)
+            if seen is not None:
+                st.oriented = self._error(seen) <= p.orientation_tol
+                if not st.oriented and self._start_loop(y, seen, h):
+                    return self._fly(y, h, delay, chi_norm, errors)
+        elif st.q_count:  # readings at rest are averaged only while at rest
+            st.q_sum, st.q_count = (0.0, 0.0, 0.0, 0.0), 0
         if st.phase == 0:
             return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, max(st.excursions - 1, 0),
-                           st.holding, chi_norm, st.converged)
+                           st.holding, chi_norm, self._done(), *errors)
         excursion, sigma = self._excursion(), st.direction
         if st.phase == sigma:
             k, mu3 = excursion.k_out, sigma * p.mu3_max
@@ -483,13 +553,118 @@ class TimeStateController:
         phi1_next = forward(p.geometry, y.q1 + q1_dot * h, y.q2 + q2_dot * h).phi1
         q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
         return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, st.design, delay,
-                       max(st.excursions - 1, 0), st.holding, chi_norm, st.converged)
+                       max(st.excursions - 1, 0), st.holding, chi_norm, False, *errors)
+
+    # -- orientation (orientation_mode tilt, attitude; attitude.py) --------------------------------
+    def _orientation_errors(self, y: Measurement) -> tuple[float, float]:
+        """Orientation and tilt error (deg) of the measured orientation from q_goal; NaN when the
+        inputs are no rotation (|q| not within 0.5 to 1.5: an importer's zeros, not connected)."""
+        q = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
+        n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        if not 0.5 <= n <= 1.5:
+            return math.nan, math.nan
+        q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+        goal = self.params.q_goal
+        return math.degrees(orientation.angle_between(q, goal)), math.degrees(orientation.tilt_between(q, goal))
+
+    def _averaged(self, y: Measurement) -> tuple | None:
+        """The mean (normalised, signs aligned) of the last orientation_samples readings at rest once
+        that many are in, else None. A reading that is no rotation is refused."""
+        st, n = self.state, self.params.orientation_samples
+        q = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
+        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        if not 0.5 <= norm <= 1.5:
+            raise ValueError(f"inputs ball_qw..ball_qz = {q!r}: not a rotation (|q| = {norm:.3g}, must be within "
+                             "0.5 to 1.5); connect them to the plant's ball_q*_sensed (or ball_q*)")
+        if n == 1:
+            return q
+        sign = 1.0 if st.q_count == 0 or sum(a * b for a, b in zip(st.q_sum, q)) >= 0.0 else -1.0
+        st.q_sum, st.q_count = tuple(a + sign * b for a, b in zip(st.q_sum, q)), st.q_count + 1
+        if st.q_count < n:
+            return None
+        mean = orientation.normalised(st.q_sum)
+        st.q_sum, st.q_count = (0.0, 0.0, 0.0, 0.0), 0
+        return mean
+
+    def _error(self, q: tuple) -> float:
+        """The error (rad turned into deg) orientation_mode controls: of the whole orientation, or of the tilt."""
+        q, goal = orientation.normalised(q), self.params.q_goal
+        if self.params.orientation_mode == "tilt":
+            return math.degrees(orientation.tilt_between(q, goal))
+        return math.degrees(orientation.angle_between(q, goal))
+
+    def _rotation_needed(self, q: tuple) -> tuple[float, float, float]:
+        """The world rotation vector (rad) that takes the orientation q to the goal: all of it
+        (attitude), or the smallest one that takes the body z axis to the goal's (tilt)."""
+        q = orientation.normalised(q)
+        goal = self.params.q_goal
+        if self.params.orientation_mode == "attitude":
+            return orientation.rotation_vector(orientation.multiply(goal, orientation.conjugate(q)))
+        (ax, ay, az), (bx, by, bz) = orientation.body_z(q), orientation.body_z(goal)
+        cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+        s = math.sqrt(cx * cx + cy * cy + cz * cz)
+        angle = math.atan2(s, ax * bx + ay * by + az * bz)
+        if s < 1e-12:  # parallel (nothing to do) or opposite (any axis at right angles to a)
+            cx, cy, cz = (ay, -ax, 0.0) if math.hypot(ax, ay) > 1e-6 else (1.0, 0.0, 0.0)
+            s = math.sqrt(cx * cx + cy * cy + cz * cz)
+        return (angle * cx / s, angle * cy / s, angle * cz / s)
+
+    def _start_loop(self, y: Measurement, q: tuple, h: float) -> bool:
+        """Plan the loop that turns the ball from the orientation q towards the goal from here and
+        start it (phase LOOP); past max_restarts, hold still instead. False when there is nothing to fly."""
+        p, st = self.params, self.state
+        if 0 <= p.max_restarts < st.excursions:
+            st.holding = True
+            return False
+        choice = attitude.plan(self._rotation_needed(q), p.ball_radius, p.geometry, p.limits, (y.xe, y.ye),
+                               (y.xb, y.yb), y.theta_e, p.loop_speed, h)
+        if choice is None:
+            return False
+        st.excursions, st.loops, st.phase, st.loop_time = st.excursions + 1, st.loops + 1, LOOP, 0.0
+        st.loop = (*choice.loop[:-1], *choice.loop.times)
+        st.loop_from = (y.q1, y.q2, y.theta_e, y.xe + y.xb, y.ye + y.yb, y.xe, y.ye)
+        return True
+
+    def _fly(self, y: Measurement, h: float, delay: int, chi_norm: float, errors: tuple) -> Command:
+        """The step of the loop: the board centre to where the planned path puts the ball at the
+        step's end (E moves by twice the ball, eq. 12-13 with theta_e still), corrected by
+        TRACK_GAIN of the ball's measured distance from the path now; theta_e held; the last step
+        returns the motors to where the loop started."""
+        p, st = self.params, self.state
+        g = p.geometry
+        loop = attitude.Loop(*st.loop[:9], tuple(st.loop[9:]))
+        q1_0, q2_0, theta_0, cx0, cy0, ex0, ey0 = st.loop_from
+        pose = forward(g, y.q1, y.q2)
+        if not delay:
+            self._check_consistent(pose, y)
+        t_next = st.loop_time + h
+        last = t_next >= loop.duration - 0.5 * h
+        if last:
+            q1, q2 = q1_0, q2_0
+        else:
+            nx, ny = attitude.position(loop, st.loop_time)
+            cx, cy = attitude.position(loop, t_next)
+            off_x, off_y = cx0 + nx - (y.xe + y.xb), cy0 + ny - (y.ye + y.yb)
+            q1, q2 = inverse(g, ex0 + 2.0 * (cx + TRACK_GAIN * off_x), ey0 + 2.0 * (cy + TRACK_GAIN * off_y))
+            q1 = y.q1 + math.remainder(q1 - y.q1, 2.0 * math.pi)
+            q2 = y.q2 + math.remainder(q2 - y.q2, 2.0 * math.pi)
+        target = forward(g, q1, q2)
+        for at in (pose, target):
+            if at.margin <= p.min_margin:
+                joint_speeds(at, 0.0, 0.0, p.min_margin)  # raises SingularityError, naming the pose
+        q3_dot = (theta_0 - y.theta_e - (target.phi1 - pose.phi1)) / h  # theta_e = phi1 + q3 held
+        st.loop_time = t_next
+        if last:
+            st.phase, st.loop, st.loop_from = 0, (), ()
+        return Command((q1 - y.q1) / h, (q2 - y.q2) / h, q3_dot, 0.0, 0.0, 0.0, LOOP, st.switches, st.design, delay,
+                       max(st.excursions - 1, 0), st.holding, chi_norm, False, *errors)
 
 
 def _check_measurement(g: Geometry, y: Measurement, h: float) -> None:
-    """Refuse inputs that cannot be a state of the plant: not finite, beyond its reach, absurd angles."""
+    """Refuse inputs that cannot be a state of the plant: not finite, beyond its reach, absurd angles,
+    quaternion components beyond 2 (a unit quaternion's are at most 1)."""
     reach = 2.0 * g.l + g.d  # m: no point of the plant (or a ball on its board) is this far out
-    limits = (reach, reach, reach, reach, ANGLE_LIMIT, ANGLE_LIMIT, ANGLE_LIMIT)
+    limits = (reach, reach, reach, reach, ANGLE_LIMIT, ANGLE_LIMIT, ANGLE_LIMIT, 2.0, 2.0, 2.0, 2.0)
     for name, value, limit in zip(Measurement._fields, y, limits):
         if not -limit <= value <= limit:
             unit = MEASUREMENT_DOC[name][0]
