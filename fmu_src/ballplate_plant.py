@@ -39,11 +39,13 @@ INITIAL_DEPENDENCIES = {
     "xb": ("xb0",), "yb": ("yb0",), "x_ball": (*_POSE, "xb0"), "y_ball": (*_POSE, "yb0"),
     "on_board": (*_POSE, "theta_e0", "xb0", "yb0", "board_half_width"), "singularity_margin": _POSE,
     "xb_sensed": ("xb0", "sensor_noise", "sensor_seed"), "yb_sensed": ("yb0", "sensor_noise", "sensor_seed"),
+    **{f"ball_q{c}_sensed": ("orientation_noise", "sensor_seed") for c in "wxyz"},
 }
 
 
 class BallPlatePlant(SafeSlave):
-    ARRAYS = {"ball_q": ("ball_qw", "ball_qx", "ball_qy", "ball_qz")}  # one Float64 array in FMI 3.0
+    ARRAYS = {"ball_q": ("ball_qw", "ball_qx", "ball_qy", "ball_qz"),  # one Float64 array each in FMI 3.0
+              "ball_q_sensed": ("ball_qw_sensed", "ball_qx_sensed", "ball_qy_sensed", "ball_qz_sensed")}
     description = ("Ball rolling without slipping between a fixed floor and a board carried by a five-bar "
                    "pantograph (Motors 1, 2) and turned by Motor 3; joint speeds held over each step")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=0.001)
@@ -71,10 +73,13 @@ class BallPlatePlant(SafeSlave):
         self.declare("sensor_noise", P, SENSOR.noise_std, "m", "standard deviation of the ball sensor's noise, each axis")
         self.declare("sensor_seed", P, SENSOR.seed, None, "seed of the ball sensor's noise", unsigned=True)
         self.declare("sensor_delay", P, SENSOR.delay_steps, None, "latency of the ball sensor, communication steps")
+        self.declare("orientation_noise", P, SENSOR.orientation_noise, "deg",
+                     "standard deviation of the sensed orientation's error about each world axis")
         self.declare_inputs(JointSpeeds(), INPUT_DOC)
         start = plant.initial_state(DEFAULTS, **asdict(START))
         self.declare_outputs(plant.outputs(DEFAULTS, start), plant.OUTPUT_DOC, depends_on=INITIAL_DEPENDENCIES)
-        self.declare_outputs(sensor.SensorOutputs(start.xb, start.yb), sensor.SENSOR_DOC, depends_on=INITIAL_DEPENDENCIES)
+        self.declare_outputs(sensor.SensorOutputs(start.xb, start.yb, *_quaternion(start)), sensor.SENSOR_DOC,
+                             depends_on=INITIAL_DEPENDENCIES)
         self._params = None
         self._state = None
         self._sensor = None
@@ -84,7 +89,7 @@ class BallPlatePlant(SafeSlave):
         self._sensor = sensor.Sensor(self._sensor_params())
         self._state = plant.initial_state(self._params, self.xe0, self.ye0, self.theta_e0, self.xb0, self.yb0)
         self._publish(plant.outputs(self._params, self._state))
-        self._publish(self._sensor.read(self._state.xb, self._state.yb))
+        self._publish(self._sensor.read(self._state.xb, self._state.yb, _quaternion(self._state)))
 
     def _step(self, t, h):
         moved = False
@@ -97,7 +102,7 @@ class BallPlatePlant(SafeSlave):
         finally:
             self._publish(plant.outputs(self._params, self._state))
             if moved:  # a refused step takes no time, so no reading
-                self._publish(self._sensor.read(self._state.xb, self._state.yb))
+                self._publish(self._sensor.read(self._state.xb, self._state.yb, _quaternion(self._state)))
 
     def _model_state(self):
         return {"state": list(self._state), "sensor": self._sensor.to_dict()}
@@ -116,4 +121,8 @@ class BallPlatePlant(SafeSlave):
                                  rolling_ratio=self.rolling_ratio, motor_lag=self.motor_lag)
 
     def _sensor_params(self):
-        return sensor.SensorParams(self.sensor_noise, self.sensor_seed, self.sensor_delay)
+        return sensor.SensorParams(self.sensor_noise, self.sensor_seed, self.sensor_delay, self.orientation_noise)
+
+
+def _quaternion(state):
+    return state.qw, state.qx, state.qy, state.qz

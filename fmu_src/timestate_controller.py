@@ -17,6 +17,7 @@ DEFAULTS = timestate.ControllerParams()
 WEIGHTS = LqWeights()
 LIMITS = DEFAULTS.limits
 TURN_RULES = timestate.TURN_RULES  # the Integer parameter turn_rule indexes these
+ORIENTATION_MODES = timestate.ORIENTATION_MODES  # the Integer parameter orientation_mode indexes these
 # the inputs start at the plant's initial outputs for its default pose, so that a tool running the
 # controller alone (unconnected, as a checker does) steps from a plant state
 _PLANT = plant.PlantParams()
@@ -68,11 +69,26 @@ class TimeStateController(SafeSlave):
         self.declare("command_delay", P, DEFAULTS.command_delay, None,
                      "-1: detect from the plant's response whether the command acts at once or one step late; "
                      "0: it acts over [t, t+h] (Gauss-Seidel); 1: one step late (Jacobi), the plant at t+h is predicted")
-        source = {"xb": "xb_sensed, the ball sensor (or xb)", "yb": "yb_sensed, the ball sensor (or yb)"}
+        self.declare("orientation_mode", P, ORIENTATION_MODES.index(DEFAULTS.orientation_mode), None,
+                     "0: position only (the paper); 1: also the ball's body z axis to the goal's (tilt); 2: also the "
+                     "ball's whole orientation to the goal (loops with theta_e still once at the goal)")
+        for name, value in zip(("q_goal_w", "q_goal_x", "q_goal_y", "q_goal_z"), DEFAULTS.q_goal):
+            self.declare(name, P, value, "1", f"goal orientation of the ball, body to world, {name[-1]} "
+                         "(normalised by the controller)")
+        self.declare("orientation_tol", P, DEFAULTS.orientation_tol, "deg",
+                     "orientation (or tilt) error within which the goal counts as reached")
+        self.declare("ball_radius", P, DEFAULTS.ball_radius, "m", "ball radius (as the plant)")
+        self.declare("loop_speed", P, DEFAULTS.loop_speed, "m/s", "peak speed of the ball's centre in an "
+                     "orientation loop (the board moves twice as fast)")
+        self.declare("orientation_samples", P, DEFAULTS.orientation_samples, None, "orientation readings averaged "
+                     "(the ball at rest at the goal) for each decision to fly a loop or stop (1: each sample)")
+        source = {"xb": "xb_sensed, the ball sensor (or xb)", "yb": "yb_sensed, the ball sensor (or yb)",
+                  **{f"ball_q{c}": f"ball_q{c}_sensed, the sensor (or ball_q{c})" for c in "wxyz"}}
         doc = {name: (unit, f"{text} (plant output {source.get(name, name)})")
                for name, (unit, text) in timestate.MEASUREMENT_DOC.items()}
         self.declare_inputs(START_INPUTS, doc)
-        self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, -1, 0, 0, False, 0.0, False), timestate.COMMAND_DOC)
+        self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, -1, 0, 0, False, 0.0, False, 0.0, 0.0),
+                             timestate.COMMAND_DOC)
         self._controller = None
         self._read_inputs = attrgetter(*timestate.Measurement._fields)
 
@@ -86,7 +102,15 @@ class TimeStateController(SafeSlave):
                                    self.max_board_speed),
             recheck=self.recheck, eps_restart=self.eps_restart or None, max_restarts=self.max_restarts,
             mismatch_tol=self.mismatch_tol, motor_lag=self.motor_lag, time_budget=self.time_budget or math.inf,
+            orientation_mode=self._orientation_mode(), q_goal=(self.q_goal_w, self.q_goal_x, self.q_goal_y, self.q_goal_z),
+            orientation_tol=self.orientation_tol, ball_radius=self.ball_radius, loop_speed=self.loop_speed,
+            orientation_samples=self.orientation_samples,
         )
+
+    def _orientation_mode(self):
+        if self.orientation_mode not in range(len(ORIENTATION_MODES)):
+            raise ValueError(f"orientation_mode = {self.orientation_mode!r}: must be 0 (position), 1 (tilt) or 2 (attitude)")
+        return ORIENTATION_MODES[self.orientation_mode]
 
     def _turn_rule(self):
         if self.turn_rule not in range(len(TURN_RULES)):
@@ -114,7 +138,8 @@ class TimeStateController(SafeSlave):
                           "initial outputs on?); holding still for this first step")
         if self._controller.state.holding and not holding:
             why = (f"time_budget = {self.time_budget} s ran out" if self._controller.state.elapsed > self.time_budget > 0
-                   else f"max_restarts = {self.max_restarts} excursions after the first did not reach |chi| <= eps_stop")
+                   else f"max_restarts = {self.max_restarts} excursions after the first did not reach |chi| <= eps_stop"
+                   + (" and the orientation within orientation_tol" if self.orientation_mode else ""))
             self._warning(f"t = {t!r} s: {why} (|chi| = {self.chi_norm:.3g}); holding still (output holding)")
 
     def _model_state(self):

@@ -14,7 +14,7 @@ MODELS = tuple(FMUS)
 # what an FMU carries of ballplate (under its private package): the package __init__, model/, the
 # adapter base, its own adapter script, and pythonfmu's runtime
 MODEL_FILES = ("__init__", "rolling", "pantograph", "plant", "lq", "schedule", "orientation", "sensor", "timestate",
-               "reference")
+               "reference", "attitude")
 BASE_FILES = ("__init__", "fmi2", "slave", "variables", "state", "units", "structure")
 PYTHONFMU_FILES = ("__init__", "fmi2slave", "enums", "variables", "logmsg", "default_experiment", "_version")
 

@@ -13,13 +13,15 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+from ballplate.analysis.case import array_members
 from ballplate.cosim.master import simulate
 from helpers.fmu import SCRIPTS, Slave, replay_from_state, run_script
 from helpers.systems import paper_system
 from helpers.valgrind import VALGRIND, fmu_binary_errors
 
 MODELS = ("BallPlatePlant", "TimeStateController")
-QUATERNION = {f"plant.ball_q{c}": f"plant.ball_q[{i}]" for i, c in enumerate("wxyz", start=1)}
+QUATERNION = {f"plant.{m}": f"plant.{a}[{i}]" for a, ms in array_members("BallPlatePlant").items()
+              for i, m in enumerate(ms, start=1)}  # the FMI 2.0 plant's columns as the FMI 3.0 plant's
 
 
 def xml(fmu: str) -> ElementTree.Element:
@@ -45,8 +47,9 @@ def test_every_capability_flag_is_written_and_the_step_may_vary(fmus3, model):
 def test_the_variables_are_the_fmi2_ones_with_wider_types_an_array_and_time(fmus, fmus3, model):
     two = {v.name: v for v in read_model_description(fmus[model]).modelVariables}
     three = {v.name: v for v in read_model_description(fmus3[model]).modelVariables}
-    quaternion = [f"ball_q{c}" for c in "wxyz"]
-    expected = {n for n in two if n not in quaternion} | {"time"} | ({"ball_q"} if model == "BallPlatePlant" else set())
+    arrays = array_members(model)
+    members = {m for ms in arrays.values() for m in ms}
+    expected = {n for n in two if n not in members} | {"time"} | set(arrays)
     assert set(three) == expected
     assert three["time"].causality == "independent" and three["time"].valueReference == 0
     kinds = {"Real": "Float64", "Boolean": "Boolean", "Integer": "Int32"}
@@ -55,16 +58,21 @@ def test_the_variables_are_the_fmi2_ones_with_wider_types_an_array_and_time(fmus
             want = "UInt64" if name == "sensor_seed" else kinds[v.type]
             assert (three[name].type, three[name].causality, three[name].unit, three[name].description) == \
                    (want, v.causality, v.unit, v.description), name
-    if model == "BallPlatePlant":
-        q = three["ball_q"]
+    for name in arrays:
+        q = three[name]
         assert q.type == "Float64" and [int(d.start) for d in q.dimensions] == [4] and q.causality == "output"
+    assert set(arrays) == ({"ball_q", "ball_q_sensed"} if model == "BallPlatePlant" else set())
 
 
 def test_the_model_structure_has_the_true_dependencies(fmus, fmus3):
     two, three = read_model_description(fmus["BallPlatePlant"]), read_model_description(fmus3["BallPlatePlant"])
     name3 = {v.valueReference: v.name for v in three.modelVariables}
     assert all(u.dependencies == [] for u in three.outputs)  # no direct feedthrough
-    initial2 = {u.variable.name: sorted(d.name for d in u.dependencies) for u in two.initialUnknowns}
+    array_of = {m: a for a, ms in array_members("BallPlatePlant").items() for m in ms}
+    initial2 = {}  # an array's members as one unknown (their dependencies together)
+    for u in two.initialUnknowns:
+        name = array_of.get(u.variable.name, u.variable.name)
+        initial2[name] = sorted(set(initial2.get(name, [])) | {d.name for d in u.dependencies})
     structure = xml(fmus3["BallPlatePlant"]).find("ModelStructure")
     initial3 = {name3[int(e.get("valueReference"))]: sorted(name3[int(d)] for d in e.get("dependencies").split())
                 for e in structure.findall("InitialUnknown")}

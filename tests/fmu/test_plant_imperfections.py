@@ -11,9 +11,10 @@ from helpers.systems import paper_system
 
 SPEEDS = dict(q1_dot=0.8, q2_dot=-0.4, q3_dot=1.5)
 TRACKED = ("xb", "yb", "ball_qw", "ball_qx", "ball_qy", "ball_qz", "ball_angle", "xb_sensed", "yb_sensed",
-           "q1_dot_motor", "q2_dot_motor", "q3_dot_motor")
+           "ball_qw_sensed", "ball_qx_sensed", "ball_qy_sensed", "ball_qz_sensed", "q1_dot_motor", "q2_dot_motor",
+           "q3_dot_motor")
 IMPERFECT = dict(rolling_ratio=0.49, motor_lag=0.01, sensor_noise=1e-4, sensor_seed=42, sensor_delay=2,
-                 speed_limit_mode=1)
+                 speed_limit_mode=1, orientation_noise=0.2)
 
 
 def run_on(slave):
@@ -38,7 +39,7 @@ def test_rollback_through_the_fmu_state_repeats_quaternion_noise_and_motors_bit_
 
 def test_the_fmu_is_the_library_plant_and_sensor_step_for_step(fmus):
     params = plant.PlantParams(rolling_ratio=0.49, motor_lag=0.01, speed_limit_mode="saturate")
-    ball = sensor.Sensor(sensor.SensorParams(1e-4, 42, 2))
+    ball = sensor.Sensor(sensor.SensorParams(1e-4, 42, 2, orientation_noise=0.2))
     state = plant.initial_state(params, **{k: v for k, v in plant.InitialPose().__dict__.items()})
     s = Slave(fmus["BallPlatePlant"], start=IMPERFECT)
     ball.read(state.xb, state.yb)
@@ -48,7 +49,8 @@ def test_the_fmu_is_the_library_plant_and_sensor_step_for_step(fmus):
             s.step()
             state = plant.step(params, state, *SPEEDS.values(), 1e-3)
             y = plant.outputs(params, state)
-            assert s.get(*TRACKED) == [*(getattr(y, n) for n in TRACKED[:7]), *ball.read(y.xb, y.yb), *y[-3:]]
+            seen = ball.read(y.xb, y.yb, (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz))
+            assert s.get(*TRACKED) == [*(getattr(y, n) for n in TRACKED[:7]), *seen, *y[-3:]]
     finally:
         s.close()
 

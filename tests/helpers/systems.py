@@ -1,11 +1,14 @@
 """The paper case's scenario on the FMUs of the test session."""
+from fmpy import read_model_description
+
 from ballplate.analysis import case
 
 
 def paper_system(fmus: dict[str, str], **starts: dict):
-    """The built-in paper scenario with its components pointed at `fmus` (model -> file) and
-    extra start values per instance (e.g. controller={"command_delay": 1})."""
+    """The built-in paper scenario with its components pointed at `fmus` (model -> file, FMI 2.0 or
+    3.0, mixed as they come) and extra start values per instance (e.g. controller={"command_delay": 1})."""
     sc = case.load_scenario()
+    case.for_fmi3(sc, [c.name for c in sc.components if read_model_description(fmus[c.fmu]).fmiVersion.startswith("3")])
     for c in sc.components:
         c.fmu = fmus[c.fmu]
         c.start.update(starts.get(c.name, {}))
