@@ -485,15 +485,16 @@ def _add_fmu_commands(sub) -> None:
     p.set_defaults(func=_cmd_validate)
 
 
+BUILTIN_SWEEPS = ", ".join(sorted(p.stem for p in (Path(__file__).resolve().parent / "analysis" / "sweeps").glob("*.toml")))
+
+
 def _add_sweeps_and_bench(sub) -> None:
-    p = sub.add_parser("sweep", help="run a sweep of co-simulations on Dask (built-in: robustness, imperfections, "
-                       "each-alone, lag-mismatch)",
+    p = sub.add_parser("sweep", help=f"run a sweep of co-simulations on Dask (built-in: {BUILTIN_SWEEPS})",
                        description="Run every run of a sweep file (grids and seeded random samples over start "
                                    "values of either FMU and the step) as a full co-simulation in Dask worker "
                                    "processes, one row of metrics per run. Rows go to NAME.csv as they finish "
                                    "and to NAME.parquet at the end; --resume skips runs already in the CSV.")
-    p.add_argument("sweep", type=_sweep_file, help="sweep TOML file, or the name of a built-in sweep (robustness, "
-                   "imperfections, each-alone, lag-mismatch)")
+    p.add_argument("sweep", type=_sweep_file, help=f"sweep TOML file, or the name of a built-in sweep ({BUILTIN_SWEEPS})")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://host:8786 or "
                    "tls://host:8786 (default: a local cluster)")
     p.add_argument("--tls-ca", metavar="FILE", type=_input_file, help="the CA certificate of a tls:// scheduler")

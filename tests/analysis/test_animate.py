@@ -154,7 +154,30 @@ def test_the_ball_is_drawn_at_the_plants_ball_radius_from_the_run_information(ru
     next(c for c in info["components"] if c["name"] == "plant")["start"]["ball_radius"] = 0.035
     info_path(csv).write_text(json.dumps(info))
     drawn = []
-    monkeypatch.setattr(animate_module, "animate", lambda *args: drawn.append(args[-1]))
+    monkeypatch.setattr(animate_module, "animate", lambda *args, **kwargs: drawn.append(args[7]))  # ball_radius
     case.animate_csv(csv, tmp_path / "big.gif", FPS, SPEED)
     case.animate_csv(run_csv, tmp_path / "default.gif", FPS, SPEED)
     assert drawn == [0.035, anim.BALL_RADIUS]
+
+
+def test_the_attitude_inset_draws_the_balls_body_axes_and_the_goals_dashed(run_csv):
+    names, data = read_run_csv(run_csv)
+    goal = (math.cos(0.4), 0.0, math.sin(0.4), 0.0)
+    scene = anim.Scene(anim.Run.of(names, data), Geometry(), (0.0, 0.35), 0.15, attitude_goal=goal)
+    k = len(data) // 2
+    scene.render(k)
+    tips = anim.body_axes(anim.Run.of(names, data).quaternion[k]) @ anim.VIEW.T
+    for line, tip in zip(scene.axes_lines, tips):
+        assert tuple(line.get_data()[0]) == (0.0, tip[0]) and tuple(line.get_data()[1]) == (0.0, tip[1])
+    dashed = [ln for ln in scene.inset.get_lines() if ln.get_linestyle() == "--"]
+    goal_tips = anim.body_axes(goal) @ anim.VIEW.T
+    assert [tuple(ln.get_data()[0]) for ln in dashed] == [(0.0, t[0]) for t in goal_tips]
+    assert "orientation error" in scene.caption.get_text()
+
+
+def test_without_a_goal_orientation_the_inset_has_no_goal_axes(run_csv):
+    names, data = read_run_csv(run_csv)
+    scene = anim.Scene(anim.Run.of(names, data), Geometry(), (0.0, 0.35), 0.15)
+    assert not [ln for ln in scene.inset.get_lines() if ln.get_linestyle() == "--"]
+    scene.render(3)
+    assert "orientation error" not in scene.caption.get_text()

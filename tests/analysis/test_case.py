@@ -80,7 +80,16 @@ def test_a_run_that_stops_before_it_settles_says_so_not_nan(fmus, tmp_path):
     sc.stop_time = 2.0
     lines = case.run_and_summarise(sc, tmp_path / "short.csv", None).summary.lines()
     assert not any("nan" in line for line in lines), lines
-    assert "did not settle" in lines[-1] and "to 1e-6: never" in lines[1]
+    assert "did not settle" in lines[4] and "to 1e-6: never" in lines[1]
+    assert lines[-1].startswith("ball orientation:") and lines[-1].endswith("(not controlled: orientation_mode 0)")
+
+
+def test_an_orientation_run_that_stops_before_it_converges_says_never(fmus, tmp_path):
+    sc = paper_system(fmus, controller=dict(orientation_mode=2, q_goal_x=1.0))
+    sc.stop_time = 2.0
+    lines = case.run_and_summarise(sc, tmp_path / "short.csv", None).summary.lines()
+    assert not any("nan" in line for line in lines), lines
+    assert lines[-1].startswith("ball orientation:") and lines[-1].endswith("converged from: never (not to the end)")
 
 
 def test_a_resumed_runs_summary_is_the_whole_runs(fmus, tmp_path):

@@ -46,7 +46,7 @@ def test_the_ssp_passes_the_ssp_schema_and_holds_both_fmus_every_connection_and_
         assert all(c.source in z.namelist() for c in comps.values())
     pairs = {(a.parent.name + "." + a.name, b.parent.name + "." + b.name) for a, b in
              __import__("fmpy.ssp.ssd", fromlist=["get_connections"]).get_connections(ssd.system)}
-    assert pairs == {(c.src, c.dst) for c in system.connections} and len(pairs) == 10
+    assert pairs == {(c.src, c.dst) for c in system.connections} and len(pairs) == 14
     values = {(name, p.name): p.value for name, c in comps.items() for b in c.parameterBindings
               for pv in b.parameterValues for p in pv.parameters}
     assert values[("plant", "xe0")] == "0.1" and values[("controller", "y_g")] == "0.35"

@@ -64,3 +64,34 @@ def test_summaries_that_differ_say_in_which_field_and_nan_equals_nan():
     assert math.isnan(s.t_1e6) and s.differences(summarise(COLUMNS, synthetic_run(), GOAL)) == []
     other = summarise(COLUMNS, synthetic_run(seed=4), GOAL)
     assert [d.split(":")[0] for d in s.differences(other)] == ["peak_joint_speeds", "min_margin"]
+
+
+@pytest.mark.parametrize("chunk", [1, 3, 10])
+def test_time_to_converged_is_the_row_after_the_last_one_not_converged_over_any_chunking(chunk):
+    rows = synthetic_run(n=40)
+    flags = np.zeros(40)
+    flags[[5, 6, 20]] = 1.0  # converged on and off, then for good from row 30
+    flags[30:] = 1.0
+    rows[:, COLUMNS.index("c.converged")] = flags
+    stats = RunStats(COLUMNS, GOAL)
+    for i in range(0, 40, chunk):
+        stats.update(rows[i:i + chunk])
+    assert stats.summary().t_converged == rows[30, 0]
+    rows[-1, COLUMNS.index("c.converged")] = 0.0
+    assert math.isnan(summarise(COLUMNS, rows, GOAL).t_converged)
+
+
+def test_the_final_orientation_figures_come_from_the_plants_quaternion_and_the_goal():
+    rows = synthetic_run(n=20)
+    turned = (math.cos(0.25), math.sin(0.25), 0.0, 0.0)  # 0.5 rad about x: body z tilted by 0.5 rad
+    quat = np.tile(turned, (20, 1))
+    columns = COLUMNS + ["p.ball_qw", "p.ball_qx", "p.ball_qy", "p.ball_qz", "c.orientation_error", "c.tilt_error"]
+    rows = np.hstack([rows, quat, np.full((20, 2), 99.0)])  # the controller's (measured) errors: not these
+    s = summarise(columns, rows, GOAL, ((1.0, 0.0, 0.0, 0.0), 2))
+    assert s.orientation_error == pytest.approx(math.degrees(0.5), abs=1e-12)
+    assert s.tilt_error == pytest.approx(math.degrees(0.5), abs=1e-12) and s.orientation_mode == 2
+    spun = summarise(columns, rows, GOAL, ((math.cos(0.5), 0.0, 0.0, math.sin(0.5)), 1))  # goal turned about z
+    assert spun.tilt_error == pytest.approx(math.degrees(0.5), abs=1e-12) and spun.orientation_error > s.orientation_error
+    assert summarise(columns, rows, GOAL).orientation_error == 99.0  # no goal given: the controller's output
+    assert math.isnan(summarise(COLUMNS, synthetic_run(), GOAL).orientation_error)
+    assert s.lines()[-1].startswith("ball orientation: 28.6 deg from the goal, tilt 28.6 deg")

@@ -3,6 +3,7 @@ import math
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ballplate.analysis import sweep as sweeps
@@ -105,7 +106,8 @@ def test_the_builtin_robustness_sweep_has_400_starts_in_the_box():
 
 @pytest.mark.parametrize("text, word", [
     ('[sweep]\nsampels = 3\n', "sampels"),
-    ('[axes]\n"plant.xb0" = { normal = [0, 1] }\n', "plant.xb0"),
+    ('[axes]\n"plant.xb0" = { normal = [0, -1] }\n', "plant.xb0"),
+    ('[axes]\n"plant.xb0" = { lognormal = [0, 1] }\n', "plant.xb0"),
     ('[axes]\n"xb0" = { grid = [0.0] }\n', "xb0"),
     ('[sweeep]\n', "sweeep"),
 ])
@@ -241,3 +243,32 @@ def test_the_table_shows_the_settings_that_differ_and_the_metrics():
     lines = sweeps.table_lines(rows)
     assert lines[0].startswith("| run | plant.motor_lag | converged | final_chi |") and "plant.xb0" not in lines[0]
     assert lines[3] == "| 1 | 0.01 | True | 2e-07 | 1e-06 | 9.5 | 1 | 0 | False | 0.7 | False |"
+
+
+def test_normal_axes_are_seeded_draws_of_the_given_mean_and_deviation(tmp_path):
+    f = tmp_path / "n.toml"
+    f.write_text('[sweep]\nsamples = 4000\nseed = 3\n[axes]\n"controller.q_goal_w" = { normal = [0.5, 2.0] }\n')
+    draws = np.array([r["controller.q_goal_w"] for r in sweeps.load(f).runs()])
+    assert abs(draws.mean() - 0.5) < 4 * 2.0 / np.sqrt(4000) and abs(draws.std() / 2.0 - 1) < 0.05
+    assert list(draws) == [r["controller.q_goal_w"] for r in sweeps.load(f).runs()]
+
+
+def test_the_builtin_orientation_sweep_draws_100_goals_uniform_on_so3_in_each_mode():
+    runs = sweeps.load("orientation").runs()
+    assert [r["controller.orientation_mode"] for r in runs] == [2] * 100 + [1] * 100
+    q = np.array([[r[f"controller.q_goal_{c}"] for c in "wxyz"] for r in runs])
+    q /= np.linalg.norm(q, axis=1)[:, None]
+    assert abs(np.abs(q[:, 0]).mean() - 4 / (3 * np.pi)) < 0.05  # E|w| of a uniform unit quaternion: 4 / (3 pi)
+
+
+def test_the_summary_reports_each_orientation_mode_apart_and_skips_failed_runs():
+    base = dict(converged=True, t_1e6=10.0, switches=1, min_margin=0.7, band=5e-7, restarts=1, holding=False,
+                left_board=False, error="")
+    rows = [dict(base, run=0, orientation_mode=2, orientation_error=0.002, tilt_error=0.001, t_converged=10.5),
+            dict(base, run=1, orientation_mode=2, orientation_error=0.004, tilt_error=0.002, t_converged=11.0),
+            dict(base, run=2, orientation_mode=1, orientation_error=40.0, tilt_error=0.003, t_converged=10.2),
+            dict(base, run=3, converged=False, orientation_mode=math.nan, error="RuntimeError: x")]
+    lines = sweeps.summary_lines(rows)
+    assert ("orientation_mode 2 (attitude): 2/2 converged   final orientation error: median 0.003 deg, worst 0.004 deg"
+            "   converged from: median 10.75 s, worst 11.00 s") in lines
+    assert any(line.startswith("orientation_mode 1 (tilt): 1/1 converged   final tilt error: median 0.003 deg") for line in lines)

@@ -4,7 +4,8 @@ Drawn from any CSV our master or `ballplate reference` writes (columns `instance
 plain names), also a partial one of a failed run. The arms come from the logged motor angles
 through the library's forward kinematics, the board is its square turned by theta_e, the ball a
 circle of its radius (with an orientation marker when the run has the quaternion outputs
-ball_qw..ball_qz). Frames are taken every `speed / fps` s of simulated time and drawn by updating
+ball_qw..ball_qz, and an inset that draws the ball's body axes in an oblique view, beside the
+goal orientation's as dashed lines when there is one). Frames are taken every `speed / fps` s of simulated time and drawn by updating
 artists over a cached background (blitting on matplotlib's Agg canvas). GIF through Pillow, MP4
 through imageio-ffmpeg's bundled ffmpeg (the `video` extra). Lengths in m, angles in rad.
 """
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model import orientation
 from ..model.pantograph import Geometry, forward
 from .plot import column, read_run_csv
 
@@ -25,6 +27,11 @@ TRACE_SECONDS = 3.0  # s of simulated time shown as fading traces
 TRACE_POINTS = 150  # at most, per trace
 SIZE = (768, 672)  # px, a multiple of 16 each (video encoders work on 16 x 16 blocks)
 DPI = 96
+# the attitude inset's view: from azimuth -60 deg, elevation 25 deg; screen right and up in world axes
+_AZ, _EL = math.radians(-60.0), math.radians(25.0)
+VIEW = np.array([[-math.sin(_AZ), math.cos(_AZ), 0.0],
+                 [-math.sin(_EL) * math.cos(_AZ), -math.sin(_EL) * math.sin(_AZ), math.cos(_EL)]])
+AXIS_COLOURS = ("C3", "C2", "C0")  # body x, y, z
 
 
 MAX_FRAMES = 20_000  # frames in one animation (about 1.3 GB of RGB at 768 x 672 px, if a writer held them)
@@ -48,6 +55,11 @@ def arm_points(geometry: Geometry, q1: float, q2: float) -> tuple[np.ndarray, np
     arm1 = np.array([[0.0, 0.0], [l * math.cos(q1), l * math.sin(q1)], [pose.xe, pose.ye]])
     arm2 = np.array([[d, 0.0], [d + l * math.cos(q2), l * math.sin(q2)], [pose.xe, pose.ye]])
     return arm1, arm2
+
+
+def body_axes(q) -> np.ndarray:
+    """The ball's body x, y, z axes in world axes (rows), for the orientation q (w, x, y, z)."""
+    return np.array([orientation.rotate(q, e) for e in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))])
 
 
 def body_x_in_world(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float]:
@@ -105,11 +117,13 @@ class Scene:
     """The figure of a run with its moving artists; `render(row)` draws one frame as RGB pixels."""
 
     def __init__(self, run: Run, geometry: Geometry, goal: tuple[float, float], board_half_width: float,
-                 ball_radius: float = BALL_RADIUS, title: str = ""):
+                 ball_radius: float = BALL_RADIUS, title: str = "", attitude_goal: tuple | None = None):
+        """attitude_goal: the goal orientation (w, x, y, z) to draw beside the ball's, or None."""
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
         self.run, self.geometry, self.goal = run, geometry, goal
+        self.attitude_goal = None if attitude_goal is None or run.quaternion is None else tuple(attitude_goal)
         self.half_width, self.ball_radius = board_half_width, ball_radius
         self.chi = run.chi(goal)
         self.fig = Figure(figsize=(SIZE[0] / DPI, SIZE[1] / DPI), dpi=DPI)
@@ -140,6 +154,25 @@ class Scene:
         s.set_ylabel(r"$\|\chi\|$")
         s.set_xlabel("time [s]")
         s.grid(alpha=0.3, which="both")
+        if run.quaternion is not None:
+            self._attitude_inset()
+
+    def _attitude_inset(self) -> None:
+        """A small oblique view of the ball's body axes (x red, y green, z blue), the goal's dashed."""
+        from matplotlib.patches import Circle
+
+        inset = self.inset = self.plane.inset_axes([0.74, 0.7, 0.25, 0.29])
+        inset.set_xlim(-1.25, 1.25)
+        inset.set_ylim(-1.25, 1.25)
+        inset.set_aspect("equal")
+        inset.set_xticks([])
+        inset.set_yticks([])
+        inset.set_facecolor((1.0, 1.0, 1.0, 0.85))
+        inset.add_patch(Circle((0.0, 0.0), 1.0, fill=False, edgecolor="0.6", lw=0.8))
+        inset.set_title("ball axes" + (" (goal dashed)" if self.attitude_goal else ""), fontsize=8, pad=2)
+        if self.attitude_goal is not None:
+            for tip, colour in zip(body_axes(self.attitude_goal) @ VIEW.T, AXIS_COLOURS):
+                inset.plot([0.0, tip[0]], [0.0, tip[1]], "--", color=colour, lw=1.2, alpha=0.8)
 
     def _limits(self, axis: int) -> tuple[float, float]:
         """Plane-view range over the whole run: roots, elbows, board corners (m)."""
@@ -165,12 +198,14 @@ class Scene:
         (self.arm2,) = ax.plot([], [], "-o", color="0.2", lw=2.5, ms=4)
         self.ball = Circle((0.0, 0.0), self.ball_radius, facecolor="C0", edgecolor="k", lw=0.8)
         (self.marker,) = ax.plot([], [], "-", color="w", lw=2)
+        self.axes_lines = [] if self.run.quaternion is None else [
+            self.inset.plot([], [], "-", color=colour, lw=2.2)[0] for colour in AXIS_COLOURS]
         self.caption = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize=9)
         self.cursor = self.strip.axvline(self.run.t[0], color="r", lw=1)
         for artist in (self.trace_board, self.trace_ball, self.board, self.ball):
             ax.add_artist(artist)
         self.artists = [self.trace_board, self.trace_ball, self.board, self.arm1, self.arm2, self.ball, self.marker,
-                        self.caption, self.cursor]
+                        self.caption, self.cursor, *self.axes_lines]
         for artist in self.artists:
             artist.set_animated(True)
 
@@ -187,10 +222,14 @@ class Scene:
         if run.quaternion is not None:
             ux, uy = body_x_in_world(*run.quaternion[k])
             self.marker.set_data([xball, xball + self.ball_radius * ux], [yball, yball + self.ball_radius * uy])
+            for line, tip in zip(self.axes_lines, body_axes(run.quaternion[k]) @ VIEW.T):
+                line.set_data([0.0, tip[0]], [0.0, tip[1]])
         self._traces(k)
         phase = "" if run.phase is None else f"   phase {int(run.phase[k]):+d}"
+        error = "" if self.attitude_goal is None else (
+            f"\norientation error {math.degrees(orientation.angle_between(run.quaternion[k], self.attitude_goal)):.3g} deg")
         self.caption.set_text(f"t = {run.t[k]:7.3f} s{phase}\ntau = {run.theta_e[k]:+8.4f} rad"
-                              f"   |chi| = {self.chi[k]:.2e}")
+                              f"   |chi| = {self.chi[k]:.2e}{error}")
         self.cursor.set_xdata([run.t[k], run.t[k]])
 
     def _traces(self, k: int) -> None:
@@ -224,9 +263,10 @@ class Animation:
 
 
 def animate(csv: str | Path, out: str | Path, geometry: Geometry, goal: tuple[float, float], board_half_width: float,
-            fps: float = 20.0, speed: float = 1.0, ball_radius: float = BALL_RADIUS) -> Animation:
+            fps: float = 20.0, speed: float = 1.0, ball_radius: float = BALL_RADIUS,
+            attitude_goal: tuple | None = None) -> Animation:
     """Write the animation of the run in `csv` to `out` (.gif or .mp4), `fps` frames per second of
-    video at `speed` times real time."""
+    video at `speed` times real time; attitude_goal: the goal orientation to draw (w, x, y, z), or None."""
     out = Path(out)
     if out.suffix.lower() not in (".gif", ".mp4"):
         raise AnimationError(f"{out}: the animation is written as .gif or .mp4")
@@ -234,7 +274,8 @@ def animate(csv: str | Path, out: str | Path, geometry: Geometry, goal: tuple[fl
     names, data = read_run_csv(csv)
     run = Run.of(names, data)
     rows = frame_rows(run.t, fps, speed)
-    scene = Scene(run, geometry, goal, board_half_width, ball_radius, title=f"{Path(csv).name} ({speed:g} x real time)")
+    scene = Scene(run, geometry, goal, board_half_width, ball_radius, title=f"{Path(csv).name} ({speed:g} x real time)",
+                  attitude_goal=attitude_goal)
     frames = (scene.render(k) for k in rows)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() == ".gif":

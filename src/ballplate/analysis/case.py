@@ -7,21 +7,24 @@ built-in scenario file restates them, and a test checks that it agrees.
 """
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import time
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Collection
 
 from ..cosim import scenario as scenarios
 from ..cosim.master import Component, RunResult, simulate
 from ..cosim.scenario import Scenario
+from ..cosim.system import Connection
 from ..fmu.build import FMUS, STANDARDS, build_fmus
 from ..model.pantograph import Geometry
 from ..model.plant import PlantParams
-from ..model.timestate import ControllerParams
+from ..model import orientation
+from ..model.timestate import ORIENTATION_MODES, ControllerParams
 from .results import Decimated, RunStats, Summary
 from .runinfo import read_run_info, scenario_of, write_run_info
 
@@ -44,9 +47,37 @@ def fmu_folder(build_dir: Path, fmi: int = 2) -> Path:
 
 def resolve_fmus(sc: Scenario, build_dir: Path, fmi: int = 2) -> None:
     """Build the built-in FMUs the scenario names, of FMI version `fmi` (if missing or stale), and point
-    the components at them."""
-    if sc.named_fmus:
-        scenarios.resolve(sc, build_fmus(fmu_folder(build_dir, fmi), fmi=fmi))
+    the components at them. A scenario names their variables as FMI 2.0 does: for FMI 3.0, the
+    connections to and from the members of an array (ball_qw of ball_q) become its elements (ball_q[1])."""
+    if not sc.named_fmus:
+        return
+    if fmi == 3:
+        for_fmi3(sc)
+    scenarios.resolve(sc, build_fmus(fmu_folder(build_dir, fmi), fmi=fmi))
+
+
+def for_fmi3(sc: Scenario, instances: Collection[str] | None = None) -> None:
+    """Name the connections of the scenario's built-in FMUs (still names, not resolved; all, or those
+    `instances`) as their FMI 3.0 variants do: a member of an array (ball_qw of ball_q) becomes the
+    array's element (ball_q[1])."""
+    models = {c.name: c.fmu for c in sc.components if c.fmu in sc.named_fmus
+              and (instances is None or c.name in instances)}
+    sc.connections = [Connection(_element(c.src, models), _element(c.dst, models)) for c in sc.connections]
+
+
+def _element(end: str, models: dict[str, str]) -> str:
+    """"inst.var", or "inst.ARRAY[i]" when inst is a built-in FMU and var the i-th member of its ARRAY."""
+    inst, var = end.split(".", 1)
+    for array, members in (array_members(models[inst]) if inst in models else {}).items():
+        if var in members:
+            return f"{inst}.{array}[{members.index(var) + 1}]"
+    return end
+
+
+def array_members(model: str) -> dict[str, tuple[str, ...]]:
+    """The arrays of a built-in FMU as FMI 3.0 declares them: array name -> its members' FMI 2.0 names."""
+    adapter = importlib.import_module(f"ballplate.fmu.adapters.{Path(FMUS[model]).stem}")
+    return dict(getattr(adapter, model).ARRAYS)
 
 
 def paper_scenario(build_dir: Path) -> Scenario:
@@ -67,6 +98,21 @@ def goal(sc: Scenario) -> tuple[float, float]:
     start = ctrl.start if ctrl else {}
     defaults = ControllerParams()
     return float(start.get("x_g", defaults.x_g)), float(start.get("y_g", defaults.y_g))
+
+
+def attitude_goal(sc: Scenario) -> tuple[tuple[float, float, float, float], int] | None:
+    """The controller's goal orientation (normalised; body to world, scalar first) and its
+    orientation_mode (0 position, 1 tilt, 2 attitude): its start values, else the library
+    defaults; None without a controller or for a goal that is no rotation."""
+    ctrl = component(sc, CONTROLLER)
+    if ctrl is None:
+        return None
+    defaults = ControllerParams()
+    q = tuple(float(ctrl.start.get(f"q_goal_{c}", v)) for c, v in zip("wxyz", defaults.q_goal))
+    if not (all(math.isfinite(c) for c in q) and math.hypot(*q) > 1e-6):
+        return None
+    return tuple(orientation.normalised(q)), int(ctrl.start.get("orientation_mode",
+                                                                 ORIENTATION_MODES.index(defaults.orientation_mode)))
 
 
 def plant_drawing(sc: Scenario) -> tuple[Geometry, float]:
@@ -121,7 +167,7 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
     def on_rows(columns, rows):
         if not stats:
             stats.append(earlier if earlier is not None and earlier.columns == list(columns)
-                         else RunStats(columns, goal(sc)))
+                         else RunStats(columns, goal(sc), attitude_goal(sc)))
         stats[0].update(rows)
         if kept is not None:
             kept.add(rows)
@@ -197,7 +243,8 @@ def reference_run(h: float, t_stop: float, csv: Path | None = None) -> Reference
     tr = result.trajectory
     if csv is not None:
         write_trajectory_csv(tr, csv)
-    return ReferenceRun(result.converged, summarise(list(tr.columns), tr.data, goal(load_scenario())), seconds)
+    sc = load_scenario()
+    return ReferenceRun(result.converged, summarise(list(tr.columns), tr.data, goal(sc), attitude_goal(sc)), seconds)
 
 
 def animate_csv(csv: str | Path, out: str | Path, fps: float, speed: float, ball_radius: float | None = None):
@@ -210,4 +257,6 @@ def animate_csv(csv: str | Path, out: str | Path, fps: float, speed: float, ball
     if ball_radius is None:
         p = component(sc, PLANT)
         ball_radius = float((p.start if p else {}).get("ball_radius", PlantParams().ball_radius))
-    return animate(csv, out, geometry, goal(sc), half_width, fps, speed, ball_radius)
+    attitude = attitude_goal(sc)
+    return animate(csv, out, geometry, goal(sc), half_width, fps, speed, ball_radius,
+                   attitude[0] if attitude is not None and attitude[1] != 0 else None)

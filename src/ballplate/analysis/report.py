@@ -23,7 +23,7 @@ def write_report(csv: str | Path, out: str | Path | None = None, fps: float = RE
     info = read_run_info(csv)
     sc = scenario_of(info)
     names, data = read_run_csv(csv)
-    summary = RunStats(names, case.goal(sc)).update(data).summary()
+    summary = RunStats(names, case.goal(sc), case.attitude_goal(sc)).update(data).summary()
     geometry, half_width = case.plant_drawing(sc)
     with tempfile.TemporaryDirectory(prefix="ballplate_report_") as tmp:
         png = plot_run(names, data, Path(tmp) / "run.png", geometry, case.goal(sc), half_width, f"run {csv.name}")

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.csvout import format_rows, header_line
+from ..model import orientation
 from ..model.reference import time_to
 
 __all__ = ["Decimated", "RunStats", "Summary", "summarise", "time_to", "write_trajectory_csv"]
@@ -42,6 +43,10 @@ class Summary:
     t_band: float = math.nan  # s, from when |chi| stays within `band`
     restarts: int = -1  # excursions after the first (-1: no controller column)
     holding: bool = False  # the controller ran out of restarts and holds still
+    t_converged: float = math.nan  # s, from when the controller's `converged` stays true; nan if it does not
+    orientation_error: float = math.nan  # deg, the ball's final orientation from the goal's (nan: not logged)
+    tilt_error: float = math.nan  # deg, its body z axis from the goal's
+    orientation_mode: int = -1  # the controller's (0 position, 1 tilt, 2 attitude; -1 not known)
 
     def differences(self, other: "Summary") -> list[str]:
         """The fields in which two summaries differ, as "name: mine != theirs". NaN equals NaN here (a
@@ -61,7 +66,10 @@ class Summary:
             + ", ".join(f"{v:.3f}" for v in self.peak_joint_speeds) + " rad/s",
             f"smallest singularity margin: {self.min_margin:.3f}   ball left the board: {'YES' if self.left_board else 'no'}",
             f"{settled}   restarts: {self.restarts}" + ("   HOLDING (out of restarts)" if self.holding else ""),
-        ]
+        ] + ([] if math.isnan(self.orientation_error) else [
+            f"ball orientation: {self.orientation_error:.3g} deg from the goal, tilt {self.tilt_error:.3g} deg"
+            + ("   (not controlled: orientation_mode 0)" if self.orientation_mode == 0 else
+               f"   converged from: {_when(self.t_converged)}")])
 
 
 def _when(t: float) -> str:
@@ -97,10 +105,16 @@ class RunStats:
 
     EPS = BANDS
 
-    def __init__(self, columns: list[str], goal: tuple[float, float]):
+    def __init__(self, columns: list[str], goal: tuple[float, float], attitude: tuple | None = None):
+        """attitude: (q_goal, orientation_mode) of the controller, for the orientation's figures (from
+        the plant's true ball_q columns; from the controller's error outputs without them)."""
         self.i = {v: _find(columns, v) for v in
                   ("xb", "yb", "xe", "ye", "theta_e", "q1_dot", "q2_dot", "q3_dot", "converged", "switches",
-                   "singularity_margin", "on_board", "restarts", "holding")}
+                   "singularity_margin", "on_board", "restarts", "holding", "ball_qw", "ball_qx", "ball_qy",
+                   "ball_qz", "orientation_error", "tilt_error")}
+        self.attitude = None if attitude is None else (tuple(map(float, attitude[0])), int(attitude[1]))
+        self.converged_after = None  # time of the row after the last one not converged
+        self.converged_pending = False  # the last row seen was not converged
         missing = [v for v in ("xb", "yb", "xe", "ye", "theta_e") if self.i[v] is None]
         if missing:
             raise ValueError(f"no column for {', '.join(missing)} (need the plant outputs)")
@@ -146,9 +160,28 @@ class RunStats:
             self.min_margin = min(self.min_margin, float(rows[:, i["singularity_margin"]].min()))
         if i["on_board"] is not None:
             self.left_board = self.left_board or bool((rows[:, i["on_board"]] == 0).any())
+        if i["converged"] is not None:
+            if self.converged_pending:
+                self.converged_after, self.converged_pending = float(rows[0, 0]), False
+            off = np.nonzero(rows[:, i["converged"]] == 0)[0]
+            if len(off):
+                if off[-1] + 1 < len(rows):
+                    self.converged_after = float(rows[off[-1] + 1, 0])
+                else:
+                    self.converged_pending = True
         self.last = rows[-1].copy()
         self.final_chi = float(chi[-1])
         return self
+
+    def _orientation(self) -> tuple[float, float]:
+        """The final orientation and tilt error (deg): from the plant's ball_q and the goal, else the
+        controller's outputs, else nan."""
+        i, last = self.i, self.last
+        names = ("ball_qw", "ball_qx", "ball_qy", "ball_qz")
+        if self.attitude is not None and all(i[n] is not None for n in names):
+            q, goal = orientation.normalised(tuple(float(last[i[n]]) for n in names)), self.attitude[0]
+            return (math.degrees(orientation.angle_between(q, goal)), math.degrees(orientation.tilt_between(q, goal)))
+        return tuple(float(last[i[n]]) if i[n] is not None else math.nan for n in ("orientation_error", "tilt_error"))
 
     def to_dict(self) -> dict:
         """The accumulated state, JSON-serialisable (NaN and infinities as JSON extensions), to go on
@@ -157,13 +190,16 @@ class RunStats:
                     after_above=[self.after_above[e] for e in self.EPS], pending=[self.pending[e] for e in self.EPS],
                     peak_speed=self.peak_speed, peak_joints=list(self.peak_joints), min_margin=self.min_margin,
                     left_board=self.left_board, last=None if self.last is None else self.last.tolist(),
-                    final_chi=self.final_chi)
+                    final_chi=self.final_chi, attitude=None if self.attitude is None else [list(self.attitude[0]),
+                                                                                          self.attitude[1]],
+                    converged_after=self.converged_after, converged_pending=self.converged_pending)
 
     @classmethod
     def from_dict(cls, d: dict) -> "RunStats":
         """The state saved by to_dict (ValueError if it is not one)."""
         try:
-            stats = cls(list(d["columns"]), tuple(d["goal"]))
+            stats = cls(list(d["columns"]), tuple(d["goal"]), d.get("attitude"))
+            stats.converged_after, stats.converged_pending = d.get("converged_after"), bool(d.get("converged_pending"))
             stats.t0, stats.peak_speed, stats.min_margin = float(d["t0"]), float(d["peak_speed"]), float(d["min_margin"])
             stats.after_above = dict(zip(cls.EPS, d["after_above"], strict=True))
             stats.pending = dict(zip(cls.EPS, map(bool, d["pending"]), strict=True))
@@ -195,12 +231,15 @@ class RunStats:
             band, math.nan if math.isnan(band) else time_to_eps(band),
             int(self.last[i["restarts"]]) if i["restarts"] is not None else -1,
             bool(self.last[i["holding"]]) if i["holding"] is not None else False,
+            math.nan if self.converged_pending or i["converged"] is None else (
+                self.t0 if self.converged_after is None else self.converged_after),
+            *self._orientation(), -1 if self.attitude is None else self.attitude[1],
         )
 
 
-def summarise(columns: list[str], data: np.ndarray, goal: tuple[float, float]) -> Summary:
-    """Summary of a run from its logged columns (`instance.variable` or plain names)."""
-    return RunStats(columns, goal).update(data).summary()
+def summarise(columns: list[str], data: np.ndarray, goal: tuple[float, float], attitude: tuple | None = None) -> Summary:
+    """Summary of a run from its logged columns (`instance.variable` or plain names); attitude: see RunStats."""
+    return RunStats(columns, goal, attitude).update(data).summary()
 
 
 class Decimated:

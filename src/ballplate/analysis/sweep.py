@@ -5,7 +5,7 @@ A sweep file (TOML) names a base scenario and the axes:
     [sweep]
     name = "robustness"          # results/NAME.parquet and results/NAME.csv by default
     scenario = "paper"           # the built-in paper case, or a scenario file (relative to this file)
-    samples = 400                # seeded random draws of the `uniform` axes (per grid point)
+    samples = 400                # seeded random draws of the `uniform` and `normal` axes (per grid point)
     seed = 20261213
     stop_time = 30.0             # s, at most: a run ends when the controller reports converged
     settle = 0.0                 # s the run goes on after that (a lagging plant coasts on)
@@ -13,6 +13,8 @@ A sweep file (TOML) names a base scenario and the axes:
 
     [axes]
     "plant.xb0" = { uniform = [-0.03, 0.03] }        # m
+    "controller.q_goal_w" = { normal = [0.0, 1.0] }  # mean, standard deviation (four of them, normalised by
+                                                     # the controller: a goal orientation uniform on SO(3))
     "controller.q_psi" = { grid = [1.0, 10.0] }      # every value, crossed with the other grids
     "experiment.step" = { grid = [0.001, 0.002] }
     "plant.sensor_noise" = { grid = [0.0, 1e-4], with = { "controller.eps_stop" = [1e-6, 5e-4] } }
@@ -41,7 +43,7 @@ import numpy as np
 BUILTIN = Path(__file__).resolve().parent / "sweeps"  # built-in sweep files, by name
 METRICS = ("converged", "t_1e3", "t_1e6", "switches", "peak_board_speed", "peak_q1_dot", "peak_q2_dot",
            "peak_q3_dot", "min_margin", "left_board", "final_chi", "band", "t_band", "restarts", "holding",
-           "sim_time", "wall_time", "error")
+           "t_converged", "orientation_error", "tilt_error", "orientation_mode", "sim_time", "wall_time", "error")
 _SWEEP_KEYS = {"name", "scenario", "samples", "seed", "stop_time", "settle", "step"}
 
 
@@ -59,6 +61,7 @@ class Sweep:
     seed: int
     grids: dict[str, list] = field(default_factory=dict)
     uniforms: dict[str, tuple[float, float]] = field(default_factory=dict)
+    normals: dict[str, tuple[float, float]] = field(default_factory=dict)
     source: str = "<sweep>"
     settle: float = 0.0
     linked: dict[str, dict[str, list]] = field(default_factory=dict)  # grid axis -> axes set alongside it
@@ -69,13 +72,15 @@ class Sweep:
         names = list(self.grids)
         out = []
         for point in itertools.product(*(range(len(self.grids[n])) for n in names)) if names else [()]:
-            draws = max(1, self.samples) if self.uniforms else 1
+            draws = max(1, self.samples) if self.uniforms or self.normals else 1
             for _ in range(draws):
                 run = {n: self.grids[n][j] for n, j in zip(names, point)}
                 for n, j in zip(names, point):
                     run.update({other: values[j] for other, values in self.linked.get(n, {}).items()})
                 for axis, (lo, hi) in self.uniforms.items():
                     run[axis] = float(rng.uniform(lo, hi))
+                for axis, (mean, std) in self.normals.items():
+                    run[axis] = float(rng.normal(mean, std))
                 run["run"] = len(out)
                 out.append(run)
         return out
@@ -108,9 +113,10 @@ def load(path: Path | str) -> Sweep:
     for axis, spec in data.get("axes", {}).items():
         if "." not in axis:
             raise SweepError(f"{path}: axis {axis!r}: expected 'instance.variable' or 'experiment.step'")
-        if not isinstance(spec, dict) or not ({"grid"} <= set(spec) <= {"grid", "with"} or set(spec) == {"uniform"}):
-            raise SweepError(f"{path}: axis {axis!r}: expected {{ grid = [...] }}, {{ grid = [...], with = {{ ... }} }} "
-                             f"or {{ uniform = [low, high] }}")
+        if not isinstance(spec, dict) or not ({"grid"} <= set(spec) <= {"grid", "with"}
+                                              or set(spec) in ({"uniform"}, {"normal"})):
+            raise SweepError(f"{path}: axis {axis!r}: expected {{ grid = [...] }}, {{ grid = [...], with = {{ ... }} }}, "
+                             f"{{ uniform = [low, high] }} or {{ normal = [mean, standard deviation] }}")
         if "grid" in spec:
             values = spec["grid"]
             if not isinstance(values, list) or not values:
@@ -123,11 +129,18 @@ def load(path: Path | str) -> Sweep:
                                      f"for an 'instance.variable'")
             if linked:
                 sweep.linked[axis] = dict(linked)
-        else:
+        elif "uniform" in spec:
             values = spec["uniform"]
             if not (isinstance(values, list) and len(values) == 2 and values[0] <= values[1]):
                 raise SweepError(f"{path}: axis {axis!r}: uniform must be [low, high] with low <= high")
             sweep.uniforms[axis] = (float(values[0]), float(values[1]))
+        else:
+            values = spec["normal"]
+            if not (isinstance(values, list) and len(values) == 2 and all(isinstance(v, (int, float)) for v in values)
+                    and math.isfinite(values[0]) and math.isfinite(values[1]) and values[1] >= 0):
+                raise SweepError(f"{path}: axis {axis!r}: normal must be [mean, standard deviation], finite, "
+                                 "the deviation >= 0")
+            sweep.normals[axis] = (float(values[0]), float(values[1]))
     return sweep
 
 
@@ -244,12 +257,13 @@ def _simulate(settings: dict, base, stop_time: float, step: float, files: dict[s
                        peak_board_speed=s.peak_board_speed, peak_q1_dot=s.peak_joint_speeds[0],
                        peak_q2_dot=s.peak_joint_speeds[1], peak_q3_dot=s.peak_joint_speeds[2], min_margin=s.min_margin,
                        left_board=s.left_board, final_chi=s.final_chi, band=s.band, t_band=s.t_band,
-                       restarts=s.restarts, holding=s.holding)
+                       restarts=s.restarts, holding=s.holding, t_converged=s.t_converged,
+                       orientation_error=s.orientation_error, tilt_error=s.tilt_error, orientation_mode=s.orientation_mode)
         return out
 
     def on_rows(columns, rows):
         if not stats:
-            stats.append(RunStats(columns, case.goal(sc)))
+            stats.append(RunStats(columns, case.goal(sc), case.attitude_goal(sc)))
         stats[0].update(rows)
         if report is not None:
             report(metrics(float(rows[-1, 0])))
@@ -300,7 +314,7 @@ def _typed(r: dict) -> dict:
             out[k] = v
         elif k in ("converged", "left_board", "holding"):
             out[k] = v == "True"
-        elif k in ("run", "switches", "restarts"):
+        elif k in ("run", "switches", "restarts", "orientation_mode"):
             out[k] = int(float(v)) if v not in ("", "nan") else -1
         else:
             try:
@@ -449,9 +463,27 @@ def summary_lines(rows: list[dict]) -> list[str]:
             lines.append(f"band reached: median {np.nanmedian(band):.0e}, worst {np.nanmax(band):.0e}   most restarts: "
                          f"{max(int(r.get('restarts', -1)) for r in ok)}   holding: {sum(bool(r.get('holding')) for r in rows)}"
                          f"   ball left the board: {sum(bool(r['left_board']) for r in rows)}")
+    for mode, name, key in ((2, "attitude", "orientation_error"), (1, "tilt", "tilt_error")):
+        runs = [r for r in rows if _whole(r.get("orientation_mode")) == mode]
+        if runs:
+            done = [r for r in runs if r["converged"]]
+            err = np.array([r[key] for r in runs], dtype=float)
+            t_conv = np.array([r["t_converged"] for r in done], dtype=float)
+            lines.append(f"orientation_mode {mode} ({name}): {len(done)}/{len(runs)} converged   final {key.replace('_', ' ')}: "
+                         f"median {np.nanmedian(err):.2g} deg, worst {np.nanmax(err):.2g} deg" + (
+                             f"   converged from: median {np.median(t_conv):.2f} s, worst {t_conv.max():.2f} s"
+                             if len(t_conv) else ""))
     for r in failed[:5]:
         lines.append(f"  run {r['run']}: {r['error'][:160]}")
     return lines
+
+
+def _whole(value) -> int | None:
+    """A whole number from a row's cell (int, float or text), None when it holds none (a failed run's NaN)."""
+    try:
+        return int(float(value))
+    except (TypeError, ValueError, OverflowError):
+        return None
 
 
 TABLE_METRICS = ("converged", "final_chi", "band", "t_band", "switches", "restarts", "holding", "min_margin",
