@@ -1,6 +1,7 @@
 """CSV output of a run (FMI cross-check rules: quoted names, `time` first, comma separator).
 
-Values are written with %.17g, which round-trips every double. Formatting is a sizeable part of a
+Values are written in Python's shortest round-trip form (repr, an integral value without ".0"),
+which gives every double back and is shorter than %.17g (0.03 stays 0.03). Formatting is a sizeable part of a
 step's cost per row (the README has the figures), so `CsvWriter` formats in a child process
 (`python -m ballplate.cosim.csvout PATH NCOLS`) fed with raw rows through a pipe, off the
 simulation's critical path on a machine with two or more cores. The file is the same byte for
@@ -22,10 +23,16 @@ def header_line(columns: list[str]) -> str:
 
 
 def format_rows(values, n_cols: int) -> str:
-    """Rows of n_cols doubles (a flat sequence) as CSV lines."""
-    fmt = ",".join(["%.17g"] * n_cols) + "\n"
+    """Rows of n_cols doubles (a flat sequence of floats) as CSV lines, each value in Python's shortest
+    round-trip form (repr: 0.03, not %.17g's 0.029999999999999999), an integral one without repr's
+    ".0" (3, -0, 1e+16)."""
     flat = list(values)
-    return "".join([fmt % tuple(flat[i:i + n_cols]) for i in range(0, len(flat), n_cols)])
+    if not flat:
+        return ""
+    # a list's str is the repr of each float, joined by ", " in C: as fast as %-formatting. repr
+    # writes ".0" only as the whole fraction of an integral value, so ".0," and ".0\n" end one.
+    rows = "\n".join([str(flat[i:i + n_cols])[1:-1] for i in range(0, len(flat), n_cols)]) + "\n"
+    return rows.replace(", ", ",").replace(".0,", ",").replace(".0\n", "\n")
 
 
 class CsvWriter:
@@ -50,7 +57,7 @@ class CsvWriter:
         if len(rows) == 0:
             return
         if self.proc is None:
-            self.file.write(format_rows(rows.ravel().tolist(), self.n_cols))
+            self.file.write(format_rows(rows.astype(float, copy=False).ravel().tolist(), self.n_cols))
             self.file.flush()
             return
         data = rows.astype("<f8", copy=False).tobytes()
