@@ -101,6 +101,9 @@ CASES = {
     "sweep-plot": (["{results}"], {"": CSV_IN, "--out": out_files(".png"), "--x": st.just("no_such_column"),
                                    "--map": st.sampled_from(["x", "a,b,c", "no,such"])}),
     "compare": ([], {"--starts": wholes(1, 400), "--workers": wholes(1, 256), "--out": OUT_FOLDERS}),
+    "docs-figures": (["paper", "--build-dir", "{fmus}", "--out", "figs"], {
+        "": st.sampled_from(["nope", "", "Paper", "paper.png"]), "--out": OUT_FOLDERS, "--workers": wholes(1, 256),
+        "--build-dir": OUT_FOLDERS}),
     "bench": (["--build-dir", "{fmus}", "--cold", "0", "--no-plot"], {
         "--repeats": wholes(1, 1000), "--steps": wholes(1, 10**7), "--cold": wholes(0, 100)}),
 }

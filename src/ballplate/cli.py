@@ -15,6 +15,7 @@ import sys
 import tempfile
 import time
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 
 from . import __version__
@@ -337,6 +338,22 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _one_of(names) -> Callable[[str], str]:
+    """An argument type: one of `names` (nargs="*" with choices refuses an empty list on Python 3.11)."""
+    def check(text: str) -> str:
+        if text not in names:
+            raise argparse.ArgumentTypeError(f"{text!r}: not one of {', '.join(names)}")
+        return text
+    return check
+
+
+def _cmd_docs_figures(args: argparse.Namespace) -> int:
+    from .analysis.figures import FIGURES, make_figures
+
+    make_figures(args.figures or list(FIGURES), Path(args.out), Path(args.build_dir), args.workers)
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .analysis.bench import run, sweep_memory
 
@@ -549,6 +566,19 @@ def _add_sweeps_and_bench(sub) -> None:
                         "and its runner child's resident memory every N/10 runs (e.g. 1000)")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_bench)
+
+    from .analysis.figures import DEFAULT_OUT, FIGURES
+    p = sub.add_parser("docs-figures", help="make the figures of the documentation and the README from runs",
+                       description="Run what each figure shows through the FMUs and our master and draw it: "
+                                   "paper (the paper case, seconds), imperfections (960 sweep runs, about 5 min on "
+                                   "2 workers), lag-mismatch (36 runs). Default: all of them.")
+    p.add_argument("figures", nargs="*", type=_one_of(FIGURES), metavar="FIGURE",
+                   help=f"which figures ({', '.join(FIGURES)}; default all)")
+    p.add_argument("--out", type=_output_folder, default=str(DEFAULT_OUT),
+                   help=f"folder for the figures (default {DEFAULT_OUT})")
+    p.add_argument("--workers", type=_whole(1, 256), default=2, help="worker processes for the sweeps (default 2)")
+    _add_build_dir(p)
+    p.set_defaults(func=_cmd_docs_figures)
 
 
 # exit codes each command can give, shown in its --help
