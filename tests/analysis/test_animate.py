@@ -181,3 +181,35 @@ def test_without_a_goal_orientation_the_inset_has_no_goal_axes(run_csv):
     assert not [ln for ln in scene.inset.get_lines() if ln.get_linestyle() == "--"]
     scene.render(3)
     assert "orientation error" not in scene.caption.get_text()
+
+
+def _chromium() -> str | None:
+    import shutil
+
+    return next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
+
+
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+
+
+@pytest.mark.skipif(_chromium() is None, reason="no Chromium on this machine (Debian: apt-get install chromium; "
+                                                "`.ci/run` installs it)")
+def test_the_report_shows_every_embedded_image_decoded_in_a_real_browser(run_csv, tmp_path):
+    page = write_report(run_csv, tmp_path / "report.html").read_text()
+    n_images = page.count("<img ")
+    probe = ("<script>window.addEventListener('load', () => { const i = [...document.images];"
+             " document.title = 'decoded ' + i.filter(x => x.complete && x.naturalWidth > 0).length + ' of ' + i.length;"
+             " });</script></body>")
+    (tmp_path / "probe.html").write_text(page.replace("</body>", probe))
+
+    def chromium(*args):
+        return subprocess.run([_chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", *args],
+                              capture_output=True, text=True, timeout=120)
+
+    dom = chromium("--virtual-time-budget=10000", "--dump-dom", (tmp_path / "probe.html").as_uri()).stdout
+    assert n_images >= 2 and f"<title>decoded {n_images} of {n_images}</title>" in dom
+    shot = tmp_path / "shot.png"
+    chromium("--window-size=1200,1600", f"--screenshot={shot}", (tmp_path / "report.html").as_uri())
+    with Image.open(shot) as im:
+        assert len(im.convert("L").getcolors(maxcolors=1 << 16) or range(1 << 16)) > 50  # drawn, not blank
