@@ -223,7 +223,7 @@ def test_a_sweep_on_a_tls_scheduler_gives_the_local_rows_and_a_client_without_ce
 
 
 def test_a_workers_memory_stays_flat_over_many_runs(fmus):
-    # the figure for the README comes from `ballplate bench --sweep-runs 1000`; here 150 runs, to see that
+    # the figure in docs/sweeps.md comes from `ballplate bench --sweep-runs 1000`; here 150 runs, to see that
     # the FMUs are unpacked once per process (not once per run, which mapped 0.65 MB more each run)
     out = []
     marks = bench.sweep_memory(Path(fmus["BallPlatePlant"]).parent, runs=150, every=50, out=out.append)

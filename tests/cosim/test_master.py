@@ -60,7 +60,7 @@ def test_jacobi_with_command_delay_converges_and_lags_gauss_seidel_by_one_step(f
     # round-off (not bit for bit: the controller predicts the plant's step from its outputs)
     plant = [c for c in r.columns if c.startswith("plant.")]
     worst = max(np.abs(r[c][1:] - gauss_seidel_run[c][:-1]).max() for c in plant)
-    assert 0 < worst <= 1e-12  # 8.9e-13 (in q3_dot_motor), README
+    assert 0 < worst <= 1e-12  # 8.9e-13 (in q3_dot_motor), docs/master.md
 
 
 def test_jacobi_with_command_delay_forced_to_0_never_settles_each_stop_is_undone_by_the_late_command(fmus):

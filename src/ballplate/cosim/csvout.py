@@ -2,7 +2,7 @@
 
 Values are written in Python's shortest round-trip form (repr, an integral value without ".0"),
 which gives every double back and is shorter than %.17g (0.03 stays 0.03). Formatting is a sizeable part of a
-step's cost per row (the README has the figures), so `CsvWriter` formats in a child process
+step's cost per row (docs/performance.md has the figures), so `CsvWriter` formats in a child process
 (`python -m ballplate.cosim.csvout PATH NCOLS`) fed with raw rows through a pipe, off the
 simulation's critical path on a machine with two or more cores. The file is the same byte for
 byte as one written in-process (`format_rows` is used by both).

@@ -40,7 +40,7 @@ C_PSI = np.hstack([np.eye(2), 0.5 * np.eye(2)])
 class LqWeights:
     """Scalar LQ weights (dimensionless): Q = diag(q_ball I, q_board I) + q_psi C_psi' C_psi, R = r I.
 
-    Weighting psi speeds up the slow closed-loop pair that only rotation can move; the README
+    Weighting psi speeds up the slow closed-loop pair that only rotation can move; docs/model.md
     gives the poles and the trade-off against the pantograph's singularity margin.
     """
 

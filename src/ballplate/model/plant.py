@@ -17,7 +17,7 @@ is linear in z and has the exact solution
     z(h) = exp(i rho (theta(h) - theta(0))) z0 - (1 - rho) int_0^h exp(i rho (theta(h) - theta(s))) E_dot(s) ds,
 
 whose integral is evaluated by 3-point Gauss-Legendre quadrature (smooth integrand; steps longer
-than MAX_SUBSTEP, or half the motor lag, are split; the README gives the measured error).
+than MAX_SUBSTEP, or half the motor lag, are split; docs/model.md gives the measured error).
 
 The board is a square of half-width board_half_width centred on E. A step that starts with the
 ball off the board is refused; a step during which it leaves the board raises BallLeftBoard,
