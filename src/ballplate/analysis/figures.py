@@ -34,7 +34,9 @@ def _sweep_map(name: str) -> Callable[[Path, Path, int], Path]:
         sw = sweeps.load(name)
         with tempfile.TemporaryDirectory(prefix="ballplate_figures_") as tmp:
             results = Path(tmp) / f"{name}.parquet"
-            sweeps.run_sweep(sw, build_dir, results, workers=workers, progress=False)
+            rows = sweeps.run_sweep(sw, build_dir, results, workers=workers, progress=False)
+            for line in sweeps.summary_lines(rows):  # the figures the pages quote beside the map
+                print(f"  {line}")
             return sweeps.plot_results(results, out / FIGURES[name].png)
     return make
 
