@@ -190,6 +190,35 @@ def test_a_start_value_for_an_unknown_variable_names_it(fmus):
         simulate(sc.components, sc.connections, stop_time=0.1, step=1e-3)
 
 
+@pytest.mark.parametrize("instance, variable, value, says", [
+    ("plant", "sensor_seed", 1.7, "1.7 is not a whole number"),
+    ("controller", "turn_rule", float("nan"), "nan is not a whole number"),
+    ("controller", "max_restarts", float("inf"), "inf is not a whole number"),
+])
+def test_an_integer_start_value_that_is_not_a_whole_number_is_refused_not_cut_short(fmus, instance, variable, value,
+                                                                                      says):
+    sc = paper_system(fmus, **{instance: {variable: value}})
+    with pytest.raises(MasterError, match=f"{instance}.{variable} = .*not a Integer value .{says}"):
+        simulate(sc.components, sc.connections, stop_time=0.01, step=1e-3)
+
+
+def test_an_integer_start_value_written_as_a_whole_float_is_that_integer(fmus):
+    sc = paper_system(fmus, controller={"turn_rule": 0.0, "family_size": 9.0})  # as TOML or --set may give it
+    run = simulate(sc.components, sc.connections, stop_time=0.01, step=1e-3)
+    ref = paper_system(fmus, controller={"turn_rule": 0})
+    paper_rule = simulate(ref.components, ref.connections, stop_time=0.01, step=1e-3)
+    assert np.array_equal(run.data, paper_rule.data)
+    assert np.all(run["controller.design"] == -1)  # the paper's rule flies the fixed design
+
+
+def test_a_boolean_start_value_must_be_true_false_1_or_0():
+    from ballplate.cosim.instance import _truth
+
+    assert [_truth(v) for v in (True, False, 1, 0, 1.0, 0.0)] == [True, False, True, False, True, False]
+    with pytest.raises(ValueError, match="0.5 is neither true nor false"):
+        _truth(0.5)
+
+
 def test_a_scenario_with_a_typo_names_the_key(tmp_path):
     f = tmp_path / "typo.toml"
     f.write_text('[experiment]\nstop_tme = 3.0\n[components.plant]\nfmu = "BallPlatePlant"\n')

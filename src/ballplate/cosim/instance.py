@@ -55,7 +55,23 @@ _TYPES = {
         "Int8": ("fmi3Int8", "<i1", "integer"), "UInt8": ("fmi3UInt8", "<u1", "integer"),
         "Boolean": ("fmi3Boolean", "?", "boolean")},
 }
-_PYTHON = {"real": float, "integer": int, "boolean": bool}
+def _whole(x) -> int:
+    """An Integer start value: a whole number (3 or 3.0), never a fraction cut short (int(1.7) is 1)."""
+    if isinstance(x, float) and not x.is_integer():
+        raise ValueError(f"{x!r} is not a whole number")
+    if not isinstance(x, (int, float)):
+        raise TypeError(f"{x!r} is not a number")
+    return int(x)
+
+
+def _truth(x) -> bool:
+    """A Boolean start value: true or false, or 1 or 0 (bool(0.5) would be true)."""
+    if isinstance(x, bool) or x in (0, 1):
+        return bool(x)
+    raise ValueError(f"{x!r} is neither true nor false (nor 1 or 0)")
+
+
+_CAST = {"real": float, "integer": _whole, "boolean": _truth}  # start values, checked
 
 
 class Instance:
@@ -195,14 +211,14 @@ class Instance:
         v = self.variable(name, ("parameter", "input"))
         if v.type not in _TYPES[self.version]:
             raise MasterError(f"{self.name}.{name}: type {v.type} not supported as a start value")
-        cast = _PYTHON[self.family(v.type)]
+        cast = _CAST[self.family(v.type)]
         n = self.size(name)
         values = value if isinstance(value, (list, tuple)) else [value]
         try:
             if len(values) != n:
                 raise ValueError(f"{len(values)} value(s) for {n}")
             getattr(self.fmu, f"set{v.type}")([v.valueReference], [cast(x) for x in values])
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise MasterError(f"{self.name}.{name} = {value!r}: not a {v.type} value ({exc})") from None
 
     # -- lifecycle ----------------------------------------------------------------------
