@@ -272,3 +272,21 @@ def test_the_summary_reports_each_orientation_mode_apart_and_skips_failed_runs()
     assert ("orientation_mode 2 (attitude): 2/2 converged   final orientation error: median 0.003 deg, worst 0.004 deg"
             "   converged from: median 10.75 s, worst 11.00 s") in lines
     assert any(line.startswith("orientation_mode 1 (tilt): 1/1 converged   final tilt error: median 0.003 deg") for line in lines)
+
+
+def test_an_integers_axis_draws_seeded_whole_numbers_with_both_ends_included(tmp_path):
+    f = tmp_path / "seeds.toml"
+    f.write_text('[sweep]\nname = "seeds"\nsamples = 400\nseed = 3\n[axes]\n'
+                 '"plant.sensor_seed" = { integers = [1, 4] }\n')
+    runs = sweeps.load(f).runs()
+    seeds = [r["plant.sensor_seed"] for r in runs]
+    assert all(type(s) is int for s in seeds) and set(seeds) == {1, 2, 3, 4}
+    assert seeds == [r["plant.sensor_seed"] for r in sweeps.load(f).runs()]  # seeded
+
+
+@pytest.mark.parametrize("spec", ["[1.5, 4]", "[4, 1]", "[1]", '["a", 2]'])
+def test_an_integers_axis_that_is_not_two_whole_numbers_is_refused(tmp_path, spec):
+    f = tmp_path / "bad.toml"
+    f.write_text(f'[sweep]\nname = "bad"\n[axes]\n"plant.sensor_seed" = {{ integers = {spec} }}\n')
+    with pytest.raises(sweeps.SweepError, match="integers must be \\[low, high\\], whole numbers"):
+        sweeps.load(f)

@@ -5,7 +5,7 @@ A sweep file (TOML) names a base scenario and the axes:
     [sweep]
     name = "robustness"          # results/NAME.parquet and results/NAME.csv by default
     scenario = "paper"           # the built-in paper case, or a scenario file (relative to this file)
-    samples = 400                # seeded random draws of the `uniform` and `normal` axes (per grid point)
+    samples = 400                # seeded random draws of the `uniform`, `integers` and `normal` axes (per grid point)
     seed = 20261213
     stop_time = 30.0             # s, at most: a run ends when the controller reports converged
     settle = 0.0                 # s the run goes on after that (a lagging plant coasts on)
@@ -15,6 +15,7 @@ A sweep file (TOML) names a base scenario and the axes:
     "plant.xb0" = { uniform = [-0.03, 0.03] }        # m
     "controller.q_goal_w" = { normal = [0.0, 1.0] }  # mean, standard deviation (four of them, normalised by
                                                      # the controller: a goal orientation uniform on SO(3))
+    "plant.sensor_seed" = { integers = [1, 1000] }   # whole numbers, both ends included (Integer variables)
     "controller.q_psi" = { grid = [1.0, 10.0] }      # every value, crossed with the other grids
     "experiment.step" = { grid = [0.001, 0.002] }
     "plant.sensor_noise" = { grid = [0.0, 1e-4], with = { "controller.eps_stop" = [1e-6, 5e-4] } }
@@ -62,6 +63,7 @@ class Sweep:
     grids: dict[str, list] = field(default_factory=dict)
     uniforms: dict[str, tuple[float, float]] = field(default_factory=dict)
     normals: dict[str, tuple[float, float]] = field(default_factory=dict)
+    integers: dict[str, tuple[int, int]] = field(default_factory=dict)  # seeded whole numbers, low to high inclusive
     source: str = "<sweep>"
     settle: float = 0.0
     linked: dict[str, dict[str, list]] = field(default_factory=dict)  # grid axis -> axes set alongside it
@@ -72,13 +74,15 @@ class Sweep:
         names = list(self.grids)
         out = []
         for point in itertools.product(*(range(len(self.grids[n])) for n in names)) if names else [()]:
-            draws = max(1, self.samples) if self.uniforms or self.normals else 1
+            draws = max(1, self.samples) if self.uniforms or self.normals or self.integers else 1
             for _ in range(draws):
                 run = {n: self.grids[n][j] for n, j in zip(names, point)}
                 for n, j in zip(names, point):
                     run.update({other: values[j] for other, values in self.linked.get(n, {}).items()})
                 for axis, (lo, hi) in self.uniforms.items():
                     run[axis] = float(rng.uniform(lo, hi))
+                for axis, (lo, hi) in self.integers.items():
+                    run[axis] = int(rng.integers(lo, hi, endpoint=True))
                 for axis, (mean, std) in self.normals.items():
                     run[axis] = float(rng.normal(mean, std))
                 run["run"] = len(out)
@@ -114,9 +118,10 @@ def load(path: Path | str) -> Sweep:
         if "." not in axis:
             raise SweepError(f"{path}: axis {axis!r}: expected 'instance.variable' or 'experiment.step'")
         if not isinstance(spec, dict) or not ({"grid"} <= set(spec) <= {"grid", "with"}
-                                              or set(spec) in ({"uniform"}, {"normal"})):
+                                              or set(spec) in ({"uniform"}, {"normal"}, {"integers"})):
             raise SweepError(f"{path}: axis {axis!r}: expected {{ grid = [...] }}, {{ grid = [...], with = {{ ... }} }}, "
-                             f"{{ uniform = [low, high] }} or {{ normal = [mean, standard deviation] }}")
+                             f"{{ uniform = [low, high] }}, {{ integers = [low, high] }} or "
+                             f"{{ normal = [mean, standard deviation] }}")
         if "grid" in spec:
             values = spec["grid"]
             if not isinstance(values, list) or not values:
@@ -134,6 +139,12 @@ def load(path: Path | str) -> Sweep:
             if not (isinstance(values, list) and len(values) == 2 and values[0] <= values[1]):
                 raise SweepError(f"{path}: axis {axis!r}: uniform must be [low, high] with low <= high")
             sweep.uniforms[axis] = (float(values[0]), float(values[1]))
+        elif "integers" in spec:
+            values = spec["integers"]
+            if not (isinstance(values, list) and len(values) == 2 and all(type(v) is int for v in values)
+                    and values[0] <= values[1]):
+                raise SweepError(f"{path}: axis {axis!r}: integers must be [low, high], whole numbers, low <= high")
+            sweep.integers[axis] = (values[0], values[1])
         else:
             values = spec["normal"]
             if not (isinstance(values, list) and len(values) == 2 and all(isinstance(v, (int, float)) for v in values)
