@@ -44,6 +44,18 @@ LOOP = 2  # phase: an orientation loop with theta_e held still
 TRACK_GAIN = 0.25  # of the ball's measured distance from its planned path, per step, in a loop
 
 
+def _measured_orientation(y: "Measurement") -> tuple[tuple[float, float, float, float], float]:
+    """The orientation on the inputs ball_qw..ball_qz (body to world, scalar first) and its norm."""
+    q = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
+    return q, math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+
+
+def _is_rotation(norm: float) -> bool:
+    """Whether orientation inputs of this norm are taken as a rotation (within 0.5 to 1.5): an
+    importer's zeros, or inputs not connected, are not."""
+    return 0.5 <= norm <= 1.5
+
+
 def _matrix(m: np.ndarray) -> tuple:
     return tuple(map(tuple, m.tolist()))
 
@@ -425,9 +437,9 @@ class TimeStateController:
         pose = forward(pp.geometry, y.q1, y.q2)
         self._check_consistent(pose, y)
         q3 = y.theta_e - pose.phi1  # theta_e = phi1 + q3
-        q = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
-        turns = 0.5 <= math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) <= 1.5  # a rotation
-        s = plant.step(pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb, *q), *self.state.last_q_dot, h, attitude=turns)
+        q, norm = _measured_orientation(y)
+        s = plant.step(pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb, *q), *self.state.last_q_dot, h,
+                       attitude=_is_rotation(norm))
         return Measurement.of(plant.outputs(pp, s))
 
     def _lagged(self, u: tuple, h: float) -> tuple[float, float, float]:
@@ -559,9 +571,8 @@ class TimeStateController:
     def _orientation_errors(self, y: Measurement) -> tuple[float, float]:
         """Orientation and tilt error (deg) of the measured orientation from q_goal; NaN when the
         inputs are no rotation (|q| not within 0.5 to 1.5: an importer's zeros, not connected)."""
-        q = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
-        n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-        if not 0.5 <= n <= 1.5:
+        q, n = _measured_orientation(y)
+        if not _is_rotation(n):
             return math.nan, math.nan
         q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
         goal = self.params.q_goal
@@ -571,9 +582,8 @@ class TimeStateController:
         """The mean (normalised, signs aligned) of the last orientation_samples readings at rest once
         that many are in, else None. A reading that is no rotation is refused."""
         st, n = self.state, self.params.orientation_samples
-        q = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
-        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-        if not 0.5 <= norm <= 1.5:
+        q, norm = _measured_orientation(y)
+        if not _is_rotation(norm):
             raise ValueError(f"inputs ball_qw..ball_qz = {q!r}: not a rotation (|q| = {norm:.3g}, must be within "
                              "0.5 to 1.5); connect them to the plant's ball_q*_sensed (or ball_q*)")
         if n == 1:
