@@ -59,8 +59,14 @@ def test_jacobi_with_command_delay_converges_and_lags_gauss_seidel_by_one_step(f
     # the first step holds the initial (zero) command; from then on the same motion, one step later, to
     # round-off (not bit for bit: the controller predicts the plant's step from its outputs)
     plant = [c for c in r.columns if c.startswith("plant.")]
-    worst = max(np.abs(r[c][1:] - gauss_seidel_run[c][:-1]).max() for c in plant)
-    assert 0 < worst <= 1e-12  # 8.9e-13 (in q3_dot_motor), docs/master.md
+    speeds = [c for c in plant if c.endswith("_dot_motor")]
+    worst = max(np.abs(r[c][1:] - gauss_seidel_run[c][:-1]).max() for c in plant if c not in speeds)
+    assert 0 < worst <= 1e-12  # 8.5e-14 (in ball_angle)
+    # The motor speeds were held to 1e-12 too, which was luck: the landing step's mu3 = -tau/h turns the
+    # round-off in theta_e (a few units in its last place, ~1e-14 rad) into ~1e-11 rad/s. It was 8.9e-13 (in
+    # q3_dot_motor, docs/master.md) with numpy's Gauss-Legendre weights; with the exact ones (5/9 one unit in
+    # the last place lower) it is 2.2e-11, and the old code gave 1.1e-11 and 2.0e-11 from random starts.
+    assert max(np.abs(r[c][1:] - gauss_seidel_run[c][:-1]).max() for c in speeds) <= 1e-10  # 1e-13 rad / h
 
 
 def test_jacobi_with_command_delay_forced_to_0_never_settles_each_stop_is_undone_by_the_late_command(fmus):
@@ -87,7 +93,7 @@ def test_logging_every_nth_point_keeps_those_rows(fmus, gauss_seidel_run):
 
 def continuous_first_phase(t_end, start):
     """Tight solution of eq. 14 under the phase +1 law: mu = -K+ xi, mu3 = 2 rad/s (no switching)."""
-    k_plus = TimeStateController().k_plus
+    k_plus = np.asarray(TimeStateController().k_plus)
     chi0 = [start["xb0"], start["yb0"], start["xe0"] - 0.0, start["ye0"] - 0.35, start["theta_e0"]]
 
     def rhs(t, chi):

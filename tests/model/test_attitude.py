@@ -92,7 +92,7 @@ def test_the_fastest_candidate_turns_the_ball_by_the_whole_rotation_asked(rotati
 
 def test_a_rotation_by_pi_is_one_loop_whose_ball_path_is_at_most_0_27_m():
     loop = attitude.candidates((0.0, math.pi, 0.0), R, 0.25, 1e-3)[0]
-    path = attitude.sampled(loop, 1e-3)
+    path = np.asarray(attitude.sampled(loop, 1e-3))
     length = np.hypot(*np.diff(path, axis=0).T).sum()
     assert loop.radius == pytest.approx(R * math.sqrt(1.5 ** 2 - 1.0), rel=1e-12)  # 2 pi (sqrt(1 + rho^2) - 1) = pi
     assert length <= 0.27
@@ -117,7 +117,7 @@ def test_near_the_workspace_edge_the_planner_takes_a_variant_that_keeps_the_marg
 
 def test_a_loop_starts_and_ends_at_rest_and_its_pieces_take_whole_steps():
     loop = attitude.candidates((0.3, 1.2, -0.4), R, 0.25, 1e-3)[0]
-    path = attitude.sampled(loop, 1e-3)
+    path = np.asarray(attitude.sampled(loop, 1e-3))
     assert all(abs(t / 1e-3 - round(t / 1e-3)) < 1e-9 for t in loop.times)
     assert len(path) == round(loop.duration / 1e-3) + 1
     assert np.abs(path[1] - path[0]).max() < 1e-6 and np.abs(path[-1] - path[-2]).max() < 1e-6  # min-jerk ends

@@ -3,12 +3,16 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ballplate.model.lq import A, B, LqWeights, closed_loop_poles, lq_gains, lq_weights
+from ballplate.model import lq
+from ballplate.model.lq import LqWeights, care, closed_loop_poles, lq_gains, lq_weights
+
+A, B = np.array(lq.A), np.array(lq.B)  # lq.py keeps them as tuples of rows
+RNG_WEIGHTS = [tuple(w) for w in np.random.default_rng(11).uniform(0.05, 20.0, size=(6, 4))]
 
 
 def test_gains_are_the_lq_solutions_for_both_directions_of_tau():
-    Q, R = lq_weights()
-    k_plus, k_minus = lq_gains(Q, R)
+    Q, R = map(np.array, lq_weights())
+    k_plus, k_minus = map(np.array, lq_gains(Q, R))
     for a, b, k in ((A, B, k_plus), (-A, -B, k_minus)):
         p = scipy.linalg.solve_continuous_are(a, b, Q, R)
         residual = a.T @ p + p @ a - p @ b @ np.linalg.solve(R, b.T) @ p + Q
@@ -21,10 +25,49 @@ def test_gains_are_the_lq_solutions_for_both_directions_of_tau():
 def test_gains_equal_python_control_lqr(weights):
     import control
 
-    Q, R = lq_weights(*weights)
+    Q, R = map(np.array, lq_weights(*weights))
     k_plus, k_minus = lq_gains(Q, R)
     np.testing.assert_allclose(k_plus, control.lqr(A, B, Q, R)[0], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(k_minus, control.lqr(-A, -B, Q, R)[0], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("weights", [LqWeights(), *(LqWeights(*w) for w in RNG_WEIGHTS)])
+def test_care_and_the_gains_equal_scipy_and_python_control_to_1e_10_of_their_size(weights):
+    import control
+
+    Q, R = map(np.array, weights.matrices())
+    for a, b, k in ((A, B, lq_gains(Q, R)[0]), (-A, -B, lq_gains(Q, R)[1])):
+        expected = scipy.linalg.solve_continuous_are(a, b, Q, R)
+        got = np.array(care(a.tolist(), b.tolist(), Q.tolist(), R.tolist()))
+        assert np.abs(got - expected).max() <= 1e-10 * np.abs(expected).max()
+        k_lqr = control.lqr(a, b, Q, R)[0]
+        assert np.abs(np.array(k) - k_lqr).max() <= 1e-10 * np.abs(k_lqr).max()
+
+
+@pytest.mark.parametrize("n, m, seed", [(2, 1, 0), (3, 1, 1), (4, 2, 2), (5, 2, 3), (6, 3, 4)])
+def test_care_solves_random_stabilisable_systems_as_scipy_does(n, m, seed):
+    """care is general: random (a, b) with full symmetric positive definite Q and R, unstable a included."""
+    rng = np.random.default_rng(seed)
+    a, b = rng.normal(size=(n, n)), rng.normal(size=(n, m))
+    q, r = rng.normal(size=(n, n)), rng.normal(size=(m, m))
+    Q, R = q @ q.T + 0.1 * np.eye(n), r @ r.T + 0.1 * np.eye(m)
+    expected = scipy.linalg.solve_continuous_are(a, b, Q, R)
+    got = np.array(care(a.tolist(), b.tolist(), Q.tolist(), R.tolist()))
+    assert np.abs(got - expected).max() <= 1e-10 * np.abs(expected).max()
+    assert np.array_equal(got, got.T)
+
+
+def test_an_inaccurate_riccati_solution_is_refused_not_returned(monkeypatch):
+    monkeypatch.setattr(lq, "RESIDUAL_TOL", 0.0)  # no residual is small enough now
+    with pytest.raises(ValueError, match="residual"):
+        lq_gains(*lq_weights())
+
+
+def test_the_gains_are_tuples_of_floats():
+    k_plus, k_minus = lq_gains(*lq_weights())
+    for k in (k_plus, k_minus):
+        assert isinstance(k, tuple) and len(k) == 2 and all(len(row) == 4 for row in k)
+        assert all(type(x) is float for row in k for x in row)
 
 
 def test_weights_that_leave_the_rotation_unobserved_have_no_lq_solution():
@@ -33,13 +76,21 @@ def test_weights_that_leave_the_rotation_unobserved_have_no_lq_solution():
 
 
 def test_both_closed_loops_are_hurwitz_per_radian_of_tau():
-    poles_plus, poles_minus = closed_loop_poles(*lq_gains(*lq_weights()))
+    poles_plus, poles_minus = map(np.array, closed_loop_poles(*lq_gains(*lq_weights())))
     assert poles_plus.real.max() < -0.5 and poles_minus.real.max() < -0.5
 
 
+def test_closed_loop_poles_are_numpys_eigenvalues():
+    k_plus, k_minus = map(np.array, lq_gains(*lq_weights()))
+    got_plus, got_minus = closed_loop_poles(k_plus, k_minus)
+    expected_plus, expected_minus = np.linalg.eigvals(A - B @ k_plus), np.linalg.eigvals(B @ k_minus - A)
+    for got, expected in ((got_plus, expected_plus), (got_minus, expected_minus)):
+        np.testing.assert_allclose(np.sort_complex(np.array(got)), np.sort_complex(expected), rtol=0, atol=1e-13)
+
+
 def test_default_weights_speed_up_the_slow_pair_of_q_identity():
-    slow_identity = closed_loop_poles(*lq_gains(np.eye(4), np.eye(2)))[0].real.max()
-    slow_default = closed_loop_poles(*lq_gains(*lq_weights()))[0].real.max()
+    slow_identity = np.array(closed_loop_poles(*lq_gains(np.eye(4), np.eye(2)))[0]).real.max()
+    slow_default = np.array(closed_loop_poles(*lq_gains(*lq_weights()))[0]).real.max()
     assert slow_identity > -0.3 and slow_default < -0.5
 
 
@@ -54,8 +105,22 @@ def test_weights_that_are_not_positive_definite_are_rejected(Q, R):
         lq_gains(Q, R)
 
 
+@pytest.mark.parametrize("Q, R, message", [
+    (np.diag([1, 1, 1, -1.0]), np.eye(2), r"positive semidefinite \(smallest eigenvalue -1\)"),
+    (np.eye(4), np.diag([1.0, -2.0]), r"positive definite \(smallest eigenvalue -2\)"),
+    (np.eye(3), np.eye(2), r"got \(3, 3\) and \(2, 2\)"),
+    (np.eye(4) + np.triu(np.ones((4, 4)), 1), np.eye(2), "must be symmetric"),
+    (np.full((4, 4), np.nan), np.eye(2), "must be finite"),
+])
+def test_the_messages_name_what_is_wrong_with_the_weights(Q, R, message):
+    with pytest.raises(ValueError, match=message):
+        lq_gains(Q, R)
+
+
 def test_scalar_weights_build_q_with_the_psi_term_and_r():
     Q, R = LqWeights(q_ball=1.0, q_board=2.0, q_psi=10.0, r=3.0).matrices()
     # psi = (xb, yb) + (xe - xg, ye - yg)/2: the cross terms ball-board are q_psi / 2
-    assert Q[0, 0] == 11.0 and Q[2, 2] == 2.0 + 10.0 / 4 and Q[0, 2] == 5.0 and Q[0, 1] == 0.0
+    assert Q[0][0] == 11.0 and Q[2][2] == 2.0 + 10.0 / 4 and Q[0][2] == 5.0 and Q[0][1] == 0.0
     assert np.array_equal(R, 3.0 * np.eye(2))
+    C = np.array(lq.C_PSI)
+    assert np.array_equal(Q, np.diag([1.0, 1.0, 2.0, 2.0]) + 10.0 * C.T @ C)  # bit for bit as numpy builds it

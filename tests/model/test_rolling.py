@@ -7,10 +7,11 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
-from ballplate.model import plant
+from ballplate.model import lq, plant
 from ballplate.model.plant import PlantParams
 from ballplate.model.rolling import ball_velocity, chi_dot, input_matrix
-from ballplate.model.lq import A, B
+
+A, B = np.array(lq.A), np.array(lq.B)  # the time-state form (lq.py keeps it as tuples of rows)
 
 
 def rot(theta):

@@ -6,11 +6,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ballplate.model import reference, schedule
-from ballplate.model.lq import A, B, LqWeights
+from ballplate.model import lq, reference, schedule
+from ballplate.model.lq import LqWeights
 from ballplate.model.pantograph import Geometry, KinematicsError, forward, inverse
 from ballplate.model.timestate import TURN_RULES, ControllerParams
 
+A, B = np.array(lq.A), np.array(lq.B)  # the time-state form (lq.py keeps it as tuples of rows)
 G, GOAL, LIMITS = Geometry(), (0.0, 0.35), schedule.Limits()
 DESIGNS = [schedule.Design(w) for w in schedule.FAMILY]
 THRESHOLD = 0.5e-6
@@ -21,7 +22,7 @@ def test_every_design_of_the_family_is_the_lq_solution_of_python_control(weights
     import control
 
     d = schedule.Design(weights)
-    Q, R = weights.matrices()
+    Q, R = map(np.array, weights.matrices())
     np.testing.assert_allclose(d.k_plus, control.lqr(A, B, Q, R)[0], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(d.k_minus, control.lqr(-A, -B, Q, R)[0], rtol=1e-9, atol=1e-12)
 
@@ -50,6 +51,34 @@ def test_the_predicted_path_is_the_matrix_exponential_of_the_closed_loop():
     np.testing.assert_allclose(xi[-1], landed, atol=1e-12)
 
 
+@pytest.mark.parametrize("i", range(len(schedule.FAMILY)))
+def test_the_modal_paths_are_the_matrix_exponential_of_both_closed_loops(i):
+    """Modes.path and Modes.apply against scipy's expm, for every design (the first has a double
+    real eigenvalue, -sqrt(2) twice), forward and backward in tau, to 1e-13 of |expm(F s)| |x|."""
+    import scipy.linalg
+
+    d = DESIGNS[i]
+    rng = np.random.default_rng(i)
+    xs = rng.uniform(-0.1, 0.1, size=(8, 4))
+    s = np.array([0.0, 0.01, 0.3, 1.0, 2.5, 4.0, 6.0, 4 * math.pi])
+    for modes, k in ((d.up, d.k_plus), (d.down, d.k_minus)):
+        F = A - B @ np.array(k)
+        for sign in (1.0, -1.0):  # the return loop is run backward (s = -tau) to predict the landing
+            expected = [scipy.linalg.expm(F * sign * si) for si in s]
+            path = np.array(modes.path(xs[0], sign * s))
+            applied = np.array(modes.apply(xs, sign * s))
+            for j, e in enumerate(expected):
+                size = np.abs(e).max() * np.abs(xs).max()
+                assert np.abs(path[j] - e @ xs[0]).max() <= 1e-13 * size
+                assert np.abs(applied[j] - e @ xs[j]).max() <= 1e-13 * size
+
+
+def test_the_grids_are_numpys_linspace_to_the_bit():
+    cases = ((0.0, 4 * math.pi, 630), (0.0, 12.1, 606), (9.53, 0.0, 478), (-3.1, 0.0, 2), (0.0, 0.0, 3))
+    for start, stop, num in cases:
+        assert schedule._linspace(start, stop, num) == np.linspace(start, stop, num).tolist()
+
+
 STATES = st.tuples(st.floats(-0.03, 0.03), st.floats(-0.03, 0.03), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1),
                    st.floats(-math.pi / 4, math.pi / 4))
 
@@ -62,7 +91,7 @@ def test_the_scheduler_never_picks_a_path_below_the_margin_it_was_given(state):
     # the chosen path again, checked independently against the pantograph's own kinematics
     path, taus, _ = schedule.predict(DESIGNS[chosen.design], chosen.direction, np.array(xi), tau, THRESHOLD,
                                      4 * math.pi, LIMITS.grid)
-    smallest = min(_margin(xe + GOAL[0], ye + GOAL[1]) for xe, ye in path[:, 2:4])
+    smallest = min(_margin(xe + GOAL[0], ye + GOAL[1]) for xe, ye in np.asarray(path)[:, 2:4])
     assert smallest == pytest.approx(chosen.min_margin, abs=1e-12)
     if chosen.safe:
         assert smallest >= LIMITS.min_margin

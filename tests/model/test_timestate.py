@@ -5,12 +5,14 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ballplate.model import plant, reference
+from ballplate.model import lq, plant, reference
+from ballplate.model.lq import lq_weights
 from ballplate.model.pantograph import KinematicsError, forward, inverse
 from ballplate.model.plant import PlantParams
-from ballplate.model.lq import A, B, lq_weights
 from ballplate.model.timestate import LAND_TOL, ControllerParams, Measurement, TimeStateController
 from helpers.starts import random_starts
+
+A, B = np.array(lq.A), np.array(lq.B)  # the time-state form (lq.py keeps it as tuples of rows)
 
 
 @pytest.mark.parametrize("kwargs", [dict(mu3_max=0.0), dict(mu3_max=math.inf), dict(eps_stop=0.0), dict(tau_max=-1.0)])
@@ -201,7 +203,8 @@ def test_bad_stop_and_mismatch_parameters_are_refused(kwargs, name):
         ControllerParams(**kwargs)
 
 
-@pytest.mark.parametrize("weights", [(1, 2, 10, 1), (5, 0.1, 0, 1), (1, 1, 0, 1)])
+# (1, 2, 8, 1), the gentlest design of the family, has a double real pole, -sqrt(2)
+@pytest.mark.parametrize("weights", [(1, 2, 10, 1), (5, 0.1, 0, 1), (1, 1, 0, 1), (1, 2, 8, 1)])
 def test_predicted_landing_is_the_phase_minus_closed_loop_run_back_to_tau_zero(weights):
     Q, R = lq_weights(*weights)
     c = TimeStateController(ControllerParams(Q=tuple(map(tuple, Q)), R=tuple(map(tuple, R))))

@@ -5,9 +5,11 @@
 - pantograph: five-bar kinematics, Jacobian and singularity measures, Sec. 4.1, eq. 22-27;
 - plant: pantograph, board and ball under joint speeds held over a step (zero-order hold);
 - lq: the time-state form (eq. 20) and the LQ design for tau increasing and decreasing;
+- linalg: the small dense linear algebra lq, schedule and timestate need, in plain Python;
 - schedule: the closed-form path of an excursion and the safe choice of design and direction;
 - timestate: the sampled time-state controller, Sec. 3 and 4.3;
 - reference: the in-process closed loop that a co-simulation must reproduce.
 
-Units are SI (m, rad, s). Nothing here imports another part of ballplate.
+Units are SI (m, rad, s). Nothing here imports another part of ballplate. What the FMUs import
+(everything but rolling and reference, which only the tests and the analysis import) needs no numpy.
 """

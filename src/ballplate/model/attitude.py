@@ -26,8 +26,6 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numpy as np
-
 from . import orientation
 from .pantograph import Geometry
 from .schedule import Limits, keeps_limits
@@ -60,7 +58,11 @@ class Loop(NamedTuple):
 
     @property
     def duration(self) -> float:
-        return sum(self.times)
+        """The loop's duration (s), its pieces' summed left to right."""
+        total = 0.0
+        for t in self.times:
+            total += t
+        return total
 
 
 def leg_rotation(dx: float, dy: float, r: float) -> tuple[float, float, float]:
@@ -85,7 +87,7 @@ def loop_rotation(loop: Loop, r: float) -> orientation.Quaternion:
     return orientation.multiply(orientation.conjugate(m), orientation.multiply(c, m))
 
 
-def _profile(u: np.ndarray | float):
+def _profile(u: float) -> float:
     """Minimum-jerk progress over a segment, 0 at u = 0 and 1 at u = 1, at rest at both ends."""
     return u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
 
@@ -118,22 +120,21 @@ def position(loop: Loop, t: float) -> tuple[float, float]:
     return 0.0, 0.0
 
 
-def sampled(loop: Loop, h: float) -> np.ndarray:
-    """The planned ball positions (rows, m, relative to the start) at every step k h, k = 0 .. end."""
-    parts = [np.zeros((1, 2))]
+def sampled(loop: Loop, h: float) -> list[tuple[float, float]]:
+    """The planned ball positions (m, relative to the start) at every step k h, k = 0 .. end."""
+    points = [(0.0, 0.0)]
     for duration, kind, *data in _segments(loop):
         n = int(round(duration / h))
-        if n == 0:
-            continue
-        u = _profile(np.arange(1, n + 1) / n)
+        progress = [_profile(k / n) for k in range(1, n + 1)]
         if kind == "line":
             (sx, sy), (dx, dy) = data
-            parts.append(np.column_stack([sx + u * dx, sy + u * dy]))
+            points.extend((sx + u * dx, sy + u * dy) for u in progress)
         else:
             (cx, cy), phi, sweep = data
-            ang = phi + u * sweep
-            parts.append(np.column_stack([cx + loop.radius * np.cos(ang), cy + loop.radius * np.sin(ang)]))
-    return np.vstack(parts)
+            for u in progress:
+                ang = phi + u * sweep
+                points.append((cx + loop.radius * math.cos(ang), cy + loop.radius * math.sin(ang)))
+    return points
 
 
 def _timed(loop: Loop, speed: float, h: float) -> Loop:
@@ -156,7 +157,7 @@ def _rho(angle: float, turns: int) -> float:
 def candidates(rotation: tuple[float, float, float], r: float, speed: float, h: float) -> list[Loop]:
     """Loops that turn the ball by `rotation` (world rotation vector, rad, |rotation| <= pi) or by a
     part of it (1/2, 1/3: the rest is for the next loop), fastest first."""
-    theta = math.sqrt(sum(c * c for c in rotation))
+    theta = math.sqrt(rotation[0] * rotation[0] + rotation[1] * rotation[1] + rotation[2] * rotation[2])
     if theta < 1e-12:
         return []
     m = tuple(c / theta for c in rotation)
@@ -197,11 +198,11 @@ def check(loop: Loop, geometry: Geometry, limits: Limits, e0: tuple, z0: tuple, 
     """The loop's path (board centre from e0, ball offset from z0, m) against the limits: E moves by
     twice the ball's displacement, the ball's offset from E by minus it."""
     c = sampled(loop, h)
-    e = np.asarray(e0) + 2.0 * c
-    z = np.asarray(z0) - c
-    v = np.vstack([np.diff(e, axis=0) / h, np.zeros((1, 2))])
+    e = [(e0[0] + 2.0 * x, e0[1] + 2.0 * y) for x, y in c]
+    z = [(z0[0] - x, z0[1] - y) for x, y in c]
+    v = [((b[0] - a[0]) / h, (b[1] - a[1]) / h) for a, b in zip(e, e[1:])] + [(0.0, 0.0)]
     cs, sn = math.cos(theta_e), math.sin(theta_e)
-    bx, by = cs * z[:, 0] + sn * z[:, 1], -sn * z[:, 0] + cs * z[:, 1]
+    bx, by = [cs * x + sn * y for x, y in z], [-sn * x + cs * y for x, y in z]
     smallest, safe = keeps_limits(geometry, limits, e, v, bx, by)
     return Choice(loop, smallest, safe)
 

@@ -12,28 +12,40 @@ Two LQ gains, mu = -K xi:
 Using one gain for both phases would make the return retrace the outbound path.
 
 The Riccati solver is apart from the design (as python-control's `lqr` calls `mateqn.care`).
+Plain Python (linalg.py): matrices are tuples of rows, and the FMUs need no numpy.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-import numpy as np
+from . import linalg
+
+Rows = tuple[tuple[float, ...], ...]  # a matrix as a tuple of rows (what lq returns)
 
 # Time-state form, eq. 20
-A = np.array([
-    [0.0, -0.5, 0.0, 0.0],
-    [0.5, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 0.0, 0.0],
-    [0.0, 0.0, 0.0, 0.0],
-])
-B = np.array([
-    [-0.5, 0.0],
-    [0.0, -0.5],
-    [1.0, 0.0],
-    [0.0, 1.0],
-])
+A: Rows = (
+    (0.0, -0.5, 0.0, 0.0),
+    (0.5, 0.0, 0.0, 0.0),
+    (0.0, 0.0, 0.0, 0.0),
+    (0.0, 0.0, 0.0, 0.0),
+)
+B: Rows = (
+    (-0.5, 0.0),
+    (0.0, -0.5),
+    (1.0, 0.0),
+    (0.0, 1.0),
+)
 # psi = (xb, yb) + (xe - xg, ye - yg)/2 is moved only by rotating the board (translation leaves it)
-C_PSI = np.hstack([np.eye(2), 0.5 * np.eye(2)])
+C_PSI: Rows = (
+    (1.0, 0.0, 0.5, 0.0),
+    (0.0, 1.0, 0.0, 0.5),
+)
+RESIDUAL_TOL = 1e-10  # largest |Riccati residual| accepted, relative to max(1, |P|)
+
+
+def _tuples(m: linalg.Matrix) -> Rows:
+    return tuple(tuple(float(x) for x in row) for row in m)
 
 
 @dataclass(frozen=True)
@@ -49,70 +61,135 @@ class LqWeights:
     q_psi: float = 10.0
     r: float = 1.0
 
-    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
-        """Q (4 x 4) and R (2 x 2)."""
-        Q = np.diag([self.q_ball, self.q_ball, self.q_board, self.q_board]) + self.q_psi * C_PSI.T @ C_PSI
-        return Q, self.r * np.eye(2)
+    def matrices(self) -> tuple[Rows, Rows]:
+        """Q (4 x 4) and R (2 x 2), as tuples of rows."""
+        diagonal = (self.q_ball, self.q_ball, self.q_board, self.q_board)
+        psi = linalg.matmul(linalg.transpose(C_PSI), C_PSI)
+        Q = tuple(tuple((diagonal[i] if i == j else 0.0) + self.q_psi * psi[i][j] for j in range(4)) for i in range(4))
+        return Q, ((self.r, 0.0), (0.0, self.r))
 
 
 def lq_weights(q_ball: float = LqWeights.q_ball, q_board: float = LqWeights.q_board,
-               q_psi: float = LqWeights.q_psi, r: float = LqWeights.r) -> tuple[np.ndarray, np.ndarray]:
+               q_psi: float = LqWeights.q_psi, r: float = LqWeights.r) -> tuple[Rows, Rows]:
     """Q (4 x 4) and R (2 x 2) of `LqWeights(q_ball, q_board, q_psi, r)`."""
     return LqWeights(q_ball, q_board, q_psi, r).matrices()
 
 
-def care(a: np.ndarray, b: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """Stabilising solution P of the continuous algebraic Riccati equation
-    a' P + P a - P b R^-1 b' P + Q = 0, from the stable invariant subspace of the Hamiltonian.
+def _residual(a: linalg.Matrix, g: linalg.Matrix, Q: linalg.Matrix, P: linalg.Matrix) -> list[list[float]]:
+    """a' P + P a - P g P + Q (g = b R^-1 b')."""
+    ap = linalg.matmul(linalg.transpose(a), P)
+    pa = linalg.matmul(P, a)
+    pgp = linalg.matmul(linalg.matmul(P, g), P)
+    return [[ap[i][j] + pa[i][j] - pgp[i][j] + Q[i][j] for j in range(len(a))] for i in range(len(a))]
 
-    numpy only, so that python-control and scipy.linalg are not imported at run time (the tests
-    check this against control.lqr). Falls back to scipy.linalg.solve_continuous_are when the
-    residual is not small. Raises ValueError when there is no stabilising solution.
+
+def _lyapunov(m: linalg.Matrix, w: linalg.Matrix) -> list[list[float]]:
+    """X with m' X + X m + w = 0 (m stable, w symmetric), from its n^2 x n^2 linear system."""
+    n = len(m)
+    system = [[0.0] * (n * n) for _ in range(n * n)]
+    for i in range(n):
+        for j in range(n):
+            row = system[i * n + j]
+            for k in range(n):
+                row[k * n + j] += m[k][i]  # (m' X)_ij
+                row[i * n + k] += m[k][j]  # (X m)_ij
+    x = linalg.solve(system, [-w[i][j] for i in range(n) for j in range(n)])
+    return [[0.5 * (x[i * n + j] + x[j * n + i]) for j in range(n)] for i in range(n)]
+
+
+def care(a: linalg.Matrix, b: linalg.Matrix, Q: linalg.Matrix, R: linalg.Matrix) -> Rows:
+    """Stabilising solution P of the continuous algebraic Riccati equation
+    a' P + P a - P b R^-1 b' P + Q = 0: P = U2 U1^-1 from the eigenvectors (U1; U2) of the
+    Hamiltonian [[a, -g], [-Q, -a']] (g = b R^-1 b') for its stable eigenvalues, then one
+    Newton-Kleinman step, (a - g P)' P+ + P+ (a - g P) + Q + P g P = 0, kept when it lowers the residual.
+
+    Plain Python (linalg.py), so that python-control and scipy.linalg are not imported at run time
+    (the tests check this against control.lqr and scipy.linalg.solve_continuous_are). Raises
+    ValueError when there is no stabilising solution, or when the residual is not small
+    (|residual| > RESIDUAL_TOL max(1, |P|): an ill-conditioned design).
     """
-    n = a.shape[0]
-    g = b @ np.linalg.solve(R, b.T)
-    hamiltonian = np.block([[a, -g], [-Q, -a.T]])
-    lam, vec = np.linalg.eig(hamiltonian)
-    scale = max(1.0, np.abs(hamiltonian).max())
-    stable = lam.real < -1e-9 * scale
-    if stable.sum() != n or np.any(np.abs(lam.real) <= 1e-9 * scale):
+    n = len(a)
+    g = linalg.matmul(b, linalg.solve(R, linalg.transpose(b)))
+    hamiltonian = ([list(a[i]) + [-x for x in g[i]] for i in range(n)]
+                   + [[-x for x in Q[i]] + [-a[j][i] for j in range(n)] for i in range(n)])
+    try:
+        lam, vec = linalg.eig(hamiltonian)
+    except ArithmeticError as exc:  # the QR iteration did not converge
+        raise ValueError(f"LQ design: {exc}") from exc
+    scale = max(1.0, linalg.max_abs(hamiltonian))
+    stable = [k for k in range(2 * n) if lam[k].real < -1e-9 * scale]
+    if len(stable) != n or any(abs(x.real) <= 1e-9 * scale for x in lam):
         raise ValueError("LQ design has no stabilising solution: the Hamiltonian has eigenvalues on the "
                          "imaginary axis (Q leaves a mode of A unobserved, or (A, B) is not stabilisable)")
-    u1, u2 = vec[:n, stable], vec[n:, stable]
-    P = np.real(np.linalg.solve(u1.T, u2.T).T)  # u2 u1^-1
-    P = 0.5 * (P + P.T)
-    residual = a.T @ P + P @ a - P @ g @ P + Q
-    if np.abs(residual).max() > 1e-10 * max(1.0, np.abs(P).max()):
-        import scipy.linalg  # ill-conditioned case: the Schur method
+    u1t = [[vec[i][k] for i in range(n)] for k in stable]  # U1', U2'
+    u2t = [[vec[n + i][k] for i in range(n)] for k in stable]
+    pt = linalg.solve(u1t, u2t)  # (U2 U1^-1)'
+    P = [[0.5 * (pt[j][i].real + pt[i][j].real) for j in range(n)] for i in range(n)]
+    error = linalg.max_abs(_residual(a, g, Q, P))
+    closed = [[a[i][j] - linalg.dot(g[i], [P[k][j] for k in range(n)]) for j in range(n)] for i in range(n)]
+    pgp = linalg.matmul(linalg.matmul(P, g), P)
+    try:
+        polished = _lyapunov(closed, [[Q[i][j] + pgp[i][j] for j in range(n)] for i in range(n)])
+    except ValueError:  # a singular Lyapunov system: no polish
+        polished = None
+    if polished is not None:
+        polished_error = linalg.max_abs(_residual(a, g, Q, polished))
+        if polished_error < error:
+            P, error = polished, polished_error
+    if not error <= RESIDUAL_TOL * max(1.0, linalg.max_abs(P)):
+        raise ValueError(f"LQ design: the Riccati equation is solved only to a residual of {error:.3g} "
+                         f"(|P| = {linalg.max_abs(P):.3g}): the weights make it too ill-conditioned")
+    return _tuples(P)
 
-        P = scipy.linalg.solve_continuous_are(a, b, Q, R)
-    return P
+
+def _checked(m):
+    """m as rows of floats and its shape (as numpy reports it); rows () when m is no matrix."""
+    try:
+        rows = [[float(x) for x in row] for row in m]
+    except TypeError:  # a number, or a vector
+        return (), ((len(m),) if hasattr(m, "__len__") else ())
+    widths = {len(row) for row in rows}
+    return rows, ((len(rows), *widths) if len(widths) <= 1 else f"ragged rows of lengths {sorted(widths)}")
 
 
-def lq_gains(Q: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """LQ gains (K+, K-), each 2 x 4, for tau increasing and tau decreasing; mu = -K xi.
+def lq_gains(Q: linalg.Matrix, R: linalg.Matrix) -> tuple[Rows, Rows]:
+    """LQ gains (K+, K-), each 2 x 4 as tuples of rows, for tau increasing and tau decreasing; mu = -K xi.
 
     K = R^-1 B' P with P from `care` on (A, B) and on (-A, -B) (the same as control.lqr).
+    Q (4 x 4) and R (2 x 2) may be any sequences of rows (tuples, lists, arrays).
     Raises ValueError when Q is not symmetric positive semidefinite or R not positive definite.
     """
-    Q = np.asarray(Q, dtype=float)
-    R = np.asarray(R, dtype=float)
-    if Q.shape != (4, 4) or R.shape != (2, 2):
-        raise ValueError(f"Q must be 4 x 4 and R 2 x 2, got {Q.shape} and {R.shape}")
-    if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(R))):
+    Q, q_shape = _checked(Q)
+    R, r_shape = _checked(R)
+    if q_shape != (4, 4) or r_shape != (2, 2):
+        raise ValueError(f"Q must be 4 x 4 and R 2 x 2, got {q_shape} and {r_shape}")
+    if not all(math.isfinite(x) for m in (Q, R) for row in m for x in row):
         raise ValueError("LQ weights must be finite")
-    if not (np.allclose(Q, Q.T) and np.allclose(R, R.T)):
-        raise ValueError("LQ weights Q and R must be symmetric")
-    if np.linalg.eigvalsh(Q).min() < 0.0 or np.linalg.eigvalsh(R).min() <= 0.0:
+    for m in (Q, R):  # as numpy.allclose(m, m')
+        if any(abs(m[i][j] - m[j][i]) > 1e-8 + 1e-5 * abs(m[j][i]) for i in range(len(m)) for j in range(len(m))):
+            raise ValueError("LQ weights Q and R must be symmetric")
+    q_min, r_min = linalg.eigvalsh(Q)[0], linalg.eigvalsh(R)[0]
+    if q_min < 0.0 or r_min <= 0.0:
         raise ValueError(
-            f"LQ weights: Q must be positive semidefinite (smallest eigenvalue {np.linalg.eigvalsh(Q).min():.3g}) "
-            f"and R positive definite (smallest eigenvalue {np.linalg.eigvalsh(R).min():.3g})"
+            f"LQ weights: Q must be positive semidefinite (smallest eigenvalue {q_min:.3g}) "
+            f"and R positive definite (smallest eigenvalue {r_min:.3g})"
         )
-    k_plus = np.linalg.solve(R, B.T @ care(A, B, Q, R))
-    k_minus = np.linalg.solve(R, -B.T @ care(-A, -B, Q, R))
-    return k_plus, k_minus
+    minus_a = [[-x for x in row] for row in A]
+    minus_b = [[-x for x in row] for row in B]
+    bt = linalg.transpose(B)
+    k_plus = linalg.solve(R, linalg.matmul(bt, care(A, B, Q, R)))
+    k_minus = linalg.solve(R, linalg.matmul(linalg.transpose(minus_b), care(minus_a, minus_b, Q, R)))
+    return _tuples(k_plus), _tuples(k_minus)
 
 
-def closed_loop_poles(k_plus: np.ndarray, k_minus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def closed_loop(k: linalg.Matrix) -> list[list[float]]:
+    """A - B K (4 x 4) for a gain K (2 x 4)."""
+    bk = linalg.matmul(B, k)
+    return [[A[i][j] - bk[i][j] for j in range(4)] for i in range(4)]
+
+
+def closed_loop_poles(k_plus: linalg.Matrix,
+                      k_minus: linalg.Matrix) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
     """Closed-loop poles per radian of the phase's own time axis (tau for +1, s = -tau for -1)."""
-    return np.linalg.eigvals(A - B @ k_plus), np.linalg.eigvals(-(A - B @ k_minus))
+    minus = [[-x for x in row] for row in closed_loop(k_minus)]
+    return tuple(linalg.eigvals(closed_loop(k_plus))), tuple(linalg.eigvals(minus))

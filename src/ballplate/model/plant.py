@@ -30,15 +30,15 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-import numpy as np
-
 from . import orientation
 from .pantograph import Geometry, KinematicsError, Pose, SingularityError, forward, inverse
 
-# Gauss-Legendre nodes and weights on [0, 1], 3 points (exact for polynomials of degree 5)
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(3)
-GL_NODES = tuple(float(0.5 * (x + 1.0)) for x in _GL_X)
-GL_WEIGHTS = tuple(float(0.5 * w) for w in _GL_W)
+# Gauss-Legendre nodes and weights on [0, 1], 3 points (exact for polynomials of degree 5): on
+# [-1, 1] the nodes -sqrt(3/5), 0, sqrt(3/5) with weights 5/9, 8/9, 5/9. (numpy's leggauss(3) has
+# the same nodes to the bit, and weights 5/9 one unit in the last place high.)
+_GL_X, _GL_W = (-math.sqrt(0.6), 0.0, math.sqrt(0.6)), (5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0)
+GL_NODES = tuple(0.5 * (x + 1.0) for x in _GL_X)
+GL_WEIGHTS = tuple(0.5 * w for w in _GL_W)
 MAX_SUBSTEP = 0.005  # s: longer steps are split so the quadrature error stays below 1e-12 m
 # cubic Hermite basis (h00, h10, h01, h11) at the nodes: z(c dt) from z, dt dz/ds at both ends
 HERMITE_AT_NODES = tuple((2 * c**3 - 3 * c**2 + 1, c**3 - 2 * c**2 + c, -2 * c**3 + 3 * c**2, c**3 - c**2)

@@ -15,13 +15,15 @@ Lengths m, angles rad, speeds m/s and rad/s.
 """
 from __future__ import annotations
 
+import bisect
+import cmath
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-import numpy as np
-
-from .lq import A, B, LqWeights, lq_gains
+from . import linalg
+from .lq import LqWeights, closed_loop, lq_gains
 from .pantograph import Geometry
 
 # the default family, gentlest first (by the smallest singularity margin they reach from the box)
@@ -30,6 +32,7 @@ FAMILY = (
     LqWeights(1.0, 1.25, 8.0, 1.0), LqWeights(1.0, 1.5, 10.0, 1.0), LqWeights(1.0, 1.25, 10.0, 1.0),
     LqWeights(1.0, 1.0, 10.0, 1.0), LqWeights(1.0, 1.5, 14.0, 1.0), LqWeights(1.0, 1.0, 14.0, 1.0),
 )
+Rows = list[tuple[float, ...]]  # a path: one tuple per sample
 
 
 @dataclass(frozen=True)
@@ -57,37 +60,56 @@ class Limits:
 
 
 class Modes:
-    """expm(F s) x for a 4 x 4 closed-loop matrix F, from its eigen-decomposition (vectorised in s)."""
+    """expm(F s) x for a 4 x 4 closed-loop matrix F (per radian of tau), from its eigen-decomposition
+    F = V diag(lam) V^-1: expm(F s) x = Re sum_k V[:, k] exp(lam_k s) (V^-1 x)_k."""
 
-    def __init__(self, F: np.ndarray):
-        self.lam, self.v = np.linalg.eig(F)
-        self.vinv = np.linalg.inv(self.v)
+    def __init__(self, F: linalg.Matrix) -> None:
+        self.lam, self.v = linalg.eig(F)
+        self.vinv = linalg.inv(self.v)
 
-    def path(self, x0: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """expm(F s_i) x0 for every s_i: len(s) x 4."""
-        c = self.vinv @ x0
-        return np.real((np.exp(np.outer(s, self.lam)) * c) @ self.v.T)
+    def coordinates(self, x: Sequence[float]) -> list[complex]:
+        """The modal coordinates V^-1 x of x."""
+        x0, x1, x2, x3 = x
+        return [r[0] * x0 + r[1] * x1 + r[2] * x2 + r[3] * x3 for r in self.vinv]
 
-    def apply(self, x: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """expm(F s_i) x_i, row by row: len(s) x 4."""
-        c = x @ self.vinv.T
-        return np.real((np.exp(np.outer(s, self.lam)) * c) @ self.v.T)
+    def at(self, x: Sequence[float], s: float) -> tuple[float, float, float, float]:
+        """expm(F s) x."""
+        return self._modal(self.coordinates(x), s)
+
+    def _modal(self, c: list[complex], s: float) -> tuple[float, float, float, float]:
+        """Re V diag(exp(lam s)) c: expm(F s) x for the modal coordinates c = V^-1 x."""
+        (c0, c1, c2, c3), (l0, l1, l2, l3) = c, self.lam
+        w0, w1, w2, w3 = c0 * cmath.exp(l0 * s), c1 * cmath.exp(l1 * s), c2 * cmath.exp(l2 * s), c3 * cmath.exp(l3 * s)
+        r0, r1, r2, r3 = self.v
+        return ((r0[0] * w0 + r0[1] * w1 + r0[2] * w2 + r0[3] * w3).real,
+                (r1[0] * w0 + r1[1] * w1 + r1[2] * w2 + r1[3] * w3).real,
+                (r2[0] * w0 + r2[1] * w1 + r2[2] * w2 + r2[3] * w3).real,
+                (r3[0] * w0 + r3[1] * w1 + r3[2] * w2 + r3[3] * w3).real)
+
+    def path(self, x0: Sequence[float], s: Iterable[float]) -> Rows:
+        """expm(F s_i) x0 for every s_i: one 4-tuple per s_i."""
+        c = self.coordinates(x0)
+        return [self._modal(c, si) for si in s]
+
+    def apply(self, x: Iterable[Sequence[float]], s: Iterable[float]) -> Rows:
+        """expm(F s_i) x_i, row by row: one 4-tuple per row."""
+        return [self.at(xi, si) for xi, si in zip(x, s)]
 
 
 @dataclass
 class Design:
-    """One LQ design of the family: gains for both phases and their closed loops as Modes."""
+    """One LQ design of the family: gains for both phases (2 x 4, tuples of rows) and their closed loops as Modes."""
 
     weights: LqWeights
-    k_plus: np.ndarray = field(init=False)
-    k_minus: np.ndarray = field(init=False)
+    k_plus: tuple = field(init=False)
+    k_minus: tuple = field(init=False)
 
     def __post_init__(self) -> None:
         self.k_plus, self.k_minus = lq_gains(*self.weights.matrices())
-        self.up = Modes(A - B @ self.k_plus)  # d xi / d tau with tau increasing
-        self.down = Modes(A - B @ self.k_minus)  # d xi / d tau with tau decreasing (stable as tau falls)
+        self.up = Modes(closed_loop(self.k_plus))  # d xi / d tau with tau increasing
+        self.down = Modes(closed_loop(self.k_minus))  # d xi / d tau with tau decreasing (stable as tau falls)
 
-    def gains(self, direction: int) -> tuple[np.ndarray, np.ndarray]:
+    def gains(self, direction: int) -> tuple[tuple, tuple]:
         """(outbound gain, return gain) for outbound direction +1 (tau up first) or -1."""
         return (self.k_plus, self.k_minus) if direction > 0 else (self.k_minus, self.k_plus)
 
@@ -107,70 +129,84 @@ class Plan(NamedTuple):
     safe: bool
 
 
-def _arms(geometry: Geometry, xe: np.ndarray, ye: np.ndarray):
-    """Per arm (root at (0, 0), then (d, 0)): E relative to the root (rx, ry), the elbow relative to
-    the root (ax, ay), elbows out as in pantograph.inverse, and l^2 - r^2/4 (> 0 where reachable)."""
-    l = geometry.l
-    for root, side in ((0.0, 1.0), (geometry.d, -1.0)):
-        rx, ry = xe - root, ye
-        h_sq = l * l - 0.25 * (rx * rx + ry * ry)
-        with np.errstate(invalid="ignore", divide="ignore"):  # E at the root: no elbow (NaN), margin 0
-            k = side * np.sqrt(np.maximum(h_sq, 0.0) / (rx * rx + ry * ry))
-            arm = rx, ry, 0.5 * rx - k * ry, 0.5 * ry + k * rx, h_sq
-        yield arm
+def _point(l: float, d: float, xe: float, ye: float, vx: float, vy: float) -> tuple[float, float]:
+    """With the board centre E at (xe, ye) m moving at (vx, vy) m/s, elbows out as in
+    pantograph.inverse: the smallest singularity measure (serial_1, serial_2, parallel; see
+    pantograph.py; 0 where the pantograph cannot reach) and the largest |q1_dot|, |q2_dot| (rad/s)
+    that move E so (inf where no joint speed does, or an arm's root is at E)."""
+    rx1, ry1, rx2, ry2 = xe - 0.0, ye, xe - d, ye  # E from the roots of Arm 1 (origin) and Arm 2 (d, 0)
+    r1_sq, r2_sq = rx1 * rx1 + ry1 * ry1, rx2 * rx2 + ry2 * ry2
+    if r1_sq == 0.0 or r2_sq == 0.0:  # no elbow
+        return 0.0, math.inf
+    l_sq = l * l
+    h1_sq, h2_sq = l_sq - 0.25 * r1_sq, l_sq - 0.25 * r2_sq  # > 0 where reachable
+    k1, k2 = 1.0 * math.sqrt(max(h1_sq, 0.0) / r1_sq), -1.0 * math.sqrt(max(h2_sq, 0.0) / r2_sq)
+    ax1, ay1, ax2, ay2 = 0.5 * rx1 - k1 * ry1, 0.5 * ry1 + k1 * rx1, 0.5 * rx2 - k2 * ry2, 0.5 * ry2 + k2 * rx2  # elbows
+    # sin of each elbow angle: r / l * sqrt(1 - r^2 / 4 l^2)
+    serial1 = math.hypot(rx1, ry1) / l * math.sqrt(h1_sq) / l if h1_sq > 0 else 0.0
+    serial2 = math.hypot(rx2, ry2) / l * math.sqrt(h2_sq) / l if h2_sq > 0 else 0.0
+    ux1, uy1, ux2, uy2 = rx1 - ax1, ry1 - ay1, rx2 - ax2, ry2 - ay2  # distal links (length l)
+    margin = min(min(serial1, serial2), abs(ux1 / l * (uy2 / l) - uy1 / l * (ux2 / l)))
+    # E_dot . u = A_dot . u with A_dot = q_dot (-ay, ax): q_dot = (v . u) / (ax uy - ay ux)
+    den1, den2 = ax1 * uy1 - ay1 * ux1, ax2 * uy2 - ay2 * ux2
+    if den1 == 0.0 or den2 == 0.0:
+        return margin, math.inf
+    return margin, max(max(0.0, abs((vx * ux1 + vy * uy1) / den1)), abs((vx * ux2 + vy * uy2) / den2))
 
 
-def margins(geometry: Geometry, xe: np.ndarray, ye: np.ndarray) -> np.ndarray:
+def margins(geometry: Geometry, xe: Iterable[float], ye: Iterable[float]) -> list[float]:
     """Smallest singularity measure (serial_1, serial_2, parallel; see pantograph.py) with the board
-    centre at (xe, ye), elbows out; 0 where the pantograph cannot reach."""
-    l = geometry.l
-    serials, units = [], []
-    for rx, ry, ax, ay, h_sq in _arms(geometry, xe, ye):
-        # sin of the elbow angle: r / l * sqrt(1 - r^2 / 4 l^2)
-        serials.append(np.where(h_sq > 0, np.hypot(rx, ry) / l * np.sqrt(np.maximum(h_sq, 0.0)) / l, 0.0))
-        units.append(((rx - ax) / l, (ry - ay) / l))  # distal link direction
-    (u1x, u1y), (u2x, u2y) = units
-    parallel = np.abs(u1x * u2y - u1y * u2x)
-    return np.nan_to_num(np.minimum(np.minimum(serials[0], serials[1]), parallel), nan=0.0)
+    centre at each (xe_i, ye_i) m, elbows out; 0 where the pantograph cannot reach."""
+    l, d = geometry.l, geometry.d
+    return [_point(l, d, x, y, 0.0, 0.0)[0] for x, y in zip(xe, ye)]
 
 
-def _joint_and_board_speeds(geometry: Geometry, e: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Largest |q1_dot|, |q2_dot| (rad/s) that move E (rows of e) at v (m/s), and |v| (m/s)."""
-    q_dots = []
-    for rx, ry, ax, ay, _ in _arms(geometry, e[:, 0], e[:, 1]):
-        ux, uy = rx - ax, ry - ay  # distal link (length l)
-        # E_dot . u = A_dot . u with A_dot = q_dot (-ay, ax): q_dot = (v . u) / (ax uy - ay ux)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q_dots.append(np.abs((v[:, 0] * ux + v[:, 1] * uy) / (ax * uy - ay * ux)))
-    return np.nan_to_num(np.maximum(q_dots[0], q_dots[1]), nan=np.inf), np.hypot(v[:, 0], v[:, 1])
-
-
-def _check(geometry: Geometry, goal: tuple[float, float], limits: Limits, xi: np.ndarray, tau: np.ndarray,
-           gain: np.ndarray, mu3: float) -> tuple[float, bool]:
+def _check(geometry: Geometry, goal: tuple[float, float], limits: Limits, xi: Rows, tau: list[float],
+           gain: tuple, mu3: float) -> tuple[float, bool]:
     """Smallest margin on a path (rows xi at angles tau, flown with mu = -K xi at |mu3|) and
     whether it keeps every limit."""
-    e = xi[:, 2:4] + goal
-    c, s = np.cos(tau), np.sin(tau)
-    bx, by = c * xi[:, 0] + s * xi[:, 1], -s * xi[:, 0] + c * xi[:, 1]  # ball in board axes
-    v = -(xi @ gain.T) * mu3  # board velocity (mu1, mu2) mu3
+    (k00, k01, k02, k03), (k10, k11, k12, k13) = gain
+    e, v, bx, by = [], [], [], []
+    for (x0, x1, x2, x3), t in zip(xi, tau):
+        e.append((x2 + goal[0], x3 + goal[1]))
+        c, s = math.cos(t), math.sin(t)
+        bx.append(c * x0 + s * x1)  # ball in board axes
+        by.append(-s * x0 + c * x1)
+        mu1, mu2 = -(k00 * x0 + k01 * x1 + k02 * x2 + k03 * x3), -(k10 * x0 + k11 * x1 + k12 * x2 + k13 * x3)
+        v.append((mu1 * mu3, mu2 * mu3))  # board velocity (mu1, mu2) mu3
     return keeps_limits(geometry, limits, e, v, bx, by)
 
 
-def keeps_limits(geometry: Geometry, limits: Limits, e: np.ndarray, v: np.ndarray, bx: np.ndarray,
-                 by: np.ndarray) -> tuple[float, bool]:
+def keeps_limits(geometry: Geometry, limits: Limits, e: Iterable[Sequence[float]], v: Iterable[Sequence[float]],
+                 bx: Iterable[float], by: Iterable[float]) -> tuple[float, bool]:
     """Smallest singularity margin on a path of the board centre (rows e, m) moving at the rows v
-    (m/s), with the ball at (bx, by) m in board axes, and whether the path keeps every limit."""
-    margin = margins(geometry, e[:, 0], e[:, 1])
+    (m/s), with the ball at (bx, by) m in board axes, and whether the path keeps every limit
+    (1.0 and True for an empty path)."""
     edge = limits.board_half_width - limits.ball_edge
-    q_dot, board_speed = _joint_and_board_speeds(geometry, e, v)
-    smallest = float(margin.min()) if len(margin) else 1.0
-    safe = bool(smallest >= limits.min_margin and np.all(np.abs(bx) <= edge) and np.all(np.abs(by) <= edge)
-                and np.all(q_dot <= limits.max_joint_speed) and np.all(board_speed <= limits.max_board_speed))
-    return smallest, safe
+    l, d, max_q, max_v = geometry.l, geometry.d, limits.max_joint_speed, limits.max_board_speed
+    smallest, safe = math.inf, True
+    for (xe, ye), (vx, vy), x, y in zip(e, v, bx, by):
+        margin, q_dot = _point(l, d, xe, ye, vx, vy)
+        smallest = min(smallest, margin)
+        safe = safe and abs(x) <= edge and abs(y) <= edge and q_dot <= max_q and math.hypot(vx, vy) <= max_v
+    if smallest == math.inf:
+        smallest = 1.0
+    return smallest, safe and smallest >= limits.min_margin
 
 
-def predict(design: Design, direction: int, xi0: np.ndarray, tau0: float, threshold: float, tau_max: float,
-            grid: float) -> tuple[np.ndarray, np.ndarray, float] | None:
+def _linspace(start: float, stop: float, num: int) -> list[float]:
+    """num points from start to stop, both included, as numpy.linspace computes them."""
+    step = (stop - start) / (num - 1)
+    if step == 0.0:
+        points = [i / (num - 1) * (stop - start) + start for i in range(num)]
+    else:
+        points = [i * step + start for i in range(num)]
+    points[-1] = stop
+    return points
+
+
+def predict(design: Design, direction: int, xi0: Sequence[float], tau0: float, threshold: float, tau_max: float,
+            grid: float) -> tuple[Rows, list[float], float] | None:
     """The predicted path of one excursion: xi rows and their tau (outbound then return), and the
     turn point; None when the outbound phase cannot start in that direction (tau0 beyond the turn)."""
     out, back = design.loops(direction)
@@ -178,23 +214,28 @@ def predict(design: Design, direction: int, xi0: np.ndarray, tau0: float, thresh
     if span <= 0:
         return None
     n = max(2, int(math.ceil(span / grid)) + 1)
-    s = np.linspace(0.0, span, n)  # outbound progress, rad
-    taus = tau0 + direction * s
-    xi_out = out.path(xi0, direction * s)
-    landing = np.linalg.norm(back.apply(xi_out, -taus), axis=1)  # xi at tau = 0 if the return started there
-    turn = np.nonzero((landing <= threshold) & (direction * taus > 0))[0]
-    i_turn = int(turn[0]) if len(turn) else n - 1
-    tau_turn = float(taus[i_turn])
+    s = _linspace(0.0, span, n)  # outbound progress, rad
+    taus = [tau0 + direction * si for si in s]
+    c = out.coordinates(xi0)
+    xi_out = []  # the outbound path, up to the turn
+    for si, tau in zip(s, taus):
+        xi_out.append(out._modal(c, direction * si))
+        if direction * tau > 0:  # turn here if the return, started here, lands with |xi| <= threshold
+            y0, y1, y2, y3 = back.at(xi_out[-1], -tau)  # xi at tau = 0
+            if math.sqrt(y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3) <= threshold:
+                break
+    i_turn = len(xi_out) - 1  # n - 1 when no point qualifies
+    tau_turn = taus[i_turn]
     m = max(2, int(math.ceil(abs(tau_turn) / grid)) + 1)
-    tau_back = np.linspace(tau_turn, 0.0, m)
-    xi_back = back.path(xi_out[i_turn], tau_back - tau_turn)
-    return np.vstack([xi_out[:i_turn + 1], xi_back]), np.r_[taus[:i_turn + 1], tau_back], tau_turn
+    tau_back = _linspace(tau_turn, 0.0, m)
+    xi_back = back.path(xi_out[i_turn], [t - tau_turn for t in tau_back])
+    return xi_out + xi_back, taus[:i_turn + 1] + tau_back, tau_turn
 
 
 def plan(designs: list[Design], geometry: Geometry, goal: tuple[float, float], limits: Limits, xi0, tau0: float,
          threshold: float, tau_max: float, mu3: float, directions=(1, -1)) -> Plan:
     """The fastest excursion from (xi0, tau0) that keeps the limits, else the gentlest one."""
-    xi0 = np.asarray(xi0, dtype=float)
+    xi0 = tuple(float(x) for x in xi0)
     candidates = []
     for i, design in enumerate(designs):
         for direction in directions:
@@ -202,7 +243,9 @@ def plan(designs: list[Design], geometry: Geometry, goal: tuple[float, float], l
             if predicted is None:
                 continue
             xi, tau, tau_turn = predicted
-            n_out = int(np.searchsorted(direction * tau, direction * tau_turn)) + 1
+            # as numpy.searchsorted did: a binary search, though direction * tau rises to the turn and then
+            # falls, so for tau0 != 0 it gives len(tau) (the whole path checked with the outbound gain)
+            n_out = bisect.bisect_left([direction * t for t in tau], direction * tau_turn) + 1
             k_out, k_back = design.gains(direction)
             m_out, ok_out = _check(geometry, goal, limits, xi[:n_out], tau[:n_out], k_out, mu3)
             m_back, ok_back = _check(geometry, goal, limits, xi[n_out:], tau[n_out:], k_back, mu3)

@@ -27,11 +27,9 @@ import sys
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-import numpy as np
-
-from . import attitude, orientation, plant
+from . import attitude, linalg, orientation, plant
 from . import schedule
-from .lq import A, B, LqWeights, lq_gains
+from .lq import LqWeights, closed_loop, lq_gains
 from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inverse, joint_speeds
 
 LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
@@ -56,8 +54,9 @@ def _is_rotation(norm: float) -> bool:
     return 0.5 <= norm <= 1.5
 
 
-def _matrix(m: np.ndarray) -> tuple:
-    return tuple(map(tuple, m.tolist()))
+def _matrix(m) -> tuple:
+    """A matrix (any sequence of rows) as a tuple of rows of floats."""
+    return tuple(tuple(float(x) for x in row) for row in m)
 
 
 @dataclass(frozen=True)
@@ -313,19 +312,17 @@ class _Excursion(NamedTuple):
     landing: tuple
 
 
-def _landing_modes(k_back: np.ndarray) -> tuple:
-    """Modes of F = A - B K_back for xi(0) = expm(-F tau) xi(tau), F = V diag(lam) V^-1: one of each
-    complex-conjugate pair, counted twice (real part), real eigenvalues once."""
-    lam, v = np.linalg.eig(A - B @ k_back)
-    vinv = np.linalg.inv(v)
-    return tuple(
-        (2.0 if lam[i].imag > 0 else 1.0, complex(lam[i]), tuple(complex(x) for x in vinv[i]),
-         tuple(complex(x) for x in v[:, i]))
-        for i in range(len(lam)) if lam[i].imag >= 0
-    )
+def _landing_modes(k_back) -> tuple:
+    """Modes of F = A - B K_back for xi(0) = expm(-F tau) xi(tau), F = V diag(lam) V^-1: per
+    eigenvalue, (lam, row of V^-1, column of V). All four are kept and the real part of their sum
+    taken: linalg.eig computes in complex arithmetic, so the halves of a conjugate pair are not
+    exact conjugates (and a double real eigenvalue may come out as a pair or as two)."""
+    lam, v = linalg.eig(closed_loop(k_back))
+    vinv = linalg.inv(v)
+    return tuple((lam[i], tuple(vinv[i]), tuple(row[i] for row in v)) for i in range(len(lam)))
 
 
-def _excursions(k_plus: np.ndarray, k_minus: np.ndarray) -> dict[int, _Excursion]:
+def _excursions(k_plus, k_minus) -> dict[int, _Excursion]:
     """The design's excursion for each outbound direction (+1: K+ out, K- back; -1: the mirror)."""
     kp, km = _matrix(k_plus), _matrix(k_minus)
     return {1: _Excursion(kp, km, _landing_modes(k_minus)), -1: _Excursion(km, kp, _landing_modes(k_plus))}
@@ -335,8 +332,8 @@ def _landing(modes: tuple, xi: tuple[float, float, float, float], tau: float) ->
     """|xi| on arrival at tau = 0 under the return closed loop of `modes`, started at tau."""
     x0, x1, x2, x3 = xi
     y0 = y1 = y2 = y3 = 0.0
-    for weight, lam, (a, b, c, d), (v0, v1, v2, v3) in modes:  # xi(0) = sum of modes of expm(-F tau) xi
-        w = weight * (a * x0 + b * x1 + c * x2 + d * x3) * cmath.exp(-lam * tau)
+    for lam, (a, b, c, d), (v0, v1, v2, v3) in modes:  # xi(0) = Re sum of modes of expm(-F tau) xi
+        w = (a * x0 + b * x1 + c * x2 + d * x3) * cmath.exp(-lam * tau)
         y0, y1, y2, y3 = y0 + (v0 * w).real, y1 + (v1 * w).real, y2 + (v2 * w).real, y3 + (v3 * w).real
     return math.sqrt(y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
 
@@ -346,7 +343,7 @@ class TimeStateController:
 
     def __init__(self, params: ControllerParams | None = None) -> None:
         self.params = p = params or ControllerParams()
-        self.k_plus, self.k_minus = lq_gains(np.array(p.Q), np.array(p.R))
+        self.k_plus, self.k_minus = lq_gains(p.Q, p.R)
         self._fixed = _excursions(self.k_plus, self.k_minus)
         self._modes = self._fixed[1].landing
         self.designs = [schedule.Design(w) for w in p.family] if p.turn_rule == "scheduled" else []
@@ -588,7 +585,7 @@ class TimeStateController:
                              "0.5 to 1.5); connect them to the plant's ball_q*_sensed (or ball_q*)")
         if n == 1:
             return q
-        sign = 1.0 if st.q_count == 0 or sum(a * b for a, b in zip(st.q_sum, q)) >= 0.0 else -1.0
+        sign = 1.0 if st.q_count == 0 or linalg.dot(st.q_sum, q) >= 0.0 else -1.0
         st.q_sum, st.q_count = tuple(a + sign * b for a, b in zip(st.q_sum, q)), st.q_count + 1
         if st.q_count < n:
             return None
