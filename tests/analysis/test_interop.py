@@ -1,14 +1,17 @@
 """The FMUs in importers no one here wrote: libcosim, fmpy.ssp, fmpy.simulate_fmu; the SSP; cross-check files."""
 import gc
+import shutil
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
+from fmpy.cross_check import validate_result as validate_crosscheck_result
+from fmpy.cross_check.validate_vendor_repo import validate_repo
 from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 from fmpy.ssp.simulation import simulate_ssp
-from fmpy.util import read_csv, validate_result
+from fmpy.util import read_csv
 
 from ballplate.analysis import case, crosscheck, interop
 from ballplate.cosim import ssp
@@ -103,31 +106,82 @@ def test_fmpy_ssp_equals_our_jacobi_master_row_for_row(ssp_file, jacobi_run):
                                                                jacobi_run["controller.converged"][1:n])
 
 
+MODELS = [case.PLANT, case.CONTROLLER]
+
+
 @pytest.fixture(scope="module")
-def crosscheck_dir(fmus, tmp_path_factory):
-    return crosscheck.export_crosscheck(tmp_path_factory.mktemp("xc"), {k: Path(v) for k, v in fmus.items()})
+def crosscheck_root(fmus, tmp_path_factory):
+    """A vendor repository holding what `ballplate export-crosscheck` writes for both FMUs (the paper case, 12 s)."""
+    root = tmp_path_factory.mktemp("xc")
+    crosscheck.export_crosscheck(root, {k: Path(v) for k, v in fmus.items()})
+    return root
 
 
-@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
-def test_fmpy_simulate_fmu_on_the_crosscheck_input_reproduces_the_reference(crosscheck_dir, model):
-    folder = crosscheck_dir[model]
-    opts = crosscheck.read_opt(folder / f"{model}_ref.opt")
-    assert set(opts) == {"StartTime", "StopTime", "StepSize", "RelTol"}
-    ref = read_csv(str(folder / f"{model}_ref.csv"))
-    inputs = read_csv(str(folder / f"{model}_in.csv"))
-    result = simulate_fmu(str(folder / f"{model}.fmu"), start_time=opts["StartTime"], stop_time=opts["StopTime"],
-                          output_interval=opts["StepSize"], input=inputs, output=list(ref.dtype.names[1:]))
-    assert validate_result(result, ref, stop_time=opts["StopTime"]) == 0  # no sample outside the tube
-    worst = max(np.abs(result[n] - ref[n]).max() for n in ref.dtype.names[1:])
-    assert worst < 1e-9  # and far inside it: the same arithmetic up to the step sizes fmpy computes
+@pytest.fixture(scope="module")
+def imported(crosscheck_root):
+    """Each FMU run by fmpy as the importing tool of the cross-check runs it: the inputs from its _in.csv, start,
+    stop and communication step from its _ref.opt. model -> (result, reference, options)."""
+    runs = {}
+    for model in MODELS:
+        folder = crosscheck.crosscheck_folder(crosscheck_root, model)
+        opts = crosscheck.read_opt(folder / f"{model}_ref.opt")
+        ref = read_csv(str(folder / f"{model}_ref.csv"))
+        result = simulate_fmu(str(folder / f"{model}.fmu"), start_time=opts["StartTime"], stop_time=opts["StopTime"],
+                              output_interval=opts["StepSize"], input=read_csv(str(folder / f"{model}_in.csv")),
+                              output=list(ref.dtype.names[1:]))
+        runs[model] = result, ref, opts
+    return runs
 
 
-def test_fmpys_tube_test_rejects_a_reference_1_cm_off(crosscheck_dir):
+def test_fmpys_vendor_repository_validator_finds_no_problem_in_the_crosscheck_files(crosscheck_root):
+    fmu_count, result_count, problems = validate_repo(str(crosscheck_root))
+    assert (fmu_count, result_count, problems) == (2, 0, [])
+
+
+def test_fmpys_vendor_repository_validator_reports_a_crosscheck_file_over_1_mb(crosscheck_root, tmp_path):
+    # the validator does check sizes: the test above would see a file grow past the limit
+    shutil.copytree(crosscheck_root, tmp_path / "xc")
+    readme = crosscheck.crosscheck_folder(tmp_path / "xc", case.PLANT) / "ReadMe.md"
+    readme.write_text("x" * 1_000_001)
+    problems = validate_repo(str(tmp_path / "xc"))[2]
+    assert problems == [f"{readme} is larger than 1 MB (1 MB)"]
+
+
+@pytest.mark.filterwarnings("ignore:Please import:DeprecationWarning")  # fmpy imports scipy.ndimage.filters
+@pytest.mark.parametrize("model", MODELS)
+def test_fmpy_importing_the_crosscheck_files_passes_fmpys_crosscheck_comparison(imported, model):
+    result, ref, opts = imported[model]
+    assert validate_crosscheck_result(result, ref, opts["StartTime"], opts["StopTime"]) is None
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_fmpy_importing_the_crosscheck_files_reproduces_the_reference_to_1e_9(imported, model):
+    result, ref, _ = imported[model]
+    rows = np.searchsorted(result["time"], ref["time"])
+    assert np.array_equal(result["time"][rows], ref["time"])  # fmpy's t_k = k h, as the export's
+    worst = max(np.abs(result[n][rows] - ref[n]).max() for n in ref.dtype.names[1:])
+    assert worst < 1e-9  # far inside the comparison's tube: the same arithmetic up to the step sizes fmpy computes
+
+
+@pytest.mark.filterwarnings("ignore:Please import:DeprecationWarning")  # fmpy imports scipy.ndimage.filters
+def test_fmpys_crosscheck_comparison_rejects_a_reference_1_cm_off(imported):
     # the tube is wide (1 mm off still passes it), hence the 1e-9 bound in the test above
-    folder = crosscheck_dir["BallPlatePlant"]
-    ref = read_csv(str(folder / "BallPlatePlant_ref.csv"))
-    result = simulate_fmu(str(folder / "BallPlatePlant.fmu"), stop_time=5.0, output_interval=1e-3,
-                          input=read_csv(str(folder / "BallPlatePlant_in.csv")), output=list(ref.dtype.names[1:]))
-    assert validate_result(result, ref, stop_time=5.0) == 0
-    ref["xb"] = ref["xb"] + 1e-2
-    assert validate_result(result, ref, stop_time=5.0) > 0.5
+    result, ref, opts = imported[case.PLANT]
+    off = ref.copy()
+    off["xb"] += 1e-2
+    assert (validate_crosscheck_result(result, off, opts["StartTime"], opts["StopTime"])
+            == 'More than 10% of the samples outside epsilon band for variable "xb"')
+
+
+@pytest.mark.parametrize("model, bound", [(case.PLANT, 2e-5), (case.CONTROLLER, 1e-4)])
+def test_the_crosscheck_references_are_the_paper_case_settling(crosscheck_root, paper_run, model, bound):
+    # the references run the models on the inputs an importer interpolates from _in.csv, not the closed loop
+    # itself: they stay within 2e-5 m, rad of its plant and 1e-4 rad/s of its commands, and settle when it does
+    ref = read_csv(str(crosscheck.crosscheck_folder(crosscheck_root, model) / f"{model}_ref.csv"))
+    k = np.rint(ref["time"] / H).astype(int)
+    closed = {n: paper_run.trajectory[n] if model == case.PLANT else np.r_[0.0, paper_run.trajectory[n]]
+              for n in ref.dtype.names[1:]}  # the controller's command at t_k is read at t_(k+1)
+    assert max(np.abs(ref[n] - closed[n][k]).max() for n in ref.dtype.names[1:]) <= bound
+    assert ref["time"][-1] > paper_run.t_converged
+    if model == case.CONTROLLER:
+        assert np.array_equal(ref["converged"], closed["converged"][k]) and ref["converged"][-1] == 1
