@@ -15,6 +15,7 @@ import sys
 import tempfile
 import time
 import traceback
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -254,7 +255,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from .analysis.case import fmu_folder
 
     for model, path in build_fmus(fmu_folder(args.build_dir, args.fmi), force=args.force, quiet=False,
-                                  fmi=args.fmi).items():
+                                  fmi=args.fmi, host_python=True if args.host_python else None).items():
         print(f"{model}: {path}")
     return 0
 
@@ -272,7 +273,8 @@ def _cmd_export_crosscheck(args: argparse.Namespace) -> int:
     from .fmu.build import build_fmus
 
     fmus = build_fmus(fmu_folder(Path(args.build_dir), args.fmi), fmi=args.fmi)
-    for model, folder in export_crosscheck(args.dir, fmus, args.stop_time, fmi=args.fmi).items():
+    length = {} if args.stop_time is None else {"stop_time": args.stop_time}
+    for model, folder in export_crosscheck(args.dir, fmus, fmi=args.fmi, **length).items():
         print(f"{model}: {folder}")
     return 0
 
@@ -462,10 +464,16 @@ def _add_animate_and_report(sub) -> None:
 def _add_fmu_commands(sub) -> None:
     p = sub.add_parser("build", help="build BallPlatePlant.fmu and TimeStateController.fmu (only when stale)",
                        description="Build both FMUs with pythonfmu, bundling what runs inside them (ballplate.model "
-                                   "and the adapter base). An FMU is rebuilt only when one of those files changed.")
+                                   "and the adapter base). By default they are self-contained: each carries its "
+                                   "Python runtime and needs no Python on the host (x86_64 Linux with the glibc "
+                                   "named in its documentation/externalDependencies.txt). An FMU is rebuilt only "
+                                   "when what goes into it changed; other commands keep the kind that is built.")
     _add_build_dir(p, "--dest")  # --dest: the older spelling
     _add_fmi(p)
     p.add_argument("--force", action="store_true", help="rebuild even when up to date")
+    p.add_argument("--host-python", action="store_true",
+                   help="make FMUs that run in a Python 3.11+ of the host instead (smaller; needsExecutionTool=true); "
+                        "also what the build makes, with a warning, when its Python has no shared libpython")
     p.set_defaults(func=_cmd_build)
 
     p = sub.add_parser("export-ssp", help="write an SSP 1.0 package of the coupled system (both FMUs inside)",
@@ -483,11 +491,14 @@ def _add_fmu_commands(sub) -> None:
     p = sub.add_parser("export-crosscheck", help="write FMI cross-check artefacts (_in.csv, _ref.csv, _ref.opt) per FMU",
                        description="Write DIR/fmus/{2.0|3.0}/cs/{platform}/ballplate/{version}/{Model}/ with "
                                    "{Model}.fmu, {Model}_in.csv, {Model}_ref.csv, {Model}_ref.opt and ReadMe.md for "
-                                   "both FMUs, per the FMI cross-check rules; the signals come from the paper case "
-                                   "run by the library.")
+                                   "both FMUs, per the FMI cross-check rules (every file but the FMU under 1 MB; "
+                                   "python -m fmpy.cross_check.validate_vendor_repo DIR finds no problem). The "
+                                   "signals come from the paper case run by the library at the FMUs' step of 1 ms; "
+                                   "the references hold a row every 10 ms or more, at most 1000.")
     p.add_argument("dir", type=_output_folder, help="output folder")
     _add_fmi(p)
-    p.add_argument("--stop-time", type=_number(0, 1000, unit="s"), default=5.0, help="length of the signals, s (default 5)")
+    p.add_argument("--stop-time", type=_number(0, 1000, unit="s"), default=None,
+                   help="length of the signals, s (default 12: the paper case settles at 9.524 s)")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_export_crosscheck)
 
@@ -626,6 +637,8 @@ def main(argv: list[str] | None = None) -> int:
     from .cosim.system import MasterError
     from .fmu.build import BuildError
     from .model.pantograph import KinematicsError
+
+    warnings.formatwarning = lambda message, category, *_, **__: f"ballplate: warning: {message}\n"  # one line
 
     try:
         return args.func(args)

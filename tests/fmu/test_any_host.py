@@ -20,7 +20,7 @@ from fmpy.util import read_csv
 
 from ballplate.analysis import crosscheck
 from ballplate.fmu import native
-from helpers.fmu import SCRIPTS
+from helpers.fmu import compile_c_host
 from helpers.valgrind import VALGRIND, fmu_binary_errors
 
 MODELS = ("BallPlatePlant", "TimeStateController")
@@ -57,13 +57,7 @@ def extracted(fmus, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory):
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler for the C host")
-    exe = tmp_path_factory.mktemp("c_host") / "c_host"
-    subprocess.run([cc, "-std=c11", "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe), str(SCRIPTS / "c_host.c"),
-                    "-ldl", "-lm"], check=True)
-    return exe
+    return compile_c_host("c_host", tmp_path_factory.mktemp("c_host"))
 
 
 def run_c_host(exe, extracted, stop_time, more, env=None, wrap=()):
@@ -110,8 +104,9 @@ def test_the_checker_reproduces_the_crosscheck_reference(crosscheck_dir, model):
                         "-l", "3", "-o", "out.csv", f"{model}.fmu", cwd=folder)
     assert proc.returncode == 0 and fmu_messages(log) == [] and "0 warning(s) and error(s)" in log, log
     out, ref = read_csv(str(folder / "out.csv")), read_csv(str(folder / f"{model}_ref.csv"))
-    assert len(out) == len(ref) and np.abs(out["time"] - ref["time"]).max() < 1e-9  # its clock sums the steps
-    worst = max(np.abs(out[n] - ref[n]).max() for n in ref.dtype.names[1:])
+    rows = np.searchsorted(out["time"], ref["time"] - 1e-9)  # a row every step; the reference's every 20 ms
+    assert np.abs(out["time"][rows] - ref["time"]).max() < 1e-9  # its clock sums the steps
+    worst = max(np.abs(out[n][rows] - ref[n]).max() for n in ref.dtype.names[1:])
     assert worst <= 1e-9
 
 
@@ -133,8 +128,9 @@ def test_ten_fresh_c_host_processes_all_exit_0(c_host, extracted):
 
 def test_the_loader_says_through_the_logger_which_python_it_started(c_host, extracted):
     proc = run_c_host(c_host, extracted, 0.01, 1)
-    started = [line for line in proc.stdout.splitlines() if line.startswith("[plant 0] ballplate: started Python")]
-    assert started and sys.executable in started[0]  # the interpreter the FMUs were built with, whatever PATH says
+    started = [line for line in proc.stdout.splitlines()
+               if line.startswith("[plant 0] ballplate: started the Python runtime this FMU carries")]
+    assert started and str(extracted["BallPlatePlant"]) in started[0]  # its own, whatever PATH says
     assert any(line.startswith("[controller 0] ballplate: running in the Python already in this process")
                for line in proc.stdout.splitlines())
 
@@ -154,16 +150,31 @@ def python_without_numpy(tmp_path_factory):
     return venv / "bin" / "python"
 
 
-@pytest.mark.parametrize("choice", ["without numpy", "nothing"])
-def test_a_python_that_cannot_run_the_fmu_fails_instantiation_with_one_logged_message(c_host, extracted, choice,
-                                                                                       python_without_numpy):
-    named = str(python_without_numpy) if choice == "without numpy" else "/nonexistent/python3"
+def _older_python() -> str | None:
+    """A Python 3.10 or older of this machine (pyenv's), if there is one."""
+    root = Path(os.environ.get("PYENV_ROOT", Path.home() / ".pyenv")) / "versions"
+    found = sorted(root.glob("3.10.*/bin/python3.10")) + sorted(root.glob("3.9.*/bin/python3.9"))
+    return str(found[0]) if found else None
+
+
+def test_a_python_without_numpy_runs_the_fmus_when_the_user_names_it(c_host, extracted, python_without_numpy):
+    proc = run_c_host(c_host, extracted, 0.05, 5,
+                      env=bare_env(**{native.ENVIRONMENT_VARIABLE: str(python_without_numpy)}))
+    assert proc.returncode == 0 and "done" in proc.stdout, proc.stdout[-3000:]
+    assert "[plant 0] ballplate: started Python" in proc.stdout  # the named one, not the FMU's own runtime
+
+
+@pytest.mark.parametrize("choice", ["too old", "nothing"])
+def test_a_python_that_cannot_run_the_fmu_fails_instantiation_with_one_logged_message(c_host, extracted, choice):
+    named = _older_python() if choice == "too old" else "/nonexistent/python3"
+    if named is None:
+        pytest.skip("no Python older than 3.11 on this machine")
     proc = run_c_host(c_host, extracted, 0.01, 1, env=bare_env(**{native.ENVIRONMENT_VARIABLE: named}))
     assert proc.returncode == 3, proc.stdout + proc.stderr  # the host's own exit: no crash
     errors = [m for m in ("\n" + proc.stdout).split("\n[") if m.startswith("plant 3]")]  # fmi2Error, by the logger
     assert len(errors) == 1, proc.stdout
     assert f"{native.ENVIRONMENT_VARIABLE}={named}" in errors[0] and "To fix it" in errors[0]
-    assert ("without numpy" if choice == "without numpy" else "No such file") in errors[0]
+    assert ("needs Python 3.11 or newer" if choice == "too old" else "No such file") in errors[0]
     assert "instantiate failed: plant" in proc.stdout
 
 
@@ -179,3 +190,39 @@ def test_a_python_host_keeps_one_libpython_its_own(fmus, tmp_path):
     assert proc.returncode == 0, proc.stderr
     libs = eval(proc.stdout)
     assert len(libs) <= 1  # the host's (none when its interpreter is linked statically)
+
+
+_OLD_HOST = '''
+import ctypes, re, sys
+folder, model = sys.argv[1], sys.argv[2]
+guid = re.search(r'guid="([^"]+)"', open(folder + "/modelDescription.xml").read()).group(1).encode()
+lib = ctypes.CDLL(folder + "/binaries/linux64/" + model + ".so")
+LOG = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p)
+class Callbacks(ctypes.Structure):
+    _fields_ = [("logger", LOG), ("allocate", ctypes.c_void_p), ("free", ctypes.c_void_p),
+                ("step_finished", ctypes.c_void_p), ("environment", ctypes.c_void_p)]
+messages = []
+log = LOG(lambda env, name, status, category, message: messages.append((status, message.decode())))
+libc = ctypes.CDLL(None)
+callbacks = Callbacks(log, ctypes.cast(libc.calloc, ctypes.c_void_p), ctypes.cast(libc.free, ctypes.c_void_p), None, None)
+lib.fmi2Instantiate.restype = ctypes.c_void_p
+lib.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                                ctypes.POINTER(Callbacks), ctypes.c_int, ctypes.c_int]
+c = lib.fmi2Instantiate(b"old", 1, guid, ("file://" + folder + "/resources").encode(), ctypes.byref(callbacks), 0, 1)
+print("instance", c)
+for status, message in messages:
+    print(status, message)
+'''
+
+
+def test_a_python_host_older_than_the_fmu_needs_gets_one_logged_error_and_no_instance(extracted):
+    old = _older_python()
+    if old is None:
+        pytest.skip("no Python older than 3.11 on this machine")
+    proc = subprocess.run([old, "-c", _OLD_HOST, str(extracted["BallPlatePlant"]), "BallPlatePlant"],
+                          capture_output=True, text=True, timeout=120, env=bare_env())
+    assert proc.returncode == 0 and proc.stderr == "", proc.stdout + proc.stderr  # the host goes on
+    lines = proc.stdout.splitlines()
+    assert lines[0] == "instance None"  # fmi2Instantiate returned NULL
+    errors = [line for line in lines[1:] if line.startswith("3 ")]  # fmi2Error
+    assert len(errors) == 1 and "needs Python 3.11 or newer" in errors[0] and "one process cannot hold two" in errors[0]

@@ -7,14 +7,14 @@ import zipfile
 
 import pytest
 
-from ballplate.fmu import native
+from ballplate.fmu import native, runtime
 from ballplate.fmu.build import DIGEST_NAME, FMUS, adapter_script, build_fmus, private_names, source_digest
 
 MODELS = tuple(FMUS)
 # what an FMU carries of ballplate (under its private package): the package __init__, model/, the
 # adapter base, its own adapter script, and pythonfmu's runtime
 MODEL_FILES = ("__init__", "rolling", "pantograph", "plant", "lq", "schedule", "orientation", "sensor", "timestate",
-               "reference", "attitude")
+               "reference", "attitude", "linalg")
 BASE_FILES = ("__init__", "fmi2", "slave", "variables", "state", "units", "structure")
 PYTHONFMU_FILES = ("__init__", "fmi2slave", "enums", "variables", "logmsg", "default_experiment", "_version")
 
@@ -58,7 +58,7 @@ def test_the_linux64_binary_is_the_loader_and_the_wrapper_sits_beside_it(fmus, m
     with zipfile.ZipFile(fmus[model]) as z:
         loader = z.read(f"binaries/linux64/{model}.so")
         wrapper = z.read(f"binaries/linux64/{model}{native.WRAPPER_SUFFIX}")
-        assert f"binaries/win64/{model}.dll" in z.namelist()
+        assert not [n for n in z.namelist() if n.startswith("binaries/") and not n.startswith("binaries/linux64/")]
     assert b"fmi2DoStep" in loader and native.ENVIRONMENT_VARIABLE.encode() in loader  # ours: forwards fmi2 ...
     assert b"_Py_NoneStruct" not in loader  # ... and needs no Python symbol to load
     assert b"_Py_NoneStruct" in wrapper  # pythonfmu's wrapper does
@@ -78,11 +78,17 @@ def test_the_digest_covers_the_build_python_and_the_loader_settings():
     assert source_digest(script, "/usr/bin/python3") != source_digest(script, sys.executable)
 
 
+@pytest.mark.parametrize("kind", ["host-Python", "self-contained"])
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_the_loader_compiles_without_a_warning(tmp_path, fmi):
+def test_the_loader_compiles_without_a_warning(tmp_path, fmi, kind):
     cc = native.find_compiler()
-    proc = subprocess.run([*cc, *native.FLAGS, "-Werror", *native.defines(sys.executable), "-o", str(tmp_path / "l.so"),
-                           *map(str, (native.HERE / s for s in native.SOURCES[fmi])), *native.LIBS],
+    sources, extra = list(native.SOURCES[fmi]), []
+    if kind == "self-contained":
+        interp = runtime.build_interpreter()
+        sources.append(native.RUNTIME_SOURCE)
+        extra = native.RuntimeSettings("python", "libpython.so", interp.zip_name, (2, 17), str(interp.include)).defines()
+    proc = subprocess.run([*cc, *native.FLAGS, "-Werror", *native.defines(sys.executable), *extra,
+                           "-o", str(tmp_path / "l.so"), *map(str, (native.HERE / s for s in sources)), *native.LIBS],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
 

@@ -6,6 +6,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 
 from ballplate.cosim.master import MasterError, simulate
+from ballplate.fmu.build import fmu_kind
 from ballplate.fmu.fmi2 import CAPABILITIES
 from ballplate.model import plant, reference
 from ballplate.model.plant import PlantParams
@@ -21,7 +22,8 @@ def test_the_capability_flags_are_the_ones_the_build_claims(fmus, model):
     cs = read_model_description(fmus[model]).coSimulation
     for flag, value in CAPABILITIES.items():
         assert getattr(cs, flag) == value, flag
-    assert not cs.needsExecutionTool and cs.canHandleVariableCommunicationStepSize and not cs.canInterpolateInputs
+    assert not cs.needsExecutionTool and fmu_kind(fmus[model]) == "self-contained"  # it carries its Python
+    assert cs.canHandleVariableCommunicationStepSize and not cs.canInterpolateInputs
 
 
 @pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])

@@ -1,7 +1,6 @@
 """The FMI 3.0 variants of both FMUs (pythonfmu3): the same model code and adapters on the FMI 3.0
 dialect, their model descriptions, what pythonfmu3 0.3.4 lacks made good (each test fails without
 its workaround), and runs through our master equal to the FMI 2.0 ones bit for bit, alone and mixed."""
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -15,7 +14,7 @@ from fmpy.validation import validate_fmu
 
 from ballplate.analysis.case import array_members
 from ballplate.cosim.master import simulate
-from helpers.fmu import SCRIPTS, Slave, replay_from_state, run_script
+from helpers.fmu import SCRIPTS, Slave, compile_c_host, replay_from_state, run_script
 from helpers.systems import paper_system
 from helpers.valgrind import VALGRIND, fmu_binary_errors
 
@@ -210,12 +209,7 @@ def test_an_fmpy_host_of_an_fmi3_fmu_has_no_invalid_access_in_its_binaries_at_ex
 
 
 def test_a_c_host_couples_the_fmi3_fmus_in_a_bare_environment_and_converges_as_python_does(fmus3, paper_run, tmp_path):
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler for the C host")
-    exe = tmp_path / "c_host3"
-    subprocess.run([cc, "-std=c11", "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe), str(SCRIPTS / "c_host3.c"),
-                    "-ldl", "-lm"], check=True)
+    exe = compile_c_host("c_host3", tmp_path)
     dirs = {}
     for model in MODELS:
         with zipfile.ZipFile(fmus3[model]) as z:
@@ -250,12 +244,13 @@ def test_fmpy_on_the_fmi3_crosscheck_inputs_reproduces_the_reference(fmus3, mode
 
     from ballplate.analysis import crosscheck
 
-    folder = crosscheck.export_crosscheck(tmp_path, {k: Path(v) for k, v in fmus3.items()}, fmi=3)[model]
+    folder = crosscheck.export_crosscheck(tmp_path, {k: Path(v) for k, v in fmus3.items()}, stop_time=5.0, fmi=3)[model]
     assert folder == crosscheck.crosscheck_folder(tmp_path, model, 3) and "fmus/3.0/cs/x86_64-linux" in str(folder)
     ref, inputs = read_csv(str(folder / f"{model}_ref.csv")), read_csv(str(folder / f"{model}_in.csv"))
-    names = list(ref.dtype.names[1:])
-    r = simulate_fmu(str(folder / f"{model}.fmu"), stop_time=5.0, output_interval=1e-3, input=inputs,
-                     output=sorted({n.split("[")[0] for n in names}))
-    for n in names:
-        got = r[n.split("[")[0]][:, int(n[-2]) - 1] if "[" in n else r[n]
-        assert np.abs(got - ref[n]).max() < 1e-9, n
+    opts = crosscheck.read_opt(folder / f"{model}_ref.opt")
+    r = simulate_fmu(str(folder / f"{model}.fmu"), stop_time=opts["StopTime"], output_interval=opts["StepSize"],
+                     input=inputs, output=list(ref.dtype.names[1:]))
+    rows = np.searchsorted(r["time"], ref["time"])  # the reference has a row every OutputIntervalLength
+    assert np.array_equal(r["time"][rows], ref["time"])
+    for n in ref.dtype.names[1:]:
+        assert np.abs(r[n][rows] - ref[n]).max() < 1e-9, n

@@ -1,6 +1,6 @@
-"""FMUs built under one Python run in hosts of the others: bit for bit when both hosts have the same
-numpy; with another numpy (numpy 2.5 supports Python 3.12 and newer only) the linear algebra rounds
-differently, and the paper case then settles at the same sample with every value within 1e-9.
+"""FMUs built under one Python run in hosts of the others bit for bit, whatever numpy each host has:
+the FMUs' code is plain Python (no numpy), and uses no float operation whose rounding changed between
+Python versions (builtin sum() of floats did in 3.12).
 
 The other Pythons are the interpreters named in $BALLPLATE_OTHER_PYTHONS (separated by ':'), each
 with this project's dependencies installed; .ci/run sets it to the venvs of the oldest and newest
@@ -36,17 +36,12 @@ def paper_case(python: str, fmus: dict, out: Path) -> Path:
     return out
 
 
-def assert_same_run(theirs: Path, ours: Path, same_numpy: bool) -> None:
-    if same_numpy:
-        assert theirs.read_bytes() == ours.read_bytes()
-        return
-    a, b = read_csv(str(theirs)), read_csv(str(ours))
-    names = a.dtype.names
-    assert names == b.dtype.names and len(a) == len(b)
-    assert max(np.abs(a[n].astype(float) - b[n].astype(float)).max() for n in names) <= 1e-9
-    rows = [np.column_stack([r[n].astype(float) for n in names]) for r in (a, b)]
-    settled = [summarise(list(names), r, (0.0, 0.35)).t_1e6 for r in rows]
-    assert settled[0] == settled[1] and not np.isnan(settled[0])
+def assert_same_run(theirs: Path, ours: Path) -> None:
+    assert theirs.read_bytes() == ours.read_bytes()
+    a = read_csv(str(ours))
+    names = list(a.dtype.names)
+    settled = summarise(names, np.column_stack([a[n].astype(float) for n in names]), (0.0, 0.35)).t_1e6
+    assert not np.isnan(settled)
 
 
 @pytest.fixture(scope="module")
@@ -57,9 +52,9 @@ def here(fmus, tmp_path_factory):
 
 @pytest.mark.parametrize("other", OTHERS)
 def test_fmus_built_here_run_in_a_host_of_another_python_bit_for_bit(fmus, here, other, tmp_path):
-    (python, numpy), (our_python, our_numpy) = versions(other), versions(sys.executable)
+    (python, _), (our_python, _) = versions(other), versions(sys.executable)
     assert python != our_python
-    assert_same_run(paper_case(other, fmus, tmp_path / "paper.csv"), here, numpy == our_numpy)
+    assert_same_run(paper_case(other, fmus, tmp_path / "paper.csv"), here)
 
 
 @pytest.mark.parametrize("other", OTHERS)
@@ -68,4 +63,4 @@ def test_fmus_built_by_another_python_run_in_a_host_of_this_one_bit_for_bit(here
             f"build_fmus({str(tmp_path / 'fmus')!r})"
     subprocess.run([other, "-c", build], check=True, capture_output=True, timeout=600)
     theirs = {m: str(tmp_path / "fmus" / f"{m}.fmu") for m in ("BallPlatePlant", "TimeStateController")}
-    assert_same_run(paper_case(sys.executable, theirs, tmp_path / "paper.csv"), here, True)  # one host, one numpy
+    assert_same_run(paper_case(sys.executable, theirs, tmp_path / "paper.csv"), here)

@@ -147,3 +147,19 @@ def run_script(name: str, *args: str, timeout: float = 120.0, python_flags: tupl
     """Run tests/scripts/NAME in a fresh interpreter with args; stdout and stderr captured."""
     return subprocess.run([sys.executable, *python_flags, str(SCRIPTS / name), *map(str, args)], capture_output=True,
                           text=True, timeout=timeout, cwd=cwd)
+
+
+def compile_c_host(name: str, dest: Path) -> Path:
+    """tests/scripts/NAME.c (c_host, c_host3) compiled warning-free into dest/NAME; skips the test
+    without a C compiler."""
+    import shutil
+
+    import pytest
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler for the C host")
+    exe = Path(dest) / name
+    subprocess.run([cc, "-std=c11", "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe), str(SCRIPTS / f"{name}.c"),
+                    "-ldl", "-lm", "-lpthread"], check=True)
+    return exe

@@ -8,8 +8,16 @@
  * taken. Prints "settled T" (from when |chi| stays <= 1e-6, T = nan if never), "converged 0|1",
  * "steps N", "reopened steps M" and "done"; exit 0 when every call returned fmi2OK, 3 when an
  * instantiation failed (the FMU logs why), 1 when another call did not return fmi2OK.
+ * With C_HOST_STACK_KIB set, everything runs on a thread with a stack of that many KiB (as JVM
+ * hosts, musl and thread pools give), not on the main thread.
+ * With C_HOST_DELETE_PLANT set, after the first run the plant is freed, closed and its folder
+ * deleted (as hosts do with temporary folders) while the controller steps on alone, MORE_STEPS
+ * steps, half of them in a new instance; it prints "alone steps M" instead of reopening.
  */
+#define _XOPEN_SOURCE 700
 #include <dlfcn.h>
+#include <ftw.h>
+#include <pthread.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -159,8 +167,31 @@ static double chi(fmu_t *plant, const wiring_t *w, int *status) {
     return sqrt(s[0] * s[0] + s[1] * s[1] + ex * ex + ey * ey + s[4] * s[4]);
 }
 
-int main(int argc, char **argv) {
-    if (argc != 6) die("usage", "c_host PLANT_DIR CONTROLLER_DIR STOP_TIME STEP MORE_STEPS");
+static int remove_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw) {
+    (void)st; (void)flag; (void)ftw;
+    return remove(path);
+}
+
+/* Free and close the plant, delete its folder, step the controller alone from t (held inputs). */
+static int run_alone(fmu_t *plant, fmu_t *controller, const wiring_t *w, double t, double h, long more) {
+    int status = stop(plant);
+    dlclose(plant->lib);
+    if (nftw(plant->dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS) != 0) die("cannot delete", plant->dir);
+    double u[3];
+    long m = 0;
+    for (; m < more / 2 && status == 0; m++, t += h) status |= controller->do_step(controller->c, t, h, 1);
+    status |= stop(controller);
+    status |= start(controller, "controller-alone");
+    for (long j = 0; m < more && status == 0; m++, j++) status |= controller->do_step(controller->c, j * h, h, 1);
+    status |= controller->get_real(controller->c, w->speeds_out, 3, u) | stop(controller);
+    printf("alone steps %ld\ndone\n", m);
+    fflush(stdout);
+    free(plant->xml);
+    free(controller->xml);
+    return status ? 1 : 0;
+}
+
+static int run(char **argv) {
     double stop_time = atof(argv[3]), h = atof(argv[4]);
     long n = lround(stop_time / h), more = atol(argv[5]);
     fmu_t plant = {0}, controller = {0};
@@ -178,8 +209,9 @@ int main(int argc, char **argv) {
     }
     int converged = 0;
     status |= controller.get_boolean(controller.c, &w.converged, 1, &converged);
-    status |= stop(&controller) | stop(&plant);
+    if (!getenv("C_HOST_DELETE_PLANT")) status |= stop(&controller) | stop(&plant);
     printf("settled %.17g\nconverged %d\nsteps %ld\n", settled, converged, k);
+    if (getenv("C_HOST_DELETE_PLANT")) return status | run_alone(&plant, &controller, &w, k * h, h, more);
     /* close both binaries, open them again, new instances, more steps */
     dlclose(plant.lib);
     dlclose(controller.lib);
@@ -194,4 +226,24 @@ int main(int argc, char **argv) {
     free(plant.xml);
     free(controller.xml);
     return status ? 1 : 0;
+}
+
+static void *run_on_thread(void *argv) {
+    static int rc;
+    rc = run(argv);
+    return &rc;
+}
+
+int main(int argc, char **argv) {
+    if (argc != 6) die("usage", "c_host PLANT_DIR CONTROLLER_DIR STOP_TIME STEP MORE_STEPS");
+    const char *kib = getenv("C_HOST_STACK_KIB");
+    if (!kib || !kib[0]) return run(argv);
+    pthread_attr_t attr;
+    pthread_t thread;
+    void *rc = NULL;
+    pthread_attr_init(&attr);
+    if (pthread_attr_setstacksize(&attr, (size_t)atol(kib) * 1024) != 0) die("stack size", kib);
+    if (pthread_create(&thread, &attr, run_on_thread, argv) != 0) die("thread", kib);
+    pthread_join(thread, &rc);
+    return *(int *)rc;
 }

@@ -1,10 +1,18 @@
 """Building the FMUs: pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) FMUs whose Python code is private to
 each, behind a binary any host loads.
 
-What an FMU carries (PLATFORM: linux64 for FMI 2.0, x86_64-linux for 3.0):
+Two kinds, the same otherwise:
+- self-contained (the default): the FMU carries its Python runtime (`binaries/PLATFORM/python/`,
+  fmu/runtime.py) and needs nothing on the host beyond x86_64 Linux with the glibc the build
+  records (`documentation/externalDependencies.txt`; needsExecutionTool="false");
+- host-Python (`host_python=True`, or when the build's Python has no shared libpython): the FMU runs
+  in a Python 3.11+ of the host (needsExecutionTool="true").
+
+What an FMU carries (PLATFORM: linux64 for FMI 2.0, x86_64-linux for 3.0; Linux binaries only, the
+only ones we run):
 - `binaries/PLATFORM/MODEL.so`: our loader (`fmu/native`), which gives a host not written in Python
   a Python and forwards the FMI calls to the wrapper of pythonfmu or pythonfmu3,
-  `binaries/PLATFORM/MODEL.pythonfmu.so`; for Windows the wrapper as it is (`MODEL.dll`);
+  `binaries/PLATFORM/MODEL.pythonfmu.so`; in the self-contained kind `binaries/PLATFORM/python/`;
 - `resources/ballplate_DIGEST/`: the FMU's private copy of what runs inside it: ballplate's
   `__init__`, `model/`, the adapter base (`fmu/` without this module; of the dialects, the FMU's
   own), the FMU's adapter script (`fmu/adapters/`) and the Python runtime of pythonfmu or
@@ -33,6 +41,7 @@ import importlib
 import shutil
 import sys
 import tempfile
+import warnings
 import zipfile
 from dataclasses import dataclass
 from importlib import resources
@@ -41,6 +50,7 @@ from xml.dom.minidom import parseString
 from xml.etree.ElementTree import tostring
 
 from . import native
+from . import runtime as runtime_module
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]  # ballplate/
 DEFAULT_DEST = Path("build")
@@ -48,12 +58,40 @@ DEFAULT_DEST = Path("build")
 FMUS = {"BallPlatePlant": "ballplate_plant.py", "TimeStateController": "timestate_controller.py"}
 DIGEST_NAME = "resources/build_digest.txt"
 NAME_DIGITS = 16  # hex digits of the digest in the private names
+MAX_FMU_BYTES = 4_000_000  # the FMI cross-check rules' limit (and FMPy's validator's)
+DEPENDENCIES_NAME = "documentation/externalDependencies.txt"
 _COMMON_FMU_MODULES = ("__init__.py", "slave.py", "variables.py", "state.py", "units.py", "structure.py")
 
 # The module the wrapper imports. pythonfmu 0.7.0 runs its code again at every instantiation, in the
 # module's namespace, and takes the class whose ancestors reach Fmi2Slave deepest; pythonfmu3 finds
 # the class by a line `class NAME(... Fmi3Slave ...):` and imports the module once.
+# Run first in the module the wrapper imports. In a process whose Python is a ballplate FMU's own
+# runtime (the loader marks it: -X ballplate_runtime=HOME), this FMU's runtime is put on sys.path too
+# when another FMU's runs (another build's may hold other modules; of another Python version it is
+# not used), and the standard-library modules this FMU uses are imported now: a host may delete the
+# other FMU's folder while this one goes on. In any other process (a Python host) it does nothing.
+_BOOT = '''import os as _os
+import sys as _sys
+
+if _sys._xoptions.get("ballplate_runtime"):
+    _runtime = _os.path.realpath(_os.path.join(_os.path.dirname(_os.path.abspath(__file__)), "..", "binaries",
+                                               "{platform}", "{folder}"))
+    _zip = _os.path.join(_runtime, "python%d%d.zip" % _sys.version_info[:2])
+    if _os.path.isfile(_zip) and _runtime != _os.path.realpath(_sys._xoptions["ballplate_runtime"]):
+        _sys.path += [p for p in (_zip, _os.path.join(_runtime, "lib-dynload")) if p not in _sys.path]
+    try:
+        with open(_os.path.join(_runtime, "{modules}")) as _f:
+            _names = _f.read().split()
+    except OSError:
+        _names = []
+    for _name in _names:
+        try:
+            __import__(_name)
+        except Exception:
+            pass
+'''
 _ENTRY_FMI2 = '''"""The module pythonfmu imports for {model}: its FMI 2.0 class, from this FMU's private package."""
+{boot}
 from {package}.fmu.adapters.{adapter} import {model} as _Adapter
 from {package}.fmu.fmi2 import Fmi2Adapter
 
@@ -68,6 +106,7 @@ class {model}(_Adapter, Fmi2Adapter):
 globals().setdefault("_references_for_pythonfmu", []).append(globals())
 '''
 _ENTRY_FMI3 = '''"""The module pythonfmu3 imports for {model}: its FMI 3.0 class, from this FMU's private package."""
+{boot}
 from {package}.fmu.adapters.{adapter} import {model} as _Adapter
 from {package}.fmu.fmi3 import Fmi3Adapter as Fmi3Slave  # pythonfmu3 finds the class by this name in its bases
 
@@ -86,7 +125,6 @@ class Standard:
     adapter_base: str  # its class the FMU class is composed with
     runtime: str  # pythonfmu's package: pythonfmu, pythonfmu3
     platform: str  # binaries/PLATFORM/ of the wrapper in the runtime's package and of our loader
-    windows: str  # binaries/WINDOWS/ of the wrapper for Windows
     entry: str  # the module the wrapper imports (a template)
     folder: str  # where it builds by default, under build/
 
@@ -95,8 +133,8 @@ class Standard:
 
 
 STANDARDS = {
-    2: Standard(2, "fmi2", "Fmi2Adapter", "pythonfmu", "linux64", "win64", _ENTRY_FMI2, ""),
-    3: Standard(3, "fmi3", "Fmi3Adapter", "pythonfmu3", "x86_64-linux", "x86_64-windows", _ENTRY_FMI3, "fmi3"),
+    2: Standard(2, "fmi2", "Fmi2Adapter", "pythonfmu", "linux64", _ENTRY_FMI2, ""),
+    3: Standard(3, "fmi3", "Fmi3Adapter", "pythonfmu3", "x86_64-linux", _ENTRY_FMI3, "fmi3"),
 }
 
 
@@ -129,17 +167,20 @@ def adapter_script(model: str) -> Path:
     return script
 
 
-def source_digest(script: Path, build_python: str = sys.executable, fmi: int = 2) -> str:
-    """Digest of what decides an FMU: its standard, its script, the bundled files, the pythonfmu
-    runtime and its version, the loader's sources and settings, the Python recorded as the build's,
-    and this module."""
+def source_digest(script: Path, build_python: str = sys.executable, fmi: int = 2, host_python: bool = False) -> str:
+    """Digest of what decides an FMU: its standard and kind, its script, the bundled files, the
+    pythonfmu runtime and its version, the loader's sources and settings, the Python recorded as the
+    build's (and, for the self-contained kind, its version and libpython, which it carries), and the
+    modules that build it."""
     standard = STANDARDS[fmi]
     runtime = _runtime_dir(standard)
-    h = hashlib.sha256(f"FMI {fmi} {standard.runtime} {_runtime_version(standard)}".encode())
+    kind = "host-python" if host_python else f"self-contained {sys.version} {runtime_module.build_interpreter().libpython}"
+    h = hashlib.sha256(f"FMI {fmi} {standard.runtime} {_runtime_version(standard)} {kind}".encode())
     parts = [(f"adapters/{script.name}", script), ("adapters/__init__.py", script.with_name("__init__.py")),
              *((p.relative_to(PACKAGE_DIR).as_posix(), p) for p in bundled_files(fmi)),
              *((f"_{standard.runtime}/{m}", runtime / m) for m in standard.module().RUNTIME_MODULES),
-             *((f"native/{p.name}", p) for p in native.source_files(fmi)), ("build.py", Path(__file__))]
+             *((f"native/{p.name}", p) for p in native.source_files(fmi)), ("build.py", Path(__file__)),
+             ("runtime.py", Path(runtime_module.__file__)), ("exercise.py", runtime_module._EXERCISE)]
     for name, path in parts:
         h.update(name.encode())
         h.update(path.read_bytes())
@@ -165,33 +206,61 @@ def default_dest(fmi: int = 2) -> Path:
     return DEFAULT_DEST / STANDARDS[fmi].folder
 
 
-def build_fmus(dest: Path | str | None = None, force: bool = False, quiet: bool = True, fmi: int = 2) -> dict[str, Path]:
+class HostPythonWarning(UserWarning):
+    """The build made host-Python FMUs because a self-contained one cannot be made here."""
+
+
+def self_contained_possible() -> str | None:
+    """Why this build cannot make self-contained FMUs (one line naming the fix); None if it can."""
+    return runtime_module.why_not_self_contained()
+
+
+def build_fmus(dest: Path | str | None = None, force: bool = False, quiet: bool = True, fmi: int = 2,
+               host_python: bool | None = None) -> dict[str, Path]:
     """Build (or reuse up-to-date) BallPlatePlant.fmu and TimeStateController.fmu of FMI version `fmi`
     (2 or 3) into dest (default: `default_dest(fmi)`); return their paths.
 
-    Raises BuildError when the loader cannot be compiled (no C compiler, say)."""
+    Self-contained FMUs with `host_python` False, host-Python ones with True; None (the default)
+    keeps up-to-date host-Python FMUs and otherwise makes self-contained ones. Where this build
+    cannot make self-contained FMUs it makes host-Python ones, with one HostPythonWarning saying why
+    and how to fix it. Raises BuildError when the loader cannot be compiled (no C compiler, say), or
+    an FMU would be over 4 MB."""
     if fmi not in STANDARDS:
         raise BuildError(f"FMI version {fmi!r}: must be one of {sorted(STANDARDS)}")
     dest = Path(dest) if dest is not None else default_dest(fmi)
+    if host_python is None:
+        host_python = not force and all(
+            _built_digest(dest / f"{m}.fmu") == source_digest(adapter_script(m), fmi=fmi, host_python=True) for m in FMUS)
+    why = None if host_python else self_contained_possible()
+    host_python = host_python or why is not None
     dest.mkdir(parents=True, exist_ok=True)
-    out = {}
+    digests = {m: source_digest(adapter_script(m), fmi=fmi, host_python=host_python) for m in FMUS}
+    stale = [m for m in FMUS if force or _built_digest(dest / f"{m}.fmu") != digests[m]]
+    if stale:
+        try:
+            native.find_compiler()
+        except native.CompilerError as exc:
+            raise BuildError(str(exc)) from None
+        if why:
+            warnings.warn(f"building host-Python FMUs (they need a Python 3.11+ on the host), not self-contained "
+                          f"ones: {why}", HostPythonWarning, stacklevel=2)
     with tempfile.TemporaryDirectory(prefix="ballplate_build_") as tmp:
-        loader = None  # compiled once, for the FMUs that need building
-        for model in FMUS:
-            script = adapter_script(model)
+        for model in stale:
             fmu = dest / f"{model}.fmu"
-            digest = source_digest(script, fmi=fmi)
-            if force or _built_digest(fmu) != digest:
-                if loader is None:
-                    try:
-                        loader = native.compile_loader(Path(tmp) / "loader.so", fmi)
-                    except native.CompilerError as exc:
-                        raise BuildError(str(exc)) from None
-                _build_one(STANDARDS[fmi], model, script, fmu, digest, loader, Path(tmp) / model)
-                if not quiet:
-                    print(f"built {fmu}")
-            out[model] = fmu
+            _build_one(STANDARDS[fmi], model, adapter_script(model), fmu, digests[model], Path(tmp) / model, host_python)
+            if not quiet:
+                print(f"built {fmu} ({'host-Python' if host_python else 'self-contained'}, "
+                      f"{fmu.stat().st_size / 1e6:.2f} MB)")
+    out = {m: dest / f"{m}.fmu" for m in FMUS}
     return out
+
+
+def fmu_kind(fmu: Path | str) -> str:
+    """'self-contained' or 'host-Python': which kind a built FMU is."""
+    with zipfile.ZipFile(fmu) as z:
+        names = z.namelist()
+    carries = any(f"/{runtime_module.FOLDER}/{runtime_module.MODULE_LIST}" in n for n in names)
+    return "self-contained" if carries else "host-Python"
 
 
 def fmu_class(model: str, fmi: int = 2) -> type:
@@ -217,31 +286,89 @@ def _stage(standard: Standard, model: str, script: Path, digest: str, folder: Pa
         shutil.copyfile(source, target)
     (runtime_copy / "__init__.py").write_text(f'"""{standard.runtime} {_runtime_version(standard)}: its Python '
                                               f'runtime, as this FMU carries it (see ../{standard.dialect}.py)."""\n')
-    (res / f"{entry}.py").write_text(standard.entry.format(model=model, package=package, adapter=script.stem))
+    boot = _BOOT.format(platform=standard.platform, folder=runtime_module.FOLDER, modules=runtime_module.MODULE_LIST)
+    (res / f"{entry}.py").write_text(standard.entry.format(model=model, package=package, adapter=script.stem, boot=boot))
     (res / "slavemodule.txt").write_text(entry)
     (res / "build_digest.txt").write_text(digest)
     return res
 
 
-def _model_description(standard: Standard, model: str, res: Path) -> bytes:
+def _model_description(standard: Standard, model: str, res: Path, host_python: bool) -> bytes:
     """The model description of the FMU class (instantiated once from the host package, as
-    pythonfmu's builder does), as the dialect writes it with its capability flags."""
+    pythonfmu's builder does), as the dialect writes it with its capability flags (a host-Python FMU
+    needs an execution tool: a Python)."""
     slave = fmu_class(model, standard.version)(instance_name="dummyInstance", resources=str(res))
-    return parseString(tostring(slave.to_xml(standard.module().CAPABILITIES), "UTF-8")).toprettyxml(encoding="UTF-8")
+    capabilities = {**standard.module().CAPABILITIES, "needsExecutionTool": host_python}
+    return parseString(tostring(slave.to_xml(capabilities), "UTF-8")).toprettyxml(encoding="UTF-8")
 
 
-def _build_one(standard: Standard, model: str, script: Path, fmu: Path, digest: str, loader: Path,
-               folder: Path) -> None:
+def _dependencies(standard: Standard, glibc: tuple[int, int] | None, glibcxx: tuple[int, ...] | None = None) -> str:
+    """documentation/externalDependencies.txt: what the FMU needs on the host."""
+    if glibc is None:
+        return (f"This FMU runs its model in a Python of the host: it needs x86_64 Linux with a Python "
+                f"{native.MIN_PYTHON[0]}.{native.MIN_PYTHON[1]} or newer that has a shared libpython (no packages). "
+                f"A host written in Python runs it in its own interpreter; any other host gets the one named by "
+                f"${native.ENVIRONMENT_VARIABLE}, else the interpreter it was built with, else python3 on PATH, "
+                f"/usr/local/bin/python3 or /usr/bin/python3.\nBinaries: binaries/{standard.platform} only.\n")
+    cxx = (f" and libstdc++ with GLIBCXX_{'.'.join(map(str, glibcxx))} or newer (the C++ runtime of GCC; "
+           f"{standard.runtime}'s wrapper is C++)") if glibcxx else ""
+    return (f"This FMU is self-contained: it needs x86_64 Linux with glibc {glibc[0]}.{glibc[1]} or newer{cxx}, and "
+            f"nothing else: no Python. It carries its Python {sys.version_info[0]}.{sys.version_info[1]} runtime (binaries/"
+            f"{standard.platform}/{runtime_module.FOLDER}/: libpython, the standard-library modules it imports, "
+            f"their extension modules and libraries). A host written in Python 3.11 or newer runs it in its own "
+            f"interpreter instead (no packages needed); ${native.ENVIRONMENT_VARIABLE} names another Python to use.\n"
+            f"Binaries: binaries/{standard.platform} only.\n")
+
+
+def _build_one(standard: Standard, model: str, script: Path, fmu: Path, digest: str, folder: Path,
+               host_python: bool) -> None:
     res = _stage(standard, model, script, digest, folder)
-    binaries = _runtime_dir(standard) / "resources" / "binaries"
+    platform = folder / "binaries" / standard.platform
+    wrapper = _runtime_dir(standard) / "resources" / "binaries" / standard.platform / "libpythonfmu-export.so"
+    settings, glibc, glibcxx = None, None, None
+    if not host_python:
+        interp = runtime_module.build_interpreter()
+        try:
+            modules = runtime_module.imported_modules(res, private_names(model, digest)[1])
+            pure, extensions = runtime_module.standard_library(modules, interp, res)
+            binaries = runtime_module.assemble(pure, extensions, platform / runtime_module.FOLDER, interp)
+            glibc = runtime_module.glibc_needed([*binaries, wrapper])
+            glibcxx = runtime_module.versions_needed([wrapper], "GLIBCXX")
+        except runtime_module.RuntimeBuildError as exc:
+            raise BuildError(f"{model}: {exc}") from None
+        settings = native.RuntimeSettings(runtime_module.FOLDER, interp.libpython.name, interp.zip_name, glibc,
+                                          str(interp.include))
+    loader = folder / "loader.so"
+    try:
+        native.compile_loader(loader, standard.version, runtime=settings)
+    except native.CompilerError as exc:
+        raise BuildError(str(exc)) from None
+    if glibc is not None:
+        try:
+            glibc = max(glibc, runtime_module.glibc_needed([loader]))
+        except runtime_module.RuntimeBuildError as exc:
+            raise BuildError(f"{model}: {exc}") from None
     built = fmu.parent / f"{fmu.stem}.tmp.fmu"  # renamed into place only when complete
-    with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("modelDescription.xml", _model_description(standard, model, res))
+    with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED, compresslevel=9) as z:
+        def add(name: str, data: bytes, executable: bool = False) -> None:  # fixed dates: the same bytes every build
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type, info.external_attr = zipfile.ZIP_DEFLATED, (0o755 if executable else 0o644) << 16
+            z.writestr(info, data, compresslevel=9)
+
+        add("modelDescription.xml", _model_description(standard, model, res, host_python))
+        add(DEPENDENCIES_NAME, _dependencies(standard, glibc, glibcxx).encode())
         for path in sorted(res.rglob("*")):
             if path.is_file() and "__pycache__" not in path.parts:
-                z.write(path, (Path("resources") / path.relative_to(res)).as_posix())
-        z.write(loader, f"binaries/{standard.platform}/{model}.so")
-        z.write(binaries / standard.platform / "libpythonfmu-export.so",
-                f"binaries/{standard.platform}/{model}{native.WRAPPER_SUFFIX}")
-        z.write(binaries / standard.windows / "pythonfmu-export.dll", f"binaries/{standard.windows}/{model}.dll")
+                add((Path("resources") / path.relative_to(res)).as_posix(), path.read_bytes())
+        add(f"binaries/{standard.platform}/{model}.so", loader.read_bytes(), True)
+        add(f"binaries/{standard.platform}/{model}{native.WRAPPER_SUFFIX}", wrapper.read_bytes(), True)
+        for path in sorted(platform.rglob("*")):
+            if path.is_file():
+                add((Path("binaries") / standard.platform / path.relative_to(platform)).as_posix(), path.read_bytes(),
+                    path.suffix != ".txt" and path.suffix != ".zip")
+    size = built.stat().st_size
+    if size > MAX_FMU_BYTES:
+        built.unlink()
+        raise BuildError(f"{fmu.name} would be {size:,} bytes, over the {MAX_FMU_BYTES:,} bytes an FMU may have "
+                         "(FMI cross-check rules); it was not written")
     built.replace(fmu)

@@ -15,6 +15,8 @@ pythonfmu3 0.3.4 and what is done about it (each has a test):
 - an instance attribute default_experiment = None hides the class's: it is taken from the class;
 - its array setters call np.reshape(newshape=...), gone in NumPy 2.4: our accessors and FMU state
   never use them (variables.py, state.py);
+- it imports numpy for every variable created with dimensions (only to check it is there): the FMUs
+  carry no numpy, so the arrays get their dimension after they are created;
 - any Python exception becomes fmi3Fatal: none escapes (SafeSlave);
 - the C functions it does not implement (fmi3GetFloat32 and others) throw C++ exceptions across
   the C interface, which aborts the host: the FMU's binary answers them itself (native/fmi3.c).
@@ -89,9 +91,10 @@ class Fmi3Adapter(Fmi3Slave):
             variability = Fmi3Variability.continuous if vtype is float else Fmi3Variability.discrete
         initial = None if kind in ("input", "independent") else (
             Fmi3Initial.calculated if calculated else Fmi3Initial.exact)
-        extra = {"dimensions": [Dimension(start=str(size))]} if size > 1 else {}
         var = cls(name, causality=_CAUSALITY[kind], variability=variability, initial=initial, description=description,
-                  getter=lambda: None, **extra)  # values come from our accessors, never from pythonfmu3's
+                  getter=lambda: None)  # values come from our accessors, never from pythonfmu3's
+        if size > 1:  # set after: pythonfmu3 imports numpy for any variable created with dimensions
+            var._dimensions = [Dimension(start=str(size))]
         self.register_variable(var)
         return var.value_reference, fmi_type
 

@@ -5,8 +5,9 @@ not written in Python cannot load it. Our binary is a small loader in front of i
 gives the process a Python (the host's own, or one it finds and starts, pinned to that Python's
 home) and makes the process exit safe; `fmi2.c` forwards every FMI 2.0 function to pythonfmu's
 wrapper, `fmi3.c` every FMI 3.0 function pythonfmu3's implements (and answers the others itself),
-each wrapper shipping beside the loader as MODEL.pythonfmu.so. `compile_loader` builds it with the
-system C compiler.
+each wrapper shipping beside the loader as MODEL.pythonfmu.so. In the self-contained kind,
+`runtime.c` starts the Python runtime the FMU carries (fmu/runtime.py), compiled with that Python's
+headers. `compile_loader` builds it with the system C compiler.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 SOURCES = {2: ("pyhost.c", "fmi2.c"), 3: ("pyhost.c", "fmi3.c")}  # by FMI version
@@ -26,6 +28,25 @@ WRAPPER_SUFFIX = ".pythonfmu.so"  # pythonfmu's wrapper beside the loader: MODEL
 ENVIRONMENT_VARIABLE = "BALLPLATE_PYTHON"  # the user's choice of Python (pyhost.c)
 MIN_PYTHON = (3, 11)  # the FMUs' Python code needs this or newer (requires-python)
 HERE = Path(__file__).resolve().parent
+RUNTIME_SOURCE = "runtime.c"  # the self-contained kind's: starts the runtime the FMU carries
+
+
+@dataclass(frozen=True)
+class RuntimeSettings:
+    """What the loader of a self-contained FMU is compiled with: where the runtime lies beside it
+    (binaries/PLATFORM/FOLDER/), its libpython and zip file names, the oldest glibc it runs on, and
+    the include folder of its Python (for PyConfig's layout)."""
+
+    folder: str
+    libpython: str
+    zip: str
+    glibc: tuple[int, int]
+    include: str
+
+    def defines(self) -> list[str]:
+        return [f"-DPYHOST_RUNTIME={_c_string(self.folder)}", f"-DPYHOST_RUNTIME_LIB={_c_string(self.libpython)}",
+                f"-DPYHOST_RUNTIME_ZIP={_c_string(self.zip)}", f"-DPYHOST_GLIBC_MAJOR={self.glibc[0]}",
+                f"-DPYHOST_GLIBC_MINOR={self.glibc[1]}", f"-I{self.include}"]
 
 
 class CompilerError(RuntimeError):
@@ -33,8 +54,8 @@ class CompilerError(RuntimeError):
 
 
 def source_files(fmi: int) -> list[Path]:
-    """The C sources and headers of the loader for FMI version `fmi`, in a fixed order."""
-    return [HERE / name for name in (*HEADERS, *SOURCES[fmi])]
+    """The C sources and headers of the loader for FMI version `fmi` (either kind), in a fixed order."""
+    return [HERE / name for name in (*HEADERS, *SOURCES[fmi], RUNTIME_SOURCE)]
 
 
 def find_compiler(environ: dict[str, str] | None = None) -> list[str]:
@@ -76,13 +97,17 @@ def defines(build_python: str) -> list[str]:
             f"-DPYHOST_ENV={_c_string(ENVIRONMENT_VARIABLE)}", f"-DPYHOST_WRAPPER_SUFFIX={_c_string(WRAPPER_SUFFIX)}"]
 
 
-def compile_loader(out: Path, fmi: int = 2, build_python: str = sys.executable, compiler: list[str] | None = None) -> Path:
-    """Compile the loader of FMI version `fmi` into the shared library `out`; CompilerError with the
-    compiler's output if it fails."""
+def compile_loader(out: Path, fmi: int = 2, build_python: str = sys.executable, compiler: list[str] | None = None,
+                   runtime: RuntimeSettings | None = None) -> Path:
+    """Compile the loader of FMI version `fmi` into the shared library `out`: of the self-contained
+    kind with `runtime`, else of the host-Python kind; CompilerError with the compiler's output if it
+    fails."""
     if not sys.platform.startswith("linux"):
         raise CompilerError(f"the FMUs' linux64 loader can be built on Linux only (this is {sys.platform})")
     cc = compiler or find_compiler()
-    cmd = [*cc, *FLAGS, *defines(build_python), "-o", str(out), *(str(HERE / s) for s in SOURCES[fmi]), *LIBS]
+    sources = [*SOURCES[fmi], *((RUNTIME_SOURCE,) if runtime else ())]
+    extra = runtime.defines() if runtime else []
+    cmd = [*cc, *FLAGS, *defines(build_python), *extra, "-o", str(out), *(str(HERE / s) for s in sources), *LIBS]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0 or not out.is_file():
         raise CompilerError(f"compiling the FMUs' loader failed ({shlex.join(cmd)}):\n{proc.stderr.strip()}")

@@ -3,14 +3,20 @@
  * - A process that already has Python (a Python host: fmpy, libcosimpy; or a host that embeds
  *   Python) is left alone: one libpython per process, never two. Its libpython is made global if
  *   the host loaded it privately, so that the wrapper finds it.
- * - Otherwise a Python with numpy is chosen, in this order: $BALLPLATE_PYTHON (a python executable
- *   or a libpython path; when set, nothing else is tried), the interpreter the FMU was built with
- *   (PYHOST_BUILD_PYTHON, compiled in by `ballplate build`), then python3 on PATH, then
- *   /usr/local/bin/python3 and /usr/bin/python3. Each is asked in a child process for its version,
- *   its shared libpython and numpy. The chosen libpython is loaded with RTLD_GLOBAL and started on
- *   a thread of this library with its program name set to that executable, so that its home and
- *   site-packages (a virtual environment's too) are that Python's whatever the host's PATH, and
- *   without Python's signal handlers (the host keeps its Ctrl-C).
+ * - Otherwise, if $BALLPLATE_PYTHON is set (a python executable or a libpython path), that Python
+ *   and nothing else is used.
+ * - Otherwise the self-contained kind (PYHOST_RUNTIME defined) starts the Python runtime it carries
+ *   (binaries/PLATFORM/python/: its libpython, standard-library zip, extension modules and their
+ *   libraries; runtime.c), isolated from the host's environment and homed there, after checking
+ *   that this system's glibc is at least the one the runtime was built against.
+ * - The host-Python kind chooses one: the interpreter the FMU was built with (PYHOST_BUILD_PYTHON,
+ *   compiled in by `ballplate build`), then python3 on PATH, then /usr/local/bin/python3 and
+ *   /usr/bin/python3. Each is asked in a child process for its version and its shared libpython.
+ * - A chosen libpython is loaded with RTLD_GLOBAL and started on a thread of this library (with its
+ *   program name set to that executable, so that its home and site-packages, a virtual
+ *   environment's too, are that Python's whatever the host's PATH), without Python's signal
+ *   handlers (the host keeps its Ctrl-C).
+ * Nothing here keeps large buffers on the caller's stack: hosts call from threads with small stacks.
  * - Then pythonfmu's wrapper, shipped beside this library as NAME.pythonfmu.so, is loaded.
  * - At process exit, before the wrapper's static destructors (C atexit handlers run last in, first
  *   out, and ours is registered after the wrapper is loaded), the wrapper's interpreter handle is
@@ -22,7 +28,9 @@
 #define _GNU_SOURCE
 #include "pyhost.h"
 
+#include <dirent.h>
 #include <dlfcn.h>
+#include <gnu/libc-version.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
@@ -35,7 +43,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <stddef.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -53,6 +64,13 @@
 #ifndef PYHOST_WRAPPER_SUFFIX
 #define PYHOST_WRAPPER_SUFFIX ".pythonfmu.so" /* pythonfmu's wrapper: MODEL.pythonfmu.so beside MODEL.so */
 #endif
+#ifdef PYHOST_RUNTIME
+#ifndef PYHOST_RUNTIME_LIB
+#error "PYHOST_RUNTIME needs PYHOST_RUNTIME_LIB, PYHOST_RUNTIME_ZIP, PYHOST_GLIBC_MAJOR and PYHOST_GLIBC_MINOR"
+#endif
+int pyhost_runtime_initialize(void *lib, const char *home, const char *zip, const char *dynload, char *why,
+                              size_t size); /* runtime.c */
+#endif
 #define QUERY_SECONDS 60
 #define MESSAGE_SIZE 8192
 
@@ -63,7 +81,6 @@ typedef struct {
     char executable[PATH_MAX];
     char libpython[PATH_MAX];
     int major, minor;
-    char numpy[64];
     char problem[600]; /* why it cannot run the FMU; empty if it can */
 } python_t;
 
@@ -83,12 +100,7 @@ static const char QUERY[] =
     "    found = [os.path.join(d, n) for d in dirs for n in names if os.path.isfile(os.path.join(d, n))]\n"
     "    if found: w('libpython=%s\\n' % found[0])\n"
     "except Exception as e:\n"
-    "    w('libpython-error=%s\\n' % e)\n"
-    "try:\n"
-    "    import numpy\n"
-    "    w('numpy=%s\\n' % numpy.__version__)\n"
-    "except Exception as e:\n"
-    "    w('numpy-error=%s: %s\\n' % (type(e).__name__, e))\n";
+    "    w('libpython-error=%s\\n' % e)\n";
 
 /* The CPython functions used, by name from the loaded libpython. */
 typedef struct {
@@ -113,12 +125,15 @@ static char choice[2 * PATH_MAX + 200];
 static struct {
     pthread_mutex_t lock;
     pthread_cond_t changed;
-    enum { NOT_STARTED, RUNNING, STOP_REQUESTED, STOPPED } state;
+    enum { NOT_STARTED, RUNNING, STOP_REQUESTED, STOPPED, FAILED } state;
     pthread_t thread;
     pid_t pid;
     cpython_t api;
     wchar_t *program;
-} own = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_COND_INITIALIZER, NOT_STARTED, 0, 0, {0}, NULL};
+    void *lib;
+    char home[PATH_MAX], zip[PATH_MAX + 32], dynload[PATH_MAX + 32]; /* the FMU's own runtime, if started */
+    char why[400];
+} own = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_COND_INITIALIZER, NOT_STARTED, 0, 0, {0}, NULL, NULL, "", "", "", ""};
 
 __attribute__((constructor)) static void remember_self_path(void)
 {
@@ -244,7 +259,8 @@ static const char *field(const char *text, const char *key, char *value, size_t 
 /* Ask `exe` about itself; fills py, with py->problem empty when it can run the FMU. */
 static void ask(const char *exe, python_t *py)
 {
-    char out[16384], why[300], text[400];
+    static char out[16384]; /* not on the stack (see prepare_python; ask runs under its lock) */
+    char why[300], text[400];
     memset(py, 0, sizeof *py);
     if (run_query(exe, out, sizeof out, why, sizeof why) != 0) {
         put(py->problem, sizeof py->problem, "%s", why);
@@ -258,7 +274,6 @@ static void ask(const char *exe, python_t *py)
     }
     field(out, "executable", py->executable, sizeof py->executable);
     field(out, "libpython", py->libpython, sizeof py->libpython);
-    field(out, "numpy", py->numpy, sizeof py->numpy);
     if (py->major != 3 || py->minor < PYHOST_MIN_MINOR)
         put(py->problem, sizeof py->problem, "Python %d.%d, but this FMU needs Python 3.%d or newer",
                  py->major, py->minor, PYHOST_MIN_MINOR);
@@ -266,10 +281,6 @@ static void ask(const char *exe, python_t *py)
         put(py->problem, sizeof py->problem, "Python %d.%d has no shared libpython (built without "
                  "--enable-shared; install its libpython3.%d package or use another Python)",
                  py->major, py->minor, py->minor);
-    else if (!py->numpy[0])
-        put(py->problem, sizeof py->problem, "Python %d.%d without numpy (%s); install it with "
-                 "'%s -m pip install numpy'", py->major, py->minor,
-                 field(out, "numpy-error", text, sizeof text) ? text : "not importable", exe);
 }
 
 /* For $BALLPLATE_PYTHON naming a libpython: the python executable of the same installation. */
@@ -352,10 +363,16 @@ static int choose(int minor, python_t *chosen, char *where, size_t where_size, c
         return chosen->problem[0] ? -1 : 0;
     }
     append(tried, tried_size, "\n  - %s is not set", PYHOST_ENV);
-    candidate_t list[64];
-    int n = candidates(list, 64);
-    char seen[64][PATH_MAX];
-    int n_seen = 0;
+    enum { CAPACITY = 64 };
+    candidate_t *list = malloc(CAPACITY * sizeof *list);
+    char (*seen)[PATH_MAX] = malloc(CAPACITY * sizeof *seen); /* on the heap: hosts' threads have small stacks */
+    if (!list || !seen) {
+        free(list);
+        free(seen);
+        append(tried, tried_size, "\n  - out of memory");
+        return -1;
+    }
+    int n = candidates(list, CAPACITY), n_seen = 0, found = -1;
     for (int i = 0; i < n; i++) {
         char real[PATH_MAX];
         if (!realpath(list[i].path, real)) {
@@ -372,12 +389,15 @@ static int choose(int minor, python_t *chosen, char *where, size_t where_size, c
                      "libpython 3.%d loaded", chosen->minor, minor);
         if (!chosen->problem[0]) {
             put(where, where_size, "%s", list[i].where);
-            return 0;
+            found = 0;
+            break;
         }
         append(tried, tried_size, "\n  - %s (%s): %s", list[i].path, list[i].where, chosen->problem);
     }
     if (n == 0) append(tried, tried_size, "\n  - no python3 on PATH nor in /usr/local/bin, /usr/bin");
-    return -1;
+    free(list);
+    free(seen);
+    return found;
 }
 
 /* -- the Python in this process ----------------------------------------------------------- */
@@ -427,12 +447,24 @@ static int resolve(void *lib, cpython_t *api, char *missing, size_t size)
 static void *python_thread(void *unused)
 {
     (void)unused;
-    if (own.program) own.api.SetProgramName(own.program);
-    own.api.InitializeEx(0); /* 0: no signal handlers of Python's in the host */
-    void *main_state = own.api.SaveThread();
+    int started = 1;
+#ifdef PYHOST_RUNTIME
+    if (own.home[0])
+        started = pyhost_runtime_initialize(own.lib, own.home, own.zip, own.dynload, own.why, sizeof own.why) == 0;
+    else
+#endif
+    {
+        if (own.program) own.api.SetProgramName(own.program);
+        own.api.InitializeEx(0); /* 0: no signal handlers of Python's in the host */
+    }
+    void *main_state = started ? own.api.SaveThread() : NULL;
     pthread_mutex_lock(&own.lock);
-    own.state = RUNNING;
+    own.state = started ? RUNNING : FAILED;
     pthread_cond_broadcast(&own.changed);
+    if (!started) {
+        pthread_mutex_unlock(&own.lock);
+        return NULL;
+    }
     while (own.state != STOP_REQUESTED) pthread_cond_wait(&own.changed, &own.lock);
     pthread_mutex_unlock(&own.lock);
     own.api.RestoreThread(main_state);
@@ -453,6 +485,7 @@ static int start_python(void *lib, const char *exe, char *why, size_t size)
         return -1;
     }
     own.program = exe ? own.api.DecodeLocale(exe, NULL) : NULL; /* kept until the process ends */
+    own.lib = lib;
     own.pid = getpid();
     int rc = pthread_create(&own.thread, NULL, python_thread, NULL);
     if (rc != 0) {
@@ -460,27 +493,117 @@ static int start_python(void *lib, const char *exe, char *why, size_t size)
         return -1;
     }
     pthread_mutex_lock(&own.lock);
-    while (own.state != RUNNING) pthread_cond_wait(&own.changed, &own.lock);
+    while (own.state != RUNNING && own.state != FAILED) pthread_cond_wait(&own.changed, &own.lock);
+    int failed = own.state == FAILED;
     pthread_mutex_unlock(&own.lock);
+    if (failed) {
+        pthread_join(own.thread, NULL);
+        put(why, size, "%s", own.why);
+        return -1;
+    }
     return 0;
 }
+
+#ifdef PYHOST_RUNTIME
+/* dlopen every shared library in dir (the extension modules' own libraries, for their DT_NEEDED to
+ * find), retrying those that need another one of them; 0, else -1 with the first failure in why. */
+static int preload_libraries(const char *dir, char *why, size_t size)
+{
+    DIR *d = opendir(dir);
+    if (!d) return 0; /* none to load */
+    enum { MAX_LIBRARIES = 32 };
+    static char names[MAX_LIBRARIES][PATH_MAX];
+    int n = 0, done[MAX_LIBRARIES] = {0};
+    for (struct dirent *e = readdir(d); e && n < MAX_LIBRARIES; e = readdir(d))
+        if (e->d_name[0] != '.') put(names[n++], PATH_MAX, "%s/%s", dir, e->d_name);
+    closedir(d);
+    int left = n;
+    for (int pass = 0; pass < n && left > 0; pass++)
+        for (int i = 0; i < n; i++)
+            if (!done[i] && dlopen(names[i], RTLD_NOW | RTLD_LOCAL)) done[i] = 1, left--;
+    for (int i = 0; i < n; i++)
+        if (!done[i]) {
+            void *again = dlopen(names[i], RTLD_NOW | RTLD_LOCAL);
+            put(why, size, "cannot load %s: %s", names[i], again ? "?" : dlerror());
+            return -1;
+        }
+    return 0;
+}
+
+/* Start the Python runtime this FMU carries (binaries/PLATFORM/PYHOST_RUNTIME/); 0, else -1 after
+ * reporting why. */
+static int start_own_runtime(pyhost_report report, void *context)
+{
+    static char message[MESSAGE_SIZE], lib_path[PATH_MAX + 64];
+    char why[600];
+    int major = 0, minor = 0;
+    if (own.state == FAILED) { /* once is enough: a half-started interpreter is not started again */
+        put(message, sizeof message, "ballplate: this FMU's Python runtime (%s) did not start: %s", own.home, own.why);
+        report(context, PYHOST_ERROR, message);
+        return -1;
+    }
+    const char *glibc = gnu_get_libc_version();
+    if (sscanf(glibc, "%d.%d", &major, &minor) != 2 || major < PYHOST_GLIBC_MAJOR ||
+        (major == PYHOST_GLIBC_MAJOR && minor < PYHOST_GLIBC_MINOR)) {
+        put(message, sizeof message, "ballplate: this FMU's Python runtime needs glibc %d.%d or newer, and this "
+            "system has glibc %s. Run it on a newer Linux, or build the FMU on a system with this glibc.",
+            PYHOST_GLIBC_MAJOR, PYHOST_GLIBC_MINOR, glibc);
+        report(context, PYHOST_ERROR, message);
+        return -1;
+    }
+    const char *slash = strrchr(self_path, '/');
+    if (!slash) {
+        put(message, sizeof message, "ballplate: cannot tell where this FMU's binary is (dladdr gave '%s')", self_path);
+        report(context, PYHOST_ERROR, message);
+        return -1;
+    }
+    put(own.home, sizeof own.home, "%.*s/%s", (int)(slash - self_path), self_path, PYHOST_RUNTIME);
+    put(own.zip, sizeof own.zip, "%s/%s", own.home, PYHOST_RUNTIME_ZIP);
+    put(own.dynload, sizeof own.dynload, "%s/lib-dynload", own.home);
+    put(lib_path, sizeof lib_path, "%s/libs", own.home);
+    if (preload_libraries(lib_path, why, sizeof why) != 0) {
+        put(message, sizeof message, "ballplate: cannot load the libraries of this FMU's Python runtime: %s", why);
+        report(context, PYHOST_ERROR, message);
+        return -1;
+    }
+    put(lib_path, sizeof lib_path, "%s/%s", own.home, PYHOST_RUNTIME_LIB);
+    void *lib = dlopen(lib_path, RTLD_NOW | RTLD_GLOBAL);
+    if (!lib) {
+        put(message, sizeof message, "ballplate: cannot load this FMU's Python runtime %s: %s", lib_path, dlerror());
+        report(context, PYHOST_ERROR, message);
+        return -1;
+    }
+    if (start_python(lib, NULL, why, sizeof why) != 0) {
+        put(message, sizeof message, "ballplate: cannot start this FMU's Python runtime (%s): %s", own.home, why);
+        report(context, PYHOST_ERROR, message);
+        return -1;
+    }
+    const char *version = own.api.GetVersion();
+    put(choice, sizeof choice, "ballplate: started the Python runtime this FMU carries (%s, Python %.*s)", own.home,
+        (int)strcspn(version, " "), version);
+    return 0;
+}
+#endif
 
 static void report_no_python(pyhost_report report, void *context, const char *tried)
 {
     char message[MESSAGE_SIZE];
     put(message, sizeof message,
-             "ballplate: no Python found to run this FMU (it needs Python 3.%d or newer with numpy, and its "
-             "shared libpython). Tried:%s\nTo fix it: set %s to a python3 executable that has numpy (for "
+             "ballplate: no Python found to run this FMU (it needs Python 3.%d or newer and its "
+             "shared libpython). Tried:%s\nTo fix it: set %s to a python3 executable (for "
              "example a virtual environment's bin/python), or to that Python's libpython3.X.so; or install "
-             "numpy for one of the above.", PYHOST_MIN_MINOR, tried, PYHOST_ENV);
+             "a Python 3.%d+ with a shared libpython (or use the self-contained kind of FMU, which needs no Python).",
+             PYHOST_MIN_MINOR, tried, PYHOST_ENV, PYHOST_MIN_MINOR);
     report(context, PYHOST_ERROR, message);
 }
 
 /* Make sure the process has a usable, running Python; 0 if so (choice says which), else -1. */
 static int prepare_python(pyhost_report report, void *context)
 {
-    char name[PATH_MAX], message[MESSAGE_SIZE], why[400], where[PATH_MAX + 40], tried[MESSAGE_SIZE / 2] = "";
-    python_t py;
+    /* static, not on the caller's (maybe small) stack: only one thread is here at a time (load_lock) */
+    static char name[PATH_MAX], message[MESSAGE_SIZE], why[400], where[PATH_MAX + 40], tried[MESSAGE_SIZE / 2];
+    static python_t py;
+    tried[0] = '\0';
     void *lib = python_in_process(name, sizeof name);
     if (lib) {
         cpython_t api;
@@ -496,6 +619,14 @@ static int prepare_python(pyhost_report report, void *context)
                      "needs Python 3.%d or newer; one process cannot hold two Pythons. Run the FMU in a host "
                      "process without Python, or with Python 3.%d or newer.", major, minor, name, PYHOST_MIN_MINOR,
                      PYHOST_MIN_MINOR);
+            report(context, PYHOST_ERROR, message);
+            return -1;
+        }
+        if (!api.IsInitialized() && strstr(name, "/binaries/") && strstr(name, "/python/libpython")) {
+            /* an FMU's own runtime that did not start (or is being started by another FMU's loader
+             * on another thread, which the process-wide lock rules out): never start it a second way */
+            put(message, sizeof message, "ballplate: the Python runtime of an FMU in this process (%s) did not "
+                "start%s%s; this FMU cannot run in this process", name, own.why[0] ? ": " : "", own.why);
             report(context, PYHOST_ERROR, message);
             return -1;
         }
@@ -515,9 +646,13 @@ static int prepare_python(pyhost_report report, void *context)
             return -1;
         }
         put(choice, sizeof choice, "ballplate: started the libpython already in this process (%s) as %s "
-                 "(%s), numpy %s", name, py.executable, where, py.numpy);
+                 "(%s)", name, py.executable, where);
         return 0;
     }
+#ifdef PYHOST_RUNTIME
+    const char *user = getenv(PYHOST_ENV);
+    if (!user || !user[0]) return start_own_runtime(report, context);
+#endif
     if (choose(-1, &py, where, sizeof where, tried, sizeof tried) != 0) {
         report_no_python(report, context, tried);
         return -1;
@@ -535,8 +670,8 @@ static int prepare_python(pyhost_report report, void *context)
         report(context, PYHOST_ERROR, message);
         return -1;
     }
-    put(choice, sizeof choice, "ballplate: started Python %d.%d of %s (%s), libpython %s, numpy %s",
-             py.major, py.minor, py.executable, where, py.libpython, py.numpy);
+    put(choice, sizeof choice, "ballplate: started Python %d.%d of %s (%s), libpython %s",
+             py.major, py.minor, py.executable, where, py.libpython);
     return 0;
 }
 
@@ -580,12 +715,37 @@ static void *load_wrapper(pyhost_report report, void *context)
     return lib;
 }
 
+/* A lock for the whole process, not only this library: the loaders of two FMUs (each its own copy
+ * of this file) must not start Pythons at the same time from two host threads. An abstract UNIX
+ * socket name holds it (bound by one socket at a time, gone when that socket closes, nothing on
+ * disk); the descriptor to close, or -1 if no lock could be had (then this library's lock alone). */
+static int lock_process(void)
+{
+    int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    if (fd < 0) return -1;
+    struct sockaddr_un address = {.sun_family = AF_UNIX};
+    int n = snprintf(address.sun_path + 1, sizeof address.sun_path - 1, "ballplate-pyhost-%ld", (long)getpid());
+    socklen_t size = (socklen_t)(offsetof(struct sockaddr_un, sun_path) + 1 + (size_t)n);
+    for (int tries = 0; tries < 600000; tries++) { /* 10 min at most, then go on with this library's lock */
+        if (bind(fd, (struct sockaddr *)&address, size) == 0) return fd;
+        if (errno != EADDRINUSE) break;
+        struct timespec pause = {0, 1000000}; /* 1 ms */
+        nanosleep(&pause, NULL);
+    }
+    close(fd);
+    return -1;
+}
+
 void *pyhost_wrapper(pyhost_report report, void *context)
 {
     pthread_mutex_lock(&load_lock);
-    if (!wrapper && (python_ready || prepare_python(report, context) == 0)) {
-        python_ready = 1;
-        wrapper = load_wrapper(report, context);
+    if (!wrapper) {
+        int process_lock = lock_process();
+        if (python_ready || prepare_python(report, context) == 0) {
+            python_ready = 1;
+            wrapper = load_wrapper(report, context);
+        }
+        if (process_lock >= 0) close(process_lock);
     }
     void *result = wrapper;
     pthread_mutex_unlock(&load_lock);
