@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import os
 import platform
+import re
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 
 from .case import CONTROLLER, PLANT
@@ -216,6 +218,51 @@ def cold_start(build_dir: Path, out_dir: Path, plot: bool) -> dict[str, float]:
     return phases
 
 
+KINDS = ("self-contained", "host-Python")
+_HOST_SOURCE = Path(__file__).with_name("instantiate_host.c")
+
+
+def build_figures(dest: Path) -> dict[str, dict]:
+    """Per kind of FMU: the build time of both FMUs (s, forced) and each FMU's size (bytes)."""
+    from ..fmu.build import build_fmus
+
+    figures = {}
+    for kind in KINDS:
+        start = time.perf_counter()
+        fmus = build_fmus(dest / kind, force=True, host_python=kind == "host-Python")
+        figures[kind] = {"seconds": time.perf_counter() - start, "fmus": fmus,
+                         "bytes": {model: path.stat().st_size for model, path in fmus.items()}}
+    return figures
+
+
+def cold_instantiation(fmus: dict[str, Path], tmp: Path, runs: int = 5) -> float | None:
+    """Median wall time (s) of a fresh C host process's first fmi2Instantiate and initialisation of
+    the plant FMU (loading the binary, starting a Python), in a bare environment; None without a C
+    compiler."""
+    from ..fmu.native import CompilerError, find_compiler
+
+    try:
+        cc = find_compiler()
+    except CompilerError:
+        return None
+    exe = tmp / "instantiate_host"
+    if not exe.exists():
+        subprocess.run([*cc, "-std=c11", "-O1", "-o", str(exe), str(_HOST_SOURCE), "-ldl"], check=True,
+                       capture_output=True)
+    folder = tmp / f"cold_{abs(hash(str(fmus[PLANT])))}"
+    with zipfile.ZipFile(fmus[PLANT]) as z:
+        z.extractall(folder)
+    times = []
+    for _ in range(runs):
+        proc = subprocess.run([str(exe), str(folder), PLANT], capture_output=True, text=True, timeout=300,
+                              env={"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp")})
+        found = re.search(r"^seconds (\S+)$", proc.stdout, re.M)
+        if proc.returncode != 0 or not found:
+            raise RuntimeError(f"the C host could not instantiate {fmus[PLANT]}: {proc.stdout[-500:]}{proc.stderr[-500:]}")
+        times.append(float(found.group(1)))
+    return statistics.median(times)
+
+
 def machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:
@@ -259,8 +306,10 @@ def run(build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, 
             samples["cosim"].append(master_us(sc.components, sc.connections, n_steps, order=sc.order))
             samples["simulate_fmu"].append(simulate_fmu_us(ours[PLANT], n_steps // 5))
         colds = [cold_start(build_dir, tmp, plot) for _ in range(cold)]
+        builds = build_figures(tmp / "kinds")
+        instantiation = {kind: cold_instantiation(builds[kind]["fmus"], tmp) for kind in KINDS}
     med = {k: statistics.median(v) for k, v in samples.items()}
-    cold_med = {k: statistics.median(c[k] for c in colds) for k in colds[0]}
+    cold_med = {k: statistics.median(c[k] for c in colds) for k in colds[0]} if colds else {}
     rows = [
         ("1. floor: raw FMI loop, pass-through FMUs", f"{med['floor']:.1f} µs/step", ""),
         ("2. our master, pass-through FMUs", f"{med['master_pass']:.1f} µs/step",
@@ -277,9 +326,23 @@ def run(build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, 
     for name, value, ratio in rows:
         out(f"{name:<{width}}  {value:>14}  {ratio}")
     keys = [k for k in ("wall", "interpreter", "imports", "load", "run", "csv", "plot") if k in cold_med]
-    out(f"5. cold start, `ballplate simulate` paper case (30 s at 1 ms, FMUs built{', with plot' if plot else ''}), "
-        f"median of {cold}: " + ", ".join(f"{k} {cold_med[k]:.2f} s" for k in keys))
-    return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}}
+    if colds:
+        out(f"5. cold start, `ballplate simulate` paper case (30 s at 1 ms, FMUs built{', with plot' if plot else ''}), "
+            f"median of {cold}: " + ", ".join(f"{k} {cold_med[k]:.2f} s" for k in keys))
+    else:
+        out("5. cold start: not measured (--cold 0)")
+    figures = {}
+    for kind in KINDS:
+        sizes = ", ".join(f"{model} {size / 1e6:.2f} MB" for model, size in builds[kind]["bytes"].items())
+        cold_s = instantiation[kind]
+        out(f"6. {kind} FMUs: build {builds[kind]['seconds']:.1f} s (both), {sizes}; cold instantiation of the plant "
+            "in a C host: " + (f"{cold_s * 1e3:.0f} ms (median of 5 fresh processes)" if cold_s is not None
+                               else "not measured (no C compiler)"))
+        figures[f"build_s_{kind}"] = builds[kind]["seconds"]
+        figures.update({f"bytes_{kind}_{m}": b for m, b in builds[kind]["bytes"].items()})
+        if cold_s is not None:
+            figures[f"instantiate_s_{kind}"] = cold_s
+    return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures}
 
 
 def rss_mb(pid: int | str = "self") -> float:
