@@ -35,8 +35,8 @@ def why_not() -> str | None:
 
 
 def _find(root: str, prune: tuple[str, ...]) -> tuple[str, ...]:
-    skip = " -o ".join(f"-path {shlex.quote(p)}" for p in prune)
-    cmd = (f"find {shlex.quote(root)} \\( {skip} \\) -prune -o \\( -name 'python*' -o -name 'libpython*.so*' "
+    skip = "\\( " + " -o ".join(f"-path {shlex.quote(p)}" for p in prune) + " \\) -prune -o " if prune else ""
+    cmd = (f"find {shlex.quote(root)} {skip}\\( -name 'python*' -o -name 'libpython[0-9]*.so*' "
            "-o -name pyvenv.cfg \\) -print 2>/dev/null")
     return tuple(subprocess.run(["sh", "-c", cmd], capture_output=True, text=True).stdout.splitlines())
 
@@ -92,7 +92,7 @@ def script(command: list[str], keep: tuple[Path, ...]) -> str:
               for f in files if "libpython" not in Path(f).name]
     keep_patterns = "|".join(shlex.quote(str(Path(k).resolve())) + "/*" for k in keep)
     lines += ["for f in $(find / \\( -path /proc -o -path /sys -o -path /dev -o -path /run \\) -prune -o "
-              "\\( -name os.py -o -name 'libpython*.so*' \\) -type f -size +0 -print 2>/dev/null); do",
+              "\\( -name os.py -o -name 'libpython[0-9]*.so*' \\) -type f -size +0 -print 2>/dev/null); do",
               f"  case \"$f\" in {keep_patterns}|*/binaries/*/python/libpython*) ;;",
               "  */os.py) echo \"no-python: a standard library is readable: $f\" >&2; exit 98;;",
               "  *) echo \"no-python: $f is readable\" >&2; exit 98;; esac",

@@ -9,6 +9,7 @@ those paths are seen too. Prints one JSON object: module name -> file it came fr
 or frozen). Uses the standard library only.
 """
 import codecs
+import importlib.machinery
 import json
 import sys
 
@@ -18,6 +19,13 @@ def _find_class(module):
         if isinstance(value, type) and value.__module__ == module.__name__ and hasattr(value, "do_step"):
             return value
     raise SystemExit(f"no FMU class in {module.__name__}")
+
+
+def _own_spec(name: str):
+    """The spec of the file that module `name` is loaded from, found on its parent's path."""
+    parent, _, last = name.rpartition(".")
+    path = getattr(sys.modules.get(parent), "__path__", None) if parent else None
+    return importlib.machinery.PathFinder.find_spec(last, path)
 
 
 def _call(obj, name, *args):
@@ -77,6 +85,8 @@ def main(resources: str, module_name: str) -> None:
         if name == "__main__":  # this script
             continue
         spec = getattr(mod, "__spec__", None)
+        if spec is not None and spec.name != name:  # a module that put another in its place (3.13's collections.abc)
+            spec = _own_spec(name) or spec
         origin = getattr(spec, "origin", None) if spec is not None else getattr(mod, "__file__", None)
         found[name] = origin if origin not in ("built-in", "frozen") else None
     print(json.dumps(found))
