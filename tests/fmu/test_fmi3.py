@@ -221,7 +221,7 @@ def test_a_c_host_couples_the_fmi3_fmus_in_a_bare_environment_and_converges_as_p
     settled = float(next(line for line in proc.stdout.splitlines() if line.startswith("settled ")).split()[1])
     assert settled == paper_run.trajectory.time_to(1e-6)
     assert "converged 1" in proc.stdout and "reopened steps 50" in proc.stdout
-    assert "[plant 0] ballplate: started Python" in proc.stdout
+    assert "[plant 0] ballplate: started the Python runtime this FMU carries" in proc.stdout
 
 
 def test_the_ssp_of_the_fmi3_pair_passes_the_ssp_schema_and_fmpy(fmus3, tmp_path):

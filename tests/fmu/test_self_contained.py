@@ -134,6 +134,14 @@ def test_python_hosts_give_the_same_bits_with_either_kind(fmus, host_python_fmus
     assert csvs[0].read_bytes() == csvs[1].read_bytes()
 
 
+@pytest.mark.parametrize("model", MODELS)
+def test_fmpy_simulate_fmu_gives_the_same_bits_with_either_kind(fmus, host_python_fmus, model):
+    from fmpy import simulate_fmu
+
+    runs = [simulate_fmu(str(f), stop_time=0.5, output_interval=1e-3) for f in (fmus[model], host_python_fmus[model])]
+    assert runs[0].dtype == runs[1].dtype and runs[0].tobytes() == runs[1].tobytes()
+
+
 # -- in a machine with no Python ------------------------------------------------------------
 
 @pytest.fixture(scope="module")
