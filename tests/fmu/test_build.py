@@ -4,6 +4,7 @@ import os
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -107,3 +108,15 @@ def test_without_a_c_compiler_the_build_stops_with_one_clear_line(tmp_path):
 def test_a_compiler_named_in_cc_that_does_not_exist_is_named_in_the_error():
     with pytest.raises(native.CompilerError, match="CC=no-such-cc"):
         native.find_compiler({"PATH": "/nonexistent", "CC": "no-such-cc"})
+
+
+def test_the_digest_is_the_same_however_the_build_interpreter_is_named():
+    # a venv's bin/python and its bin/python3.X (a console script's shebang) are one interpreter
+    link = Path(sys.executable).with_name("python%d.%d" % sys.version_info[:2])
+    if not link.exists() or link == Path(sys.executable):
+        pytest.skip(f"no other name for {sys.executable} beside it")
+    code = ("from ballplate.fmu.build import adapter_script, source_digest; "
+            "print(source_digest(adapter_script('BallPlatePlant')))")
+    digests = {subprocess.run([exe, "-c", code], capture_output=True, text=True, check=True).stdout
+               for exe in (sys.executable, str(link))}
+    assert len(digests) == 1

@@ -109,9 +109,11 @@ class Plan:
         self.instances = instances
         groups = _resolve(instances, connections)
         self.blocks: dict[tuple[str, str], Block] = {}
-        widths = sorted({t for inst in instances.values() for t in inst.value_types()},
-                        key=lambda t: -max(np.dtype(i.numpy_type(t)).itemsize for i in instances.values()
-                                           if t in i.value_types()))
+        # widest first; types of one width in the order the instances list them (not a set's: its order
+        # follows PYTHONHASHSEED, and so did the CSV's columns)
+        kinds = dict.fromkeys(t for inst in instances.values() for t in inst.value_types())
+        widths = sorted(kinds, key=lambda t: -max(np.dtype(i.numpy_type(t)).itemsize for i in instances.values()
+                                                  if t in i.value_types()))
         for vtype in widths:
             for name, inst in instances.items():
                 if vtype not in inst.value_types():

@@ -167,7 +167,8 @@ def adapter_script(model: str) -> Path:
     return script
 
 
-def source_digest(script: Path, build_python: str = sys.executable, fmi: int = 2, host_python: bool = False) -> str:
+def source_digest(script: Path, build_python: str = native.BUILD_PYTHON, fmi: int = 2,
+                  host_python: bool = False) -> str:
     """Digest of what decides an FMU: its standard and kind, its script, the bundled files, the
     pythonfmu runtime and its version, the loader's sources and settings, the Python recorded as the
     build's (and, for the self-contained kind, its version and libpython, which it carries), and the

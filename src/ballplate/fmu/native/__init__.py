@@ -28,6 +28,9 @@ WRAPPER_SUFFIX = ".pythonfmu.so"  # pythonfmu's wrapper beside the loader: MODEL
 ENVIRONMENT_VARIABLE = "BALLPLATE_PYTHON"  # the user's choice of Python (pyhost.c)
 MIN_PYTHON = (3, 11)  # the FMUs' Python code needs this or newer (requires-python)
 HERE = Path(__file__).resolve().parent
+# the build's interpreter as the loader records it: resolved, so that however it was named (a venv's
+# bin/python, its python3.11, a console script's shebang) the same interpreter gives the same FMU
+BUILD_PYTHON = os.path.realpath(sys.executable)
 RUNTIME_SOURCE = "runtime.c"  # the self-contained kind's: starts the runtime the FMU carries
 
 
@@ -97,7 +100,7 @@ def defines(build_python: str) -> list[str]:
             f"-DPYHOST_ENV={_c_string(ENVIRONMENT_VARIABLE)}", f"-DPYHOST_WRAPPER_SUFFIX={_c_string(WRAPPER_SUFFIX)}"]
 
 
-def compile_loader(out: Path, fmi: int = 2, build_python: str = sys.executable, compiler: list[str] | None = None,
+def compile_loader(out: Path, fmi: int = 2, build_python: str = BUILD_PYTHON, compiler: list[str] | None = None,
                    runtime: RuntimeSettings | None = None) -> Path:
     """Compile the loader of FMI version `fmi` into the shared library `out`: of the self-contained
     kind with `runtime`, else of the host-Python kind; CompilerError with the compiler's output if it
