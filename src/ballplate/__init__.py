@@ -1,4 +1,4 @@
-"""ballplate: FMI 2.0 co-simulation components for the time-state control of a ball held between
+"""ballplate: FMI 2.0 and 3.0 co-simulation components for the time-state control of a ball held between
 a fixed floor and a board carried by a five-bar pantograph.
 
 Layers (import rules enforced by import-linter, see pyproject.toml):

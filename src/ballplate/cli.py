@@ -603,7 +603,7 @@ _EXITS = {
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="ballplate",
-        description="Time-state control of a ball between a floor and a board: FMI 2.0 co-simulation "
+        description="Time-state control of a ball between a floor and a board: FMI 2.0 and 3.0 co-simulation "
                     "components (plant, controller), a fixed-step master, plots.",
         epilog=f"{EXIT_CODES} Every error is one line on stderr; --debug (or BALLPLATE_DEBUG=1) adds the "
                "traceback of an unexpected one.",

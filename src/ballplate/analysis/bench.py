@@ -258,7 +258,8 @@ def cold_instantiation(fmus: dict[str, Path], tmp: Path, runs: int = 5) -> float
                               env={"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp")})
         found = re.search(r"^seconds (\S+)$", proc.stdout, re.M)
         if proc.returncode != 0 or not found:
-            raise RuntimeError(f"the C host could not instantiate {fmus[PLANT]}: {proc.stdout[-500:]}{proc.stderr[-500:]}")
+            raise RuntimeError(f"the C host could not instantiate {fmus[PLANT]}: "
+                               f"{proc.stdout[-500:]}{proc.stderr[-500:]}")
         times.append(float(found.group(1)))
     return statistics.median(times)
 
@@ -327,7 +328,8 @@ def run(build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, 
         out(f"{name:<{width}}  {value:>14}  {ratio}")
     keys = [k for k in ("wall", "interpreter", "imports", "load", "run", "csv", "plot") if k in cold_med]
     if colds:
-        out(f"5. cold start, `ballplate simulate` paper case (30 s at 1 ms, FMUs built{', with plot' if plot else ''}), "
+        plotted = ", with plot" if plot else ""
+        out(f"5. cold start, `ballplate simulate` paper case (30 s at 1 ms, FMUs built{plotted}), "
             f"median of {cold}: " + ", ".join(f"{k} {cold_med[k]:.2f} s" for k in keys))
     else:
         out("5. cold start: not measured (--cold 0)")

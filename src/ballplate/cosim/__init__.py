@@ -1,4 +1,4 @@
-"""A generic fixed-step FMI 2.0 co-simulation master on fmpy, and what goes around it.
+"""A generic fixed-step FMI 2.0 and 3.0 co-simulation master on fmpy, and what goes around it.
 
 - system: components, connections and the master's error;
 - instance: one loaded FMU instance (fmpy), its log and its raw C functions;

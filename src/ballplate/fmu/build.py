@@ -175,7 +175,8 @@ def source_digest(script: Path, build_python: str = native.BUILD_PYTHON, fmi: in
     modules that build it."""
     standard = STANDARDS[fmi]
     runtime = _runtime_dir(standard)
-    kind = "host-python" if host_python else f"self-contained {sys.version} {runtime_module.build_interpreter().libpython}"
+    kind = "host-python" if host_python else \
+        f"self-contained {sys.version} {runtime_module.build_interpreter().libpython}"
     h = hashlib.sha256(f"FMI {fmi} {standard.runtime} {_runtime_version(standard)} {kind}".encode())
     parts = [(f"adapters/{script.name}", script), ("adapters/__init__.py", script.with_name("__init__.py")),
              *((p.relative_to(PACKAGE_DIR).as_posix(), p) for p in bundled_files(fmi)),
@@ -230,8 +231,8 @@ def build_fmus(dest: Path | str | None = None, force: bool = False, quiet: bool 
         raise BuildError(f"FMI version {fmi!r}: must be one of {sorted(STANDARDS)}")
     dest = Path(dest) if dest is not None else default_dest(fmi)
     if host_python is None:
-        host_python = not force and all(
-            _built_digest(dest / f"{m}.fmu") == source_digest(adapter_script(m), fmi=fmi, host_python=True) for m in FMUS)
+        host_python = not force and all(_built_digest(dest / f"{m}.fmu") == source_digest(
+            adapter_script(m), fmi=fmi, host_python=True) for m in FMUS)
     why = None if host_python else self_contained_possible()
     host_python = host_python or why is not None
     dest.mkdir(parents=True, exist_ok=True)
@@ -248,7 +249,8 @@ def build_fmus(dest: Path | str | None = None, force: bool = False, quiet: bool 
     with tempfile.TemporaryDirectory(prefix="ballplate_build_") as tmp:
         for model in stale:
             fmu = dest / f"{model}.fmu"
-            _build_one(STANDARDS[fmi], model, adapter_script(model), fmu, digests[model], Path(tmp) / model, host_python)
+            _build_one(STANDARDS[fmi], model, adapter_script(model), fmu, digests[model], Path(tmp) / model,
+                       host_python)
             if not quiet:
                 print(f"built {fmu} ({'host-Python' if host_python else 'self-contained'}, "
                       f"{fmu.stat().st_size / 1e6:.2f} MB)")
@@ -288,7 +290,8 @@ def _stage(standard: Standard, model: str, script: Path, digest: str, folder: Pa
     (runtime_copy / "__init__.py").write_text(f'"""{standard.runtime} {_runtime_version(standard)}: its Python '
                                               f'runtime, as this FMU carries it (see ../{standard.dialect}.py)."""\n')
     boot = _BOOT.format(platform=standard.platform, folder=runtime_module.FOLDER, modules=runtime_module.MODULE_LIST)
-    (res / f"{entry}.py").write_text(standard.entry.format(model=model, package=package, adapter=script.stem, boot=boot))
+    (res / f"{entry}.py").write_text(standard.entry.format(model=model, package=package, adapter=script.stem,
+                                                           boot=boot))
     (res / "slavemodule.txt").write_text(entry)
     (res / "build_digest.txt").write_text(digest)
     return res
@@ -314,7 +317,8 @@ def _dependencies(standard: Standard, glibc: tuple[int, int] | None, glibcxx: tu
     cxx = (f" and libstdc++ with GLIBCXX_{'.'.join(map(str, glibcxx))} or newer (the C++ runtime of GCC; "
            f"{standard.runtime}'s wrapper is C++)") if glibcxx else ""
     return (f"This FMU is self-contained: it needs x86_64 Linux with glibc {glibc[0]}.{glibc[1]} or newer{cxx}, and "
-            f"nothing else: no Python. It carries its Python {sys.version_info[0]}.{sys.version_info[1]} runtime (binaries/"
+            f"nothing else: no Python. It carries its Python {sys.version_info[0]}.{sys.version_info[1]} runtime "
+            f"(binaries/"
             f"{standard.platform}/{runtime_module.FOLDER}/: libpython, the standard-library modules it imports, "
             f"their extension modules and libraries). A host written in Python 3.11 or newer runs it in its own "
             f"interpreter instead (no packages needed); ${native.ENVIRONMENT_VARIABLE} names another Python to use.\n"

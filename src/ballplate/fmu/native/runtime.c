@@ -82,10 +82,12 @@ int pyhost_runtime_initialize(void *lib, const char *home, const char *zip, cons
     config.pathconfig_warnings = 0;
     config.module_search_paths_set = 1;
     char executable[4200], option[4200];
-    snprintf(executable, sizeof executable, "%s/bin/python3", home); /* none there: sys.executable names no host Python */
+    /* none there: sys.executable names no Python of the host's */
+    snprintf(executable, sizeof executable, "%s/bin/python3", home);
     snprintf(option, sizeof option, "ballplate_runtime=%s", home);
     int rc = failed(set_string(&config, &config.home, home), is_exception, "home", why, size);
-    if (rc == 0) rc = failed(set_string(&config, &config.executable, executable), is_exception, "executable", why, size);
+    if (rc == 0)
+        rc = failed(set_string(&config, &config.executable, executable), is_exception, "executable", why, size);
     struct { PyWideStringList *list; const char *text; } items[] = {
         {&config.module_search_paths, zip}, {&config.module_search_paths, dynload}, {&config.xoptions, option}};
     for (size_t i = 0; rc == 0 && i < sizeof items / sizeof *items; i++) {
