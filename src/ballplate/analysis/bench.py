@@ -235,7 +235,7 @@ def build_figures(dest: Path) -> dict[str, dict]:
     return figures
 
 
-def cold_instantiation(fmus: dict[str, Path], tmp: Path, runs: int = 5) -> float | None:
+def cold_instantiation(fmus: dict[str, Path], tmp: Path, kind: str, runs: int = 5) -> float | None:
     """Median wall time (s) of a fresh C host process's first fmi2Instantiate and initialisation of
     the plant FMU (loading the binary, starting a Python), in a bare environment; None without a C
     compiler."""
@@ -249,7 +249,7 @@ def cold_instantiation(fmus: dict[str, Path], tmp: Path, runs: int = 5) -> float
     if not exe.exists():
         subprocess.run([*cc, "-std=c11", "-O1", "-o", str(exe), str(_HOST_SOURCE), "-ldl"], check=True,
                        capture_output=True)
-    folder = tmp / f"cold_{abs(hash(str(fmus[PLANT])))}"
+    folder = tmp / f"cold_{kind}"
     with zipfile.ZipFile(fmus[PLANT]) as z:
         z.extractall(folder)
     times = []
@@ -308,7 +308,7 @@ def run(build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, 
             samples["simulate_fmu"].append(simulate_fmu_us(ours[PLANT], n_steps // 5))
         colds = [cold_start(build_dir, tmp, plot) for _ in range(cold)]
         builds = build_figures(tmp / "kinds")
-        instantiation = {kind: cold_instantiation(builds[kind]["fmus"], tmp) for kind in KINDS}
+        instantiation = {kind: cold_instantiation(builds[kind]["fmus"], tmp, kind) for kind in KINDS}
     med = {k: statistics.median(v) for k, v in samples.items()}
     cold_med = {k: statistics.median(c[k] for c in colds) for k in colds[0]} if colds else {}
     rows = [

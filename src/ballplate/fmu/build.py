@@ -212,11 +212,6 @@ class HostPythonWarning(UserWarning):
     """The build made host-Python FMUs because a self-contained one cannot be made here."""
 
 
-def self_contained_possible() -> str | None:
-    """Why this build cannot make self-contained FMUs (one line naming the fix); None if it can."""
-    return runtime_module.why_not_self_contained()
-
-
 def build_fmus(dest: Path | str | None = None, force: bool = False, quiet: bool = True, fmi: int = 2,
                host_python: bool | None = None) -> dict[str, Path]:
     """Build (or reuse up-to-date) BallPlatePlant.fmu and TimeStateController.fmu of FMI version `fmi`
@@ -233,7 +228,7 @@ def build_fmus(dest: Path | str | None = None, force: bool = False, quiet: bool 
     if host_python is None:
         host_python = not force and all(_built_digest(dest / f"{m}.fmu") == source_digest(
             adapter_script(m), fmi=fmi, host_python=True) for m in FMUS)
-    why = None if host_python else self_contained_possible()
+    why = None if host_python else runtime_module.why_not_self_contained()
     host_python = host_python or why is not None
     dest.mkdir(parents=True, exist_ok=True)
     digests = {m: source_digest(adapter_script(m), fmi=fmi, host_python=host_python) for m in FMUS}
