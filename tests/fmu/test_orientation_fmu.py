@@ -1,6 +1,10 @@
 """Orientation control through the FMUs: the same runs as the library's, the paper CSV untouched in
 position mode, the FMU state in the middle of a loop, Jacobi masters and the FMI 3.0 pair."""
 import math
+import subprocess
+import sys
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -106,3 +110,30 @@ def test_the_fmi3_pair_reaches_the_goal_orientation_as_the_fmi2_pair_does(fmus3,
     assert r["controller.converged"][-1] == 1
     for i, c in enumerate("wxyz", start=1):
         assert np.array_equal(r[f"plant.ball_q[{i}]"], orientation_run[f"plant.ball_q{c}"])
+
+
+def simulate_unconnected(fmus, tmp_path, *args) -> subprocess.CompletedProcess:
+    """`ballplate simulate` on the paper scenario without its four links to the controller's ball_q*
+    inputs (so they keep their start values, 1, 0, 0, 0)."""
+    text = resources.files("ballplate.analysis").joinpath("scenarios", "paper.toml").read_text()
+    kept = [line for line in text.splitlines() if "-> controller.ball_q" not in line]
+    assert len(kept) == len(text.splitlines()) - 4
+    toml = tmp_path / "unconnected.toml"
+    toml.write_text("\n".join(kept))
+    return subprocess.run([sys.executable, "-m", "ballplate", "simulate", str(toml), "--no-plot", "--out",
+                           str(tmp_path / "out.csv"), "--build-dir", str(Path(fmus["BallPlatePlant"]).parent), *args],
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_an_orientation_mode_on_unconnected_quaternion_inputs_exits_non_zero_with_one_error(fmus, tmp_path):
+    proc = simulate_unconnected(fmus, tmp_path, "--set", "controller.orientation_mode=2")
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if "error" in line]
+    assert errors[0].startswith("ballplate simulate: error:") and "Traceback" not in proc.stderr
+    assert "ball_qw..ball_qz" in proc.stderr and "have not changed since the first step" in proc.stderr
+    assert "converged: yes" not in proc.stdout
+
+
+def test_position_mode_runs_on_unconnected_quaternion_inputs_as_on_connected_ones(fmus, tmp_path):
+    proc = simulate_unconnected(fmus, tmp_path, "--stop-time", "12")
+    assert proc.returncode == 0 and "converged: yes" in proc.stdout, proc.stdout + proc.stderr

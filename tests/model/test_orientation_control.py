@@ -182,3 +182,61 @@ def test_an_orientation_input_that_is_no_rotation_is_refused_in_orientation_mode
         ctrl.step(Measurement.of(y)._replace(ball_qw=0.1), 1e-3)
     with pytest.raises(ValueError, match="ball_qx"):
         ctrl.step(Measurement.of(y)._replace(ball_qx=math.nan), 1e-3)
+
+
+def closed_loop_with_stale_orientation(mode, t_stop=30.0, h=1e-3, **kwargs):
+    """The paper case with the controller's orientation inputs left at their start values (1, 0, 0, 0),
+    as in a system that does not connect them: the first error the controller raises, with its time."""
+    pp = PlantParams()
+    ctrl = TimeStateController(ControllerParams(orientation_mode=mode, q_goal=GOAL_OFF_START, **kwargs))
+    state = plant.initial_state(pp, **reference.NOMINAL_START)
+    for k in range(int(round(t_stop / h))):
+        y = Measurement.of(plant.outputs(pp, state))._replace(ball_qw=1.0, ball_qx=0.0, ball_qy=0.0, ball_qz=0.0)
+        try:
+            cmd = ctrl.step(y, h)
+        except ValueError as exc:
+            return k * h, str(exc), ctrl
+        state = plant.step(pp, state, cmd.q1_dot, cmd.q2_dot, cmd.q3_dot, h)
+    return None, None, ctrl
+
+
+GOAL_OFF_START = (1.0, 0.0, 0.0, 0.0)  # the start values themselves: a stale reading says "at the goal"
+
+
+@pytest.mark.parametrize("mode", ["tilt", "attitude"])
+def test_orientation_inputs_that_never_change_while_the_ball_rolls_are_refused_at_the_goal(mode):
+    t, message, ctrl = closed_loop_with_stale_orientation(mode)
+    assert t is not None, "the controller took unchanging orientation inputs for a measurement"
+    assert ctrl.state.converged and "have not changed since the first step" in message and "ball_qw" in message
+    assert ctrl.state.rolled > 1.0  # rad: the ball rolled (the paper case rolls it about 20 rad)
+
+
+def test_position_mode_does_not_look_at_orientation_inputs_that_never_change():
+    t, message, ctrl = closed_loop_with_stale_orientation("position")
+    assert message is None and ctrl.state.converged and ctrl.state.rolled == 0.0
+
+
+def test_a_ball_that_has_not_rolled_keeps_its_unchanged_reading_valid():
+    """At rest at the goal from the start, an unchanged reading is the truth: no refusal."""
+    ctrl = TimeStateController(ControllerParams(orientation_mode="attitude"))
+    y = plant.outputs(PlantParams(), plant.initial_state(PlantParams(), 0.0, 0.35, 0.0, 0.0, 0.0))
+    for _ in range(5):
+        cmd = ctrl.step(Measurement.of(y), 1e-3)
+    assert cmd.converged and ctrl.state.rolled == 0.0
+
+
+def test_orientation_readings_a_second_late_are_not_taken_for_stale(attitude_runs):
+    """Readings that lag the ball by 1000 steps (1 s) start to change long before the goal: the
+    controller takes them (and flies its loops on them) instead of refusing them."""
+    from collections import deque
+
+    goal, pp = attitude_runs[0][0], PlantParams()
+    ctrl = TimeStateController(ControllerParams(orientation_mode="attitude", q_goal=goal, orientation_samples=1000))
+    state = plant.initial_state(pp, **reference.NOMINAL_START)
+    late = deque([(state.qw, state.qx, state.qy, state.qz)] * 1000)
+    for _ in range(20_000):  # 20 s: at the goal from 9.5 s, then loops on the late readings
+        y = Measurement.of(plant.outputs(pp, state))
+        late.append((y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz))
+        cmd = ctrl.step(y._replace(**dict(zip(QUATERNION, late.popleft()))), 1e-3)  # raises if refused
+        state = plant.step(pp, state, cmd.q1_dot, cmd.q2_dot, cmd.q3_dot, 1e-3)
+    assert ctrl.state.q_moved and ctrl.state.loops >= 1

@@ -40,6 +40,7 @@ TURN_RULES = ("paper", "predictive", "scheduled")
 ORIENTATION_MODES = ("position", "tilt", "attitude")  # the Integer parameter orientation_mode indexes these
 LOOP = 2  # phase: an orientation loop with theta_e held still
 TRACK_GAIN = 0.25  # of the ball's measured distance from its planned path, per step, in a loop
+STALE_ROLL = 1.0  # rad: the ball rolled this far with orientation inputs that never changed: not its measurement
 
 
 def _measured_orientation(y: "Measurement") -> tuple[tuple[float, float, float, float], float]:
@@ -292,6 +293,10 @@ class ControllerState:
     loop_time: float = 0.0  # s since the loop started
     q_sum: tuple = (0.0, 0.0, 0.0, 0.0)  # the orientation readings at rest summed (signs aligned), for their mean
     q_count: int = 0  # readings in q_sum
+    q_first: tuple = ()  # the first orientation reading (orientation_mode tilt, attitude), or ()
+    q_moved: bool = False  # the orientation inputs have differed from q_first since
+    rolled: float = 0.0  # rad the ball rolled (centre path / ball_radius) while they had not
+    centre_prev: tuple = ()  # the ball centre in the world at the previous sample, m
 
     def to_dict(self) -> dict:
         """A JSON-serialisable copy (tuples as lists)."""
@@ -373,6 +378,8 @@ class TimeStateController:
         """
         p, st = self.params, self.state
         _check_measurement(p.geometry, y, h)
+        if p.orientation_mode != "position" and not st.q_moved:
+            self._watch_orientation(y)
         if p.command_delay == AUTO_DELAY and st.theta_prev is not None:
             self._detect_delay(y.theta_e)
         if st.elapsed >= p.time_budget and not self._done():  # out of time: hold still, wherever it is
@@ -538,6 +545,7 @@ class TimeStateController:
             return self._fly(y, h, delay, chi_norm, errors)
         self._turn_or_land(xi, tau, chi_norm)
         if p.orientation_mode != "position" and st.phase == 0 and st.converged and not st.holding:
+            self._check_live_orientation()
             seen = self._averaged(y)
             if seen is not None:
                 st.oriented = self._error(seen) <= p.orientation_tol
@@ -574,6 +582,29 @@ class TimeStateController:
         q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
         goal = self.params.q_goal
         return math.degrees(orientation.angle_between(q, goal)), math.degrees(orientation.tilt_between(q, goal))
+
+    def _watch_orientation(self, y: Measurement) -> None:
+        """Until the orientation inputs first change: how far the ball has rolled (rad) since the
+        first sample. Rolling without slipping on the floor turns the ball by |centre path| / r."""
+        st = self.state
+        q, centre = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz), (y.xe + y.xb, y.ye + y.yb)
+        if not st.q_first:
+            st.q_first, st.centre_prev = q, centre
+            return
+        st.q_moved = q != st.q_first
+        st.rolled += math.hypot(centre[0] - st.centre_prev[0], centre[1] - st.centre_prev[1]) / self.params.ball_radius
+        st.centre_prev = centre
+
+    def _check_live_orientation(self) -> None:
+        """Refuse orientation inputs that cannot be a measurement of this ball: unchanged since the
+        first sample (not connected: still at their start values) while it rolled over STALE_ROLL."""
+        st = self.state
+        if not st.q_moved and st.rolled > STALE_ROLL:
+            raise ValueError(
+                f"inputs ball_qw..ball_qz = {st.q_first!r} have not changed since the first step, though the ball "
+                f"has rolled {st.rolled:.3g} rad since (its centre {st.rolled * self.params.ball_radius:.3g} m): "
+                "not a measurement of this ball (not connected, or delayed longer than the run so far); connect "
+                "them to the plant's ball_q*_sensed (or ball_q*), or use orientation_mode 0")
 
     def _averaged(self, y: Measurement) -> tuple | None:
         """The mean (normalised, signs aligned) of the last orientation_samples readings at rest once
