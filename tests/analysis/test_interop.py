@@ -185,3 +185,15 @@ def test_the_crosscheck_references_are_the_paper_case_settling(crosscheck_root, 
     assert ref["time"][-1] > paper_run.t_converged
     if model == case.CONTROLLER:
         assert np.array_equal(ref["converged"], closed["converged"][k]) and ref["converged"][-1] == 1
+
+
+def test_validate_names_a_connection_to_a_connector_the_ssp_does_not_declare(ssp_file, tmp_path):
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(ssp_file) as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "SystemStructure.ssd":
+                data = data.replace(b'endConnector="xb"', b'endConnector="xbb"')
+            dst.writestr(item, data)
+    problems = dict(interop.validate([], [bad]))[bad]
+    assert problems == ["connection plant.xb_sensed -> controller.xbb: controller has no connector xbb"]

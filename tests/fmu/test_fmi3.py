@@ -225,16 +225,23 @@ def test_a_c_host_couples_the_fmi3_fmus_in_a_bare_environment_and_converges_as_p
 
 
 def test_the_ssp_of_the_fmi3_pair_passes_the_ssp_schema_and_fmpy(fmus3, tmp_path):
+    """SSP 1.0 has no arrays: the four links from the plant's ball_q_sensed array are left out and named."""
+    from fmpy.ssp.ssd import read_ssd
+
     from ballplate.analysis import case, interop
     from ballplate.cosim.ssp import export_ssp
 
     sc = case.load_scenario()
     case.for_jacobi(sc)
+    case.for_fmi3(sc)
     for c in sc.components:
         c.fmu = fmus3[c.fmu]
     ssp = export_ssp(sc, {c.name: Path(c.fmu) for c in sc.components}, tmp_path / "BallPlate.ssp")
     found = dict(interop.validate([Path(fmus3[m]) for m in MODELS], [ssp]))
     assert all(problems == [] for problems in found.values()), found
+    system = read_ssd(str(ssp)).system
+    assert len(system.connections) == len(sc.connections) - 4 == 10
+    assert "Not connected, as SSP 1.0 has no arrays: plant.ball_q_sensed[1] -> controller.ball_qw" in system.description
 
 
 @pytest.mark.parametrize("model", MODELS)

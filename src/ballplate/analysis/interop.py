@@ -35,10 +35,26 @@ def validate(fmus: list[Path], ssps: list[Path]) -> list[tuple[Path, list[str]]]
                 members = set(z.namelist())
             problems = [f"component source {c.source} is not in the SSP" for c in ssd.system.elements
                         if c.source not in members]
+            problems += _connection_problems(ssd.system)
         except Exception as exc:
             problems = [str(exc)]
         found.append((path, problems))
     return found
+
+
+def _connection_problems(system) -> list[str]:
+    """Each connection of an SSD system whose element or connector is not declared in it."""
+    declared = {e.name: {c.name for c in e.connectors} for e in system.elements}
+    problems = []
+    for c in system.connections:
+        for element, connector in ((c.startElement, c.startConnector), (c.endElement, c.endConnector)):
+            if element not in declared:
+                problems.append(f"connection {c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}: "
+                                f"no element {element}")
+            elif connector not in declared[element]:
+                problems.append(f"connection {c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}: "
+                                f"{element} has no connector {connector}")
+    return problems
 
 
 def _fmu_problems(fmu: Path, validate_fmu) -> list[str]:

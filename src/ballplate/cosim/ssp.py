@@ -5,7 +5,9 @@ parameter, input and output (with units), every connection of the scenario, the 
 inline parameter bindings, a default experiment (start, stop, and the fixed step as an OSP
 annotation that libcosim reads), and the FMUs under resources/. SSP importers step Jacobi-style.
 FMI 3.0 components get the SSP 1.0 type of each variable (Float64: Real, Int32 and UInt64:
-Integer); SSP 1.0 has no arrays, so an FMI 3.0 array variable has no connector.
+Integer); SSP 1.0 has no arrays, so an FMI 3.0 array variable has no connector, and a connection to
+or from one of its elements cannot be written: `unconnectable` lists those, `export_ssp` leaves them out
+and names them in the system's description.
 """
 from __future__ import annotations
 
@@ -45,11 +47,36 @@ def _value_text(value, vtype: str) -> str:
     return "true" if value else "false"
 
 
+def connectors(fmu: Path | str) -> set[str]:
+    """The names of the variables of an FMU that get an SSP 1.0 connector: the parameters, inputs and
+    outputs of an SSP 1.0 type that are no array."""
+    from fmpy import read_model_description
+
+    return {v.name for v in read_model_description(str(fmu)).modelVariables
+            if v.causality in KINDS and not getattr(v, "dimensions", None) and v.type in SSP_TYPES}
+
+
+def unconnectable(sc: Scenario, fmu_paths: dict[str, Path]) -> list:
+    """The scenario's connections with an end that has no SSP 1.0 connector (an element of an FMI 3.0
+    array, such as plant.ball_q_sensed[1]), in the scenario's order."""
+    names = {inst: connectors(path) for inst, path in fmu_paths.items()}
+    out = []
+    for c in sc.connections:
+        si, sv, di, dv = c.ends()
+        if sv not in names.get(si, set()) or dv not in names.get(di, set()):
+            out.append(c)
+    return out
+
+
 def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, description: str = "") -> bytes:
     """The SystemStructure.ssd of scenario `sc` whose components use the FMUs in fmu_paths (instance -> file)."""
     from fmpy import read_model_description
 
     root = Element(_q("ssd:SystemStructureDescription"), {"version": "1.0", "name": name})
+    left_out = unconnectable(sc, fmu_paths)
+    if left_out:
+        description = (f"{description} " if description else "") + (
+            "Not connected, as SSP 1.0 has no arrays: " + ", ".join(f"{c.src} -> {c.dst}" for c in left_out) + ".")
     system = SubElement(root, _q("ssd:System"), {"name": name, "description": description} if description
                         else {"name": name})
     elements = SubElement(system, _q("ssd:Elements"))
@@ -67,12 +94,13 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
         el = SubElement(elements, _q("ssd:Component"), {
             "name": comp.name, "type": "application/x-fmu-sharedlibrary",
             "source": f"resources/{Path(fmu_paths[comp.name]).name}"})
-        connectors = SubElement(el, _q("ssd:Connectors"))
+        named = connectors(fmu_paths[comp.name])
+        listed = SubElement(el, _q("ssd:Connectors"))
         for v in md.modelVariables:
-            if v.causality not in KINDS or getattr(v, "dimensions", None) or v.type not in SSP_TYPES:
+            if v.name not in named:
                 continue
             kind = SSP_TYPES[v.type]
-            c = SubElement(connectors, _q("ssd:Connector"), {"name": v.name, "kind": KINDS[v.causality]})
+            c = SubElement(listed, _q("ssd:Connector"), {"name": v.name, "kind": KINDS[v.causality]})
             SubElement(c, _q(f"ssc:{kind}"), {"unit": v.unit} if kind == "Real" and v.unit else {})
         if comp.start:
             bindings = SubElement(el, _q("ssd:ParameterBindings"))
@@ -84,7 +112,10 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
                 p = SubElement(params, _q("ssv:Parameter"), {"name": var})
                 SubElement(p, _q(f"ssv:{vtype}"), {"value": _value_text(value, vtype)})
     connections = SubElement(system, _q("ssd:Connections"))
+    left_out = unconnectable(sc, fmu_paths)
     for c in sc.connections:
+        if c in left_out:
+            continue
         si, sv, di, dv = c.ends()
         SubElement(connections, _q("ssd:Connection"), {
             "startElement": si, "startConnector": sv, "endElement": di, "endConnector": dv})
