@@ -1,14 +1,13 @@
 """Hosts not written in Python load and run both FMUs unchanged: the FMU Compliance Checker and a C
 co-simulation host, with no libpython preloaded and a bare environment (PATH=/usr/bin:/bin), the
 way OMSimulator, Dymola or an FMI Library tool would. The FMUs' linux64 binary is our loader
-(fmu/native): it picks and starts a Python with numpy, or fails instantiation with one logged message.
+(fmu/native): it starts the FMU's own Python runtime (or a host's Python), or fails instantiation with one logged message.
 
-The checker comes from $FMUCHECK or PATH (fmuCheck.linux64); .ci/run points FMUCHECK at
-../shared/tools/fmucheck/. Without it those tests skip and say why.
+The checker comes from $FMUCHECK, PATH (fmuCheck.linux64) or ../shared/tools/fmucheck/ beside the
+checkout (helpers/checker.py). Without it those tests skip and say why.
 """
 import os
 import re
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -20,13 +19,11 @@ from fmpy.util import read_csv
 
 from ballplate.analysis import crosscheck
 from ballplate.fmu import native
+from helpers.checker import CHECKER, needs_checker
 from helpers.fmu import compile_c_host
 from helpers.valgrind import VALGRIND, fmu_binary_errors
 
 MODELS = ("BallPlatePlant", "TimeStateController")
-CHECKER = os.environ.get("FMUCHECK") or shutil.which("fmuCheck.linux64")
-needs_checker = pytest.mark.skipif(not CHECKER or not Path(CHECKER).is_file(),
-                                   reason="the FMU Compliance Checker is not here (set FMUCHECK to fmuCheck.linux64)")
 needs_valgrind = pytest.mark.skipif(VALGRIND is None, reason="valgrind is not installed")
 
 

@@ -21,14 +21,12 @@ from fmpy import read_model_description
 
 from ballplate.fmu import build, runtime
 from helpers import no_python
+from helpers.checker import CHECKER, needs_checker
 from helpers.fmu import compile_c_host
 
 MODELS = ("BallPlatePlant", "TimeStateController")
 ROOT = Path(__file__).resolve().parents[2]
-CHECKER = os.environ.get("FMUCHECK") or shutil.which("fmuCheck.linux64")
 needs_namespace = pytest.mark.skipif(no_python.why_not() is not None, reason=str(no_python.why_not()))
-needs_checker = pytest.mark.skipif(not CHECKER or not Path(CHECKER).is_file(),
-                                   reason="the FMU Compliance Checker is not here (set FMUCHECK to fmuCheck.linux64)")
 BARE = {"PATH": "/usr/bin:/bin", "HOME": "/tmp"}
 
 
