@@ -13,6 +13,7 @@ theme:
     - content.code.copy
 hooks:
   - docs/hooks/variables.py
+  - docs/hooks/notebook.py
 markdown_extensions:
   - tables
   - toc:
@@ -39,8 +40,12 @@ validation:
   anchors: warn
 nav:
   - Home: index.md
+  - Installing: install.md
+  - Supported platforms: platforms.md
   - Getting started: getting-started.md
   - The command line: command-line.md
+  - Scenario and sweep files: formats.md
+  - Troubleshooting: troubleshooting.md
   - The model:
       - The model and the paper: model.md
       - The turn rules: turn-rules.md

@@ -1,7 +1,8 @@
 """MkDocs hook: the FMUs' variable tables, generated from the model descriptions of freshly built
 FMUs (never typed by hand). A page asks for one with a line `<!-- variables: MODEL -->` (FMI 2.0)
 or `<!-- variables: MODEL fmi3 -->`. The FMUs are built into $BALLPLATE_DOCS_BUILD_DIR if set (the
-tests pass theirs), else into a temporary folder, once per site build."""
+tests pass theirs), else into a temporary folder, once per site build; the folder is put in
+$BALLPLATE_DOCS_BUILD_DIR for the notebook hook to use too."""
 from __future__ import annotations
 
 import os
@@ -19,7 +20,8 @@ def _fmus(fmi: int) -> dict[str, Path]:
         from ballplate.analysis.case import fmu_folder
         from ballplate.fmu.build import build_fmus
 
-        base = os.environ.get("BALLPLATE_DOCS_BUILD_DIR") or tempfile.mkdtemp(prefix="ballplate_docs_")
+        base = os.environ.get("BALLPLATE_DOCS_BUILD_DIR") or os.environ.setdefault(
+            "BALLPLATE_DOCS_BUILD_DIR", tempfile.mkdtemp(prefix="ballplate_docs_"))
         _built[fmi] = build_fmus(fmu_folder(Path(base), fmi), fmi=fmi)
     return _built[fmi]
 
