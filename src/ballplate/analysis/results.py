@@ -42,7 +42,7 @@ class Summary:
     band: float = math.nan  # the narrowest band of BANDS that |chi| stays within to the end; nan if none
     t_band: float = math.nan  # s, from when |chi| stays within `band`
     restarts: int = -1  # excursions after the first (-1: no controller column)
-    holding: bool = False  # the controller ran out of restarts and holds still
+    holding: bool = False  # the controller holds still: out of restarts (max_restarts) or of time (time_budget)
     t_converged: float = math.nan  # s, from when the controller's `converged` stays true; nan if it does not
     orientation_error: float = math.nan  # deg, the ball's final orientation from the goal's (nan: not logged)
     tilt_error: float = math.nan  # deg, its body z axis from the goal's
@@ -65,7 +65,7 @@ class Summary:
             f"peak board speed: {self.peak_board_speed:.3f} m/s   peak joint speeds: "
             + ", ".join(f"{v:.3f}" for v in self.peak_joint_speeds) + " rad/s",
             f"smallest singularity margin: {self.min_margin:.3f}   ball left the board: {'YES' if self.left_board else 'no'}",
-            f"{settled}   restarts: {self.restarts}" + ("   HOLDING (out of restarts)" if self.holding else ""),
+            f"{settled}   restarts: {self.restarts}" + ("   HOLDING (max_restarts or time_budget ran out)" if self.holding else ""),
         ] + ([] if math.isnan(self.orientation_error) else [
             f"ball orientation: {self.orientation_error:.3g} deg from the goal, tilt {self.tilt_error:.3g} deg"
             + ("   (not controlled: orientation_mode 0)" if self.orientation_mode == 0 else

@@ -2,7 +2,7 @@
 
 Each cell of a map gathers every run with that pair of values (all values of the other axes and
 every start) and shows the largest final |chi| of those that did not fail; a failed run (an
-error, the ball off the board, not converged, or holding still out of restarts) marks its cell
+error, the ball off the board, not converged, or holding still, out of restarts or time) marks its cell
 with a red cross, the count and the largest final |chi| those reached.
 """
 from __future__ import annotations

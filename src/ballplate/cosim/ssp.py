@@ -75,7 +75,7 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
     root = Element(_q("ssd:SystemStructureDescription"), {"version": "1.0", "name": name})
     left_out = unconnectable(sc, fmu_paths)
     if left_out:
-        description = (f"{description} " if description else "") + (
+        description = (f"{description.rstrip('.')}. " if description else "") + (
             "Not connected, as SSP 1.0 has no arrays: " + ", ".join(f"{c.src} -> {c.dst}" for c in left_out) + ".")
     system = SubElement(root, _q("ssd:System"), {"name": name, "description": description} if description
                         else {"name": name})

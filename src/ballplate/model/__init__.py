@@ -8,6 +8,9 @@
 - linalg: the small dense linear algebra lq, schedule and timestate need, in plain Python;
 - schedule: the closed-form path of an excursion and the safe choice of design and direction;
 - timestate: the sampled time-state controller, Sec. 3 and 4.3;
+- orientation: the rolling ball's orientation, unit quaternions and their exact advance over a step;
+- attitude: loops of the ball with the board angle held still, which turn it at the goal (beyond the paper);
+- sensor: the ball sensor's noise, latency and orientation noise, seeded per reading;
 - reference: the in-process closed loop that a co-simulation must reproduce.
 
 Units are SI (m, rad, s). Nothing here imports another part of ballplate. What the FMUs import
