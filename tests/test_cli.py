@@ -1,4 +1,6 @@
-"""The command line, run in a subprocess as a user runs it."""
+"""The command line, run in a subprocess as a user runs it (and in this process where a test watches what
+happens inside: which outputs a scenario gets, what a long command says before it starts)."""
+import re
 import subprocess
 import sys
 import zipfile
@@ -7,6 +9,8 @@ from pathlib import Path
 
 import pytest
 from fmpy.util import read_csv
+
+from test_cli_fuzz import run_main  # cli.main in a folder: its exit code, stdout and stderr
 
 
 def ballplate(*args, cwd=None):
@@ -29,6 +33,8 @@ def ballplate(*args, cwd=None):
     (("build",), ["--build-dir", "--dest", "--force", "--fmi"]),
     (("simulate",), ["--fmi", "--order"]),
     (("bench",), ["--repeats", "--steps", "--cold", "--no-plot"]),
+    (("docs-figures",), ["--quick", "--out", "--workers", "results/docs-figures-quick"]),
+    (("compare",), ["--quick", "--starts"]),
 ])
 def test_help_lists_every_option(command, words):
     proc = ballplate(*command, "--help")
@@ -103,12 +109,13 @@ def test_validate_reports_a_broken_ssp_and_exits_1(tmp_path):
     assert not (tmp_path / "build").exists()
 
 
-@pytest.mark.parametrize("fault", ["missing", "not a zip", "no model description", "bad connection", "typo"])
+@pytest.mark.parametrize("fault", ["missing", "not a zip", "no model description", "bad connection", "typo",
+                                   "unknown start value"])
 def test_cli_faults_give_one_error_line_exit_1_and_no_complete_csv(fmus, tmp_path, fault):
     build_dir = Path(fmus["BallPlatePlant"]).parent
     toml = tmp_path / "s.toml"
     text = resources.files("ballplate.analysis").joinpath("scenarios", "paper.toml").read_text()
-    text = text.replace('csv = "results/paper.csv"', f'csv = "{tmp_path / "out.csv"}"')
+    text = text.replace("[output]\n", f'[output]\ncsv = "{tmp_path / "out.csv"}"\n')
     if fault == "missing":
         text = text.replace('fmu = "BallPlatePlant"', f'fmu = "{tmp_path / "nope.fmu"}"')
     elif fault == "not a zip":
@@ -120,6 +127,8 @@ def test_cli_faults_give_one_error_line_exit_1_and_no_complete_csv(fmus, tmp_pat
         text = text.replace('fmu = "BallPlatePlant"', f'fmu = "{tmp_path / "empty.fmu"}"')
     elif fault == "bad connection":
         text = text.replace('"plant.xb_sensed -> controller.xb"', '"plant.xbb -> controller.xb"')
+    elif fault == "unknown start value":
+        text = text.replace("[components.plant.start]\n", "[components.plant.start]\nnosuch = 1.0\n")
     else:
         text = text.replace("stop_time =", "stop_tme =")
     toml.write_text(text)
@@ -128,6 +137,127 @@ def test_cli_faults_give_one_error_line_exit_1_and_no_complete_csv(fmus, tmp_pat
     first = proc.stderr.strip().splitlines()[0]
     assert first.startswith("ballplate simulate: error:") and "Traceback" not in proc.stderr
     expected = {"missing": "nope.fmu", "not a zip": "junk.fmu", "no model description": "empty.fmu",
-                "bad connection": "xbb", "typo": "stop_tme"}[fault]
+                "bad connection": "xbb", "typo": "stop_tme", "unknown start value": "nosuch"}[fault]
     assert expected in first
-    assert not (tmp_path / "out.csv").exists()
+    assert not (tmp_path / "out.csv").exists() and not (tmp_path / "out.run.json").exists()
+
+
+PAPER_TOML = resources.files("ballplate.analysis").joinpath("scenarios", "paper.toml").read_text()
+
+
+def test_a_copied_scenario_writes_its_own_results_and_the_paper_case_still_writes_results_paper(fmus, tmp_path):
+    build_dir = str(Path(fmus["BallPlatePlant"]).parent)
+    (tmp_path / "mycase.toml").write_text(PAPER_TOML)
+    proc = ballplate("simulate", "mycase.toml", "--stop-time", "0.01", "--build-dir", build_dir, cwd=tmp_path)
+    assert proc.returncode == 3, proc.stderr
+    assert "csv: results/mycase.csv" in proc.stdout and "plot: results/mycase.png" in proc.stdout
+    results = tmp_path / "results"
+    assert sorted(p.name for p in results.iterdir()) == ["mycase.csv", "mycase.png", "mycase.run.json"]
+    mine = (results / "mycase.csv").read_bytes()
+    proc = ballplate("simulate", "--stop-time", "0.02", "--no-plot", "--build-dir", build_dir, cwd=tmp_path)
+    assert proc.returncode == 3, proc.stderr  # README's first command, shorter: results/paper.csv, as it says
+    assert "csv: results/paper.csv" in proc.stdout and len(read_csv(str(results / "paper.csv"))) == 21
+    assert (results / "mycase.csv").read_bytes() == mine and (results / "paper.run.json").is_file()
+
+
+def test_a_scenario_that_names_its_outputs_keeps_them_and_the_plot_follows_out(fmus, tmp_path):
+    build_dir = str(Path(fmus["BallPlatePlant"]).parent)
+    named = PAPER_TOML.replace("[output]\n", '[output]\ncsv = "out/named.csv"\nplot = "out/named.svg"\n')
+    (tmp_path / "named.toml").write_text(named)
+    (tmp_path / "other.toml").write_text(PAPER_TOML)
+    assert ballplate("simulate", "named.toml", "--stop-time", "0.01", "--build-dir", build_dir,
+                     cwd=tmp_path).returncode == 3
+    assert ballplate("simulate", "other.toml", "--stop-time", "0.01", "--out", "mine/run.csv", "--build-dir", build_dir,
+                     cwd=tmp_path).returncode == 3
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["named.csv", "named.run.json", "named.svg"]
+    assert sorted(p.name for p in (tmp_path / "mine").iterdir()) == ["run.csv", "run.png", "run.run.json"]
+    assert not (tmp_path / "results").exists()
+
+
+def spy(monkeypatch, module, name: str, result=None, call: bool = False) -> list[tuple]:
+    """Replace module.name by a function that records stderr so far and its arguments, then calls the real
+    one (call) or returns result; the records."""
+    real, seen = getattr(module, name), []
+
+    def watch(*args, **kwargs):
+        seen.append((sys.stderr.getvalue(), args, kwargs))
+        return real(*args, **kwargs) if call else result
+
+    monkeypatch.setattr(module, name, watch)
+    return seen
+
+
+def test_export_ssp_of_a_scenario_names_the_ssp_after_it(monkeypatch, tmp_path):
+    from ballplate.analysis import interop
+
+    (tmp_path / "mycase.toml").write_text(PAPER_TOML)
+    seen = spy(monkeypatch, interop, "export_scenario_ssp", result=tmp_path / "x.ssp")
+    monkeypatch.setattr(interop, "left_out", lambda ssp: None)  # (no SSP written to read back)
+    assert run_main(["export-ssp", "mycase.toml", "--build-dir", "b"], tmp_path)[0] == 0
+    assert run_main(["export-ssp", "--build-dir", "b", "--fmi", "3"], tmp_path)[0] == 0
+    assert seen[0][1][2] == Path("b/mycase.ssp") and seen[1][1][2] is None  # None: BallPlate.ssp beside the FMUs
+
+
+ABOUT = r"about \d+ (s|min)"
+
+
+def test_docs_figures_says_how_many_runs_and_how_long_before_it_starts(monkeypatch, tmp_path):
+    from ballplate.analysis import figures
+
+    seen = spy(monkeypatch, figures, "make_figures", result=[])
+    assert run_main(["docs-figures"], tmp_path)[0] == 0
+    assert run_main(["docs-figures", "--quick", "paper", "imperfections"], tmp_path)[0] == 0
+    (said, args, kwargs), (said_quick, args_quick, kwargs_quick) = seen
+    assert re.fullmatch(rf"docs-figures: 997 runs \(paper 1, imperfections 960, lag-mismatch 36\), {ABOUT} on 2 "
+                        rf"workers \(--quick: 37 runs, {ABOUT}, into results/docs-figures-quick\)\n", said), said
+    assert re.fullmatch(rf"docs-figures --quick: 33 runs \(paper 1, imperfections 32\), {ABOUT} on 2 workers\n",
+                        said_quick), said_quick
+    assert args[1] == Path("docs/figures") and not kwargs["quick"]
+    assert args_quick[1] == Path("results/docs-figures-quick") and kwargs_quick["quick"]
+
+
+def test_docs_figures_quick_makes_a_map_from_fewer_runs(fmus, monkeypatch, tmp_path):
+    from ballplate.analysis import figures
+
+    build_dir = str(Path(fmus["BallPlatePlant"]).parent)
+    seen = spy(monkeypatch, figures, "make_figures", call=True)
+    code, out, err = run_main(["docs-figures", "lag-mismatch", "--quick", "--out", "figs", "--build-dir", build_dir],
+                                tmp_path)
+    assert code == 0, err
+    assert re.match(rf"docs-figures --quick: 4 runs \(lag-mismatch 4\), {ABOUT} on 2 workers\n", seen[0][0]), seen
+    assert "runs: 4 " in out and (tmp_path / "figs" / "lag-mismatch-map.png").stat().st_size > 10_000
+
+
+def test_compare_says_how_many_runs_and_how_long_before_it_starts_and_quick_takes_20_starts(monkeypatch, tmp_path):
+    from ballplate.analysis import compare
+
+    seen = spy(monkeypatch, compare, "write", result=(tmp_path / "compare.md", tmp_path / "compare.png", ""))
+    assert run_main(["compare"], tmp_path)[0] == 0
+    assert run_main(["compare", "--quick", "--workers", "1"], tmp_path)[0] == 0
+    (said, args, _), (said_quick, args_quick, _) = seen
+    assert re.fullmatch(rf"compare: 1203 runs of the in-process loop \(3 turn rules from the nominal start and all 400 "
+                        rf"starts of the robustness box\), {ABOUT} on 2 workers \(--quick: 63 runs, {ABOUT}\)\n",
+                        said), said
+    assert re.fullmatch(rf"compare --quick: 63 runs of the in-process loop \(3 turn rules from the nominal start and "
+                        rf"the first 20 starts of the robustness box\), {ABOUT} on 1 worker\n", said_quick), said_quick
+    assert args[1:] == (None, 2) and args_quick[1:] == (compare.QUICK_STARTS, 1) == (20, 1)
+
+
+def test_a_long_sweep_says_how_many_runs_and_how_long_before_it_starts_a_short_one_does_not(fmus, monkeypatch,
+                                                                                              tmp_path):
+    from ballplate.analysis import sweep
+
+    build_dir = str(Path(fmus["BallPlatePlant"]).parent)
+    (tmp_path / "tiny.toml").write_text('[sweep]\nname = "tiny"\nstop_time = 0.01\n[axes]\n'
+                                        '"plant.xb0" = { grid = [0.01, 0.02] }\n')
+    seen = spy(monkeypatch, sweep, "run_sweep", call=True)
+    code, out, err = run_main(["sweep", "tiny.toml", "--workers", "1", "--build-dir", build_dir], tmp_path)
+    assert code == 0, err
+    assert seen[0][0] == "" and "runs: 2 " in out and (tmp_path / "results" / "tiny.parquet").is_file()
+    seen = spy(monkeypatch, sweep, "run_sweep", result=[])
+    assert run_main(["sweep", "robustness", "--build-dir", build_dir], tmp_path)[0] == 0
+    assert run_main(["sweep", "robustness", "--scheduler", "tcp://host:8786", "--build-dir", build_dir],
+                      tmp_path)[0] == 0
+    assert re.fullmatch(r"sweep: 400 runs of robustness, about \d+ min on 2 workers\n", seen[0][0]), seen[0][0]
+    assert re.fullmatch(r"sweep: 400 runs of robustness, about \d+ min of worker time on the scheduler "
+                        r"tcp://host:8786\n", seen[1][0]), seen[1][0]

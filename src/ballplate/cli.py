@@ -11,12 +11,14 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 import tempfile
 import time
 import traceback
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from . import __version__
@@ -42,42 +44,105 @@ class _Parser(argparse.ArgumentParser):
         return ns, extras
 
 
-def _describe(low, high, low_open, unit):
+def _describe(low: float | None, high: float | None, low_open: bool, unit: str) -> str:
+    """The range of a number as an error message states it, e.g. "a finite number > 0 s"."""
     parts = [f"> {low:g}" if low_open else f">= {low:g}"] if low is not None else []
     parts += [f"<= {high:g}"] if high is not None else []
     return "a finite number" + (" " + " and ".join(parts) if parts else "") + (f" {unit}" if unit else "")
 
 
-def _number(low: float | None = None, high: float | None = None, low_open: bool = True, unit: str = ""):
-    """argparse type: a finite float in the range (low, high] (or [low, high] with low_open False)."""
-    def number(text: str) -> float:
+@dataclass(frozen=True)
+class _Number:
+    """argparse type: a finite float in the range (low, high] (or [low, high] with low_open False), in `unit`."""
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = True
+    unit: str = ""
+
+    def __call__(self, text: str) -> float:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r}: not a number; must be {_describe(low, high, low_open, unit)}") from None
-        if not (math.isfinite(value) and (low is None or value > low or (not low_open and value == low))
-                and (high is None or value <= high)):
-            raise argparse.ArgumentTypeError(f"{text}: must be {_describe(low, high, low_open, unit)}")
+            raise argparse.ArgumentTypeError(f"{text!r}: not a number; must be {self.describe()}") from None
+        if not (math.isfinite(value) and self.contains(value)):
+            raise argparse.ArgumentTypeError(f"{text}: must be {self.describe()}")
         return value
-    return number
+
+    def contains(self, value: float) -> bool:
+        """Whether a finite value is in the range."""
+        return ((self.low is None or value > self.low or (not self.low_open and value == self.low))
+                and (self.high is None or value <= self.high))
+
+    def describe(self) -> str:
+        """The range as an error message states it, e.g. "a finite number > 0 s"."""
+        return _describe(self.low, self.high, self.low_open, self.unit)
+
+    def allowed(self) -> str:
+        """The range as --help shows it, e.g. "> 0 s" or "0.01 to 100"."""
+        unit = f" {self.unit}" if self.unit else ""
+        if self.low is not None and self.high is not None and not self.low_open:
+            return f"{self.low:g} to {self.high:g}{unit}"
+        return self.describe().removeprefix("a finite number ")
 
 
-def _whole(low: int, high: int):
+def _number(low: float | None = None, high: float | None = None, low_open: bool = True, unit: str = "") -> _Number:
+    """argparse type: a finite float in the range (low, high] (or [low, high] with low_open False)."""
+    return _Number(low, high, low_open, unit)
+
+
+@dataclass(frozen=True)
+class _Whole:
     """argparse type: a whole number from low to high."""
-    def whole(text: str) -> int:
+
+    low: int
+    high: int
+
+    def __call__(self, text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; must be {low} to {high}") from None
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"{text}: must be a whole number from {low} to {high}")
+            raise argparse.ArgumentTypeError(f"{text!r}: not a whole number; must be {self.allowed()}") from None
+        if not self.low <= value <= self.high:
+            raise argparse.ArgumentTypeError(f"{text}: must be a whole number from {self.allowed()}")
         return value
-    return whole
+
+    def allowed(self) -> str:
+        """The range as --help shows it, e.g. "1 to 256"."""
+        return f"{self.low} to {self.high}"
+
+
+def _whole(low: int, high: int) -> _Whole:
+    """argparse type: a whole number from low to high."""
+    return _Whole(low, high)
+
+
+def _text(what: str):
+    """argparse type: any text but an empty one (`what` names what it is, for the message)."""
+    def text(value: str) -> str:
+        if not value.strip():
+            raise argparse.ArgumentTypeError(f"{value!r}: empty; give {what}")
+        return value
+    return text
+
+
+# a scheduler's address: tcp://host:8786, tls://10.0.0.1:8786, tcp://[::1]:8786, host:8786
+_ADDRESS = re.compile(r"(?:[a-z][a-z0-9+.-]*://)?(?:\[[0-9a-fA-F:.]+\]|[^\s/:\[\]]+):\d{1,5}")
+
+
+def _scheduler_address(text: str) -> str:
+    """argparse type: a Dask scheduler's address, [SCHEME://]HOST:PORT."""
+    if not _ADDRESS.fullmatch(text):
+        raise argparse.ArgumentTypeError(f"{text!r}: not a scheduler address; expected [SCHEME://]HOST:PORT, "
+                                         "e.g. tcp://host:8786 or tls://host:8786")
+    return text
 
 
 def _input_file(text: str) -> str:
     """argparse type: an existing file (not a folder)."""
     path = Path(text)
+    if not text:
+        raise argparse.ArgumentTypeError("'': empty; give a file")
     if not path.exists():
         raise argparse.ArgumentTypeError(f"{text}: no such file")
     if not path.is_file():
@@ -103,7 +168,9 @@ def _output_file(*suffixes: str):
     """argparse type: a file that can be written, with one of the suffixes (any if none given)."""
     def output_file(text: str) -> str:
         path = Path(text)
-        if not text or path.is_dir():
+        if not text:
+            raise argparse.ArgumentTypeError("'': empty; give a file name")
+        if path.is_dir():
             raise argparse.ArgumentTypeError(f"{text!r}: a folder; give a file name")
         if suffixes and path.suffix.lower() not in suffixes:
             raise argparse.ArgumentTypeError(f"{text}: must end in {' or '.join(suffixes)}")
@@ -116,7 +183,7 @@ def _output_folder(text: str) -> str:
     """argparse type: a folder that exists or can be made, and can be written in."""
     path = Path(text)
     if not text:
-        raise argparse.ArgumentTypeError("'': give a folder")
+        raise argparse.ArgumentTypeError("'': empty; give a folder")
     if path.exists() and not path.is_dir():
         raise argparse.ArgumentTypeError(f"{text}: a file, not a folder")
     _writable_folder(path, text)
@@ -152,6 +219,15 @@ def _check_steps(stop_time: float, step: float, start_time: float = 0.0) -> None
                          f"must be 1 to {MAX_STEPS:.0e}")
 
 
+def _check_not_the_csv(csv: str | Path, args: argparse.Namespace) -> None:
+    """ValueError when --checkpoint or --resume names the file the run writes its rows to."""
+    for option in ("checkpoint", "resume"):
+        other = getattr(args, option)
+        if other is not None and Path(other).resolve() == Path(csv).resolve():
+            raise ValueError(f"--{option} {other}: the run's CSV too; give the CSV (--out) or the checkpoint "
+                             "another name")
+
+
 def _progress_bar():
     """A progress callback drawing on stderr when it is a terminal, else None."""
     if not sys.stderr.isatty():
@@ -183,14 +259,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.order is not None:
         sc.order = [name.strip() for name in args.order.split(",")]
     _check_steps(sc.stop_time, sc.step, sc.start_time)
+    csv = args.out or sc.csv
+    png = None if args.no_plot else (args.plot or case.plot_path(sc, csv))
+    _check_not_the_csv(csv, args)
     case.resolve_fmus(sc, Path(args.build_dir), args.fmi)
     t1 = time.perf_counter()
-    run = case.run_and_summarise(sc, args.out or sc.csv, None if args.no_plot else (args.plot or sc.plot),
-                                 progress=_progress_bar(), checkpoint=args.checkpoint, resume=args.resume)
+    run = case.run_and_summarise(sc, csv, png, progress=_progress_bar(), checkpoint=args.checkpoint,
+                                 resume=args.resume)
     print(f"{sc.source}: {sc.algorithm}, h = {sc.step:g} s, {run.result.steps} steps to t = {sc.stop_time:g} s")
     if args.resume:
         print("summary of the whole run (from its checkpoint's summary and the resumed part)" if run.whole_run else
-              f"summary of the resumed part only ({case.stats_path(args.resume)} was not found)")
+              f"summary of the resumed part only ({run.partial})")
     for line in run.summary.lines():
         print(line)
     if run.csv:
@@ -261,9 +340,17 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
 
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
-    from .analysis.interop import export_scenario_ssp
+    from .analysis.case import fmu_folder
+    from .analysis.interop import export_scenario_ssp, left_out
 
-    print(f"ssp: {export_scenario_ssp(args.scenario, Path(args.build_dir), Path(args.out) if args.out else None, args.fmi)}")
+    out = Path(args.out) if args.out else None
+    if out is None and args.scenario:  # named after its scenario, beside the FMUs: a copied scenario has its own
+        out = fmu_folder(Path(args.build_dir), args.fmi) / f"{Path(args.scenario).stem}.ssp"
+    ssp = export_scenario_ssp(args.scenario, Path(args.build_dir), out, args.fmi)
+    print(f"ssp: {ssp}")
+    note = left_out(ssp)
+    if note:  # FMI 3.0 arrays: those inputs keep their start values in an SSP tool
+        print(f"note: {note}", file=sys.stderr)
     return 0
 
 
@@ -304,12 +391,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     sw = sweeps.load(args.sweep)
     out = Path(args.out) if args.out else Path("results") / f"{sw.name}.parquet"
-    where = args.scheduler or f"a local cluster of {args.workers} worker process(es)"
-    print(f"{sw.source}: {len(sw.runs())} runs on {where}; rows to {out.with_suffix('.csv')} as they finish")
-    t0 = time.perf_counter()
     tls = (args.tls_ca, args.tls_cert, args.tls_key)
     if any(tls) and not all(tls):
         raise ValueError("--tls-ca, --tls-cert and --tls-key go together (the client's CA, certificate and key)")
+    if any(tls) and not args.scheduler:
+        raise ValueError("--tls-ca, --tls-cert and --tls-key are for a running scheduler: give --scheduler "
+                         "tls://HOST:PORT")
+    done = len(sweeps.read_rows(out.with_suffix(".csv"))) if args.resume else 0
+    long = sweeps.announcement(sw, args.workers, args.scheduler, done)
+    if long:
+        print(f"sweep: {long}", file=sys.stderr, flush=True)
+    where = args.scheduler or f"a local cluster of {args.workers} worker process(es)"
+    print(f"{sw.source}: {len(sw.runs())} runs on {where}; rows to {out.with_suffix('.csv')} as they finish")
+    t0 = time.perf_counter()
     rows = sweeps.run_sweep(sw, Path(args.build_dir), out, scheduler=args.scheduler, workers=args.workers,
                             resume=args.resume, progress=sys.stderr.isatty(),
                             keep_runs=Path(args.keep_runs).resolve() if args.keep_runs else None,
@@ -332,9 +426,12 @@ def _cmd_sweep_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .analysis.compare import write
+    from .analysis import compare
 
-    md, png, text = write(Path(args.out), args.starts, args.workers)
+    starts = compare.QUICK_STARTS if args.quick else args.starts
+    print(f"compare{' --quick' if args.quick else ''}: {compare.announcement(starts, args.workers)}",
+          file=sys.stderr, flush=True)
+    md, png, text = compare.write(Path(args.out), starts, args.workers)
     print(text, end="")
     print(f"table: {md}\nfigure: {png}")
     return 0
@@ -350,9 +447,13 @@ def _one_of(names) -> Callable[[str], str]:
 
 
 def _cmd_docs_figures(args: argparse.Namespace) -> int:
-    from .analysis.figures import FIGURES, make_figures
+    from .analysis.figures import DEFAULT_OUT, FIGURES, QUICK_OUT, announcement, make_figures
 
-    make_figures(args.figures or list(FIGURES), Path(args.out), Path(args.build_dir), args.workers)
+    names = args.figures or list(FIGURES)
+    out = Path(args.out) if args.out else QUICK_OUT if args.quick else DEFAULT_OUT
+    print(f"docs-figures{' --quick' if args.quick else ''}: {announcement(names, args.workers, args.quick)}",
+          file=sys.stderr, flush=True)
+    make_figures(names, out, Path(args.build_dir), args.workers, quick=args.quick)
     return 0
 
 
@@ -392,13 +493,16 @@ def _add_simulate(sub) -> None:
     p.add_argument("--stop-time", type=_number(0, unit="s"), help="simulated time, s (default from the scenario: 30)")
     p.add_argument("--step", type=_number(0, unit="s"), help="communication step h, s (default from the scenario: 0.001)")
     p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], help="coupling (default gauss-seidel)")
-    p.add_argument("--order", metavar="INST,INST", help="Gauss-Seidel stepping order, e.g. plant,controller "
-                   "(default from the scenario: controller,plant)")
+    p.add_argument("--order", metavar="INST,INST", type=_text("instance names, e.g. plant,controller"),
+                   help="Gauss-Seidel stepping order, e.g. plant,controller (default from the scenario: "
+                        "controller,plant)")
     p.add_argument("--every", type=_whole(1, MAX_STEPS), help="log every N-th communication point (default 1)")
-    p.add_argument("--out", type=_output_file(".csv"), help="CSV file (default from the scenario: results/paper.csv)")
-    p.add_argument("--plot", type=_output_file(*PLOT_SUFFIXES), help="PNG file (default from the scenario: results/paper.png)")
+    p.add_argument("--out", type=_output_file(".csv"), help="CSV file (default: the scenario's [output] csv, else "
+                   "results/NAME.csv, NAME the scenario file's name: results/paper.csv for the paper case)")
+    p.add_argument("--plot", type=_output_file(*PLOT_SUFFIXES), help="PNG, PDF or SVG file (default: the scenario's "
+                   "[output] plot, else the CSV's name with .png)")
     p.add_argument("--no-plot", action="store_true", help="do not draw the plot")
-    p.add_argument("--set", action="append", metavar="INST.VAR=VALUE",
+    p.add_argument("--set", action="append", metavar="INST.VAR=VALUE", type=_text("INST.VAR=VALUE"),
                    help="override a start value, e.g. --set plant.xb0=0.01 (repeatable)")
     _add_build_dir(p)
     p.add_argument("--timings", action="store_true", help="print where the wall time went (imports, load, run, csv, plot)")
@@ -434,8 +538,9 @@ def _add_plot_and_reference(sub) -> None:
 
 
 def _add_animation_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--fps", type=_number(0, 100), default=20.0, help="frames per second of the animation (default 20)")
-    p.add_argument("--speed", type=_number(0, 1000), default=1.0,
+    p.add_argument("--fps", type=_number(0.01, 100, low_open=False), default=20.0,
+                   help="frames per second of the animation (default 20)")  # a GIF holds a frame 655 s at most
+    p.add_argument("--speed", type=_number(0.001, 1000, low_open=False), default=1.0,
                    help="simulated seconds per second of the animation (default 1)")
 
 
@@ -482,8 +587,9 @@ def _add_fmu_commands(sub) -> None:
                                    "into one .ssp, for SSP importers such as libcosim and fmpy.ssp (these step "
                                    "Jacobi-style; the controller detects that its command acts one step late).")
     p.add_argument("scenario", nargs="?", type=_input_file, help="scenario TOML file (default: the built-in paper case)")
-    p.add_argument("--out", type=_output_file(".ssp"), help="SSP file (default BallPlate.ssp beside the FMUs: "
-                   "BUILD_DIR/, or BUILD_DIR/fmi3/ with --fmi 3)")
+    p.add_argument("--out", type=_output_file(".ssp"), help="SSP file (default beside the FMUs, BUILD_DIR/ or "
+                   "BUILD_DIR/fmi3/ with --fmi 3: BallPlate.ssp for the paper case, NAME.ssp for a scenario file "
+                   "NAME.toml)")
     _add_fmi(p)
     _add_build_dir(p)
     p.set_defaults(func=_cmd_export_ssp)
@@ -521,10 +627,12 @@ def _add_sweeps_and_bench(sub) -> None:
                        description="Run every run of a sweep file (grids and seeded random samples over start "
                                    "values of either FMU and the step) as a full co-simulation in Dask worker "
                                    "processes, one row of metrics per run. Rows go to NAME.csv as they finish "
-                                   "and to NAME.parquet at the end; --resume skips runs already in the CSV.")
+                                   "and to NAME.parquet at the end; --resume skips runs already in the CSV. A sweep "
+                                   "of more than about 30 s prints how many runs and about how long they take on "
+                                   "stderr before it starts.")
     p.add_argument("sweep", type=_sweep_file, help=f"sweep TOML file, or the name of a built-in sweep ({BUILTIN_SWEEPS})")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://host:8786 or "
-                   "tls://host:8786 (default: a local cluster)")
+    p.add_argument("--scheduler", metavar="ADDRESS", type=_scheduler_address,
+                   help="a running Dask scheduler, e.g. tcp://host:8786 or tls://host:8786 (default: a local cluster)")
     p.add_argument("--tls-ca", metavar="FILE", type=_input_file, help="the CA certificate of a tls:// scheduler")
     p.add_argument("--tls-cert", metavar="FILE", type=_input_file, help="this client's certificate for a tls:// scheduler")
     p.add_argument("--tls-key", metavar="FILE", type=_input_file, help="the key of that certificate")
@@ -547,18 +655,26 @@ def _add_sweeps_and_bench(sub) -> None:
                                    "worst final |chi| over pairs of grid axes, failed runs marked. Otherwise: time to "
                                    "converge over two swept start values (failures marked with x) and histograms.")
     p.add_argument("results", type=_input_file, help="results of `ballplate sweep` (.parquet or .csv)")
-    p.add_argument("--x", help="column for the horizontal axis (default: the first swept one)")
-    p.add_argument("--y", help="column for the vertical axis (default: the second swept one)")
-    p.add_argument("--map", action="append", metavar="X,Y", help="draw a map of the worst final |chi| over columns X "
-                   "and Y (repeat for more maps; default for a gridded sweep: consecutive pairs of its grid axes)")
+    p.add_argument("--x", type=_text("a column name"), help="column for the horizontal axis (default: the first "
+                   "swept one)")
+    p.add_argument("--y", type=_text("a column name"), help="column for the vertical axis (default: the second "
+                   "swept one)")
+    p.add_argument("--map", action="append", metavar="X,Y", type=_text("two column names, X,Y"),
+                   help="draw a map of the worst final |chi| over columns X and Y (repeat for more maps; default for "
+                        "a gridded sweep: consecutive pairs of its grid axes)")
     p.add_argument("--out", type=_output_file(*PLOT_SUFFIXES), help="PNG file (default: next to the results)")
     p.set_defaults(func=_cmd_sweep_plot)
 
     p = sub.add_parser("compare", help="the three turn rules side by side: nominal start and robustness box",
                        description="Run the nominal start and the starts of the robustness sweep in the in-process "
                                    "loop under each turn rule (paper, predictive, scheduled); write a Markdown table "
-                                   "(times, switches, peak tau and speeds, smallest margin, ball offset) and a figure.")
-    p.add_argument("--starts", type=_whole(1, 400), help="how many starts of the robustness box (default: all 400)")
+                                   "(times, switches, peak tau and speeds, smallest margin, ball offset) and a figure. "
+                                   "Before it starts, it prints how many runs and about how long they take on stderr.")
+    starts = p.add_mutually_exclusive_group()
+    starts.add_argument("--starts", type=_whole(1, 400), help="how many starts of the robustness box (default: all "
+                        "400: 1203 runs, minutes)")
+    starts.add_argument("--quick", action="store_true", help="the first 20 starts of the box only: 63 runs instead "
+                        "of 1203, seconds (the same as --starts 20)")
     p.add_argument("--workers", type=_whole(1, 256), default=2, help="worker processes (default 2)")
     p.add_argument("--out", type=_output_folder, default="results",
                    help="folder for compare.md and compare.png (default results)")
@@ -569,7 +685,8 @@ def _add_sweeps_and_bench(sub) -> None:
                                    "master on them, the in-process loop, the co-simulation of the paper case, "
                                    "fmpy.simulate_fmu, and the cold start of `ballplate simulate`.")
     p.add_argument("--repeats", type=_whole(1, 1000), default=5, help="runs per figure (default 5)")
-    p.add_argument("--steps", type=_whole(1, 10**7), default=10000, help="steps per run (default 10000, the active 10 s)")
+    p.add_argument("--steps", type=_whole(5, 10**7), default=10000,
+                   help="steps per run (default 10000, the active 10 s; fmpy.simulate_fmu runs a fifth of them)")
     p.add_argument("--cold", type=_whole(0, 100), default=3, help="fresh `ballplate simulate` processes timed (default 3)")
     p.add_argument("--no-plot", action="store_true", help="time the cold start without drawing the plot")
     p.add_argument("--sweep-runs", type=_whole(0, 100_000), default=0, metavar="N",
@@ -578,15 +695,18 @@ def _add_sweeps_and_bench(sub) -> None:
     _add_build_dir(p)
     p.set_defaults(func=_cmd_bench)
 
-    from .analysis.figures import DEFAULT_OUT, FIGURES
+    from .analysis.figures import DEFAULT_OUT, FIGURES, QUICK_OUT
     p = sub.add_parser("docs-figures", help="make the figures of the documentation and the README from runs",
                        description="Run what each figure shows through the FMUs and our master and draw it: "
-                                   "paper (the paper case, seconds), imperfections (960 sweep runs, about 5 min on "
-                                   "2 workers), lag-mismatch (36 runs). Default: all of them.")
+                                   "paper (the paper case, seconds), imperfections (960 sweep runs, minutes), "
+                                   "lag-mismatch (36 runs). Default: all of them. Before it starts, "
+                                   "it prints how many runs and about how long they take on stderr.")
     p.add_argument("figures", nargs="*", type=_one_of(FIGURES), metavar="FIGURE",
                    help=f"which figures ({', '.join(FIGURES)}; default all)")
-    p.add_argument("--out", type=_output_folder, default=str(DEFAULT_OUT),
-                   help=f"folder for the figures (default {DEFAULT_OUT})")
+    p.add_argument("--out", type=_output_folder, help=f"folder for the figures (default {DEFAULT_OUT}; with --quick "
+                   f"{QUICK_OUT})")
+    p.add_argument("--quick", action="store_true", help="fewer runs, for a look: each sweep at the first and last "
+                   f"value of each grid axis (37 runs in all instead of 997), into {QUICK_OUT} unless --out")
     p.add_argument("--workers", type=_whole(1, 256), default=2, help="worker processes for the sweeps (default 2)")
     _add_build_dir(p)
     p.set_defaults(func=_cmd_docs_figures)
@@ -619,7 +739,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_sweeps_and_bench(sub)
     for name, p in sub.choices.items():
         p.epilog = f"Exit codes: {_EXITS.get(name, '0 success, 1 error, 2 bad command line')}."
+        for action in p._actions:
+            _show_range(action)
     return parser
+
+
+def _show_range(action: argparse.Action) -> None:
+    """Add the range a number option allows to its help: "(default 2)" becomes "(default 2; 1 to 256)"."""
+    if not isinstance(action.type, (_Number, _Whole)) or not action.help:
+        return
+    allowed = action.type.allowed()
+    action.help = f"{action.help[:-1]}; {allowed})" if action.help.endswith(")") else f"{action.help} ({allowed})"
 
 
 def _debug(args: argparse.Namespace | None) -> bool:

@@ -1,7 +1,12 @@
 """The paper case in one place: the built-in scenario agrees with the library's defaults, and the
 plant's on-board rule gives the same end in the in-process loop and the co-simulation."""
 import math
+import os
+import shutil
+import subprocess
+import sys
 from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -104,3 +109,34 @@ def test_a_resumed_runs_summary_is_the_whole_runs(fmus, tmp_path):
     case.stats_path(tmp_path / "ck.json").unlink()  # without the summary beside the checkpoint: this part's only
     part = case.run_and_summarise(second, tmp_path / "d.csv", None, resume=tmp_path / "ck.json")
     assert not part.whole_run and part.summary.min_margin > one_go.summary.min_margin
+    assert part.partial == f"{case.stats_path(tmp_path / 'ck.json')} was not found"
+
+
+def _simulate(tmp_path, seed, *args):
+    """`ballplate simulate` (paper case, no plot) in a process of its own with this PYTHONHASHSEED."""
+    proc = subprocess.run([sys.executable, "-m", "ballplate", "simulate", "--no-plot", "--build-dir",
+                           str(tmp_path / "build"), *args], capture_output=True, text=True, timeout=600,
+                          env=dict(os.environ, PYTHONHASHSEED=seed))
+    assert proc.returncode in (0, 3), proc.stderr[-2000:]
+    return proc.stdout
+
+
+def test_a_run_checkpointed_and_resumed_in_other_processes_writes_the_same_bytes_and_summary(fmus, tmp_path):
+    """Seeds 0, 2 and 5 give three processes whose set and dict orders differ: the first 6 s with a
+    checkpoint in one, the rest resumed in another, the whole 12 s in a third."""
+    shutil.copytree(Path(fmus["BallPlatePlant"]).parent, tmp_path / "build")
+    whole = _simulate(tmp_path, "0", "--stop-time", "12", "--out", str(tmp_path / "whole.csv"))
+    _simulate(tmp_path, "2", "--stop-time", "6", "--out", str(tmp_path / "a.csv"), "--checkpoint",
+              str(tmp_path / "ck"))
+    resumed = _simulate(tmp_path, "5", "--stop-time", "12", "--out", str(tmp_path / "b.csv"), "--resume",
+                        str(tmp_path / "ck"))
+    a, b = (tmp_path / "a.csv").read_bytes(), (tmp_path / "b.csv").read_bytes()
+    header, rest = b.split(b"\n", 1)
+    assert a.startswith(header + b"\n") and a + rest == (tmp_path / "whole.csv").read_bytes()
+    assert "summary of the whole run" in resumed
+
+    def summary(out):  # the summary's lines: after the run's line (and the resume's), before csv:
+        lines = [x for x in out.splitlines()[1:] if not x.startswith("summary of the")]
+        return lines[:next(i for i, x in enumerate(lines) if x.startswith("csv:"))]
+
+    assert summary(resumed) == summary(whole) and len(summary(whole)) >= 6

@@ -30,14 +30,30 @@ from .runinfo import read_run_info, scenario_of, write_run_info
 
 PLANT, CONTROLLER = "BallPlatePlant", "TimeStateController"  # model identifiers of the built-in FMUs
 PLOT_ROWS = 50_000  # rows drawn at most (every k-th row of a longer run)
+RESULTS = Path("results")  # the folder of a run's outputs that neither its scenario nor the command line names
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:
-    """A scenario file, or the built-in paper case when path is None; the built-in FMUs stay names."""
+    """A scenario file, or the built-in paper case when path is None; the built-in FMUs stay names.
+    Its CSV is the one its [output] names, else `default_csv(path)`: a copied scenario writes its own."""
     if path is None:
         text = resources.files("ballplate.analysis").joinpath("scenarios", "paper.toml").read_text()
-        return scenarios.parse(text, "<built-in paper>", Path.cwd(), FMUS)
-    return scenarios.load(path, FMUS)
+        sc = scenarios.parse(text, "<built-in paper>", Path.cwd(), FMUS)
+    else:
+        sc = scenarios.load(path, FMUS)
+    if sc.csv is None:
+        sc.csv = str(default_csv(path))
+    return sc
+
+
+def default_csv(path: str | Path | None = None) -> Path:
+    """RESULTS/NAME.csv, NAME the scenario file's stem ("paper" for the built-in paper case, path None)."""
+    return RESULTS / f"{Path(path).stem if path is not None else 'paper'}.csv"
+
+
+def plot_path(sc: Scenario, csv: str | Path) -> Path:
+    """Where the plot of a run to `csv` goes: the scenario's [output] plot, else the CSV's name with .png."""
+    return Path(sc.plot) if sc.plot else Path(csv).with_suffix(".png")
 
 
 def fmu_folder(build_dir: Path, fmi: int = 2) -> Path:
@@ -145,15 +161,16 @@ class CaseRun:
     csv: Path | None
     png: Path | None
     seconds: dict[str, float]
-    whole_run: bool = True  # False: a resumed run whose earlier part's summary was not found (this part's only)
+    whole_run: bool = True  # False: a resumed run whose earlier part's summary was not usable (this part's only)
+    partial: str = ""  # why not, then: the summary file missing, of another checkpoint or of other columns
 
 
 def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | None,
                       progress: Callable[[float], None] | None = None, checkpoint=None, resume=None) -> CaseRun:
     """Co-simulate the scenario (FMUs resolved), stream the rows to CSV, summarise them in constant
     memory and draw the plot (at most PLOT_ROWS rows) when both csv and png are given. The run
-    information (scenario, FMU identities) is written beside the CSV once the settings are checked,
-    before the run starts (runinfo.py)."""
+    information (scenario, FMU identities) is written beside the CSV once the FMUs are loaded and
+    initialised, before the first row (runinfo.py): a run that cannot start leaves no file."""
     from .plot import plot_run
 
     t0 = time.perf_counter()
@@ -161,13 +178,15 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
         raise ValueError(f"stop time {sc.stop_time!r} s, step {sc.step!r} s: both must be finite, the step > 0")
     n_rows = int(round((sc.stop_time - sc.start_time) / sc.step)) // sc.every + 1
     kept = Decimated(n_rows, PLOT_ROWS) if png and csv else None
-    earlier = _read_stats(resume) if resume is not None else None  # the resumed run's part before
+    earlier, partial = _read_stats(resume) if resume is not None else (None, "")  # the resumed run's part before
     stats: list[RunStats] = []
 
     def on_rows(columns, rows):
+        nonlocal earlier, partial
         if not stats:
-            stats.append(earlier if earlier is not None and earlier.columns == list(columns)
-                         else RunStats(columns, goal(sc), attitude_goal(sc)))
+            if earlier is not None and earlier.columns != list(columns):
+                earlier, partial = None, f"{stats_path(resume)} is of a run with other columns"
+            stats.append(earlier or RunStats(columns, goal(sc), attitude_goal(sc)))
         stats[0].update(rows)
         if kept is not None:
             kept.add(rows)
@@ -187,7 +206,7 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
     if checkpoint is not None:
         _write_stats(checkpoint, stats[0])
     whole = resume is None or (earlier is not None and stats[0] is earlier)
-    return CaseRun(result, stats[0].summary(), Path(csv) if csv else None, drawn, seconds, whole)
+    return CaseRun(result, stats[0].summary(), Path(csv) if csv else None, drawn, seconds, whole, partial)
 
 
 def stats_path(checkpoint: str | Path) -> Path:
@@ -200,15 +219,21 @@ def _write_stats(checkpoint: str | Path, stats: RunStats) -> None:
     stats_path(checkpoint).write_text(json.dumps(dict(steps=steps, stats=stats.to_dict())))
 
 
-def _read_stats(resume: str | Path) -> RunStats | None:
-    """The summary state saved with the checkpoint `resume`, if it is there and of that checkpoint."""
+def _read_stats(resume: str | Path) -> tuple[RunStats | None, str]:
+    """The summary state saved with the checkpoint `resume`, or None and why it cannot be used."""
+    path = stats_path(resume)
     try:
-        saved = json.loads(stats_path(resume).read_text())
+        saved = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None, f"{path} was not found"
+    except (OSError, ValueError) as exc:
+        return None, f"{path} is not readable ({exc})"
+    try:
         if saved["steps"] != json.loads(Path(resume).read_text())["steps"]:
-            return None
-        return RunStats.from_dict(saved["stats"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
+            return None, f"{path} is of another checkpoint ({saved['steps']} steps, not the checkpoint's)"
+        return RunStats.from_dict(saved["stats"]), ""
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        return None, f"{path} is not the summary of a run ({exc})"
 
 
 def draw_csv(csv: str | Path, png: str | Path, l: float | None = None, d: float | None = None,

@@ -20,6 +20,14 @@ from ..model.timestate import TURN_RULES, ControllerParams
 
 T_STOP = 30.0  # s, at most per run
 H = 1e-3  # s
+QUICK_STARTS = 20  # starts of the box that `compare --quick` runs
+# What it costs, for the estimate announced before it starts. Measured (2026-12, 2 shared cores, CPU time): a
+# run of the in-process loop until it converges takes 0.63 s on average over the rules and every 25th start of
+# the box (the paper rule's 0.90 s: its runs simulate about 21 s; predictive's 0.46 s, 12 s; scheduled's 0.55 s,
+# 9 s), and the figure's run of the nominal start to T_STOP 0.8 s.
+RUN_S = 0.6  # s of a worker's wall time per run
+FIGURE_RUN_S = 0.8  # s per rule, in this process
+POOL_START_S = 1.0  # s to start the worker processes
 
 
 @dataclass
@@ -58,6 +66,32 @@ def box_starts(n: int | None = None) -> list[dict]:
 
     runs = load("robustness").runs()[:n]
     return [{k.split(".", 1)[1]: v for k, v in r.items() if k != "run"} for r in runs]
+
+
+def n_runs(n_starts: int | None = None) -> int:
+    """Runs of a comparison of the first n_starts starts of the box (all when None): each rule on each, and
+    on the nominal start."""
+    return len(TURN_RULES) * (1 + len(box_starts(n_starts)))
+
+
+def estimate_seconds(n_starts: int | None = None, workers: int = 2) -> float:
+    """Estimated wall time of `write(..., n_starts, workers)`, s."""
+    return POOL_START_S + math.ceil(n_runs(n_starts) / workers) * RUN_S + len(TURN_RULES) * FIGURE_RUN_S
+
+
+def announcement(n_starts: int | None = None, workers: int = 2) -> str:
+    """One line saying what a comparison does and roughly how long it takes (and with --quick, when that is
+    shorter), to print before it starts."""
+    from .sweep import about, count
+
+    n = len(box_starts(n_starts))
+    starts = f"the first {n} starts" if n_starts and n > 1 else "the first start" if n_starts else f"all {n} starts"
+    line = (f"{n_runs(n_starts)} runs of the in-process loop ({len(TURN_RULES)} turn rules from the nominal start "
+            f"and {starts} of the robustness box), {about(estimate_seconds(n_starts, workers))} on "
+            f"{count(workers, 'worker')}")
+    if n > QUICK_STARTS:
+        line += f" (--quick: {n_runs(QUICK_STARTS)} runs, {about(estimate_seconds(QUICK_STARTS, workers))})"
+    return line
 
 
 def _run(args):

@@ -48,6 +48,19 @@ METRICS = ("converged", "t_1e3", "t_1e6", "switches", "peak_board_speed", "peak_
 _SWEEP_KEYS = {"name", "scenario", "samples", "seed", "stop_time", "settle", "step"}
 
 
+# What a run costs, for the estimate announced before a sweep starts. Measured (2026-12, the 2 shared cores of
+# the development machine): a co-simulation step costs about 90 us while the controller works (`ballplate
+# bench`, figure 4); a run ends `settle` s after its controller reports converged, 6 to 9 s into the runs of
+# imperfections and robustness on average (20 s in lag-mismatch); every 40th run of imperfections took 0.71 s
+# of a worker on average, 340 s for the 960 runs on 2 workers (docs/rig.md gives 296 s, measured on a day
+# the machine was less loaded).
+STEP_S = 88e-6  # s of a worker's wall time per co-simulation step
+TYPICAL_RUN_S = 7.0  # s a typical run simulates before its controller reports converged
+RUN_START_S = 0.05  # s to set a run up in a worker (instantiate and initialise both FMUs)
+CLUSTER_START_S = 3.0  # s to start a local cluster and send it the FMUs
+LONG_S = 30.0  # s: a sweep estimated to take longer says so before it starts
+
+
 class SweepError(ValueError):
     """A sweep file that cannot be run (names the file and the key)."""
 
@@ -333,6 +346,48 @@ def _typed(r: dict) -> dict:
             except ValueError:
                 out[k] = v
     return out
+
+
+def run_seconds(sweep: Sweep) -> float:
+    """Estimated wall time of one run of the sweep in a worker, s: until its controller typically reports
+    converged, plus the settle time, at most the stop time."""
+    return RUN_START_S + min(sweep.stop_time, TYPICAL_RUN_S + sweep.settle) / sweep.step * STEP_S
+
+
+def estimate_seconds(sweep: Sweep, workers: int, runs: int | None = None) -> float:
+    """Estimated wall time of `runs` runs of the sweep (default: all) on a local cluster of `workers`, s."""
+    n = len(sweep.runs()) if runs is None else runs
+    return CLUSTER_START_S + math.ceil(n / max(1, workers)) * run_seconds(sweep) if n else 0.0
+
+
+def about(seconds: float) -> str:
+    """A duration as people say it: "about 8 s", "about 40 s", "about 6 min", "about 2.5 h"."""
+    if seconds < 20:
+        return f"about {max(1, round(seconds))} s"
+    if seconds < 90:
+        return f"about {round(seconds, -1):.0f} s"
+    if seconds < 90 * 60:
+        return f"about {round(seconds / 60)} min"
+    return f"about {seconds / 3600:.1f} h"
+
+
+def count(n: int, noun: str) -> str:
+    """n and the noun, plural when n is not 1: "1 run", "36 runs"."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def announcement(sweep: Sweep, workers: int, scheduler: str | None = None, done: int = 0) -> str | None:
+    """One line saying what a sweep will do and roughly how long it takes, to print before it starts; None
+    for a sweep estimated to take less than LONG_S (on a scheduler: of worker time)."""
+    runs = len(sweep.runs())
+    todo = runs - done
+    seconds = todo * run_seconds(sweep) if scheduler else estimate_seconds(sweep, workers, todo)
+    if seconds < LONG_S:
+        return None
+    what = f"{count(todo, 'run')} of {sweep.name}" + (f" ({done} of {runs} already in the CSV)" if done else "")
+    if scheduler:
+        return f"{what}, {about(seconds)} of worker time on the scheduler {scheduler}"
+    return f"{what}, {about(seconds)} on {count(workers, 'worker')}"
 
 
 def default_timeout(sweep: Sweep) -> float:
