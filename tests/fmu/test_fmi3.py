@@ -242,6 +242,7 @@ def test_the_ssp_of_the_fmi3_pair_passes_the_ssp_schema_and_fmpy(fmus3, tmp_path
     system = read_ssd(str(ssp)).system
     assert len(system.connections) == len(sc.connections) - 4 == 10
     assert "Not connected, as SSP 1.0 has no arrays: plant.ball_q_sensed[1] -> controller.ball_qw" in system.description
+    assert interop.left_out(ssp).endswith("plant.ball_q_sensed[4] -> controller.ball_qz.")
 
 
 @pytest.mark.parametrize("model", MODELS)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import zipfile
 from pathlib import Path
 
-from ..cosim.ssp import export_ssp
+from ..cosim.ssp import LEFT_OUT, export_ssp
 from . import case
 
 DESCRIPTION = "ball between floor and board, pantograph plant and time-state controller"
@@ -20,6 +20,14 @@ def export_scenario_ssp(scenario: str | Path | None, build_dir: Path, out: Path 
     case.resolve_fmus(sc, build_dir, fmi)
     out = Path(out) if out else case.fmu_folder(build_dir, fmi) / "BallPlate.ssp"
     return export_ssp(sc, {c.name: Path(c.fmu) for c in sc.components}, out, DESCRIPTION)
+
+
+def left_out(ssp_path: Path) -> str | None:
+    """The sentence of an SSP's description naming the connections SSP 1.0 could not hold, if any."""
+    from fmpy.ssp.ssd import read_ssd
+
+    description = read_ssd(str(ssp_path)).system.description or ""
+    return description[description.index(LEFT_OUT):] if LEFT_OUT in description else None
 
 
 def validate(fmus: list[Path], ssps: list[Path]) -> list[tuple[Path, list[str]]]:

@@ -106,16 +106,15 @@ def simulate(
     nonzero (e.g. "controller.converged"), instead of at stop_time; with `stop_after` (s), at the
     first logged row at least that long after it first was (to let a plant settle), still at most
     at stop_time.
-    `log_to` receives every FMU log line as it comes. `on_start()` is called once the settings are
-    checked (a resume file included), before any FMU is loaded. Raises MasterError with one clear
+    `log_to` receives every FMU log line as it comes. `on_start()` is called once the FMUs are loaded
+    and initialised (start values, and a resume file's states, accepted), before the first row is
+    written: a run that cannot start leaves nothing of it behind. Raises MasterError with one clear
     line (and the FMU's log) on any failure.
     """
     t_begin = time.perf_counter()
     if not 0.0 <= stop_after < math.inf:
         raise MasterError(f"stop_after = {stop_after!r} s: must be finite and >= 0")
     run = _validate(components, connections, stop_time, step, start_time, algorithm, order, every, resume)
-    if on_start is not None:
-        on_start()
     csv_path = Path(csv) if csv is not None else None
     instances: dict[str, Instance] = {}
     timings = dict(load=0.0, init=0.0, run=0.0, csv=0.0)
@@ -127,6 +126,8 @@ def simulate(
         log.setup(plan.columns, plan.dtype, start_time, every * step)
         timings["load"] = time.perf_counter() - t_begin
         _initialise(components, instances, run)
+        if on_start is not None:
+            on_start()
         log.writer = _open_csv(csv_path, log.columns)
         _first_row(plan, log, run)
         timings["init"] = time.perf_counter() - t_begin - timings["load"]

@@ -68,6 +68,14 @@ def unconnectable(sc: Scenario, fmu_paths: dict[str, Path]) -> list:
     return out
 
 
+def left_out_text(left_out: list) -> str:
+    """The sentence of an SSP's description that names the connections it leaves out."""
+    return LEFT_OUT + ", ".join(f"{c.src} -> {c.dst}" for c in left_out) + "."
+
+
+LEFT_OUT = "Not connected, as SSP 1.0 has no arrays: "
+
+
 def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, description: str = "") -> bytes:
     """The SystemStructure.ssd of scenario `sc` whose components use the FMUs in fmu_paths (instance -> file)."""
     from fmpy import read_model_description
@@ -75,8 +83,7 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
     root = Element(_q("ssd:SystemStructureDescription"), {"version": "1.0", "name": name})
     left_out = unconnectable(sc, fmu_paths)
     if left_out:
-        description = (f"{description.rstrip('.')}. " if description else "") + (
-            "Not connected, as SSP 1.0 has no arrays: " + ", ".join(f"{c.src} -> {c.dst}" for c in left_out) + ".")
+        description = (f"{description.rstrip('.')}. " if description else "") + left_out_text(left_out)
     system = SubElement(root, _q("ssd:System"), {"name": name, "description": description} if description
                         else {"name": name})
     elements = SubElement(system, _q("ssd:Elements"))
