@@ -164,13 +164,13 @@ def _units(text: str):
 
 def _named_options(text: str, commands: dict[str, set[str]]):
     """(the commands an option is documented under, the option) for every option the text names. A
-    code span `ballplate COMMAND ...` names options of COMMAND; else the commands its table row or
-    sentence names (`ballplate COMMAND`), else those of its section's heading, else any command."""
+    code span `ballplate COMMAND ...` names options of COMMAND; else the command its section's heading
+    names, else the commands its table row or sentence names (`ballplate COMMAND`), else any command."""
     def named(text):
         return {c for c in COMMAND.findall(text) if c in commands}
 
     for heading, unit in _units(text):
-        context = named(unit) or named(heading) or set(commands)
+        context = named(heading) or named(unit) or set(commands)
         rest = unit
         for span in SPAN.finditer(unit):
             code = span.group(1) or span.group(2)
@@ -208,8 +208,6 @@ def test_every_ballplate_command_line_on_any_page_uses_options_that_command_has(
     assert lines >= 30
 
 
-@pytest.mark.xfail(strict=True, reason="command-line.md is a summary: it does not yet name every option under "
-                   "its command (when it does, this passes and the marker must go)")
 def test_every_option_of_every_command_is_on_the_command_line_page():
     top, commands = _parsers()
     covered = {(c, option) for where, option in _named_options((DOCS / "command-line.md").read_text(), commands)
