@@ -27,11 +27,19 @@ def _checkout_files() -> set[str]:
     return found
 
 
+def _is_worker(config) -> bool:
+    """A pytest-xdist worker: the controlling process alone checks the checkout, before and after all."""
+    return hasattr(config, "workerinput")
+
+
 def pytest_sessionstart(session):
-    session.config.stash[_BEFORE] = _checkout_files()
+    if not _is_worker(session.config):
+        session.config.stash[_BEFORE] = _checkout_files()
 
 
 def pytest_sessionfinish(session, exitstatus):
+    if _is_worker(session.config):
+        return
     new = sorted(_checkout_files() - session.config.stash.get(_BEFORE, set()))
     if new:
         print(f"\nthe tests left {len(new)} new file(s) in the checkout, e.g. {new[:5]}", file=sys.stderr)
