@@ -87,8 +87,7 @@ class TimeStateController(SafeSlave):
         doc = {name: (unit, f"{text} (plant output {source.get(name, name)})")
                for name, (unit, text) in timestate.MEASUREMENT_DOC.items()}
         self.declare_inputs(START_INPUTS, doc)
-        self.declare_outputs(timestate.Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, -1, 0, 0, False, 0.0, False, 0.0, 0.0),
-                             timestate.COMMAND_DOC)
+        self.declare_outputs(timestate.Command(orientation_error=0.0, tilt_error=0.0), timestate.COMMAND_DOC)
         self._controller = None
         self._read_inputs = attrgetter(*timestate.Measurement._fields)
 

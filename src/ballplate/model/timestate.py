@@ -222,22 +222,23 @@ MEASUREMENT_DOC = {
 
 
 class Command(NamedTuple):
-    """What the controller commands for the next step, and its diagnostics."""
+    """What the controller commands for the next step, and its diagnostics (built by keyword; the
+    defaults are the controller at rest, the order is the FMU's output order)."""
 
-    q1_dot: float  # rad/s
-    q2_dot: float
-    q3_dot: float
-    mu1: float  # m/rad
-    mu2: float
-    mu3: float  # rad/s
-    phase: int  # +1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop (theta_e still)
-    switches: int  # reversals of the direction of tau so far
-    design: int  # the design in use: its index in the family (scheduled), or -1 for the fixed Q, R design
-    delay: int  # steps by which the command acts late, as used (detected or set): 0 or 1
-    restarts: int  # excursions started after the first
-    holding: bool  # past max_restarts: holding still
-    chi_norm: float  # |chi| at the sample, chi of eq. 10
-    converged: bool
+    q1_dot: float = 0.0  # rad/s
+    q2_dot: float = 0.0
+    q3_dot: float = 0.0
+    mu1: float = 0.0  # m/rad
+    mu2: float = 0.0
+    mu3: float = 0.0  # rad/s
+    phase: int = 0  # +1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop (theta_e still)
+    switches: int = 0  # reversals of the direction of tau so far
+    design: int = -1  # the design in use: its index in the family (scheduled), or -1 for the fixed Q, R design
+    delay: int = 0  # steps by which the command acts late, as used (detected or set): 0 or 1
+    restarts: int = 0  # excursions started after the first
+    holding: bool = False  # past max_restarts: holding still
+    chi_norm: float = 0.0  # |chi| at the sample, chi of eq. 10
+    converged: bool = False
     orientation_error: float = math.nan  # deg, geodesic angle from the ball's orientation to q_goal
     tilt_error: float = math.nan  # deg, angle between the ball's body z axis and q_goal's
 
@@ -288,7 +289,7 @@ class ControllerState:
     stalled: bool = False  # the board did not move over the last step although both commands turned it
     oriented: bool = False  # at the last stop, the orientation was within orientation_tol
     loops: int = 0  # orientation loops started so far
-    loop: tuple = ()  # the loop being flown (attitude.Loop, flat: its fields then its times), or ()
+    loop: dict = field(default_factory=dict)  # the loop being flown (attitude.Loop's fields by name), or {}
     loop_from: tuple = ()  # where it started: q1, q2 (rad), theta_e (rad), ball centre x, y, E x, y (m)
     loop_time: float = 0.0  # s since the loop started
     q_sum: tuple = (0.0, 0.0, 0.0, 0.0)  # the orientation readings at rest summed (signs aligned), for their mean
@@ -314,32 +315,19 @@ class _Excursion(NamedTuple):
 
     k_out: tuple
     k_back: tuple
-    landing: tuple
+    landing: schedule.Modes
 
 
-def _landing_modes(k_back) -> tuple:
-    """Modes of F = A - B K_back for xi(0) = expm(-F tau) xi(tau), F = V diag(lam) V^-1: per
-    eigenvalue, (lam, row of V^-1, column of V). All four are kept and the real part of their sum
-    taken: linalg.eig computes in complex arithmetic, so the halves of a conjugate pair are not
-    exact conjugates (and a double real eigenvalue may come out as a pair or as two)."""
-    lam, v = linalg.eig(closed_loop(k_back))
-    vinv = linalg.inv(v)
-    return tuple((lam[i], tuple(vinv[i]), tuple(row[i] for row in v)) for i in range(len(lam)))
-
-
-def _excursions(k_plus, k_minus) -> dict[int, _Excursion]:
-    """The design's excursion for each outbound direction (+1: K+ out, K- back; -1: the mirror)."""
+def _excursions(k_plus, k_minus, up: schedule.Modes, down: schedule.Modes) -> dict[int, _Excursion]:
+    """The design's excursion for each outbound direction (+1: K+ out, K- back; -1: the mirror), with
+    `up` and `down` the closed loops of K+ and K- (schedule.Modes)."""
     kp, km = _matrix(k_plus), _matrix(k_minus)
-    return {1: _Excursion(kp, km, _landing_modes(k_minus)), -1: _Excursion(km, kp, _landing_modes(k_plus))}
+    return {1: _Excursion(kp, km, down), -1: _Excursion(km, kp, up)}
 
 
-def _landing(modes: tuple, xi: tuple[float, float, float, float], tau: float) -> float:
-    """|xi| on arrival at tau = 0 under the return closed loop of `modes`, started at tau."""
-    x0, x1, x2, x3 = xi
-    y0 = y1 = y2 = y3 = 0.0
-    for lam, (a, b, c, d), (v0, v1, v2, v3) in modes:  # xi(0) = Re sum of modes of expm(-F tau) xi
-        w = (a * x0 + b * x1 + c * x2 + d * x3) * cmath.exp(-lam * tau)
-        y0, y1, y2, y3 = y0 + (v0 * w).real, y1 + (v1 * w).real, y2 + (v2 * w).real, y3 + (v3 * w).real
+def _landing(back: schedule.Modes, xi: tuple[float, float, float, float], tau: float) -> float:
+    """|xi| on arrival at tau = 0 under the return closed loop `back`, started at tau."""
+    y0, y1, y2, y3 = back.at(xi, -tau)  # xi(0) = expm(-F tau) xi(tau)
     return math.sqrt(y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
 
 
@@ -349,10 +337,11 @@ class TimeStateController:
     def __init__(self, params: ControllerParams | None = None) -> None:
         self.params = p = params or ControllerParams()
         self.k_plus, self.k_minus = lq_gains(p.Q, p.R)
-        self._fixed = _excursions(self.k_plus, self.k_minus)
+        self._fixed = _excursions(self.k_plus, self.k_minus, schedule.Modes(closed_loop(self.k_plus)),
+                                  schedule.Modes(closed_loop(self.k_minus)))
         self._modes = self._fixed[1].landing
         self.designs = [schedule.Design(w) for w in p.family] if p.turn_rule == "scheduled" else []
-        self._family = [_excursions(d.k_plus, d.k_minus) for d in self.designs]
+        self._family = [_excursions(d.k_plus, d.k_minus, d.up, d.down) for d in self.designs]
         # for command_delay = 1: the plant's motion, without its singularity guard or (in effect) board edge
         self._plant_model = plant.PlantParams(p.geometry, board_half_width=sys.float_info.max, min_margin=0.0)
         self.state = ControllerState()
@@ -392,8 +381,8 @@ class TimeStateController:
             # or d is reported then.
             st.held_start = True
             chi_norm = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e ** 2)
-            cmd = Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, 0, False, chi_norm, False,
-                          *self._orientation_errors(y))
+            cmd = Command(**{**self._diagnostics(delay, chi_norm, self._orientation_errors(y)),
+                             "restarts": 0, "holding": False})
         else:
             # with a motor lag, control the rest state q + T w: its rate is the command exactly, so
             # with delay 1 it is predicted at t + h from the command acting now like the lag-free plant
@@ -404,6 +393,12 @@ class TimeStateController:
         st.last_q_dot = cmd[:3]
         st.theta_prev, st.h_prev, st.mu3_sent = y.theta_e, h, (cmd.mu3, st.mu3_sent[0])
         return cmd
+
+    def _diagnostics(self, delay: int, chi_norm: float, errors: tuple[float, float]) -> dict:
+        """The fields of a Command that report the controller's state, by name."""
+        st = self.state
+        return dict(switches=st.switches, design=st.design, delay=delay, restarts=max(st.excursions - 1, 0),
+                    holding=st.holding, chi_norm=chi_norm, orientation_error=errors[0], tilt_error=errors[1])
 
     def _done(self) -> bool:
         """Stopped at the goal: the position, and the orientation as orientation_mode asks."""
@@ -554,8 +549,7 @@ class TimeStateController:
         elif st.q_count:  # readings at rest are averaged only while at rest
             st.q_sum, st.q_count = (0.0, 0.0, 0.0, 0.0), 0
         if st.phase == 0:
-            return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, st.switches, st.design, delay, max(st.excursions - 1, 0),
-                           st.holding, chi_norm, self._done(), *errors)
+            return Command(converged=self._done(), **self._diagnostics(delay, chi_norm, errors))
         excursion, sigma = self._excursion(), st.direction
         if st.phase == sigma:
             k, mu3 = excursion.k_out, sigma * p.mu3_max
@@ -569,8 +563,8 @@ class TimeStateController:
         q1_dot, q2_dot = joint_speeds(pose, mu1 * mu3, mu2 * mu3, p.min_margin)  # eq. 22-24
         phi1_next = forward(p.geometry, y.q1 + q1_dot * h, y.q2 + q2_dot * h).phi1
         q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
-        return Command(q1_dot, q2_dot, q3_dot, mu1, mu2, mu3, st.phase, st.switches, st.design, delay,
-                       max(st.excursions - 1, 0), st.holding, chi_norm, False, *errors)
+        return Command(q1_dot=q1_dot, q2_dot=q2_dot, q3_dot=q3_dot, mu1=mu1, mu2=mu2, mu3=mu3, phase=st.phase,
+                       **self._diagnostics(delay, chi_norm, errors))
 
     # -- orientation (orientation_mode tilt, attitude; attitude.py) --------------------------------
     def _orientation_errors(self, y: Measurement) -> tuple[float, float]:
@@ -659,7 +653,7 @@ class TimeStateController:
         if choice is None:
             return False
         st.excursions, st.loops, st.phase, st.loop_time = st.excursions + 1, st.loops + 1, LOOP, 0.0
-        st.loop = (*choice.loop[:-1], *choice.loop.times)
+        st.loop = choice.loop._asdict()
         st.loop_from = (y.q1, y.q2, y.theta_e, y.xe + y.xb, y.ye + y.yb, y.xe, y.ye)
         return True
 
@@ -670,7 +664,7 @@ class TimeStateController:
         returns the motors to where the loop started."""
         p, st = self.params, self.state
         g = p.geometry
-        loop = attitude.Loop(*st.loop[:9], tuple(st.loop[9:]))
+        loop = attitude.Loop(**{**st.loop, "times": tuple(st.loop["times"])})
         q1_0, q2_0, theta_0, cx0, cy0, ex0, ey0 = st.loop_from
         pose = forward(g, y.q1, y.q2)
         if not delay:
@@ -693,9 +687,9 @@ class TimeStateController:
         q3_dot = (theta_0 - y.theta_e - (target.phi1 - pose.phi1)) / h  # theta_e = phi1 + q3 held
         st.loop_time = t_next
         if last:
-            st.phase, st.loop, st.loop_from = 0, (), ()
-        return Command((q1 - y.q1) / h, (q2 - y.q2) / h, q3_dot, 0.0, 0.0, 0.0, LOOP, st.switches, st.design, delay,
-                       max(st.excursions - 1, 0), st.holding, chi_norm, False, *errors)
+            st.phase, st.loop, st.loop_from = 0, {}, ()
+        return Command(q1_dot=(q1 - y.q1) / h, q2_dot=(q2 - y.q2) / h, q3_dot=q3_dot, phase=LOOP,
+                       **self._diagnostics(delay, chi_norm, errors))
 
 
 def _check_measurement(g: Geometry, y: Measurement, h: float) -> None:
