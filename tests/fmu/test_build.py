@@ -13,7 +13,7 @@ from ballplate.fmu.build import DIGEST_NAME, FMUS, adapter_script, build_fmus, p
 
 MODELS = tuple(FMUS)
 # what an FMU carries of ballplate (under its private package): the package __init__, model/, the
-# adapter base, its own adapter script, and pythonfmu's runtime
+# FMU base, its own adapter script, and pythonfmu's runtime
 MODEL_FILES = ("__init__", "rolling", "pantograph", "plant", "lq", "schedule", "orientation", "sensor", "timestate",
                "reference", "attitude", "linalg")
 BASE_FILES = ("__init__", "fmi2", "slave", "variables", "state", "units", "structure")

@@ -1,4 +1,4 @@
-"""The FMU side: the pythonfmu adapter base that every ballplate FMU shares, its binary, and the build.
+"""The FMU side: the FMU base (slave.SafeSlave) that every ballplate FMU shares, its binary, and the build.
 
 Inside an FMU run only `fmi2` (pythonfmu's classes), `slave`, `variables`, `state`, `units` and
 `structure` (with `ballplate.model`), from the FMU's private copy; `build` and `native` (the C

@@ -14,7 +14,7 @@ only ones we run):
   a Python and forwards the FMI calls to the wrapper of pythonfmu or pythonfmu3,
   `binaries/PLATFORM/MODEL.pythonfmu.so`; in the self-contained kind `binaries/PLATFORM/python/`;
 - `resources/ballplate_DIGEST/`: the FMU's private copy of what runs inside it: ballplate's
-  `__init__`, `model/`, the adapter base (`fmu/` without this module; of the dialects, the FMU's
+  `__init__`, `model/`, the FMU base (`fmu/` without this module; of the dialects, the FMU's
   own), the FMU's adapter script (`fmu/adapters/`) and the Python runtime of pythonfmu or
   pythonfmu3 (`fmu/_pythonfmu/` or `fmu/_pythonfmu3/`, the version of the wrapper);
 - `resources/MODEL_DIGEST.py`, the module the wrapper imports (named in `resources/slavemodule.txt`):
@@ -93,10 +93,10 @@ if _sys._xoptions.get("ballplate_runtime"):
 _ENTRY_FMI2 = '''"""The module pythonfmu imports for {model}: its FMI 2.0 class, from this FMU's private package."""
 {boot}
 from {package}.fmu.adapters.{adapter} import {model} as _Adapter
-from {package}.fmu.fmi2 import Fmi2Adapter
+from {package}.fmu.fmi2 import Fmi2Dialect
 
 
-class {model}(_Adapter, Fmi2Adapter):
+class {model}(_Adapter, Fmi2Dialect):
     """{model} as an FMI 2.0 co-simulation FMU: its adapter on pythonfmu's Fmi2Slave."""
 
 
@@ -108,7 +108,7 @@ globals().setdefault("_references_for_pythonfmu", []).append(globals())
 _ENTRY_FMI3 = '''"""The module pythonfmu3 imports for {model}: its FMI 3.0 class, from this FMU's private package."""
 {boot}
 from {package}.fmu.adapters.{adapter} import {model} as _Adapter
-from {package}.fmu.fmi3 import Fmi3Adapter as Fmi3Slave  # pythonfmu3 finds the class by this name in its bases
+from {package}.fmu.fmi3 import Fmi3Dialect as Fmi3Slave  # pythonfmu3 finds the class by this name in its bases
 
 
 class {model}(_Adapter, Fmi3Slave):
@@ -133,8 +133,8 @@ class Standard:
 
 
 STANDARDS = {
-    2: Standard(2, "fmi2", "Fmi2Adapter", "pythonfmu", "linux64", _ENTRY_FMI2, ""),
-    3: Standard(3, "fmi3", "Fmi3Adapter", "pythonfmu3", "x86_64-linux", _ENTRY_FMI3, "fmi3"),
+    2: Standard(2, "fmi2", "Fmi2Dialect", "pythonfmu", "linux64", _ENTRY_FMI2, ""),
+    3: Standard(3, "fmi3", "Fmi3Dialect", "pythonfmu3", "x86_64-linux", _ENTRY_FMI3, "fmi3"),
 }
 
 

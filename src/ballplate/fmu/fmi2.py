@@ -1,4 +1,4 @@
-"""The FMI 2.0 dialect of the adapter base: pythonfmu's Fmi2Slave, its variable types, accessors and
+"""The FMI 2.0 dialect of the FMU base (slave.SafeSlave): pythonfmu's Fmi2Slave, its variable types, accessors and
 model description.
 
 Inside an FMU, pythonfmu's classes come from the copy of its Python modules the FMU carries
@@ -34,11 +34,11 @@ CAPABILITIES = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True, needsE
 _CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input, "output": Fmi2Causality.output}
 _FMI_TYPE = {float: ("Real", Real), int: ("Integer", Integer), bool: ("Boolean", Boolean)}
 
-__all__ = ["CAPABILITIES", "Fmi2Adapter", "RUNTIME_MODULES", "RUNTIME_PACKAGE"]
+__all__ = ["CAPABILITIES", "Fmi2Dialect", "RUNTIME_MODULES", "RUNTIME_PACKAGE"]
 
 
-class Fmi2Adapter(Fmi2Slave):
-    """pythonfmu's Fmi2Slave as the adapter base uses it (mixed in after SafeSlave)."""
+class Fmi2Dialect(Fmi2Slave):
+    """pythonfmu's Fmi2Slave as the FMU base uses it (mixed in after SafeSlave)."""
 
     _call_prefix = "fmi2"
     _arrays = False  # every declared variable is a ScalarVariable

@@ -1,4 +1,4 @@
-"""The FMI 3.0 dialect of the adapter base: pythonfmu3's Fmi3Slave, its variable types, accessors and
+"""The FMI 3.0 dialect of the FMU base (slave.SafeSlave): pythonfmu3's Fmi3Slave, its variable types, accessors and
 model description, with what pythonfmu3 0.3.4 lacks made good here.
 
 Against the FMI 2.0 dialect: Float64, Int32 and UInt64 (a declaration marked unsigned, the seed)
@@ -54,7 +54,7 @@ CAPABILITIES = dict(needsExecutionTool=False, canBeInstantiatedOnlyOncePerProces
 _CAUSALITY = {"parameter": Fmi3Causality.parameter, "input": Fmi3Causality.input, "output": Fmi3Causality.output,
               "independent": Fmi3Causality.independent}
 
-__all__ = ["CAPABILITIES", "Fmi3Adapter", "RUNTIME_MODULES", "RUNTIME_PACKAGE"]
+__all__ = ["CAPABILITIES", "Fmi3Dialect", "RUNTIME_MODULES", "RUNTIME_PACKAGE"]
 
 
 def _fmi_type(vtype: type, unsigned: bool) -> tuple[str, type]:
@@ -69,8 +69,8 @@ def _text(value) -> str:
     return str(value).lower() if isinstance(value, bool) else str(value)
 
 
-class Fmi3Adapter(Fmi3Slave):
-    """pythonfmu3's Fmi3Slave as the adapter base uses it (mixed in after SafeSlave)."""
+class Fmi3Dialect(Fmi3Slave):
+    """pythonfmu3's Fmi3Slave as the FMU base uses it (mixed in after SafeSlave)."""
 
     _call_prefix = "fmi3"
     _arrays = True  # the adapter's ARRAYS are array variables

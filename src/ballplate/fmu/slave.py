@@ -1,7 +1,8 @@
-"""Shared base of the pythonfmu adapters in fmu_src/: lifecycle and errors, for FMI 2.0 and 3.0.
+"""The FMU base: lifecycle and errors that the adapter of every FMU (its script in fmu_src/) builds
+on, for FMI 2.0 and 3.0. "Adapter" means those scripts only; the standard's part is a dialect.
 
-The standard's own part is a dialect mixed in after this base (fmi2.Fmi2Adapter on pythonfmu,
-fmi3.Fmi3Adapter on pythonfmu3): the pythonfmu base class, the variable types and accessors, the
+The standard's own part is a dialect mixed in after this base (fmi2.Fmi2Dialect on pythonfmu,
+fmi3.Fmi3Dialect on pythonfmu3): the pythonfmu base class, the variable types and accessors, the
 model description, where the start time comes from. An FMU's class is the adapter (a SafeSlave)
 and one dialect, composed in the module pythonfmu imports (fmu/build.py).
 
