@@ -26,6 +26,7 @@ from . import __version__
 DEFAULT_BUILD = Path("build")
 MAX_STEPS = 10**9  # communication steps in one run (a day of wall time at 50 us a step)
 EXIT_CODES = "Exit codes: 0 success, 1 error, 2 bad command line, 3 a run that completed but did not converge."
+# (each command's own in its --help: _EXITS, below)
 _MAIN_START = time.perf_counter()
 
 
@@ -219,15 +220,6 @@ def _check_steps(stop_time: float, step: float, start_time: float = 0.0) -> None
                          f"must be 1 to {MAX_STEPS:.0e}")
 
 
-def _check_not_the_csv(csv: str | Path, args: argparse.Namespace) -> None:
-    """ValueError when --checkpoint or --resume names the file the run writes its rows to."""
-    for option in ("checkpoint", "resume"):
-        other = getattr(args, option)
-        if other is not None and Path(other).resolve() == Path(csv).resolve():
-            raise ValueError(f"--{option} {other}: the run's CSV too; give the CSV (--out) or the checkpoint "
-                             "another name")
-
-
 def _progress_bar():
     """A progress callback drawing on stderr when it is a terminal, else None."""
     if not sys.stderr.isatty():
@@ -247,26 +239,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     import fmpy.fmi2  # noqa: F401  (imported here so that --timings counts it as an import)
 
-    from .analysis import case
-    from .cosim.scenario import apply_overrides
+    from .analysis.api import simulate
+    from .analysis.case import animate_csv
 
     t_imports = time.perf_counter()
-    sc = case.load_scenario(args.scenario)
-    apply_overrides(sc, args.set or [])
-    for attr in ("stop_time", "step", "algorithm", "every"):
-        if getattr(args, attr) is not None:
-            setattr(sc, attr, getattr(args, attr))
-    if args.order is not None:
-        sc.order = [name.strip() for name in args.order.split(",")]
-    _check_steps(sc.stop_time, sc.step, sc.start_time)
-    csv = args.out or sc.csv
-    png = None if args.no_plot else (args.plot or case.plot_path(sc, csv))
-    _check_not_the_csv(csv, args)
-    case.resolve_fmus(sc, Path(args.build_dir), args.fmi)
-    t1 = time.perf_counter()
-    run = case.run_and_summarise(sc, csv, png, progress=_progress_bar(), checkpoint=args.checkpoint,
-                                 resume=args.resume)
-    print(f"{sc.source}: {sc.algorithm}, h = {sc.step:g} s, {run.result.steps} steps to t = {sc.stop_time:g} s")
+    run = simulate(args.scenario, stop_time=args.stop_time, step=args.step, start=args.set or [], fmi=args.fmi,
+                   algorithm=args.algorithm, order=args.order, every=args.every, csv=args.out or True,
+                   plot=False if args.no_plot else (args.plot or True), build_dir=args.build_dir, keep=False,
+                   checkpoint=args.checkpoint, resume=args.resume, progress=_progress_bar())
+    sc = run.scenario
+    print(f"{sc.source}: {sc.algorithm}, h = {sc.step:g} s, {run.steps} steps to t = {sc.stop_time:g} s")
     if args.resume:
         print("summary of the whole run (from its checkpoint's summary and the resumed part)" if run.whole_run else
               f"summary of the resumed part only ({run.partial})")
@@ -274,21 +256,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(line)
     if run.csv:
         print(f"csv: {run.csv}")
-    if run.png:
-        print(f"plot: {run.png}")
+    if run.plot:
+        print(f"plot: {run.plot}")
     if args.animate and run.csv:
         out = args.animate if args.animate != "auto" else str(run.csv.with_suffix(".gif"))
-        print(f"animation: {case.animate_csv(run.csv, out, args.fps, args.speed).path}")
+        print(f"animation: {animate_csv(run.csv, out, args.fps, args.speed).path}")
     t3 = time.perf_counter()
+    t1 = t_imports + run.seconds["setup"]  # the scenario read and the FMUs built if stale
     print(f"wall time: {t3 - t0:.2f} s (setup and build check {t1 - t0:.2f} s, run {run.seconds['run']:.2f} s, "
           f"plot {run.seconds['plot']:.2f} s)")
     if args.timings:
-        tm = run.result.timings
+        tm = run.timings
         print(f"timings: main={t3 - _MAIN_START:.3f}s, imports={t_imports - _MAIN_START:.3f}s, "
               f"build_check={t1 - t_imports:.3f}s, load={tm['load'] + tm['init']:.3f}s, run={tm['run']:.3f}s, "
               f"csv={tm['csv']:.3f}s, summary={run.seconds['run'] - sum(tm.values()):.3f}s, "
               f"plot={run.seconds['plot']:.3f}s")
-    return 0 if run.summary.converged else 3
+    return 0 if run.converged else 3
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -486,7 +469,6 @@ def _add_simulate(sub) -> None:
         description="Co-simulate the FMUs of a scenario with the fixed-step master, stream the outputs to "
                     "CSV and draw the plot. Built-in FMUs are built first when missing or stale. Without "
                     "SCENARIO the built-in paper case runs (goal (0, 0.35) m, h = 1 ms, 30 s).",
-        epilog="Exit codes: 0 converged, 1 error, 2 bad command line, 3 completed without converging.",
     )
     p.add_argument("scenario", nargs="?", type=_input_file, help="scenario TOML file (default: the built-in paper case)")
     _add_fmi(p)
@@ -712,12 +694,11 @@ def _add_sweeps_and_bench(sub) -> None:
     p.set_defaults(func=_cmd_docs_figures)
 
 
-# exit codes each command can give, shown in its --help
-_EXITS = {
-    "simulate": "0 converged, 1 error, 2 bad command line, 3 completed without converging",
-    "reference": "0 converged, 1 error, 2 bad command line, 3 completed without converging",
-    "validate": "0 no problem, 1 a problem found (each printed) or an error, 2 bad command line",
-}
+# exit codes each command can give, shown in its --help (the default: _EXITS_OF_ANY)
+_RUN_EXITS = "0 converged, 1 error, 2 bad command line, 3 completed without converging"
+_EXITS = {"simulate": _RUN_EXITS, "reference": _RUN_EXITS,
+          "validate": "0 no problem, 1 a problem found (each printed) or an error, 2 bad command line"}
+_EXITS_OF_ANY = "0 success, 1 error, 2 bad command line"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -738,7 +719,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fmu_commands(sub)
     _add_sweeps_and_bench(sub)
     for name, p in sub.choices.items():
-        p.epilog = f"Exit codes: {_EXITS.get(name, '0 success, 1 error, 2 bad command line')}."
+        p.epilog = f"Exit codes: {_EXITS.get(name, _EXITS_OF_ANY)}."
         for action in p._actions:
             _show_range(action)
     return parser

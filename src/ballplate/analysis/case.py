@@ -166,9 +166,10 @@ class CaseRun:
 
 
 def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | None,
-                      progress: Callable[[float], None] | None = None, checkpoint=None, resume=None) -> CaseRun:
-    """Co-simulate the scenario (FMUs resolved), stream the rows to CSV, summarise them in constant
-    memory and draw the plot (at most PLOT_ROWS rows) when both csv and png are given. The run
+                      progress: Callable[[float], None] | None = None, checkpoint=None, resume=None,
+                      keep: bool = False) -> CaseRun:
+    """Co-simulate the scenario (FMUs resolved), stream the rows to CSV (csv None: none), summarise
+    them in constant memory (keep: also hold every row in result.data) and draw the plot (at most PLOT_ROWS rows) when both csv and png are given. The run
     information (scenario, FMU identities) is written beside the CSV once the FMUs are loaded and
     initialised, before the first row (runinfo.py): a run that cannot start leaves no file."""
     from .plot import plot_run
@@ -193,7 +194,7 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
 
     result = simulate(sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
                       algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=progress,
-                      keep=False, on_rows=on_rows, checkpoint=checkpoint, resume=resume,
+                      keep=keep, on_rows=on_rows, checkpoint=checkpoint, resume=resume,
                       on_start=(lambda: write_run_info(csv, sc)) if csv else None)
     t1 = time.perf_counter()
     drawn = None

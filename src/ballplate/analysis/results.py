@@ -85,10 +85,16 @@ def _same(a, b) -> bool:
     return a == b
 
 
+# FMI 3.0 names the plant's orientation outputs as the elements of its array ball_q
+_FMI3_NAMES = {f"ball_q{c}": f"ball_q[{i}]" for i, c in enumerate("wxyz", 1)}
+
+
 def _find(columns: list[str], var: str) -> int | None:
-    for i, c in enumerate(columns):
-        if c == var or c.endswith("." + var):
-            return i
+    """The index of the column `var` or `instance.var` (or var's FMI 3.0 name), None if there is none."""
+    for name in (var, _FMI3_NAMES.get(var)):
+        for i, c in enumerate(columns):
+            if name is not None and (c == name or c.endswith("." + name)):
+                return i
     return None
 
 
