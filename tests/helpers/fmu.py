@@ -150,16 +150,18 @@ def run_script(name: str, *args: str, timeout: float = 120.0, python_flags: tupl
 
 
 def compile_c_host(name: str, dest: Path) -> Path:
-    """tests/scripts/NAME.c (c_host, c_host3) compiled warning-free into dest/NAME; skips the test
-    without a C compiler."""
+    """tests/scripts/NAME.c (c_host, c_host3; with c_host_common.h and the FMI standard's headers the
+    loader has) compiled warning-free into dest/NAME; skips the test without a C compiler."""
     import shutil
 
     import pytest
+
+    from ballplate.fmu.native import FMI_HEADERS
 
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler for the C host")
     exe = Path(dest) / name
-    subprocess.run([cc, "-std=c11", "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe), str(SCRIPTS / f"{name}.c"),
-                    "-ldl", "-lm", "-lpthread"], check=True)
+    subprocess.run([cc, "-std=c11", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{FMI_HEADERS}", "-o", str(exe),
+                    str(SCRIPTS / f"{name}.c"), "-ldl", "-lm", "-lpthread"], check=True)
     return exe

@@ -7,70 +7,34 @@
  * plant steps on its command over [t, t + h]), initial outputs passed on, as our Python master
  * does. Then both binaries are closed and opened again, new instances made, and MORE_STEPS steps
  * taken. Prints "settled T" (from when |chi| stays <= 1e-6, T = nan if never), "converged 0|1",
- * "steps N", "reopened steps M" and "done"; exit 0 when every call returned fmi2OK, 3 when an
- * instantiation failed (the FMU logs why), 1 when another call did not return fmi2OK.
+ * "steps N", "reopened steps M" and "done"; exit 0 when every call returned fmi3OK, 3 when an
+ * instantiation failed (the FMU logs why), 1 when another call did not return fmi3OK.
  */
-#include <dlfcn.h>
-#include <math.h>
-#include <stdbool.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
-typedef void *fmi3Instance;
-typedef void (*log_t)(void *, int, const char *, const char *);
+#include "fmi3FunctionTypes.h" /* the FMI standard's (src/ballplate/fmu/native/vendor/fmi/) */
 
 typedef struct {
     void *lib;
-    char dir[4096], guid[128], *xml;
+    char dir[4096], token[128], *xml; /* token: the instantiationToken */
     fmi3Instance c;
-    fmi3Instance (*instantiate)(const char *, const char *, const char *, bool, bool, bool, bool, const unsigned *,
-                                size_t, void *, log_t, void *);
-    int (*enter)(fmi3Instance, bool, double, double, bool, double);
-    int (*exit_init)(fmi3Instance), (*terminate)(fmi3Instance);
-    int (*get_real)(fmi3Instance, const unsigned *, size_t, double *, size_t);
-    int (*set_real)(fmi3Instance, const unsigned *, size_t, const double *, size_t);
-    int (*get_boolean)(fmi3Instance, const unsigned *, size_t, bool *, size_t);
-    int (*do_step)(fmi3Instance, double, double, bool, bool *, bool *, bool *, double *);
-    void (*free_instance)(fmi3Instance);
+    fmi3InstantiateCoSimulationTYPE *instantiate;
+    fmi3EnterInitializationModeTYPE *enter;
+    fmi3ExitInitializationModeTYPE *exit_init;
+    fmi3TerminateTYPE *terminate;
+    fmi3GetFloat64TYPE *get_real;
+    fmi3SetFloat64TYPE *set_real;
+    fmi3GetBooleanTYPE *get_boolean;
+    fmi3DoStepTYPE *do_step;
+    fmi3FreeInstanceTYPE *free_instance;
 } fmu_t;
 
-static void logger(void *env, int status, const char *category, const char *message) {
+#define HOST "c_host3"
+#define VARIABLE " name=\"%s\" valueReference=\""
+#define TOKEN "instantiationToken"
+#include "c_host_common.h"
+
+static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message) {
     (void)category;
     printf("[%s %d] %s\n", (const char *)env, status, message);
-}
-
-static void die(const char *what, const char *detail) {
-    fprintf(stderr, "c_host3: %s: %s\n", what, detail);
-    exit(2);
-}
-
-static char *read_file(const char *path) {
-    FILE *f = fopen(path, "rb");
-    if (!f) die("cannot open", path);
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    rewind(f);
-    char *text = malloc((size_t)n + 1);
-    if (!text || fread(text, 1, (size_t)n, f) != (size_t)n) die("cannot read", path);
-    text[n] = '\0';
-    fclose(f);
-    return text;
-}
-
-/* The value reference of variable `name` in the model description. */
-static unsigned vr(const fmu_t *fmu, const char *name) {
-    char key[256];
-    snprintf(key, sizeof key, " name=\"%s\" valueReference=\"", name);
-    const char *at = strstr(fmu->xml, key);
-    if (!at) die("no variable", name);
-    return (unsigned)strtoul(at + strlen(key), NULL, 10);
-}
-
-static void *symbol(void *lib, const char *name) {
-    void *f = dlsym(lib, name);
-    if (!f) die("no symbol", name);
-    return f;
 }
 
 static void load(fmu_t *fmu, const char *model) {
@@ -92,100 +56,34 @@ static void load(fmu_t *fmu, const char *model) {
 static int start(fmu_t *fmu, const char *name) {
     char resources[4200];
     snprintf(resources, sizeof resources, "%s/resources/", fmu->dir);
-    fmu->c = fmu->instantiate(name, fmu->guid, resources, false, true, false, false, NULL, 0, (void *)name, logger, NULL);
-    if (!fmu->c) { /* the FMU said why through the logger: exit normally, with a status that says so */
-        printf("instantiate failed: %s\n", name);
-        exit(3);
-    }
+    fmu->c = fmu->instantiate(name, fmu->token, resources, false, true, false, false, NULL, 0, (void *)name, logger,
+                              NULL);
+    check_instance(fmu, name);
     return fmu->enter(fmu->c, false, 0.0, 0.0, false, 0.0) | fmu->exit_init(fmu->c);
 }
 
-static int stop(fmu_t *fmu) {
-    int status = fmu->terminate(fmu->c);
-    fmu->free_instance(fmu->c);
-    return status;
+static int get_reals(fmu_t *fmu, const unsigned refs[], size_t n, double values[]) {
+    return fmu->get_real(fmu->c, refs, n, values, n);
 }
 
-static void open_fmu(fmu_t *fmu, const char *dir, const char *model) {
-    snprintf(fmu->dir, sizeof fmu->dir, "%s", dir);
-    char path[4200];
-    snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
-    fmu->xml = read_file(path);
-    const char *g = strstr(fmu->xml, "instantiationToken=\"");
-    if (!g || sscanf(g + 20, "%127[^\"]", fmu->guid) != 1) die("no instantiationToken in", path);
-    load(fmu, model);
+static int set_reals(fmu_t *fmu, const unsigned refs[], size_t n, const double values[]) {
+    return fmu->set_real(fmu->c, refs, n, values, n);
 }
 
-/* Plant outputs read by the controller, in the order of its inputs (xb, yb come from the ball sensor). */
-static const char *const MEASURED[] = {"xb_sensed", "yb_sensed", "xe", "ye", "theta_e", "q1", "q2"};
-static const char *const INPUTS[] = {"xb", "yb", "xe", "ye", "theta_e", "q1", "q2"};
-static const char *const SPEEDS[] = {"q1_dot", "q2_dot", "q3_dot"};
-static const char *const STATE[] = {"xb", "yb", "xe", "ye", "theta_e"};
-
-typedef struct { unsigned measured[7], inputs[7], speeds_out[3], speeds_in[3], state[5], converged; } wiring_t;
-
-static wiring_t wire(const fmu_t *plant, const fmu_t *controller) {
-    wiring_t w;
-    for (int i = 0; i < 7; i++) w.measured[i] = vr(plant, MEASURED[i]), w.inputs[i] = vr(controller, INPUTS[i]);
-    for (int i = 0; i < 3; i++) w.speeds_out[i] = vr(controller, SPEEDS[i]), w.speeds_in[i] = vr(plant, SPEEDS[i]);
-    for (int i = 0; i < 5; i++) w.state[i] = vr(plant, STATE[i]);
-    w.converged = vr(controller, "converged");
-    return w;
-}
-
-/* One Gauss-Seidel step from t: controller on the plant at t, then the plant on its command. */
-static int step(fmu_t *plant, fmu_t *controller, const wiring_t *w, double t, double h) {
-    double y[7], u[3];
+static int do_step(fmu_t *fmu, double t, double h) {
     bool event, terminate, early;
     double last;
-    int status = plant->get_real(plant->c, w->measured, 7, y, 7);
-    status |= controller->set_real(controller->c, w->inputs, 7, y, 7);
-    status |= controller->do_step(controller->c, t, h, true, &event, &terminate, &early, &last);
-    status |= controller->get_real(controller->c, w->speeds_out, 3, u, 3);
-    status |= plant->set_real(plant->c, w->speeds_in, 3, u, 3);
-    return status | plant->do_step(plant->c, t, h, true, &event, &terminate, &early, &last);
+    return fmu->do_step(fmu->c, t, h, true, &event, &terminate, &early, &last);
 }
 
-static double chi(fmu_t *plant, const wiring_t *w, int *status) {
-    double s[5];
-    *status |= plant->get_real(plant->c, w->state, 5, s, 5);
-    double ex = s[2] - 0.0, ey = s[3] - 0.35; /* the paper's goal (0, 0.35) m */
-    return sqrt(s[0] * s[0] + s[1] * s[1] + ex * ex + ey * ey + s[4] * s[4]);
+static int get_converged(fmu_t *fmu, unsigned ref, int *converged) {
+    bool value = false;
+    int status = fmu->get_boolean(fmu->c, &ref, 1, &value, 1);
+    *converged = value;
+    return status;
 }
 
 int main(int argc, char **argv) {
     if (argc != 6) die("usage", "c_host3 PLANT_DIR CONTROLLER_DIR STOP_TIME STEP MORE_STEPS");
-    double stop_time = atof(argv[3]), h = atof(argv[4]);
-    long n = lround(stop_time / h), more = atol(argv[5]);
-    fmu_t plant = {0}, controller = {0};
-    open_fmu(&plant, argv[1], "BallPlatePlant");
-    open_fmu(&controller, argv[2], "TimeStateController");
-    wiring_t w = wire(&plant, &controller);
-    int status = start(&plant, "plant") | start(&controller, "controller");
-    double settled = 0.0; /* time of the sample after the last one with |chi| > 1e-6 */
-    if (chi(&plant, &w, &status) > 1e-6) settled = NAN;
-    long k = 0;
-    for (; k < n && status == 0; k++) {
-        status |= step(&plant, &controller, &w, k * h, h);
-        if (chi(&plant, &w, &status) > 1e-6) settled = NAN;
-        else if (isnan(settled)) settled = (k + 1) * h;
-    }
-    bool converged = false;
-    status |= controller.get_boolean(controller.c, &w.converged, 1, &converged, 1);
-    status |= stop(&controller) | stop(&plant);
-    printf("settled %.17g\nconverged %d\nsteps %ld\n", settled, (int)converged, k);
-    /* close both binaries, open them again, new instances, more steps */
-    dlclose(plant.lib);
-    dlclose(controller.lib);
-    load(&plant, "BallPlatePlant");
-    load(&controller, "TimeStateController");
-    status |= start(&plant, "plant2") | start(&controller, "controller2");
-    long m = 0;
-    for (; m < more && status == 0; m++) status |= step(&plant, &controller, &w, m * h, h);
-    status |= stop(&controller) | stop(&plant);
-    printf("reopened steps %ld\ndone\n", m);
-    fflush(stdout);
-    free(plant.xml);
-    free(controller.xml);
-    return status ? 1 : 0;
+    return run(argv, NULL);
 }

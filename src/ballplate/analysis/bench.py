@@ -239,7 +239,7 @@ def cold_instantiation(fmus: dict[str, Path], tmp: Path, kind: str, runs: int = 
     """Median wall time (s) of a fresh C host process's first fmi2Instantiate and initialisation of
     the plant FMU (loading the binary, starting a Python), in a bare environment; None without a C
     compiler."""
-    from ..fmu.native import CompilerError, find_compiler
+    from ..fmu.native import FMI_HEADERS, CompilerError, find_compiler
 
     try:
         cc = find_compiler()
@@ -247,8 +247,8 @@ def cold_instantiation(fmus: dict[str, Path], tmp: Path, kind: str, runs: int = 
         return None
     exe = tmp / "instantiate_host"
     if not exe.exists():
-        subprocess.run([*cc, "-std=c11", "-O1", "-o", str(exe), str(_HOST_SOURCE), "-ldl"], check=True,
-                       capture_output=True)
+        subprocess.run([*cc, "-std=c11", "-O1", f"-I{FMI_HEADERS}", "-o", str(exe), str(_HOST_SOURCE), "-ldl"],
+                       check=True, capture_output=True)
     folder = tmp / f"cold_{kind}"
     with zipfile.ZipFile(fmus[PLANT]) as z:
         z.extractall(folder)

@@ -13,16 +13,10 @@
 #include <string.h>
 #include <time.h>
 
-typedef void (*logger_t)(void *, const char *, int, const char *, const char *, ...);
-typedef struct {
-    logger_t logger;
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(void *, int);
-    void *componentEnvironment;
-} callbacks_t;
+#include "fmi2FunctionTypes.h" /* the FMI standard's, in fmu/native/vendor/fmi/ (bench.py compiles with -I it) */
 
-static void logger(void *env, const char *name, int status, const char *category, const char *message, ...) {
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...) {
     (void)env; (void)category;
     printf("[%s %d] %s\n", name, status, message);
 }
@@ -66,22 +60,20 @@ int main(int argc, char **argv) {
         fprintf(stderr, "instantiate_host: %s\n", dlerror());
         return 2;
     }
-    void *(*instantiate)(const char *, int, const char *, const char *, const callbacks_t *, int, int) =
-        (void *(*)(const char *, int, const char *, const char *, const callbacks_t *, int, int))symbol(lib, "fmi2Instantiate");
-    int (*setup)(void *, int, double, double, int, double) =
-        (int (*)(void *, int, double, double, int, double))symbol(lib, "fmi2SetupExperiment");
-    int (*enter)(void *) = (int (*)(void *))symbol(lib, "fmi2EnterInitializationMode");
-    int (*exit_init)(void *) = (int (*)(void *))symbol(lib, "fmi2ExitInitializationMode");
-    int (*do_step)(void *, double, double, int) = (int (*)(void *, double, double, int))symbol(lib, "fmi2DoStep");
-    int (*terminate)(void *) = (int (*)(void *))symbol(lib, "fmi2Terminate");
-    void (*free_instance)(void *) = (void (*)(void *))symbol(lib, "fmi2FreeInstance");
-    static const callbacks_t callbacks = {logger, calloc, free, NULL, NULL};
+    fmi2InstantiateTYPE *instantiate = symbol(lib, "fmi2Instantiate");
+    fmi2SetupExperimentTYPE *setup = symbol(lib, "fmi2SetupExperiment");
+    fmi2EnterInitializationModeTYPE *enter = symbol(lib, "fmi2EnterInitializationMode");
+    fmi2ExitInitializationModeTYPE *exit_init = symbol(lib, "fmi2ExitInitializationMode");
+    fmi2DoStepTYPE *do_step = symbol(lib, "fmi2DoStep");
+    fmi2TerminateTYPE *terminate = symbol(lib, "fmi2Terminate");
+    fmi2FreeInstanceTYPE *free_instance = symbol(lib, "fmi2FreeInstance");
+    static const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     snprintf(resources, sizeof resources, "file://%s/resources", argv[1]);
-    void *c = instantiate("cold", 1, guid, resources, &callbacks, 0, 0);
+    fmi2Component c = instantiate("cold", fmi2CoSimulation, guid, resources, &callbacks, fmi2False, fmi2False);
     if (!c) return 3;
-    int status = setup(c, 0, 0.0, 0.0, 0, 0.0) | enter(c) | exit_init(c);
+    int status = setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) | enter(c) | exit_init(c);
     double seconds = now() - start;
-    status |= do_step(c, 0.0, 1e-3, 1) | terminate(c);
+    status |= do_step(c, 0.0, 1e-3, fmi2True) | terminate(c);
     free_instance(c);
     printf("seconds %.6f\n", seconds);
     return status ? 1 : 0;

@@ -5,9 +5,11 @@ not written in Python cannot load it. Our binary is a small loader in front of i
 gives the process a Python (the host's own, or one it finds and starts, pinned to that Python's
 home) and makes the process exit safe; `fmi2.c` forwards every FMI 2.0 function to pythonfmu's
 wrapper, `fmi3.c` every FMI 3.0 function pythonfmu3's implements (and answers the others itself),
-each wrapper shipping beside the loader as MODEL.pythonfmu.so. In the self-contained kind,
-`runtime.c` starts the Python runtime the FMU carries (fmu/runtime.py), compiled with that Python's
-headers. `compile_loader` builds it with the system C compiler.
+each wrapper shipping beside the loader as MODEL.pythonfmu.so, and `wrapper.c` is what the two share
+(the wrapper's functions looked up once). Both include the FMI standard's headers, kept in
+`vendor/fmi/` (its README says from where), which declare every function they define. In the
+self-contained kind, `runtime.c` starts the Python runtime the FMU carries (fmu/runtime.py),
+compiled with that Python's headers. `compile_loader` builds it with the system C compiler.
 """
 from __future__ import annotations
 
@@ -19,8 +21,10 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-SOURCES = {2: ("pyhost.c", "fmi2.c"), 3: ("pyhost.c", "fmi3.c")}  # by FMI version
-HEADERS = ("pyhost.h",)
+SOURCES = {2: ("pyhost.c", "wrapper.c", "fmi2.c"), 3: ("pyhost.c", "wrapper.c", "fmi3.c")}  # by FMI version
+HEADERS = ("pyhost.h", "wrapper.h")
+STANDARD_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),  # in FMI_HEADERS
+                    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 FLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-fPIC", "-shared", "-fvisibility=hidden",
          "-Wl,-z,nodelete", "-Wl,-z,defs")  # nodelete: a host's dlclose never unloads it (nor the wrapper)
 LIBS = ("-ldl", "-lpthread")
@@ -28,6 +32,7 @@ WRAPPER_SUFFIX = ".pythonfmu.so"  # pythonfmu's wrapper beside the loader: MODEL
 ENVIRONMENT_VARIABLE = "BALLPLATE_PYTHON"  # the user's choice of Python (pyhost.c)
 MIN_PYTHON = (3, 11)  # the FMUs' Python code needs this or newer (requires-python)
 HERE = Path(__file__).resolve().parent
+FMI_HEADERS = HERE / "vendor" / "fmi"  # the FMI standard's (STANDARD_HEADERS); the C hosts compile with -I it
 # the build's interpreter as the loader records it: resolved, so that however it was named (a venv's
 # bin/python, its python3.11, a console script's shebang) the same interpreter gives the same FMU
 BUILD_PYTHON = os.path.realpath(sys.executable)
@@ -57,8 +62,10 @@ class CompilerError(RuntimeError):
 
 
 def source_files(fmi: int) -> list[Path]:
-    """The C sources and headers of the loader for FMI version `fmi` (either kind), in a fixed order."""
-    return [HERE / name for name in (*HEADERS, *SOURCES[fmi], RUNTIME_SOURCE)]
+    """The C sources and headers of the loader for FMI version `fmi` (either kind), the standard's
+    included, in a fixed order."""
+    return [*(HERE / name for name in (*HEADERS, *SOURCES[fmi], RUNTIME_SOURCE)),
+            *(FMI_HEADERS / name for name in STANDARD_HEADERS[fmi])]
 
 
 def find_compiler(environ: dict[str, str] | None = None) -> list[str]:

@@ -4,48 +4,18 @@
  * the wrapper would answer with a C++ exception thrown across the C interface, which aborts the host
  * (fmi3GetFloat32, clocks, binaries, dependencies, ...), and those of Model Exchange and Scheduled
  * Execution, are answered here: fmi3Error and one message through the instance's logger. */
-#include "pyhost.h"
 
-#include <dlfcn.h>
+/* The standard's declarations of every function defined here, exported (FMI3_Export) and not
+ * prefixed (FMI3_FUNCTION_PREFIX unset, as in any binary FMU): the compiler checks each definition
+ * against them. */
+#include "vendor/fmi/fmi3Functions.h"
+#include "wrapper.h"
+
 #include <pthread.h>
-#include <stdbool.h>
 #include <stddef.h>
-#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
-/* The FMI 3.0 types (fmi3PlatformTypes.h, fmi3FunctionTypes.h of the standard), as used here. */
-typedef void *fmi3Instance;
-typedef void *fmi3InstanceEnvironment;
-typedef void *fmi3FMUState;
-typedef uint32_t fmi3ValueReference;
-typedef float fmi3Float32;
-typedef double fmi3Float64;
-typedef int8_t fmi3Int8;
-typedef uint8_t fmi3UInt8;
-typedef int16_t fmi3Int16;
-typedef uint16_t fmi3UInt16;
-typedef int32_t fmi3Int32;
-typedef uint32_t fmi3UInt32;
-typedef int64_t fmi3Int64;
-typedef uint64_t fmi3UInt64;
-typedef bool fmi3Boolean;
-typedef const char *fmi3String;
-typedef uint8_t fmi3Byte;
-typedef const fmi3Byte *fmi3Binary;
-typedef bool fmi3Clock;
-typedef enum { fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal } fmi3Status;
-typedef enum { fmi3Independent, fmi3Constant, fmi3Fixed, fmi3Tunable, fmi3Discrete, fmi3Dependent } fmi3DependencyKind;
-typedef enum { fmi3IntervalNotYetKnown, fmi3IntervalUnchanged, fmi3IntervalChanged } fmi3IntervalQualifier;
-typedef void (*fmi3LogMessageCallback)(fmi3InstanceEnvironment, fmi3Status, fmi3String category, fmi3String message);
-typedef void (*fmi3IntermediateUpdateCallback)(fmi3InstanceEnvironment, fmi3Float64, fmi3Boolean, fmi3Boolean,
-                                               fmi3Boolean, fmi3Boolean, fmi3Boolean *, fmi3Float64 *);
-typedef void (*fmi3ClockUpdateCallback)(fmi3InstanceEnvironment);
-typedef void (*fmi3LockPreemptionCallback)(void);
-typedef void (*fmi3UnlockPreemptionCallback)(void);
-
-#define EXPORT __attribute__((visibility("default")))
 typedef const fmi3ValueReference *VRS;
 
 /* X(name, parameters, arguments): forwarded to the wrapper, with the instance first. */
@@ -153,17 +123,23 @@ typedef const fmi3ValueReference *VRS;
     X(fmi3GetNumberOfEventIndicators, (fmi3Instance c, size_t *n), "a co-simulation FMU, not for Model Exchange")  \
     X(fmi3GetNumberOfContinuousStates, (fmi3Instance c, size_t *n), "a co-simulation FMU, not for Model Exchange")
 
-/* The wrapper's functions, set once by resolve_wrapper. */
+/* The wrapper's functions, of the standard's types, set once by resolve. */
 static struct {
-#define SLOT(name, params, args) fmi3Status(*name) params;
+#define SLOT(name, params, args) name##TYPE *name;
     FMI3_FORWARDED(SLOT)
 #undef SLOT
-    fmi3Instance (*fmi3InstantiateCoSimulation)(fmi3String, fmi3String, fmi3String, fmi3Boolean, fmi3Boolean,
-                                                fmi3Boolean, fmi3Boolean, const fmi3ValueReference[], size_t,
-                                                fmi3InstanceEnvironment, fmi3LogMessageCallback,
-                                                fmi3IntermediateUpdateCallback);
-    void (*fmi3FreeInstance)(fmi3Instance);
+    fmi3InstantiateCoSimulationTYPE *fmi3InstantiateCoSimulation;
+    fmi3FreeInstanceTYPE *fmi3FreeInstance;
 } wrapped;
+
+static void resolve(void *lib, char *missing, size_t size)
+{
+#define LOOKUP(name, params, args) wrapped.name = (name##TYPE *)wrapper_symbol(lib, #name, missing, size);
+    FMI3_FORWARDED(LOOKUP)
+    LOOKUP(fmi3InstantiateCoSimulation, , )
+    LOOKUP(fmi3FreeInstance, , )
+#undef LOOKUP
+}
 
 /* Each live instance's logger, for the messages of the functions answered here. */
 typedef struct instance_log {
@@ -187,8 +163,7 @@ static void report(void *context, int level, const char *message)
     const logger_t *log = context;
     if (!log->log || (level == PYHOST_INFO && !log->logging_on)) return;
     static const fmi3Status status[] = {fmi3OK, fmi3Warning, fmi3Error};
-    static const char *const category[] = {"logAll", "logStatusWarning", "logStatusError"};
-    log->log(log->environment, status[level], category[level], message);
+    log->log(log->environment, status[level], wrapper_category[level], message);
 }
 
 static void refuse(fmi3Instance c, const char *function, const char *why)
@@ -204,42 +179,17 @@ static void refuse(fmi3Instance c, const char *function, const char *why)
     pthread_mutex_unlock(&lock);
 }
 
-static int resolve_wrapper(void *lib, logger_t *log)
-{
-    char missing[2048] = "";
-    size_t used = 0;
-#define LOOKUP(name, params, args)                                                                        \
-    if (!(wrapped.name = (__typeof__(wrapped.name))dlsym(lib, #name)))                                    \
-        used += (size_t)snprintf(missing + used, used < sizeof missing ? sizeof missing - used : 0, " %s", #name);
-    FMI3_FORWARDED(LOOKUP)
-    LOOKUP(fmi3InstantiateCoSimulation, , )
-    LOOKUP(fmi3FreeInstance, , )
-#undef LOOKUP
-    if (!missing[0]) return 0;
-    char message[4096];
-    snprintf(message, sizeof message, "ballplate: pythonfmu3's wrapper lacks the FMI functions%s", missing);
-    report(log, PYHOST_ERROR, message);
-    return -1;
-}
+const char *fmi3GetVersion(void) { return fmi3Version; }
 
-EXPORT const char *fmi3GetVersion(void) { return "3.0"; }
-
-EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources,
-                                                fmi3Boolean visible, fmi3Boolean logging_on, fmi3Boolean event_mode,
-                                                fmi3Boolean early_return, const fmi3ValueReference required[],
-                                                size_t n_required, fmi3InstanceEnvironment environment,
-                                                fmi3LogMessageCallback log_message,
-                                                fmi3IntermediateUpdateCallback intermediate)
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources,
+                                         fmi3Boolean visible, fmi3Boolean logging_on, fmi3Boolean event_mode,
+                                         fmi3Boolean early_return, const fmi3ValueReference required[],
+                                         size_t n_required, fmi3InstanceEnvironment environment,
+                                         fmi3LogMessageCallback log_message,
+                                         fmi3IntermediateUpdateCallback intermediate)
 {
-    static int resolved = 0;
     logger_t log = {environment, log_message, logging_on};
-    void *lib = pyhost_wrapper(report, &log);
-    if (!lib) return NULL;
-    pthread_mutex_lock(&lock);
-    if (!resolved) resolved = resolve_wrapper(lib, &log) == 0;
-    int ready = resolved;
-    pthread_mutex_unlock(&lock);
-    if (!ready) return NULL;
+    if (!wrapper_ready("pythonfmu3", resolve, report, &log)) return NULL;
     instance_log *entry = malloc(sizeof *entry);
     if (!entry) {
         report(&log, PYHOST_ERROR, "ballplate: out of memory");
@@ -261,10 +211,10 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String toke
     return c;
 }
 
-EXPORT fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi3String resources,
-                                                 fmi3Boolean visible, fmi3Boolean logging_on,
-                                                 fmi3InstanceEnvironment environment,
-                                                 fmi3LogMessageCallback log_message)
+fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi3String resources,
+                                          fmi3Boolean visible, fmi3Boolean logging_on,
+                                          fmi3InstanceEnvironment environment,
+                                          fmi3LogMessageCallback log_message)
 {
     (void)name, (void)token, (void)resources, (void)visible, (void)logging_on;
     if (log_message)
@@ -273,13 +223,13 @@ EXPORT fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String tok
     return NULL;
 }
 
-EXPORT fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resources,
-                                                      fmi3Boolean visible, fmi3Boolean logging_on,
-                                                      fmi3InstanceEnvironment environment,
-                                                      fmi3LogMessageCallback log_message,
-                                                      fmi3ClockUpdateCallback clock_update,
-                                                      fmi3LockPreemptionCallback lock_preemption,
-                                                      fmi3UnlockPreemptionCallback unlock_preemption)
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token, fmi3String resources,
+                                               fmi3Boolean visible, fmi3Boolean logging_on,
+                                               fmi3InstanceEnvironment environment,
+                                               fmi3LogMessageCallback log_message,
+                                               fmi3ClockUpdateCallback clock_update,
+                                               fmi3LockPreemptionCallback lock_preemption,
+                                               fmi3UnlockPreemptionCallback unlock_preemption)
 {
     (void)name, (void)token, (void)resources, (void)visible, (void)logging_on, (void)clock_update;
     (void)lock_preemption, (void)unlock_preemption;
@@ -289,7 +239,7 @@ EXPORT fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3Strin
     return NULL;
 }
 
-EXPORT void fmi3FreeInstance(fmi3Instance c)
+void fmi3FreeInstance(fmi3Instance c)
 {
     if (!c) return;
     pthread_mutex_lock(&lock);
@@ -306,18 +256,18 @@ EXPORT void fmi3FreeInstance(fmi3Instance c)
 }
 
 #define FORWARD(name, params, args) \
-    EXPORT fmi3Status name params { return wrapped.name ? wrapped.name args : fmi3Error; }
+    fmi3Status name params { return wrapped.name ? wrapped.name args : fmi3Error; }
 FMI3_FORWARDED(FORWARD)
 #undef FORWARD
 
 /* (their parameters go unused: they say only why not) */
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wunused-parameter"
-#define REFUSE(name, params, why)      \
-    EXPORT fmi3Status name params      \
-    {                                  \
-        refuse(c, #name, why);         \
-        return fmi3Error;              \
+#define REFUSE(name, params, why) \
+    fmi3Status name params        \
+    {                             \
+        refuse(c, #name, why);    \
+        return fmi3Error;         \
     }
 FMI3_REFUSED(REFUSE)
 #undef REFUSE

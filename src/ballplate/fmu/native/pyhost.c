@@ -164,6 +164,19 @@ __attribute__((format(printf, 3, 4))) static void append(char *buffer, size_t si
     va_end(args);
 }
 
+/* Report the error `format` says through the host's logger; -1 (for `return fail(...)`). Under
+ * load_lock, like everything that fails here: its buffer is not on the caller's (maybe small) stack. */
+__attribute__((format(printf, 3, 4))) static int fail(pyhost_report report, void *context, const char *format, ...)
+{
+    static char message[MESSAGE_SIZE];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(message, sizeof message, format, args);
+    va_end(args);
+    report(context, PYHOST_ERROR, message);
+    return -1;
+}
+
 static int file_exists(const char *path)
 {
     struct stat st;
@@ -534,50 +547,32 @@ static int preload_libraries(const char *dir, char *why, size_t size)
  * reporting why. */
 static int start_own_runtime(pyhost_report report, void *context)
 {
-    static char message[MESSAGE_SIZE], lib_path[PATH_MAX + 64];
+    static char lib_path[PATH_MAX + 64];
     char why[600];
     int major = 0, minor = 0;
-    if (own.state == FAILED) { /* once is enough: a half-started interpreter is not started again */
-        put(message, sizeof message, "ballplate: this FMU's Python runtime (%s) did not start: %s", own.home, own.why);
-        report(context, PYHOST_ERROR, message);
-        return -1;
-    }
+    if (own.state == FAILED) /* once is enough: a half-started interpreter is not started again */
+        return fail(report, context, "ballplate: this FMU's Python runtime (%s) did not start: %s", own.home, own.why);
     const char *glibc = gnu_get_libc_version();
     if (sscanf(glibc, "%d.%d", &major, &minor) != 2 || major < PYHOST_GLIBC_MAJOR ||
-        (major == PYHOST_GLIBC_MAJOR && minor < PYHOST_GLIBC_MINOR)) {
-        put(message, sizeof message, "ballplate: this FMU's Python runtime needs glibc %d.%d or newer, and this "
-            "system has glibc %s. Run it on a newer Linux, or build the FMU on a system with this glibc.",
-            PYHOST_GLIBC_MAJOR, PYHOST_GLIBC_MINOR, glibc);
-        report(context, PYHOST_ERROR, message);
-        return -1;
-    }
+        (major == PYHOST_GLIBC_MAJOR && minor < PYHOST_GLIBC_MINOR))
+        return fail(report, context, "ballplate: this FMU's Python runtime needs glibc %d.%d or newer, and this "
+                    "system has glibc %s. Run it on a newer Linux, or build the FMU on a system with this glibc.",
+                    PYHOST_GLIBC_MAJOR, PYHOST_GLIBC_MINOR, glibc);
     const char *slash = strrchr(self_path, '/');
-    if (!slash) {
-        put(message, sizeof message, "ballplate: cannot tell where this FMU's binary is (dladdr gave '%s')", self_path);
-        report(context, PYHOST_ERROR, message);
-        return -1;
-    }
+    if (!slash)
+        return fail(report, context, "ballplate: cannot tell where this FMU's binary is (dladdr gave '%s')", self_path);
     put(own.home, sizeof own.home, "%.*s/%s", (int)(slash - self_path), self_path, PYHOST_RUNTIME);
     put(own.zip, sizeof own.zip, "%s/%s", own.home, PYHOST_RUNTIME_ZIP);
     put(own.dynload, sizeof own.dynload, "%s/lib-dynload", own.home);
     put(lib_path, sizeof lib_path, "%s/libs", own.home);
-    if (preload_libraries(lib_path, why, sizeof why) != 0) {
-        put(message, sizeof message, "ballplate: cannot load the libraries of this FMU's Python runtime: %s", why);
-        report(context, PYHOST_ERROR, message);
-        return -1;
-    }
+    if (preload_libraries(lib_path, why, sizeof why) != 0)
+        return fail(report, context, "ballplate: cannot load the libraries of this FMU's Python runtime: %s", why);
     put(lib_path, sizeof lib_path, "%s/%s", own.home, PYHOST_RUNTIME_LIB);
     void *lib = dlopen(lib_path, RTLD_NOW | RTLD_GLOBAL);
-    if (!lib) {
-        put(message, sizeof message, "ballplate: cannot load this FMU's Python runtime %s: %s", lib_path, dlerror());
-        report(context, PYHOST_ERROR, message);
-        return -1;
-    }
-    if (start_python(lib, NULL, why, sizeof why) != 0) {
-        put(message, sizeof message, "ballplate: cannot start this FMU's Python runtime (%s): %s", own.home, why);
-        report(context, PYHOST_ERROR, message);
-        return -1;
-    }
+    if (!lib)
+        return fail(report, context, "ballplate: cannot load this FMU's Python runtime %s: %s", lib_path, dlerror());
+    if (start_python(lib, NULL, why, sizeof why) != 0)
+        return fail(report, context, "ballplate: cannot start this FMU's Python runtime (%s): %s", own.home, why);
     const char *version = own.api.GetVersion();
     put(choice, sizeof choice, "ballplate: started the Python runtime this FMU carries (%s, Python %.*s)", own.home,
         (int)strcspn(version, " "), version);
@@ -585,66 +580,49 @@ static int start_own_runtime(pyhost_report report, void *context)
 }
 #endif
 
-static void report_no_python(pyhost_report report, void *context, const char *tried)
+static int fail_no_python(pyhost_report report, void *context, const char *tried)
 {
-    char message[MESSAGE_SIZE];
-    put(message, sizeof message,
-             "ballplate: no Python found to run this FMU (it needs Python 3.%d or newer and its "
-             "shared libpython). Tried:%s\nTo fix it: set %s to a python3 executable (for "
-             "example a virtual environment's bin/python), or to that Python's libpython3.X.so; or install "
-             "a Python 3.%d+ with a shared libpython (or use the self-contained kind of FMU, which needs no Python).",
-             PYHOST_MIN_MINOR, tried, PYHOST_ENV, PYHOST_MIN_MINOR);
-    report(context, PYHOST_ERROR, message);
+    return fail(report, context, "ballplate: no Python found to run this FMU (it needs Python 3.%d or newer and "
+                "its shared libpython). Tried:%s\nTo fix it: set %s to a python3 executable (for example a virtual "
+                "environment's bin/python), or to that Python's libpython3.X.so; or install a Python 3.%d+ with a "
+                "shared libpython (or use the self-contained kind of FMU, which needs no Python).",
+                PYHOST_MIN_MINOR, tried, PYHOST_ENV, PYHOST_MIN_MINOR);
 }
 
 /* Make sure the process has a usable, running Python; 0 if so (choice says which), else -1. */
 static int prepare_python(pyhost_report report, void *context)
 {
     /* static, not on the caller's (maybe small) stack: only one thread is here at a time (load_lock) */
-    static char name[PATH_MAX], message[MESSAGE_SIZE], why[400], where[PATH_MAX + 40], tried[MESSAGE_SIZE / 2];
+    static char name[PATH_MAX], why[400], where[PATH_MAX + 40], tried[MESSAGE_SIZE / 2];
     static python_t py;
     tried[0] = '\0';
     void *lib = python_in_process(name, sizeof name);
     if (lib) {
         cpython_t api;
         int major = 0, minor = 0;
-        if (resolve(lib, &api, why, sizeof why) != 0 || sscanf(api.GetVersion(), "%d.%d", &major, &minor) != 2) {
-            put(message, sizeof message, "ballplate: this process has a Python (%s) that cannot be used: "
-                     "it lacks %s", name, why);
-            report(context, PYHOST_ERROR, message);
-            return -1;
-        }
-        if (major != 3 || minor < PYHOST_MIN_MINOR) {
-            put(message, sizeof message, "ballplate: this process already has Python %d.%d (%s), and this FMU "
-                     "needs Python 3.%d or newer; one process cannot hold two Pythons. Run the FMU in a host "
-                     "process without Python, or with Python 3.%d or newer.", major, minor, name, PYHOST_MIN_MINOR,
-                     PYHOST_MIN_MINOR);
-            report(context, PYHOST_ERROR, message);
-            return -1;
-        }
-        if (!api.IsInitialized() && strstr(name, "/binaries/") && strstr(name, "/python/libpython")) {
-            /* an FMU's own runtime that did not start (or is being started by another FMU's loader
-             * on another thread, which the process-wide lock rules out): never start it a second way */
-            put(message, sizeof message, "ballplate: the Python runtime of an FMU in this process (%s) did not "
-                "start%s%s; this FMU cannot run in this process", name, own.why[0] ? ": " : "", own.why);
-            report(context, PYHOST_ERROR, message);
-            return -1;
-        }
+        if (resolve(lib, &api, why, sizeof why) != 0 || sscanf(api.GetVersion(), "%d.%d", &major, &minor) != 2)
+            return fail(report, context, "ballplate: this process has a Python (%s) that cannot be used: it lacks %s",
+                        name, why);
+        if (major != 3 || minor < PYHOST_MIN_MINOR)
+            return fail(report, context, "ballplate: this process already has Python %d.%d (%s), and this FMU "
+                        "needs Python 3.%d or newer; one process cannot hold two Pythons. Run the FMU in a host "
+                        "process without Python, or with Python 3.%d or newer.", major, minor, name, PYHOST_MIN_MINOR,
+                        PYHOST_MIN_MINOR);
+        /* an FMU's own runtime that did not start (or is being started by another FMU's loader on
+         * another thread, which the process-wide lock rules out): never start it a second way */
+        if (!api.IsInitialized() && strstr(name, "/binaries/") && strstr(name, "/python/libpython"))
+            return fail(report, context, "ballplate: the Python runtime of an FMU in this process (%s) did not "
+                        "start%s%s; this FMU cannot run in this process", name, own.why[0] ? ": " : "", own.why);
         if (api.IsInitialized()) {
             put(choice, sizeof choice, "ballplate: running in the Python already in this process (%d.%d, %s)",
                      major, minor, name);
             return 0;
         }
         /* loaded but not started (a preloaded libpython): start it with the home of a Python of its version */
-        if (choose(minor, &py, where, sizeof where, tried, sizeof tried) != 0) {
-            report_no_python(report, context, tried);
-            return -1;
-        }
-        if (start_python(lib, py.executable, why, sizeof why) != 0) {
-            put(message, sizeof message, "ballplate: cannot start the Python in this process (%s): %s", name, why);
-            report(context, PYHOST_ERROR, message);
-            return -1;
-        }
+        if (choose(minor, &py, where, sizeof where, tried, sizeof tried) != 0)
+            return fail_no_python(report, context, tried);
+        if (start_python(lib, py.executable, why, sizeof why) != 0)
+            return fail(report, context, "ballplate: cannot start the Python in this process (%s): %s", name, why);
         put(choice, sizeof choice, "ballplate: started the libpython already in this process (%s) as %s "
                  "(%s)", name, py.executable, where);
         return 0;
@@ -653,23 +631,14 @@ static int prepare_python(pyhost_report report, void *context)
     const char *user = getenv(PYHOST_ENV);
     if (!user || !user[0]) return start_own_runtime(report, context);
 #endif
-    if (choose(-1, &py, where, sizeof where, tried, sizeof tried) != 0) {
-        report_no_python(report, context, tried);
-        return -1;
-    }
+    if (choose(-1, &py, where, sizeof where, tried, sizeof tried) != 0) return fail_no_python(report, context, tried);
     lib = dlopen(py.libpython, RTLD_NOW | RTLD_GLOBAL);
-    if (!lib) {
-        put(message, sizeof message, "ballplate: cannot load %s of %s (%s): %s", py.libpython, py.executable,
-                 where, dlerror());
-        report(context, PYHOST_ERROR, message);
-        return -1;
-    }
-    if (start_python(lib, py.executable, why, sizeof why) != 0) {
-        put(message, sizeof message, "ballplate: cannot start Python %d.%d from %s: %s", py.major, py.minor,
-                 py.libpython, why);
-        report(context, PYHOST_ERROR, message);
-        return -1;
-    }
+    if (!lib)
+        return fail(report, context, "ballplate: cannot load %s of %s (%s): %s", py.libpython, py.executable, where,
+                    dlerror());
+    if (start_python(lib, py.executable, why, sizeof why) != 0)
+        return fail(report, context, "ballplate: cannot start Python %d.%d from %s: %s", py.major, py.minor,
+                    py.libpython, why);
     put(choice, sizeof choice, "ballplate: started Python %d.%d of %s (%s), libpython %s",
              py.major, py.minor, py.executable, where, py.libpython);
     return 0;
@@ -695,19 +664,16 @@ static void at_exit(void)
 
 static void *load_wrapper(pyhost_report report, void *context)
 {
-    char path[PATH_MAX + 32], message[MESSAGE_SIZE];
+    char path[PATH_MAX + 32];
     size_t n = strlen(self_path);
     if (n < 4 || strcmp(self_path + n - 3, ".so") != 0) {
-        put(message, sizeof message, "ballplate: cannot tell where this FMU's binary is (dladdr gave '%s')",
-                 self_path);
-        report(context, PYHOST_ERROR, message);
+        fail(report, context, "ballplate: cannot tell where this FMU's binary is (dladdr gave '%s')", self_path);
         return NULL;
     }
     put(path, sizeof path, "%.*s%s", (int)(n - 3), self_path, PYHOST_WRAPPER_SUFFIX);
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
-        put(message, sizeof message, "ballplate: cannot load pythonfmu's wrapper %s: %s", path, dlerror());
-        report(context, PYHOST_ERROR, message);
+        fail(report, context, "ballplate: cannot load pythonfmu's wrapper %s: %s", path, dlerror());
         return NULL;
     }
     finalize_wrapper = (void (*)(void))dlsym(lib, "finalizePythonInterpreter");

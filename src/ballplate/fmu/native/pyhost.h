@@ -2,7 +2,7 @@
  *
  * pythonfmu's wrapper library runs the FMU's Python code but does not link libpython: a host not
  * written in Python cannot load it. pyhost finds a Python, loads and starts it, loads the wrapper
- * and makes the process exit safe. The FMI entry points (fmi2.c) forward to the wrapper.
+ * and makes the process exit safe. The FMI entry points (fmi2.c, fmi3.c) forward to the wrapper.
  */
 #ifndef BALLPLATE_PYHOST_H
 #define BALLPLATE_PYHOST_H

@@ -1,0 +1,39 @@
+/* What fmi2.c and fmi3.c share: see wrapper.h. */
+#include "wrapper.h"
+
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <string.h>
+
+const char *const wrapper_category[3] = {"logAll", "logStatusWarning", "logStatusError"};
+
+void *wrapper_symbol(void *lib, const char *name, char *missing, size_t size)
+{
+    void *found = dlsym(lib, name);
+    size_t used = strlen(missing);
+    if (!found && used + 1 < size) snprintf(missing + used, size - used, " %s", name);
+    return found;
+}
+
+int wrapper_ready(const char *runtime, wrapper_resolve resolve, pyhost_report report, void *context)
+{
+    static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+    static int resolved = 0;
+    static char missing[2048], message[4096]; /* not on the caller's (maybe small) stack: under lock */
+    void *lib = pyhost_wrapper(report, context);
+    if (!lib) return 0;
+    pthread_mutex_lock(&lock);
+    if (!resolved) {
+        missing[0] = '\0';
+        resolve(lib, missing, sizeof missing);
+        resolved = !missing[0];
+        if (!resolved) {
+            snprintf(message, sizeof message, "ballplate: %s's wrapper lacks the FMI functions%s", runtime, missing);
+            report(context, PYHOST_ERROR, message);
+        }
+    }
+    int ready = resolved;
+    pthread_mutex_unlock(&lock);
+    return ready;
+}
