@@ -1,5 +1,6 @@
 """Session fixtures: the paper case in the in-process loop, and both FMUs built once. A test run
 writes only to temporary folders: the session fails if it left a new file in the checkout."""
+
 import os
 import sys
 import tempfile

@@ -1,4 +1,5 @@
 """The walls between the layers hold: import-linter's contracts in pyproject.toml are kept."""
+
 import shutil
 import subprocess
 import sys
@@ -22,7 +23,13 @@ def test_a_forbidden_import_breaks_a_contract(tmp_path):
     plant.write_text(plant.read_text() + "\nfrom ..cosim import master  # noqa\n")
     (tmp_path / "pyproject.toml").write_text((ROOT / "pyproject.toml").read_text())
     lint = Path(sys.executable).with_name("lint-imports")
-    proc = subprocess.run([str(lint), "--no-cache"], capture_output=True, text=True, cwd=tmp_path, timeout=120,
-                          env={"PYTHONPATH": str(pkg), "PATH": "/usr/bin:/bin"})
+    proc = subprocess.run(
+        [str(lint), "--no-cache"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+        env={"PYTHONPATH": str(pkg), "PATH": "/usr/bin:/bin"},
+    )
     assert proc.returncode != 0
     assert "model is pure" in proc.stdout and "BROKEN" in proc.stdout

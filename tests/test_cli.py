@@ -1,5 +1,6 @@
 """The command line, run in a subprocess as a user runs it (and in this process where a test watches what
 happens inside: which outputs a scenario gets, what a long command says before it starts)."""
+
 import re
 import subprocess
 import sys
@@ -9,33 +10,53 @@ from pathlib import Path
 
 import pytest
 from fmpy.util import read_csv
-
 from test_cli_fuzz import run_main  # cli.main in a folder: its exit code, stdout and stderr
 
 
 def ballplate(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "ballplate", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "ballplate", *args], capture_output=True, text=True, cwd=cwd, timeout=600
+    )
 
 
-@pytest.mark.parametrize("command, words", [
-    ((), ["simulate", "plot", "animate", "report", "reference", "build", "bench", "export-ssp", "export-crosscheck",
-          "validate", "sweep", "sweep-plot", "compare", "Exit codes"]),
-    (("compare",), ["--starts", "--workers", "--out"]),
-    (("animate",), ["csv", "--out", "--fps", "--speed", "--ball-radius", "ballplate[video]"]),
-    (("report",), ["csv", "--out"]),
-    (("simulate",), ["--animate", "--fps", "--speed"]),
-    (("sweep",), ["robustness", "--scheduler", "--workers", "--out", "--resume", "--keep-runs"]),
-    (("simulate",), ["--checkpoint", "--resume", "--timings"]),
-    (("simulate",), ["SCENARIO", "--stop-time", "--step", "--algorithm", "--out", "--plot", "--set", "--every"]),
-    (("plot",), ["csv", "--out", "--l", "--d"]),
-    (("reference",), ["--stop-time", "--step", "--out"]),
-    (("build",), ["--build-dir", "--dest", "--force", "--fmi"]),
-    (("simulate",), ["--fmi", "--order"]),
-    (("bench",), ["--repeats", "--steps", "--cold", "--no-plot"]),
-    (("docs-figures",), ["--quick", "--out", "--workers", "results/docs-figures-quick"]),
-    (("compare",), ["--quick", "--starts"]),
-])
+@pytest.mark.parametrize(
+    "command, words",
+    [
+        (
+            (),
+            [
+                "simulate",
+                "plot",
+                "animate",
+                "report",
+                "reference",
+                "build",
+                "bench",
+                "export-ssp",
+                "export-crosscheck",
+                "validate",
+                "sweep",
+                "sweep-plot",
+                "compare",
+                "Exit codes",
+            ],
+        ),
+        (("compare",), ["--starts", "--workers", "--out"]),
+        (("animate",), ["csv", "--out", "--fps", "--speed", "--ball-radius", "ballplate[video]"]),
+        (("report",), ["csv", "--out"]),
+        (("simulate",), ["--animate", "--fps", "--speed"]),
+        (("sweep",), ["robustness", "--scheduler", "--workers", "--out", "--resume", "--keep-runs"]),
+        (("simulate",), ["--checkpoint", "--resume", "--timings"]),
+        (("simulate",), ["SCENARIO", "--stop-time", "--step", "--algorithm", "--out", "--plot", "--set", "--every"]),
+        (("plot",), ["csv", "--out", "--l", "--d"]),
+        (("reference",), ["--stop-time", "--step", "--out"]),
+        (("build",), ["--build-dir", "--dest", "--force", "--fmi"]),
+        (("simulate",), ["--fmi", "--order"]),
+        (("bench",), ["--repeats", "--steps", "--cold", "--no-plot"]),
+        (("docs-figures",), ["--quick", "--out", "--workers", "results/docs-figures-quick"]),
+        (("compare",), ["--quick", "--starts"]),
+    ],
+)
 def test_help_lists_every_option(command, words):
     proc = ballplate(*command, "--help")
     assert proc.returncode == 0
@@ -55,8 +76,18 @@ def test_simulate_runs_the_paper_case_end_to_end(fmus, tmp_path):
 
 def test_simulate_that_does_not_converge_exits_3(fmus, tmp_path):
     build_dir = Path(fmus["BallPlatePlant"]).parent
-    proc = ballplate("simulate", "--stop-time", "1", "--no-plot", "--out", str(tmp_path / "short.csv"),
-                     "--set", "plant.xb0=0.01", "--build-dir", str(build_dir))
+    proc = ballplate(
+        "simulate",
+        "--stop-time",
+        "1",
+        "--no-plot",
+        "--out",
+        str(tmp_path / "short.csv"),
+        "--set",
+        "plant.xb0=0.01",
+        "--build-dir",
+        str(build_dir),
+    )
     assert proc.returncode == 3, proc.stderr
     assert "converged: NO" in proc.stdout
     assert read_csv(str(tmp_path / "short.csv"))["plant.xb"][0] == 0.01
@@ -81,10 +112,19 @@ def test_plot_draws_a_png_from_a_reference_csv(tmp_path):
 
 def test_bench_prints_every_figure_with_its_ratio(fmus):
     build_dir = Path(fmus["BallPlatePlant"]).parent
-    proc = ballplate("bench", "--repeats", "1", "--steps", "300", "--cold", "1", "--no-plot", "--build-dir", str(build_dir))
+    proc = ballplate(
+        "bench", "--repeats", "1", "--steps", "300", "--cold", "1", "--no-plot", "--build-dir", str(build_dir)
+    )
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
-    for label in ("1. floor", "2. our master", "3. in-process", "4. co-simulation", "fmpy.simulate_fmu", "5. cold start"):
+    for label in (
+        "1. floor",
+        "2. our master",
+        "3. in-process",
+        "4. co-simulation",
+        "fmpy.simulate_fmu",
+        "5. cold start",
+    ):
         assert label in out, label
     assert "x floor (target <= 1.2)" in out and "x in-process (target <= 2)" in out
     assert "imports" in out and "run" in out and "csv" in out
@@ -109,8 +149,9 @@ def test_validate_reports_a_broken_ssp_and_exits_1(tmp_path):
     assert not (tmp_path / "build").exists()
 
 
-@pytest.mark.parametrize("fault", ["missing", "not a zip", "no model description", "bad connection", "typo",
-                                   "unknown start value"])
+@pytest.mark.parametrize(
+    "fault", ["missing", "not a zip", "no model description", "bad connection", "typo", "unknown start value"]
+)
 def test_cli_faults_give_one_error_line_exit_1_and_no_complete_csv(fmus, tmp_path, fault):
     build_dir = Path(fmus["BallPlatePlant"]).parent
     toml = tmp_path / "s.toml"
@@ -136,8 +177,14 @@ def test_cli_faults_give_one_error_line_exit_1_and_no_complete_csv(fmus, tmp_pat
     assert proc.returncode == 1, proc.stdout + proc.stderr
     first = proc.stderr.strip().splitlines()[0]
     assert first.startswith("ballplate simulate: error:") and "Traceback" not in proc.stderr
-    expected = {"missing": "nope.fmu", "not a zip": "junk.fmu", "no model description": "empty.fmu",
-                "bad connection": "xbb", "typo": "stop_tme", "unknown start value": "nosuch"}[fault]
+    expected = {
+        "missing": "nope.fmu",
+        "not a zip": "junk.fmu",
+        "no model description": "empty.fmu",
+        "bad connection": "xbb",
+        "typo": "stop_tme",
+        "unknown start value": "nosuch",
+    }[fault]
     assert expected in first
     assert not (tmp_path / "out.csv").exists() and not (tmp_path / "out.run.json").exists()
 
@@ -165,10 +212,24 @@ def test_a_scenario_that_names_its_outputs_keeps_them_and_the_plot_follows_out(f
     named = PAPER_TOML.replace("[output]\n", '[output]\ncsv = "out/named.csv"\nplot = "out/named.svg"\n')
     (tmp_path / "named.toml").write_text(named)
     (tmp_path / "other.toml").write_text(PAPER_TOML)
-    assert ballplate("simulate", "named.toml", "--stop-time", "0.01", "--build-dir", build_dir,
-                     cwd=tmp_path).returncode == 3
-    assert ballplate("simulate", "other.toml", "--stop-time", "0.01", "--out", "mine/run.csv", "--build-dir", build_dir,
-                     cwd=tmp_path).returncode == 3
+    assert (
+        ballplate("simulate", "named.toml", "--stop-time", "0.01", "--build-dir", build_dir, cwd=tmp_path).returncode
+        == 3
+    )
+    assert (
+        ballplate(
+            "simulate",
+            "other.toml",
+            "--stop-time",
+            "0.01",
+            "--out",
+            "mine/run.csv",
+            "--build-dir",
+            build_dir,
+            cwd=tmp_path,
+        ).returncode
+        == 3
+    )
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["named.csv", "named.run.json", "named.svg"]
     assert sorted(p.name for p in (tmp_path / "mine").iterdir()) == ["run.csv", "run.png", "run.run.json"]
     assert not (tmp_path / "results").exists()
@@ -208,10 +269,14 @@ def test_docs_figures_says_how_many_runs_and_how_long_before_it_starts(monkeypat
     assert run_main(["docs-figures"], tmp_path)[0] == 0
     assert run_main(["docs-figures", "--quick", "paper", "imperfections"], tmp_path)[0] == 0
     (said, args, kwargs), (said_quick, args_quick, kwargs_quick) = seen
-    assert re.fullmatch(rf"docs-figures: 997 runs \(paper 1, imperfections 960, lag-mismatch 36\), {ABOUT} on 2 "
-                        rf"workers \(--quick: 37 runs, {ABOUT}, into results/docs-figures-quick\)\n", said), said
-    assert re.fullmatch(rf"docs-figures --quick: 33 runs \(paper 1, imperfections 32\), {ABOUT} on 2 workers\n",
-                        said_quick), said_quick
+    assert re.fullmatch(
+        rf"docs-figures: 997 runs \(paper 1, imperfections 960, lag-mismatch 36\), {ABOUT} on 2 "
+        rf"workers \(--quick: 37 runs, {ABOUT}, into results/docs-figures-quick\)\n",
+        said,
+    ), said
+    assert re.fullmatch(
+        rf"docs-figures --quick: 33 runs \(paper 1, imperfections 32\), {ABOUT} on 2 workers\n", said_quick
+    ), said_quick
     assert args[1] == Path("docs/figures") and not kwargs["quick"]
     assert args_quick[1] == Path("results/docs-figures-quick") and kwargs_quick["quick"]
 
@@ -221,8 +286,9 @@ def test_docs_figures_quick_makes_a_map_from_fewer_runs(fmus, monkeypatch, tmp_p
 
     build_dir = str(Path(fmus["BallPlatePlant"]).parent)
     seen = spy(monkeypatch, figures, "make_figures", call=True)
-    code, out, err = run_main(["docs-figures", "lag-mismatch", "--quick", "--out", "figs", "--build-dir", build_dir],
-                                tmp_path)
+    code, out, err = run_main(
+        ["docs-figures", "lag-mismatch", "--quick", "--out", "figs", "--build-dir", build_dir], tmp_path
+    )
     assert code == 0, err
     assert re.match(rf"docs-figures --quick: 4 runs \(lag-mismatch 4\), {ABOUT} on 2 workers\n", seen[0][0]), seen
     assert "runs: 4 " in out and (tmp_path / "figs" / "lag-mismatch-map.png").stat().st_size > 10_000
@@ -235,29 +301,40 @@ def test_compare_says_how_many_runs_and_how_long_before_it_starts_and_quick_take
     assert run_main(["compare"], tmp_path)[0] == 0
     assert run_main(["compare", "--quick", "--workers", "1"], tmp_path)[0] == 0
     (said, args, _), (said_quick, args_quick, _) = seen
-    assert re.fullmatch(rf"compare: 1203 runs of the in-process loop \(3 turn rules from the nominal start and all 400 "
-                        rf"starts of the robustness box\), {ABOUT} on 2 workers \(--quick: 63 runs, {ABOUT}\)\n",
-                        said), said
-    assert re.fullmatch(rf"compare --quick: 63 runs of the in-process loop \(3 turn rules from the nominal start and "
-                        rf"the first 20 starts of the robustness box\), {ABOUT} on 1 worker\n", said_quick), said_quick
+    assert re.fullmatch(
+        rf"compare: 1203 runs of the in-process loop \(3 turn rules from the nominal start and all 400 "
+        rf"starts of the robustness box\), {ABOUT} on 2 workers \(--quick: 63 runs, {ABOUT}\)\n",
+        said,
+    ), said
+    assert re.fullmatch(
+        rf"compare --quick: 63 runs of the in-process loop \(3 turn rules from the nominal start and "
+        rf"the first 20 starts of the robustness box\), {ABOUT} on 1 worker\n",
+        said_quick,
+    ), said_quick
     assert args[1:] == (None, 2) and args_quick[1:] == (compare.QUICK_STARTS, 1) == (20, 1)
 
 
-def test_a_long_sweep_says_how_many_runs_and_how_long_before_it_starts_a_short_one_does_not(fmus, monkeypatch,
-                                                                                              tmp_path):
+def test_a_long_sweep_says_how_many_runs_and_how_long_before_it_starts_a_short_one_does_not(
+    fmus, monkeypatch, tmp_path
+):
     from ballplate.analysis import sweep
 
     build_dir = str(Path(fmus["BallPlatePlant"]).parent)
-    (tmp_path / "tiny.toml").write_text('[sweep]\nname = "tiny"\nstop_time = 0.01\n[axes]\n'
-                                        '"plant.xb0" = { grid = [0.01, 0.02] }\n')
+    (tmp_path / "tiny.toml").write_text(
+        '[sweep]\nname = "tiny"\nstop_time = 0.01\n[axes]\n"plant.xb0" = { grid = [0.01, 0.02] }\n'
+    )
     seen = spy(monkeypatch, sweep, "run_sweep", call=True)
     code, out, err = run_main(["sweep", "tiny.toml", "--workers", "1", "--build-dir", build_dir], tmp_path)
     assert code == 0, err
     assert seen[0][0] == "" and "runs: 2 " in out and (tmp_path / "results" / "tiny.parquet").is_file()
     seen = spy(monkeypatch, sweep, "run_sweep", result=[])
     assert run_main(["sweep", "robustness", "--build-dir", build_dir], tmp_path)[0] == 0
-    assert run_main(["sweep", "robustness", "--scheduler", "tcp://host:8786", "--build-dir", build_dir],
-                      tmp_path)[0] == 0
+    assert (
+        run_main(["sweep", "robustness", "--scheduler", "tcp://host:8786", "--build-dir", build_dir], tmp_path)[0] == 0
+    )
     assert re.fullmatch(r"sweep: 400 runs of robustness, about \d+ min on 2 workers\n", seen[0][0]), seen[0][0]
-    assert re.fullmatch(r"sweep: 400 runs of robustness, about \d+ min of worker time on the scheduler "
-                        r"tcp://host:8786\n", seen[1][0]), seen[1][0]
+    assert re.fullmatch(
+        r"sweep: 400 runs of robustness, about \d+ min of worker time on the scheduler "
+        r"tcp://host:8786\n",
+        seen[1][0],
+    ), seen[1][0]

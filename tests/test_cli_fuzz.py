@@ -10,6 +10,7 @@ fails `test_every_option_of_every_command_has_bad_values`):
 - allowed values at those bounds, run for real with the cheapest settings (runs of one or two steps,
   `bench` with one repetition): the exit code each one should give, never a traceback.
 """
+
 import argparse
 import contextlib
 import io
@@ -49,10 +50,21 @@ def work(tmp_path_factory, fmus):
     (w / "scenario.toml").write_text(text)
     build = str(Path(fmus["BallPlatePlant"]).parent)
     assert cli.main(["export-ssp", "--build-dir", build, "--out", str(w / "paper.ssp")]) == 0
-    fill = {"{fmus}": build, "{plant}": fmus["BallPlatePlant"], "{ssp}": str(w / "paper.ssp"),
-            **{f"{{{name}}}": str(w / f) for name, f in (("run", "run.csv"), ("short", "short.csv"),
-                                                         ("tiny", "tiny.toml"), ("results", "results.csv"),
-                                                         ("scenario", "scenario.toml"))}}
+    fill = {
+        "{fmus}": build,
+        "{plant}": fmus["BallPlatePlant"],
+        "{ssp}": str(w / "paper.ssp"),
+        **{
+            f"{{{name}}}": str(w / f)
+            for name, f in (
+                ("run", "run.csv"),
+                ("short", "short.csv"),
+                ("tiny", "tiny.toml"),
+                ("results", "results.csv"),
+                ("scenario", "scenario.toml"),
+            )
+        },
+    }
     return {"dir": w, "fill": fill}
 
 
@@ -68,8 +80,11 @@ def commands() -> dict[str, argparse.ArgumentParser]:
 
 def options(parser: argparse.ArgumentParser) -> dict[str, argparse.Action]:
     """A command's options by their first name ("" for its positional), --help left out."""
-    return {(a.option_strings[0] if a.option_strings else ""): a for a in parser._actions
-            if not isinstance(a, argparse._HelpAction)}
+    return {
+        (a.option_strings[0] if a.option_strings else ""): a
+        for a in parser._actions
+        if not isinstance(a, argparse._HelpAction)
+    }
 
 
 # -- bad values, as text -------------------------------------------------------------------
@@ -88,9 +103,12 @@ def numbers(low=None, high=None, low_open=True):
 
 def wholes(low, high):
     """Text that is not a whole number from low to high."""
-    return st.one_of(st.integers(max_value=low - 1).map(str), st.integers(min_value=high + 1).map(str),
-                     st.floats(allow_nan=False).filter(lambda x: x != int(x) if math.isfinite(x) else True).map(repr),
-                     JUNK_TEXT)
+    return st.one_of(
+        st.integers(max_value=low - 1).map(str),
+        st.integers(min_value=high + 1).map(str),
+        st.floats(allow_nan=False).filter(lambda x: x != int(x) if math.isfinite(x) else True).map(repr),
+        JUNK_TEXT,
+    )
 
 
 def out_of_range(action: argparse.Action):
@@ -130,44 +148,107 @@ COLUMN = st.sampled_from(["no_such_column", "", " "])
 
 # command -> (valid arguments before the one under test, {option: bad values}); "" names the positional
 CASES = {
-    "simulate": (["--build-dir", "{fmus}", "--no-plot", "--out", "out/x.csv"], {
-        "": TOML_IN, "--stop-time": Range("1e300"),  # 1e300 s: more steps than a run may have
-        "--step": Range("1e-300", "1e300"),
-        "--every": RANGE, "--out": out_files(".csv"), "--plot": out_files(".png"),
-        "--set": st.sampled_from(["plant.xb0", "plant.xb0=abc", "nosuch.x=1", "plant.xb0=nan", "plant.xb0='s'", "=1",
-                                  "", "plant.=1"]),
-        "--build-dir": OUT_FOLDERS, "--animate": out_files(".gif"), "--fps": RANGE, "--speed": RANGE,
-        "--checkpoint": out_files(), "--resume": CSV_IN, "--algorithm": st.sampled_from(["euler", "", "JACOBI"]),
-        "--order": st.sampled_from(["plant", "plant,plant", "plant,nosuch", "", ",", "controller,plant,plant"]),
-        "--fmi": FMI, "--no-plot": FLAG, "--timings": FLAG}),
-    "reference": ([], {"--stop-time": Range("1e300"), "--step": Range("1e-300"),
-                       "--out": out_files(".csv")}),
-    "plot": (["{run}"], {"": CSV_IN, "--out": out_files(".png"), "--l": RANGE, "--d": RANGE, "--x-g": RANGE,
-                         "--y-g": RANGE, "--board-half-width": RANGE}),
-    "animate": (["{run}"], {"": CSV_IN, "--out": out_files(".gif"), "--fps": RANGE, "--speed": RANGE,
-                            "--ball-radius": RANGE}),
+    "simulate": (
+        ["--build-dir", "{fmus}", "--no-plot", "--out", "out/x.csv"],
+        {
+            "": TOML_IN,
+            "--stop-time": Range("1e300"),  # 1e300 s: more steps than a run may have
+            "--step": Range("1e-300", "1e300"),
+            "--every": RANGE,
+            "--out": out_files(".csv"),
+            "--plot": out_files(".png"),
+            "--set": st.sampled_from(
+                ["plant.xb0", "plant.xb0=abc", "nosuch.x=1", "plant.xb0=nan", "plant.xb0='s'", "=1", "", "plant.=1"]
+            ),
+            "--build-dir": OUT_FOLDERS,
+            "--animate": out_files(".gif"),
+            "--fps": RANGE,
+            "--speed": RANGE,
+            "--checkpoint": out_files(),
+            "--resume": CSV_IN,
+            "--algorithm": st.sampled_from(["euler", "", "JACOBI"]),
+            "--order": st.sampled_from(["plant", "plant,plant", "plant,nosuch", "", ",", "controller,plant,plant"]),
+            "--fmi": FMI,
+            "--no-plot": FLAG,
+            "--timings": FLAG,
+        },
+    ),
+    "reference": ([], {"--stop-time": Range("1e300"), "--step": Range("1e-300"), "--out": out_files(".csv")}),
+    "plot": (
+        ["{run}"],
+        {
+            "": CSV_IN,
+            "--out": out_files(".png"),
+            "--l": RANGE,
+            "--d": RANGE,
+            "--x-g": RANGE,
+            "--y-g": RANGE,
+            "--board-half-width": RANGE,
+        },
+    ),
+    "animate": (
+        ["{run}"],
+        {"": CSV_IN, "--out": out_files(".gif"), "--fps": RANGE, "--speed": RANGE, "--ball-radius": RANGE},
+    ),
     "report": (["{run}"], {"": CSV_IN, "--out": out_files(".html")}),
     "build": ([], {"--build-dir": OUT_FOLDERS, "--fmi": FMI, "--force": FLAG, "--host-python": FLAG}),
-    "export-ssp": (["--build-dir", "{fmus}", "--out", "out/x.ssp"], {
-        "": TOML_IN, "--out": out_files(".ssp"), "--fmi": FMI, "--build-dir": OUT_FOLDERS}),
+    "export-ssp": (
+        ["--build-dir", "{fmus}", "--out", "out/x.ssp"],
+        {"": TOML_IN, "--out": out_files(".ssp"), "--fmi": FMI, "--build-dir": OUT_FOLDERS},
+    ),
     "export-crosscheck": (["xc"], {"": OUT_FOLDERS, "--stop-time": RANGE, "--fmi": FMI, "--build-dir": OUT_FOLDERS}),
     "validate": ([], {"--fmu": FMU_IN, "--ssp": FMU_IN, "--fmi": FMI, "--build-dir": OUT_FOLDERS}),
-    "sweep": (["{tiny}", "--build-dir", "{fmus}"], {
-        "": TOML_IN, "--workers": RANGE, "--out": out_files(".parquet"), "--keep-runs": OUT_FOLDERS,
-        "--scheduler": st.sampled_from(["", " ", "nonsense", "tcp//host:8786", "tls://host", "host:port",
-                                        "tcp://host:8786/x"]),
-        "--tls-ca": FILE_IN | st.just("{run}"),  # a file, but without the other two and a scheduler
-        "--tls-cert": FILE_IN | st.just("{run}"), "--tls-key": FILE_IN | st.just("{run}"),
-        "--run-timeout": RANGE, "--resume": FLAG, "--table": FLAG, "--build-dir": OUT_FOLDERS}),
-    "sweep-plot": (["{results}"], {"": CSV_IN, "--out": out_files(".png"), "--x": COLUMN, "--y": COLUMN,
-                                   "--map": st.sampled_from(["x", "a,b,c", "no,such", ""])}),
+    "sweep": (
+        ["{tiny}", "--build-dir", "{fmus}"],
+        {
+            "": TOML_IN,
+            "--workers": RANGE,
+            "--out": out_files(".parquet"),
+            "--keep-runs": OUT_FOLDERS,
+            "--scheduler": st.sampled_from(
+                ["", " ", "nonsense", "tcp//host:8786", "tls://host", "host:port", "tcp://host:8786/x"]
+            ),
+            "--tls-ca": FILE_IN | st.just("{run}"),  # a file, but without the other two and a scheduler
+            "--tls-cert": FILE_IN | st.just("{run}"),
+            "--tls-key": FILE_IN | st.just("{run}"),
+            "--run-timeout": RANGE,
+            "--resume": FLAG,
+            "--table": FLAG,
+            "--build-dir": OUT_FOLDERS,
+        },
+    ),
+    "sweep-plot": (
+        ["{results}"],
+        {
+            "": CSV_IN,
+            "--out": out_files(".png"),
+            "--x": COLUMN,
+            "--y": COLUMN,
+            "--map": st.sampled_from(["x", "a,b,c", "no,such", ""]),
+        },
+    ),
     "compare": ([], {"--starts": RANGE, "--workers": RANGE, "--out": OUT_FOLDERS, "--quick": FLAG}),
-    "docs-figures": (["paper", "--build-dir", "{fmus}", "--out", "figs"], {
-        "": st.sampled_from(["nope", "", "Paper", "paper.png"]), "--out": OUT_FOLDERS, "--workers": RANGE,
-        "--build-dir": OUT_FOLDERS, "--quick": FLAG}),
-    "bench": (["--build-dir", "{fmus}", "--cold", "0", "--no-plot"], {
-        "--repeats": RANGE, "--steps": RANGE, "--cold": RANGE, "--no-plot": FLAG, "--sweep-runs": RANGE,
-        "--build-dir": OUT_FOLDERS}),
+    "docs-figures": (
+        ["paper", "--build-dir", "{fmus}", "--out", "figs"],
+        {
+            "": st.sampled_from(["nope", "", "Paper", "paper.png"]),
+            "--out": OUT_FOLDERS,
+            "--workers": RANGE,
+            "--build-dir": OUT_FOLDERS,
+            "--quick": FLAG,
+        },
+    ),
+    "bench": (
+        ["--build-dir", "{fmus}", "--cold", "0", "--no-plot"],
+        {
+            "--repeats": RANGE,
+            "--steps": RANGE,
+            "--cold": RANGE,
+            "--no-plot": FLAG,
+            "--sweep-runs": RANGE,
+            "--build-dir": OUT_FOLDERS,
+        },
+    ),
 }
 PAIRS = [(command, option) for command, (_, opts) in CASES.items() for option in opts]
 
@@ -186,8 +267,11 @@ def run_main(argv: list[str], cwd: Path) -> tuple[int, str, str]:
 
 def said(err: str, command: str) -> list[str]:
     """stderr's lines but the announcement a long command makes before it starts ("compare: 1203 runs ...")."""
-    return [line for line in err.strip().splitlines()
-            if not line.startswith((f"{command}: ", f"{command} --quick: ", "ballplate: warning:"))]
+    return [
+        line
+        for line in err.strip().splitlines()
+        if not line.startswith((f"{command}: ", f"{command} --quick: ", "ballplate: warning:"))
+    ]
 
 
 def assert_one_error_line(command: str, argv: list[str], err: str, log_may_follow: bool = False) -> None:
@@ -250,11 +334,21 @@ def bound_values(t) -> tuple[list[str], list[str]]:
     return inside, outside
 
 
-NUMBER_OPTIONS = [(command, name) for command, parser in commands().items()
-                  for name, action in options(parser).items() if isinstance(action.type, (cli._Number, cli._Whole))]
+NUMBER_OPTIONS = [
+    (command, name)
+    for command, parser in commands().items()
+    for name, action in options(parser).items()
+    if isinstance(action.type, (cli._Number, cli._Whole))
+]
 # the positionals a command needs besides the option under test (files that exist: their types check them)
-NEEDS = {"plot": ["{run}"], "animate": ["{run}"], "report": ["{run}"], "export-crosscheck": ["xc"],
-         "sweep": ["{tiny}"], "sweep-plot": ["{results}"]}
+NEEDS = {
+    "plot": ["{run}"],
+    "animate": ["{run}"],
+    "report": ["{run}"],
+    "export-crosscheck": ["xc"],
+    "sweep": ["{tiny}"],
+    "sweep-plot": ["{results}"],
+}
 
 
 @pytest.mark.parametrize("command, option", NUMBER_OPTIONS)
@@ -294,65 +388,143 @@ def sweep(*more: str) -> list[str]:
 ALLOWED = {
     "simulate one step, the default CSV": [(sim("--stop-time", "0.001", "--no-plot"), 3)],
     "simulate less than a step": [(sim("--stop-time", TINY, "--no-plot"), 1)],
-    "simulate the step at its bounds": [(sim("--stop-time", "0.002", "--step", "0.002", "--out", "a.csv",
-                                             "--plot", "a.pdf"), 3), (sim("--step", TINY), 1)],
-    "simulate --every at its bounds": [(sim("--stop-time", "0.002", "--every", "1", "--no-plot"), 3),
-                                       (sim("--stop-time", "0.002", "--every", str(cli.MAX_STEPS), "--plot", "e.svg"),
-                                        3)],
+    "simulate the step at its bounds": [
+        (sim("--stop-time", "0.002", "--step", "0.002", "--out", "a.csv", "--plot", "a.pdf"), 3),
+        (sim("--step", TINY), 1),
+    ],
+    "simulate --every at its bounds": [
+        (sim("--stop-time", "0.002", "--every", "1", "--no-plot"), 3),
+        (sim("--stop-time", "0.002", "--every", str(cli.MAX_STEPS), "--plot", "e.svg"), 3),
+    ],
     "simulate --animate at the bounds of --fps and --speed": [
         (sim("--stop-time", "0.002", "--no-plot", "--animate", "--fps", "0.01", "--speed", "0.001"), 3),
-        (sim("--stop-time", "0.002", "--no-plot", "--out", "m.csv", "--animate", "m.mp4", "--fps", "100",
-             "--speed", "1000"), 3)],
+        (
+            sim(
+                "--stop-time",
+                "0.002",
+                "--no-plot",
+                "--out",
+                "m.csv",
+                "--animate",
+                "m.mp4",
+                "--fps",
+                "100",
+                "--speed",
+                "1000",
+            ),
+            3,
+        ),
+    ],
     "simulate a scenario on FMI 3.0, Jacobi, another order": [
-        (sim("{scenario}", "--stop-time", "0.002", "--no-plot", "--fmi", "3", "--algorithm", "jacobi",
-             "--order", "plant,controller", "--timings", "--set", "plant.xb0=0.01"), 3)],
+        (
+            sim(
+                "{scenario}",
+                "--stop-time",
+                "0.002",
+                "--no-plot",
+                "--fmi",
+                "3",
+                "--algorithm",
+                "jacobi",
+                "--order",
+                "plant,controller",
+                "--timings",
+                "--set",
+                "plant.xb0=0.01",
+            ),
+            3,
+        )
+    ],
     "simulate --set an unknown variable": [(sim("--stop-time", "0.002", "--no-plot", "--set", "plant.nosuch=1"), 1)],
-    "simulate --set a value the FMU refuses": [(sim("--stop-time", "0.002", "--no-plot", "--set", "plant.xb0=true"),
-                                                1)],
+    "simulate --set a value the FMU refuses": [
+        (sim("--stop-time", "0.002", "--no-plot", "--set", "plant.xb0=true"), 1)
+    ],
     "simulate --checkpoint then --resume": [
         (sim("--stop-time", "0.002", "--no-plot", "--out", "c.csv", "--checkpoint", "c.ck"), 3),
-        (sim("--stop-time", "0.004", "--no-plot", "--out", "r.csv", "--resume", "c.ck"), 3)],
-    "simulate --checkpoint onto its own CSV": [(sim("--stop-time", "0.002", "--no-plot", "--out", "same.csv",
-                                                    "--checkpoint", "same.csv"), 1)],
-    "reference at its bounds": [(["reference", "--stop-time", "0.001"], 3),
-                                (["reference", "--stop-time", TINY, "--step", TINY], 3),
-                                (["reference", "--stop-time", "0.0005"], 3),
-                                (["reference", "--stop-time", "0.01", "--step", "0.01", "--out", "r.csv"], 3)],
-    "plot at its bounds": [(["plot", "{run}", "--out", "p.png", "--l", "10", "--d", "0", "--x-g", "10",
-                             "--y-g", ABOVE_MINUS_10, "--board-half-width", "10"], 0),
-                           (["plot", "{run}", "--out", "p.pdf", "--l", TINY, "--d", "10",
-                             "--board-half-width", TINY], 1),  # d >= 2 l: no pantograph
-                           (["plot", "{run}", "--out", "p.svg", "--x-g", ABOVE_MINUS_10, "--y-g", "10"], 0)],
-    "animate at its bounds": [(["animate", "{short}", "--out", "a.gif", "--fps", "0.01", "--speed", "0.001",
-                                "--ball-radius", "1"], 0),
-                              (["animate", "{short}", "--out", "a.mp4", "--fps", "100", "--speed", "1000",
-                                "--ball-radius", TINY], 0),
-                              (["animate", "{short}", "--out", "b.gif", "--fps", "100", "--speed", "0.001"], 0)],
+        (sim("--stop-time", "0.004", "--no-plot", "--out", "r.csv", "--resume", "c.ck"), 3),
+    ],
+    "simulate --checkpoint onto its own CSV": [
+        (sim("--stop-time", "0.002", "--no-plot", "--out", "same.csv", "--checkpoint", "same.csv"), 1)
+    ],
+    "reference at its bounds": [
+        (["reference", "--stop-time", "0.001"], 3),
+        (["reference", "--stop-time", TINY, "--step", TINY], 3),
+        (["reference", "--stop-time", "0.0005"], 3),
+        (["reference", "--stop-time", "0.01", "--step", "0.01", "--out", "r.csv"], 3),
+    ],
+    "plot at its bounds": [
+        (
+            [
+                "plot",
+                "{run}",
+                "--out",
+                "p.png",
+                "--l",
+                "10",
+                "--d",
+                "0",
+                "--x-g",
+                "10",
+                "--y-g",
+                ABOVE_MINUS_10,
+                "--board-half-width",
+                "10",
+            ],
+            0,
+        ),
+        (
+            ["plot", "{run}", "--out", "p.pdf", "--l", TINY, "--d", "10", "--board-half-width", TINY],
+            1,
+        ),  # d >= 2 l: no pantograph
+        (["plot", "{run}", "--out", "p.svg", "--x-g", ABOVE_MINUS_10, "--y-g", "10"], 0),
+    ],
+    "animate at its bounds": [
+        (["animate", "{short}", "--out", "a.gif", "--fps", "0.01", "--speed", "0.001", "--ball-radius", "1"], 0),
+        (["animate", "{short}", "--out", "a.mp4", "--fps", "100", "--speed", "1000", "--ball-radius", TINY], 0),
+        (["animate", "{short}", "--out", "b.gif", "--fps", "100", "--speed", "0.001"], 0),
+    ],
     "report": [(["report", "{short}", "--out", "r.htm"], 0)],
-    "build": [(["build", "--build-dir", "{fmus}"], 0), (["build", "--build-dir", "{fmus}", "--fmi", "3"], 0),
-              (["build", "--dest", "host", "--host-python", "--force"], 0)],
-    "export-ssp": [(["export-ssp", "--build-dir", "{fmus}", "--out", "x.ssp"], 0),
-                   (["export-ssp", "{scenario}", "--build-dir", "{fmus}", "--fmi", "3", "--out", "y.ssp"], 0)],
-    "export-crosscheck": [(["export-crosscheck", "xc", "--build-dir", "{fmus}", "--stop-time", TINY], 0),
-                          (["export-crosscheck", "xc3", "--build-dir", "{fmus}", "--fmi", "3", "--stop-time", "0.01"],
-                           0)],
-    "validate": [(["validate", "--build-dir", "{fmus}"], 0), (["validate", "--build-dir", "{fmus}", "--fmi", "3"], 0),
-                 (["validate", "--fmu", "{plant}", "--ssp", "{ssp}"], 0), (["validate", "--fmu", "{run}"], 1)],
-    "sweep, then --resume": [(sweep("--out", "s.parquet", "--run-timeout", "0", "--table", "--keep-runs", "kept"), 0),
-                             (sweep("--out", "s.parquet", "--resume"), 0)],
+    "build": [
+        (["build", "--build-dir", "{fmus}"], 0),
+        (["build", "--build-dir", "{fmus}", "--fmi", "3"], 0),
+        (["build", "--dest", "host", "--host-python", "--force"], 0),
+    ],
+    "export-ssp": [
+        (["export-ssp", "--build-dir", "{fmus}", "--out", "x.ssp"], 0),
+        (["export-ssp", "{scenario}", "--build-dir", "{fmus}", "--fmi", "3", "--out", "y.ssp"], 0),
+    ],
+    "export-crosscheck": [
+        (["export-crosscheck", "xc", "--build-dir", "{fmus}", "--stop-time", TINY], 0),
+        (["export-crosscheck", "xc3", "--build-dir", "{fmus}", "--fmi", "3", "--stop-time", "0.01"], 0),
+    ],
+    "validate": [
+        (["validate", "--build-dir", "{fmus}"], 0),
+        (["validate", "--build-dir", "{fmus}", "--fmi", "3"], 0),
+        (["validate", "--fmu", "{plant}", "--ssp", "{ssp}"], 0),
+        (["validate", "--fmu", "{run}"], 1),
+    ],
+    "sweep, then --resume": [
+        (sweep("--out", "s.parquet", "--run-timeout", "0", "--table", "--keep-runs", "kept"), 0),
+        (sweep("--out", "s.parquet", "--resume"), 0),
+    ],
     "sweep with the shortest time limit": [(sweep("--out", "t.parquet", "--run-timeout", TINY), 0)],
-    "sweep on a scheduler that is not there": [(sweep("--scheduler", "tls://127.0.0.1:1", "--tls-ca", "{run}",
-                                                      "--tls-cert", "{run}", "--tls-key", "{run}"), 1)],
-    "sweep with TLS files but no scheduler": [(sweep("--tls-ca", "{run}", "--tls-cert", "{run}", "--tls-key",
-                                                     "{run}"), 1)],
-    "sweep-plot": [(["sweep-plot", "{results}", "--out", "sp.png", "--x", "plant.xb0", "--y", "plant.yb0"], 0),
-                   (["sweep-plot", "{results}", "--out", "sp.svg", "--map", "plant.xb0,plant.yb0"], 0),
-                   (["sweep-plot", "{results}", "--out", "sp2.png"], 1)],  # one run: nothing swept to map
+    "sweep on a scheduler that is not there": [
+        (sweep("--scheduler", "tls://127.0.0.1:1", "--tls-ca", "{run}", "--tls-cert", "{run}", "--tls-key", "{run}"), 1)
+    ],
+    "sweep with TLS files but no scheduler": [
+        (sweep("--tls-ca", "{run}", "--tls-cert", "{run}", "--tls-key", "{run}"), 1)
+    ],
+    "sweep-plot": [
+        (["sweep-plot", "{results}", "--out", "sp.png", "--x", "plant.xb0", "--y", "plant.yb0"], 0),
+        (["sweep-plot", "{results}", "--out", "sp.svg", "--map", "plant.xb0,plant.yb0"], 0),
+        (["sweep-plot", "{results}", "--out", "sp2.png"], 1),
+    ],  # one run: nothing swept to map
     "compare at its lower bounds": [(["compare", "--starts", "1", "--workers", "1", "--out", "c"], 0)],
     "compare --quick with --starts": [(["compare", "--quick", "--starts", "5"], 2)],
-    "bench at its lower bounds": [(["bench", "--build-dir", "{fmus}", "--repeats", "1", "--steps", "5", "--cold", "0",
-                                    "--no-plot"], 0),
-                                  (["bench", "--build-dir", "{fmus}", "--sweep-runs", "1"], 0)],
+    "bench at its lower bounds": [
+        (["bench", "--build-dir", "{fmus}", "--repeats", "1", "--steps", "5", "--cold", "0", "--no-plot"], 0),
+        (["bench", "--build-dir", "{fmus}", "--sweep-runs", "1"], 0),
+    ],
     "docs-figures": [(["docs-figures", "paper", "--build-dir", "{fmus}", "--out", "f", "--workers", "1"], 0)],
 }
 EXITS = {"simulate": {0, 1, 3}, "reference": {0, 1, 3}}  # what each command may give; the others: 0, 1 (2: a
@@ -385,8 +557,9 @@ def test_an_unexpected_error_is_one_line_naming_its_type_and_debug_shows_the_tra
     monkeypatch.setattr(case, "draw_csv", broken)
     run = str(work["dir"] / "run.csv")
     code, _, err = run_main(["plot", run], work["dir"])
-    assert code == 1 and err.strip() == ("ballplate plot: error: unexpected KeyError: 'boom' "
-                                         "(--debug or BALLPLATE_DEBUG=1 shows the traceback)")
+    assert code == 1 and err.strip() == (
+        "ballplate plot: error: unexpected KeyError: 'boom' (--debug or BALLPLATE_DEBUG=1 shows the traceback)"
+    )
     code, _, err = run_main(["--debug", "plot", run], work["dir"])
     assert code == 1 and "Traceback" in err and err.strip().splitlines()[-1].startswith("ballplate plot: error:")
 

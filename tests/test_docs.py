@@ -3,6 +3,7 @@ model descriptions, its getting-started notebook runs when it is built, and what
 that can be checked mechanically holds for the product: the options the command-line page names,
 the variable names and counts, the wiring and the SSP's connections, an FMU's files, the modules,
 the keys of scenario and sweep files."""
+
 import argparse
 import importlib.util
 import os
@@ -23,8 +24,13 @@ PAGES = sorted([*DOCS.glob("*.md"), *DOCS.glob("reference/*.md"), ROOT / "README
 
 def build_site(config: Path, site: Path, build_dir: str, **env: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, BALLPLATE_DOCS_BUILD_DIR=build_dir, NO_MKDOCS_2_WARNING="1", **env)
-    return subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(config), "-d", str(site)],
-                          capture_output=True, text=True, env=env, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(config), "-d", str(site)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -48,8 +54,12 @@ def test_a_broken_link_fails_the_site_build(fmus, tmp_path):
     shutil.copy(ROOT / "mkdocs.yml", tmp_path / "mkdocs.yml")
     page = docs / "reliability.md"
     page.write_text(page.read_text() + "\nSee [the missing page](no-such-page.md).\n")
-    proc = build_site(tmp_path / "mkdocs.yml", tmp_path / "site", str(Path(fmus["BallPlatePlant"]).parent),
-                      BALLPLATE_DOCS_RUN_NOTEBOOKS="0")  # the notebook need not run for this
+    proc = build_site(
+        tmp_path / "mkdocs.yml",
+        tmp_path / "site",
+        str(Path(fmus["BallPlatePlant"]).parent),
+        BALLPLATE_DOCS_RUN_NOTEBOOKS="0",
+    )  # the notebook need not run for this
     assert proc.returncode != 0
     said = proc.stdout + proc.stderr
     assert "WARNING" in said and "no-such-page.md" in said and "strict mode" in said
@@ -59,12 +69,16 @@ def test_a_broken_link_fails_the_site_build(fmus, tmp_path):
 def test_the_variables_page_lists_every_variable_of_the_model_description_with_its_start_and_unit(site, fmus, model):
     out, _ = site
     html = (out / "variables" / "index.html").read_text()
-    section = html.split(f'id="{model.lower()}"')[1].split('<h2 id=')[0]
-    rows = re.findall(r"<tr>\s*<td><code>([^<]+)</code></td>\s*<td>([^<]*)</td>\s*<td>([^<]*)</td>\s*<td>([^<]*)</td>"
-                      r"\s*<td>([^<]*)</td>", section)
+    section = html.split(f'id="{model.lower()}"')[1].split("<h2 id=")[0]
+    rows = re.findall(
+        r"<tr>\s*<td><code>([^<]+)</code></td>\s*<td>([^<]*)</td>\s*<td>([^<]*)</td>\s*<td>([^<]*)</td>"
+        r"\s*<td>([^<]*)</td>",
+        section,
+    )
     md = read_model_description(fmus[model])
-    assert [r[0] for r in rows] == sorted((v.name for v in md.modelVariables),
-                                          key=[v.name for v in md.modelVariables].index)
+    assert [r[0] for r in rows] == sorted(
+        (v.name for v in md.modelVariables), key=[v.name for v in md.modelVariables].index
+    )
     by_name = {v.name: v for v in md.modelVariables}
     for name, vtype, variability, start, unit in rows:
         v = by_name[name]
@@ -81,7 +95,6 @@ def test_the_api_reference_is_generated_from_the_docstrings(site):
     assert 'id="ballplate.model.timestate.ControllerParams"' in html
     first_line = timestate.ControllerParams.__doc__.strip().splitlines()[0].split("(")[0][:40]
     assert first_line in html
-
 
 
 # -- the notebook -------------------------------------------------------------------------------
@@ -106,10 +119,12 @@ def test_a_notebook_cell_that_fails_fails_the_site_build(fmus, tmp_path, monkeyp
 
     monkeypatch.setenv("BALLPLATE_DOCS_BUILD_DIR", str(Path(fmus["BallPlatePlant"]).parent))
     page = tmp_path / "nb.md"
-    page.write_text("---\njupyter:\n  jupytext:\n    text_representation:\n      extension: .md\n"
-                    "      format_name: markdown\n  kernelspec:\n    display_name: Python 3\n    language: python\n"
-                    "    name: python3\n---\n\n# A notebook\n\n```python\nprint('first')\n```\n\n"
-                    "```python\nraise ValueError('cell two is broken')\n```\n")
+    page.write_text(
+        "---\njupyter:\n  jupytext:\n    text_representation:\n      extension: .md\n"
+        "      format_name: markdown\n  kernelspec:\n    display_name: Python 3\n    language: python\n"
+        "    name: python3\n---\n\n# A notebook\n\n```python\nprint('first')\n```\n\n"
+        "```python\nraise ValueError('cell two is broken')\n```\n"
+    )
     with pytest.raises(PluginError, match="cell two is broken"):
         _hook("notebook").executed(page)
 
@@ -166,6 +181,7 @@ def _named_options(text: str, commands: dict[str, set[str]]):
     """(the commands an option is documented under, the option) for every option the text names. A
     code span `ballplate COMMAND ...` names options of COMMAND; else the command its section's heading
     names, else the commands its table row or sentence names (`ballplate COMMAND`), else any command."""
+
     def named(text):
         return {c for c in COMMAND.findall(text) if c in commands}
 
@@ -176,7 +192,7 @@ def _named_options(text: str, commands: dict[str, set[str]]):
             code = span.group(1) or span.group(2)
             m = next((m for m in COMMAND.finditer(code) if m.group(1) in commands), None)
             if m:
-                for option in OPTION.findall(re.split(r"&&|\||;|#", code[m.end():])[0]):
+                for option in OPTION.findall(re.split(r"&&|\||;|#", code[m.end() :])[0]):
                     yield {m.group(1)}, option
                 rest = rest.replace(span.group(0), " ")
         for option in OPTION.findall(rest):
@@ -187,8 +203,11 @@ def test_every_option_the_command_line_page_names_is_an_option_of_its_command():
     top, commands = _parsers()
     named = list(_named_options((DOCS / "command-line.md").read_text(), commands))
     assert len(named) >= 10 and len(commands) >= 14
-    wrong = sorted(f"{option} (under {', '.join(sorted(where)) if len(where) < len(commands) else 'any command'})"
-                   for where, option in named if option not in top and not any(option in commands[c] for c in where))
+    wrong = sorted(
+        f"{option} (under {', '.join(sorted(where)) if len(where) < len(commands) else 'any command'})"
+        for where, option in named
+        if option not in top and not any(option in commands[c] for c in where)
+    )
     assert not wrong, f"options the command-line page names that its commands do not have: {wrong}"
 
 
@@ -196,30 +215,42 @@ def test_every_ballplate_command_line_on_any_page_uses_options_that_command_has(
     top, commands = _parsers()
     lines = 0
     for page in PAGES:
-        for heading, unit in _units(page.read_text()):
+        for _heading, unit in _units(page.read_text()):
             for code in [g1 or g2 for g1, g2 in SPAN.findall(unit)] or ([unit] if not unit.startswith("|") else []):
                 for m in COMMAND.finditer(code):
                     if m.group(1) not in commands:
                         continue
                     lines += 1
-                    bad = [o for o in OPTION.findall(re.split(r"&&|\||;|#", code[m.end():])[0])
-                           if o not in commands[m.group(1)] | top]
+                    bad = [
+                        o
+                        for o in OPTION.findall(re.split(r"&&|\||;|#", code[m.end() :])[0])
+                        if o not in commands[m.group(1)] | top
+                    ]
                     assert not bad, f"{page.name}: `{code}`: {m.group(1)} has no {bad}"
     assert lines >= 30
 
 
 def test_every_option_of_every_command_is_on_the_command_line_page():
     top, commands = _parsers()
-    covered = {(c, option) for where, option in _named_options((DOCS / "command-line.md").read_text(), commands)
-               for c in where if option in commands[c]}
-    missing = sorted(f"{c} {o}" for c, options in commands.items() for o in options
-                     if o != "--help" and (c, o) not in covered)
+    covered = {
+        (c, option)
+        for where, option in _named_options((DOCS / "command-line.md").read_text(), commands)
+        for c in where
+        if option in commands[c]
+    }
+    missing = sorted(
+        f"{c} {o}" for c, options in commands.items() for o in options if o != "--help" and (c, o) not in covered
+    )
     assert not missing, f"options the command-line page does not name under their command: {missing}"
 
 
 # -- variables: names and counts the pages state -------------------------------------------------
-MODELS = {"plant": "BallPlatePlant", "controller": "TimeStateController",
-          "BallPlatePlant": "BallPlatePlant", "TimeStateController": "TimeStateController"}
+MODELS = {
+    "plant": "BallPlatePlant",
+    "controller": "TimeStateController",
+    "BallPlatePlant": "BallPlatePlant",
+    "TimeStateController": "TimeStateController",
+}
 
 
 def _prose(text: str) -> str:
@@ -230,22 +261,30 @@ def _prose(text: str) -> str:
 @pytest.fixture(scope="module")
 def variables(fmus, fmus3):
     """{FMI version: {model: [variables of its model description]}}."""
-    return {v: {m: read_model_description(path).modelVariables for m, path in built.items()}
-            for v, built in ((2, fmus), (3, fmus3))}
+    return {
+        v: {m: read_model_description(path).modelVariables for m, path in built.items()}
+        for v, built in ((2, fmus), (3, fmus3))
+    }
 
 
 def test_the_variable_counts_the_pages_state_are_those_of_the_model_descriptions(variables):
     """'the plant's 26 outputs', 'the FMI 3.0 plant has 20 outputs', 'the controller's 11 inputs': a
     count of all of a model's variables of one causality, in FMI 3.0 if the phrase says so, else in
     FMI 2.0 or 3.0; and 'N of the plant's M outputs have `initial="exact"`'."""
-    count = re.compile(r"(?:(FMI [23])\.0 )?\b(plant|controller|BallPlatePlant|TimeStateController)(?:'s| has) (\d+) "
-                       r"(inputs|outputs|parameters)\b")
-    initial = re.compile(r"(\d+) of the (plant|controller)'s (?:(\d+) )?(inputs|outputs|parameters) have "
-                         r"`initial=\"(\w+)\"`")
+    count = re.compile(
+        r"(?:(FMI [23])\.0 )?\b(plant|controller|BallPlatePlant|TimeStateController)(?:'s| has) (\d+) "
+        r"(inputs|outputs|parameters)\b"
+    )
+    initial = re.compile(
+        r"(\d+) of the (plant|controller)'s (?:(\d+) )?(inputs|outputs|parameters) have "
+        r"`initial=\"(\w+)\"`"
+    )
 
     def counted(model, causality, versions, initial_value=None):
-        return {sum(v.causality == causality and initial_value in (None, v.initial) for v in variables[fmi][model])
-                for fmi in versions}
+        return {
+            sum(v.causality == causality and initial_value in (None, v.initial) for v in variables[fmi][model])
+            for fmi in versions
+        }
 
     found = 0
     for page in PAGES:
@@ -256,8 +295,12 @@ def test_the_variable_counts_the_pages_state_are_those_of_the_model_descriptions
             assert int(n) in counted(MODELS[who], causality[:-1], versions), (page.name, who, n, causality)
         for n, who, total, causality, value in initial.findall(text):
             found += 1
-            matches = [fmi for fmi in (2, 3) if int(n) in counted(MODELS[who], causality[:-1], [fmi], value)
-                       and (not total or int(total) in counted(MODELS[who], causality[:-1], [fmi]))]
+            matches = [
+                fmi
+                for fmi in (2, 3)
+                if int(n) in counted(MODELS[who], causality[:-1], [fmi], value)
+                and (not total or int(total) in counted(MODELS[who], causality[:-1], [fmi]))
+            ]
             assert matches, (page.name, n, who, total, causality, value)
     assert found >= 8
 
@@ -281,10 +324,12 @@ def test_every_instance_variable_the_pages_name_is_a_variable_of_that_fmu(variab
 
 
 def test_the_variables_page_states_how_the_fmi3_variants_differ(variables):
-    only2 = {m: [v.name for v in vs if v.name not in {w.name for w in variables[3][m]}]
-             for m, vs in variables[2].items()}
-    only3 = {m: [v.name for v in vs if v.name not in {w.name for w in variables[2][m]}]
-             for m, vs in variables[3].items()}
+    only2 = {
+        m: [v.name for v in vs if v.name not in {w.name for w in variables[3][m]}] for m, vs in variables[2].items()
+    }
+    only3 = {
+        m: [v.name for v in vs if v.name not in {w.name for w in variables[2][m]}] for m, vs in variables[3].items()
+    }
     assert only2["TimeStateController"] == [] and only3["TimeStateController"] == ["time"]
     assert only3["BallPlatePlant"] == ["time", "ball_q", "ball_q_sensed"] and len(only2["BallPlatePlant"]) == 8
     page = " ".join((DOCS / "variables.md").read_text().split())
@@ -311,13 +356,17 @@ def _ssp_connections(fmus: dict[str, str], fmi: int, tmp_path: Path) -> list[tup
         (folder / Path(path).name).symlink_to(path)
     with zipfile.ZipFile(interop.export_scenario_ssp(None, tmp_path / "build", tmp_path / "BallPlate.ssp", fmi)) as z:
         ssd = z.read("SystemStructure.ssd").decode()
-    return re.findall(r'<ssd:Connection startElement="(\w+)" startConnector="([\w\[\]]+)" endElement="(\w+)" '
-                      r'endConnector="(\w+)"', ssd)
+    return re.findall(
+        r'<ssd:Connection startElement="(\w+)" startConnector="([\w\[\]]+)" endElement="(\w+)" '
+        r'endConnector="(\w+)"',
+        ssd,
+    )
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_the_wiring_table_lists_every_controller_input_as_the_scenario_and_the_ssp_connect_it(
-        variables, fmus, fmus3, fmi, tmp_path):
+    variables, fmus, fmus3, fmi, tmp_path
+):
     from ballplate.analysis import case
 
     rows = _wiring()
@@ -331,8 +380,12 @@ def test_the_wiring_table_lists_every_controller_input_as_the_scenario_and_the_s
     scenario = case.load_scenario()  # the built-in paper case, named as `simulate --fmi N` runs it
     if fmi == 3:
         case.for_fmi3(scenario)
-    table = sorted([*(("plant", s, "controller", i) for s, i in zip(sources, inputs)),
-                    *(("controller", q, "plant", q) for q in ("q1_dot", "q2_dot", "q3_dot"))])
+    table = sorted(
+        [
+            *(("plant", s, "controller", i) for s, i in zip(sources, inputs)),
+            *(("controller", q, "plant", q) for q in ("q1_dot", "q2_dot", "q3_dot")),
+        ]
+    )
     assert len(table) == 14 and sorted(c.ends() for c in scenario.connections) == table
     # the SSP: SSP 1.0 has no arrays, so the FMI 3.0 pair's connections from array elements are not in it
     connections = _ssp_connections(fmus if fmi == 2 else fmus3, fmi, tmp_path)
@@ -344,9 +397,14 @@ def test_the_ssp_has_the_number_of_connections_the_pages_state(fmus, fmus3, fmi,
     """other-tools.md: 'the 14 connections' (FMI 2.0); 'the SSP of the FMI 3.0 pair has 10' and
     fmi3.md's 'that SSP has 10 connections'."""
     other_tools, fmi3 = (" ".join((DOCS / page).read_text().split()) for page in ("other-tools.md", "fmi3.md"))
-    stated = re.findall(r"the (\d+) connections", other_tools) if fmi == 2 else [
-        *re.findall(r"the SSP of the FMI 3\.0 pair has (\d+)", other_tools),
-        *re.findall(r"that SSP has (\d+) connections", fmi3)]
+    stated = (
+        re.findall(r"the (\d+) connections", other_tools)
+        if fmi == 2
+        else [
+            *re.findall(r"the SSP of the FMI 3\.0 pair has (\d+)", other_tools),
+            *re.findall(r"that SSP has (\d+) connections", fmi3),
+        ]
+    )
     connections = _ssp_connections(fmus if fmi == 2 else fmus3, fmi, tmp_path)
     assert len(stated) >= (1 if fmi == 2 else 2) and len(connections) >= 10
     assert {int(n) for n in stated} == {len(connections)}
@@ -356,8 +414,13 @@ def test_the_ssp_has_the_number_of_connections_the_pages_state(fmus, fmus3, fmi,
 def _pattern(token: str) -> str:
     """A path of fmus.md as a regular expression: MODEL, DIGEST, PLATFORM and 3.X / 3X filled in."""
     out = re.escape(token)
-    for placeholder, regex in (("MODEL", "(BallPlatePlant|TimeStateController)"), ("DIGEST", "[0-9a-f]{16}"),
-                               ("PLATFORM", "(linux64|x86_64-linux)"), (r"3\.X", r"3\.\d+"), ("3X", r"3\d+")):
+    for placeholder, regex in (
+        ("MODEL", "(BallPlatePlant|TimeStateController)"),
+        ("DIGEST", "[0-9a-f]{16}"),
+        ("PLATFORM", "(linux64|x86_64-linux)"),
+        (r"3\.X", r"3\.\d+"),
+        ("3X", r"3\d+"),
+    ):
         out = out.replace(placeholder, regex)
     return out
 
@@ -369,8 +432,11 @@ def _layout() -> dict[str, list[str]]:
     for item in re.split(r"^- ", text, flags=re.M)[1:]:
         tokens = re.findall(r"`([^`\s]+)`", item)
         top = [t for t in tokens if t.startswith(("binaries/", "resources/", "documentation/", "modelDescription"))]
-        inside = [t for t in tokens if top[0].endswith("/") and t not in top and not t.startswith("src/")
-                  and not t.endswith((".c", ".h"))]
+        inside = [
+            t
+            for t in tokens
+            if top[0].endswith("/") and t not in top and not t.startswith("src/") and not t.endswith((".c", ".h"))
+        ]
         for t in top:
             items[t] = inside if t == top[0] else []
     return items
@@ -379,8 +445,9 @@ def _layout() -> dict[str, list[str]]:
 def test_the_files_fmus_md_says_an_fmu_carries_are_those_of_built_fmus(fmus, fmus3):
     layout = _layout()
     assert len(layout) >= 7 and any(layout.values())
-    names = {fmi: {m: zipfile.ZipFile(p).namelist() for m, p in built.items()}
-             for fmi, built in ((2, fmus), (3, fmus3))}
+    names = {
+        fmi: {m: zipfile.ZipFile(p).namelist() for m, p in built.items()} for fmi, built in ((2, fmus), (3, fmus3))
+    }
     everything = [n for by_model in names.values() for files in by_model.values() for n in files]
     for top, inside in layout.items():
         regex = _pattern(top) + ("" if top.endswith("/") else "$")
@@ -393,8 +460,9 @@ def test_the_files_fmus_md_says_an_fmu_carries_are_those_of_built_fmus(fmus, fmu
             assert not rest, f"fmus.md's {top} does not name {rest[:5]}"
     for fmi, by_model in names.items():
         for model, files in by_model.items():
-            unnamed = [n for n in files if not any(re.match(_pattern(t) + ("" if t.endswith("/") else "$"), n)
-                                                   for t in layout)]
+            unnamed = [
+                n for n in files if not any(re.match(_pattern(t) + ("" if t.endswith("/") else "$"), n) for t in layout)
+            ]
             assert not unnamed, f"FMI {fmi} {model}.fmu has files fmus.md does not name: {unnamed[:5]}"
 
 
@@ -420,8 +488,12 @@ def test_every_api_directive_has_a_link_to_its_modules_source_above_it():
     found = 0
     for page in sorted((DOCS / "reference").glob("*.md")):
         text = page.read_text()
-        for path, module in re.findall(r"^Source: \[`([\w/.]+)`\]\(https://github\.com/ballplate/ballplate/blob/main/"
-                                       r"\1\)\.\n\n::: ([\w.]+)$", text, flags=re.M):
+        for path, module in re.findall(
+            r"^Source: \[`([\w/.]+)`\]\(https://github\.com/ballplate/ballplate/blob/main/"
+            r"\1\)\.\n\n::: ([\w.]+)$",
+            text,
+            flags=re.M,
+        ):
             found += 1
             assert path == "src/" + module.replace(".", "/") + ".py" and (ROOT / path).is_file(), (page.name, path)
         assert text.count("\n::: ") == len(re.findall(r"\]\(https://github\.com/[^)]+\)\.\n\n::: ", text)), page.name
@@ -437,8 +509,9 @@ def test_formats_md_lists_exactly_the_keys_scenario_and_sweep_files_accept():
     scenario_part, sweep_part = text.split("## Sweep files")
     documented = set(re.findall(r"^\| `\[(experiment|output)\] (\w+)`", scenario_part, flags=re.M))
     assert documented == {(t, k) for t in ("experiment", "output") for k in scenario._KEYS[t]}
-    assert {"`[components.NAME] fmu`", "`[components.NAME.start] VARIABLE`", "`[connections] links`"} <= \
-        set(re.findall(r"^\| (`[^`]+`)", scenario_part, flags=re.M))
+    assert {"`[components.NAME] fmu`", "`[components.NAME.start] VARIABLE`", "`[connections] links`"} <= set(
+        re.findall(r"^\| (`[^`]+`)", scenario_part, flags=re.M)
+    )
     assert scenario._KEYS["component"] == {"fmu", "start"} and scenario._KEYS["connections"] == {"links"}
     keys = set(re.findall(r"^\| `(\w+)` \|", sweep_part, flags=re.M))
     assert keys == sweep._SWEEP_KEYS and len(keys) >= 7

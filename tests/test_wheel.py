@@ -1,4 +1,5 @@
 """An installed (non-editable) wheel builds the FMUs and runs the paper case, away from the checkout."""
+
 import shutil
 import subprocess
 import sys
@@ -21,14 +22,20 @@ def test_a_wheel_installed_in_a_fresh_venv_builds_both_fmus_and_simulates(tmp_pa
     src.mkdir()
     for name in ("pyproject.toml", "README.md", "src", "fmu_src"):
         copy = shutil.copytree if (ROOT / name).is_dir() else shutil.copyfile
-        copy(ROOT / name, src / name, **({"ignore": shutil.ignore_patterns("__pycache__", "*.egg-info")}
-                                        if (ROOT / name).is_dir() else {}))
+        copy(
+            ROOT / name,
+            src / name,
+            **({"ignore": shutil.ignore_patterns("__pycache__", "*.egg-info")} if (ROOT / name).is_dir() else {}),
+        )
     run(sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", tmp_path / "dist", src)
     wheel = next((tmp_path / "dist").glob("ballplate-*.whl"))
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
-    assert {"ballplate/fmu/adapters/ballplate_plant.py", "ballplate/fmu/adapters/timestate_controller.py",
-            "ballplate/analysis/scenarios/paper.toml"} <= names
+    assert {
+        "ballplate/fmu/adapters/ballplate_plant.py",
+        "ballplate/fmu/adapters/timestate_controller.py",
+        "ballplate/analysis/scenarios/paper.toml",
+    } <= names
     venv = tmp_path / "venv"
     run(sys.executable, "-m", "venv", "--without-pip", venv)
     python = venv / "bin" / "python"
@@ -45,6 +52,18 @@ def test_a_wheel_installed_in_a_fresh_venv_builds_both_fmus_and_simulates(tmp_pa
         with zipfile.ZipFile(work / "fmus" / f"{model}.fmu") as z:
             inside = [n.split("/", 2)[2] for n in z.namelist() if n.startswith("resources/ballplate_")]
             assert "model/plant.py" in inside and not any(n.startswith(("analysis/", "cosim/")) for n in inside)
-    proc = run(python, "-m", "ballplate", "simulate", "--stop-time", "0.5", "--no-plot", "--build-dir", "fmus",
-               "--out", "short.csv", cwd=work)
+    proc = run(
+        python,
+        "-m",
+        "ballplate",
+        "simulate",
+        "--stop-time",
+        "0.5",
+        "--no-plot",
+        "--build-dir",
+        "fmus",
+        "--out",
+        "short.csv",
+        cwd=work,
+    )
     assert "500 steps" in proc.stdout and (work / "short.csv").is_file()

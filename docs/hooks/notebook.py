@@ -4,6 +4,7 @@ cell (text as a text block, images inline). A cell that raises fails the site bu
 runs in a temporary folder holding the site's FMUs in `build/` (built into
 $BALLPLATE_DOCS_BUILD_DIR, which the variables hook shares), so the notebook's own build is a check
 only. BALLPLATE_DOCS_RUN_NOTEBOOKS=0 shows the notebook without running it (a quicker build)."""
+
 from __future__ import annotations
 
 import base64
@@ -17,8 +18,10 @@ TIMEOUT = 600  # s per cell
 
 def _build_root() -> Path:
     """Where the site's FMUs are built: $BALLPLATE_DOCS_BUILD_DIR, else one temporary folder per process."""
-    return Path(os.environ.get("BALLPLATE_DOCS_BUILD_DIR")
-                or os.environ.setdefault("BALLPLATE_DOCS_BUILD_DIR", tempfile.mkdtemp(prefix="ballplate_docs_")))
+    return Path(
+        os.environ.get("BALLPLATE_DOCS_BUILD_DIR")
+        or os.environ.setdefault("BALLPLATE_DOCS_BUILD_DIR", tempfile.mkdtemp(prefix="ballplate_docs_"))
+    )
 
 
 def _fence(text: str, info: str) -> str:
@@ -63,14 +66,17 @@ def executed(path: Path) -> str:
         log = Path(tmp) / "kernel.log"  # the kernel's own stderr: shown only if the notebook fails
         try:
             with log.open("w") as stderr:
-                client = NotebookClient(nb, timeout=TIMEOUT, kernel_name="python3",
-                                        resources={"metadata": {"path": tmp}})
+                client = NotebookClient(
+                    nb, timeout=TIMEOUT, kernel_name="python3", resources={"metadata": {"path": tmp}}
+                )
                 client.execute(stderr=stderr)
         except CellExecutionError as exc:
             raise PluginError(f"{path.name}: a cell failed when the site ran it:\n{exc}") from None
         except Exception as exc:  # the kernel did not start or died
-            raise PluginError(f"{path.name}: the notebook did not run ({type(exc).__name__}: {exc}); "
-                              f"the kernel said:\n{log.read_text()}") from None
+            raise PluginError(
+                f"{path.name}: the notebook did not run ({type(exc).__name__}: {exc}); "
+                f"the kernel said:\n{log.read_text()}"
+            ) from None
     parts = []
     for cell in nb.cells:
         if cell.cell_type == "code":

@@ -3,6 +3,7 @@ FMUs (never typed by hand). A page asks for one with a line `<!-- variables: MOD
 or `<!-- variables: MODEL fmi3 -->`. The FMUs are built into $BALLPLATE_DOCS_BUILD_DIR if set (the
 tests pass theirs), else into a temporary folder, once per site build; the folder is put in
 $BALLPLATE_DOCS_BUILD_DIR for the notebook hook to use too."""
+
 from __future__ import annotations
 
 import os
@@ -21,7 +22,8 @@ def _fmus(fmi: int) -> dict[str, Path]:
         from ballplate.fmu.build import build_fmus
 
         base = os.environ.get("BALLPLATE_DOCS_BUILD_DIR") or os.environ.setdefault(
-            "BALLPLATE_DOCS_BUILD_DIR", tempfile.mkdtemp(prefix="ballplate_docs_"))
+            "BALLPLATE_DOCS_BUILD_DIR", tempfile.mkdtemp(prefix="ballplate_docs_")
+        )
         _built[fmi] = build_fmus(fmu_folder(Path(base), fmi), fmi=fmi)
     return _built[fmi]
 
@@ -48,13 +50,19 @@ def table(model: str, fmi: int = 2) -> str:
         rows = [v for v in md.modelVariables if v.causality == causality]
         if not rows:
             continue
-        out += [f"**{causality}s** ({len(rows)})", "", "| name | type | variability | start | unit | description |",
-                "|---|---|---|---|---|---|"]
+        out += [
+            f"**{causality}s** ({len(rows)})",
+            "",
+            "| name | type | variability | start | unit | description |",
+            "|---|---|---|---|---|---|",
+        ]
         for v in rows:
             unit = v.unit or (v.declaredType.unit if getattr(v, "declaredType", None) is not None else "")
             shape = f" [{', '.join(str(d.start) for d in v.dimensions)}]" if getattr(v, "dimensions", None) else ""
-            out.append(f"| `{v.name}` | {v.type}{shape} | {v.variability} | {_cell(_start(v))} | {_cell(unit)} | "
-                       f"{_cell(v.description)} |")
+            out.append(
+                f"| `{v.name}` | {v.type}{shape} | {v.variability} | {_cell(_start(v))} | {_cell(unit)} | "
+                f"{_cell(v.description)} |"
+            )
         out.append("")
     return "\n".join(out)
 

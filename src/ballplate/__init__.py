@@ -11,6 +11,7 @@ Layers (import rules enforced by import-linter, see pyproject.toml):
 (ballplate.analysis.api); it is imported when first used, so that importing ballplate (which each
 FMU carries, without analysis/) imports no layer.
 """
+
 __version__ = "0.1.0"
 
 

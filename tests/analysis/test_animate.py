@@ -1,4 +1,5 @@
 """Animations and run reports: files that open, frames that show the library's geometry."""
+
 import math
 import re
 import subprocess
@@ -65,7 +66,9 @@ def test_the_board_and_arms_in_a_frame_are_the_librarys_geometry(run_csv, which)
     row = dict(zip(names, data[k]))
     xe, ye, th = row["plant.xe"], row["plant.ye"], row["plant.theta_e"]
     c, s = math.cos(th), math.sin(th)
-    corners = [(xe + c * u * W - s * v * W, ye + s * u * W + c * v * W) for u, v in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    corners = [
+        (xe + c * u * W - s * v * W, ye + s * u * W + c * v * W) for u, v in ((-1, -1), (1, -1), (1, 1), (-1, 1))
+    ]
     np.testing.assert_allclose(scene.board.get_xy()[:4], corners, atol=1e-9, rtol=0)
     for arm, root_x in ((scene.arm1, 0.0), (scene.arm2, G.d)):
         x, y = arm.get_data()
@@ -87,14 +90,17 @@ def test_a_run_with_quaternion_columns_gets_an_orientation_marker(run_csv, tmp_p
     turn = np.linspace(0.0, math.pi, len(data))  # about the vertical: body x goes round
     quat = np.column_stack([np.cos(turn / 2), np.zeros_like(turn), np.zeros_like(turn), np.sin(turn / 2)])
     csv = tmp_path / "quat.csv"
-    csv.write_text(header_line(names + [f"plant.ball_q{k}" for k in "wxyz"])
-                   + format_rows(np.hstack([data, quat]).ravel().tolist(), len(names) + 4))
+    csv.write_text(
+        header_line(names + [f"plant.ball_q{k}" for k in "wxyz"])
+        + format_rows(np.hstack([data, quat]).ravel().tolist(), len(names) + 4)
+    )
     scene, _, _ = scene_of(csv)
     k = len(data) // 2
     scene.render(k)
     (x0, x1), (y0, y1) = scene.marker.get_data()
-    assert (x1 - x0, y1 - y0) == pytest.approx((anim.BALL_RADIUS * math.cos(turn[k]), anim.BALL_RADIUS * math.sin(turn[k])),
-                                               abs=1e-12)
+    assert (x1 - x0, y1 - y0) == pytest.approx(
+        (anim.BALL_RADIUS * math.cos(turn[k]), anim.BALL_RADIUS * math.sin(turn[k])), abs=1e-12
+    )
 
 
 def test_a_run_without_quaternion_columns_gets_no_orientation_marker(run_csv, tmp_path):
@@ -124,10 +130,16 @@ def test_the_report_is_self_contained_and_shows_the_summary_of_its_run(run_csv, 
     page = write_report(run_csv, tmp_path / "report.html").read_text()
     names, data = read_run_csv(run_csv)
     s = results.summarise(names, data, GOAL)
-    for value in (f"{s.peak_board_speed:.3f} m/s", f"{s.min_margin:.3f}", f"{s.final_chi:.3g}", "BallPlatePlant",
-                  "TimeStateController", "plant.xb_sensed -&gt; controller.xb"):
+    for value in (
+        f"{s.peak_board_speed:.3f} m/s",
+        f"{s.min_margin:.3f}",
+        f"{s.final_chi:.3g}",
+        "BallPlatePlant",
+        "TimeStateController",
+        "plant.xb_sensed -&gt; controller.xb",
+    ):
         assert value in page, value
-    assert re.search(r"<td>phase switches</td><td>%d</td>" % s.switches, page)
+    assert re.search(rf"<td>phase switches</td><td>{s.switches}</td>", page)
     sources = re.findall(r"src='([^']{0,40})", page)
     assert sources and all(src.startswith("data:image/") for src in sources)  # nothing fetched at view time
     assert "http://" not in page and "https://" not in page
@@ -135,8 +147,12 @@ def test_the_report_is_self_contained_and_shows_the_summary_of_its_run(run_csv, 
 
 def test_animate_and_report_from_the_command_line(run_csv, tmp_path):
     out = tmp_path / "cli.gif"
-    proc = subprocess.run([sys.executable, "-m", "ballplate", "animate", str(run_csv), "--out", str(out), "--fps", "5"],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "ballplate", "animate", str(run_csv), "--out", str(out), "--fps", "5"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "11 frames" in proc.stdout and Image.open(out).n_frames == 11
 
@@ -189,23 +205,38 @@ def _chromium() -> str | None:
     return next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
 
 
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
-@pytest.mark.skipif(_chromium() is None, reason="no Chromium on this machine (Debian: apt-get install chromium; "
-                                                "`.ci/run` installs it)")
+@pytest.mark.skipif(
+    _chromium() is None, reason="no Chromium on this machine (Debian: apt-get install chromium; `.ci/run` installs it)"
+)
 def test_the_report_shows_every_embedded_image_decoded_in_a_real_browser(run_csv, tmp_path):
     page = write_report(run_csv, tmp_path / "report.html").read_text()
     n_images = page.count("<img ")
-    probe = ("<script>window.addEventListener('load', () => { const i = [...document.images];"
-             " document.title = 'decoded ' + i.filter(x => x.complete && x.naturalWidth > 0).length + ' of ' + i.length;"
-             " });</script></body>")
+    probe = (
+        "<script>window.addEventListener('load', () => { const i = [...document.images];"
+        " document.title = 'decoded ' + i.filter(x => x.complete && x.naturalWidth > 0).length + ' of ' + i.length;"
+        " });</script></body>"
+    )
     (tmp_path / "probe.html").write_text(page.replace("</body>", probe))
 
     def chromium(*args):
-        return subprocess.run([_chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", *args],
-                              capture_output=True, text=True, timeout=120)
+        return subprocess.run(
+            [_chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}", *args],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
 
     dom = chromium("--virtual-time-budget=10000", "--dump-dom", (tmp_path / "probe.html").as_uri()).stdout
     assert n_images >= 2 and f"<title>decoded {n_images} of {n_images}</title>" in dom

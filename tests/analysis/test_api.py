@@ -1,6 +1,7 @@
 """ballplate.simulate, the one-call API: it runs the paper case as `ballplate simulate` does (the same CSV,
 byte for byte, and the same summary), its start values and settings take effect, it runs on FMI 3.0, a bad
 argument is one clear error before anything is built, and it writes no file unless asked."""
+
 import math
 import shutil
 import subprocess
@@ -10,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cli_fuzz import run_main  # cli.main in a folder: its exit code, stdout and stderr
 
 import ballplate
 from ballplate.analysis import api
 from ballplate.cosim.system import MasterError
-from test_cli_fuzz import run_main  # cli.main in a folder: its exit code, stdout and stderr
 
 
 @pytest.fixture(scope="module")
@@ -36,8 +37,10 @@ def test_the_call_is_the_package_attribute_imported_only_when_used():
     assert ballplate.simulate is api.simulate
     with pytest.raises(AttributeError, match="no attribute 'nosuch'"):
         ballplate.nosuch  # noqa: B018
-    code = ("import sys, ballplate; assert 'ballplate.analysis' not in sys.modules, 'imported at import'; "
-            "f = ballplate.simulate; assert 'ballplate.analysis.api' in sys.modules; print(f.__module__)")
+    code = (
+        "import sys, ballplate; assert 'ballplate.analysis' not in sys.modules, 'imported at import'; "
+        "f = ballplate.simulate; assert 'ballplate.analysis.api' in sys.modules; print(f.__module__)"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0 and proc.stdout.strip() == "ballplate.analysis.api", proc.stderr
 
@@ -65,7 +68,7 @@ def test_the_summary_is_the_one_the_command_line_prints(paper):
     assert abs(result.summary.t_1e6 - 9.524) < 1e-9
     printed = stdout.splitlines()
     assert printed[0] == "<built-in paper>: gauss-seidel, h = 0.001 s, 30000 steps to t = 30 s"
-    assert printed[1:1 + len(result.summary.lines())] == result.summary.lines()
+    assert printed[1 : 1 + len(result.summary.lines())] == result.summary.lines()
 
 
 def test_a_column_that_is_not_there_is_a_key_error_naming_the_columns(paper):
@@ -75,8 +78,9 @@ def test_a_column_that_is_not_there_is_a_key_error_naming_the_columns(paper):
 
 def test_start_values_take_effect_as_a_mapping_and_as_command_line_texts(build_dir, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    moved = ballplate.simulate(stop_time=0.05, start={"plant.xb0": 0.01, "plant.yb0": np.float64(-0.005)},
-                               build_dir=build_dir)
+    moved = ballplate.simulate(
+        stop_time=0.05, start={"plant.xb0": 0.01, "plant.yb0": np.float64(-0.005)}, build_dir=build_dir
+    )
     assert moved["plant.xb"][0] == 0.01 and moved["plant.yb"][0] == -0.005 and not moved.converged
     texts = ballplate.simulate(stop_time=0.05, start=["plant.xb0=0.01", "plant.yb0=-0.005"], build_dir=build_dir)
     assert np.array_equal(moved.data, texts.data)
@@ -87,8 +91,9 @@ def test_start_values_take_effect_as_a_mapping_and_as_command_line_texts(build_d
 
 def test_settings_take_effect(build_dir, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    r = ballplate.simulate(stop_time=0.1, step=0.002, every=5, algorithm="jacobi", order="plant, controller",
-                           build_dir=build_dir)
+    r = ballplate.simulate(
+        stop_time=0.1, step=0.002, every=5, algorithm="jacobi", order="plant, controller", build_dir=build_dir
+    )
     assert r.steps == 50 and len(r.data) == 11 and r["time"][1] == 0.01
     assert (r.scenario.algorithm, r.scenario.order, r.scenario.every) == ("jacobi", ["plant", "controller"], 5)
 
@@ -137,37 +142,48 @@ def test_csv_and_plot_true_write_where_the_command_line_writes(build_dir, tmp_pa
 NAN = math.nan
 
 
-@pytest.mark.parametrize("kwargs, error, message", [
-    (dict(stop_time=0), ValueError, "stop_time 0: must be a finite number > 0 s"),
-    (dict(stop_time=NAN), ValueError, "stop_time nan: must be a finite number > 0 s"),
-    (dict(stop_time="30"), ValueError, "stop_time '30': must be a finite number > 0 s"),
-    (dict(step=-0.001), ValueError, "step -0.001: must be a finite number > 0 s"),
-    (dict(stop_time=1e300), ValueError, "stop time 1e+300 s with step 0.001 s gives 1e+303 steps; must be 1 to 1e+09"),
-    (dict(stop_time=1e-9), ValueError, "stop time 1e-09 s with step 0.001 s gives 1e-06 steps"),
-    (dict(fmi=4), ValueError, "fmi 4: must be 2 or 3"),
-    (dict(fmi=True), ValueError, "fmi True: must be 2 or 3"),
-    (dict(algorithm="euler"), ValueError, "algorithm 'euler': must be 'gauss-seidel' or 'jacobi'"),
-    (dict(every=0), ValueError, "every 0: must be a whole number from 1 to 1e+09"),
-    (dict(every=1.5), ValueError, "every 1.5: must be a whole number"),
-    (dict(order=[]), ValueError, "order []: must list instance names"),
-    (dict(order="plant,"), ValueError, "order 'plant,': must list instance names"),
-    (dict(start={"plantxb0": 1}), ValueError, "start 'plantxb0': expected 'instance.variable'"),
-    (dict(start={"nosuch.x": 1}), ValueError, "start 'nosuch.x': no instance 'nosuch' (instances: plant, controller)"),
-    (dict(start={"plant.xb0": NAN}), ValueError, "start 'plant.xb0': nan is not a number"),
-    (dict(start={"plant.xb0": "0.01"}), ValueError, "start 'plant.xb0': '0.01' is not a number"),
-    (dict(start=5), ValueError, "start 5: must be a mapping"),
-    (dict(start=["plant.xb0"]), MasterError, "--set 'plant.xb0': expected instance.variable=value"),
-    (dict(start="plant.xb0=abc"), MasterError, "'abc' is not a number or true/false"),
-    (dict(csv="out.txt"), ValueError, "csv 'out.txt': must be False, True or a path ending in .csv"),
-    (dict(plot=True), ValueError, "plot True: the figure is drawn from the run's CSV; give csv too"),
-    (dict(csv=True, plot="run.jpg"), ValueError, "plot 'run.jpg': must be False, True or a path ending in .png"),
-    (dict(csv="same.csv", checkpoint="same.csv"), ValueError, "checkpoint same.csv: the run's CSV too"),
-    (dict(keep="yes"), ValueError, "keep 'yes': must be True or False"),
-    (dict(progress=1), ValueError, "progress 1: must be a function"),
-    (dict(build_dir=""), ValueError, "build_dir '': must be a path"),
-    (dict(scenario="missing.toml"), MasterError, "scenario file missing.toml does not exist"),
-    (dict(scenario=3), ValueError, "scenario 3: must be a path"),
-])
+@pytest.mark.parametrize(
+    "kwargs, error, message",
+    [
+        (dict(stop_time=0), ValueError, "stop_time 0: must be a finite number > 0 s"),
+        (dict(stop_time=NAN), ValueError, "stop_time nan: must be a finite number > 0 s"),
+        (dict(stop_time="30"), ValueError, "stop_time '30': must be a finite number > 0 s"),
+        (dict(step=-0.001), ValueError, "step -0.001: must be a finite number > 0 s"),
+        (
+            dict(stop_time=1e300),
+            ValueError,
+            "stop time 1e+300 s with step 0.001 s gives 1e+303 steps; must be 1 to 1e+09",
+        ),
+        (dict(stop_time=1e-9), ValueError, "stop time 1e-09 s with step 0.001 s gives 1e-06 steps"),
+        (dict(fmi=4), ValueError, "fmi 4: must be 2 or 3"),
+        (dict(fmi=True), ValueError, "fmi True: must be 2 or 3"),
+        (dict(algorithm="euler"), ValueError, "algorithm 'euler': must be 'gauss-seidel' or 'jacobi'"),
+        (dict(every=0), ValueError, "every 0: must be a whole number from 1 to 1e+09"),
+        (dict(every=1.5), ValueError, "every 1.5: must be a whole number"),
+        (dict(order=[]), ValueError, "order []: must list instance names"),
+        (dict(order="plant,"), ValueError, "order 'plant,': must list instance names"),
+        (dict(start={"plantxb0": 1}), ValueError, "start 'plantxb0': expected 'instance.variable'"),
+        (
+            dict(start={"nosuch.x": 1}),
+            ValueError,
+            "start 'nosuch.x': no instance 'nosuch' (instances: plant, controller)",
+        ),
+        (dict(start={"plant.xb0": NAN}), ValueError, "start 'plant.xb0': nan is not a number"),
+        (dict(start={"plant.xb0": "0.01"}), ValueError, "start 'plant.xb0': '0.01' is not a number"),
+        (dict(start=5), ValueError, "start 5: must be a mapping"),
+        (dict(start=["plant.xb0"]), MasterError, "--set 'plant.xb0': expected instance.variable=value"),
+        (dict(start="plant.xb0=abc"), MasterError, "'abc' is not a number or true/false"),
+        (dict(csv="out.txt"), ValueError, "csv 'out.txt': must be False, True or a path ending in .csv"),
+        (dict(plot=True), ValueError, "plot True: the figure is drawn from the run's CSV; give csv too"),
+        (dict(csv=True, plot="run.jpg"), ValueError, "plot 'run.jpg': must be False, True or a path ending in .png"),
+        (dict(csv="same.csv", checkpoint="same.csv"), ValueError, "checkpoint same.csv: the run's CSV too"),
+        (dict(keep="yes"), ValueError, "keep 'yes': must be True or False"),
+        (dict(progress=1), ValueError, "progress 1: must be a function"),
+        (dict(build_dir=""), ValueError, "build_dir '': must be a path"),
+        (dict(scenario="missing.toml"), MasterError, "scenario file missing.toml does not exist"),
+        (dict(scenario=3), ValueError, "scenario 3: must be a path"),
+    ],
+)
 def test_a_bad_argument_is_one_clear_error_before_anything_is_built(kwargs, error, message, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with pytest.raises(error) as caught:

@@ -1,5 +1,6 @@
 """The paper case in one place: the built-in scenario agrees with the library's defaults, and the
 plant's on-board rule gives the same end in the in-process loop and the co-simulation."""
+
 import math
 import os
 import shutil
@@ -26,14 +27,36 @@ from helpers.systems import paper_system
 def library_defaults() -> dict[str, dict]:
     """Start values of each built-in FMU as the library's dataclasses give them."""
     p, c, w, s = PlantParams(), ControllerParams(), LqWeights(), SensorParams()
-    plant = dict(l=p.geometry.l, d=p.geometry.d, board_half_width=p.board_half_width,
-                 max_joint_speed=p.max_joint_speed, **asdict(InitialPose()),
-                 speed_limit_mode=SPEED_LIMIT_MODES.index(p.speed_limit_mode), ball_radius=p.ball_radius,
-                 rolling_ratio=p.rolling_ratio, motor_lag=p.motor_lag, sensor_noise=s.noise_std, sensor_seed=s.seed,
-                 sensor_delay=s.delay_steps)
-    controller = dict(l=c.geometry.l, d=c.geometry.d, x_g=c.x_g, y_g=c.y_g, mu3_max=c.mu3_max, q_ball=w.q_ball,
-                      q_board=w.q_board, q_psi=w.q_psi, r_mu=w.r, eps_stop=c.eps_stop, tau_max=c.tau_max,
-                      turn_margin=c.turn_margin, command_delay=c.command_delay, motor_lag=c.motor_lag)
+    plant = dict(
+        l=p.geometry.l,
+        d=p.geometry.d,
+        board_half_width=p.board_half_width,
+        max_joint_speed=p.max_joint_speed,
+        **asdict(InitialPose()),
+        speed_limit_mode=SPEED_LIMIT_MODES.index(p.speed_limit_mode),
+        ball_radius=p.ball_radius,
+        rolling_ratio=p.rolling_ratio,
+        motor_lag=p.motor_lag,
+        sensor_noise=s.noise_std,
+        sensor_seed=s.seed,
+        sensor_delay=s.delay_steps,
+    )
+    controller = dict(
+        l=c.geometry.l,
+        d=c.geometry.d,
+        x_g=c.x_g,
+        y_g=c.y_g,
+        mu3_max=c.mu3_max,
+        q_ball=w.q_ball,
+        q_board=w.q_board,
+        q_psi=w.q_psi,
+        r_mu=w.r,
+        eps_stop=c.eps_stop,
+        tau_max=c.tau_max,
+        turn_margin=c.turn_margin,
+        command_delay=c.command_delay,
+        motor_lag=c.motor_lag,
+    )
     return {case.PLANT: plant, case.CONTROLLER: controller}
 
 
@@ -114,9 +137,13 @@ def test_a_resumed_runs_summary_is_the_whole_runs(fmus, tmp_path):
 
 def _simulate(tmp_path, seed, *args):
     """`ballplate simulate` (paper case, no plot) in a process of its own with this PYTHONHASHSEED."""
-    proc = subprocess.run([sys.executable, "-m", "ballplate", "simulate", "--no-plot", "--build-dir",
-                           str(tmp_path / "build"), *args], capture_output=True, text=True, timeout=600,
-                          env=dict(os.environ, PYTHONHASHSEED=seed))
+    proc = subprocess.run(
+        [sys.executable, "-m", "ballplate", "simulate", "--no-plot", "--build-dir", str(tmp_path / "build"), *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=dict(os.environ, PYTHONHASHSEED=seed),
+    )
     assert proc.returncode in (0, 3), proc.stderr[-2000:]
     return proc.stdout
 
@@ -126,10 +153,10 @@ def test_a_run_checkpointed_and_resumed_in_other_processes_writes_the_same_bytes
     checkpoint in one, the rest resumed in another, the whole 12 s in a third."""
     shutil.copytree(Path(fmus["BallPlatePlant"]).parent, tmp_path / "build")
     whole = _simulate(tmp_path, "0", "--stop-time", "12", "--out", str(tmp_path / "whole.csv"))
-    _simulate(tmp_path, "2", "--stop-time", "6", "--out", str(tmp_path / "a.csv"), "--checkpoint",
-              str(tmp_path / "ck"))
-    resumed = _simulate(tmp_path, "5", "--stop-time", "12", "--out", str(tmp_path / "b.csv"), "--resume",
-                        str(tmp_path / "ck"))
+    _simulate(tmp_path, "2", "--stop-time", "6", "--out", str(tmp_path / "a.csv"), "--checkpoint", str(tmp_path / "ck"))
+    resumed = _simulate(
+        tmp_path, "5", "--stop-time", "12", "--out", str(tmp_path / "b.csv"), "--resume", str(tmp_path / "ck")
+    )
     a, b = (tmp_path / "a.csv").read_bytes(), (tmp_path / "b.csv").read_bytes()
     header, rest = b.split(b"\n", 1)
     assert a.startswith(header + b"\n") and a + rest == (tmp_path / "whole.csv").read_bytes()
@@ -137,6 +164,6 @@ def test_a_run_checkpointed_and_resumed_in_other_processes_writes_the_same_bytes
 
     def summary(out):  # the summary's lines: after the run's line (and the resume's), before csv:
         lines = [x for x in out.splitlines()[1:] if not x.startswith("summary of the")]
-        return lines[:next(i for i, x in enumerate(lines) if x.startswith("csv:"))]
+        return lines[: next(i for i, x in enumerate(lines) if x.startswith("csv:"))]
 
     assert summary(resumed) == summary(whole) and len(summary(whole)) >= 6

@@ -1,4 +1,5 @@
 """ballplate compare: the three turn rules side by side."""
+
 import subprocess
 import sys
 
@@ -21,7 +22,11 @@ def test_a_refused_run_is_an_outcome_with_its_message():
 
 
 def test_compare_from_the_command_line(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "ballplate", "compare", "--starts", "2", "--out", str(tmp_path)],
-                          capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "ballplate", "compare", "--starts", "2", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "| scheduled |" in proc.stdout and (tmp_path / "compare.png").is_file()

@@ -1,4 +1,5 @@
 """The documentation's figures are made from runs by one command."""
+
 import re
 from pathlib import Path
 

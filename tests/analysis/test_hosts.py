@@ -1,5 +1,6 @@
 """With its shipped defaults (no parameter set by anyone) the loop converges under every
 fixed-step master we can run, in either coupling order, and stays at the goal to 30 s."""
+
 import gc
 
 import numpy as np
@@ -14,8 +15,13 @@ T, H, EPS = 30.0, 1e-3, 1e-6
 
 def chi(rows) -> np.ndarray:
     """|chi| from the plant outputs (goal (0, 0.35) m, the shipped default)."""
-    return np.sqrt(rows["plant.xb"] ** 2 + rows["plant.yb"] ** 2 + rows["plant.xe"] ** 2
-                   + (rows["plant.ye"] - 0.35) ** 2 + rows["plant.theta_e"] ** 2)
+    return np.sqrt(
+        rows["plant.xb"] ** 2
+        + rows["plant.yb"] ** 2
+        + rows["plant.xe"] ** 2
+        + (rows["plant.ye"] - 0.35) ** 2
+        + rows["plant.theta_e"] ** 2
+    )
 
 
 def assert_converges_and_stays(chi_norm: np.ndarray, converged: np.ndarray) -> float:
@@ -33,9 +39,10 @@ def bare(fmus):
     return [Component(c.name, c.fmu) for c in sc.components], sc.connections
 
 
-@pytest.mark.parametrize("algorithm, order", [("gauss-seidel", ["controller", "plant"]),
-                                              ("gauss-seidel", ["plant", "controller"]),
-                                              ("jacobi", None)])
+@pytest.mark.parametrize(
+    "algorithm, order",
+    [("gauss-seidel", ["controller", "plant"]), ("gauss-seidel", ["plant", "controller"]), ("jacobi", None)],
+)
 def test_our_master_with_shipped_defaults_converges_in_every_order(fmus, paper_run, algorithm, order):
     comps, conns = bare(fmus)
     r = simulate(comps, conns, stop_time=T, step=H, algorithm=algorithm, order=order)
@@ -48,8 +55,9 @@ def test_our_master_with_shipped_defaults_converges_in_every_order(fmus, paper_r
 def ssp_file(fmus, tmp_path_factory):
     from pathlib import Path
 
-    return interop.export_scenario_ssp(None, Path(fmus["BallPlatePlant"]).parent,
-                                       tmp_path_factory.mktemp("hosts") / "BallPlate.ssp")
+    return interop.export_scenario_ssp(
+        None, Path(fmus["BallPlatePlant"]).parent, tmp_path_factory.mktemp("hosts") / "BallPlate.ssp"
+    )
 
 
 def test_fmpy_ssp_without_a_parameter_set_converges(ssp_file):

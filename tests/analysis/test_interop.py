@@ -1,4 +1,5 @@
 """The FMUs in importers no one here wrote: libcosim, fmpy.ssp, fmpy.simulate_fmu; the SSP; cross-check files."""
+
 import gc
 import shutil
 import zipfile
@@ -9,8 +10,8 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.cross_check import validate_result as validate_crosscheck_result
 from fmpy.cross_check.validate_vendor_repo import validate_repo
-from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 from fmpy.util import read_csv
 
 from ballplate.analysis import case, crosscheck, interop
@@ -32,8 +33,12 @@ def system(fmus):
 
 @pytest.fixture(scope="module")
 def ssp_file(system, tmp_path_factory):
-    return ssp.export_ssp(system, {c.name: Path(c.fmu) for c in system.components},
-                          tmp_path_factory.mktemp("ssp") / "BallPlate.ssp", interop.DESCRIPTION)
+    return ssp.export_ssp(
+        system,
+        {c.name: Path(c.fmu) for c in system.components},
+        tmp_path_factory.mktemp("ssp") / "BallPlate.ssp",
+        interop.DESCRIPTION,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -47,11 +52,18 @@ def test_the_ssp_passes_the_ssp_schema_and_holds_both_fmus_every_connection_and_
     assert set(comps) == {"plant", "controller"}
     with zipfile.ZipFile(ssp_file) as z:
         assert all(c.source in z.namelist() for c in comps.values())
-    pairs = {(a.parent.name + "." + a.name, b.parent.name + "." + b.name) for a, b in
-             __import__("fmpy.ssp.ssd", fromlist=["get_connections"]).get_connections(ssd.system)}
+    pairs = {
+        (a.parent.name + "." + a.name, b.parent.name + "." + b.name)
+        for a, b in __import__("fmpy.ssp.ssd", fromlist=["get_connections"]).get_connections(ssd.system)
+    }
     assert pairs == {(c.src, c.dst) for c in system.connections} and len(pairs) == 14
-    values = {(name, p.name): p.value for name, c in comps.items() for b in c.parameterBindings
-              for pv in b.parameterValues for p in pv.parameters}
+    values = {
+        (name, p.name): p.value
+        for name, c in comps.items()
+        for b in c.parameterBindings
+        for pv in b.parameterValues
+        for p in pv.parameters
+    }
     assert values[("plant", "xe0")] == "0.1" and values[("controller", "y_g")] == "0.35"
     assert ("controller", "command_delay") not in values  # the shipped default: detected
 
@@ -66,8 +78,10 @@ def test_libcosim_runs_the_ssp_and_equals_our_jacobi_master_to_round_off(ssp_fil
     index = {s.name.decode(): s.index for s in ex.slave_infos()}
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
-    names = {"plant": ["xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "q3"],
-             "controller": ["q1_dot", "q2_dot", "q3_dot", "mu3", "chi_norm"]}
+    names = {
+        "plant": ["xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "q3"],
+        "controller": ["q1_dot", "q2_dot", "q3_dot", "mu3", "chi_norm"],
+    }
     refs = {inst: {v.name.decode(): v.reference for v in ex.slave_variables(index[inst])} for inst in names}
     worst = 0.0
     try:
@@ -99,11 +113,20 @@ def test_fmpy_ssp_equals_our_jacobi_master_row_for_row(ssp_file, jacobi_run):
     # fmpy.ssp starts connectors at 0 (the controller holds the first step still), and it labels the
     # values after a step with the step's start time: the two one-step shifts cancel.
     n = int(round(T / H))
-    for name in ("plant.xb", "plant.yb", "plant.xe", "plant.ye", "plant.theta_e", "controller.q1_dot",
-                 "controller.q3_dot", "controller.phase"):
+    for name in (
+        "plant.xb",
+        "plant.yb",
+        "plant.xe",
+        "plant.ye",
+        "plant.theta_e",
+        "controller.q1_dot",
+        "controller.q3_dot",
+        "controller.phase",
+    ):
         assert np.array_equal(r[name][1:n], jacobi_run[name][1:n]), name
-    assert r["controller.converged"][n - 1] and np.array_equal(r["controller.converged"][1:n],
-                                                               jacobi_run["controller.converged"][1:n])
+    assert r["controller.converged"][n - 1] and np.array_equal(
+        r["controller.converged"][1:n], jacobi_run["controller.converged"][1:n]
+    )
 
 
 MODELS = [case.PLANT, case.CONTROLLER]
@@ -126,9 +149,14 @@ def imported(crosscheck_root):
         folder = crosscheck.crosscheck_folder(crosscheck_root, model)
         opts = crosscheck.read_opt(folder / f"{model}_ref.opt")
         ref = read_csv(str(folder / f"{model}_ref.csv"))
-        result = simulate_fmu(str(folder / f"{model}.fmu"), start_time=opts["StartTime"], stop_time=opts["StopTime"],
-                              output_interval=opts["StepSize"], input=read_csv(str(folder / f"{model}_in.csv")),
-                              output=list(ref.dtype.names[1:]))
+        result = simulate_fmu(
+            str(folder / f"{model}.fmu"),
+            start_time=opts["StartTime"],
+            stop_time=opts["StopTime"],
+            output_interval=opts["StepSize"],
+            input=read_csv(str(folder / f"{model}_in.csv")),
+            output=list(ref.dtype.names[1:]),
+        )
         runs[model] = result, ref, opts
     return runs
 
@@ -169,8 +197,10 @@ def test_fmpys_crosscheck_comparison_rejects_a_reference_1_cm_off(imported):
     result, ref, opts = imported[case.PLANT]
     off = ref.copy()
     off["xb"] += 1e-2
-    assert (validate_crosscheck_result(result, off, opts["StartTime"], opts["StopTime"])
-            == 'More than 10% of the samples outside epsilon band for variable "xb"')
+    assert (
+        validate_crosscheck_result(result, off, opts["StartTime"], opts["StopTime"])
+        == 'More than 10% of the samples outside epsilon band for variable "xb"'
+    )
 
 
 @pytest.mark.parametrize("model, bound", [(case.PLANT, 2e-5), (case.CONTROLLER, 1e-4)])
@@ -179,8 +209,10 @@ def test_the_crosscheck_references_are_the_paper_case_settling(crosscheck_root, 
     # itself: they stay within 2e-5 m, rad of its plant and 1e-4 rad/s of its commands, and settle when it does
     ref = read_csv(str(crosscheck.crosscheck_folder(crosscheck_root, model) / f"{model}_ref.csv"))
     k = np.rint(ref["time"] / H).astype(int)
-    closed = {n: paper_run.trajectory[n] if model == case.PLANT else np.r_[0.0, paper_run.trajectory[n]]
-              for n in ref.dtype.names[1:]}  # the controller's command at t_k is read at t_(k+1)
+    closed = {
+        n: paper_run.trajectory[n] if model == case.PLANT else np.r_[0.0, paper_run.trajectory[n]]
+        for n in ref.dtype.names[1:]
+    }  # the controller's command at t_k is read at t_(k+1)
     assert max(np.abs(ref[n] - closed[n][k]).max() for n in ref.dtype.names[1:]) <= bound
     assert ref["time"][-1] > paper_run.t_converged
     if model == case.CONTROLLER:

@@ -1,4 +1,5 @@
 """Run summaries accumulated over chunks."""
+
 import math
 
 import numpy as np
@@ -7,8 +8,19 @@ import pytest
 from ballplate.analysis.results import RunStats, summarise
 
 GOAL = (0.0, 0.35)  # m, the goal of the synthetic run
-COLUMNS = ["time", "p.xb", "p.yb", "p.xe", "p.ye", "p.theta_e", "c.q1_dot", "c.switches", "c.converged",
-           "p.singularity_margin", "p.on_board"]
+COLUMNS = [
+    "time",
+    "p.xb",
+    "p.yb",
+    "p.xe",
+    "p.ye",
+    "p.theta_e",
+    "c.q1_dot",
+    "c.switches",
+    "c.converged",
+    "p.singularity_margin",
+    "p.on_board",
+]
 
 
 def synthetic_run(n=1000, seed=3):
@@ -16,11 +28,21 @@ def synthetic_run(n=1000, seed=3):
     rng = np.random.default_rng(seed)
     t = np.arange(n) * 1e-3
     decay = np.exp(-t * 8) * (1 + 0.5 * np.sin(40 * t) ** 2)
-    rows = np.column_stack([
-        t, 0.03 * decay, -0.02 * decay, 0.1 * decay, 0.35 - 0.07 * decay, 0.5 * decay,
-        rng.normal(size=n), np.minimum(np.arange(n) // 100, 5), (t > 0.9).astype(float),
-        0.5 + 0.4 * rng.random(n), (rng.random(n) > 0.01).astype(float),
-    ])
+    rows = np.column_stack(
+        [
+            t,
+            0.03 * decay,
+            -0.02 * decay,
+            0.1 * decay,
+            0.35 - 0.07 * decay,
+            0.5 * decay,
+            rng.normal(size=n),
+            np.minimum(np.arange(n) // 100, 5),
+            (t > 0.9).astype(float),
+            0.5 + 0.4 * rng.random(n),
+            (rng.random(n) > 0.01).astype(float),
+        ]
+    )
     return rows
 
 
@@ -30,7 +52,7 @@ def test_summary_over_chunks_equals_the_summary_of_the_whole_run(chunk):
     whole = summarise(COLUMNS, rows, GOAL)
     stats = RunStats(COLUMNS, GOAL)
     for i in range(0, len(rows), chunk):
-        stats.update(rows[i:i + chunk])
+        stats.update(rows[i : i + chunk])
     assert stats.summary().differences(whole) == []  # NaN (never reached) equal to NaN
 
 
@@ -40,7 +62,7 @@ def test_time_to_eps_is_the_row_after_the_last_one_above():
     t = rows[:, 0]
     chi = np.sqrt(rows[:, 1] ** 2 + rows[:, 2] ** 2 + rows[:, 3] ** 2 + (rows[:, 4] - 0.35) ** 2 + rows[:, 5] ** 2)
     last_above = np.nonzero(chi > 1e-3)[0][-1]
-    assert s.t_1e3 == t[last_above + 1] and chi[last_above + 1:].max() <= 1e-3
+    assert s.t_1e3 == t[last_above + 1] and chi[last_above + 1 :].max() <= 1e-3
     assert math.isnan(s.t_1e6)  # still above 1e-6 at the end
 
 
@@ -75,7 +97,7 @@ def test_time_to_converged_is_the_row_after_the_last_one_not_converged_over_any_
     rows[:, COLUMNS.index("c.converged")] = flags
     stats = RunStats(COLUMNS, GOAL)
     for i in range(0, 40, chunk):
-        stats.update(rows[i:i + chunk])
+        stats.update(rows[i : i + chunk])
     assert stats.summary().t_converged == rows[30, 0]
     rows[-1, COLUMNS.index("c.converged")] = 0.0
     assert math.isnan(summarise(COLUMNS, rows, GOAL).t_converged)
@@ -91,7 +113,9 @@ def test_the_final_orientation_figures_come_from_the_plants_quaternion_and_the_g
     assert s.orientation_error == pytest.approx(math.degrees(0.5), abs=1e-12)
     assert s.tilt_error == pytest.approx(math.degrees(0.5), abs=1e-12) and s.orientation_mode == 2
     spun = summarise(columns, rows, GOAL, ((math.cos(0.5), 0.0, 0.0, math.sin(0.5)), 1))  # goal turned about z
-    assert spun.tilt_error == pytest.approx(math.degrees(0.5), abs=1e-12) and spun.orientation_error > s.orientation_error
+    assert (
+        spun.tilt_error == pytest.approx(math.degrees(0.5), abs=1e-12) and spun.orientation_error > s.orientation_error
+    )
     assert summarise(columns, rows, GOAL).orientation_error == 99.0  # no goal given: the controller's output
     assert math.isnan(summarise(COLUMNS, synthetic_run(), GOAL).orientation_error)
     assert s.lines()[-1].startswith("ball orientation: 28.6 deg from the goal, tilt 28.6 deg")

@@ -1,4 +1,5 @@
 """Sweeps on Dask: the same rows as sequential runs, failures kept, resumable; sweep files; the plot."""
+
 import math
 import textwrap
 from pathlib import Path
@@ -66,7 +67,9 @@ def test_failed_runs_are_rows_with_their_message_and_the_others_converge(dask_ro
     assert [r["controller.q_psi"] for r in failed] == [-50.0] * 3
     assert all("positive semidefinite" in r["error"] and not r["converged"] for r in failed)
     ok = [r for r in rows if not r["error"]]
-    assert all(r["converged"] and 5 < r["t_1e6"] < 20 and r["sim_time"] == pytest.approx(r["t_1e6"], abs=2e-3) for r in ok)
+    assert all(
+        r["converged"] and 5 < r["t_1e6"] < 20 and r["sim_time"] == pytest.approx(r["t_1e6"], abs=2e-3) for r in ok
+    )
 
 
 def test_results_are_in_parquet_and_csv_with_the_same_rows(dask_rows):
@@ -104,13 +107,16 @@ def test_the_builtin_robustness_sweep_has_400_starts_in_the_box():
     assert all(abs(r["plant.theta_e0"]) <= math.pi / 4 and abs(r["plant.xe0"]) <= 0.1 for r in runs)
 
 
-@pytest.mark.parametrize("text, word", [
-    ('[sweep]\nsampels = 3\n', "sampels"),
-    ('[axes]\n"plant.xb0" = { normal = [0, -1] }\n', "plant.xb0"),
-    ('[axes]\n"plant.xb0" = { lognormal = [0, 1] }\n', "plant.xb0"),
-    ('[axes]\n"xb0" = { grid = [0.0] }\n', "xb0"),
-    ('[sweeep]\n', "sweeep"),
-])
+@pytest.mark.parametrize(
+    "text, word",
+    [
+        ("[sweep]\nsampels = 3\n", "sampels"),
+        ('[axes]\n"plant.xb0" = { normal = [0, -1] }\n', "plant.xb0"),
+        ('[axes]\n"plant.xb0" = { lognormal = [0, 1] }\n', "plant.xb0"),
+        ('[axes]\n"xb0" = { grid = [0.0] }\n', "xb0"),
+        ("[sweeep]\n", "sweeep"),
+    ],
+)
 def test_a_bad_sweep_file_is_one_error_naming_the_key(tmp_path, text, word):
     f = tmp_path / "bad.toml"
     f.write_text(text)
@@ -173,8 +179,9 @@ def test_the_builtin_imperfections_sweep_crosses_the_four_imperfections_from_thr
     assert all(r["controller.motor_lag"] == r["plant.motor_lag"] for r in runs)  # the controller is told the lag
     assert all(r["controller.eps_stop"] >= 5 * r["plant.sensor_noise"] for r in runs)  # a band above the noise
     nominal = [r for r in runs if r["plant.xb0"] == 0.03]
-    assert len(nominal) == 320 and all((r["plant.yb0"], r["plant.xe0"], r["plant.ye0"]) == (-0.02, 0.10, 0.28)
-                                       for r in nominal)
+    assert len(nominal) == 320 and all(
+        (r["plant.yb0"], r["plant.xe0"], r["plant.ye0"]) == (-0.02, 0.10, 0.28) for r in nominal
+    )
 
 
 def test_settle_lets_a_run_go_on_after_the_controller_has_stopped(small, build_dir):
@@ -194,10 +201,21 @@ def _gridded_results(tmp_path):
             for noise, eps in ((0.0, 1e-6), (1e-3, 5e-3)):
                 for delay in (0, 3):
                     fail = ratio == 0.45 and delay == 3
-                    rows.append({"run": k, "plant.rolling_ratio": ratio, "plant.motor_lag": lag,
-                                 "plant.sensor_noise": noise, "plant.sensor_delay": delay, "controller.eps_stop": eps,
-                                 "converged": not fail, "left_board": False, "holding": False,
-                                 "final_chi": 2 * eps + lag * 1e-4, "error": ""})
+                    rows.append(
+                        {
+                            "run": k,
+                            "plant.rolling_ratio": ratio,
+                            "plant.motor_lag": lag,
+                            "plant.sensor_noise": noise,
+                            "plant.sensor_delay": delay,
+                            "controller.eps_stop": eps,
+                            "converged": not fail,
+                            "left_board": False,
+                            "holding": False,
+                            "final_chi": 2 * eps + lag * 1e-4,
+                            "error": "",
+                        }
+                    )
                     k += 1
     path = tmp_path / "grid.parquet"
     sweeps.write_parquet(rows, list(rows[0]), path)
@@ -209,8 +227,10 @@ def test_a_gridded_sweep_maps_consecutive_pairs_of_its_own_axes_not_the_ones_set
 
     r = sweeps.read_results(_gridded_results(tmp_path))
     settings = [c for c in r if c not in sweeps.METRICS and c != "run"]
-    assert sweepmaps.default_maps(r, settings) == [("plant.rolling_ratio", "plant.motor_lag"),
-                                                    ("plant.sensor_noise", "plant.sensor_delay")]
+    assert sweepmaps.default_maps(r, settings) == [
+        ("plant.rolling_ratio", "plant.motor_lag"),
+        ("plant.sensor_noise", "plant.sensor_delay"),
+    ]
     assert sweepmaps.failed(r).sum() == 4  # ratio 0.45 with delay 3: 2 lags x 2 noises
 
 
@@ -225,8 +245,15 @@ IDEAL = {"plant.rolling_ratio": 0.5, "plant.sensor_noise": 0.0, "plant.motor_lag
 def test_the_builtin_each_alone_sweep_has_one_imperfection_per_run_at_the_issues_sizes():
     runs = sweeps.load("each-alone").runs()
     changed = [{k: r[k] for k, ideal in IDEAL.items() if r[k] != ideal} for r in runs]
-    assert changed == [{}, {"plant.sensor_noise": 1e-4}, {"plant.rolling_ratio": 0.49}, {"plant.rolling_ratio": 0.51},
-                       {"plant.motor_lag": 0.01}, {"plant.motor_lag": 0.01}, {"plant.sensor_delay": 1}]
+    assert changed == [
+        {},
+        {"plant.sensor_noise": 1e-4},
+        {"plant.rolling_ratio": 0.49},
+        {"plant.rolling_ratio": 0.51},
+        {"plant.motor_lag": 0.01},
+        {"plant.motor_lag": 0.01},
+        {"plant.sensor_delay": 1},
+    ]
     assert [r["controller.motor_lag"] for r in runs] == [0, 0, 0, 0, 0.01, 0, 0]  # told, then not told
 
 
@@ -237,9 +264,23 @@ def test_the_builtin_lag_mismatch_sweep_crosses_true_and_assumed_lag():
 
 
 def test_the_table_shows_the_settings_that_differ_and_the_metrics():
-    rows = [dict(run=k, **{"plant.motor_lag": lag, "plant.xb0": 0.03}, converged=True, final_chi=1e-7 * (k + 1),
-                 band=1e-6, t_band=9.5, switches=1, restarts=0, holding=False, min_margin=0.7, left_board=False,
-                 error="") for k, lag in enumerate((0.0, 0.01))]
+    rows = [
+        dict(
+            run=k,
+            **{"plant.motor_lag": lag, "plant.xb0": 0.03},
+            converged=True,
+            final_chi=1e-7 * (k + 1),
+            band=1e-6,
+            t_band=9.5,
+            switches=1,
+            restarts=0,
+            holding=False,
+            min_margin=0.7,
+            left_board=False,
+            error="",
+        )
+        for k, lag in enumerate((0.0, 0.01))
+    ]
     lines = sweeps.table_lines(rows)
     assert lines[0].startswith("| run | plant.motor_lag | converged | final_chi |") and "plant.xb0" not in lines[0]
     assert lines[3] == "| 1 | 0.01 | True | 2e-07 | 1e-06 | 9.5 | 1 | 0 | False | 0.7 | False |"
@@ -262,22 +303,39 @@ def test_the_builtin_orientation_sweep_draws_100_goals_uniform_on_so3_in_each_mo
 
 
 def test_the_summary_reports_each_orientation_mode_apart_and_skips_failed_runs():
-    base = dict(converged=True, t_1e6=10.0, switches=1, min_margin=0.7, band=5e-7, restarts=1, holding=False,
-                left_board=False, error="")
-    rows = [dict(base, run=0, orientation_mode=2, orientation_error=0.002, tilt_error=0.001, t_converged=10.5),
-            dict(base, run=1, orientation_mode=2, orientation_error=0.004, tilt_error=0.002, t_converged=11.0),
-            dict(base, run=2, orientation_mode=1, orientation_error=40.0, tilt_error=0.003, t_converged=10.2),
-            dict(base, run=3, converged=False, orientation_mode=math.nan, error="RuntimeError: x")]
+    base = dict(
+        converged=True,
+        t_1e6=10.0,
+        switches=1,
+        min_margin=0.7,
+        band=5e-7,
+        restarts=1,
+        holding=False,
+        left_board=False,
+        error="",
+    )
+    rows = [
+        dict(base, run=0, orientation_mode=2, orientation_error=0.002, tilt_error=0.001, t_converged=10.5),
+        dict(base, run=1, orientation_mode=2, orientation_error=0.004, tilt_error=0.002, t_converged=11.0),
+        dict(base, run=2, orientation_mode=1, orientation_error=40.0, tilt_error=0.003, t_converged=10.2),
+        dict(base, run=3, converged=False, orientation_mode=math.nan, error="RuntimeError: x"),
+    ]
     lines = sweeps.summary_lines(rows)
-    assert ("orientation_mode 2 (attitude): 2/2 converged   final orientation error: median 0.003 deg, worst 0.004 deg"
-            "   converged from: median 10.75 s, worst 11.00 s") in lines
-    assert any(line.startswith("orientation_mode 1 (tilt): 1/1 converged   final tilt error: median 0.003 deg") for line in lines)
+    assert (
+        "orientation_mode 2 (attitude): 2/2 converged   final orientation error: median 0.003 deg, worst 0.004 deg"
+        "   converged from: median 10.75 s, worst 11.00 s"
+    ) in lines
+    assert any(
+        line.startswith("orientation_mode 1 (tilt): 1/1 converged   final tilt error: median 0.003 deg")
+        for line in lines
+    )
 
 
 def test_an_integers_axis_draws_seeded_whole_numbers_with_both_ends_included(tmp_path):
     f = tmp_path / "seeds.toml"
-    f.write_text('[sweep]\nname = "seeds"\nsamples = 400\nseed = 3\n[axes]\n'
-                 '"plant.sensor_seed" = { integers = [1, 4] }\n')
+    f.write_text(
+        '[sweep]\nname = "seeds"\nsamples = 400\nseed = 3\n[axes]\n"plant.sensor_seed" = { integers = [1, 4] }\n'
+    )
     runs = sweeps.load(f).runs()
     seeds = [r["plant.sensor_seed"] for r in runs]
     assert all(type(s) is int for s in seeds) and set(seeds) == {1, 2, 3, 4}

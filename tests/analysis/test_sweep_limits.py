@@ -2,6 +2,7 @@
 run is a row with its error, and the sweep completes; a killed worker loses no row and doubles
 none; --resume after a killed client completes the sweep with no row twice; a TLS scheduler gives
 the local rows and refuses a client without a certificate. Besides: a worker's memory stays flat."""
+
 import csv
 import os
 import signal
@@ -47,8 +48,9 @@ class HangingPlant(Fmi2Slave):
 
 
 def ballplate(*args, cwd, **kw):
-    return subprocess.run([sys.executable, "-m", "ballplate", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd, timeout=600, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "ballplate", *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=600, **kw
+    )
 
 
 def csv_runs(path: Path) -> list[int]:
@@ -65,17 +67,22 @@ def hanging(tmp_path_factory):
     (d / "hanging_plant.py").write_text(HANGING)
     FmuBuilder.build_FMU(d / "hanging_plant.py", dest=d, needsExecutionTool=False)
     sys.modules.pop("hanging_plant", None)
-    (d / "hang.toml").write_text('[experiment]\nstop_time = 0.2\nstep = 0.001\n[components.plant]\nfmu = "HangingPlant.fmu"\n')
-    (d / "sweep.toml").write_text('[sweep]\nname = "hang"\nscenario = "hang.toml"\nstop_time = 0.2\n'
-                                  '[axes]\n"plant.hang_at" = { grid = [0.05, 1e9] }\n')
+    (d / "hang.toml").write_text(
+        '[experiment]\nstop_time = 0.2\nstep = 0.001\n[components.plant]\nfmu = "HangingPlant.fmu"\n'
+    )
+    (d / "sweep.toml").write_text(
+        '[sweep]\nname = "hang"\nscenario = "hang.toml"\nstop_time = 0.2\n'
+        '[axes]\n"plant.hang_at" = { grid = [0.05, 1e9] }\n'
+    )
     return d
 
 
 def test_a_run_that_never_returns_is_a_row_timed_out_and_the_sweep_completes(hanging, fmus):
     build = Path(fmus["BallPlatePlant"]).parent
     t0 = time.monotonic()
-    rows = sweeps.run_sweep(sweeps.load(hanging / "sweep.toml"), build, hanging / "out.parquet", workers=1,
-                            progress=False, run_timeout=5.0)
+    rows = sweeps.run_sweep(
+        sweeps.load(hanging / "sweep.toml"), build, hanging / "out.parquet", workers=1, progress=False, run_timeout=5.0
+    )
     assert time.monotonic() - t0 < 60
     by_run = {r["run"]: r for r in rows}
     assert sorted(by_run) == [0, 1]
@@ -86,8 +93,19 @@ def test_a_run_that_never_returns_is_a_row_timed_out_and_the_sweep_completes(han
 
 
 def test_the_run_timeout_option_is_given_in_seconds_and_0_is_none(hanging, fmus):
-    proc = ballplate("sweep", "sweep.toml", "--workers", "1", "--run-timeout", "5", "--out", "cli.parquet",
-                     "--build-dir", Path(fmus["BallPlatePlant"]).parent, cwd=hanging)
+    proc = ballplate(
+        "sweep",
+        "sweep.toml",
+        "--workers",
+        "1",
+        "--run-timeout",
+        "5",
+        "--out",
+        "cli.parquet",
+        "--build-dir",
+        Path(fmus["BallPlatePlant"]).parent,
+        cwd=hanging,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "timed out after 5 s" in proc.stdout
     assert sweeps.default_timeout(sweeps.load(hanging / "sweep.toml")) == 60.0  # 10 x 0.2 s, at least a minute
@@ -158,10 +176,24 @@ def assert_the_rows_of_sequential_runs(rows, sequential):
 def test_a_worker_killed_half_way_loses_no_row_and_doubles_none(eight, fmus, tmp_path):
     folder, sequential = eight
     with external_cluster(2, tmp_path) as (address, workers):
-        client = subprocess.Popen([sys.executable, "-m", "ballplate", "sweep", str(folder / "eight.toml"),
-                                   "--scheduler", address, "--out", str(tmp_path / "eight.parquet"),
-                                   "--build-dir", str(Path(fmus["BallPlatePlant"]).parent)],
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        client = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "ballplate",
+                "sweep",
+                str(folder / "eight.toml"),
+                "--scheduler",
+                address,
+                "--out",
+                str(tmp_path / "eight.parquet"),
+                "--build-dir",
+                str(Path(fmus["BallPlatePlant"]).parent),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         _wait_for_rows(tmp_path / "eight.csv", 2, client)
         os.killpg(workers[0].pid, signal.SIGKILL)  # the worker and whatever it runs
         out, err = client.communicate(timeout=600)
@@ -171,8 +203,19 @@ def test_a_worker_killed_half_way_loses_no_row_and_doubles_none(eight, fmus, tmp
 
 def test_resume_after_a_killed_client_completes_the_sweep_with_no_row_twice(eight, fmus, tmp_path):
     folder, sequential = eight
-    args = [sys.executable, "-m", "ballplate", "sweep", str(folder / "eight.toml"), "--workers", "1", "--out",
-            str(tmp_path / "eight.parquet"), "--build-dir", str(Path(fmus["BallPlatePlant"]).parent)]
+    args = [
+        sys.executable,
+        "-m",
+        "ballplate",
+        "sweep",
+        str(folder / "eight.toml"),
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "eight.parquet"),
+        "--build-dir",
+        str(Path(fmus["BallPlatePlant"]).parent),
+    ]
     client = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     _wait_for_rows(tmp_path / "eight.csv", 3, client)
     os.killpg(client.pid, signal.SIGKILL)  # the client, its local cluster and their children
@@ -182,7 +225,7 @@ def test_resume_after_a_killed_client_completes_the_sweep_with_no_row_twice(eigh
     proc = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     runs = csv_runs(tmp_path / "eight.csv")
-    assert runs[:len(before)] == before and sorted(runs) == list(range(8))  # kept, completed, none twice
+    assert runs[: len(before)] == before and sorted(runs) == list(range(8))  # kept, completed, none twice
     assert_the_rows_of_sequential_runs(sweeps.read_rows(tmp_path / "eight.csv"), sequential)
 
 
@@ -202,22 +245,48 @@ def tls(tmp_path_factory):
 
 
 def test_a_sweep_on_a_tls_scheduler_gives_the_local_rows_and_a_client_without_certificate_is_refused(
-        eight, fmus, tls, tmp_path):
+    eight, fmus, tls, tmp_path
+):
     folder, sequential = eight
     build = Path(fmus["BallPlatePlant"]).parent
     with external_cluster(2, tmp_path, tls=tls) as (address, _):
         assert address.startswith("tls://")
-        proc = ballplate("sweep", folder / "eight.toml", "--scheduler", address, "--out", tmp_path / "tls.parquet",
-                         "--tls-ca", tls["ca.pem"], "--tls-cert", tls["node.pem"], "--tls-key", tls["node.key"],
-                         "--build-dir", build, cwd=tmp_path)
+        proc = ballplate(
+            "sweep",
+            folder / "eight.toml",
+            "--scheduler",
+            address,
+            "--out",
+            tmp_path / "tls.parquet",
+            "--tls-ca",
+            tls["ca.pem"],
+            "--tls-cert",
+            tls["node.pem"],
+            "--tls-key",
+            tls["node.key"],
+            "--build-dir",
+            build,
+            cwd=tmp_path,
+        )
         assert proc.returncode == 0, proc.stderr
         assert_the_rows_of_sequential_runs(sweeps.read_rows(tmp_path / "tls.csv"), sequential)
-        refused = ballplate("sweep", folder / "eight.toml", "--scheduler", address, "--out", tmp_path / "no.parquet",
-                            "--build-dir", build, cwd=tmp_path, env={k: v for k, v in os.environ.items()
-                                                                     if not k.startswith("DASK_")})
+        refused = ballplate(
+            "sweep",
+            folder / "eight.toml",
+            "--scheduler",
+            address,
+            "--out",
+            tmp_path / "no.parquet",
+            "--build-dir",
+            build,
+            cwd=tmp_path,
+            env={k: v for k, v in os.environ.items() if not k.startswith("DASK_")},
+        )
     assert refused.returncode == 1
     line = refused.stderr.strip().splitlines()
-    assert len(line) == 1 and line[0].startswith("ballplate sweep: error: cannot connect to the Dask scheduler at tls://")
+    assert len(line) == 1 and line[0].startswith(
+        "ballplate sweep: error: cannot connect to the Dask scheduler at tls://"
+    )
     assert "--tls-ca, --tls-cert and --tls-key" in line[0]
     assert not (tmp_path / "no.csv").exists() or csv_runs(tmp_path / "no.csv") == []
 

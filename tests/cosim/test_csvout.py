@@ -1,4 +1,5 @@
 """The CSV writer: formatted in a child process, byte for byte as in-process."""
+
 import numpy as np
 
 from ballplate.cosim import csvout
@@ -24,11 +25,27 @@ def test_csv_is_written_in_process_when_no_child_process_can_start(tmp_path, mon
     w.write(rows)
     w.close()
     assert (tmp_path / "b.csv").read_text() == csvout.header_line(["time", "x", "y", "z"]) + csvout.format_rows(
-        rows.ravel().tolist(), 4)
+        rows.ravel().tolist(), 4
+    )
 
 
-EDGE_VALUES = [0.0, -0.0, 0.03, 0.1 + 0.2, 1.0, -3.0, 1e16, 2.0 ** 53 + 2, 5e-324, 2.2250738585072014e-308,
-               1.7976931348623157e308, float("inf"), float("-inf"), 12.566370614359172, 1 / 3]
+EDGE_VALUES = [
+    0.0,
+    -0.0,
+    0.03,
+    0.1 + 0.2,
+    1.0,
+    -3.0,
+    1e16,
+    2.0**53 + 2,
+    5e-324,
+    2.2250738585072014e-308,
+    1.7976931348623157e308,
+    float("inf"),
+    float("-inf"),
+    12.566370614359172,
+    1 / 3,
+]
 
 
 def test_every_value_reads_back_to_the_same_double_in_its_shortest_form(tmp_path):
@@ -43,7 +60,7 @@ def test_every_value_reads_back_to_the_same_double_in_its_shortest_form(tmp_path
 
 
 def test_random_doubles_of_every_magnitude_read_back_bit_for_bit(tmp_path):
-    bits = np.random.default_rng(7).integers(0, 2 ** 63, size=4000, dtype=np.uint64) | np.uint64(0)
+    bits = np.random.default_rng(7).integers(0, 2**63, size=4000, dtype=np.uint64) | np.uint64(0)
     values = bits.view(np.float64)
     values = values[np.isfinite(values)][:3000].reshape(-1, 3)
     back = np.loadtxt(csvout.format_rows(values.ravel().tolist(), 3).splitlines(), delimiter=",")

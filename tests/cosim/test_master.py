@@ -1,4 +1,5 @@
 """The co-simulation master on our FMUs and on small test FMUs."""
+
 import math
 import textwrap
 
@@ -53,8 +54,13 @@ def test_jacobi_with_command_delay_converges_and_lags_gauss_seidel_by_one_step(f
     sc = paper_system(fmus, controller={"command_delay": 1})
     r = simulate(sc.components, sc.connections, stop_time=30.0, step=1e-3, algorithm="jacobi")
     assert r["controller.converged"][-1] == 1
-    chi = np.sqrt(r["plant.xb"] ** 2 + r["plant.yb"] ** 2 + r["plant.xe"] ** 2 + (r["plant.ye"] - 0.35) ** 2
-                  + r["plant.theta_e"] ** 2)
+    chi = np.sqrt(
+        r["plant.xb"] ** 2
+        + r["plant.yb"] ** 2
+        + r["plant.xe"] ** 2
+        + (r["plant.ye"] - 0.35) ** 2
+        + r["plant.theta_e"] ** 2
+    )
     assert chi[-1] <= 1e-6
     # the first step holds the initial (zero) command; from then on the same motion, one step later, to
     # round-off (not bit for bit: the controller predicts the plant's step from its outputs)
@@ -74,8 +80,13 @@ def test_jacobi_with_command_delay_forced_to_0_never_settles_each_stop_is_undone
     # acts: the plant moves on, it starts over. The flag in a row judges the sample of the row before.
     sc = paper_system(fmus, controller={"command_delay": 0})
     r = simulate(sc.components, sc.connections, stop_time=30.0, step=1e-3, algorithm="jacobi")
-    chi = np.sqrt(r["plant.xb"] ** 2 + r["plant.yb"] ** 2 + r["plant.xe"] ** 2 + (r["plant.ye"] - 0.35) ** 2
-                  + r["plant.theta_e"] ** 2)
+    chi = np.sqrt(
+        r["plant.xb"] ** 2
+        + r["plant.yb"] ** 2
+        + r["plant.xe"] ** 2
+        + (r["plant.ye"] - 0.35) ** 2
+        + r["plant.theta_e"] ** 2
+    )
     flagged = np.nonzero(r["controller.converged"])[0]
     assert len(flagged) > 100
     assert chi[flagged - 1].max() <= 1e-6  # the sample judged was at the goal ...
@@ -115,7 +126,7 @@ def test_cosimulation_error_against_the_continuous_closed_loop_shrinks_with_h_at
     assert all(0.8 < p < 1.2 for p in orders), (errors, orders)
 
 
-FAILING = '''
+FAILING = """
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Initial
 
@@ -136,7 +147,7 @@ class FailsLater(Fmi2Slave):
             return False
         self.y = t + h
         return True
-'''
+"""
 
 
 @pytest.fixture(scope="module")
@@ -196,13 +207,17 @@ def test_a_start_value_for_an_unknown_variable_names_it(fmus):
         simulate(sc.components, sc.connections, stop_time=0.1, step=1e-3)
 
 
-@pytest.mark.parametrize("instance, variable, value, says", [
-    ("plant", "sensor_seed", 1.7, "1.7 is not a whole number"),
-    ("controller", "turn_rule", float("nan"), "nan is not a whole number"),
-    ("controller", "max_restarts", float("inf"), "inf is not a whole number"),
-])
-def test_an_integer_start_value_that_is_not_a_whole_number_is_refused_not_cut_short(fmus, instance, variable, value,
-                                                                                      says):
+@pytest.mark.parametrize(
+    "instance, variable, value, says",
+    [
+        ("plant", "sensor_seed", 1.7, "1.7 is not a whole number"),
+        ("controller", "turn_rule", float("nan"), "nan is not a whole number"),
+        ("controller", "max_restarts", float("inf"), "inf is not a whole number"),
+    ],
+)
+def test_an_integer_start_value_that_is_not_a_whole_number_is_refused_not_cut_short(
+    fmus, instance, variable, value, says
+):
     sc = paper_system(fmus, **{instance: {variable: value}})
     with pytest.raises(MasterError, match=f"{instance}.{variable} = .*not a Integer value .{says}"):
         simulate(sc.components, sc.connections, stop_time=0.01, step=1e-3)
@@ -243,8 +258,15 @@ def test_overrides_parse_values_and_reject_unknown_instances():
 def test_rows_streamed_in_chunks_equal_the_rows_kept_in_memory(fmus, gauss_seidel_run):
     sc = paper_system(fmus)
     chunks = []
-    r = simulate(sc.components, sc.connections, stop_time=5.0, step=1e-3, order=sc.order, keep=False,
-                 on_rows=lambda columns, rows: chunks.append(rows.copy()))
+    r = simulate(
+        sc.components,
+        sc.connections,
+        stop_time=5.0,
+        step=1e-3,
+        order=sc.order,
+        keep=False,
+        on_rows=lambda columns, rows: chunks.append(rows.copy()),
+    )
     assert len(r.data) == 0 and len(chunks) > 2  # more than one chunk of rows
     streamed = np.concatenate(chunks)
     assert streamed.shape == (5001, len(r.columns))

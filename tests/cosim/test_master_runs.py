@@ -1,4 +1,5 @@
 """The master on the paper case: faults of the set-up, determinism, checkpoints, long runs."""
+
 import zipfile
 from pathlib import Path
 
@@ -19,7 +20,11 @@ def test_an_fmu_whose_model_description_names_another_model_is_one_clear_error(f
             dst.writestr(item, data)
     with pytest.raises(MasterError) as err:
         simulate([Component("plant", bad)], [], stop_time=0.1, step=1e-3)
-    assert "plant" in str(err.value) and "Other.fmu" in str(err.value) and "\n" not in str(err.value).split("FMU log")[0].strip()
+    assert (
+        "plant" in str(err.value)
+        and "Other.fmu" in str(err.value)
+        and "\n" not in str(err.value).split("FMU log")[0].strip()
+    )
 
 
 # -- determinism -------------------------------------------------------------------------------
@@ -35,10 +40,12 @@ def test_a_run_stopped_at_step_k_and_resumed_from_its_fmu_states_writes_the_same
     sc = paper_system(fmus)
     kw = dict(step=1e-3, order=sc.order, algorithm=algorithm)
     simulate(sc.components, sc.connections, stop_time=7.0, csv=tmp_path / "full.csv", **kw)
-    simulate(sc.components, sc.connections, stop_time=3.141, csv=tmp_path / "p1.csv", checkpoint=tmp_path / "k.json", **kw)
+    simulate(
+        sc.components, sc.connections, stop_time=3.141, csv=tmp_path / "p1.csv", checkpoint=tmp_path / "k.json", **kw
+    )
     simulate(sc.components, sc.connections, stop_time=7.0, csv=tmp_path / "p2.csv", resume=tmp_path / "k.json", **kw)
     p2 = (tmp_path / "p2.csv").read_bytes()
-    assert (tmp_path / "p1.csv").read_bytes() + p2[p2.index(b"\n") + 1:] == (tmp_path / "full.csv").read_bytes()
+    assert (tmp_path / "p1.csv").read_bytes() + p2[p2.index(b"\n") + 1 :] == (tmp_path / "full.csv").read_bytes()
 
 
 def test_resuming_with_another_step_is_refused(fmus, tmp_path):

@@ -1,11 +1,13 @@
 """Hosts not written in Python load and run both FMUs unchanged: the FMU Compliance Checker and a C
 co-simulation host, with no libpython preloaded and a bare environment (PATH=/usr/bin:/bin), the
 way OMSimulator, Dymola or an FMI Library tool would. The FMUs' linux64 binary is our loader
-(fmu/native): it starts the FMU's own Python runtime (or a host's Python), or fails instantiation with one logged message.
+(fmu/native): it starts the FMU's own Python runtime (or a host's Python), or fails instantiation
+with one logged message.
 
 The checker comes from $FMUCHECK, PATH (fmuCheck.linux64) or ../shared/tools/fmucheck/ beside the
 checkout (helpers/checker.py). Without it those tests skip and say why.
 """
+
 import os
 import re
 import subprocess
@@ -34,8 +36,14 @@ def bare_env(**extra: str) -> dict[str, str]:
 
 def checker(*args, cwd: Path, env: dict | None = None) -> tuple[subprocess.CompletedProcess, str]:
     """Run the checker with its log in cwd/log.txt; the process and the log."""
-    proc = subprocess.run([CHECKER, "-e", "log.txt", *map(str, args)], capture_output=True, text=True, cwd=cwd,
-                          env=env or bare_env(), timeout=300)
+    proc = subprocess.run(
+        [CHECKER, "-e", "log.txt", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env or bare_env(),
+        timeout=300,
+    )
     return proc, (cwd / "log.txt").read_text()
 
 
@@ -58,12 +66,25 @@ def c_host(tmp_path_factory):
 
 
 def run_c_host(exe, extracted, stop_time, more, env=None, wrap=()):
-    return subprocess.run([*wrap, str(exe), str(extracted["BallPlatePlant"]), str(extracted["TimeStateController"]),
-                           str(stop_time), "0.001", str(more)], capture_output=True, text=True, env=env or bare_env(),
-                          timeout=1200)
+    return subprocess.run(
+        [
+            *wrap,
+            str(exe),
+            str(extracted["BallPlatePlant"]),
+            str(extracted["TimeStateController"]),
+            str(stop_time),
+            "0.001",
+            str(more),
+        ],
+        capture_output=True,
+        text=True,
+        env=env or bare_env(),
+        timeout=1200,
+    )
 
 
 # -- the FMU Compliance Checker ----------------------------------------------------------
+
 
 @needs_checker
 @pytest.mark.parametrize("model", MODELS)
@@ -82,8 +103,10 @@ def test_the_checker_runs_each_fmu_alone_with_its_defaults_in_a_bare_environment
 @needs_checker
 @pytest.mark.parametrize("model", MODELS)
 def test_ten_fresh_checker_processes_of_each_fmu_all_exit_0(fmus, model, tmp_path):
-    codes = [checker("-h", "1e-3", "-s", "10", "-l", "3", "-o", "out.csv", fmus[model], cwd=tmp_path)[0].returncode
-             for _ in range(10)]
+    codes = [
+        checker("-h", "1e-3", "-s", "10", "-l", "3", "-o", "out.csv", fmus[model], cwd=tmp_path)[0].returncode
+        for _ in range(10)
+    ]
     assert codes == [0] * 10
 
 
@@ -97,8 +120,22 @@ def crosscheck_dir(fmus, tmp_path_factory):
 def test_the_checker_reproduces_the_crosscheck_reference(crosscheck_dir, model):
     folder = crosscheck_dir[model]
     opts = crosscheck.read_opt(folder / f"{model}_ref.opt")
-    proc, log = checker("-i", f"{model}_in.csv", "-n", "0", "-h", repr(opts["StepSize"]), "-s", repr(opts["StopTime"]),
-                        "-l", "3", "-o", "out.csv", f"{model}.fmu", cwd=folder)
+    proc, log = checker(
+        "-i",
+        f"{model}_in.csv",
+        "-n",
+        "0",
+        "-h",
+        repr(opts["StepSize"]),
+        "-s",
+        repr(opts["StopTime"]),
+        "-l",
+        "3",
+        "-o",
+        "out.csv",
+        f"{model}.fmu",
+        cwd=folder,
+    )
     assert proc.returncode == 0 and fmu_messages(log) == [] and "0 warning(s) and error(s)" in log, log
     out, ref = read_csv(str(folder / "out.csv")), read_csv(str(folder / f"{model}_ref.csv"))
     rows = np.searchsorted(out["time"], ref["time"] - 1e-9)  # a row every step; the reference's every 20 ms
@@ -108,6 +145,7 @@ def test_the_checker_reproduces_the_crosscheck_reference(crosscheck_dir, model):
 
 
 # -- a C co-simulation host of our own ---------------------------------------------------
+
 
 def test_a_c_host_couples_both_fmus_and_converges_when_the_python_master_does(c_host, extracted, paper_run):
     proc = run_c_host(c_host, extracted, 12.0, 200)
@@ -125,17 +163,24 @@ def test_ten_fresh_c_host_processes_all_exit_0(c_host, extracted):
 
 def test_the_loader_says_through_the_logger_which_python_it_started(c_host, extracted):
     proc = run_c_host(c_host, extracted, 0.01, 1)
-    started = [line for line in proc.stdout.splitlines()
-               if line.startswith("[plant 0] ballplate: started the Python runtime this FMU carries")]
+    started = [
+        line
+        for line in proc.stdout.splitlines()
+        if line.startswith("[plant 0] ballplate: started the Python runtime this FMU carries")
+    ]
     assert started and str(extracted["BallPlatePlant"]) in started[0]  # its own, whatever PATH says
-    assert any(line.startswith("[controller 0] ballplate: running in the Python already in this process")
-               for line in proc.stdout.splitlines())
+    assert any(
+        line.startswith("[controller 0] ballplate: running in the Python already in this process")
+        for line in proc.stdout.splitlines()
+    )
 
 
 @needs_valgrind
 def test_the_c_host_has_no_invalid_access_in_the_fmu_binaries(c_host, extracted):
-    proc, bad = fmu_binary_errors([str(c_host), str(extracted["BallPlatePlant"]), str(extracted["TimeStateController"]),
-                                   "0.02", "0.001", "10"], env=bare_env())
+    proc, bad = fmu_binary_errors(
+        [str(c_host), str(extracted["BallPlatePlant"]), str(extracted["TimeStateController"]), "0.02", "0.001", "10"],
+        env=bare_env(),
+    )
     assert proc.returncode == 0 and "done" in proc.stdout, proc.stdout[-2000:] + proc.stderr[-3000:]
     assert bad == [], bad[0]
 
@@ -155,8 +200,9 @@ def _older_python() -> str | None:
 
 
 def test_a_python_without_numpy_runs_the_fmus_when_the_user_names_it(c_host, extracted, python_without_numpy):
-    proc = run_c_host(c_host, extracted, 0.05, 5,
-                      env=bare_env(**{native.ENVIRONMENT_VARIABLE: str(python_without_numpy)}))
+    proc = run_c_host(
+        c_host, extracted, 0.05, 5, env=bare_env(**{native.ENVIRONMENT_VARIABLE: str(python_without_numpy)})
+    )
     assert proc.returncode == 0 and "done" in proc.stdout, proc.stdout[-3000:]
     assert "[plant 0] ballplate: started Python" in proc.stdout  # the named one, not the FMU's own runtime
 
@@ -177,19 +223,22 @@ def test_a_python_that_cannot_run_the_fmu_fails_instantiation_with_one_logged_me
 
 # -- Python hosts ------------------------------------------------------------------------
 
+
 def test_a_python_host_keeps_one_libpython_its_own(fmus, tmp_path):
-    code = ("from fmpy import simulate_fmu; import sys; "
-            f"simulate_fmu({fmus['BallPlatePlant']!r}, stop_time=0.01, output_interval=1e-3); "
-            f"simulate_fmu({fmus['TimeStateController']!r}, stop_time=0.01, output_interval=1e-3); "
-            "maps = open('/proc/self/maps').read().split(); "
-            "print(sorted({p for p in maps if '/libpython3' in p}))")
+    code = (
+        "from fmpy import simulate_fmu; import sys; "
+        f"simulate_fmu({fmus['BallPlatePlant']!r}, stop_time=0.01, output_interval=1e-3); "
+        f"simulate_fmu({fmus['TimeStateController']!r}, stop_time=0.01, output_interval=1e-3); "
+        "maps = open('/proc/self/maps').read().split(); "
+        "print(sorted({p for p in maps if '/libpython3' in p}))"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     libs = eval(proc.stdout)
     assert len(libs) <= 1  # the host's (none when its interpreter is linked statically)
 
 
-_OLD_HOST = '''
+_OLD_HOST = """
 import ctypes, re, sys
 folder, model = sys.argv[1], sys.argv[2]
 guid = re.search(r'guid="([^"]+)"', open(folder + "/modelDescription.xml").read()).group(1).encode()
@@ -201,7 +250,8 @@ class Callbacks(ctypes.Structure):
 messages = []
 log = LOG(lambda env, name, status, category, message: messages.append((status, message.decode())))
 libc = ctypes.CDLL(None)
-callbacks = Callbacks(log, ctypes.cast(libc.calloc, ctypes.c_void_p), ctypes.cast(libc.free, ctypes.c_void_p), None, None)
+callbacks = Callbacks(log, ctypes.cast(libc.calloc, ctypes.c_void_p), ctypes.cast(libc.free, ctypes.c_void_p),
+                      None, None)
 lib.fmi2Instantiate.restype = ctypes.c_void_p
 lib.fmi2Instantiate.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
                                 ctypes.POINTER(Callbacks), ctypes.c_int, ctypes.c_int]
@@ -209,15 +259,20 @@ c = lib.fmi2Instantiate(b"old", 1, guid, ("file://" + folder + "/resources").enc
 print("instance", c)
 for status, message in messages:
     print(status, message)
-'''
+"""
 
 
 def test_a_python_host_older_than_the_fmu_needs_gets_one_logged_error_and_no_instance(extracted):
     old = _older_python()
     if old is None:
         pytest.skip("no Python older than 3.11 on this machine")
-    proc = subprocess.run([old, "-c", _OLD_HOST, str(extracted["BallPlatePlant"]), "BallPlatePlant"],
-                          capture_output=True, text=True, timeout=120, env=bare_env())
+    proc = subprocess.run(
+        [old, "-c", _OLD_HOST, str(extracted["BallPlatePlant"]), "BallPlatePlant"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=bare_env(),
+    )
     assert proc.returncode == 0 and proc.stderr == "", proc.stdout + proc.stderr  # the host goes on
     lines = proc.stdout.splitlines()
     assert lines[0] == "instance None"  # fmi2Instantiate returned NULL

@@ -1,5 +1,6 @@
 """Building the FMUs: outputs in place, rebuilt only when stale, carrying only what runs inside them,
 under names private to each build, with our loader as the linux64 binary."""
+
 import os
 import subprocess
 import sys
@@ -14,15 +15,33 @@ from ballplate.fmu.build import DIGEST_NAME, FMUS, adapter_script, build_fmus, p
 MODELS = tuple(FMUS)
 # what an FMU carries of ballplate (under its private package): the package __init__, model/, the
 # FMU base, its own adapter script, and pythonfmu's runtime
-MODEL_FILES = ("__init__", "rolling", "pantograph", "plant", "lq", "schedule", "orientation", "sensor", "timestate",
-               "reference", "attitude", "linalg")
+MODEL_FILES = (
+    "__init__",
+    "rolling",
+    "pantograph",
+    "plant",
+    "lq",
+    "schedule",
+    "orientation",
+    "sensor",
+    "timestate",
+    "reference",
+    "attitude",
+    "linalg",
+)
 BASE_FILES = ("__init__", "fmi2", "slave", "variables", "state", "units", "structure")
 PYTHONFMU_FILES = ("__init__", "fmi2slave", "enums", "variables", "logmsg", "default_experiment", "_version")
 
 
 def bundled(model: str) -> set[str]:
-    return {"__init__.py", *(f"model/{m}.py" for m in MODEL_FILES), *(f"fmu/{m}.py" for m in BASE_FILES),
-            "fmu/adapters/__init__.py", f"fmu/adapters/{FMUS[model]}", *(f"fmu/_pythonfmu/{m}.py" for m in PYTHONFMU_FILES)}
+    return {
+        "__init__.py",
+        *(f"model/{m}.py" for m in MODEL_FILES),
+        *(f"fmu/{m}.py" for m in BASE_FILES),
+        "fmu/adapters/__init__.py",
+        f"fmu/adapters/{FMUS[model]}",
+        *(f"fmu/_pythonfmu/{m}.py" for m in PYTHONFMU_FILES),
+    }
 
 
 def names(fmu: str) -> set[str]:
@@ -42,7 +61,9 @@ def test_build_is_skipped_when_up_to_date_and_redone_when_forced(fmus, tmp_path)
 @pytest.mark.parametrize("model", MODELS)
 def test_each_fmu_carries_exactly_the_model_the_adapter_base_its_script_and_pythonfmus_runtime(fmus, model):
     package, _ = private_names(model, source_digest(adapter_script(model)))
-    inside = {n.removeprefix(f"resources/{package}/") for n in names(fmus[model]) if n.startswith(f"resources/{package}/")}
+    inside = {
+        n.removeprefix(f"resources/{package}/") for n in names(fmus[model]) if n.startswith(f"resources/{package}/")
+    }
     assert inside == bundled(model), sorted(inside ^ bundled(model))
 
 
@@ -87,17 +108,36 @@ def test_the_loader_compiles_without_a_warning(tmp_path, fmi, kind):
     if kind == "self-contained":
         interp = runtime.build_interpreter()
         sources.append(native.RUNTIME_SOURCE)
-        extra = native.RuntimeSettings("python", "libpython.so", interp.zip_name, (2, 17), str(interp.include)).defines()
-    proc = subprocess.run([*cc, *native.FLAGS, "-Werror", *native.defines(sys.executable), *extra,
-                           "-o", str(tmp_path / "l.so"), *map(str, (native.HERE / s for s in sources)), *native.LIBS],
-                          capture_output=True, text=True)
+        extra = native.RuntimeSettings(
+            "python", "libpython.so", interp.zip_name, (2, 17), str(interp.include)
+        ).defines()
+    proc = subprocess.run(
+        [
+            *cc,
+            *native.FLAGS,
+            "-Werror",
+            *native.defines(sys.executable),
+            *extra,
+            "-o",
+            str(tmp_path / "l.so"),
+            *map(str, (native.HERE / s for s in sources)),
+            *native.LIBS,
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
 
 
 def test_without_a_c_compiler_the_build_stops_with_one_clear_line(tmp_path):
     env = {"PATH": str(tmp_path), "HOME": os.environ.get("HOME", "/tmp"), "CC": ""}
-    proc = subprocess.run([sys.executable, "-m", "ballplate", "build", "--dest", str(tmp_path / "out")],
-                          capture_output=True, text=True, env=env, cwd=tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-m", "ballplate", "build", "--dest", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 1
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("ballplate build: error: no C compiler found"), proc.stderr
@@ -112,11 +152,15 @@ def test_a_compiler_named_in_cc_that_does_not_exist_is_named_in_the_error():
 
 def test_the_digest_is_the_same_however_the_build_interpreter_is_named():
     # a venv's bin/python and its bin/python3.X (a console script's shebang) are one interpreter
-    link = Path(sys.executable).with_name("python%d.%d" % sys.version_info[:2])
+    link = Path(sys.executable).with_name("python{}.{}".format(*sys.version_info[:2]))
     if not link.exists() or link == Path(sys.executable):
         pytest.skip(f"no other name for {sys.executable} beside it")
-    code = ("from ballplate.fmu.build import adapter_script, source_digest; "
-            "print(source_digest(adapter_script('BallPlatePlant')))")
-    digests = {subprocess.run([exe, "-c", code], capture_output=True, text=True, check=True).stdout
-               for exe in (sys.executable, str(link))}
+    code = (
+        "from ballplate.fmu.build import adapter_script, source_digest; "
+        "print(source_digest(adapter_script('BallPlatePlant')))"
+    )
+    digests = {
+        subprocess.run([exe, "-c", code], capture_output=True, text=True, check=True).stdout
+        for exe in (sys.executable, str(link))
+    }
     assert len(digests) == 1

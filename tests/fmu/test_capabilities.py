@@ -1,4 +1,5 @@
 """What the model descriptions claim, checked against what the FMUs do through the FMI API."""
+
 import math
 
 import pytest

@@ -14,23 +14,38 @@ from helpers.inputs import nominal_inputs
 INPUTS = Measurement._fields
 COMMAND = Command._fields
 CONTRACT = {
-    "l": ("parameter", "fixed", "m"), "d": ("parameter", "fixed", "m"),
-    "x_g": ("parameter", "fixed", "m"), "y_g": ("parameter", "fixed", "m"),
-    "mu3_max": ("parameter", "fixed", "rad/s"), "eps_stop": ("parameter", "fixed", "1"),
-    "q_ball": ("parameter", "fixed", "1"), "q_board": ("parameter", "fixed", "1"),
-    "q_psi": ("parameter", "fixed", "1"), "r_mu": ("parameter", "fixed", "1"),
-    "tau_max": ("parameter", "fixed", "rad"), "turn_margin": ("parameter", "fixed", "1"),
+    "l": ("parameter", "fixed", "m"),
+    "d": ("parameter", "fixed", "m"),
+    "x_g": ("parameter", "fixed", "m"),
+    "y_g": ("parameter", "fixed", "m"),
+    "mu3_max": ("parameter", "fixed", "rad/s"),
+    "eps_stop": ("parameter", "fixed", "1"),
+    "q_ball": ("parameter", "fixed", "1"),
+    "q_board": ("parameter", "fixed", "1"),
+    "q_psi": ("parameter", "fixed", "1"),
+    "r_mu": ("parameter", "fixed", "1"),
+    "tau_max": ("parameter", "fixed", "rad"),
+    "turn_margin": ("parameter", "fixed", "1"),
     **{n: ("input", "continuous", u) for n, u in zip(INPUTS, ("m", "m", "m", "m", "rad", "rad", "rad"))},
-    "q1_dot": ("output", "continuous", "rad/s"), "q2_dot": ("output", "continuous", "rad/s"),
-    "q3_dot": ("output", "continuous", "rad/s"), "mu1": ("output", "continuous", "m/rad"),
-    "mu2": ("output", "continuous", "m/rad"), "mu3": ("output", "continuous", "rad/s"),
-    "phase": ("output", "discrete", None), "switches": ("output", "discrete", None),
-    "delay": ("output", "discrete", None), "command_delay": ("parameter", "fixed", None),
-    "restarts": ("output", "discrete", None), "holding": ("output", "discrete", None),
-    "eps_restart": ("parameter", "fixed", "1"), "max_restarts": ("parameter", "fixed", None),
-    "mismatch_tol": ("parameter", "fixed", "m"), "motor_lag": ("parameter", "fixed", "s"),
+    "q1_dot": ("output", "continuous", "rad/s"),
+    "q2_dot": ("output", "continuous", "rad/s"),
+    "q3_dot": ("output", "continuous", "rad/s"),
+    "mu1": ("output", "continuous", "m/rad"),
+    "mu2": ("output", "continuous", "m/rad"),
+    "mu3": ("output", "continuous", "rad/s"),
+    "phase": ("output", "discrete", None),
+    "switches": ("output", "discrete", None),
+    "delay": ("output", "discrete", None),
+    "command_delay": ("parameter", "fixed", None),
+    "restarts": ("output", "discrete", None),
+    "holding": ("output", "discrete", None),
+    "eps_restart": ("parameter", "fixed", "1"),
+    "max_restarts": ("parameter", "fixed", None),
+    "mismatch_tol": ("parameter", "fixed", "m"),
+    "motor_lag": ("parameter", "fixed", "s"),
     "time_budget": ("parameter", "fixed", "s"),
-    "chi_norm": ("output", "continuous", "1"), "converged": ("output", "discrete", None),
+    "chi_norm": ("output", "continuous", "1"),
+    "converged": ("output", "discrete", None),
 }
 
 
@@ -167,7 +182,7 @@ def test_past_max_restarts_the_fmu_holds_still_and_warns(fmus):
     r = simulate(sc.components, sc.connections, stop_time=14.0, step=1e-3, order=sc.order, log_to=log.append)
     k = int(r["controller.holding"].argmax())
     assert k > 0 and r["controller.holding"][-1] == 1 and r["controller.restarts"][-1] == 1
-    assert (r["controller.q1_dot"][k + 1:] == 0).all() and r["controller.converged"].sum() == 0
+    assert (r["controller.q1_dot"][k + 1 :] == 0).all() and r["controller.converged"].sum() == 0
     assert any("max_restarts = 1" in line and "holding still" in line for line in log), log[-3:]
 
 
@@ -187,8 +202,9 @@ def test_past_its_time_budget_the_fmu_holds_still_wherever_it_is_and_warns(fmus)
 
 def test_the_inputs_start_at_the_plants_initial_outputs(fmus):
     plant = Slave(fmus["BallPlatePlant"])
-    inputs = {v.name: float(v.start) for v in Slave(fmus["TimeStateController"]).md.modelVariables
-              if v.causality == "input"}
+    inputs = {
+        v.name: float(v.start) for v in Slave(fmus["TimeStateController"]).md.modelVariables if v.causality == "input"
+    }
     try:
         assert inputs == {name: plant.get(name) for name in inputs}  # xb, yb: the ideal sensor reads the truth
     finally:

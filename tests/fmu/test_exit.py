@@ -1,6 +1,7 @@
 """Python hosts exit cleanly after loading our FMUs: the loader (fmu/native/pyhost.c) empties
 pythonfmu 0.7.0's interpreter handle at exit, before the wrapper's static destructors. Hosts not
 written in Python: tests/fmu/test_any_host.py."""
+
 import sys
 import zipfile
 from pathlib import Path
@@ -18,8 +19,9 @@ MODELS = ("BallPlatePlant", "TimeStateController")
 
 @pytest.fixture(scope="module")
 def ssp(fmus, tmp_path_factory):
-    return interop.export_scenario_ssp(None, Path(fmus["BallPlatePlant"]).parent,
-                                       tmp_path_factory.mktemp("exit") / "BallPlate.ssp")
+    return interop.export_scenario_ssp(
+        None, Path(fmus["BallPlatePlant"]).parent, tmp_path_factory.mktemp("exit") / "BallPlate.ssp"
+    )
 
 
 def without_loader(fmu: str, out: Path) -> Path:
@@ -53,8 +55,11 @@ def test_the_detector_sees_the_defect_in_pythonfmus_wrapper_without_our_loader(f
 
 @pytest.mark.parametrize("host", ["fmpy plant", "fmpy controller", "our master", "libcosim"])
 def test_fresh_host_processes_all_exit_with_rc_0(fmus, ssp, host):
-    args = {"fmpy plant": ["fmpy", fmus["BallPlatePlant"]], "fmpy controller": ["fmpy", fmus["TimeStateController"]],
-            "our master": ["master", fmus["BallPlatePlant"], fmus["TimeStateController"]],
-            "libcosim": ["libcosim", str(ssp)]}[host]
+    args = {
+        "fmpy plant": ["fmpy", fmus["BallPlatePlant"]],
+        "fmpy controller": ["fmpy", fmus["TimeStateController"]],
+        "our master": ["master", fmus["BallPlatePlant"], fmus["TimeStateController"]],
+        "libcosim": ["libcosim", str(ssp)],
+    }[host]
     codes = [run_script("host_exit.py", *args) for _ in range(6)]
     assert [(p.returncode, "done" in p.stdout) for p in codes] == [(0, True)] * 6, codes[0].stderr[-2000:]

@@ -1,6 +1,7 @@
 """The FMI 3.0 variants of both FMUs (pythonfmu3): the same model code and adapters on the FMI 3.0
 dialect, their model descriptions, what pythonfmu3 0.3.4 lacks made good (each test fails without
 its workaround), and runs through our master equal to the FMI 2.0 ones bit for bit, alone and mixed."""
+
 import subprocess
 import sys
 import zipfile
@@ -10,6 +11,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from ballplate.analysis.case import array_members
@@ -19,8 +21,11 @@ from helpers.systems import paper_system
 from helpers.valgrind import VALGRIND, fmu_binary_errors
 
 MODELS = ("BallPlatePlant", "TimeStateController")
-QUATERNION = {f"plant.{m}": f"plant.{a}[{i}]" for a, ms in array_members("BallPlatePlant").items()
-              for i, m in enumerate(ms, start=1)}  # the FMI 2.0 plant's columns as the FMI 3.0 plant's
+QUATERNION = {
+    f"plant.{m}": f"plant.{a}[{i}]"
+    for a, ms in array_members("BallPlatePlant").items()
+    for i, m in enumerate(ms, start=1)
+}  # the FMI 2.0 plant's columns as the FMI 3.0 plant's
 
 
 def xml(fmu: str) -> ElementTree.Element:
@@ -55,8 +60,12 @@ def test_the_variables_are_the_fmi2_ones_with_wider_types_an_array_and_time(fmus
     for name, v in two.items():
         if name in three:
             want = "UInt64" if name == "sensor_seed" else kinds[v.type]
-            assert (three[name].type, three[name].causality, three[name].unit, three[name].description) == \
-                   (want, v.causality, v.unit, v.description), name
+            assert (three[name].type, three[name].causality, three[name].unit, three[name].description) == (
+                want,
+                v.causality,
+                v.unit,
+                v.description,
+            ), name
     for name in arrays:
         q = three[name]
         assert q.type == "Float64" and [int(d.start) for d in q.dimensions] == [4] and q.causality == "output"
@@ -73,8 +82,10 @@ def test_the_model_structure_has_the_true_dependencies(fmus, fmus3):
         name = array_of.get(u.variable.name, u.variable.name)
         initial2[name] = sorted(set(initial2.get(name, [])) | {d.name for d in u.dependencies})
     structure = xml(fmus3["BallPlatePlant"]).find("ModelStructure")
-    initial3 = {name3[int(e.get("valueReference"))]: sorted(name3[int(d)] for d in e.get("dependencies").split())
-                for e in structure.findall("InitialUnknown")}
+    initial3 = {
+        name3[int(e.get("valueReference"))]: sorted(name3[int(d)] for d in e.get("dependencies").split())
+        for e in structure.findall("InitialUnknown")
+    }
     assert initial3 == initial2
 
 
@@ -92,7 +103,7 @@ def test_a_run_may_start_at_any_time_though_pythonfmu3_never_passes_it_on(fmus3)
             s.step()  # from t = 5 s: accepted, the first step sets where time starts
         assert s.get("time") == pytest.approx(5.005)
         s.t += 1.0
-        with pytest.raises(Exception):
+        with pytest.raises(FMICallException, match=r"status 2 \(discard\)"):
             s.step()  # then a gap is refused as in FMI 2.0
     finally:
         s.close()
@@ -157,8 +168,12 @@ def fmi2_run(fmus):
 @pytest.mark.parametrize("plant, controller", [(3, 3), (3, 2), (2, 3)], ids=["fmi3", "fmi3-plant", "fmi3-controller"])
 def test_the_paper_case_through_fmi3_fmus_equals_fmi2_bit_for_bit(fmus, fmus3, fmi2_run, plant, controller):
     pick = {2: fmus, 3: fmus3}
-    sc = paper_system({"BallPlatePlant": pick[plant]["BallPlatePlant"],
-                       "TimeStateController": pick[controller]["TimeStateController"]})
+    sc = paper_system(
+        {
+            "BallPlatePlant": pick[plant]["BallPlatePlant"],
+            "TimeStateController": pick[controller]["TimeStateController"],
+        }
+    )
     r = simulate(sc.components, sc.connections, stop_time=12.0, step=1e-3, order=sc.order)
     for column in fmi2_run.columns:
         other = QUATERNION.get(column, column) if plant == 3 else column
@@ -170,7 +185,9 @@ def test_checkpoint_and_resume_through_fmi3_write_the_rows_of_one_run(fmus3, tmp
     sc = paper_system(fmus3)
     whole = simulate(sc.components, sc.connections, stop_time=2.0, step=1e-3, order=sc.order)
     simulate(sc.components, sc.connections, stop_time=1.0, step=1e-3, order=sc.order, checkpoint=tmp_path / "ck.json")
-    rest = simulate(sc.components, sc.connections, stop_time=2.0, step=1e-3, order=sc.order, resume=tmp_path / "ck.json")
+    rest = simulate(
+        sc.components, sc.connections, stop_time=2.0, step=1e-3, order=sc.order, resume=tmp_path / "ck.json"
+    )
     assert np.array_equal(rest.data, whole.data[1001:])
 
 
@@ -186,8 +203,14 @@ def test_the_fmi3_plant_with_a_variable_step_equals_the_library(fmus3):
             s.step(h)
             state = plant.step(params, state, 0.3, -0.1 * k, 1.0, h)
         y = plant.outputs(params, state)
-        assert [s.get("xb"), s.get("theta_e"), *s.get("ball_q")] == [y.xb, y.theta_e, y.ball_qw, y.ball_qx, y.ball_qy,
-                                                                    y.ball_qz]
+        assert [s.get("xb"), s.get("theta_e"), *s.get("ball_q")] == [
+            y.xb,
+            y.theta_e,
+            y.ball_qw,
+            y.ball_qx,
+            y.ball_qy,
+            y.ball_qz,
+        ]
     finally:
         s.close()
 
@@ -195,8 +218,11 @@ def test_the_fmi3_plant_with_a_variable_step_equals_the_library(fmus3):
 # -- hosts ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("host", ["fmpy plant", "fmpy controller", "our master"])
 def test_fresh_fmpy_hosts_of_fmi3_fmus_all_exit_with_rc_0(fmus3, host):
-    args = {"fmpy plant": ["fmpy", fmus3["BallPlatePlant"]], "fmpy controller": ["fmpy", fmus3["TimeStateController"]],
-            "our master": ["master", fmus3["BallPlatePlant"], fmus3["TimeStateController"]]}[host]
+    args = {
+        "fmpy plant": ["fmpy", fmus3["BallPlatePlant"]],
+        "fmpy controller": ["fmpy", fmus3["TimeStateController"]],
+        "our master": ["master", fmus3["BallPlatePlant"], fmus3["TimeStateController"]],
+    }[host]
     codes = [run_script("host_exit.py", *args) for _ in range(5)]
     assert [(p.returncode, "done" in p.stdout) for p in codes] == [(0, True)] * 5, codes[0].stderr[-2000:]
 
@@ -215,8 +241,13 @@ def test_a_c_host_couples_the_fmi3_fmus_in_a_bare_environment_and_converges_as_p
         with zipfile.ZipFile(fmus3[model]) as z:
             z.extractall(tmp_path / model)
         dirs[model] = tmp_path / model
-    proc = subprocess.run([str(exe), str(dirs["BallPlatePlant"]), str(dirs["TimeStateController"]), "12", "0.001", "50"],
-                          capture_output=True, text=True, timeout=600, env={"PATH": "/usr/bin:/bin", "HOME": "/tmp"})
+    proc = subprocess.run(
+        [str(exe), str(dirs["BallPlatePlant"]), str(dirs["TimeStateController"]), "12", "0.001", "50"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={"PATH": "/usr/bin:/bin", "HOME": "/tmp"},
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr
     settled = float(next(line for line in proc.stdout.splitlines() if line.startswith("settled ")).split()[1])
     assert settled == paper_run.trajectory.time_to(1e-6)
@@ -256,8 +287,13 @@ def test_fmpy_on_the_fmi3_crosscheck_inputs_reproduces_the_reference(fmus3, mode
     assert folder == crosscheck.crosscheck_folder(tmp_path, model, 3) and "fmus/3.0/cs/x86_64-linux" in str(folder)
     ref, inputs = read_csv(str(folder / f"{model}_ref.csv")), read_csv(str(folder / f"{model}_in.csv"))
     opts = crosscheck.read_opt(folder / f"{model}_ref.opt")
-    r = simulate_fmu(str(folder / f"{model}.fmu"), stop_time=opts["StopTime"], output_interval=opts["StepSize"],
-                     input=inputs, output=list(ref.dtype.names[1:]))
+    r = simulate_fmu(
+        str(folder / f"{model}.fmu"),
+        stop_time=opts["StopTime"],
+        output_interval=opts["StepSize"],
+        input=inputs,
+        output=list(ref.dtype.names[1:]),
+    )
     rows = np.searchsorted(r["time"], ref["time"])  # the reference has a row every OutputIntervalLength
     assert np.array_equal(r["time"][rows], ref["time"])
     for n in ref.dtype.names[1:]:

@@ -1,5 +1,6 @@
 """Orientation control through the FMUs: the same runs as the library's, the paper CSV untouched in
 position mode, the FMU state in the middle of a loop, Jacobi masters and the FMI 3.0 pair."""
+
 import math
 import subprocess
 import sys
@@ -22,8 +23,9 @@ PLANT_COLUMNS = ("q1", "q2", "q3", "xe", "ye", "theta_e", "xb", "yb", "ball_qw",
 
 def run(fmus, stop_time=12.0, algorithm="gauss-seidel", csv=None, **starts):
     sc = paper_system(fmus, **starts)
-    return simulate(sc.components, sc.connections, stop_time=stop_time, step=1e-3, order=sc.order,
-                    algorithm=algorithm, csv=csv)
+    return simulate(
+        sc.components, sc.connections, stop_time=stop_time, step=1e-3, order=sc.order, algorithm=algorithm, csv=csv
+    )
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +47,9 @@ def test_the_fmus_bring_the_ball_to_the_goal_orientation_and_say_converged(orien
 
 
 def test_the_fmus_fly_the_library_loop_to_the_last_bit(orientation_run):
-    ref = reference.run(controller_params=ControllerParams(orientation_mode="attitude", q_goal=GOAL), t_stop=12.0).trajectory
+    ref = reference.run(
+        controller_params=ControllerParams(orientation_mode="attitude", q_goal=GOAL), t_stop=12.0
+    ).trajectory
     for name in PLANT_COLUMNS:
         assert np.array_equal(orientation_run[f"plant.{name}"], ref[name]), name
     for name in ("q1_dot", "q2_dot", "q3_dot", "phase", "orientation_error"):
@@ -57,8 +61,14 @@ def test_in_position_mode_the_paper_csv_is_the_same_byte_for_byte_whatever_the_o
     goal orientation, tolerance and averaging: every column but the error outputs is the same text."""
     a, b = tmp_path / "paper.csv", tmp_path / "other.csv"
     run(fmus, stop_time=10.0, csv=a)
-    run(fmus, stop_time=10.0, csv=b, controller=dict(orientation_tol=3.0, orientation_samples=5,
-                                                     **{k: v for k, v in ORIENT.items() if k != "orientation_mode"}))
+    run(
+        fmus,
+        stop_time=10.0,
+        csv=b,
+        controller=dict(
+            orientation_tol=3.0, orientation_samples=5, **{k: v for k, v in ORIENT.items() if k != "orientation_mode"}
+        ),
+    )
     rows_a, rows_b = (p.read_text().splitlines() for p in (a, b))
     head = rows_a[0].split(",")
     keep = [i for i, c in enumerate(head) if c not in ('"controller.orientation_error"', '"controller.tilt_error"')]
@@ -72,9 +82,19 @@ def test_the_controller_fmu_state_saved_in_the_middle_of_a_loop_goes_on_exactly_
     r = orientation_run
     looping = np.nonzero(r["controller.phase"] == LOOP)[0]
     mid = int(looping[len(looping) // 2])
-    inputs = {n: r[f"plant.{s}"] for n, s in (("xb", "xb_sensed"), ("yb", "yb_sensed"), ("xe", "xe"), ("ye", "ye"),
-                                               ("theta_e", "theta_e"), ("q1", "q1"), ("q2", "q2"),
-                                               *((f"ball_q{c}", f"ball_q{c}_sensed") for c in "wxyz"))}
+    inputs = {
+        n: r[f"plant.{s}"]
+        for n, s in (
+            ("xb", "xb_sensed"),
+            ("yb", "yb_sensed"),
+            ("xe", "xe"),
+            ("ye", "ye"),
+            ("theta_e", "theta_e"),
+            ("q1", "q1"),
+            ("q2", "q2"),
+            *((f"ball_q{c}", f"ball_q{c}_sensed") for c in "wxyz"),
+        )
+    }
     ctrl = Slave(fmus["TimeStateController"], start=ORIENT)
     for k in range(mid):
         ctrl.set(**{n: v[k] for n, v in inputs.items()})
@@ -94,9 +114,12 @@ def test_the_controller_fmu_state_saved_in_the_middle_of_a_loop_goes_on_exactly_
     ctrl.t = t_saved
     assert go_on() == first
     assert [row[3] for row in first[:10]] == [LOOP] * 10
-    assert np.allclose([row[:3] for row in first], np.column_stack([r[f"controller.{n}"][mid + 1:mid + 201]
-                                                                    for n in ("q1_dot", "q2_dot", "q3_dot")]),
-                       rtol=0, atol=0)
+    assert np.allclose(
+        [row[:3] for row in first],
+        np.column_stack([r[f"controller.{n}"][mid + 1 : mid + 201] for n in ("q1_dot", "q2_dot", "q3_dot")]),
+        rtol=0,
+        atol=0,
+    )
 
 
 def test_a_jacobi_master_reaches_the_goal_orientation_too(fmus):
@@ -120,9 +143,24 @@ def simulate_unconnected(fmus, tmp_path, *args) -> subprocess.CompletedProcess:
     assert len(kept) == len(text.splitlines()) - 4
     toml = tmp_path / "unconnected.toml"
     toml.write_text("\n".join(kept))
-    return subprocess.run([sys.executable, "-m", "ballplate", "simulate", str(toml), "--no-plot", "--out",
-                           str(tmp_path / "out.csv"), "--build-dir", str(Path(fmus["BallPlatePlant"]).parent), *args],
-                          capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ballplate",
+            "simulate",
+            str(toml),
+            "--no-plot",
+            "--out",
+            str(tmp_path / "out.csv"),
+            "--build-dir",
+            str(Path(fmus["BallPlatePlant"]).parent),
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 def test_an_orientation_mode_on_unconnected_quaternion_inputs_exits_non_zero_with_one_error(fmus, tmp_path):

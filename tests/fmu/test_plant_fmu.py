@@ -1,4 +1,5 @@
 """BallPlatePlant.fmu, built and loaded the way a user loads it (fmpy)."""
+
 import math
 from dataclasses import asdict
 
@@ -13,17 +14,29 @@ from helpers.odes import tight_reference
 
 CONTRACT = {
     # name: (causality, variability, unit)
-    "l": ("parameter", "fixed", "m"), "d": ("parameter", "fixed", "m"),
+    "l": ("parameter", "fixed", "m"),
+    "d": ("parameter", "fixed", "m"),
     "board_half_width": ("parameter", "fixed", "m"),
-    "xe0": ("parameter", "fixed", "m"), "ye0": ("parameter", "fixed", "m"),
-    "theta_e0": ("parameter", "fixed", "rad"), "xb0": ("parameter", "fixed", "m"), "yb0": ("parameter", "fixed", "m"),
-    "q1_dot": ("input", "continuous", "rad/s"), "q2_dot": ("input", "continuous", "rad/s"),
+    "xe0": ("parameter", "fixed", "m"),
+    "ye0": ("parameter", "fixed", "m"),
+    "theta_e0": ("parameter", "fixed", "rad"),
+    "xb0": ("parameter", "fixed", "m"),
+    "yb0": ("parameter", "fixed", "m"),
+    "q1_dot": ("input", "continuous", "rad/s"),
+    "q2_dot": ("input", "continuous", "rad/s"),
     "q3_dot": ("input", "continuous", "rad/s"),
-    "q1": ("output", "continuous", "rad"), "q2": ("output", "continuous", "rad"), "q3": ("output", "continuous", "rad"),
-    "xe": ("output", "continuous", "m"), "ye": ("output", "continuous", "m"),
-    "theta_e": ("output", "continuous", "rad"), "xb": ("output", "continuous", "m"), "yb": ("output", "continuous", "m"),
-    "x_ball": ("output", "continuous", "m"), "y_ball": ("output", "continuous", "m"),
-    "on_board": ("output", "discrete", None), "singularity_margin": ("output", "continuous", "1"),
+    "q1": ("output", "continuous", "rad"),
+    "q2": ("output", "continuous", "rad"),
+    "q3": ("output", "continuous", "rad"),
+    "xe": ("output", "continuous", "m"),
+    "ye": ("output", "continuous", "m"),
+    "theta_e": ("output", "continuous", "rad"),
+    "xb": ("output", "continuous", "m"),
+    "yb": ("output", "continuous", "m"),
+    "x_ball": ("output", "continuous", "m"),
+    "y_ball": ("output", "continuous", "m"),
+    "on_board": ("output", "discrete", None),
+    "singularity_margin": ("output", "continuous", "1"),
 }
 OUTPUTS = [n for n, c in CONTRACT.items() if c[0] == "output" and n != "on_board"]
 SPEEDS = dict(q1_dot=0.4, q2_dot=-0.3, q3_dot=1.1)
@@ -78,8 +91,13 @@ def test_constant_joint_speeds_agree_with_a_tight_ode_solution(fmus):
 
 
 def test_simulate_fmu_runs_it_with_output_interval_as_the_step(fmus):
-    result = simulate_fmu(fmus["BallPlatePlant"], stop_time=0.1, output_interval=1e-3,
-                          start_values=dict(q1_dot=0.4), output=["xe", "theta_e"])
+    result = simulate_fmu(
+        fmus["BallPlatePlant"],
+        stop_time=0.1,
+        output_interval=1e-3,
+        start_values=dict(q1_dot=0.4),
+        output=["xe", "theta_e"],
+    )
     params = PlantParams()
     s = plant.initial_state(params, **asdict(plant.InitialPose()))
     expected = [plant.outputs(params, s)]

@@ -6,6 +6,7 @@ The other Pythons are the interpreters named in $BALLPLATE_OTHER_PYTHONS (separa
 with this project's dependencies installed; .ci/run sets it to the venvs of the oldest and newest
 supported Pythons it finds. Without it these tests skip and say so.
 """
+
 import os
 import subprocess
 import sys
@@ -30,8 +31,12 @@ def versions(python: str) -> tuple[str, str]:
 
 
 def paper_case(python: str, fmus: dict, out: Path) -> Path:
-    proc = subprocess.run([python, str(SCRIPTS / "paper_case.py"), fmus["BallPlatePlant"], fmus["TimeStateController"],
-                           str(out)], capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [python, str(SCRIPTS / "paper_case.py"), fmus["BallPlatePlant"], fmus["TimeStateController"], str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0 and "done" in proc.stdout, proc.stderr[-3000:]
     return out
 
@@ -59,8 +64,10 @@ def test_fmus_built_here_run_in_a_host_of_another_python_bit_for_bit(fmus, here,
 
 @pytest.mark.parametrize("other", OTHERS)
 def test_fmus_built_by_another_python_run_in_a_host_of_this_one_bit_for_bit(here, other, tmp_path):
-    build = f"import sys; sys.path.insert(0, {str(ROOT / 'src')!r}); from ballplate.fmu.build import build_fmus; " \
-            f"build_fmus({str(tmp_path / 'fmus')!r})"
+    build = (
+        f"import sys; sys.path.insert(0, {str(ROOT / 'src')!r}); from ballplate.fmu.build import build_fmus; "
+        f"build_fmus({str(tmp_path / 'fmus')!r})"
+    )
     subprocess.run([other, "-c", build], check=True, capture_output=True, timeout=600)
     theirs = {m: str(tmp_path / "fmus" / f"{m}.fmu") for m in ("BallPlatePlant", "TimeStateController")}
     assert_same_run(paper_case(sys.executable, theirs, tmp_path / "paper.csv"), here)

@@ -1,4 +1,5 @@
 """Both FMUs under bad input and random FMI call sequences: never a crash, never a faked number."""
+
 import json
 import math
 
@@ -37,11 +38,41 @@ def test_every_refusal_logs_a_message_that_names_the_variable(fault_table):
     for r in rows:
         assert r["messages"], r
         first_word = r["case"].split()[0]
-        if first_word in ("q1_dot", "q2_dot", "q3_dot", "xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "l", "d",
-                          "mu3_max", "eps_stop", "tau_max", "command_delay", "turn_margin", "board_half_width", "turn_rule",
-                          "family_size", "ball_edge", "max_restarts", "mismatch_tol",
-                          "max_joint_speed", "theta_e0", "rolling_ratio", "motor_lag", "ball_radius", "sensor_noise",
-                          "sensor_delay", "sensor_seed", "speed_limit_mode", "time_budget"):
+        if first_word in (
+            "q1_dot",
+            "q2_dot",
+            "q3_dot",
+            "xb",
+            "yb",
+            "xe",
+            "ye",
+            "theta_e",
+            "q1",
+            "q2",
+            "l",
+            "d",
+            "mu3_max",
+            "eps_stop",
+            "tau_max",
+            "command_delay",
+            "turn_margin",
+            "board_half_width",
+            "turn_rule",
+            "family_size",
+            "ball_edge",
+            "max_restarts",
+            "mismatch_tol",
+            "max_joint_speed",
+            "theta_e0",
+            "rolling_ratio",
+            "motor_lag",
+            "ball_radius",
+            "sensor_noise",
+            "sensor_delay",
+            "sensor_seed",
+            "speed_limit_mode",
+            "time_budget",
+        ):
             assert any(first_word in m for m in r["messages"]), r
 
 
@@ -53,12 +84,15 @@ def test_outputs_stay_readable_and_finite_after_every_refusal(fault_table):
 # -- fuzzing the FMI call sequence -------------------------------------------------------------
 IMPERFECT = dict(rolling_ratio=0.48, motor_lag=0.01, sensor_noise=1e-4, sensor_delay=2, speed_limit_mode=1)
 VALUES = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.0, 1e-3, -1.0, 1e300]))
-CALLS = st.lists(st.one_of(
-    st.tuples(st.just("set"), st.integers(0, 50), VALUES),
-    st.tuples(st.just("step"), st.sampled_from([1e-3, 0.0, -1e-3, math.nan, 0.5]), st.booleans()),
-    st.tuples(st.just("get"), st.integers(0, 50), st.integers(0, 3)),  # one of the standard's types
-    st.tuples(st.just("state"), st.booleans(), st.booleans()),
-), max_size=25)
+CALLS = st.lists(
+    st.one_of(
+        st.tuples(st.just("set"), st.integers(0, 50), VALUES),
+        st.tuples(st.just("step"), st.sampled_from([1e-3, 0.0, -1e-3, math.nan, 0.5]), st.booleans()),
+        st.tuples(st.just("get"), st.integers(0, 50), st.integers(0, 3)),  # one of the standard's types
+        st.tuples(st.just("state"), st.booleans(), st.booleans()),
+    ),
+    max_size=25,
+)
 GET_TYPES = {2: ("Real", "Integer", "Boolean", "Real"), 3: ("Float64", "Int32", "Boolean", "UInt64")}
 
 
@@ -97,6 +131,7 @@ def _fuzz(path, calls, start=None):
 @pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
 def test_random_call_sequences_never_crash_and_return_only_ok_or_discard(fmus, fmus3, model, fmi):
     fmus = fmus if fmi == 2 else fmus3
+
     @settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
     @given(CALLS)
     def run(calls):

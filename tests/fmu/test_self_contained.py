@@ -7,6 +7,7 @@ with a 256 KiB stack, with one FMU's folder deleted while the other steps on, an
 builds). Without root those tests skip and say why. Also: at most 4 MB, what each kind says it
 needs, the host-Python kind on request or when the build's Python has no shared libpython.
 """
+
 import os
 import re
 import shutil
@@ -42,6 +43,7 @@ def read(fmu, name: str) -> str:
 
 # -- what the FMUs carry and say -------------------------------------------------------------
 
+
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_each_fmu_is_self_contained_and_at_most_4_mb(fmus, fmus3, model, fmi):
@@ -59,8 +61,11 @@ def test_the_fmu_says_it_needs_no_tool_and_names_the_glibc_it_needs(fmus, model)
     with zipfile.ZipFile(fmus[model]) as z:
         loader = z.read(f"binaries/linux64/{model}.so")
     assert b"glibc %d.%d or newer" in loader  # the loader checks it (the numbers are compiled in)
-    assert (2, 17) <= (int(glibc.group(1)), int(glibc.group(2))) <= tuple(map(int, os.confstr("CS_GNU_LIBC_VERSION")
-                                                                          .split()[1].split(".")[:2]))
+    assert (
+        (2, 17)
+        <= (int(glibc.group(1)), int(glibc.group(2)))
+        <= tuple(map(int, os.confstr("CS_GNU_LIBC_VERSION").split()[1].split(".")[:2]))
+    )
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -95,8 +100,11 @@ def test_the_host_python_kind_on_request_says_it_needs_a_python(host_python_fmus
 
 def test_without_a_shared_libpython_the_build_makes_the_host_python_kind_with_one_warning(monkeypatch, tmp_path):
     real = runtime.build_interpreter()
-    monkeypatch.setattr(runtime, "build_interpreter", lambda: runtime.Interpreter(
-        real.version, None, real.stdlib, real.dynload, real.include))
+    monkeypatch.setattr(
+        runtime,
+        "build_interpreter",
+        lambda: runtime.Interpreter(real.version, None, real.stdlib, real.dynload, real.include),
+    )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         out = build.build_fmus(tmp_path)
@@ -142,6 +150,7 @@ def test_fmpy_simulate_fmu_gives_the_same_bits_with_either_kind(fmus, host_pytho
 
 # -- in a machine with no Python ------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory):
     return compile_c_host("c_host", tmp_path_factory.mktemp("c_host_np"))
@@ -171,8 +180,24 @@ def test_the_namespace_really_has_no_python(tmp_path):
 @pytest.mark.parametrize("model", MODELS)
 def test_with_no_python_the_checker_runs_each_fmu_with_its_defaults(fmus, model, tmp_path):
     keep = (tmp_path, Path(fmus[model]).parent, Path(CHECKER))
-    proc = in_no_python([CHECKER, "-e", tmp_path / "log.txt", "-h", "1e-3", "-s", "10", "-l", "3",
-                         "-o", tmp_path / "out.csv", fmus[model]], keep, env={"TMPDIR": str(tmp_path)})
+    proc = in_no_python(
+        [
+            CHECKER,
+            "-e",
+            tmp_path / "log.txt",
+            "-h",
+            "1e-3",
+            "-s",
+            "10",
+            "-l",
+            "3",
+            "-o",
+            tmp_path / "out.csv",
+            fmus[model],
+        ],
+        keep,
+        env={"TMPDIR": str(tmp_path)},
+    )
     log = (tmp_path / "log.txt").read_text()
     assert proc.returncode == 0 and proc.stderr == "", log[-3000:] + proc.stderr
     assert "FMU Error" not in log and "[FMU][logError" not in log
@@ -187,8 +212,9 @@ def extracted(fmus, tmp_path_factory):
 
 def c_host_in_no_python(c_host, dirs, stop_time, more, env=None):
     keep = (c_host.parent, *(d.parent for d in dirs.values()))
-    return in_no_python([c_host, dirs["BallPlatePlant"], dirs["TimeStateController"], stop_time, "0.001", more],
-                        keep, env)
+    return in_no_python(
+        [c_host, dirs["BallPlatePlant"], dirs["TimeStateController"], stop_time, "0.001", more], keep, env
+    )
 
 
 @needs_namespace
@@ -223,12 +249,15 @@ def other_build(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("other_build")
     src = tmp / "src"
     shutil.copytree(ROOT / "src" / "ballplate", src / "ballplate", ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(ROOT / "fmu_src", src / "ballplate" / "fmu" / "adapters", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(
+        ROOT / "fmu_src", src / "ballplate" / "fmu" / "adapters", ignore=shutil.ignore_patterns("__pycache__")
+    )
     plant_py = src / "ballplate" / "model" / "plant.py"
     plant_py.write_text(plant_py.read_text() + "\n# another build\n")
     code = f"from ballplate.fmu.build import build_fmus; build_fmus({str(tmp / 'v')!r})"
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp,
-                          env=dict(os.environ, PYTHONPATH=str(src)))
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp, env=dict(os.environ, PYTHONPATH=str(src))
+    )
     assert proc.returncode == 0, proc.stderr
     return {m: str(tmp / "v" / f"{m}.fmu") for m in MODELS}
 
@@ -236,8 +265,12 @@ def other_build(tmp_path_factory):
 @needs_namespace
 def test_with_no_python_fmus_of_two_builds_run_together(c_host, fmus, other_build, tmp_path, paper_run):
     assert read(fmus["BallPlatePlant"], build.DIGEST_NAME) != read(other_build["BallPlatePlant"], build.DIGEST_NAME)
-    dirs = {**extract({"BallPlatePlant": other_build["BallPlatePlant"],
-                       "TimeStateController": fmus["TimeStateController"]}, tmp_path)}
+    dirs = {
+        **extract(
+            {"BallPlatePlant": other_build["BallPlatePlant"], "TimeStateController": fmus["TimeStateController"]},
+            tmp_path,
+        )
+    }
     proc = c_host_in_no_python(c_host, dirs, 12.0, 20)
     assert proc.returncode == 0 and proc.stderr == "", proc.stdout[-3000:] + proc.stderr
     settled = float(re.search(r"^settled (\S+)$", proc.stdout, re.M).group(1))

@@ -1,5 +1,6 @@
 """The FMU Compliance Checker (a C host): $FMUCHECK, else fmuCheck.linux64 on PATH, else the workplace's
 shared tools beside the checkout (../shared/tools/fmucheck/), as .ci/run finds it."""
+
 import os
 import shutil
 from pathlib import Path
@@ -9,7 +10,12 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 _SHARED = ROOT.parent / "shared" / "tools" / "fmucheck" / "fmuCheck.linux64"
 
-CHECKER = (os.environ.get("FMUCHECK") or shutil.which("fmuCheck.linux64")
-           or (str(_SHARED) if os.access(_SHARED, os.X_OK) else None))
-needs_checker = pytest.mark.skipif(not CHECKER or not Path(CHECKER).is_file(),
-                                   reason="the FMU Compliance Checker is not here (set FMUCHECK to fmuCheck.linux64)")
+CHECKER = (
+    os.environ.get("FMUCHECK")
+    or shutil.which("fmuCheck.linux64")
+    or (str(_SHARED) if os.access(_SHARED, os.X_OK) else None)
+)
+needs_checker = pytest.mark.skipif(
+    not CHECKER or not Path(CHECKER).is_file(),
+    reason="the FMU Compliance Checker is not here (set FMUCHECK to fmuCheck.linux64)",
+)

@@ -1,4 +1,5 @@
 """A Dask scheduler and workers started by hand, as on a real cluster (processes of their own, no nanny)."""
+
 from __future__ import annotations
 
 import contextlib
@@ -23,11 +24,48 @@ def tls_files(folder: Path) -> dict[str, Path]:
     """A CA and one certificate signed by it (for the scheduler, the workers and the client), with openssl."""
     f = {name: folder / name for name in ("ca.pem", "ca.key", "node.pem", "node.key", "node.csr")}
     run = lambda *args: subprocess.run(["openssl", *args], check=True, capture_output=True)  # noqa: E731
-    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", f["ca.key"], "-out", f["ca.pem"], "-days", "2",
-        "-subj", "/CN=ballplate test CA")
-    run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", f["node.key"], "-out", f["node.csr"], "-subj", "/CN=127.0.0.1")
-    run("x509", "-req", "-in", f["node.csr"], "-CA", f["ca.pem"], "-CAkey", f["ca.key"], "-CAcreateserial",
-        "-out", f["node.pem"], "-days", "2")
+    run(
+        "req",
+        "-x509",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        f["ca.key"],
+        "-out",
+        f["ca.pem"],
+        "-days",
+        "2",
+        "-subj",
+        "/CN=ballplate test CA",
+    )
+    run(
+        "req",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        f["node.key"],
+        "-out",
+        f["node.csr"],
+        "-subj",
+        "/CN=127.0.0.1",
+    )
+    run(
+        "x509",
+        "-req",
+        "-in",
+        f["node.csr"],
+        "-CA",
+        f["ca.pem"],
+        "-CAkey",
+        f["ca.key"],
+        "-CAcreateserial",
+        "-out",
+        f["node.pem"],
+        "-days",
+        "2",
+    )
     return f
 
 
@@ -46,14 +84,38 @@ def external_cluster(workers: int, cwd: Path, tls: dict | None = None):
     procs = []
     log = open(cwd / "dask.log", "w")
     try:
-        procs.append(subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
-                                       "--protocol", protocol, *_tls_args(tls)], cwd=cwd, stdout=log, stderr=log,
-                                      start_new_session=True))
+        procs.append(
+            subprocess.Popen(
+                [
+                    DASK,
+                    "scheduler",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    str(port),
+                    "--no-dashboard",
+                    "--protocol",
+                    protocol,
+                    *_tls_args(tls),
+                ],
+                cwd=cwd,
+                stdout=log,
+                stderr=log,
+                start_new_session=True,
+            )
+        )
         _wait_for_port(port)
         ready = cwd / "dask.log"
         for _ in range(workers):
-            procs.append(subprocess.Popen([DASK, "worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
-                                           *_tls_args(tls)], cwd=cwd, stdout=log, stderr=log, start_new_session=True))
+            procs.append(
+                subprocess.Popen(
+                    [DASK, "worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard", *_tls_args(tls)],
+                    cwd=cwd,
+                    stdout=log,
+                    stderr=log,
+                    start_new_session=True,
+                )
+            )
         deadline = time.monotonic() + 60
         while ready.read_text().count("Registered to:") < workers:
             if time.monotonic() > deadline:

@@ -1,4 +1,5 @@
 """Loading the built FMUs the way a user does (fmpy FMU2Slave), for the per-FMU tests."""
+
 from __future__ import annotations
 
 import subprocess
@@ -16,8 +17,16 @@ _extracted: dict[str, str] = {}
 class Slave:
     """An instantiated, initialised FMU (FMI 2.0 or 3.0) with its variables by name."""
 
-    def __init__(self, fmu: str, instance_name: str = "instance", start: dict | None = None, h: float = 1e-3,
-                 logging: bool = False, logger=None, start_time: float = 0.0):
+    def __init__(
+        self,
+        fmu: str,
+        instance_name: str = "instance",
+        start: dict | None = None,
+        h: float = 1e-3,
+        logging: bool = False,
+        logger=None,
+        start_time: float = 0.0,
+    ):
         """logger: called with (status, message) for every message the FMU logs (else fmpy prints them)."""
         self.md = read_model_description(fmu)
         self.version = int(self.md.fmiVersion[0])
@@ -25,14 +34,22 @@ class Slave:
             _extracted[fmu] = extract(fmu)
         self.vars = {v.name: v for v in self.md.modelVariables}
         cls = FMU2Slave if self.version == 2 else FMU3Slave
-        self.fmu = cls(guid=self.md.guid, unzipDirectory=_extracted[fmu],
-                       modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
+        self.fmu = cls(
+            guid=self.md.guid,
+            unzipDirectory=_extracted[fmu],
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=instance_name,
+        )
         if self.version == 2:
             self._callbacks = _callbacks(logger) if logger else None
             self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
         else:
-            self.fmu.instantiate(loggingOn=logging, logMessage=(lambda env, status, category, message: logger(
-                (status, message.decode("utf-8", "replace")))) if logger else None)
+            self.fmu.instantiate(
+                loggingOn=logging,
+                logMessage=(lambda env, status, category, message: logger((status, message.decode("utf-8", "replace"))))
+                if logger
+                else None,
+            )
         self.t = start_time
         self.h = h
         self.initialise(start)
@@ -97,12 +114,17 @@ class Slave:
 
 def _callbacks(logger):
     from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE)
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
 
     cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
-                                       logger((status, message.decode("utf-8", "replace"))))
+    cb.logger = fmi2CallbackLoggerTYPE(
+        lambda env, name, status, category, message: logger((status, message.decode("utf-8", "replace")))
+    )
     cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     return cb
@@ -142,11 +164,17 @@ def try_step(slave: Slave):
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
 
 
-def run_script(name: str, *args: str, timeout: float = 120.0, python_flags: tuple[str, ...] = (),
-               cwd: Path | None = None) -> subprocess.CompletedProcess:
+def run_script(
+    name: str, *args: str, timeout: float = 120.0, python_flags: tuple[str, ...] = (), cwd: Path | None = None
+) -> subprocess.CompletedProcess:
     """Run tests/scripts/NAME in a fresh interpreter with args; stdout and stderr captured."""
-    return subprocess.run([sys.executable, *python_flags, str(SCRIPTS / name), *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout, cwd=cwd)
+    return subprocess.run(
+        [sys.executable, *python_flags, str(SCRIPTS / name), *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=cwd,
+    )
 
 
 def compile_c_host(name: str, dest: Path) -> Path:
@@ -162,6 +190,22 @@ def compile_c_host(name: str, dest: Path) -> Path:
     if cc is None:
         pytest.skip("no C compiler for the C host")
     exe = Path(dest) / name
-    subprocess.run([cc, "-std=c11", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{FMI_HEADERS}", "-o", str(exe),
-                    str(SCRIPTS / f"{name}.c"), "-ldl", "-lm", "-lpthread"], check=True)
+    subprocess.run(
+        [
+            cc,
+            "-std=c11",
+            "-O1",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            f"-I{FMI_HEADERS}",
+            "-o",
+            str(exe),
+            str(SCRIPTS / f"{name}.c"),
+            "-ldl",
+            "-lm",
+            "-lpthread",
+        ],
+        check=True,
+    )
     return exe

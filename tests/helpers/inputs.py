@@ -1,4 +1,5 @@
 """Controller inputs of the paper case, from the library."""
+
 from ballplate.model import plant
 from ballplate.model.plant import InitialPose, PlantParams
 from ballplate.model.timestate import Measurement

@@ -8,6 +8,7 @@ The default reference is the paper's rig with its constants written here (PAPER)
 defaults: a wrong default of the plant (the rolling ratio 1/2 of eq. 12-13, a link length) then
 shows in every comparison with it.
 """
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -33,8 +34,14 @@ def continuous_rhs(qdot, params: PlantParams = PAPER):
         dxb, dyb = ball_velocity(s[3], s[4], xe_dot, ye_dot, theta_dot, rho)
         ox, oy, oz = -(ye_dot + dyb) / r, (xe_dot + dxb) / r, theta_dot / 2  # world omega
         qw, qx, qy, qz = s[5:9]
-        dq = 0.5 * np.array([-ox * qx - oy * qy - oz * qz, ox * qw + oy * qz - oz * qy,
-                             oy * qw + oz * qx - ox * qz, oz * qw + ox * qy - oy * qx])
+        dq = 0.5 * np.array(
+            [
+                -ox * qx - oy * qy - oz * qz,
+                ox * qw + oy * qz - oz * qy,
+                oy * qw + oz * qx - ox * qz,
+                oz * qw + ox * qy - oy * qx,
+            ]
+        )
         dw = (np.asarray(qdot) - w) / lag if lag > 0 else np.zeros(3)
         return [*w, dxb, dyb, *dq, *dw]
 

@@ -1,4 +1,5 @@
 """The paper case's scenario on the FMUs of the test session."""
+
 from fmpy import read_model_description
 
 from ballplate.analysis import case

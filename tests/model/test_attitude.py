@@ -1,5 +1,6 @@
 """Orientation loops (attitude.py): the closed-form rotation of a loop against the plant's own
 quaternion integration, the loop's return of ball and board, and the planner's choice."""
+
 import math
 
 import numpy as np
@@ -70,7 +71,10 @@ def test_the_loop_rotation_formula_matches_the_plants_quaternion_integration_to_
 
 def test_the_zoh_error_of_a_loop_falls_with_the_square_of_the_step():
     loop_1, loop_2 = (attitude.candidates((0.4, -1.9, 0.7), R, 0.25, h)[0] for h in (1e-3, 5e-4))
-    e1, e2 = rotation_error_deg(fly_open_loop(loop_1, 1e-3), loop_1), rotation_error_deg(fly_open_loop(loop_2, 5e-4), loop_2)
+    e1, e2 = (
+        rotation_error_deg(fly_open_loop(loop_1, 1e-3), loop_1),
+        rotation_error_deg(fly_open_loop(loop_2, 5e-4), loop_2),
+    )
     assert 3.0 <= e1 / e2 <= 5.0
 
 
@@ -78,12 +82,21 @@ def test_one_loop_returns_ball_board_and_theta_e_to_where_they_started_to_within
     for rotation in random_rotations(3, seed=8):
         s = fly_open_loop(attitude.candidates(rotation, R, 0.25, 1e-3)[0], 1e-3)
         y = plant.outputs(P, s)
-        chi = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - GOAL[0]) ** 2 + (y.ye - GOAL[1]) ** 2 + y.theta_e ** 2)
+        chi = math.sqrt(y.xb**2 + y.yb**2 + (y.xe - GOAL[0]) ** 2 + (y.ye - GOAL[1]) ** 2 + y.theta_e**2)
         assert chi <= 1e-8  # 6e-10 measured: the board angle's wobble within a step turns the offset
 
 
-@pytest.mark.parametrize("rotation", [(math.pi, 0.0, 0.0), (0.0, 0.0, 2.5), (0.0, 0.0, -1e-4), (1e-5, -2e-5, 0.0),
-                                      (0.0, 3.1, -0.3), *random_rotations(20, seed=3)])
+@pytest.mark.parametrize(
+    "rotation",
+    [
+        (math.pi, 0.0, 0.0),
+        (0.0, 0.0, 2.5),
+        (0.0, 0.0, -1e-4),
+        (1e-5, -2e-5, 0.0),
+        (0.0, 3.1, -0.3),
+        *random_rotations(20, seed=3),
+    ],
+)
 def test_the_fastest_candidate_turns_the_ball_by_the_whole_rotation_asked(rotation):
     loop = attitude.candidates(rotation, R, 0.25, 1e-3)[0]
     got = attitude.loop_rotation(loop, R)
@@ -94,7 +107,7 @@ def test_a_rotation_by_pi_is_one_loop_whose_ball_path_is_at_most_0_27_m():
     loop = attitude.candidates((0.0, math.pi, 0.0), R, 0.25, 1e-3)[0]
     path = np.asarray(attitude.sampled(loop, 1e-3))
     length = np.hypot(*np.diff(path, axis=0).T).sum()
-    assert loop.radius == pytest.approx(R * math.sqrt(1.5 ** 2 - 1.0), rel=1e-12)  # 2 pi (sqrt(1 + rho^2) - 1) = pi
+    assert loop.radius == pytest.approx(R * math.sqrt(1.5**2 - 1.0), rel=1e-12)  # 2 pi (sqrt(1 + rho^2) - 1) = pi
     assert length <= 0.27
 
 

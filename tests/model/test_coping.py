@@ -1,5 +1,6 @@
 """The controller on an imperfect plant (each imperfection alone, the paper case in-process): it settles
 in a band no worse than about 10x the disturbance, stays on the board and away from singularities."""
+
 import math
 
 import numpy as np
@@ -14,8 +15,9 @@ GOAL = (0.0, 0.35)
 
 
 def true_chi(tr):
-    return np.sqrt(tr["xb"] ** 2 + tr["yb"] ** 2 + (tr["xe"] - GOAL[0]) ** 2 + (tr["ye"] - GOAL[1]) ** 2
-                   + tr["theta_e"] ** 2)
+    return np.sqrt(
+        tr["xb"] ** 2 + tr["yb"] ** 2 + (tr["xe"] - GOAL[0]) ** 2 + (tr["ye"] - GOAL[1]) ** 2 + tr["theta_e"] ** 2
+    )
 
 
 def run(plant=None, sensor=None, t_stop=20.0, **controller):
@@ -66,9 +68,11 @@ def test_an_unaware_controller_on_lagging_motors_uses_up_its_restarts_and_holds_
 
 def test_the_lag_model_is_part_of_the_controller_state():
     from ballplate.model.timestate import ControllerState, Measurement, TimeStateController
+
     c = TimeStateController(ControllerParams(motor_lag=0.01))
-    y = Measurement(0.03, -0.02, 0.10, 0.28, 0.0, *reference.plant.initial_state(
-        PlantParams(), **reference.NOMINAL_START)[:2])
+    y = Measurement(
+        0.03, -0.02, 0.10, 0.28, 0.0, *reference.plant.initial_state(PlantParams(), **reference.NOMINAL_START)[:2]
+    )
     for _ in range(3):
         c.step(y, 1e-3)
     saved = c.state.to_dict()

@@ -1,4 +1,5 @@
 """Plant imperfections: slip (rolling_ratio), motor lag, speed saturation; each against its own reference."""
+
 import math
 
 import numpy as np
@@ -84,8 +85,17 @@ def test_a_speed_that_is_not_a_number_is_refused_even_when_saturating():
             run(saturating, qdot=qdot, n=1)
 
 
-@pytest.mark.parametrize("field, value", [("rolling_ratio", 0.0), ("rolling_ratio", 1.5), ("motor_lag", -0.01),
-                                          ("motor_lag", math.nan), ("ball_radius", 0.0), ("speed_limit_mode", "clip")])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("rolling_ratio", 0.0),
+        ("rolling_ratio", 1.5),
+        ("motor_lag", -0.01),
+        ("motor_lag", math.nan),
+        ("ball_radius", 0.0),
+        ("speed_limit_mode", "clip"),
+    ],
+)
 def test_an_imperfection_out_of_range_is_a_clear_error(field, value):
     with pytest.raises(ValueError, match=field):
         PlantParams(**{field: value})

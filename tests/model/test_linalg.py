@@ -2,6 +2,7 @@
 
 Tolerances are relative to the sizes involved: |a x - b| to |a| |x|, eigenpairs to |a|, each a
 few hundred units of roundoff at most (eps = 2.2e-16)."""
+
 import numpy as np
 import pytest
 
@@ -82,13 +83,16 @@ def test_eig_of_random_complex_matrices(n):
         check_eigenpairs(a, *linalg.eig(a.tolist()))
 
 
-@pytest.mark.parametrize("a", [
-    [[0.0, -1.0], [1.0, 0.0]],  # +-i: a pair on the imaginary axis
-    [[2.0, 0.0], [0.0, 2.0]],  # a double eigenvalue, diagonal
-    [[1.0, 1.0], [0.0, 1.0]],  # a Jordan block (one eigenvector: both columns along it)
-    [[0.0, 0.0], [0.0, 0.0]],
-    [[0.0, -0.5, 0, 0], [0.5, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]],  # A of the time-state form
-])
+@pytest.mark.parametrize(
+    "a",
+    [
+        [[0.0, -1.0], [1.0, 0.0]],  # +-i: a pair on the imaginary axis
+        [[2.0, 0.0], [0.0, 2.0]],  # a double eigenvalue, diagonal
+        [[1.0, 1.0], [0.0, 1.0]],  # a Jordan block (one eigenvector: both columns along it)
+        [[0.0, 0.0], [0.0, 0.0]],
+        [[0.0, -0.5, 0, 0], [0.5, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]],  # A of the time-state form
+    ],
+)
 def test_eig_of_special_matrices(a):
     a = np.array(a, dtype=float)
     lam, v = linalg.eig(a.tolist())

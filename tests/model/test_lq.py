@@ -1,4 +1,5 @@
 """LQ design of the time-state form (eq. 20) for tau increasing and decreasing."""
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -94,24 +95,30 @@ def test_default_weights_speed_up_the_slow_pair_of_q_identity():
     assert slow_identity > -0.3 and slow_default < -0.5
 
 
-@pytest.mark.parametrize("Q, R", [
-    (np.diag([1, 1, 1, -1.0]), np.eye(2)),
-    (np.eye(4), np.zeros((2, 2))),
-    (np.eye(4), np.diag([1.0, -1.0])),
-    (np.eye(3), np.eye(2)),
-])
+@pytest.mark.parametrize(
+    "Q, R",
+    [
+        (np.diag([1, 1, 1, -1.0]), np.eye(2)),
+        (np.eye(4), np.zeros((2, 2))),
+        (np.eye(4), np.diag([1.0, -1.0])),
+        (np.eye(3), np.eye(2)),
+    ],
+)
 def test_weights_that_are_not_positive_definite_are_rejected(Q, R):
     with pytest.raises(ValueError, match="LQ weights|must be"):
         lq_gains(Q, R)
 
 
-@pytest.mark.parametrize("Q, R, message", [
-    (np.diag([1, 1, 1, -1.0]), np.eye(2), r"positive semidefinite \(smallest eigenvalue -1\)"),
-    (np.eye(4), np.diag([1.0, -2.0]), r"positive definite \(smallest eigenvalue -2\)"),
-    (np.eye(3), np.eye(2), r"got \(3, 3\) and \(2, 2\)"),
-    (np.eye(4) + np.triu(np.ones((4, 4)), 1), np.eye(2), "must be symmetric"),
-    (np.full((4, 4), np.nan), np.eye(2), "must be finite"),
-])
+@pytest.mark.parametrize(
+    "Q, R, message",
+    [
+        (np.diag([1, 1, 1, -1.0]), np.eye(2), r"positive semidefinite \(smallest eigenvalue -1\)"),
+        (np.eye(4), np.diag([1.0, -2.0]), r"positive definite \(smallest eigenvalue -2\)"),
+        (np.eye(3), np.eye(2), r"got \(3, 3\) and \(2, 2\)"),
+        (np.eye(4) + np.triu(np.ones((4, 4)), 1), np.eye(2), "must be symmetric"),
+        (np.full((4, 4), np.nan), np.eye(2), "must be finite"),
+    ],
+)
 def test_the_messages_name_what_is_wrong_with_the_weights(Q, R, message):
     with pytest.raises(ValueError, match=message):
         lq_gains(Q, R)

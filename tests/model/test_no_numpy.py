@@ -5,6 +5,7 @@ sum(), whose rounding changed in Python 3.12.
 Other Pythons (3.11 or newer, nothing installed needed) are the interpreters named in
 $BALLPLATE_OTHER_PYTHONS, separated by ':'; without it the comparison across versions skips.
 """
+
 import os
 import subprocess
 import sys
@@ -17,8 +18,15 @@ from ballplate.model import reference
 
 SRC = Path(__file__).resolve().parents[2] / "src"
 OTHERS = [p for p in os.environ.get("BALLPLATE_OTHER_PYTHONS", "").split(":") if p]
-FMU_SIDE = ("ballplate.model.timestate", "ballplate.model.plant", "ballplate.model.sensor", "ballplate.model.schedule",
-            "ballplate.model.attitude", "ballplate.model.lq", "ballplate.model.linalg")
+FMU_SIDE = (
+    "ballplate.model.timestate",
+    "ballplate.model.plant",
+    "ballplate.model.sensor",
+    "ballplate.model.schedule",
+    "ballplate.model.attitude",
+    "ballplate.model.lq",
+    "ballplate.model.linalg",
+)
 
 SCRIPT = textwrap.dedent(f"""
     import hashlib

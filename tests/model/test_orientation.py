@@ -1,4 +1,5 @@
 """Ball orientation: unit quaternion, angular velocity from the contacts, exact rolls, spin assumption."""
+
 import math
 
 import numpy as np
@@ -33,20 +34,34 @@ def test_the_ball_turns_as_its_centre_path_says(paper_run):
     q = quaternions(tr)
     moving = np.nonzero(tr["phase"][:-1] != 0)[0]
     rel = [orientation.multiply(q[k + 1], (q[k][0], -q[k][1], -q[k][2], -q[k][3])) for k in moving]
-    rotvec = np.array([2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), w) * np.array([x, y, z])
-                       / max(math.sqrt(x * x + y * y + z * z), 1e-300) for w, x, y, z in rel])
+    rotvec = np.array(
+        [
+            2.0
+            * math.atan2(math.sqrt(x * x + y * y + z * z), w)
+            * np.array([x, y, z])
+            / max(math.sqrt(x * x + y * y + z * z), 1e-300)
+            for w, x, y, z in rel
+        ]
+    )
     vx, vy = np.diff(tr["x_ball"])[moving] / h, np.diff(tr["y_ball"])[moving] / h
     expected = np.column_stack([-vy / r, vx / r, np.diff(tr["theta_e"])[moving] / (2 * h)])
     assert len(moving) > 5000
-    # the rotation vector of a step differs from the integral of omega by the commutator term, O(h^3 |omega| |omega_dot|)
+    # the rotation vector of a step differs from the integral of omega by the commutator term,
+    # O(h^3 |omega| |omega_dot|)
     assert np.abs(rotvec / h - expected).max() <= 3e-6 * np.abs(expected).max()  # 8.8e-7 measured
 
 
 def test_one_step_matches_an_independent_ode_solution_of_the_orientation():
     rng = np.random.default_rng(11)
     for _ in range(5):
-        s0 = plant.initial_state(P, xe0=rng.uniform(-0.1, 0.1), ye0=rng.uniform(0.25, 0.45),
-                                 theta_e0=rng.uniform(-1, 1), xb0=rng.uniform(-0.05, 0.05), yb0=rng.uniform(-0.05, 0.05))
+        s0 = plant.initial_state(
+            P,
+            xe0=rng.uniform(-0.1, 0.1),
+            ye0=rng.uniform(0.25, 0.45),
+            theta_e0=rng.uniform(-1, 1),
+            xb0=rng.uniform(-0.05, 0.05),
+            yb0=rng.uniform(-0.05, 0.05),
+        )
         qdot = rng.uniform(-3, 3, size=3)
         s = s0
         for _ in range(100):
@@ -111,14 +126,18 @@ def test_the_plants_written_out_magnus_step_is_the_orientation_modules_formulas(
         rho, r = P.rolling_ratio, P.ball_radius
 
         def dz(p, s, z):
-            return dt * (1j * rho * (p.dphi1_dq1 * s[0] + p.dphi1_dq2 * s[1] + s[2]) * z
-                         - (1 - rho) * complex(p.j11 * s[0] + p.j12 * s[1], p.j21 * s[0] + p.j22 * s[1]))
+            return dt * (
+                1j * rho * (p.dphi1_dq1 * s[0] + p.dphi1_dq2 * s[1] + s[2]) * z
+                - (1 - rho) * complex(p.j11 * s[0] + p.j12 * s[1], p.j21 * s[0] + p.j22 * s[1])
+            )
 
         omegas = []
         for (h00, h10, h01, h11), (e_dot, theta_dot) in zip(plant.HERMITE_AT_NODES, rates):
             vel = rho * (e_dot + 1j * theta_dot * (h00 * z0 + h10 * dz(p0, w, z0) + h01 * z1 + h11 * dz(p1, v, z1)))
             omegas.append(orientation.angular_velocity(vel.real, vel.imag, theta_dot, r))
-        first = orientation.integral_of_omega(p1.xe - p0.xe + (z1 - z0).real, p1.ye - p0.ye + (z1 - z0).imag, th1 - th0, r)
+        first = orientation.integral_of_omega(
+            p1.xe - p0.xe + (z1 - z0).real, p1.ye - p0.ye + (z1 - z0).imag, th1 - th0, r
+        )
         second = orientation.commutator_term(*omegas, dt)
         rotation = tuple(a + b for a, b in zip(first, second))
         np.testing.assert_allclose(got, orientation.advance(quat, rotation), rtol=0, atol=1e-15)

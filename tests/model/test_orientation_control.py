@@ -1,5 +1,6 @@
 """Orientation control (orientation_mode tilt, attitude): the whole pose of the ball to a goal,
 in the in-process loop. The same through the FMUs is in tests/fmu/test_orientation_fmu.py."""
+
 import math
 
 import numpy as np
@@ -21,8 +22,13 @@ def goals(n, seed):
 
 
 def run(goal, mode="attitude", start=None, t_stop=30.0, sensor=None, **kwargs):
-    return reference.run(controller_params=ControllerParams(orientation_mode=mode, q_goal=goal, **kwargs), start=start,
-                         t_stop=t_stop, stop_when_converged=True, sensor_params=sensor)
+    return reference.run(
+        controller_params=ControllerParams(orientation_mode=mode, q_goal=goal, **kwargs),
+        start=start,
+        t_stop=t_stop,
+        stop_when_converged=True,
+        sensor_params=sensor,
+    )
 
 
 def final_quaternion(tr):
@@ -30,8 +36,9 @@ def final_quaternion(tr):
 
 
 def chi(tr, k=-1):
-    return math.sqrt(tr["xb"][k] ** 2 + tr["yb"][k] ** 2 + tr["xe"][k] ** 2 + (tr["ye"][k] - 0.35) ** 2
-                     + tr["theta_e"][k] ** 2)
+    return math.sqrt(
+        tr["xb"][k] ** 2 + tr["yb"][k] ** 2 + tr["xe"][k] ** 2 + (tr["ye"][k] - 0.35) ** 2 + tr["theta_e"][k] ** 2
+    )
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +48,10 @@ def attitude_runs():
 
 def test_in_position_mode_the_goal_orientation_changes_nothing_but_the_error_outputs():
     paper = reference.run(t_stop=12.0).trajectory
-    other = reference.run(controller_params=ControllerParams(q_goal=goals(1, 2)[0], orientation_tol=5.0,
-                                                             orientation_samples=7), t_stop=12.0).trajectory
+    other = reference.run(
+        controller_params=ControllerParams(q_goal=goals(1, 2)[0], orientation_tol=5.0, orientation_samples=7),
+        t_stop=12.0,
+    ).trajectory
     keep = [i for i, c in enumerate(paper.columns) if c not in ("orientation_error", "tilt_error")]
     assert paper.data[:, keep].tobytes() == other.data[:, keep].tobytes()
     assert not np.array_equal(paper["orientation_error"], other["orientation_error"])
@@ -70,7 +79,7 @@ def test_the_orientation_error_output_is_the_geodesic_angle_to_the_goal(attitude
 
 
 def test_converged_is_reported_only_once_the_orientation_is_within_tolerance_too(attitude_runs):
-    for goal, r in attitude_runs:
+    for _goal, r in attitude_runs:
         tr = r.trajectory
         assert np.all(tr["orientation_error"][tr["converged"] > 0] <= 0.1)
         assert np.all(tr["converged"][tr["phase"] == LOOP] == 0)
@@ -125,8 +134,12 @@ def test_a_goal_orientation_already_held_needs_no_loop():
 
 
 def test_an_unreachable_orientation_tolerance_holds_still_with_holding():
-    r = reference.run(controller_params=ControllerParams(orientation_mode="attitude", q_goal=goals(1, 36)[0],
-                                                         orientation_tol=1e-13, max_restarts=3), t_stop=30.0)
+    r = reference.run(
+        controller_params=ControllerParams(
+            orientation_mode="attitude", q_goal=goals(1, 36)[0], orientation_tol=1e-13, max_restarts=3
+        ),
+        t_stop=30.0,
+    )
     tr = r.trajectory
     assert not r.converged and tr["holding"][-1] == 1 and tr["phase"][-1] == 0
     assert tr["restarts"][-1] == 3  # the position excursion, then three loops
@@ -134,8 +147,10 @@ def test_an_unreachable_orientation_tolerance_holds_still_with_holding():
 
 
 def test_a_time_budget_that_runs_out_in_a_loop_holds_still_there():
-    r = reference.run(controller_params=ControllerParams(orientation_mode="attitude", q_goal=goals(1, 37)[0],
-                                                         time_budget=10.0), t_stop=12.0)
+    r = reference.run(
+        controller_params=ControllerParams(orientation_mode="attitude", q_goal=goals(1, 37)[0], time_budget=10.0),
+        t_stop=12.0,
+    )
     tr = r.trajectory
     assert not r.converged and tr["holding"][-1] == 1
     after = tr["time"] > 10.002
@@ -145,7 +160,9 @@ def test_a_time_budget_that_runs_out_in_a_loop_holds_still_there():
 def test_an_orientation_disturbed_after_convergence_starts_a_new_loop():
     goal = goals(1, seed=38)[0]
     ctrl = TimeStateController(ControllerParams(orientation_mode="attitude", q_goal=goal))
-    s = plant.initial_state(PlantParams(), 0.0, 0.35, 0.0, 0.0, 0.0)._replace(qw=goal[0], qx=goal[1], qy=goal[2], qz=goal[3])
+    s = plant.initial_state(PlantParams(), 0.0, 0.35, 0.0, 0.0, 0.0)._replace(
+        qw=goal[0], qx=goal[1], qy=goal[2], qz=goal[3]
+    )
     y = plant.outputs(PlantParams(), s)
     assert ctrl.step(Measurement.of(y), 1e-3).converged
     turned = orientation.multiply(orientation.from_rotation_vector(0.0, 0.01, 0.0), goal)
@@ -157,15 +174,31 @@ def test_averaged_readings_of_a_noisy_orientation_sensor_reach_the_goal_to_its_t
     """0.1 mm ball noise, 0.1 deg orientation noise: the mean of 100 readings at rest decides; the
     position band follows the noise as in the imperfections sweep."""
     for i, goal in enumerate(goals(3, seed=39)):
-        r = run(goal, sensor=SensorParams(noise_std=1e-4, seed=i + 1, orientation_noise=0.1), eps_stop=5e-4,
-                eps_restart=2e-3, orientation_samples=100)
+        r = run(
+            goal,
+            sensor=SensorParams(noise_std=1e-4, seed=i + 1, orientation_noise=0.1),
+            eps_stop=5e-4,
+            eps_restart=2e-3,
+            orientation_samples=100,
+        )
         assert r.converged and math.degrees(orientation.angle_between(final_quaternion(r.trajectory), goal)) <= 0.1
 
 
-@pytest.mark.parametrize("kwargs", [dict(orientation_mode="full"), dict(q_goal=(0.0, 0.0, 0.0, 0.0)),
-                                    dict(q_goal=(1.0, math.nan, 0.0, 0.0)), dict(q_goal=(1.0, 0.0)),
-                                    dict(orientation_tol=0.0), dict(orientation_tol=180.0), dict(ball_radius=0.0),
-                                    dict(loop_speed=-1.0), dict(loop_speed=math.inf), dict(orientation_samples=0)])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(orientation_mode="full"),
+        dict(q_goal=(0.0, 0.0, 0.0, 0.0)),
+        dict(q_goal=(1.0, math.nan, 0.0, 0.0)),
+        dict(q_goal=(1.0, 0.0)),
+        dict(orientation_tol=0.0),
+        dict(orientation_tol=180.0),
+        dict(ball_radius=0.0),
+        dict(loop_speed=-1.0),
+        dict(loop_speed=math.inf),
+        dict(orientation_samples=0),
+    ],
+)
 def test_orientation_settings_out_of_range_are_refused_with_a_clear_error(kwargs):
     with pytest.raises(ValueError, match="must be"):
         ControllerParams(**kwargs)

@@ -1,4 +1,5 @@
 """Five-bar pantograph kinematics (Sec. 4.1, eq. 22-27)."""
+
 import math
 
 import numpy as np

@@ -1,4 +1,5 @@
 """Plant step (ZOH joint speeds): accuracy, pose, board edge, singularity."""
+
 import math
 
 import numpy as np
@@ -16,8 +17,12 @@ def random_cases(n, seed=5):
     rng = np.random.default_rng(seed)
     for _ in range(n):
         s0 = plant.initial_state(
-            P, xe0=rng.uniform(-0.1, 0.1), ye0=rng.uniform(0.25, 0.45), theta_e0=rng.uniform(-1, 1),
-            xb0=rng.uniform(-0.05, 0.05), yb0=rng.uniform(-0.05, 0.05),
+            P,
+            xe0=rng.uniform(-0.1, 0.1),
+            ye0=rng.uniform(0.25, 0.45),
+            theta_e0=rng.uniform(-1, 1),
+            xb0=rng.uniform(-0.05, 0.05),
+            yb0=rng.uniform(-0.05, 0.05),
         )
         yield s0, rng.uniform(-3, 3, size=3)
 

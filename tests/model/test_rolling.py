@@ -1,4 +1,5 @@
 """Rolling kinematics (eq. 12-14) and why the paper needs the time-state form."""
+
 import cmath
 import math
 

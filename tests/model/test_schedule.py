@@ -1,4 +1,5 @@
 """Safe predictive scheduling: the predicted paths, the choice, and the controller that flies it."""
+
 import math
 
 import numpy as np
@@ -79,8 +80,13 @@ def test_the_grids_are_numpys_linspace_to_the_bit():
         assert schedule._linspace(start, stop, num) == np.linspace(start, stop, num).tolist()
 
 
-STATES = st.tuples(st.floats(-0.03, 0.03), st.floats(-0.03, 0.03), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1),
-                   st.floats(-math.pi / 4, math.pi / 4))
+STATES = st.tuples(
+    st.floats(-0.03, 0.03),
+    st.floats(-0.03, 0.03),
+    st.floats(-0.1, 0.1),
+    st.floats(-0.1, 0.1),
+    st.floats(-math.pi / 4, math.pi / 4),
+)
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck), derandomize=True)
@@ -89,8 +95,9 @@ def test_the_scheduler_never_picks_a_path_below_the_margin_it_was_given(state):
     *xi, tau = state
     chosen = schedule.plan(DESIGNS, G, GOAL, LIMITS, xi, tau, THRESHOLD, 4 * math.pi, 2.0)
     # the chosen path again, checked independently against the pantograph's own kinematics
-    path, taus, _ = schedule.predict(DESIGNS[chosen.design], chosen.direction, np.array(xi), tau, THRESHOLD,
-                                     4 * math.pi, LIMITS.grid)
+    path, taus, _ = schedule.predict(
+        DESIGNS[chosen.design], chosen.direction, np.array(xi), tau, THRESHOLD, 4 * math.pi, LIMITS.grid
+    )
     smallest = min(_margin(xe + GOAL[0], ye + GOAL[1]) for xe, ye in np.asarray(path)[:, 2:4])
     assert smallest == pytest.approx(chosen.min_margin, abs=1e-12)
     if chosen.safe:
@@ -125,8 +132,9 @@ def test_the_scheduled_controller_flies_the_design_and_direction_it_planned(pape
     p = ControllerParams()
     start = reference.NOMINAL_START
     xi0 = (start["xb0"], start["yb0"], start["xe0"] - p.x_g, start["ye0"] - p.y_g)
-    planned = schedule.plan(DESIGNS, G, GOAL, LIMITS, xi0, start["theta_e0"], p.turn_margin * p.eps_stop, p.tau_max,
-                            p.mu3_max)
+    planned = schedule.plan(
+        DESIGNS, G, GOAL, LIMITS, xi0, start["theta_e0"], p.turn_margin * p.eps_stop, p.tau_max, p.mu3_max
+    )
     tr = paper_run.trajectory
     flying = tr["phase"] != 0
     assert planned.safe and set(tr["design"][flying].astype(int)) == {planned.design}
@@ -148,10 +156,9 @@ def test_bad_limits_and_rules_are_refused():
 
 
 def test_a_recheck_replans_when_the_design_being_flown_is_no_longer_safe():
-    from helpers.starts import random_starts
-
     from ballplate.model import plant
     from ballplate.model.timestate import Measurement, TimeStateController
+    from helpers.starts import random_starts
 
     start = random_starts(50)[25]  # far edge of the box: the fast design drives Arm 2 into a singularity
     gentle, fast = LqWeights(1.0, 2.0, 10.0, 1.0), LqWeights(1.0, 1.0, 10.0, 1.0)

@@ -1,4 +1,5 @@
 """Ball sensor: ideal by default, seeded noise of the stated size, whole-step latency, restorable."""
+
 import math
 
 import numpy as np
@@ -34,8 +35,12 @@ def test_the_ideal_sensor_reports_the_true_orientation_bit_for_bit():
 def test_orientation_noise_is_a_rotation_of_the_stated_size_about_each_world_axis_and_unbiased():
     n, sigma = 20000, 0.1  # deg
     q = TURNING[7]
-    err = np.array([orientation.rotation_vector(orientation.multiply(r, orientation.conjugate(q)))
-                    for r in attitudes(SensorParams(orientation_noise=sigma, seed=5), [q] * n)])
+    err = np.array(
+        [
+            orientation.rotation_vector(orientation.multiply(r, orientation.conjugate(q)))
+            for r in attitudes(SensorParams(orientation_noise=sigma, seed=5), [q] * n)
+        ]
+    )
     assert abs(err.std(axis=0) / math.radians(sigma) - 1).max() < 0.03  # the std's standard error is 0.5 %
     assert abs(err.mean(axis=0)).max() < 4 * math.radians(sigma) / np.sqrt(n)
     assert abs(np.corrcoef(err.T) - np.eye(3)).max() < 0.03
@@ -81,8 +86,8 @@ def test_gaussian_pairs_depend_on_the_seed_and_the_sample_only():
 @pytest.mark.parametrize("delay", [1, 3])
 def test_latency_reports_the_reading_of_delay_steps_ago_and_the_first_one_until_then(delay):
     r = readings(SensorParams(delay_steps=delay))
-    assert r[:delay + 1] == [TRUE[0]] * (delay + 1)
-    assert r[delay:] == TRUE[:len(TRUE) - delay]
+    assert r[: delay + 1] == [TRUE[0]] * (delay + 1)
+    assert r[delay:] == TRUE[: len(TRUE) - delay]
 
 
 def test_a_restored_sensor_continues_exactly_as_the_original():
@@ -96,9 +101,18 @@ def test_a_restored_sensor_continues_exactly_as_the_original():
     assert first == readings(params, TRUE[:20])
 
 
-@pytest.mark.parametrize("kwargs", [dict(noise_std=-1e-3), dict(noise_std=float("inf")), dict(delay_steps=-1),
-                                    dict(seed=-1), dict(orientation_noise=-0.1), dict(orientation_noise=math.nan),
-                                    dict(orientation_noise=11.0)])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(noise_std=-1e-3),
+        dict(noise_std=float("inf")),
+        dict(delay_steps=-1),
+        dict(seed=-1),
+        dict(orientation_noise=-0.1),
+        dict(orientation_noise=math.nan),
+        dict(orientation_noise=11.0),
+    ],
+)
 def test_a_sensor_setting_out_of_range_is_a_clear_error(kwargs):
     with pytest.raises(ValueError, match="must be"):
         SensorParams(**kwargs)

@@ -1,4 +1,5 @@
 """Time-state controller: phase machine, input transformation, and the paper case."""
+
 import math
 
 import numpy as np
@@ -91,8 +92,11 @@ def test_from_a_start_off_the_step_grid_the_last_step_of_each_return_lands_exact
 # each next to a test that derives or bounds it from the closed-form time-state solution.
 @pytest.mark.parametrize("tau_max, time, switches", [(2 * math.pi, 15.322, 5), (4 * math.pi, 12.568, 1)])
 def test_regression_pin_of_the_fixed_design_predictive_rule(tau_max, time, switches):
-    r = reference.run(controller_params=ControllerParams(turn_rule="predictive", tau_max=tau_max), t_stop=30.0,
-                      stop_when_converged=True)
+    r = reference.run(
+        controller_params=ControllerParams(turn_rule="predictive", tau_max=tau_max),
+        t_stop=30.0,
+        stop_when_converged=True,
+    )
     assert r.t_converged == pytest.approx(time, abs=1e-9) and r.trajectory["switches"][-1] == switches
 
 
@@ -196,8 +200,14 @@ def test_a_command_delay_that_is_not_detect_0_or_1_is_refused():
         ControllerParams(command_delay=2)
 
 
-@pytest.mark.parametrize("kwargs, name", [(dict(eps_restart=1e-7), "eps_restart"), (dict(max_restarts=-2), "max_restarts"),
-                                          (dict(mismatch_tol=0.0), "mismatch_tol")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(eps_restart=1e-7), "eps_restart"),
+        (dict(max_restarts=-2), "max_restarts"),
+        (dict(mismatch_tol=0.0), "mismatch_tol"),
+    ],
+)
 def test_bad_stop_and_mismatch_parameters_are_refused(kwargs, name):
     with pytest.raises(ValueError, match=name):
         ControllerParams(**kwargs)

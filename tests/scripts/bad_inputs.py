@@ -3,6 +3,7 @@
 Usage: python bad_inputs.py plant|controller FMU. Prints "label: STATUS" per case ("ok" or the
 fmi2Status number of the refused doStep), then "alive". The FMU's log (logging on) goes to stdout.
 """
+
 import sys
 from pathlib import Path
 
@@ -26,8 +27,12 @@ def plant(fmu):
 
 
 def controller(fmu):
-    for label, start in [("mu3_max", dict(mu3_max=0.0)), ("weights", dict(r_mu=-1.0)),
-                         ("goal", dict(y_g=0.7)), ("eps", dict(eps_stop=0.0))]:
+    for label, start in [
+        ("mu3_max", dict(mu3_max=0.0)),
+        ("weights", dict(r_mu=-1.0)),
+        ("goal", dict(y_g=0.7)),
+        ("eps", dict(eps_stop=0.0)),
+    ]:
         s = Slave(fmu, start=start, logging=True)
         print(f"{label}:", try_step(s), flush=True)
         s.close()

@@ -3,6 +3,7 @@
 Usage: python exit_soak.py N PLANT_FMU CONTROLLER_FMU SSP. Prints one line per host kind:
 "KIND: ok/N, exit codes {...}".
 """
+
 import collections
 import subprocess
 import sys
@@ -21,7 +22,11 @@ def soak(n, args):
 
 if __name__ == "__main__":
     n, plant, controller, ssp = int(sys.argv[1]), *sys.argv[2:5]
-    for kind, args in (("fmpy plant", ["fmpy", plant]), ("fmpy controller", ["fmpy", controller]),
-                       ("our master", ["master", plant, controller]), ("libcosim ssp", ["libcosim", ssp])):
+    for kind, args in (
+        ("fmpy plant", ["fmpy", plant]),
+        ("fmpy controller", ["fmpy", controller]),
+        ("our master", ["master", plant, controller]),
+        ("libcosim ssp", ["libcosim", ssp]),
+    ):
         codes = soak(n, args)
         print(f"{kind}: {codes.get(0, 0)}/{n} rc 0, exit codes {dict(codes)}", flush=True)

@@ -7,6 +7,7 @@ that raises, a changed default), as an edited checkout or another version would 
 Prints one line per FMU: "FMU-FILE SHA256-OF-THE-RESULT", then "sys.path clean" if no folder of an
 extracted FMU is left on sys.path, then "done".
 """
+
 import hashlib
 import sys
 import tempfile

@@ -3,6 +3,7 @@
 Usage: python geometry_mismatch.py CONTROLLER_FMU. Prints "first: STATUS [speeds]", "mismatch:
 STATUS" and "alive"; the FMU's log goes to stdout.
 """
+
 import sys
 from pathlib import Path
 

@@ -6,6 +6,7 @@ Usage:
     python host_exit.py libcosim SSP               libcosim on the SSP
 Prints "done" before exiting; the exit code is the host's.
 """
+
 import sys
 from pathlib import Path
 

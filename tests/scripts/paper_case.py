@@ -4,6 +4,7 @@ Usage: python paper_case.py PLANT.fmu CONTROLLER.fmu OUT.csv [STOP_TIME]
 Writes the CSV (every output of both instances, every step) and prints "done". The master and the
 scenario come from this checkout (src/ is put on the path), the FMUs run the code they carry.
 """
+
 import sys
 from pathlib import Path
 

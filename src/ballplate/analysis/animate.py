@@ -5,10 +5,12 @@ plain names), also a partial one of a failed run. The arms come from the logged 
 through the library's forward kinematics, the board is its square turned by theta_e, the ball a
 circle of its radius (with an orientation marker when the run has the quaternion outputs
 ball_qw..ball_qz, and an inset that draws the ball's body axes in an oblique view, beside the
-goal orientation's as dashed lines when there is one). Frames are taken every `speed / fps` s of simulated time and drawn by updating
-artists over a cached background (blitting on matplotlib's Agg canvas). GIF through Pillow, MP4
-through imageio-ffmpeg's bundled ffmpeg (the `video` extra). Lengths in m, angles in rad.
+goal orientation's as dashed lines when there is one). Frames are taken every `speed / fps` s of
+simulated time and drawn by updating artists over a cached background (blitting on matplotlib's
+Agg canvas). GIF through Pillow, MP4 through imageio-ffmpeg's bundled ffmpeg (the `video` extra).
+Lengths in m, angles in rad.
 """
+
 from __future__ import annotations
 
 import math
@@ -29,8 +31,12 @@ SIZE = (768, 672)  # px, a multiple of 16 each (video encoders work on 16 x 16 b
 DPI = 96
 # the attitude inset's view: from azimuth -60 deg, elevation 25 deg; screen right and up in world axes
 _AZ, _EL = math.radians(-60.0), math.radians(25.0)
-VIEW = np.array([[-math.sin(_AZ), math.cos(_AZ), 0.0],
-                 [-math.sin(_EL) * math.cos(_AZ), -math.sin(_EL) * math.sin(_AZ), math.cos(_EL)]])
+VIEW = np.array(
+    [
+        [-math.sin(_AZ), math.cos(_AZ), 0.0],
+        [-math.sin(_EL) * math.cos(_AZ), -math.sin(_EL) * math.sin(_AZ), math.cos(_EL)],
+    ]
+)
 AXIS_COLOURS = ("C3", "C2", "C0")  # body x, y, z
 
 
@@ -83,7 +89,7 @@ class Run:
     quaternion: np.ndarray | None  # rows x 4 (w, x, y, z), or None
 
     @classmethod
-    def of(cls, names: list[str], data: np.ndarray) -> "Run":
+    def of(cls, names: list[str], data: np.ndarray) -> Run:
         needed = ("q1", "q2", "theta_e", "xb", "yb", "xe", "ye")
         cols = {v: column(data, names, v) for v in (*needed, "phase", "ball_qw", "ball_qx", "ball_qy", "ball_qz")}
         missing = [v for v in needed if cols[v] is None] + ([] if "time" in names else ["time"])
@@ -92,13 +98,16 @@ class Run:
         if len(data) == 0:
             raise AnimationError("no rows to animate")
         quat = [cols[f"ball_q{k}"] for k in "wxyz"]
-        return cls(data[:, names.index("time")], *(cols[v] for v in needed), cols["phase"],
-                   np.column_stack(quat) if all(q is not None for q in quat) else None)
+        return cls(
+            data[:, names.index("time")],
+            *(cols[v] for v in needed),
+            cols["phase"],
+            np.column_stack(quat) if all(q is not None for q in quat) else None,
+        )
 
     def chi(self, goal: tuple[float, float]) -> np.ndarray:
         """|chi| of eq. 10 from the plant outputs and the goal (m)."""
-        return np.sqrt(self.xb ** 2 + self.yb ** 2 + (self.xe - goal[0]) ** 2 + (self.ye - goal[1]) ** 2
-                       + self.theta_e ** 2)
+        return np.sqrt(self.xb**2 + self.yb**2 + (self.xe - goal[0]) ** 2 + (self.ye - goal[1]) ** 2 + self.theta_e**2)
 
 
 def frame_rows(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
@@ -107,8 +116,10 @@ def frame_rows(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
         raise AnimationError(f"fps = {fps!r}, speed = {speed!r}: both must be finite and > 0")
     n = int(math.floor((t[-1] - t[0]) / speed * fps + 1e-9)) + 1
     if n > MAX_FRAMES:
-        raise AnimationError(f"{t[-1] - t[0]:g} s at fps = {fps:g} and speed = {speed:g} makes {n} frames, more than "
-                             f"{MAX_FRAMES}: raise the speed or lower the frame rate")
+        raise AnimationError(
+            f"{t[-1] - t[0]:g} s at fps = {fps:g} and speed = {speed:g} makes {n} frames, more than "
+            f"{MAX_FRAMES}: raise the speed or lower the frame rate"
+        )
     times = t[0] + np.arange(n) * (speed / fps)
     return np.maximum(np.searchsorted(t, times + 1e-12, side="right") - 1, 0)
 
@@ -116,8 +127,16 @@ def frame_rows(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
 class Scene:
     """The figure of a run with its moving artists; `render(row)` draws one frame as RGB pixels."""
 
-    def __init__(self, run: Run, geometry: Geometry, goal: tuple[float, float], board_half_width: float,
-                 ball_radius: float = BALL_RADIUS, title: str = "", attitude_goal: tuple | None = None):
+    def __init__(
+        self,
+        run: Run,
+        geometry: Geometry,
+        goal: tuple[float, float],
+        board_half_width: float,
+        ball_radius: float = BALL_RADIUS,
+        title: str = "",
+        attitude_goal: tuple | None = None,
+    ):
         """attitude_goal: the goal orientation (w, x, y, z) to draw beside the ball's, or None."""
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
@@ -128,8 +147,9 @@ class Scene:
         self.chi = run.chi(goal)
         self.fig = Figure(figsize=(SIZE[0] / DPI, SIZE[1] / DPI), dpi=DPI)
         self.canvas = FigureCanvasAgg(self.fig)
-        gs = self.fig.add_gridspec(2, 1, height_ratios=[4.2, 1], left=0.1, right=0.97, bottom=0.08, top=0.93,
-                                   hspace=0.25)
+        gs = self.fig.add_gridspec(
+            2, 1, height_ratios=[4.2, 1], left=0.1, right=0.97, bottom=0.08, top=0.93, hspace=0.25
+        )
         self.plane, self.strip = self.fig.add_subplot(gs[0]), self.fig.add_subplot(gs[1])
         self._static(title)
         self._moving()
@@ -192,20 +212,34 @@ class Scene:
         ax = self.plane
         self.trace_board = LineCollection([], colors="C1", linewidths=1.6)
         self.trace_ball = LineCollection([], colors="C0", linewidths=1.6)
-        self.board = Polygon(np.zeros((5, 2)), closed=True, fill=True, facecolor=(0.8, 0.8, 0.85, 0.5),
-                             edgecolor="k", lw=1.2)
+        self.board = Polygon(
+            np.zeros((5, 2)), closed=True, fill=True, facecolor=(0.8, 0.8, 0.85, 0.5), edgecolor="k", lw=1.2
+        )
         (self.arm1,) = ax.plot([], [], "-o", color="0.2", lw=2.5, ms=4)
         (self.arm2,) = ax.plot([], [], "-o", color="0.2", lw=2.5, ms=4)
         self.ball = Circle((0.0, 0.0), self.ball_radius, facecolor="C0", edgecolor="k", lw=0.8)
         (self.marker,) = ax.plot([], [], "-", color="w", lw=2)
-        self.axes_lines = [] if self.run.quaternion is None else [
-            self.inset.plot([], [], "-", color=colour, lw=2.2)[0] for colour in AXIS_COLOURS]
+        self.axes_lines = (
+            []
+            if self.run.quaternion is None
+            else [self.inset.plot([], [], "-", color=colour, lw=2.2)[0] for colour in AXIS_COLOURS]
+        )
         self.caption = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize=9)
         self.cursor = self.strip.axvline(self.run.t[0], color="r", lw=1)
         for artist in (self.trace_board, self.trace_ball, self.board, self.ball):
             ax.add_artist(artist)
-        self.artists = [self.trace_board, self.trace_ball, self.board, self.arm1, self.arm2, self.ball, self.marker,
-                        self.caption, self.cursor, *self.axes_lines]
+        self.artists = [
+            self.trace_board,
+            self.trace_ball,
+            self.board,
+            self.arm1,
+            self.arm2,
+            self.ball,
+            self.marker,
+            self.caption,
+            self.cursor,
+            *self.axes_lines,
+        ]
         for artist in self.artists:
             artist.set_animated(True)
 
@@ -226,10 +260,17 @@ class Scene:
                 line.set_data([0.0, tip[0]], [0.0, tip[1]])
         self._traces(k)
         phase = "" if run.phase is None else f"   phase {int(run.phase[k]):+d}"
-        error = "" if self.attitude_goal is None else (
-            f"\norientation error {math.degrees(orientation.angle_between(run.quaternion[k], self.attitude_goal)):.3g} deg")
-        self.caption.set_text(f"t = {run.t[k]:7.3f} s{phase}\ntau = {run.theta_e[k]:+8.4f} rad"
-                              f"   |chi| = {self.chi[k]:.2e}{error}")
+        error = (
+            ""
+            if self.attitude_goal is None
+            else (
+                f"\norientation error "
+                f"{math.degrees(orientation.angle_between(run.quaternion[k], self.attitude_goal)):.3g} deg"
+            )
+        )
+        self.caption.set_text(
+            f"t = {run.t[k]:7.3f} s{phase}\ntau = {run.theta_e[k]:+8.4f} rad   |chi| = {self.chi[k]:.2e}{error}"
+        )
         self.cursor.set_xdata([run.t[k], run.t[k]])
 
     def _traces(self, k: int) -> None:
@@ -237,11 +278,13 @@ class Scene:
         first = int(np.searchsorted(run.t, run.t[k] - TRACE_SECONDS))
         idx = np.unique(np.r_[np.arange(first, k + 1, max(1, (k + 1 - first) // TRACE_POINTS)), k])
         fade = np.linspace(0.2, 1.0, max(len(idx) - 1, 1))
-        for trace, x, y, rgb in ((self.trace_board, run.xe, run.ye, (1.0, 0.5, 0.05)),
-                                 (self.trace_ball, run.xe + run.xb, run.ye + run.yb, (0.12, 0.47, 0.71))):
+        for trace, x, y, rgb in (
+            (self.trace_board, run.xe, run.ye, (1.0, 0.5, 0.05)),
+            (self.trace_ball, run.xe + run.xb, run.ye + run.yb, (0.12, 0.47, 0.71)),
+        ):
             pts = np.column_stack([x[idx], y[idx]])
             trace.set_segments(np.stack([pts[:-1], pts[1:]], axis=1) if len(pts) > 1 else [])
-            trace.set_color([(*rgb, a) for a in fade[:len(pts) - 1]])
+            trace.set_color([(*rgb, a) for a in fade[: len(pts) - 1]])
 
     def render(self, k: int) -> np.ndarray:
         """Frame of row k as an (H, W, 4) uint8 RGBA array: a view of the canvas, valid until the next render."""
@@ -262,9 +305,17 @@ class Animation:
     seconds: float
 
 
-def animate(csv: str | Path, out: str | Path, geometry: Geometry, goal: tuple[float, float], board_half_width: float,
-            fps: float = 20.0, speed: float = 1.0, ball_radius: float = BALL_RADIUS,
-            attitude_goal: tuple | None = None) -> Animation:
+def animate(
+    csv: str | Path,
+    out: str | Path,
+    geometry: Geometry,
+    goal: tuple[float, float],
+    board_half_width: float,
+    fps: float = 20.0,
+    speed: float = 1.0,
+    ball_radius: float = BALL_RADIUS,
+    attitude_goal: tuple | None = None,
+) -> Animation:
     """Write the animation of the run in `csv` to `out` (.gif or .mp4), `fps` frames per second of
     video at `speed` times real time; attitude_goal: the goal orientation to draw (w, x, y, z), or None."""
     out = Path(out)
@@ -274,8 +325,15 @@ def animate(csv: str | Path, out: str | Path, geometry: Geometry, goal: tuple[fl
     names, data = read_run_csv(csv)
     run = Run.of(names, data)
     rows = frame_rows(run.t, fps, speed)
-    scene = Scene(run, geometry, goal, board_half_width, ball_radius, title=f"{Path(csv).name} ({speed:g} x real time)",
-                  attitude_goal=attitude_goal)
+    scene = Scene(
+        run,
+        geometry,
+        goal,
+        board_half_width,
+        ball_radius,
+        title=f"{Path(csv).name} ({speed:g} x real time)",
+        attitude_goal=attitude_goal,
+    )
     frames = (scene.render(k) for k in rows)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() == ".gif":
@@ -294,7 +352,8 @@ def _write_gif(out: Path, frames, fps: float, sample: np.ndarray) -> None:
 
     first = np.asarray(rgb(next(frames)))
     palette = Image.fromarray(np.vstack([first, np.asarray(rgb(sample))])).quantize(
-        colors=255, method=Image.Quantize.MEDIANCUT)
+        colors=255, method=Image.Quantize.MEDIANCUT
+    )
     head = Image.fromarray(first).quantize(palette=palette, dither=Image.Dither.NONE)
     rest = (rgb(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames)
     head.save(out, save_all=True, append_images=rest, duration=round(1000 / fps), loop=0)
@@ -305,9 +364,17 @@ def _write_mp4(out: Path, frames, fps: float) -> None:
         import imageio_ffmpeg
     except ImportError:
         raise AnimationError("MP4 needs imageio-ffmpeg: pip install 'ballplate[video]' (or write a .gif)") from None
-    writer = imageio_ffmpeg.write_frames(str(out), SIZE, fps=fps, codec="libx264", pix_fmt_in="rgba",
-                                         pix_fmt_out="yuv420p", macro_block_size=16, quality=7,
-                                         output_params=["-preset", "veryfast"])
+    writer = imageio_ffmpeg.write_frames(
+        str(out),
+        SIZE,
+        fps=fps,
+        codec="libx264",
+        pix_fmt_in="rgba",
+        pix_fmt_out="yuv420p",
+        macro_block_size=16,
+        quality=7,
+        output_params=["-preset", "veryfast"],
+    )
     writer.send(None)
     try:
         for frame in frames:

@@ -12,6 +12,7 @@ settings overridden, the built-in FMUs built when missing or stale, the run stre
 drawn by `case.run_and_summarise`. Unlike the command, it writes no file unless asked: `csv` and
 `plot` name them (True: where the command writes them).
 """
+
 from __future__ import annotations
 
 import math
@@ -122,24 +123,42 @@ def simulate(
     csv_path, png = _outputs(sc, csv, plot, checkpoint, resume)
     case.resolve_fmus(sc, Path(_path("build_dir", build_dir)), fmi)
     setup = time.perf_counter() - t0
-    run = case.run_and_summarise(sc, csv_path, png, progress=progress, checkpoint=checkpoint, resume=resume,
-                                 keep=keep)
+    run = case.run_and_summarise(sc, csv_path, png, progress=progress, checkpoint=checkpoint, resume=resume, keep=keep)
     columns = tuple(run.result.columns)
     data = run.result.data if keep else np.empty((0, len(columns)))
-    return Result(columns, data, run.summary, csv_path, run.png, run.result.steps, sc, run.whole_run, run.partial,
-                  dict(setup=setup, **run.seconds), dict(run.result.timings))
+    return Result(
+        columns,
+        data,
+        run.summary,
+        csv_path,
+        run.png,
+        run.result.steps,
+        sc,
+        run.whole_run,
+        run.partial,
+        dict(setup=setup, **run.seconds),
+        dict(run.result.timings),
+    )
 
 
-def _scenario(scenario: str | Path | None, start, stop_time: float | None, step: float | None,
-              algorithm: str | None, order, every: int | None) -> Scenario:
+def _scenario(
+    scenario: str | Path | None,
+    start,
+    stop_time: float | None,
+    step: float | None,
+    algorithm: str | None,
+    order,
+    every: int | None,
+) -> Scenario:
     """The scenario to run: loaded (None: the paper case), its start values and settings overridden, checked."""
     for name, value in (("stop_time", stop_time), ("step", step)):
         if value is not None and not (_is_number(value) and math.isfinite(value) and value > 0):
             raise ValueError(f"{name} {value!r}: must be a finite number > 0 s")
     if algorithm is not None and algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm {algorithm!r}: must be {' or '.join(map(repr, ALGORITHMS))}")
-    if every is not None and not (isinstance(every, numbers.Integral) and not isinstance(every, bool)
-                                  and 1 <= every <= MAX_STEPS):
+    if every is not None and not (
+        isinstance(every, numbers.Integral) and not isinstance(every, bool) and 1 <= every <= MAX_STEPS
+    ):
         raise ValueError(f"every {every!r}: must be a whole number from 1 to {MAX_STEPS:.0e}")
     order = _order(order)
     sc = case.load_scenario(_path("scenario", scenario) if scenario is not None else None)
@@ -153,8 +172,13 @@ def _scenario(scenario: str | Path | None, start, stop_time: float | None, step:
     return sc
 
 
-def _outputs(sc: Scenario, csv: str | Path | bool, plot: str | Path | bool, checkpoint: str | Path | None,
-             resume: str | Path | None) -> tuple[Path | None, Path | None]:
+def _outputs(
+    sc: Scenario,
+    csv: str | Path | bool,
+    plot: str | Path | bool,
+    checkpoint: str | Path | None,
+    resume: str | Path | None,
+) -> tuple[Path | None, Path | None]:
     """The CSV and the figure to write (None: not asked for), checked against the checkpoint files."""
     csv_path = Path(sc.csv) if csv is True else _output("csv", csv, (".csv",))
     png = _output("plot", plot, PLOT_SUFFIXES)
@@ -173,8 +197,9 @@ def check_steps(stop_time: float, step: float, start_time: float = 0.0) -> None:
     else ValueError naming both."""
     n = (stop_time - start_time) / step
     if not 0.5 <= n <= MAX_STEPS:
-        raise ValueError(f"stop time {stop_time:g} s with step {step:g} s gives {n:.3g} steps; "
-                         f"must be 1 to {MAX_STEPS:.0e}")
+        raise ValueError(
+            f"stop time {stop_time:g} s with step {step:g} s gives {n:.3g} steps; must be 1 to {MAX_STEPS:.0e}"
+        )
 
 
 def _check_arguments(fmi: int, keep: bool, progress) -> None:
@@ -216,8 +241,9 @@ def _order(order: str | Sequence[str] | None) -> list[str] | None:
         return None
     names = [n.strip() for n in order.split(",")] if isinstance(order, str) else order
     if not (isinstance(names, Sequence) and names and all(isinstance(n, str) and n for n in names)):
-        raise ValueError(f"order {order!r}: must list instance names, e.g. ['controller', 'plant'] or "
-                         "'controller,plant'")
+        raise ValueError(
+            f"order {order!r}: must list instance names, e.g. ['controller', 'plant'] or 'controller,plant'"
+        )
     return list(names)
 
 
@@ -230,8 +256,9 @@ def _apply_start(sc: Scenario, start: Mapping[str, float | int | bool] | Iterabl
     if not isinstance(start, Mapping):
         texts = list(start) if isinstance(start, Iterable) else None
         if texts is None or not all(isinstance(t, str) for t in texts):
-            raise ValueError(f"start {start!r}: must be a mapping {{'instance.variable': value}} or "
-                             "'instance.variable=value' texts")
+            raise ValueError(
+                f"start {start!r}: must be a mapping {{'instance.variable': value}} or 'instance.variable=value' texts"
+            )
         apply_overrides(sc, texts)
         return
     by_name = {c.name: c for c in sc.components}

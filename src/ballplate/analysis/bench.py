@@ -15,6 +15,7 @@ and fmpy's `simulate_fmu` on the plant FMU alone, for comparison.
 Per-step figures are for the active part of the paper case (the first 10 s, before the
 controller stops); the whole 30 s run is cheaper per step because a stopped plant costs little.
 """
+
 from __future__ import annotations
 
 import os
@@ -31,7 +32,7 @@ from pathlib import Path
 from .case import CONTROLLER, PLANT
 
 # A pass-through FMU: Real inputs copied to the first Real outputs, other outputs constant.
-_PASSTHROUGH = '''\
+_PASSTHROUGH = """\
 from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real, Integer, Boolean
 
 
@@ -72,7 +73,8 @@ class {model}(Fmi2Slave):
         v = self.values
         for i, x in zip(vrs, values):
             v[i] = x
-'''
+"""
+
 
 def _counts(fmu: Path) -> dict[str, int]:
     """Numbers of Real inputs and of Real, Integer, Boolean outputs of an FMU."""
@@ -127,8 +129,12 @@ def floor_us(fmus: dict[str, Path], n_steps: int, h: float = 1e-3) -> float:
         calls = {}
         for role in (CONTROLLER, PLANT):
             md = read_model_description(str(fmus[role]))
-            fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmus[role]), os.path.join(tmp, role)),
-                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=role)
+            fmu = FMU2Slave(
+                guid=md.guid,
+                unzipDirectory=extract(str(fmus[role]), os.path.join(tmp, role)),
+                modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName=role,
+            )
             fmu.instantiate()
             insts.append(fmu)
             fmu.setupExperiment(startTime=0.0)
@@ -143,9 +149,17 @@ def floor_us(fmus: dict[str, Path], n_steps: int, h: float = 1e-3) -> float:
             for vtype, ctype in (("Real", fmi2Real), ("Integer", fmi2Integer), ("Boolean", fmi2Boolean)):
                 if vtype in by:
                     vrs = by[vtype]
-                    gets.append((f[f"fmi2Get{vtype}"], (fmi2ValueReference * len(vrs))(*vrs), len(vrs), (ctype * len(vrs))()))
-            calls[role] = (fmu.component, f["fmi2DoStep"], gets, f["fmi2SetReal"],
-                           (fmi2ValueReference * len(by["in"]))(*by["in"]), len(by["in"]))
+                    gets.append(
+                        (f[f"fmi2Get{vtype}"], (fmi2ValueReference * len(vrs))(*vrs), len(vrs), (ctype * len(vrs))())
+                    )
+            calls[role] = (
+                fmu.component,
+                f["fmi2DoStep"],
+                gets,
+                f["fmi2SetReal"],
+                (fmi2ValueReference * len(by["in"]))(*by["in"]),
+                len(by["in"]),
+            )
         c, p = calls[CONTROLLER], calls[PLANT]
         c_comp, c_step, c_gets, c_set, c_in, c_n = c
         p_comp, p_step, p_gets, p_set, p_in, p_n = p
@@ -192,16 +206,19 @@ def simulate_fmu_us(fmu: Path, n_steps: int, h: float = 1e-3) -> float:
     import fmpy
 
     t0 = time.perf_counter()
-    fmpy.simulate_fmu(str(fmu), stop_time=n_steps * h, output_interval=h,
-                      start_values={"q1_dot": 0.01, "q2_dot": -0.01, "q3_dot": 0.1})
+    fmpy.simulate_fmu(
+        str(fmu),
+        stop_time=n_steps * h,
+        output_interval=h,
+        start_values={"q1_dot": 0.01, "q2_dot": -0.01, "q3_dot": 0.1},
+    )
     return (time.perf_counter() - t0) / n_steps * 1e6
 
 
 def cold_start(build_dir: Path, out_dir: Path, plot: bool) -> dict[str, float]:
     """Wall time (s) of `ballplate simulate` (paper case) in a fresh process, and its phases."""
     csv = out_dir / "paper.csv"
-    cmd = [sys.executable, "-m", "ballplate", "simulate", "--build-dir", str(build_dir), "--out", str(csv),
-           "--timings"]
+    cmd = [sys.executable, "-m", "ballplate", "simulate", "--build-dir", str(build_dir), "--out", str(csv), "--timings"]
     cmd += ["--plot", str(out_dir / "paper.png")] if plot else ["--no-plot"]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -230,8 +247,11 @@ def build_figures(dest: Path) -> dict[str, dict]:
     for kind in KINDS:
         start = time.perf_counter()
         fmus = build_fmus(dest / kind, force=True, host_python=kind == "host-Python")
-        figures[kind] = {"seconds": time.perf_counter() - start, "fmus": fmus,
-                         "bytes": {model: path.stat().st_size for model, path in fmus.items()}}
+        figures[kind] = {
+            "seconds": time.perf_counter() - start,
+            "fmus": fmus,
+            "bytes": {model: path.stat().st_size for model, path in fmus.items()},
+        }
     return figures
 
 
@@ -247,19 +267,28 @@ def cold_instantiation(fmus: dict[str, Path], tmp: Path, kind: str, runs: int = 
         return None
     exe = tmp / "instantiate_host"
     if not exe.exists():
-        subprocess.run([*cc, "-std=c11", "-O1", f"-I{FMI_HEADERS}", "-o", str(exe), str(_HOST_SOURCE), "-ldl"],
-                       check=True, capture_output=True)
+        subprocess.run(
+            [*cc, "-std=c11", "-O1", f"-I{FMI_HEADERS}", "-o", str(exe), str(_HOST_SOURCE), "-ldl"],
+            check=True,
+            capture_output=True,
+        )
     folder = tmp / f"cold_{kind}"
     with zipfile.ZipFile(fmus[PLANT]) as z:
         z.extractall(folder)
     times = []
     for _ in range(runs):
-        proc = subprocess.run([str(exe), str(folder), PLANT], capture_output=True, text=True, timeout=300,
-                              env={"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp")})
+        proc = subprocess.run(
+            [str(exe), str(folder), PLANT],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env={"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp")},
+        )
         found = re.search(r"^seconds (\S+)$", proc.stdout, re.M)
         if proc.returncode != 0 or not found:
-            raise RuntimeError(f"the C host could not instantiate {fmus[PLANT]}: "
-                               f"{proc.stdout[-500:]}{proc.stderr[-500:]}")
+            raise RuntimeError(
+                f"the C host could not instantiate {fmus[PLANT]}: {proc.stdout[-500:]}{proc.stderr[-500:]}"
+            )
         times.append(float(found.group(1)))
     return statistics.median(times)
 
@@ -277,13 +306,16 @@ def machine() -> str:
     import numpy
     import pythonfmu
 
-    return (f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}; Python "
-            f"{platform.python_version()}, numpy {numpy.__version__}, fmpy {fmpy.__version__}, "
-            f"pythonfmu {pythonfmu.__version__}")
+    return (
+        f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}; Python "
+        f"{platform.python_version()}, numpy {numpy.__version__}, fmpy {fmpy.__version__}, "
+        f"pythonfmu {pythonfmu.__version__}"
+    )
 
 
-def run(build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, plot: bool = True,
-        out=print) -> dict[str, float]:
+def run(
+    build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, plot: bool = True, out=print
+) -> dict[str, float]:
     """Measure everything, print the table, return the medians (µs per step, s for the cold start)."""
     from ..fmu.build import build_fmus
     from .case import paper_scenario
@@ -313,13 +345,22 @@ def run(build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, 
     cold_med = {k: statistics.median(c[k] for c in colds) for k in colds[0]} if colds else {}
     rows = [
         ("1. floor: raw FMI loop, pass-through FMUs", f"{med['floor']:.1f} µs/step", ""),
-        ("2. our master, pass-through FMUs", f"{med['master_pass']:.1f} µs/step",
-         f"{med['master_pass'] / med['floor']:.2f} x floor (target <= 1.2)"),
+        (
+            "2. our master, pass-through FMUs",
+            f"{med['master_pass']:.1f} µs/step",
+            f"{med['master_pass'] / med['floor']:.2f} x floor (target <= 1.2)",
+        ),
         ("3. in-process loop, paper case", f"{med['in_process']:.1f} µs/step", ""),
-        ("4. co-simulation, our FMUs, paper case", f"{med['cosim']:.1f} µs/step",
-         f"{med['cosim'] / med['in_process']:.2f} x in-process (target <= 2)"),
-        ("   fmpy.simulate_fmu, plant FMU alone", f"{med['simulate_fmu']:.1f} µs/step",
-         f"{med['simulate_fmu'] / med['floor']:.2f} x floor"),
+        (
+            "4. co-simulation, our FMUs, paper case",
+            f"{med['cosim']:.1f} µs/step",
+            f"{med['cosim'] / med['in_process']:.2f} x in-process (target <= 2)",
+        ),
+        (
+            "   fmpy.simulate_fmu, plant FMU alone",
+            f"{med['simulate_fmu']:.1f} µs/step",
+            f"{med['simulate_fmu'] / med['floor']:.2f} x floor",
+        ),
     ]
     out(f"machine: {machine()}")
     out(f"medians of {repeats} runs of {n_steps} steps (h = 1 ms, active part of the paper case)")
@@ -329,17 +370,25 @@ def run(build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, 
     keys = [k for k in ("wall", "interpreter", "imports", "load", "run", "csv", "plot") if k in cold_med]
     if colds:
         plotted = ", with plot" if plot else ""
-        out(f"5. cold start, `ballplate simulate` paper case (30 s at 1 ms, FMUs built{plotted}), "
-            f"median of {cold}: " + ", ".join(f"{k} {cold_med[k]:.2f} s" for k in keys))
+        out(
+            f"5. cold start, `ballplate simulate` paper case (30 s at 1 ms, FMUs built{plotted}), "
+            f"median of {cold}: " + ", ".join(f"{k} {cold_med[k]:.2f} s" for k in keys)
+        )
     else:
         out("5. cold start: not measured (--cold 0)")
     figures = {}
     for kind in KINDS:
         sizes = ", ".join(f"{model} {size / 1e6:.2f} MB" for model, size in builds[kind]["bytes"].items())
         cold_s = instantiation[kind]
-        out(f"6. {kind} FMUs: build {builds[kind]['seconds']:.1f} s (both), {sizes}; cold instantiation of the plant "
-            "in a C host: " + (f"{cold_s * 1e3:.0f} ms (median of 5 fresh processes)" if cold_s is not None
-                               else "not measured (no C compiler)"))
+        out(
+            f"6. {kind} FMUs: build {builds[kind]['seconds']:.1f} s (both), {sizes}; cold instantiation of the plant "
+            "in a C host: "
+            + (
+                f"{cold_s * 1e3:.0f} ms (median of 5 fresh processes)"
+                if cold_s is not None
+                else "not measured (no C compiler)"
+            )
+        )
         figures[f"build_s_{kind}"] = builds[kind]["seconds"]
         figures.update({f"bytes_{kind}_{m}": b for m, b in builds[kind]["bytes"].items()})
         if cold_s is not None:
@@ -356,8 +405,9 @@ def rss_mb(pid: int | str = "self") -> float:
         return float("nan")
 
 
-def sweep_memory(build_dir: Path, runs: int = 1000, every: int = 100, stop_time: float = 0.05,
-                 out=print) -> list[tuple[int, float, float]]:
+def sweep_memory(
+    build_dir: Path, runs: int = 1000, every: int = 100, stop_time: float = 0.05, out=print
+) -> list[tuple[int, float, float]]:
     """Run `runs` short runs of the paper case one after another as one sweep worker does (each in the
     worker's runner child, with a time limit), and print the worker's and the child's resident
     memory every `every` runs; returns (runs done, worker MB, child MB) rows."""
@@ -372,14 +422,19 @@ def sweep_memory(build_dir: Path, runs: int = 1000, every: int = 100, stop_time:
         if k % every == 0:
             runner = sweeps._RUNNER
             marks.append((k, rss_mb(), rss_mb(runner.pid) if runner and runner.pid else float("nan")))
-            out(f"  after {k:5d} runs: worker {marks[-1][1]:6.1f} MB, its runner child {marks[-1][2]:6.1f} MB "
-                f"({time.perf_counter() - t0:.0f} s)")
+            out(
+                f"  after {k:5d} runs: worker {marks[-1][1]:6.1f} MB, its runner child {marks[-1][2]:6.1f} MB "
+                f"({time.perf_counter() - t0:.0f} s)"
+            )
         if k < runs:
-            row = sweeps.run_one({"run": k, "plant.xb0": 0.01 + 1e-5 * k}, base, stop_time, sw.step, data,
-                                 run_timeout=60.0)
+            row = sweeps.run_one(
+                {"run": k, "plant.xb0": 0.01 + 1e-5 * k}, base, stop_time, sw.step, data, run_timeout=60.0
+            )
             if row["error"]:
                 raise RuntimeError(f"run {k} failed: {row['error']}")
     (k0, w0, c0), (k1, w1, c1) = marks[1], marks[-1]
-    out(f"growth from run {k0} to run {k1}: worker {w1 - w0:+.1f} MB, child {c1 - c0:+.1f} MB "
-        f"({(c1 - c0) * 1024 / max(1, k1 - k0):.1f} kB per run)")
+    out(
+        f"growth from run {k0} to run {k1}: worker {w1 - w0:+.1f} MB, child {c1 - c0:+.1f} MB "
+        f"({(c1 - c0) * 1024 / max(1, k1 - k0):.1f} kB per run)"
+    )
     return marks

@@ -5,25 +5,26 @@ Paper case: goal (0, 0.35) m, d = 0.05 m, l = 0.238 m, |mu3| = 2 rad/s, h = 1 ms
 default comes from the library's dataclasses (PlantParams, InitialPose, ControllerParams); the
 built-in scenario file restates them, and a test checks that it agrees.
 """
+
 from __future__ import annotations
 
 import importlib
 import json
 import math
 import time
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Callable, Collection
 
 from ..cosim import scenario as scenarios
 from ..cosim.master import Component, RunResult, simulate
 from ..cosim.scenario import Scenario
 from ..cosim.system import Connection
 from ..fmu.build import FMUS, STANDARDS, build_fmus
+from ..model import orientation
 from ..model.pantograph import Geometry
 from ..model.plant import PlantParams
-from ..model import orientation
 from ..model.timestate import ORIENTATION_MODES, ControllerParams
 from .results import Decimated, RunStats, Summary
 from .runinfo import read_run_info, scenario_of, write_run_info
@@ -76,13 +77,14 @@ def for_fmi3(sc: Scenario, instances: Collection[str] | None = None) -> None:
     """Name the connections of the scenario's built-in FMUs (still names, not resolved; all, or those
     `instances`) as their FMI 3.0 variants do: a member of an array (ball_qw of ball_q) becomes the
     array's element (ball_q[1])."""
-    models = {c.name: c.fmu for c in sc.components if c.fmu in sc.named_fmus
-              and (instances is None or c.name in instances)}
+    models = {
+        c.name: c.fmu for c in sc.components if c.fmu in sc.named_fmus and (instances is None or c.name in instances)
+    }
     sc.connections = [Connection(_element(c.src, models), _element(c.dst, models)) for c in sc.connections]
 
 
 def _element(end: str, models: dict[str, str]) -> str:
-    """"inst.var", or "inst.ARRAY[i]" when inst is a built-in FMU and var the i-th member of its ARRAY."""
+    """ "inst.var", or "inst.ARRAY[i]" when inst is a built-in FMU and var the i-th member of its ARRAY."""
     inst, var = end.split(".", 1)
     for array, members in (array_members(models[inst]) if inst in models else {}).items():
         if var in members:
@@ -127,8 +129,9 @@ def attitude_goal(sc: Scenario) -> tuple[tuple[float, float, float, float], int]
     q = tuple(float(ctrl.start.get(f"q_goal_{c}", v)) for c, v in zip("wxyz", defaults.q_goal))
     if not (all(math.isfinite(c) for c in q) and math.hypot(*q) > 1e-6):
         return None
-    return tuple(orientation.normalised(q)), int(ctrl.start.get("orientation_mode",
-                                                                 ORIENTATION_MODES.index(defaults.orientation_mode)))
+    return tuple(orientation.normalised(q)), int(
+        ctrl.start.get("orientation_mode", ORIENTATION_MODES.index(defaults.orientation_mode))
+    )
 
 
 def plant_drawing(sc: Scenario) -> tuple[Geometry, float]:
@@ -165,13 +168,20 @@ class CaseRun:
     partial: str = ""  # why not, then: the summary file missing, of another checkpoint or of other columns
 
 
-def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | None,
-                      progress: Callable[[float], None] | None = None, checkpoint=None, resume=None,
-                      keep: bool = False) -> CaseRun:
+def run_and_summarise(
+    sc: Scenario,
+    csv: str | Path | None,
+    png: str | Path | None,
+    progress: Callable[[float], None] | None = None,
+    checkpoint=None,
+    resume=None,
+    keep: bool = False,
+) -> CaseRun:
     """Co-simulate the scenario (FMUs resolved), stream the rows to CSV (csv None: none), summarise
-    them in constant memory (keep: also hold every row in result.data) and draw the plot (at most PLOT_ROWS rows) when both csv and png are given. The run
-    information (scenario, FMU identities) is written beside the CSV once the FMUs are loaded and
-    initialised, before the first row (runinfo.py): a run that cannot start leaves no file."""
+    them in constant memory (keep: also hold every row in result.data) and draw the plot (at most
+    PLOT_ROWS rows) when both csv and png are given. The run information (scenario, FMU
+    identities) is written beside the CSV once the FMUs are loaded and initialised, before the
+    first row (runinfo.py): a run that cannot start leaves no file."""
     from .plot import plot_run
 
     t0 = time.perf_counter()
@@ -192,16 +202,30 @@ def run_and_summarise(sc: Scenario, csv: str | Path | None, png: str | Path | No
         if kept is not None:
             kept.add(rows)
 
-    result = simulate(sc.components, sc.connections, stop_time=sc.stop_time, step=sc.step, start_time=sc.start_time,
-                      algorithm=sc.algorithm, order=sc.order, csv=csv, every=sc.every, progress=progress,
-                      keep=keep, on_rows=on_rows, checkpoint=checkpoint, resume=resume,
-                      on_start=(lambda: write_run_info(csv, sc)) if csv else None)
+    result = simulate(
+        sc.components,
+        sc.connections,
+        stop_time=sc.stop_time,
+        step=sc.step,
+        start_time=sc.start_time,
+        algorithm=sc.algorithm,
+        order=sc.order,
+        csv=csv,
+        every=sc.every,
+        progress=progress,
+        keep=keep,
+        on_rows=on_rows,
+        checkpoint=checkpoint,
+        resume=resume,
+        on_start=(lambda: write_run_info(csv, sc)) if csv else None,
+    )
     t1 = time.perf_counter()
     drawn = None
     if kept is not None:
         geometry, half_width = plant_drawing(sc)
         title = f"ball between floor and board: {Path(csv).name}" + (
-            f" (every {kept.k}-th row drawn)" if kept.k > 1 else "")
+            f" (every {kept.k}-th row drawn)" if kept.k > 1 else ""
+        )
         drawn = plot_run(result.columns, kept.data(), png, geometry, goal(sc), half_width, title)
     seconds = dict(run=t1 - t0, plot=time.perf_counter() - t1)
     if checkpoint is not None:
@@ -237,8 +261,15 @@ def _read_stats(resume: str | Path) -> tuple[RunStats | None, str]:
         return None, f"{path} is not the summary of a run ({exc})"
 
 
-def draw_csv(csv: str | Path, png: str | Path, l: float | None = None, d: float | None = None,
-             x_g: float | None = None, y_g: float | None = None, board_half_width: float | None = None) -> Path:
+def draw_csv(
+    csv: str | Path,
+    png: str | Path,
+    l: float | None = None,
+    d: float | None = None,
+    x_g: float | None = None,
+    y_g: float | None = None,
+    board_half_width: float | None = None,
+) -> Path:
     """Draw the run in a CSV to png; lengths and goal (m) not given are the library defaults."""
     from .plot import plot_csv
 
@@ -284,5 +315,14 @@ def animate_csv(csv: str | Path, out: str | Path, fps: float, speed: float, ball
         p = component(sc, PLANT)
         ball_radius = float((p.start if p else {}).get("ball_radius", PlantParams().ball_radius))
     attitude = attitude_goal(sc)
-    return animate(csv, out, geometry, goal(sc), half_width, fps, speed, ball_radius,
-                   attitude[0] if attitude is not None and attitude[1] != 0 else None)
+    return animate(
+        csv,
+        out,
+        geometry,
+        goal(sc),
+        half_width,
+        fps,
+        speed,
+        ball_radius,
+        attitude[0] if attitude is not None and attitude[1] != 0 else None,
+    )

@@ -6,6 +6,7 @@ defaults otherwise: the nominal start's time to converge and switches, and over 
 the built-in robustness sweep: how many converge, median and worst time, most switches, peak
 |tau|, peak board and joint speeds, smallest singularity margin and largest ball offset from E.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,16 +49,30 @@ class Outcome:
 def run_rule(rule: str, start: dict) -> Outcome:
     """The in-process loop under one rule from one start, until it converges or T_STOP."""
     try:
-        r = reference.run(controller_params=ControllerParams(turn_rule=rule), start=start, h=H, t_stop=T_STOP,
-                          stop_when_converged=True)
+        r = reference.run(
+            controller_params=ControllerParams(turn_rule=rule),
+            start=start,
+            h=H,
+            t_stop=T_STOP,
+            stop_when_converged=True,
+        )
     except Exception as exc:  # a refused step is an outcome, not a crash of the comparison
-        return Outcome(False, math.nan, -1, math.nan, math.nan, math.nan, math.nan, math.nan, f"{type(exc).__name__}: {exc}")
+        return Outcome(
+            False, math.nan, -1, math.nan, math.nan, math.nan, math.nan, math.nan, f"{type(exc).__name__}: {exc}"
+        )
     tr = r.trajectory
     speed = np.hypot(np.diff(tr["xe"]), np.diff(tr["ye"])) / H
     joints = np.abs(np.column_stack([tr["q1_dot"], tr["q2_dot"], tr["q3_dot"]]))
-    return Outcome(r.converged, r.t_converged, int(tr["switches"][-1]), float(np.abs(tr["theta_e"]).max()),
-                   float(speed.max()) if len(speed) else 0.0, float(joints.max()),
-                   float(tr["singularity_margin"].min()), float(np.hypot(tr["xb"], tr["yb"]).max()))
+    return Outcome(
+        r.converged,
+        r.t_converged,
+        int(tr["switches"][-1]),
+        float(np.abs(tr["theta_e"]).max()),
+        float(speed.max()) if len(speed) else 0.0,
+        float(joints.max()),
+        float(tr["singularity_margin"].min()),
+        float(np.hypot(tr["xb"], tr["yb"]).max()),
+    )
 
 
 def box_starts(n: int | None = None) -> list[dict]:
@@ -86,9 +101,11 @@ def announcement(n_starts: int | None = None, workers: int = 2) -> str:
 
     n = len(box_starts(n_starts))
     starts = f"the first {n} starts" if n_starts and n > 1 else "the first start" if n_starts else f"all {n} starts"
-    line = (f"{n_runs(n_starts)} runs of the in-process loop ({len(TURN_RULES)} turn rules from the nominal start "
-            f"and {starts} of the robustness box), {about(estimate_seconds(n_starts, workers))} on "
-            f"{count(workers, 'worker')}")
+    line = (
+        f"{n_runs(n_starts)} runs of the in-process loop ({len(TURN_RULES)} turn rules from the nominal start "
+        f"and {starts} of the robustness box), {about(estimate_seconds(n_starts, workers))} on "
+        f"{count(workers, 'worker')}"
+    )
     if n > QUICK_STARTS:
         line += f" (--quick: {n_runs(QUICK_STARTS)} runs, {about(estimate_seconds(QUICK_STARTS, workers))})"
     return line
@@ -105,15 +122,19 @@ def compare(n_starts: int | None = None, workers: int = 2) -> dict[str, dict]:
     with ProcessPoolExecutor(max_workers=workers) as pool:
         outcomes = list(pool.map(_run, jobs, chunksize=8))
     n = len(starts)
-    return {rule: dict(nominal=outcomes[i], box=outcomes[len(TURN_RULES) + i * n:len(TURN_RULES) + (i + 1) * n])
-            for i, rule in enumerate(TURN_RULES)}
+    return {
+        rule: dict(nominal=outcomes[i], box=outcomes[len(TURN_RULES) + i * n : len(TURN_RULES) + (i + 1) * n])
+        for i, rule in enumerate(TURN_RULES)
+    }
 
 
 def table(results: dict[str, dict]) -> str:
     """The Markdown table of a comparison."""
-    head = ("| rule | nominal: time to 1e-6, s (switches) | box: converged | median, s | worst, s | most switches* "
-            "| peak \\|tau\\|, rad | peak board speed, m/s | peak joint speed, rad/s | smallest margin "
-            "| largest ball offset, m |")
+    head = (
+        "| rule | nominal: time to 1e-6, s (switches) | box: converged | median, s | worst, s | most switches* "
+        "| peak \\|tau\\|, rad | peak board speed, m/s | peak joint speed, rad/s | smallest margin "
+        "| largest ball offset, m |"
+    )
     lines = [head, "|" + "---|" * 11]
     for rule, r in results.items():
         nom, box = r["nominal"], r["box"]
@@ -124,7 +145,8 @@ def table(results: dict[str, dict]) -> str:
             f"| {rule} | {nom.time:.3f} ({nom.switches}) | {len(ok)}/{len(box)} | {np.median(times):.2f} "
             f"| {times.max():.2f} | {max(o.switches for o in every)} | {max(o.peak_tau for o in every):.2f} "
             f"| {max(o.peak_board_speed for o in every):.3f} | {max(o.peak_joint_speed for o in every):.2f} "
-            f"| {min(o.min_margin for o in every):.3f} | {max(o.max_ball_offset for o in every):.3f} |")
+            f"| {min(o.min_margin for o in every):.3f} | {max(o.max_ball_offset for o in every):.3f} |"
+        )
     return "\n".join(lines) + "\n\n*: this and the columns after it over the nominal start and the whole box.\n"
 
 
@@ -161,6 +183,7 @@ def write(out_dir: Path, n_starts: int | None = None, workers: int = 2) -> tuple
     text = table(results)
     out_dir.mkdir(parents=True, exist_ok=True)
     md = out_dir / "compare.md"
-    md.write_text(f"# Turn rules compared ({len(next(iter(results.values()))['box'])} starts of the robustness box)\n\n"
-                  + text)
+    md.write_text(
+        f"# Turn rules compared ({len(next(iter(results.values()))['box'])} starts of the robustness box)\n\n" + text
+    )
     return md, figure(results, out_dir / "compare.png"), text

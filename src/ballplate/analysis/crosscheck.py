@@ -26,14 +26,15 @@ So an importer that sets the inputs at t_k before doStep(t_k, h) and samples the
 (fmpy.simulate_fmu with output_interval = StepSize) reproduces the reference to round-off, while the
 reference stays within 2e-5 (m, rad) of the closed loop's plant outputs and 1e-4 rad/s of its commands.
 """
+
 from __future__ import annotations
 
 import platform
 import shutil
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -73,7 +74,7 @@ def output_interval(stop_time: float, step: float = STEP) -> float:
     exponent = -2
     while True:
         for mantissa in (1, 2, 5):
-            interval = mantissa * 10.0 ** exponent
+            interval = mantissa * 10.0**exponent
             if interval >= step and stop_time / interval <= MAX_ROWS:
                 return round(interval / step) * step
         exponent += 1
@@ -102,7 +103,7 @@ def sample_rows(t: np.ndarray, values: np.ndarray, fits: Callable[[np.ndarray, s
 
     def ok(span: int) -> bool:
         j = i + span
-        return span == 1 or fits(importer_inputs(t[[i, j]], values[[i, j]], t[i + 1:j]), slice(i + 1, j))
+        return span == 1 or fits(importer_inputs(t[[i, j]], values[[i, j]], t[i + 1 : j]), slice(i + 1, j))
 
     while i < n:
         span = 1  # fits; double it while the double fits, then bisect between the two
@@ -166,14 +167,18 @@ def _fmu_info(fmu: Path) -> dict[str, str]:
 
 
 _INPUTS_TEXT = {
-    PLANT: (f"the joint speeds q1_dot, q2_dot, q3_dot (rad/s) the controller commanded over each step. A row "
-            f"is left out where interpolating between the rows kept around it gives every step in between "
-            f"within {SPEED_TOL:g} rad/s of the command."),
-    CONTROLLER: (f"the plant outputs it read at each step (m, rad, and the ball's orientation quaternion). A "
-                 f"row is left out where interpolating between the rows kept around it gives every step in "
-                 f"between within {STATE_TOL:g} of the plant's outputs, and a pose of the pantograph: E within "
-                 f"{POSE_TOL:g} m of where q1, q2 put it (the controller refuses inputs "
-                 f"{timestate.ControllerParams().mismatch_tol:g} m from a pose)."),
+    PLANT: (
+        f"the joint speeds q1_dot, q2_dot, q3_dot (rad/s) the controller commanded over each step. A row "
+        f"is left out where interpolating between the rows kept around it gives every step in between "
+        f"within {SPEED_TOL:g} rad/s of the command."
+    ),
+    CONTROLLER: (
+        f"the plant outputs it read at each step (m, rad, and the ball's orientation quaternion). A "
+        f"row is left out where interpolating between the rows kept around it gives every step in "
+        f"between within {STATE_TOL:g} of the plant's outputs, and a pose of the pantograph: E within "
+        f"{POSE_TOL:g} m of where q1, q2 put it (the controller refuses inputs "
+        f"{timestate.ControllerParams().mismatch_tol:g} m from a pose)."
+    ),
 }
 
 
@@ -220,8 +225,9 @@ That reproduces `{model}_ref.csv` to 1e-9, as does the FMU Compliance Checker \
 """
 
 
-def export_crosscheck(dest: Path | str, fmus: dict[str, Path], stop_time: float = STOP_TIME, step: float = STEP,
-                      fmi: int = 2) -> dict[str, Path]:
+def export_crosscheck(
+    dest: Path | str, fmus: dict[str, Path], stop_time: float = STOP_TIME, step: float = STEP, fmi: int = 2
+) -> dict[str, Path]:
     """Write the artefacts of both FMUs (of FMI version `fmi`; fmus: model -> FMU file) under their
     cross-check folders in dest, for the paper case from 0 to stop_time (s, a whole number of steps
     of `step`, s, at least one); returns model -> folder."""
@@ -231,19 +237,34 @@ def export_crosscheck(dest: Path | str, fmus: dict[str, Path], stop_time: float 
         raise RuntimeError(f"the paper case ended before {n * step} s: {run.stopped}")
     tr = run.trajectory
     t = np.arange(n + 1) * step  # the communication points, as an importer computes them
-    opts = {"StartTime": 0.0, "StopTime": float(t[-1]), "StepSize": step, "RelTol": REL_TOL,
-            "OutputIntervalLength": output_interval(float(t[-1]), step)}
+    opts = {
+        "StartTime": 0.0,
+        "StopTime": float(t[-1]),
+        "StepSize": step,
+        "RelTol": REL_TOL,
+        "OutputIntervalLength": output_interval(float(t[-1]), step),
+    }
     ref_rows = np.r_[np.arange(0, n, round(opts["OutputIntervalLength"] / step)), n]
     plant_in = np.column_stack([tr[c] for c in PLANT_INPUTS])
     # what the controller read: the ball sensor's offset and orientation, the plant's other outputs
-    controller_in = np.column_stack([tr[f"{c}_sensed" if f"{c}_sensed" in tr.columns else c]
-                                     for c in CONTROLLER_INPUTS])
+    controller_in = np.column_stack(
+        [tr[f"{c}_sensed" if f"{c}_sensed" in tr.columns else c] for c in CONTROLLER_INPUTS]
+    )
     models = {
-        PLANT: (PLANT_INPUTS, plant_in, _run_plant, PLANT_OUTPUTS,
-                lambda u, rows: np.abs(u - plant_in[rows]).max() <= SPEED_TOL),
-        CONTROLLER: (CONTROLLER_INPUTS, controller_in, _run_controller, CONTROLLER_OUTPUTS,
-                     lambda u, rows: np.abs(u - controller_in[rows]).max() <= STATE_TOL
-                     and _pose_offset(u) <= POSE_TOL),
+        PLANT: (
+            PLANT_INPUTS,
+            plant_in,
+            _run_plant,
+            PLANT_OUTPUTS,
+            lambda u, rows: np.abs(u - plant_in[rows]).max() <= SPEED_TOL,
+        ),
+        CONTROLLER: (
+            CONTROLLER_INPUTS,
+            controller_in,
+            _run_controller,
+            CONTROLLER_OUTPUTS,
+            lambda u, rows: np.abs(u - controller_in[rows]).max() <= STATE_TOL and _pose_offset(u) <= POSE_TOL,
+        ),
     }
     out = {}
     for model, (in_names, values, run_model, ref_names, fits) in models.items():

@@ -2,12 +2,14 @@
 (`ballplate docs-figures`), never by hand: the paper case's plot and the robustness maps of the
 built-in sweeps `imperfections` and `lag-mismatch`. `quick` makes each with fewer runs (a look at
 them, not the documentation's figures): the sweeps at the first and last value of each grid axis."""
+
 from __future__ import annotations
 
 import dataclasses
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 from . import case
 from . import sweep as sweeps
@@ -40,10 +42,14 @@ def quick_sweep(sw: sweeps.Sweep) -> sweeps.Sweep:
     them), and at most 2 random samples per grid point."""
     ends = {axis: [0, len(values) - 1] if len(values) > 1 else [0] for axis, values in sw.grids.items()}
     return dataclasses.replace(
-        sw, samples=min(sw.samples, 2),
+        sw,
+        samples=min(sw.samples, 2),
         grids={axis: [values[j] for j in ends[axis]] for axis, values in sw.grids.items()},
-        linked={axis: {other: [v[j] for j in ends[axis]] for other, v in linked.items()}
-                for axis, linked in sw.linked.items()})
+        linked={
+            axis: {other: [v[j] for j in ends[axis]] for other, v in linked.items()}
+            for axis, linked in sw.linked.items()
+        },
+    )
 
 
 def _sweep_of(name: str, quick: bool) -> sweeps.Sweep:
@@ -60,15 +66,18 @@ def _sweep_map(name: str) -> Callable[[Path, Path, int, bool], Path]:
             for line in sweeps.summary_lines(rows):  # the figures the pages quote beside the map
                 print(f"  {line}")
             return sweeps.plot_results(results, out / FIGURES[name].png)
+
     return make
 
 
 FIGURES: dict[str, Figure] = {
     "paper": Figure("paper.png", paper, "the paper case"),
-    "imperfections": Figure("imperfections-maps.png", _sweep_map("imperfections"),
-                            "the built-in sweep imperfections", "imperfections"),
-    "lag-mismatch": Figure("lag-mismatch-map.png", _sweep_map("lag-mismatch"),
-                           "the built-in sweep lag-mismatch", "lag-mismatch"),
+    "imperfections": Figure(
+        "imperfections-maps.png", _sweep_map("imperfections"), "the built-in sweep imperfections", "imperfections"
+    ),
+    "lag-mismatch": Figure(
+        "lag-mismatch-map.png", _sweep_map("lag-mismatch"), "the built-in sweep lag-mismatch", "lag-mismatch"
+    ),
 }
 
 
@@ -92,13 +101,21 @@ def announcement(names: list[str], workers: int = 2, quick: bool = False) -> str
     if not quick:
         fast = [cost(name, workers, True) for name in names]
         if sum(c[0] for c in fast) < runs:
-            line += (f" (--quick: {sweeps.count(sum(c[0] for c in fast), 'run')}, "
-                     f"{sweeps.about(sum(c[1] for c in fast))}, into {QUICK_OUT})")
+            line += (
+                f" (--quick: {sweeps.count(sum(c[0] for c in fast), 'run')}, "
+                f"{sweeps.about(sum(c[1] for c in fast))}, into {QUICK_OUT})"
+            )
     return line
 
 
-def make_figures(names: list[str], out: Path, build_dir: Path, workers: int = 2,
-                 say: Callable[[str], None] = print, quick: bool = False) -> list[Path]:
+def make_figures(
+    names: list[str],
+    out: Path,
+    build_dir: Path,
+    workers: int = 2,
+    say: Callable[[str], None] = print,
+    quick: bool = False,
+) -> list[Path]:
     """Make the figures `names` (keys of FIGURES) into the folder `out` (with fewer runs if quick); return
     their files."""
     unknown = [n for n in names if n not in FIGURES]

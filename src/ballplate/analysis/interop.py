@@ -1,5 +1,6 @@
 """The components for other tools: the SSP of a scenario as SSP importers run it, and validation
 of FMUs (fmpy's validate_fmu) and SSPs (the SSP 1.0 schema)."""
+
 from __future__ import annotations
 
 import zipfile
@@ -27,7 +28,7 @@ def left_out(ssp_path: Path) -> str | None:
     from fmpy.ssp.ssd import read_ssd
 
     description = read_ssd(str(ssp_path)).system.description or ""
-    return description[description.index(LEFT_OUT):] if LEFT_OUT in description else None
+    return description[description.index(LEFT_OUT) :] if LEFT_OUT in description else None
 
 
 def validate(fmus: list[Path], ssps: list[Path]) -> list[tuple[Path, list[str]]]:
@@ -41,8 +42,9 @@ def validate(fmus: list[Path], ssps: list[Path]) -> list[tuple[Path, list[str]]]
             ssd = read_ssd(str(path), validate=True)  # the SSP 1.0 schema
             with zipfile.ZipFile(path) as z:
                 members = set(z.namelist())
-            problems = [f"component source {c.source} is not in the SSP" for c in ssd.system.elements
-                        if c.source not in members]
+            problems = [
+                f"component source {c.source} is not in the SSP" for c in ssd.system.elements if c.source not in members
+            ]
             problems += _connection_problems(ssd.system)
         except Exception as exc:
             problems = [str(exc)]
@@ -57,11 +59,15 @@ def _connection_problems(system) -> list[str]:
     for c in system.connections:
         for element, connector in ((c.startElement, c.startConnector), (c.endElement, c.endConnector)):
             if element not in declared:
-                problems.append(f"connection {c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}: "
-                                f"no element {element}")
+                problems.append(
+                    f"connection {c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}: "
+                    f"no element {element}"
+                )
             elif connector not in declared[element]:
-                problems.append(f"connection {c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}: "
-                                f"{element} has no connector {connector}")
+                problems.append(
+                    f"connection {c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}: "
+                    f"{element} has no connector {connector}"
+                )
     return problems
 
 

@@ -4,6 +4,7 @@ Takes the rows of a run in memory or reads a CSV written by the master (columns
 `instance.variable`) or by `ballplate reference` (plain variable names). Written to PNG without a
 display (matplotlib's Agg canvas, no pyplot).
 """
+
 from __future__ import annotations
 
 import math
@@ -13,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 from ..model.pantograph import Geometry
-
 
 # the FMI 3.0 plant logs the quaternion as one array: ball_qw is its first value, ball_q[1]
 _FMI3_NAMES = {f"ball_q{c}": f"ball_q[{i}]" for i, c in enumerate("wxyz", start=1)}
@@ -49,21 +49,52 @@ def read_run_csv(csv: Path | str) -> tuple[list[str], np.ndarray]:
     return names, data
 
 
-def plot_csv(csv: Path | str, png: Path | str, geometry: Geometry, goal: tuple[float, float],
-             board_half_width: float, title: str | None = None) -> Path:
+def plot_csv(
+    csv: Path | str,
+    png: Path | str,
+    geometry: Geometry,
+    goal: tuple[float, float],
+    board_half_width: float,
+    title: str | None = None,
+) -> Path:
     """Draw the run in `csv` to `png`; returns the PNG path. Raises ValueError if columns are missing."""
     names, data = read_run_csv(csv)
-    return plot_run(names, data, png, geometry, goal, board_half_width, title or f"ball between floor and board: {Path(csv).name}")
+    return plot_run(
+        names, data, png, geometry, goal, board_half_width, title or f"ball between floor and board: {Path(csv).name}"
+    )
 
 
-def plot_run(names: list[str], data: np.ndarray, png: Path | str, geometry: Geometry, goal: tuple[float, float],
-             board_half_width: float, title: str = "ball between floor and board") -> Path:
+def plot_run(
+    names: list[str],
+    data: np.ndarray,
+    png: Path | str,
+    geometry: Geometry,
+    goal: tuple[float, float],
+    board_half_width: float,
+    title: str = "ball between floor and board",
+) -> Path:
     """Draw a run given as column names and rows (SI units) to `png`. Raises ValueError if columns are missing."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    col = {v: column(data, names, v) for v in
-           ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "q1_dot", "q2_dot", "q3_dot", "x_ball", "y_ball", "phase")}
+    col = {
+        v: column(data, names, v)
+        for v in (
+            "xb",
+            "yb",
+            "xe",
+            "ye",
+            "theta_e",
+            "q1",
+            "q2",
+            "q1_dot",
+            "q2_dot",
+            "q3_dot",
+            "x_ball",
+            "y_ball",
+            "phase",
+        )
+    }
     missing = [v for v in ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2") if col[v] is None]
     if missing or "time" not in names:
         raise ValueError(f"no column for {', '.join(missing or ['time'])} (need time and the plant outputs)")
@@ -73,8 +104,9 @@ def plot_run(names: list[str], data: np.ndarray, png: Path | str, geometry: Geom
 
     fig = Figure(figsize=(13, 9))
     FigureCanvasAgg(fig)
-    gs = fig.add_gridspec(4, 2, width_ratios=[1.3, 1], left=0.07, right=0.97, bottom=0.06, top=0.93,
-                          wspace=0.22, hspace=0.12)
+    gs = fig.add_gridspec(
+        4, 2, width_ratios=[1.3, 1], left=0.07, right=0.97, bottom=0.06, top=0.93, wspace=0.22, hspace=0.12
+    )
     ax = [fig.add_subplot(gs[i, 0]) for i in range(4)]
     for a in ax[1:]:
         a.sharex(ax[0])

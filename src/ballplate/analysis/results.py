@@ -3,6 +3,7 @@
 |chi| is computed from the plant outputs of each row and the goal: the controller's own output
 chi_norm describes the sample it last stepped on, which in a co-simulation's row at t is t - h.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,28 +49,45 @@ class Summary:
     tilt_error: float = math.nan  # deg, its body z axis from the goal's
     orientation_mode: int = -1  # the controller's (0 position, 1 tilt, 2 attitude; -1 not known)
 
-    def differences(self, other: "Summary") -> list[str]:
+    def differences(self, other: Summary) -> list[str]:
         """The fields in which two summaries differ, as "name: mine != theirs". NaN equals NaN here (a
         time that was never reached, a margin not logged), unlike in ==, which since Python 3.13
         compares dataclass fields one by one."""
-        return [f"{name}: {mine!r} != {theirs!r}" for name, mine, theirs in
-                ((f.name, getattr(self, f.name), getattr(other, f.name)) for f in fields(self))
-                if not _same(mine, theirs)]
+        return [
+            f"{name}: {mine!r} != {theirs!r}"
+            for name, mine, theirs in ((f.name, getattr(self, f.name), getattr(other, f.name)) for f in fields(self))
+            if not _same(mine, theirs)
+        ]
 
     def lines(self) -> list[str]:
-        settled = ("did not settle (|chi| never stayed within 1 to the end)" if math.isnan(self.band)
-                   else f"settled within |chi| <= {self.band:.0e} from {self.t_band:.3f} s")
+        settled = (
+            "did not settle (|chi| never stayed within 1 to the end)"
+            if math.isnan(self.band)
+            else f"settled within |chi| <= {self.band:.0e} from {self.t_band:.3f} s"
+        )
         return [
             f"converged: {'yes' if self.converged else 'NO'}   final |chi| = {self.final_chi:.3g}",
-            f"time to |chi| <= 1e-3: {_when(self.t_1e3)}   to 1e-6: {_when(self.t_1e6)}   phase switches: {self.switches}",
+            f"time to |chi| <= 1e-3: {_when(self.t_1e3)}   to 1e-6: {_when(self.t_1e6)}   "
+            f"phase switches: {self.switches}",
             f"peak board speed: {self.peak_board_speed:.3f} m/s   peak joint speeds: "
-            + ", ".join(f"{v:.3f}" for v in self.peak_joint_speeds) + " rad/s",
-            f"smallest singularity margin: {self.min_margin:.3f}   ball left the board: {'YES' if self.left_board else 'no'}",
-            f"{settled}   restarts: {self.restarts}" + ("   HOLDING (max_restarts or time_budget ran out)" if self.holding else ""),
-        ] + ([] if math.isnan(self.orientation_error) else [
-            f"ball orientation: {self.orientation_error:.3g} deg from the goal, tilt {self.tilt_error:.3g} deg"
-            + ("   (not controlled: orientation_mode 0)" if self.orientation_mode == 0 else
-               f"   converged from: {_when(self.t_converged)}")])
+            + ", ".join(f"{v:.3f}" for v in self.peak_joint_speeds)
+            + " rad/s",
+            f"smallest singularity margin: {self.min_margin:.3f}   "
+            f"ball left the board: {'YES' if self.left_board else 'no'}",
+            f"{settled}   restarts: {self.restarts}"
+            + ("   HOLDING (max_restarts or time_budget ran out)" if self.holding else ""),
+        ] + (
+            []
+            if math.isnan(self.orientation_error)
+            else [
+                f"ball orientation: {self.orientation_error:.3g} deg from the goal, tilt {self.tilt_error:.3g} deg"
+                + (
+                    "   (not controlled: orientation_mode 0)"
+                    if self.orientation_mode == 0
+                    else f"   converged from: {_when(self.t_converged)}"
+                )
+            ]
+        )
 
 
 def _when(t: float) -> str:
@@ -114,10 +132,31 @@ class RunStats:
     def __init__(self, columns: list[str], goal: tuple[float, float], attitude: tuple | None = None):
         """attitude: (q_goal, orientation_mode) of the controller, for the orientation's figures (from
         the plant's true ball_q columns; from the controller's error outputs without them)."""
-        self.i = {v: _find(columns, v) for v in
-                  ("xb", "yb", "xe", "ye", "theta_e", "q1_dot", "q2_dot", "q3_dot", "converged", "switches",
-                   "singularity_margin", "on_board", "restarts", "holding", "ball_qw", "ball_qx", "ball_qy",
-                   "ball_qz", "orientation_error", "tilt_error")}
+        self.i = {
+            v: _find(columns, v)
+            for v in (
+                "xb",
+                "yb",
+                "xe",
+                "ye",
+                "theta_e",
+                "q1_dot",
+                "q2_dot",
+                "q3_dot",
+                "converged",
+                "switches",
+                "singularity_margin",
+                "on_board",
+                "restarts",
+                "holding",
+                "ball_qw",
+                "ball_qx",
+                "ball_qy",
+                "ball_qz",
+                "orientation_error",
+                "tilt_error",
+            )
+        }
         self.attitude = None if attitude is None else (tuple(map(float, attitude[0])), int(attitude[1]))
         self.converged_after = None  # time of the row after the last one not converged
         self.converged_pending = False  # the last row seen was not converged
@@ -136,7 +175,7 @@ class RunStats:
         self.last = None  # the last row seen
         self.final_chi = math.nan
 
-    def update(self, rows: np.ndarray) -> "RunStats":
+    def update(self, rows: np.ndarray) -> RunStats:
         if len(rows) == 0:
             return self
         i = self.i
@@ -144,8 +183,13 @@ class RunStats:
         if self.last is None:
             self.t0 = float(t[0])
         xe, ye = rows[:, i["xe"]], rows[:, i["ye"]]
-        chi = np.sqrt(rows[:, i["xb"]] ** 2 + rows[:, i["yb"]] ** 2 + (xe - self.goal[0]) ** 2
-                      + (ye - self.goal[1]) ** 2 + rows[:, i["theta_e"]] ** 2)
+        chi = np.sqrt(
+            rows[:, i["xb"]] ** 2
+            + rows[:, i["yb"]] ** 2
+            + (xe - self.goal[0]) ** 2
+            + (ye - self.goal[1]) ** 2
+            + rows[:, i["theta_e"]] ** 2
+        )
         for eps in self.EPS:
             if self.pending[eps]:
                 self.after_above[eps], self.pending[eps] = float(t[0]), False
@@ -192,21 +236,34 @@ class RunStats:
     def to_dict(self) -> dict:
         """The accumulated state, JSON-serialisable (NaN and infinities as JSON extensions), to go on
         with the same run later (a resumed run's summary is the whole run's)."""
-        return dict(columns=self.columns, goal=list(self.goal), t0=self.t0,
-                    after_above=[self.after_above[e] for e in self.EPS], pending=[self.pending[e] for e in self.EPS],
-                    peak_speed=self.peak_speed, peak_joints=list(self.peak_joints), min_margin=self.min_margin,
-                    left_board=self.left_board, last=None if self.last is None else self.last.tolist(),
-                    final_chi=self.final_chi, attitude=None if self.attitude is None else [list(self.attitude[0]),
-                                                                                          self.attitude[1]],
-                    converged_after=self.converged_after, converged_pending=self.converged_pending)
+        return dict(
+            columns=self.columns,
+            goal=list(self.goal),
+            t0=self.t0,
+            after_above=[self.after_above[e] for e in self.EPS],
+            pending=[self.pending[e] for e in self.EPS],
+            peak_speed=self.peak_speed,
+            peak_joints=list(self.peak_joints),
+            min_margin=self.min_margin,
+            left_board=self.left_board,
+            last=None if self.last is None else self.last.tolist(),
+            final_chi=self.final_chi,
+            attitude=None if self.attitude is None else [list(self.attitude[0]), self.attitude[1]],
+            converged_after=self.converged_after,
+            converged_pending=self.converged_pending,
+        )
 
     @classmethod
-    def from_dict(cls, d: dict) -> "RunStats":
+    def from_dict(cls, d: dict) -> RunStats:
         """The state saved by to_dict (ValueError if it is not one)."""
         try:
             stats = cls(list(d["columns"]), tuple(d["goal"]), d.get("attitude"))
             stats.converged_after, stats.converged_pending = d.get("converged_after"), bool(d.get("converged_pending"))
-            stats.t0, stats.peak_speed, stats.min_margin = float(d["t0"]), float(d["peak_speed"]), float(d["min_margin"])
+            stats.t0, stats.peak_speed, stats.min_margin = (
+                float(d["t0"]),
+                float(d["peak_speed"]),
+                float(d["min_margin"]),
+            )
             stats.after_above = dict(zip(cls.EPS, d["after_above"], strict=True))
             stats.pending = dict(zip(cls.EPS, map(bool, d["pending"]), strict=True))
             stats.peak_joints = [float(v) for v in d["peak_joints"]]
@@ -229,21 +286,32 @@ class RunStats:
         converged = bool(self.last[i["converged"]]) if i["converged"] is not None else self.final_chi <= 1e-6
         band = next((eps for eps in self.EPS if not math.isnan(time_to_eps(eps))), math.nan)
         return Summary(
-            converged, time_to_eps(1e-3), time_to_eps(1e-6),
+            converged,
+            time_to_eps(1e-3),
+            time_to_eps(1e-6),
             int(self.last[i["switches"]]) if i["switches"] is not None else -1,
-            self.peak_speed, tuple(v if i[n] is not None else math.nan
-                                   for v, n in zip(self.peak_joints, ("q1_dot", "q2_dot", "q3_dot"))),
-            self.final_chi, self.min_margin if i["singularity_margin"] is not None else math.nan, self.left_board,
-            band, math.nan if math.isnan(band) else time_to_eps(band),
+            self.peak_speed,
+            tuple(
+                v if i[n] is not None else math.nan for v, n in zip(self.peak_joints, ("q1_dot", "q2_dot", "q3_dot"))
+            ),
+            self.final_chi,
+            self.min_margin if i["singularity_margin"] is not None else math.nan,
+            self.left_board,
+            band,
+            math.nan if math.isnan(band) else time_to_eps(band),
             int(self.last[i["restarts"]]) if i["restarts"] is not None else -1,
             bool(self.last[i["holding"]]) if i["holding"] is not None else False,
-            math.nan if self.converged_pending or i["converged"] is None else (
-                self.t0 if self.converged_after is None else self.converged_after),
-            *self._orientation(), -1 if self.attitude is None else self.attitude[1],
+            math.nan
+            if self.converged_pending or i["converged"] is None
+            else (self.t0 if self.converged_after is None else self.converged_after),
+            *self._orientation(),
+            -1 if self.attitude is None else self.attitude[1],
         )
 
 
-def summarise(columns: list[str], data: np.ndarray, goal: tuple[float, float], attitude: tuple | None = None) -> Summary:
+def summarise(
+    columns: list[str], data: np.ndarray, goal: tuple[float, float], attitude: tuple | None = None
+) -> Summary:
     """Summary of a run from its logged columns (`instance.variable` or plain names); attitude: see RunStats."""
     return RunStats(columns, goal, attitude).update(data).summary()
 
@@ -257,7 +325,7 @@ class Decimated:
 
     def add(self, rows: np.ndarray) -> None:
         first = (-self.seen) % self.k
-        self.parts.append(rows[first::self.k])
+        self.parts.append(rows[first :: self.k])
         self.seen += len(rows)
         self.last = rows[-1:]
 

@@ -2,6 +2,7 @@
 values, connections, experiment) and each FMU file's identity (model, GUID, generation tool,
 version, build digest, SHA-256). Written before the run starts, so a failed run has it too;
 read by `ballplate animate` and `ballplate report` for the geometry, the goal and the page."""
+
 from __future__ import annotations
 
 import hashlib
@@ -13,7 +14,6 @@ from .. import __version__
 from ..cosim.master import Component, Connection
 from ..cosim.scenario import Scenario
 from ..fmu.build import DIGEST_NAME
-
 
 
 def info_path(csv: str | Path) -> Path:
@@ -28,14 +28,28 @@ def fmu_identity(path: str | Path) -> dict:
     (for a file that is not a readable FMU: its name as the model, and why; the run then reports it)."""
     from fmpy import read_model_description
 
-    found = dict(file=str(path), model=Path(path).stem, guid=None, generation_tool=None, version=None,
-                 build_digest=None, sha256=None)
+    found = dict(
+        file=str(path),
+        model=Path(path).stem,
+        guid=None,
+        generation_tool=None,
+        version=None,
+        build_digest=None,
+        sha256=None,
+    )
     try:
         md = read_model_description(str(path))
         with zipfile.ZipFile(path) as z:
             digest = z.read(DIGEST_NAME).decode() if DIGEST_NAME in z.namelist() else None
-        return dict(found, model=md.coSimulation.modelIdentifier, guid=md.guid, generation_tool=md.generationTool,
-                    version=md.version, build_digest=digest, sha256=hashlib.sha256(Path(path).read_bytes()).hexdigest())
+        return dict(
+            found,
+            model=md.coSimulation.modelIdentifier,
+            guid=md.guid,
+            generation_tool=md.generationTool,
+            version=md.version,
+            build_digest=digest,
+            sha256=hashlib.sha256(Path(path).read_bytes()).hexdigest(),
+        )
     except Exception as exc:  # not our business here: the master refuses the file with a clear message
         return dict(found, error=f"not a readable FMU ({exc})")
 
@@ -45,8 +59,14 @@ def write_run_info(csv: str | Path, sc: Scenario) -> Path:
     doc = dict(
         ballplate=__version__,
         source=sc.source,
-        experiment=dict(start_time=sc.start_time, stop_time=sc.stop_time, step=sc.step, algorithm=sc.algorithm,
-                        order=sc.order, every=sc.every),
+        experiment=dict(
+            start_time=sc.start_time,
+            stop_time=sc.stop_time,
+            step=sc.step,
+            algorithm=sc.algorithm,
+            order=sc.order,
+            every=sc.every,
+        ),
         components=[dict(name=c.name, start=dict(c.start), **fmu_identity(c.fmu)) for c in sc.components],
         connections=[f"{c.src} -> {c.dst}" for c in sc.connections],
     )

@@ -12,6 +12,7 @@ length-prefixed on the child's stdin and stdout (its Python stdout goes to stder
 subprocess, not multiprocessing: Dask workers are daemon processes, which may not start
 multiprocessing children.
 """
+
 from __future__ import annotations
 
 import os
@@ -22,7 +23,8 @@ import struct
 import subprocess
 import sys
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 _HEADER = struct.Struct("<Q")
 
@@ -31,7 +33,7 @@ def _send(fd: int, message: Any) -> None:
     data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
     view = memoryview(_HEADER.pack(len(data)) + data)
     while view:
-        view = view[os.write(fd, view):]
+        view = view[os.write(fd, view) :]
 
 
 def _read_exactly(fd: int, n: int, deadline: float | None) -> bytes | None:
@@ -77,8 +79,13 @@ class Runner:
         # the child imports what its worker can (the worker's sys.path), and is not in the worker's
         # process group: a signal to the worker's group (Ctrl-C) stays the worker's
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-        proc = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                env=env, start_new_session=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", __name__],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            env=env,
+            start_new_session=True,
+        )
         self._proc = proc
         return proc
 

@@ -26,6 +26,7 @@ holds the GIL in every call, so one thread per worker). The FMU files are sent t
 bytes and written to each worker's temporary folder: no shared disk is assumed. Each run returns
 metrics, not its trajectory; a failed run is a row with its error message.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -35,16 +36,37 @@ import os
 import tempfile
 import time
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 BUILTIN = Path(__file__).resolve().parent / "sweeps"  # built-in sweep files, by name
-METRICS = ("converged", "t_1e3", "t_1e6", "switches", "peak_board_speed", "peak_q1_dot", "peak_q2_dot",
-           "peak_q3_dot", "min_margin", "left_board", "final_chi", "band", "t_band", "restarts", "holding",
-           "t_converged", "orientation_error", "tilt_error", "orientation_mode", "sim_time", "wall_time", "error")
+METRICS = (
+    "converged",
+    "t_1e3",
+    "t_1e6",
+    "switches",
+    "peak_board_speed",
+    "peak_q1_dot",
+    "peak_q2_dot",
+    "peak_q3_dot",
+    "min_margin",
+    "left_board",
+    "final_chi",
+    "band",
+    "t_band",
+    "restarts",
+    "holding",
+    "t_converged",
+    "orientation_error",
+    "tilt_error",
+    "orientation_mode",
+    "sim_time",
+    "wall_time",
+    "error",
+)
 _SWEEP_KEYS = {"name", "scenario", "samples", "seed", "stop_time", "settle", "step"}
 
 
@@ -123,18 +145,24 @@ def load(path: Path | str) -> Sweep:
     sweep = Sweep(
         name=str(sw.get("name", path.stem)),
         scenario=None if scen == "paper" else str((path.parent / scen).resolve()),
-        stop_time=float(sw.get("stop_time", 30.0)), step=float(sw.get("step", 1e-3)),
-        samples=int(sw.get("samples", 1)), seed=int(sw.get("seed", 0)), source=str(path),
+        stop_time=float(sw.get("stop_time", 30.0)),
+        step=float(sw.get("step", 1e-3)),
+        samples=int(sw.get("samples", 1)),
+        seed=int(sw.get("seed", 0)),
+        source=str(path),
         settle=float(sw.get("settle", 0.0)),
     )
     for axis, spec in data.get("axes", {}).items():
         if "." not in axis:
             raise SweepError(f"{path}: axis {axis!r}: expected 'instance.variable' or 'experiment.step'")
-        if not isinstance(spec, dict) or not ({"grid"} <= set(spec) <= {"grid", "with"}
-                                              or set(spec) in ({"uniform"}, {"normal"}, {"integers"})):
-            raise SweepError(f"{path}: axis {axis!r}: expected {{ grid = [...] }}, {{ grid = [...], with = {{ ... }} }}, "
-                             f"{{ uniform = [low, high] }}, {{ integers = [low, high] }} or "
-                             f"{{ normal = [mean, standard deviation] }}")
+        if not isinstance(spec, dict) or not (
+            {"grid"} <= set(spec) <= {"grid", "with"} or set(spec) in ({"uniform"}, {"normal"}, {"integers"})
+        ):
+            raise SweepError(
+                f"{path}: axis {axis!r}: expected {{ grid = [...] }}, {{ grid = [...], with = {{ ... }} }}, "
+                f"{{ uniform = [low, high] }}, {{ integers = [low, high] }} or "
+                f"{{ normal = [mean, standard deviation] }}"
+            )
         if "grid" in spec:
             values = spec["grid"]
             if not isinstance(values, list) or not values:
@@ -143,8 +171,10 @@ def load(path: Path | str) -> Sweep:
             linked = spec.get("with", {})
             for other, other_values in linked.items():
                 if "." not in other or not isinstance(other_values, list) or len(other_values) != len(values):
-                    raise SweepError(f"{path}: axis {axis!r}: with {other!r} needs a list of {len(values)} values "
-                                     f"for an 'instance.variable'")
+                    raise SweepError(
+                        f"{path}: axis {axis!r}: with {other!r} needs a list of {len(values)} values "
+                        f"for an 'instance.variable'"
+                    )
             if linked:
                 sweep.linked[axis] = dict(linked)
         elif "uniform" in spec:
@@ -154,16 +184,27 @@ def load(path: Path | str) -> Sweep:
             sweep.uniforms[axis] = (float(values[0]), float(values[1]))
         elif "integers" in spec:
             values = spec["integers"]
-            if not (isinstance(values, list) and len(values) == 2 and all(type(v) is int for v in values)
-                    and values[0] <= values[1]):
+            if not (
+                isinstance(values, list)
+                and len(values) == 2
+                and all(type(v) is int for v in values)
+                and values[0] <= values[1]
+            ):
                 raise SweepError(f"{path}: axis {axis!r}: integers must be [low, high], whole numbers, low <= high")
             sweep.integers[axis] = (values[0], values[1])
         else:
             values = spec["normal"]
-            if not (isinstance(values, list) and len(values) == 2 and all(isinstance(v, (int, float)) for v in values)
-                    and math.isfinite(values[0]) and math.isfinite(values[1]) and values[1] >= 0):
-                raise SweepError(f"{path}: axis {axis!r}: normal must be [mean, standard deviation], finite, "
-                                 "the deviation >= 0")
+            if not (
+                isinstance(values, list)
+                and len(values) == 2
+                and all(isinstance(v, (int, float)) for v in values)
+                and math.isfinite(values[0])
+                and math.isfinite(values[1])
+                and values[1] >= 0
+            ):
+                raise SweepError(
+                    f"{path}: axis {axis!r}: normal must be [mean, standard deviation], finite, the deviation >= 0"
+                )
             sweep.normals[axis] = (float(values[0]), float(values[1]))
     return sweep
 
@@ -208,8 +249,16 @@ def prepare(sweep: Sweep, build_dir: Path) -> tuple:
 _RUNNER = None  # this worker's runner.Runner, made on the first run with a time limit
 
 
-def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[str, bytes],
-            keep_runs: Path | None = None, settle: float = 0.0, run_timeout: float = 0.0) -> dict:
+def run_one(
+    settings: dict,
+    base,
+    stop_time: float,
+    step: float,
+    fmu_data: dict[str, bytes],
+    keep_runs: Path | None = None,
+    settle: float = 0.0,
+    run_timeout: float = 0.0,
+) -> dict:
     """Co-simulate one run (the base scenario with the settings applied); return its row of settings and
     metrics. The run ends `settle` s after the controller reports converged, or at stop_time. With
     keep_runs, the run's CSV and run information are written there as run-N.*. With run_timeout > 0
@@ -245,8 +294,16 @@ def run_one(settings: dict, base, stop_time: float, step: float, fmu_data: dict[
     return row
 
 
-def _simulate(settings: dict, base, stop_time: float, step: float, files: dict[str, str], keep_runs: Path | None,
-              settle: float, report: Callable[[dict], None] | None = None) -> dict:
+def _simulate(
+    settings: dict,
+    base,
+    stop_time: float,
+    step: float,
+    files: dict[str, str],
+    keep_runs: Path | None,
+    settle: float,
+    report: Callable[[dict], None] | None = None,
+) -> dict:
     """The metrics of one run (raises on failure); `report(metrics so far)` as it goes on."""
     import copy
 
@@ -277,12 +334,27 @@ def _simulate(settings: dict, base, stop_time: float, step: float, files: dict[s
         out = dict(sim_time=sim_time)
         if stats:
             s = stats[0].summary()
-            out.update(converged=s.converged, t_1e3=s.t_1e3, t_1e6=s.t_1e6, switches=s.switches,
-                       peak_board_speed=s.peak_board_speed, peak_q1_dot=s.peak_joint_speeds[0],
-                       peak_q2_dot=s.peak_joint_speeds[1], peak_q3_dot=s.peak_joint_speeds[2], min_margin=s.min_margin,
-                       left_board=s.left_board, final_chi=s.final_chi, band=s.band, t_band=s.t_band,
-                       restarts=s.restarts, holding=s.holding, t_converged=s.t_converged,
-                       orientation_error=s.orientation_error, tilt_error=s.tilt_error, orientation_mode=s.orientation_mode)
+            out.update(
+                converged=s.converged,
+                t_1e3=s.t_1e3,
+                t_1e6=s.t_1e6,
+                switches=s.switches,
+                peak_board_speed=s.peak_board_speed,
+                peak_q1_dot=s.peak_joint_speeds[0],
+                peak_q2_dot=s.peak_joint_speeds[1],
+                peak_q3_dot=s.peak_joint_speeds[2],
+                min_margin=s.min_margin,
+                left_board=s.left_board,
+                final_chi=s.final_chi,
+                band=s.band,
+                t_band=s.t_band,
+                restarts=s.restarts,
+                holding=s.holding,
+                t_converged=s.t_converged,
+                orientation_error=s.orientation_error,
+                tilt_error=s.tilt_error,
+                orientation_mode=s.orientation_mode,
+            )
         return out
 
     def on_rows(columns, rows):
@@ -303,10 +375,21 @@ def _simulate(settings: dict, base, stop_time: float, step: float, files: dict[s
         csv = Path(keep_runs) / f"run-{settings['run']}.csv"
         sc.stop_time, sc.step = n * step, step
         write_run_info(csv, sc)
-    r = master.simulate(sc.components, sc.connections, stop_time=n * step, step=step, start_time=0.0,
-                        algorithm=sc.algorithm, order=sc.order, keep=False, on_rows=on_rows,
-                        stop_when=case.stop_when_converged(sc), stop_after=settle, csv=csv,
-                        progress=progress if report is not None else None)
+    r = master.simulate(
+        sc.components,
+        sc.connections,
+        stop_time=n * step,
+        step=step,
+        start_time=0.0,
+        algorithm=sc.algorithm,
+        order=sc.order,
+        keep=False,
+        on_rows=on_rows,
+        stop_when=case.stop_when_converged(sc),
+        stop_after=settle,
+        csv=csv,
+        progress=progress if report is not None else None,
+    )
     return metrics(r.steps * step)
 
 
@@ -320,7 +403,7 @@ def _read_done(csv_path: Path, repair: bool = False) -> list[dict]:
         return []
     text = csv_path.read_text()
     if repair and text and not text.endswith("\n"):
-        text = text[:text.rfind("\n") + 1]
+        text = text[: text.rfind("\n") + 1]
         csv_path.write_text(text)
     rows = list(csv.DictReader(text.splitlines()))
     return [_typed(r) for r in rows if None not in r and None not in r.values()]  # whole rows only
@@ -395,9 +478,18 @@ def default_timeout(sweep: Sweep) -> float:
     return max(60.0, 10.0 * (sweep.stop_time + sweep.settle))
 
 
-def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = None, workers: int = 2,
-              resume: bool = False, progress: bool = True, keep_runs: Path | None = None,
-              run_timeout: float | None = None, tls: tuple[str, str, str] | None = None) -> list[dict]:
+def run_sweep(
+    sweep: Sweep,
+    build_dir: Path,
+    out: Path,
+    scheduler: str | None = None,
+    workers: int = 2,
+    resume: bool = False,
+    progress: bool = True,
+    keep_runs: Path | None = None,
+    run_timeout: float | None = None,
+    tls: tuple[str, str, str] | None = None,
+) -> list[dict]:
     """Run every run of the sweep on Dask; rows go to out.with_suffix('.csv') as they finish, and to
     `out` (Parquet) at the end. With resume, runs already in the CSV are not run again. With
     keep_runs (a folder the workers can write), each run's CSV is kept there (see run_one).
@@ -428,8 +520,22 @@ def run_sweep(sweep: Sweep, build_dir: Path, out: Path, scheduler: str | None = 
     rows = list(done)
     try:
         data_future = client.scatter(fmu_data, broadcast=True)
-        futures = [client.submit(run_one, r, base, sweep.stop_time, sweep.step, data_future, keep_runs, sweep.settle,
-                                 timeout, key=f"run-{sweep.name}-{r['run']}", pure=False) for r in todo]
+        futures = [
+            client.submit(
+                run_one,
+                r,
+                base,
+                sweep.stop_time,
+                sweep.step,
+                data_future,
+                keep_runs,
+                sweep.settle,
+                timeout,
+                key=f"run-{sweep.name}-{r['run']}",
+                pure=False,
+            )
+            for r in todo
+        ]
         new = not csv_path.exists()
         with open(csv_path, "a", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=columns)
@@ -466,10 +572,16 @@ def _connect(scheduler: str, tls: tuple[str, str, str] | None):
     try:
         return Client(scheduler, security=security, timeout=20)
     except Exception as exc:  # refused, unreachable, a TLS handshake that fails, no certificate for tls://
-        hint = (" (a tls:// scheduler needs the client's certificate: --tls-ca, --tls-cert and --tls-key, or "
-                "Dask's distributed.comm.tls configuration)" if scheduler.startswith("tls://") else "")
-        raise SweepError(f"cannot connect to the Dask scheduler at {scheduler}: {type(exc).__name__}: "
-                         f"{' '.join(str(exc).split())[:300]}{hint}") from None
+        hint = (
+            " (a tls:// scheduler needs the client's certificate: --tls-ca, --tls-cert and --tls-key, or "
+            "Dask's distributed.comm.tls configuration)"
+            if scheduler.startswith("tls://")
+            else ""
+        )
+        raise SweepError(
+            f"cannot connect to the Dask scheduler at {scheduler}: {type(exc).__name__}: "
+            f"{' '.join(str(exc).split())[:300]}{hint}"
+        ) from None
 
 
 def _bar(total: int, initial: int):
@@ -517,28 +629,41 @@ def summary_lines(rows: list[dict]) -> list[str]:
     failed = [r for r in rows if r["error"]]
     t = np.array([r["t_1e6"] for r in ok])
     t = t[np.isfinite(t)]
-    lines = [f"runs: {n}   converged: {len(ok)} ({100 * len(ok) / max(n, 1):.1f} %)   failed with an error: {len(failed)}"]
+    lines = [
+        f"runs: {n}   converged: {len(ok)} ({100 * len(ok) / max(n, 1):.1f} %)   failed with an error: {len(failed)}"
+    ]
     if len(t):
-        lines.append(f"time to |chi| <= 1e-6 ({len(t)} runs): median {np.median(t):.2f} s, worst {t.max():.2f} s, "
-                     f"best {t.min():.2f} s")
+        lines.append(
+            f"time to |chi| <= 1e-6 ({len(t)} runs): median {np.median(t):.2f} s, worst {t.max():.2f} s, "
+            f"best {t.min():.2f} s"
+        )
     if ok:
         band = np.array([r.get("band", math.nan) for r in ok], dtype=float)
-        lines.append(f"switches: median {np.median([r['switches'] for r in ok]):.0f}, worst {max(r['switches'] for r in ok)}"
-                     f"   smallest singularity margin: {min(r['min_margin'] for r in ok):.3f}")
+        lines.append(
+            f"switches: median {np.median([r['switches'] for r in ok]):.0f}, worst {max(r['switches'] for r in ok)}"
+            f"   smallest singularity margin: {min(r['min_margin'] for r in ok):.3f}"
+        )
         if np.isfinite(band).any():
-            lines.append(f"band reached: median {np.nanmedian(band):.0e}, worst {np.nanmax(band):.0e}   most restarts: "
-                         f"{max(int(r.get('restarts', -1)) for r in ok)}   holding: {sum(bool(r.get('holding')) for r in rows)}"
-                         f"   ball left the board: {sum(bool(r['left_board']) for r in rows)}")
+            lines.append(
+                f"band reached: median {np.nanmedian(band):.0e}, worst {np.nanmax(band):.0e}   most restarts: "
+                f"{max(int(r.get('restarts', -1)) for r in ok)}   holding: {sum(bool(r.get('holding')) for r in rows)}"
+                f"   ball left the board: {sum(bool(r['left_board']) for r in rows)}"
+            )
     for mode, name, key in ((2, "attitude", "orientation_error"), (1, "tilt", "tilt_error")):
         runs = [r for r in rows if _whole(r.get("orientation_mode")) == mode]
         if runs:
             done = [r for r in runs if r["converged"]]
             err = np.array([r[key] for r in runs], dtype=float)
             t_conv = np.array([r["t_converged"] for r in done], dtype=float)
-            lines.append(f"orientation_mode {mode} ({name}): {len(done)}/{len(runs)} converged   final {key.replace('_', ' ')}: "
-                         f"median {np.nanmedian(err):.2g} deg, worst {np.nanmax(err):.2g} deg" + (
-                             f"   converged from: median {np.median(t_conv):.2f} s, worst {t_conv.max():.2f} s"
-                             if len(t_conv) else ""))
+            lines.append(
+                f"orientation_mode {mode} ({name}): {len(done)}/{len(runs)} converged   final {key.replace('_', ' ')}: "
+                f"median {np.nanmedian(err):.2g} deg, worst {np.nanmax(err):.2g} deg"
+                + (
+                    f"   converged from: median {np.median(t_conv):.2f} s, worst {t_conv.max():.2f} s"
+                    if len(t_conv)
+                    else ""
+                )
+            )
     for r in failed[:5]:
         lines.append(f"  run {r['run']}: {r['error'][:160]}")
     return lines
@@ -552,14 +677,24 @@ def _whole(value) -> int | None:
         return None
 
 
-TABLE_METRICS = ("converged", "final_chi", "band", "t_band", "switches", "restarts", "holding", "min_margin",
-                 "left_board")
+TABLE_METRICS = (
+    "converged",
+    "final_chi",
+    "band",
+    "t_band",
+    "switches",
+    "restarts",
+    "holding",
+    "min_margin",
+    "left_board",
+)
 
 
 def table_lines(rows: list[dict]) -> list[str]:
     """A Markdown table of the runs: the settings that differ between them and the main metrics."""
-    settings = [c for c in rows[0] if c not in METRICS and c != "run"
-                and len({repr(r[c]) for r in rows}) > 1] if rows else []
+    settings = (
+        [c for c in rows[0] if c not in METRICS and c != "run" and len({repr(r[c]) for r in rows}) > 1] if rows else []
+    )
 
     def cell(v):
         if isinstance(v, bool) or isinstance(v, (int, np.integer)):
@@ -573,8 +708,13 @@ def table_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
-def plot_results(path: Path | str, png: Path | str, x: str | None = None, y: str | None = None,
-                 maps: list[tuple[str, str]] | None = None) -> Path:
+def plot_results(
+    path: Path | str,
+    png: Path | str,
+    x: str | None = None,
+    y: str | None = None,
+    maps: list[tuple[str, str]] | None = None,
+) -> Path:
     """The figure of a sweep's results. A gridded sweep (two or more grid axes, or `maps` given):
     maps of the worst final |chi| over pairs of axes (sweepmaps.py). Otherwise: the time to converge
     over two swept axes (failures marked) and distributions of the metrics."""
@@ -612,12 +752,19 @@ def plot_results(path: Path | str, png: Path | str, x: str | None = None, y: str
     ax.set_ylabel(y)
     ax.set_title(f"{len(t)} runs, {ok.sum()} converged")
     ax.grid(alpha=0.3)
-    for k, (name, label) in enumerate((("t_1e6", "time to 1e-6 [s]"), ("switches", "phase switches"),
-                                       ("min_margin", "smallest singularity margin"),
-                                       ("peak_board_speed", "peak board speed [m/s]"))[:2]):
+    for k, (name, label) in enumerate(
+        (
+            ("t_1e6", "time to 1e-6 [s]"),
+            ("switches", "phase switches"),
+            ("min_margin", "smallest singularity margin"),
+            ("peak_board_speed", "peak board speed [m/s]"),
+        )[:2]
+    ):
         a = fig.add_subplot(gs[k, 2])
         v = np.asarray(r[name], dtype=float)[ok]
-        a.hist(v[np.isfinite(v)], bins=30 if name != "switches" else np.arange(-0.5, v.max() + 1.5 if len(v) else 1.5, 1))
+        a.hist(
+            v[np.isfinite(v)], bins=30 if name != "switches" else np.arange(-0.5, v.max() + 1.5 if len(v) else 1.5, 1)
+        )
         a.set_xlabel(label)
         a.set_ylabel("runs")
     fig.suptitle(f"sweep {Path(path).stem}")

@@ -5,6 +5,7 @@ every start) and shows the largest final |chi| of those that did not fail; a fai
 error, the ball off the board, not converged, or holding still, out of restarts or time) marks its cell
 with a red cross, the count and the largest final |chi| those reached.
 """
+
 from __future__ import annotations
 
 import math
@@ -85,8 +86,15 @@ def plot_maps(r: dict[str, np.ndarray], png: Path | str, maps: list[tuple[str, s
                     reached = chi[cell & bad]
                     reached = reached[np.isfinite(reached)]
                     ax.plot(j, i - 0.05, "x", color="r", ms=12, mew=2.5)
-                    ax.text(j, i - 0.3, f"{n_bad}/{n}" + (f" ({reached.max():.0e})" if len(reached) else ""),
-                            ha="center", va="center", fontsize=7, color="r")
+                    ax.text(
+                        j,
+                        i - 0.3,
+                        f"{n_bad}/{n}" + (f" ({reached.max():.0e})" if len(reached) else ""),
+                        ha="center",
+                        va="center",
+                        fontsize=7,
+                        color="r",
+                    )
         image = ax.imshow(worst, origin="lower", cmap="viridis", norm=norm, aspect="auto")
         ax.set_xticks(range(len(xv)), [_label(v) for v in xv])
         ax.set_yticks(range(len(yv)), [_label(v) for v in yv])
@@ -95,8 +103,11 @@ def plot_maps(r: dict[str, np.ndarray], png: Path | str, maps: list[tuple[str, s
         ax.set_title(f"worst final |chi| over the other axes ({len(xs)} runs)", fontsize=10)
     if image is not None:
         fig.colorbar(image, ax=fig.axes, label="final |chi| (runs that did not fail)", shrink=0.9)
-    fig.suptitle(f"{title}: {int(bad.sum())} of {len(bad)} runs failed\n(red x: failed/runs in the cell, "
-                 f"and the worst final |chi| they reached)", fontsize=11)
+    fig.suptitle(
+        f"{title}: {int(bad.sum())} of {len(bad)} runs failed\n(red x: failed/runs in the cell, "
+        f"and the worst final |chi| they reached)",
+        fontsize=11,
+    )
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=100)

@@ -7,6 +7,7 @@ step's cost per row (docs/performance.md has the figures), so `CsvWriter` format
 simulation's critical path on a machine with two or more cores. The file is the same byte for
 byte as one written in-process (`format_rows` is used by both).
 """
+
 from __future__ import annotations
 
 import struct
@@ -31,7 +32,7 @@ def format_rows(values, n_cols: int) -> str:
         return ""
     # a list's str is the repr of each float, joined by ", " in C: as fast as %-formatting. repr
     # writes ".0" only as the whole fraction of an integral value, so ".0," and ".0\n" end one.
-    rows = "\n".join([str(flat[i:i + n_cols])[1:-1] for i in range(0, len(flat), n_cols)]) + "\n"
+    rows = "\n".join([str(flat[i : i + n_cols])[1:-1] for i in range(0, len(flat), n_cols)]) + "\n"
     return rows.replace(", ", ",").replace(".0,", ",").replace(".0\n", "\n")
 
 
@@ -46,7 +47,8 @@ class CsvWriter:
         try:
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", "ballplate.cosim.csvout", str(self.path), str(self.n_cols)],
-                stdin=subprocess.PIPE, stderr=subprocess.PIPE,
+                stdin=subprocess.PIPE,
+                stderr=subprocess.PIPE,
                 env=_child_env(),
             )
         except OSError:  # no interpreter to start (an embedded host): format in this process

@@ -6,14 +6,15 @@ GNU_UNIQUE symbols, like pythonfmu's, for good): unpacked anew for every run, ea
 another copy of them, and a process running many runs (a sweep's worker) would grow by that much
 every time. The folders are removed when the process exits.
 """
+
 from __future__ import annotations
 
 import atexit
 import hashlib
 import shutil
 import tempfile
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Callable, Iterable
 
 import numpy as np
 
@@ -37,6 +38,7 @@ def unpacked(path: Path) -> str:
         _UNPACKED[digest] = folder
     return folder
 
+
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
 
@@ -46,15 +48,27 @@ def status_name(status: int) -> str:
 
 # FMI types of the values an instance reads and writes, by standard: (ctypes name in fmpy, numpy type, family)
 _TYPES = {
-    2: {"Real": ("fmi2Real", "<f8", "real"), "Integer": ("fmi2Integer", "<i4", "integer"),
-        "Boolean": ("fmi2Boolean", "<i4", "boolean")},
-    3: {"Float64": ("fmi3Float64", "<f8", "real"), "Float32": ("fmi3Float32", "<f4", "real"),
-        "Int64": ("fmi3Int64", "<i8", "integer"), "UInt64": ("fmi3UInt64", "<u8", "integer"),
-        "Int32": ("fmi3Int32", "<i4", "integer"), "UInt32": ("fmi3UInt32", "<u4", "integer"),
-        "Int16": ("fmi3Int16", "<i2", "integer"), "UInt16": ("fmi3UInt16", "<u2", "integer"),
-        "Int8": ("fmi3Int8", "<i1", "integer"), "UInt8": ("fmi3UInt8", "<u1", "integer"),
-        "Boolean": ("fmi3Boolean", "?", "boolean")},
+    2: {
+        "Real": ("fmi2Real", "<f8", "real"),
+        "Integer": ("fmi2Integer", "<i4", "integer"),
+        "Boolean": ("fmi2Boolean", "<i4", "boolean"),
+    },
+    3: {
+        "Float64": ("fmi3Float64", "<f8", "real"),
+        "Float32": ("fmi3Float32", "<f4", "real"),
+        "Int64": ("fmi3Int64", "<i8", "integer"),
+        "UInt64": ("fmi3UInt64", "<u8", "integer"),
+        "Int32": ("fmi3Int32", "<i4", "integer"),
+        "UInt32": ("fmi3UInt32", "<u4", "integer"),
+        "Int16": ("fmi3Int16", "<i2", "integer"),
+        "UInt16": ("fmi3UInt16", "<u2", "integer"),
+        "Int8": ("fmi3Int8", "<i1", "integer"),
+        "UInt8": ("fmi3UInt8", "<u1", "integer"),
+        "Boolean": ("fmi3Boolean", "?", "boolean"),
+    },
 }
+
+
 def _whole(x) -> int:
     """An Integer start value: a whole number (3 or 3.0), never a fraction cut short (int(1.7) is 1)."""
     if isinstance(x, float) and not x.is_integer():
@@ -95,8 +109,10 @@ class Instance:
         except Exception as exc:
             raise MasterError(f"{self.name}: {self.path} is not a readable FMU ({exc})") from None
         if self.md.fmiVersion not in ("2.0", "3.0") or self.md.coSimulation is None:
-            raise MasterError(f"{self.name}: {self.path} is not an FMI 2.0 or 3.0 co-simulation FMU "
-                              f"(fmiVersion {self.md.fmiVersion!r})")
+            raise MasterError(
+                f"{self.name}: {self.path} is not an FMI 2.0 or 3.0 co-simulation FMU "
+                f"(fmiVersion {self.md.fmiVersion!r})"
+            )
         self.version = int(self.md.fmiVersion[0])
         self.prefix = f"fmi{self.version}"
         self.vars = {v.name: v for v in self.md.modelVariables}
@@ -112,6 +128,7 @@ class Instance:
             self.log.append(text)
             if log_to is not None:
                 log_to(f"{self.name}: {text}")
+
         return logger
 
     def _instantiate(self, unzipdir: str, log_to) -> None:
@@ -120,13 +137,21 @@ class Instance:
             if self.version == 2:
                 from fmpy.fmi2 import FMU2Slave
 
-                self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=unzipdir,
-                                     modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+                self.fmu = FMU2Slave(
+                    guid=self.md.guid,
+                    unzipDirectory=unzipdir,
+                    modelIdentifier=self.md.coSimulation.modelIdentifier,
+                    instanceName=self.name,
+                )
             else:
                 from fmpy.fmi3 import FMU3Slave
 
-                self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=unzipdir,
-                                     modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+                self.fmu = FMU3Slave(
+                    guid=self.md.guid,
+                    unzipDirectory=unzipdir,
+                    modelIdentifier=self.md.coSimulation.modelIdentifier,
+                    instanceName=self.name,
+                )
         except Exception as exc:
             raise MasterError(f"{self.name}: cannot load the binary of {self.path} ({exc})") from None
         try:
@@ -134,8 +159,9 @@ class Instance:
                 self._callbacks = _fmi2_callbacks(lambda env, name, status, category, message: logger(status, message))
                 self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
             else:
-                self.fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message:
-                                     logger(status, message))
+                self.fmu.instantiate(
+                    loggingOn=True, logMessage=lambda env, status, category, message: logger(status, message)
+                )
         except Exception as exc:
             raise MasterError(self.failure(f"instantiate failed ({exc})")) from None
         self.instantiated = True
@@ -145,7 +171,9 @@ class Instance:
         """The model variable `name` (MasterError naming the others if there is none, or of another causality)."""
         v = self.vars.get(name)
         if v is None:
-            raise MasterError(f"{self.name} ({self.path.name}) has no variable {name!r}; it has: {', '.join(sorted(self.vars))}")
+            raise MasterError(
+                f"{self.name} ({self.path.name}) has no variable {name!r}; it has: {', '.join(sorted(self.vars))}"
+            )
         if causality is not None and v.causality not in causality:
             raise MasterError(f"{self.name}.{name} is a {v.causality}, expected {' or '.join(causality)}")
         return v
@@ -175,8 +203,9 @@ class Instance:
         n = 1
         for d in dims:
             if d.start is None:
-                raise MasterError(f"{self.name}.{name}: an array whose size a structural parameter gives is not "
-                                  "supported")
+                raise MasterError(
+                    f"{self.name}.{name}: an array whose size a structural parameter gives is not supported"
+                )
             n *= int(d.start)
         return n
 
@@ -262,9 +291,11 @@ class Instance:
         cause, e.g. a call with the wrong type long before), then the last lines of its log."""
         first_error = next((line for line in self.log if line.startswith(("[Error]", "[Fatal]"))), None)
         log = "".join(f"\n    {line}" for line in self.log[-20:])
-        return (f"{self.name} ({self.path.name}): {what}"
-                + (f"\n  first error logged by the FMU: {first_error}" if first_error else "")
-                + (f"\n  FMU log:{log}" if log else ""))
+        return (
+            f"{self.name} ({self.path.name}): {what}"
+            + (f"\n  first error logged by the FMU: {first_error}" if first_error else "")
+            + (f"\n  FMU log:{log}" if log else "")
+        )
 
     def fail(self, function: str, status: int, t: float) -> None:
         """Raise the MasterError of a failed FMI call at time t."""
@@ -286,8 +317,12 @@ class Instance:
 
 def _fmi2_callbacks(logger):
     from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE)
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
 
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(logger)

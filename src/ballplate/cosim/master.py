@@ -19,14 +19,16 @@ functions directly through ctypes with preallocated arrays (plan.py). A failing 
 with a MasterError naming the instance, the time, the status and the FMU's own log; the CSV
 written so far is kept as NAME.partial.csv and never renamed to NAME.csv.
 """
+
 from __future__ import annotations
 
 import math
 import os
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -175,7 +177,9 @@ def _validate(components, connections, stop_time, step, start_time, algorithm, o
     if n_steps < 0:
         raise MasterError(f"stop_time = {stop_time!r} s is before the checkpoint's time {start_time + k0 * step!r} s")
     if abs((n_steps + k0) * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
-        raise MasterError(f"stop_time - start_time = {stop_time - start_time!r} s is not a whole number of steps of {step!r} s")
+        raise MasterError(
+            f"stop_time - start_time = {stop_time - start_time!r} s is not a whole number of steps of {step!r} s"
+        )
     return Run(names, order, conns, start_time, stop_time, step, algorithm, every, k0, n_steps, saved)
 
 
@@ -214,8 +218,11 @@ def _partial(csv_path: Path) -> Path:
 def _first_row(plan: Plan, log: RowLog, run: Run) -> None:
     """Propagate the initial outputs and log them (a resumed run's first row was logged before)."""
     names = run.names
-    exchange([g for n in names for g in plan.gets(n)], [s for n in names for s in plan.sets(n)],
-             run.start_time + run.k0 * run.step)
+    exchange(
+        [g for n in names for g in plan.gets(n)],
+        [s for n in names for s in plan.sets(n)],
+        run.start_time + run.k0 * run.step,
+    )
     if run.saved:
         log.rows = run.k0 // run.every + 1
     else:

@@ -9,9 +9,11 @@ values are gathered (and converted, between FMI 2.0 and 3.0 types of one family:
 Integer and Int32, Boolean and Boolean) into the link's own buffer. The calls of the step loop are
 bound once, as NamedTuples of C functions and their arguments.
 """
+
 from __future__ import annotations
 
-from typing import Callable, NamedTuple, Sequence
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,16 +45,25 @@ class Link:
     """Values passed from one block to one instance's inputs each time the block is read."""
 
     def __init__(self, block: Block, dst: Instance, dst_type: str, pairs: list[tuple[str, str]]):
-        self.block, self.dst, self.dst_type, self.pairs = block, dst, dst_type, pairs  # (source label, destination label)
+        self.block, self.dst, self.dst_type, self.pairs = (
+            block,
+            dst,
+            dst_type,
+            pairs,
+        )  # (source label, destination label)
         self.variables = list(dict.fromkeys(_variable(d) for _, d in pairs))
         expected = [label for v in self.variables for label in dst.labels(v)]
         if [d for _, d in pairs] != expected:
-            raise MasterError(f"connections to {dst.name}: an array input must be connected whole and in order "
-                              f"(got {[d for _, d in pairs]}, need {expected})")
+            raise MasterError(
+                f"connections to {dst.name}: an array input must be connected whole and in order "
+                f"(got {[d for _, d in pairs]}, need {expected})"
+            )
         self.n = len(pairs)
 
     def bind(self) -> None:
-        self.vrs = (self.dst.vr_type() * len(self.variables))(*[self.dst.vars[v].valueReference for v in self.variables])
+        self.vrs = (self.dst.vr_type() * len(self.variables))(
+            *[self.dst.vars[v].valueReference for v in self.variables]
+        )
         src_index = [self.block.index[s] for s, _ in self.pairs]
         same_ctype = self.block.inst.ctype(self.block.vtype) is self.dst.ctype(self.dst_type)
         if src_index == list(range(self.n)) and same_ctype:
@@ -112,8 +123,10 @@ class Plan:
         # widest first; types of one width in the order the instances list them (not a set's: its order
         # follows PYTHONHASHSEED, and so did the CSV's columns)
         kinds = dict.fromkeys(t for inst in instances.values() for t in inst.value_types())
-        widths = sorted(kinds, key=lambda t: -max(np.dtype(i.numpy_type(t)).itemsize for i in instances.values()
-                                                  if t in i.value_types()))
+        widths = sorted(
+            kinds,
+            key=lambda t: -max(np.dtype(i.numpy_type(t)).itemsize for i in instances.values() if t in i.value_types()),
+        )
         for vtype in widths:
             for name, inst in instances.items():
                 if vtype not in inst.value_types():
@@ -126,7 +139,9 @@ class Plan:
         self.links: dict[str, list[Link]] = {n: [] for n in instances}
         for (si, di, vtype, dst_type), pairs in groups.items():
             self.links[si].append(Link(self.blocks[(si, vtype)], instances[di], dst_type, pairs))
-        self.dtype = np.dtype([(f"b{i}", b.inst.numpy_type(b.vtype), (b.n,)) for i, b in enumerate(self.blocks.values())])
+        self.dtype = np.dtype(
+            [(f"b{i}", b.inst.numpy_type(b.vtype), (b.n,)) for i, b in enumerate(self.blocks.values())]
+        )
         self.row = bytearray(self.dtype.itemsize)  # one row buffer holds every block's values
         for i, b in enumerate(self.blocks.values()):
             b.bind(self.row, self.dtype.fields[f"b{i}"][1])
@@ -136,8 +151,11 @@ class Plan:
         self.columns = ["time"] + [f"{b.inst.name}.{x}" for b in self.blocks.values() for x in b.labels]
 
     def gets(self, name: str) -> list[GetCall]:
-        return [GetCall(b.inst.raw(f"{b.inst.prefix}Get{b.vtype}"), b.args(), b.inst, f"{b.inst.prefix}Get{b.vtype}")
-                for (i, _), b in self.blocks.items() if i == name]
+        return [
+            GetCall(b.inst.raw(f"{b.inst.prefix}Get{b.vtype}"), b.args(), b.inst, f"{b.inst.prefix}Get{b.vtype}")
+            for (i, _), b in self.blocks.items()
+            if i == name
+        ]
 
     def sets(self, name: str) -> list[SetCall]:
         out = []
@@ -151,8 +169,16 @@ class Plan:
         out = []
         for n in order:
             inst = self.instances[n]
-            out.append(Stage(inst.raw(f"{inst.prefix}DoStep"), inst.fmu.component, inst.do_step_extra(), inst,
-                             self.gets(n) if exchange_after_each else [], self.sets(n) if exchange_after_each else []))
+            out.append(
+                Stage(
+                    inst.raw(f"{inst.prefix}DoStep"),
+                    inst.fmu.component,
+                    inst.do_step_extra(),
+                    inst,
+                    self.gets(n) if exchange_after_each else [],
+                    self.sets(n) if exchange_after_each else [],
+                )
+            )
         return out
 
     def output_slot(self, variable: str) -> tuple[object, int]:
@@ -189,8 +215,9 @@ def _resolve(instances: dict[str, Instance], connections: Sequence[Connection]) 
         si, sv, di, dv = c.ends()
         for inst_name in (si, di):
             if inst_name not in instances:
-                raise MasterError(f"connection {c.src} -> {c.dst}: no instance {inst_name!r} "
-                                  f"(instances: {', '.join(instances)})")
+                raise MasterError(
+                    f"connection {c.src} -> {c.dst}: no instance {inst_name!r} (instances: {', '.join(instances)})"
+                )
         src, dst = instances[si], instances[di]
         src_var, src_labels = _ends(src, sv, ("output",), f"{c.src} -> {c.dst}")
         dst_var, dst_labels = _ends(dst, dv, ("input",), f"{c.src} -> {c.dst}")

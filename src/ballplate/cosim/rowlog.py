@@ -1,4 +1,5 @@
 """Logged rows: raw bytes per step, converted per chunk to float rows for the CSV, a callback and memory."""
+
 from __future__ import annotations
 
 import time
@@ -33,7 +34,7 @@ class RowLog:
         col = 1
         for name in self.dtype.names:
             n = self.dtype[name].shape[0]
-            rows[:, col:col + n] = raw[name]
+            rows[:, col : col + n] = raw[name]
             col += n
         del raw
         self.history.clear()

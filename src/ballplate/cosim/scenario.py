@@ -9,12 +9,13 @@ Sections and keys (anything else is an error naming the key):
 Named FMUs are names (without ".fmu") that the caller knows how to provide, e.g. FMUs it builds:
 `load` keeps them as names and `resolve` points them at files.
 """
+
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Collection, Mapping
 
 from .system import Component, Connection, MasterError
 
@@ -52,8 +53,10 @@ class Scenario:
 def _check_keys(where: str, table: dict, allowed: set[str], source: str) -> None:
     unknown = set(table) - allowed
     if unknown:
-        raise ScenarioError(f"{source}: unknown key(s) {', '.join(sorted(unknown))} in [{where or 'top level'}]; "
-                            f"allowed: {', '.join(sorted(allowed))}")
+        raise ScenarioError(
+            f"{source}: unknown key(s) {', '.join(sorted(unknown))} in [{where or 'top level'}]; "
+            f"allowed: {', '.join(sorted(allowed))}"
+        )
 
 
 def load(path: str | Path, named: Collection[str] = ()) -> Scenario:
@@ -79,8 +82,9 @@ def parse(text: str, source: str, base: Path, named: Collection[str] = ()) -> Sc
     for name, table in doc.get("components", {}).items():
         _check_keys(f"components.{name}", table, _KEYS["component"], source)
         if "fmu" not in table:
-            raise ScenarioError(f"{source}: [components.{name}] needs fmu = a named FMU ({', '.join(named) or 'none'}) "
-                                "or a path")
+            raise ScenarioError(
+                f"{source}: [components.{name}] needs fmu = a named FMU ({', '.join(named) or 'none'}) or a path"
+            )
         fmu = table["fmu"]
         if fmu in named:
             by_name.add(fmu)
@@ -94,11 +98,18 @@ def parse(text: str, source: str, base: Path, named: Collection[str] = ()) -> Sc
     except MasterError as exc:
         raise ScenarioError(f"{source}: {exc}") from None
     return Scenario(
-        comps, links,
-        start_time=float(exp.get("start_time", 0.0)), stop_time=float(exp.get("stop_time", 30.0)),
-        step=float(exp.get("step", 1e-3)), algorithm=exp.get("algorithm", "gauss-seidel"),
-        order=exp.get("order"), csv=out.get("csv"), plot=out.get("plot"), every=int(out.get("every", 1)),
-        source=source, named_fmus=by_name,
+        comps,
+        links,
+        start_time=float(exp.get("start_time", 0.0)),
+        stop_time=float(exp.get("stop_time", 30.0)),
+        step=float(exp.get("step", 1e-3)),
+        algorithm=exp.get("algorithm", "gauss-seidel"),
+        order=exp.get("order"),
+        csv=out.get("csv"),
+        plot=out.get("plot"),
+        every=int(out.get("every", 1)),
+        source=source,
+        named_fmus=by_name,
     )
 
 

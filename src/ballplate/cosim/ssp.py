@@ -9,6 +9,7 @@ Integer); SSP 1.0 has no arrays, so an FMI 3.0 array variable has no connector, 
 or from one of its elements cannot be written: `unconnectable` lists those, `export_ssp` leaves them out
 and names them in the system's description.
 """
+
 from __future__ import annotations
 
 import zipfile
@@ -34,9 +35,15 @@ def _q(tag: str) -> str:
 
 
 # the SSP 1.0 connector type of each FMI 2.0 and 3.0 type (SSP 1.0 knows Real, Integer, Boolean, String)
-SSP_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String", "Float64": "Real",
-             "Float32": "Real", **{t: "Integer" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32",
-                                                          "Int64", "UInt64")}}
+SSP_TYPES = {
+    "Real": "Real",
+    "Integer": "Integer",
+    "Boolean": "Boolean",
+    "String": "String",
+    "Float64": "Real",
+    "Float32": "Real",
+    **{t: "Integer" for t in ("Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")},
+}
 
 
 def _value_text(value, vtype: str) -> str:
@@ -52,8 +59,11 @@ def connectors(fmu: Path | str) -> set[str]:
     outputs of an SSP 1.0 type that are no array."""
     from fmpy import read_model_description
 
-    return {v.name for v in read_model_description(str(fmu)).modelVariables
-            if v.causality in KINDS and not getattr(v, "dimensions", None) and v.type in SSP_TYPES}
+    return {
+        v.name
+        for v in read_model_description(str(fmu)).modelVariables
+        if v.causality in KINDS and not getattr(v, "dimensions", None) and v.type in SSP_TYPES
+    }
 
 
 def unconnectable(sc: Scenario, fmu_paths: dict[str, Path]) -> list:
@@ -84,23 +94,33 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
     left_out = unconnectable(sc, fmu_paths)
     if left_out:
         description = (f"{description.rstrip('.')}. " if description else "") + left_out_text(left_out)
-    system = SubElement(root, _q("ssd:System"), {"name": name, "description": description} if description
-                        else {"name": name})
+    system = SubElement(
+        root, _q("ssd:System"), {"name": name, "description": description} if description else {"name": name}
+    )
     elements = SubElement(system, _q("ssd:Elements"))
     units: dict[str, dict[str, str]] = {}
     for comp in sc.components:
         md = read_model_description(str(fmu_paths[comp.name]))
         for u in md.unitDefinitions:
             b = u.baseUnit
-            units[u.name] = {k: str(getattr(b, k)) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-                             if b is not None and getattr(b, k)}
+            units[u.name] = {
+                k: str(getattr(b, k))
+                for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+                if b is not None and getattr(b, k)
+            }
         by_name = {v.name: v for v in md.modelVariables}
         unknown = sorted(set(comp.start) - set(by_name))
         if unknown:
             raise ValueError(f"{comp.name}: start values for unknown variables {unknown}")
-        el = SubElement(elements, _q("ssd:Component"), {
-            "name": comp.name, "type": "application/x-fmu-sharedlibrary",
-            "source": f"resources/{Path(fmu_paths[comp.name]).name}"})
+        el = SubElement(
+            elements,
+            _q("ssd:Component"),
+            {
+                "name": comp.name,
+                "type": "application/x-fmu-sharedlibrary",
+                "source": f"resources/{Path(fmu_paths[comp.name]).name}",
+            },
+        )
         named = connectors(fmu_paths[comp.name])
         listed = SubElement(el, _q("ssd:Connectors"))
         for v in md.modelVariables:
@@ -124,14 +144,21 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
         if c in left_out:
             continue
         si, sv, di, dv = c.ends()
-        SubElement(connections, _q("ssd:Connection"), {
-            "startElement": si, "startConnector": sv, "endElement": di, "endConnector": dv})
+        SubElement(
+            connections,
+            _q("ssd:Connection"),
+            {"startElement": si, "startConnector": sv, "endElement": di, "endConnector": dv},
+        )
     if units:
         u_el = SubElement(root, _q("ssd:Units"))
         for uname, base in units.items():
             SubElement(SubElement(u_el, _q("ssc:Unit"), {"name": uname}), _q("ssc:BaseUnit"), base)
-    exp = SubElement(root, _q("ssd:DefaultExperiment"), {"startTime": repr(sc.start_time), "stopTime": repr(sc.stop_time)})
-    ann = SubElement(SubElement(exp, _q("ssd:Annotations")), _q("ssc:Annotation"), {"type": "com.opensimulationplatform"})
+    exp = SubElement(
+        root, _q("ssd:DefaultExperiment"), {"startTime": repr(sc.start_time), "stopTime": repr(sc.stop_time)}
+    )
+    ann = SubElement(
+        SubElement(exp, _q("ssd:Annotations")), _q("ssc:Annotation"), {"type": "com.opensimulationplatform"}
+    )
     SubElement(SubElement(ann, _q("osp:Algorithm")), _q("osp:FixedStepAlgorithm"), {"baseStepSize": repr(sc.step)})
     indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")

@@ -1,4 +1,5 @@
 """What a co-simulated system is made of: components, connections; and the master's error."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -26,7 +27,7 @@ class Connection:
     dst: str
 
     @classmethod
-    def parse(cls, text: str) -> "Connection":
+    def parse(cls, text: str) -> Connection:
         """From "plant.xb -> controller.xb"."""
         parts = [p.strip() for p in text.split("->")]
         if len(parts) != 2 or not all("." in p for p in parts):

@@ -34,6 +34,7 @@ the FMU class) as the dialect completes it.
 The adapter scripts live in the top-level fmu_src/ of the source tree and are installed with the
 package as `ballplate.fmu.adapters`, so building works from a checkout and from an installed wheel.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -70,7 +71,7 @@ _COMMON_FMU_MODULES = ("__init__.py", "slave.py", "variables.py", "state.py", "u
 # when another FMU's runs (another build's may hold other modules; of another Python version it is
 # not used), and the standard-library modules this FMU uses are imported now: a host may delete the
 # other FMU's folder while this one goes on. In any other process (a Python host) it does nothing.
-_BOOT = '''import os as _os
+_BOOT = """import os as _os
 import sys as _sys
 
 if _sys._xoptions.get("ballplate_runtime"):
@@ -89,7 +90,7 @@ if _sys._xoptions.get("ballplate_runtime"):
             __import__(_name)
         except Exception:
             pass
-'''
+"""
 _ENTRY_FMI2 = '''"""The module pythonfmu imports for {model}: its FMI 2.0 class, from this FMU's private package."""
 {boot}
 from {package}.fmu.adapters.{adapter} import {model} as _Adapter
@@ -167,22 +168,29 @@ def adapter_script(model: str) -> Path:
     return script
 
 
-def source_digest(script: Path, build_python: str = native.BUILD_PYTHON, fmi: int = 2,
-                  host_python: bool = False) -> str:
+def source_digest(
+    script: Path, build_python: str = native.BUILD_PYTHON, fmi: int = 2, host_python: bool = False
+) -> str:
     """Digest of what decides an FMU: its standard and kind, its script, the bundled files, the
     pythonfmu runtime and its version, the loader's sources and settings, the Python recorded as the
     build's (and, for the self-contained kind, its version and libpython, which it carries), and the
     modules that build it."""
     standard = STANDARDS[fmi]
     runtime = _runtime_dir(standard)
-    kind = "host-python" if host_python else \
-        f"self-contained {sys.version} {runtime_module.build_interpreter().libpython}"
+    kind = (
+        "host-python" if host_python else f"self-contained {sys.version} {runtime_module.build_interpreter().libpython}"
+    )
     h = hashlib.sha256(f"FMI {fmi} {standard.runtime} {_runtime_version(standard)} {kind}".encode())
-    parts = [(f"adapters/{script.name}", script), ("adapters/__init__.py", script.with_name("__init__.py")),
-             *((p.relative_to(PACKAGE_DIR).as_posix(), p) for p in bundled_files(fmi)),
-             *((f"_{standard.runtime}/{m}", runtime / m) for m in standard.module().RUNTIME_MODULES),
-             *((f"native/{p.name}", p) for p in native.source_files(fmi)), ("build.py", Path(__file__)),
-             ("runtime.py", Path(runtime_module.__file__)), ("exercise.py", runtime_module._EXERCISE)]
+    parts = [
+        (f"adapters/{script.name}", script),
+        ("adapters/__init__.py", script.with_name("__init__.py")),
+        *((p.relative_to(PACKAGE_DIR).as_posix(), p) for p in bundled_files(fmi)),
+        *((f"_{standard.runtime}/{m}", runtime / m) for m in standard.module().RUNTIME_MODULES),
+        *((f"native/{p.name}", p) for p in native.source_files(fmi)),
+        ("build.py", Path(__file__)),
+        ("runtime.py", Path(runtime_module.__file__)),
+        ("exercise.py", runtime_module._EXERCISE),
+    ]
     for name, path in parts:
         h.update(name.encode())
         h.update(path.read_bytes())
@@ -212,8 +220,13 @@ class HostPythonWarning(UserWarning):
     """The build made host-Python FMUs because a self-contained one cannot be made here."""
 
 
-def build_fmus(dest: Path | str | None = None, force: bool = False, quiet: bool = True, fmi: int = 2,
-               host_python: bool | None = None) -> dict[str, Path]:
+def build_fmus(
+    dest: Path | str | None = None,
+    force: bool = False,
+    quiet: bool = True,
+    fmi: int = 2,
+    host_python: bool | None = None,
+) -> dict[str, Path]:
     """Build (or reuse up-to-date) BallPlatePlant.fmu and TimeStateController.fmu of FMI version `fmi`
     (2 or 3) into dest (default: `default_dest(fmi)`); return their paths.
 
@@ -226,8 +239,10 @@ def build_fmus(dest: Path | str | None = None, force: bool = False, quiet: bool 
         raise BuildError(f"FMI version {fmi!r}: must be one of {sorted(STANDARDS)}")
     dest = Path(dest) if dest is not None else default_dest(fmi)
     if host_python is None:
-        host_python = not force and all(_built_digest(dest / f"{m}.fmu") == source_digest(
-            adapter_script(m), fmi=fmi, host_python=True) for m in FMUS)
+        host_python = not force and all(
+            _built_digest(dest / f"{m}.fmu") == source_digest(adapter_script(m), fmi=fmi, host_python=True)
+            for m in FMUS
+        )
     why = None if host_python else runtime_module.why_not_self_contained()
     host_python = host_python or why is not None
     dest.mkdir(parents=True, exist_ok=True)
@@ -239,16 +254,22 @@ def build_fmus(dest: Path | str | None = None, force: bool = False, quiet: bool 
         except native.CompilerError as exc:
             raise BuildError(str(exc)) from None
         if why:
-            warnings.warn(f"building host-Python FMUs (they need a Python 3.11+ on the host), not self-contained "
-                          f"ones: {why}", HostPythonWarning, stacklevel=2)
+            warnings.warn(
+                f"building host-Python FMUs (they need a Python 3.11+ on the host), not self-contained ones: {why}",
+                HostPythonWarning,
+                stacklevel=2,
+            )
     with tempfile.TemporaryDirectory(prefix="ballplate_build_") as tmp:
         for model in stale:
             fmu = dest / f"{model}.fmu"
-            _build_one(STANDARDS[fmi], model, adapter_script(model), fmu, digests[model], Path(tmp) / model,
-                       host_python)
+            _build_one(
+                STANDARDS[fmi], model, adapter_script(model), fmu, digests[model], Path(tmp) / model, host_python
+            )
             if not quiet:
-                print(f"built {fmu} ({'host-Python' if host_python else 'self-contained'}, "
-                      f"{fmu.stat().st_size / 1e6:.2f} MB)")
+                print(
+                    f"built {fmu} ({'host-Python' if host_python else 'self-contained'}, "
+                    f"{fmu.stat().st_size / 1e6:.2f} MB)"
+                )
     out = {m: dest / f"{m}.fmu" for m in FMUS}
     return out
 
@@ -276,17 +297,22 @@ def _stage(standard: Standard, model: str, script: Path, digest: str, folder: Pa
     root = res / package
     runtime, runtime_copy = _runtime_dir(standard), root / "fmu" / f"_{standard.runtime}"
     copies = [(p, root / p.relative_to(PACKAGE_DIR)) for p in bundled_files(standard.version)]
-    copies += [(script.with_name("__init__.py"), root / "fmu" / "adapters" / "__init__.py"),
-               (script, root / "fmu" / "adapters" / script.name)]
+    copies += [
+        (script.with_name("__init__.py"), root / "fmu" / "adapters" / "__init__.py"),
+        (script, root / "fmu" / "adapters" / script.name),
+    ]
     copies += [(runtime / m, runtime_copy / m) for m in standard.module().RUNTIME_MODULES]
     for source, target in copies:
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(source, target)
-    (runtime_copy / "__init__.py").write_text(f'"""{standard.runtime} {_runtime_version(standard)}: its Python '
-                                              f'runtime, as this FMU carries it (see ../{standard.dialect}.py)."""\n')
+    (runtime_copy / "__init__.py").write_text(
+        f'"""{standard.runtime} {_runtime_version(standard)}: its Python '
+        f'runtime, as this FMU carries it (see ../{standard.dialect}.py)."""\n'
+    )
     boot = _BOOT.format(platform=standard.platform, folder=runtime_module.FOLDER, modules=runtime_module.MODULE_LIST)
-    (res / f"{entry}.py").write_text(standard.entry.format(model=model, package=package, adapter=script.stem,
-                                                           boot=boot))
+    (res / f"{entry}.py").write_text(
+        standard.entry.format(model=model, package=package, adapter=script.stem, boot=boot)
+    )
     (res / "slavemodule.txt").write_text(entry)
     (res / "build_digest.txt").write_text(digest)
     return res
@@ -304,24 +330,35 @@ def _model_description(standard: Standard, model: str, res: Path, host_python: b
 def _dependencies(standard: Standard, glibc: tuple[int, int] | None, glibcxx: tuple[int, ...] | None = None) -> str:
     """documentation/externalDependencies.txt: what the FMU needs on the host."""
     if glibc is None:
-        return (f"This FMU runs its model in a Python of the host: it needs x86_64 Linux with a Python "
-                f"{native.MIN_PYTHON[0]}.{native.MIN_PYTHON[1]} or newer that has a shared libpython (no packages). "
-                f"A host written in Python runs it in its own interpreter; any other host gets the one named by "
-                f"${native.ENVIRONMENT_VARIABLE}, else the interpreter it was built with, else python3 on PATH, "
-                f"/usr/local/bin/python3 or /usr/bin/python3.\nBinaries: binaries/{standard.platform} only.\n")
-    cxx = (f" and libstdc++ with GLIBCXX_{'.'.join(map(str, glibcxx))} or newer (the C++ runtime of GCC; "
-           f"{standard.runtime}'s wrapper is C++)") if glibcxx else ""
-    return (f"This FMU is self-contained: it needs x86_64 Linux with glibc {glibc[0]}.{glibc[1]} or newer{cxx}, and "
-            f"nothing else: no Python. It carries its Python {sys.version_info[0]}.{sys.version_info[1]} runtime "
-            f"(binaries/"
-            f"{standard.platform}/{runtime_module.FOLDER}/: libpython, the standard-library modules it imports, "
-            f"their extension modules and libraries). A host written in Python 3.11 or newer runs it in its own "
-            f"interpreter instead (no packages needed); ${native.ENVIRONMENT_VARIABLE} names another Python to use.\n"
-            f"Binaries: binaries/{standard.platform} only.\n")
+        return (
+            f"This FMU runs its model in a Python of the host: it needs x86_64 Linux with a Python "
+            f"{native.MIN_PYTHON[0]}.{native.MIN_PYTHON[1]} or newer that has a shared libpython (no packages). "
+            f"A host written in Python runs it in its own interpreter; any other host gets the one named by "
+            f"${native.ENVIRONMENT_VARIABLE}, else the interpreter it was built with, else python3 on PATH, "
+            f"/usr/local/bin/python3 or /usr/bin/python3.\nBinaries: binaries/{standard.platform} only.\n"
+        )
+    cxx = (
+        (
+            f" and libstdc++ with GLIBCXX_{'.'.join(map(str, glibcxx))} or newer (the C++ runtime of GCC; "
+            f"{standard.runtime}'s wrapper is C++)"
+        )
+        if glibcxx
+        else ""
+    )
+    return (
+        f"This FMU is self-contained: it needs x86_64 Linux with glibc {glibc[0]}.{glibc[1]} or newer{cxx}, and "
+        f"nothing else: no Python. It carries its Python {sys.version_info[0]}.{sys.version_info[1]} runtime "
+        f"(binaries/"
+        f"{standard.platform}/{runtime_module.FOLDER}/: libpython, the standard-library modules it imports, "
+        f"their extension modules and libraries). A host written in Python 3.11 or newer runs it in its own "
+        f"interpreter instead (no packages needed); ${native.ENVIRONMENT_VARIABLE} names another Python to use.\n"
+        f"Binaries: binaries/{standard.platform} only.\n"
+    )
 
 
-def _build_one(standard: Standard, model: str, script: Path, fmu: Path, digest: str, folder: Path,
-               host_python: bool) -> None:
+def _build_one(
+    standard: Standard, model: str, script: Path, fmu: Path, digest: str, folder: Path, host_python: bool
+) -> None:
     res = _stage(standard, model, script, digest, folder)
     platform = folder / "binaries" / standard.platform
     wrapper = _runtime_dir(standard) / "resources" / "binaries" / standard.platform / "libpythonfmu-export.so"
@@ -336,8 +373,9 @@ def _build_one(standard: Standard, model: str, script: Path, fmu: Path, digest: 
             glibcxx = runtime_module.versions_needed([wrapper], "GLIBCXX")
         except runtime_module.RuntimeBuildError as exc:
             raise BuildError(f"{model}: {exc}") from None
-        settings = native.RuntimeSettings(runtime_module.FOLDER, interp.libpython.name, interp.zip_name, glibc,
-                                          str(interp.include))
+        settings = native.RuntimeSettings(
+            runtime_module.FOLDER, interp.libpython.name, interp.zip_name, glibc, str(interp.include)
+        )
     loader = folder / "loader.so"
     try:
         native.compile_loader(loader, standard.version, runtime=settings)
@@ -350,6 +388,7 @@ def _build_one(standard: Standard, model: str, script: Path, fmu: Path, digest: 
             raise BuildError(f"{model}: {exc}") from None
     built = fmu.parent / f"{fmu.stem}.tmp.fmu"  # renamed into place only when complete
     with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED, compresslevel=9) as z:
+
         def add(name: str, data: bytes, executable: bool = False) -> None:  # fixed dates: the same bytes every build
             info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type, info.external_attr = zipfile.ZIP_DEFLATED, (0o755 if executable else 0o644) << 16
@@ -364,11 +403,16 @@ def _build_one(standard: Standard, model: str, script: Path, fmu: Path, digest: 
         add(f"binaries/{standard.platform}/{model}{native.WRAPPER_SUFFIX}", wrapper.read_bytes(), True)
         for path in sorted(platform.rglob("*")):
             if path.is_file():
-                add((Path("binaries") / standard.platform / path.relative_to(platform)).as_posix(), path.read_bytes(),
-                    path.suffix != ".txt" and path.suffix != ".zip")
+                add(
+                    (Path("binaries") / standard.platform / path.relative_to(platform)).as_posix(),
+                    path.read_bytes(),
+                    path.suffix != ".txt" and path.suffix != ".zip",
+                )
     size = built.stat().st_size
     if size > MAX_FMU_BYTES:
         built.unlink()
-        raise BuildError(f"{fmu.name} would be {size:,} bytes, over the {MAX_FMU_BYTES:,} bytes an FMU may have "
-                         "(FMI cross-check rules); it was not written")
+        raise BuildError(
+            f"{fmu.name} would be {size:,} bytes, over the {MAX_FMU_BYTES:,} bytes an FMU may have "
+            "(FMI cross-check rules); it was not written"
+        )
     built.replace(fmu)

@@ -5,9 +5,10 @@ interpreter without site-packages: what the FMU imports beyond the standard libr
 build time (numpy, say), instead of in a user's host. The calls are those pythonfmu's and
 pythonfmu3's wrappers make (instantiate, set up, initialise, step, get and set every variable, also
 with a wrong type and an unknown reference, get, serialise and restore the state, a refused step,
-terminate), so that the modules imported lazily on those paths are seen too. Prints one JSON object: module name -> file it came from (None: built in
-or frozen). Uses the standard library only.
+terminate), so that the modules imported lazily on those paths are seen too. Prints one JSON
+object: module name -> file it came from (None: built in or frozen). Uses the standard library only.
 """
+
 import codecs
 import importlib.machinery
 import json

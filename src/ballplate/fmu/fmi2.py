@@ -6,6 +6,7 @@ Inside an FMU, pythonfmu's classes come from the copy of its Python modules the 
 its binary was built with, never a pythonfmu the host may have imported. Outside an FMU (building,
 tests) they come from the installed pythonfmu.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -28,9 +29,14 @@ RUNTIME_PACKAGE = "pythonfmu"
 RUNTIME_MODULES = ("fmi2slave.py", "enums.py", "variables.py", "logmsg.py", "default_experiment.py", "_version.py")
 # what the FMUs can do, checked against the implementation (tests/fmu/test_capabilities.py): variable steps,
 # state get/set and serialisation; no input interpolation; no external tool (a Python interpreter, not a tool)
-CAPABILITIES = dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True, needsExecutionTool=False,
-                    canHandleVariableCommunicationStepSize=True, canInterpolateInputs=False,
-                    canBeInstantiatedOnlyOncePerProcess=False)
+CAPABILITIES = dict(
+    canGetAndSetFMUstate=True,
+    canSerializeFMUstate=True,
+    needsExecutionTool=False,
+    canHandleVariableCommunicationStepSize=True,
+    canInterpolateInputs=False,
+    canBeInstantiatedOnlyOncePerProcess=False,
+)
 _CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input, "output": Fmi2Causality.output}
 _FMI_TYPE = {float: ("Real", Real), int: ("Integer", Integer), bool: ("Boolean", Boolean)}
 
@@ -48,23 +54,29 @@ class Fmi2Dialect(Fmi2Slave):
     def _declare_standard_variables(self) -> None:
         """None: FMI 2.0 requires no variable of every FMU."""
 
-    def _register(self, name: str, kind: str, vtype: type, description: str, calculated: bool, unsigned: bool,
-                  size: int) -> tuple[int, str]:
+    def _register(
+        self, name: str, kind: str, vtype: type, description: str, calculated: bool, unsigned: bool, size: int
+    ) -> tuple[int, str]:
         fmi_type, cls = _FMI_TYPE[vtype]
-        variability = Fmi2Variability.fixed if kind == "parameter" else (
-            Fmi2Variability.continuous if vtype is float else Fmi2Variability.discrete)
+        variability = (
+            Fmi2Variability.fixed
+            if kind == "parameter"
+            else (Fmi2Variability.continuous if vtype is float else Fmi2Variability.discrete)
+        )
         initial = None if kind == "input" else (Fmi2Initial.calculated if calculated else Fmi2Initial.exact)
         var = cls(name, causality=_CAUSALITY[kind], variability=variability, initial=initial, description=description)
         self.register_variable(var)
         return var.value_reference, fmi_type
 
-    def setup_experiment(self, start_time: float, stop_time: float | None = None, tolerance: float | None = None) -> None:
+    def setup_experiment(
+        self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
+    ) -> None:
         try:
             self._time = float(start_time)
         except Exception as exc:  # never escape
             self._error(f"setupExperiment: {exc}")
 
-    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
         """pythonfmu's model description plus units (<UnitDefinitions>, unit= on each Real), start
         values that read back exactly, and the true dependencies of the outputs (structure.py)."""
         root = super().to_xml(model_options)

@@ -23,6 +23,7 @@ pythonfmu3 0.3.4 and what is done about it (each has a test):
 Inside an FMU, pythonfmu3's classes come from the copy the FMU carries (`_pythonfmu3/`), like
 pythonfmu's for FMI 2.0 (fmi2.py).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -41,18 +42,42 @@ else:
 from .units import add_units
 
 RUNTIME_PACKAGE = "pythonfmu3"
-RUNTIME_MODULES = ("fmi3slave.py", "enums.py", "variables.py", "logmsg.py", "default_experiment.py", "_version.py",
-                   "cosimulation.py", "modelexchange.py", "variable_types.py", "unit.py")
+RUNTIME_MODULES = (
+    "fmi3slave.py",
+    "enums.py",
+    "variables.py",
+    "logmsg.py",
+    "default_experiment.py",
+    "_version.py",
+    "cosimulation.py",
+    "modelexchange.py",
+    "variable_types.py",
+    "unit.py",
+)
 # every CoSimulation capability of FMI 3.0, written out (checked through the API: tests/fmu/test_fmi3.py)
-CAPABILITIES = dict(needsExecutionTool=False, canBeInstantiatedOnlyOncePerProcess=False, canGetAndSetFMUState=True,
-                    canSerializeFMUState=True, providesDirectionalDerivatives=False, providesAdjointDerivatives=False,
-                    providesPerElementDependencies=False, canHandleVariableCommunicationStepSize=True,
-                    maxOutputDerivativeOrder=0, recommendedIntermediateInputSmoothness=0,
-                    providesIntermediateUpdate=False, mightReturnEarlyFromDoStep=False,
-                    canReturnEarlyAfterIntermediateUpdate=False, hasEventMode=False,
-                    providesEvaluateDiscreteStates=False)
-_CAUSALITY = {"parameter": Fmi3Causality.parameter, "input": Fmi3Causality.input, "output": Fmi3Causality.output,
-              "independent": Fmi3Causality.independent}
+CAPABILITIES = dict(
+    needsExecutionTool=False,
+    canBeInstantiatedOnlyOncePerProcess=False,
+    canGetAndSetFMUState=True,
+    canSerializeFMUState=True,
+    providesDirectionalDerivatives=False,
+    providesAdjointDerivatives=False,
+    providesPerElementDependencies=False,
+    canHandleVariableCommunicationStepSize=True,
+    maxOutputDerivativeOrder=0,
+    recommendedIntermediateInputSmoothness=0,
+    providesIntermediateUpdate=False,
+    mightReturnEarlyFromDoStep=False,
+    canReturnEarlyAfterIntermediateUpdate=False,
+    hasEventMode=False,
+    providesEvaluateDiscreteStates=False,
+)
+_CAUSALITY = {
+    "parameter": Fmi3Causality.parameter,
+    "input": Fmi3Causality.input,
+    "output": Fmi3Causality.output,
+    "independent": Fmi3Causality.independent,
+}
 
 __all__ = ["CAPABILITIES", "Fmi3Dialect", "RUNTIME_MODULES", "RUNTIME_PACKAGE"]
 
@@ -79,26 +104,38 @@ class Fmi3Dialect(Fmi3Slave):
 
     def _declare_standard_variables(self) -> None:
         self._units["time"] = "s"
-        self._add(self._register("time", "independent", float, "simulation time", False, False, 1), ("_time",),
-                  "independent", float)
+        self._add(
+            self._register("time", "independent", float, "simulation time", False, False, 1),
+            ("_time",),
+            "independent",
+            float,
+        )
 
-    def _register(self, name: str, kind: str, vtype: type, description: str, calculated: bool, unsigned: bool,
-                  size: int) -> tuple[int, str]:
+    def _register(
+        self, name: str, kind: str, vtype: type, description: str, calculated: bool, unsigned: bool, size: int
+    ) -> tuple[int, str]:
         fmi_type, cls = _fmi_type(vtype, unsigned)
         if kind == "parameter":
             variability = Fmi3Variability.fixed
         else:
             variability = Fmi3Variability.continuous if vtype is float else Fmi3Variability.discrete
-        initial = None if kind in ("input", "independent") else (
-            Fmi3Initial.calculated if calculated else Fmi3Initial.exact)
-        var = cls(name, causality=_CAUSALITY[kind], variability=variability, initial=initial, description=description,
-                  getter=lambda: None)  # values come from our accessors, never from pythonfmu3's
+        initial = (
+            None if kind in ("input", "independent") else (Fmi3Initial.calculated if calculated else Fmi3Initial.exact)
+        )
+        var = cls(
+            name,
+            causality=_CAUSALITY[kind],
+            variability=variability,
+            initial=initial,
+            description=description,
+            getter=lambda: None,
+        )  # values come from our accessors, never from pythonfmu3's
         if size > 1:  # set after: pythonfmu3 imports numpy for any variable created with dimensions
             var._dimensions = [Dimension(start=str(size))]
         self.register_variable(var)
         return var.value_reference, fmi_type
 
-    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
         """pythonfmu3's model description made right: every capability flag, the default experiment,
         units, exact start values, the true ModelStructure."""
         self.default_experiment = getattr(type(self), "default_experiment", None)
@@ -133,8 +170,12 @@ class Fmi3Dialect(Fmi3Slave):
             members = self.ARRAYS.get(v.name, (v.name,))
             deps = sorted({vr[p] for m in members for p in self._initial_dependencies.get(m, ())})
             if any(m in self._initial_dependencies for m in members):
-                SubElement(structure, "InitialUnknown", valueReference=str(v.value_reference),
-                           dependencies=" ".join(map(str, deps)))
+                SubElement(
+                    structure,
+                    "InitialUnknown",
+                    valueReference=str(v.value_reference),
+                    dependencies=" ".join(map(str, deps)),
+                )
 
     def get_float64(self, vrs):
         return self._get(vrs, "Float64", float)

@@ -13,6 +13,7 @@ In `binaries/PLATFORM/python/` beside the loader:
 The loader starts it isolated and homed there (native/runtime.c). The oldest glibc it runs on is the
 newest symbol version any of these binaries (and the loader and wrapper) asks for.
 """
+
 from __future__ import annotations
 
 import json
@@ -30,8 +31,18 @@ from pathlib import Path
 FOLDER = "python"  # binaries/PLATFORM/FOLDER/
 MODULE_LIST = "modules.txt"
 # part of glibc on every system (the extension modules may need them; they are never shipped)
-GLIBC_LIBRARIES = frozenset({"libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1",
-                             "libutil.so.1", "ld-linux-x86-64.so.2", "libresolv.so.2"})
+GLIBC_LIBRARIES = frozenset(
+    {
+        "libc.so.6",
+        "libm.so.6",
+        "libpthread.so.0",
+        "libdl.so.2",
+        "librt.so.1",
+        "libutil.so.1",
+        "ld-linux-x86-64.so.2",
+        "libresolv.so.2",
+    }
+)
 _EXERCISE = Path(__file__).with_name("exercise.py")
 MAX_LIBRARIES = 32  # the loader loads at most this many from libs/ (native/pyhost.c)
 
@@ -62,18 +73,25 @@ def build_interpreter() -> Interpreter:
     if var("Py_ENABLE_SHARED") and var("INSTSONAME") and var("LIBDIR"):
         candidate = Path(var("LIBDIR")) / var("INSTSONAME")
         lib = candidate if candidate.is_file() else None
-    return Interpreter(sys.version_info[:2], lib, Path(sysconfig.get_paths()["stdlib"]), Path(var("DESTSHARED")),
-                       Path(sysconfig.get_paths()["include"]))
+    return Interpreter(
+        sys.version_info[:2],
+        lib,
+        Path(sysconfig.get_paths()["stdlib"]),
+        Path(var("DESTSHARED")),
+        Path(sysconfig.get_paths()["include"]),
+    )
 
 
 def why_not_self_contained(interp: Interpreter | None = None) -> str | None:
     """Why a self-contained FMU cannot be made with this interpreter and tools; None if it can."""
     interp = interp or build_interpreter()
-    v = "%d.%d" % interp.version
+    v = "{}.{}".format(*interp.version)
     if interp.libpython is None:
-        return (f"the build's Python {v} ({sys.executable}) has no shared libpython; rebuild it with "
-                f"--enable-shared (pyenv: PYTHON_CONFIGURE_OPTS=--enable-shared pyenv install {v}) or build with "
-                "a Python that has one")
+        return (
+            f"the build's Python {v} ({sys.executable}) has no shared libpython; rebuild it with "
+            f"--enable-shared (pyenv: PYTHON_CONFIGURE_OPTS=--enable-shared pyenv install {v}) or build with "
+            "a Python that has one"
+        )
     if not (interp.include / "Python.h").is_file():
         return f"the build's Python {v} has no C headers ({interp.include}/Python.h); install its -dev package"
     missing = [tool for tool in ("strip", "readelf") if shutil.which(tool) is None]
@@ -85,17 +103,24 @@ def why_not_self_contained(interp: Interpreter | None = None) -> str | None:
 def imported_modules(resources: Path, module: str, python: str = sys.executable) -> dict[str, str | None]:
     """Module name -> file of every module a staged FMU imports through its lifecycle (None: built in
     or frozen), run in `python` without site-packages. RuntimeBuildError if it fails there."""
-    proc = subprocess.run([python, "-I", "-S", str(_EXERCISE), str(resources), module], capture_output=True,
-                          text=True, cwd=tempfile.gettempdir())
+    proc = subprocess.run(
+        [python, "-I", "-S", str(_EXERCISE), str(resources), module],
+        capture_output=True,
+        text=True,
+        cwd=tempfile.gettempdir(),
+    )
     if proc.returncode != 0 or not proc.stdout.strip():
         lines = proc.stderr.strip().splitlines()
-        raise RuntimeBuildError(f"the FMU's code does not run on the standard library alone ({module}): "
-                            + (lines[-1] if lines else f"exit code {proc.returncode}"))
+        raise RuntimeBuildError(
+            f"the FMU's code does not run on the standard library alone ({module}): "
+            + (lines[-1] if lines else f"exit code {proc.returncode}")
+        )
     return json.loads(proc.stdout.splitlines()[-1])
 
 
-def standard_library(modules: dict[str, str | None], interp: Interpreter,
-                     resources: Path) -> tuple[dict[str, Path], dict[str, Path]]:
+def standard_library(
+    modules: dict[str, str | None], interp: Interpreter, resources: Path
+) -> tuple[dict[str, Path], dict[str, Path]]:
     """Of an FMU's modules: the pure standard-library ones and the extension modules (name -> file).
     RuntimeBuildError naming any module from elsewhere but the FMU's own `resources`."""
     pure, extensions, foreign = {}, {}, []
@@ -105,8 +130,9 @@ def standard_library(modules: dict[str, str | None], interp: Interpreter,
         path = Path(origin).resolve()
         if path.is_relative_to(resources.resolve()):
             continue
-        inside = (path.is_relative_to(interp.dynload.resolve()) or path.is_relative_to(interp.stdlib.resolve())) \
-            and "site-packages" not in path.parts
+        inside = (
+            path.is_relative_to(interp.dynload.resolve()) or path.is_relative_to(interp.stdlib.resolve())
+        ) and "site-packages" not in path.parts
         if not inside:
             foreign.append(f"{name} ({origin})")
         elif path.suffix == ".so":
@@ -116,8 +142,9 @@ def standard_library(modules: dict[str, str | None], interp: Interpreter,
         else:
             raise RuntimeBuildError(f"standard-library module {name} has no source ({origin}): cannot bundle it")
     if foreign:
-        raise RuntimeBuildError("the FMU imports modules from outside the standard library and its own files: "
-                            + ", ".join(foreign))
+        raise RuntimeBuildError(
+            "the FMU imports modules from outside the standard library and its own files: " + ", ".join(foreign)
+        )
     return pure, extensions
 
 
@@ -165,17 +192,24 @@ def _write_zip(pure: dict[str, Path], interp: Interpreter, target: Path) -> None
     """The modules as bytecode (unchecked hashes: no dependence on file times), stored uncompressed
     (the FMU's own zip compresses them; zipimport then needs no zlib)."""
     with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(target, "w", zipfile.ZIP_STORED) as z:
-        for name, source in sorted(pure.items()):
+        for _name, source in sorted(pure.items()):
             relative = source.relative_to(interp.stdlib).with_suffix(".pyc")
             pyc = Path(tmp) / "m.pyc"
-            py_compile.compile(str(source), cfile=str(pyc), dfile=source.relative_to(interp.stdlib).as_posix(),
-                               doraise=True, optimize=0, invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
+            py_compile.compile(
+                str(source),
+                cfile=str(pyc),
+                dfile=source.relative_to(interp.stdlib).as_posix(),
+                doraise=True,
+                optimize=0,
+                invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH,
+            )
             info = zipfile.ZipInfo(relative.as_posix(), date_time=(1980, 1, 1, 0, 0, 0))
             z.writestr(info, pyc.read_bytes())
 
 
-def assemble(pure: dict[str, Path], extensions: dict[str, Path], folder: Path,
-             interp: Interpreter | None = None) -> list[Path]:
+def assemble(
+    pure: dict[str, Path], extensions: dict[str, Path], folder: Path, interp: Interpreter | None = None
+) -> list[Path]:
     """Write the runtime of these modules (`standard_library`'s answer) into `folder`; return its binaries."""
     interp = interp or build_interpreter()
     if interp.libpython is None:
@@ -203,7 +237,9 @@ def assemble(pure: dict[str, Path], extensions: dict[str, Path], folder: Path,
                 binaries.append(library)
                 todo.append(library)
     if len(list((folder / "libs").glob("*"))) > MAX_LIBRARIES:
-        raise RuntimeBuildError(f"the runtime needs more than {MAX_LIBRARIES} libraries beyond glibc (the loader's limit)")
+        raise RuntimeBuildError(
+            f"the runtime needs more than {MAX_LIBRARIES} libraries beyond glibc (the loader's limit)"
+        )
     _write_zip(pure, interp, folder / interp.zip_name)
     (folder / MODULE_LIST).write_text("".join(f"{name}\n" for name in sorted({*pure, *extensions})))
     return binaries

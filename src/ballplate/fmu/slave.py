@@ -31,6 +31,7 @@ Subclasses declare variables (`declare`, `declare_inputs`, `declare_outputs`) an
 `_initialize`, `_step`, `_model_state` and `_restore_model_state`; they hold no physics or
 control logic of their own.
 """
+
 from __future__ import annotations
 
 import math
@@ -49,8 +50,13 @@ __all__ = ["DefaultExperiment", "FmuError", "SafeSlave"]
 class DefaultExperiment:
     """The default experiment of an FMU (s), as pythonfmu and pythonfmu3 read it."""
 
-    def __init__(self, start_time: float | None = None, stop_time: float | None = None,
-                 step_size: float | None = None, tolerance: float | None = None) -> None:
+    def __init__(
+        self,
+        start_time: float | None = None,
+        stop_time: float | None = None,
+        step_size: float | None = None,
+        tolerance: float | None = None,
+    ) -> None:
         self.start_time, self.stop_time, self.step_size, self.tolerance = start_time, stop_time, step_size, tolerance
 
 
@@ -131,8 +137,13 @@ class SafeSlave(Variables, StateStore):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            if not (self._mode == "stepping" and self._init_error is None and self._bad_inputs is None
-                    and 0.0 < step_size < math.inf and abs(current_time - self._time) <= 1e-9 * max(1.0, abs(self._time))):
+            if not (
+                self._mode == "stepping"
+                and self._init_error is None
+                and self._bad_inputs is None
+                and 0.0 < step_size < math.inf
+                and abs(current_time - self._time) <= 1e-9 * max(1.0, abs(self._time))
+            ):
                 self._refuse_step(current_time, step_size)
             self._call_model(self._step, current_time, step_size)
             self._time = current_time + step_size
@@ -144,8 +155,10 @@ class SafeSlave(Variables, StateStore):
     def _refuse_step(self, current_time: float, step_size: float) -> None:
         """Raise FmuError saying why a doStep cannot run."""
         if self._mode != "stepping":
-            raise FmuError(f"doStep called in state '{self._mode}': the FMU must be initialised first "
-                           "(enterInitializationMode, exitInitializationMode)")
+            raise FmuError(
+                f"doStep called in state '{self._mode}': the FMU must be initialised first "
+                "(enterInitializationMode, exitInitializationMode)"
+            )
         if self._init_error is not None:
             raise FmuError(f"cannot step: invalid parameters ({self._init_error})")
         if not (math.isfinite(step_size) and step_size > 0.0):
@@ -155,8 +168,9 @@ class SafeSlave(Variables, StateStore):
         if self._time_from_first_step and math.isfinite(current_time):  # the first step says where time starts
             self._time, self._time_from_first_step = current_time, False
             return
-        raise FmuError(f"currentCommunicationPoint = {current_time!r} s is not where the last step ended "
-                       f"({self._time!r} s)")
+        raise FmuError(
+            f"currentCommunicationPoint = {current_time!r} s is not where the last step ended ({self._time!r} s)"
+        )
 
 
 def _forget_import_path(resources: str | None) -> None:

@@ -4,6 +4,7 @@ pythonfmu's default state covers only registered variables; the model's state (i
 controller phase and counters) comes from the adapter's `_model_state` / `_restore_model_state`.
 Mixed into `SafeSlave`; no exception escapes.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,7 +30,9 @@ class StateStore:
     def _set_fmu_state(self, state: dict) -> None:
         try:
             if not isinstance(state, dict) or "invalid" in state:
-                raise ValueError(f"not a state of this FMU ({state.get('invalid') if isinstance(state, dict) else state!r})")
+                raise ValueError(
+                    f"not a state of this FMU ({state.get('invalid') if isinstance(state, dict) else state!r})"
+                )
             for name, value in state["variables"].items():
                 if name not in self._declared:
                     raise ValueError(f"state names an unknown variable {name!r}")

@@ -6,6 +6,7 @@ in doStep only: at a communication point they do not depend on the inputs set th
 `dependencies=""` says. Outputs whose initial value is calculated from parameters during
 initialisation are listed in InitialUnknowns with those parameters, as FMI 2.0 requires.
 """
+
 from __future__ import annotations
 
 from xml.etree.ElementTree import Element, SubElement

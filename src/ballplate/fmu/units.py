@@ -1,13 +1,21 @@
 """Units of the FMU variables: the unit names used and their SI base-unit exponents."""
+
 from __future__ import annotations
 
 from xml.etree.ElementTree import Element, SubElement
 
 UNITS = ("m", "rad", "rad/s", "s", "m/s", "m/rad", "deg", "1")
 # SI base-unit exponents of each unit, for <UnitDefinitions>
-BASE_UNITS = {"m": {"m": "1"}, "rad": {"rad": "1"}, "rad/s": {"rad": "1", "s": "-1"}, "s": {"s": "1"},
-              "m/s": {"m": "1", "s": "-1"}, "m/rad": {"m": "1", "rad": "-1"},
-              "deg": {"rad": "1", "factor": "0.017453292519943295"}, "1": {}}  # deg: pi / 180 rad
+BASE_UNITS = {
+    "m": {"m": "1"},
+    "rad": {"rad": "1"},
+    "rad/s": {"rad": "1", "s": "-1"},
+    "s": {"s": "1"},
+    "m/s": {"m": "1", "s": "-1"},
+    "m/rad": {"m": "1", "rad": "-1"},
+    "deg": {"rad": "1", "factor": "0.017453292519943295"},
+    "1": {},
+}  # deg: pi / 180 rad
 
 
 def add_units(root: Element, units: dict[str, str], elements: dict[str, Element], after: str) -> None:

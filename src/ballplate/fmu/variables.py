@@ -13,6 +13,7 @@ and `_set` with that type. The rules:
 An array variable of the FMI 3.0 dialect stands for several declared scalars (class attribute
 ARRAYS, e.g. the quaternion `ball_q` for ball_qw .. ball_qz): its value reference reads them in order.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,8 +44,16 @@ class Variables:
         self._declared: dict[str, tuple] = {}  # name -> (kind, python type, unit, description, calculated, unsigned)
 
     # -- declaration ---------------------------------------------------------------------
-    def declare(self, name: str, kind: str, value: Any, unit: str | None, description: str,
-                depends_on: tuple[str, ...] | None = None, unsigned: bool = False) -> None:
+    def declare(
+        self,
+        name: str,
+        kind: str,
+        value: Any,
+        unit: str | None,
+        description: str,
+        depends_on: tuple[str, ...] | None = None,
+        unsigned: bool = False,
+    ) -> None:
         """Declare a variable `name` of kind 'parameter', 'input', 'output' (or 'independent': the
         dialect's time) with its start value.
 
@@ -70,8 +79,9 @@ class Variables:
             if unit is not None:
                 self._units[array] = unit
             first = self._declared[members[0]][3].rsplit(",", 1)[0]  # "ball orientation quaternion (...), w"
-            vr = self._register(array, kind, vtype, f"{first}: {', '.join(members)} in this order",
-                                calculated, unsigned, len(members))
+            vr = self._register(
+                array, kind, vtype, f"{first}: {', '.join(members)} in this order", calculated, unsigned, len(members)
+            )
             self._add(vr, members, kind, vtype)
 
     def _add(self, vr: tuple[int, str], attributes: tuple[str, ...], kind: str, vtype: type) -> None:
@@ -87,8 +97,12 @@ class Variables:
         for name, value in zip(start._fields, start):
             self.declare(name, "input", value, *doc[name])
 
-    def declare_outputs(self, start: NamedTuple, doc: dict[str, tuple[str | None, str]],
-                        depends_on: dict[str, tuple[str, ...]] | None = None) -> None:
+    def declare_outputs(
+        self,
+        start: NamedTuple,
+        doc: dict[str, tuple[str | None, str]],
+        depends_on: dict[str, tuple[str, ...]] | None = None,
+    ) -> None:
         """Declare one output per field of `start` (its start value), unit and description from doc;
         depends_on: output -> the parameters its initial value is calculated from (see `declare`)."""
         for name, value in zip(start._fields, start):
@@ -122,8 +136,10 @@ class Variables:
             return list(values) if isinstance(values, tuple) else [values]
         except Exception:
             bad = [self._describe(vr) for vr in vrs if self._fmi_types.get(vr) != fmi_type]
-            self._error(f"{self._call_prefix}Get{fmi_type} on {', '.join(bad)}: wrong type; "
-                        f"{_FALLBACK[vtype]!r} returned for each")
+            self._error(
+                f"{self._call_prefix}Get{fmi_type} on {', '.join(bad)}: wrong type; "
+                f"{_FALLBACK[vtype]!r} returned for each"
+            )
             out = []
             for vr in vrs:
                 if self._fmi_types.get(vr) == fmi_type:
@@ -152,10 +168,14 @@ class Variables:
             offset = 0
             for vr in vrs:
                 n = len(self._names.get(vr, ("",)))
-                self._set_one(vr, values[offset:offset + n], fmi_type, vtype)
+                self._set_one(vr, values[offset : offset + n], fmi_type, vtype)
                 offset += n
-            if vtype is float and vrs and len(self._setters) < _CACHE and all(
-                    vr in self._input_vrs and self._fmi_types[vr] == fmi_type for vr in vrs):
+            if (
+                vtype is float
+                and vrs
+                and len(self._setters) < _CACHE
+                and all(vr in self._input_vrs and self._fmi_types[vr] == fmi_type for vr in vrs)
+            ):
                 self._setters[(fmi_type, *vrs)] = [self._input_vrs[vr] for vr in vrs]
             self._check_inputs()
         except Exception as exc:
@@ -164,14 +184,18 @@ class Variables:
     def _set_one(self, vr: int, values: list, fmi_type: str, vtype: type) -> None:
         shown = values[0] if len(values) == 1 else values
         if vr not in self._names:
-            self._error(f"{self._call_prefix}Set{fmi_type}: value reference {vr} is not a variable of this FMU; "
-                        f"value {shown!r} ignored")
+            self._error(
+                f"{self._call_prefix}Set{fmi_type}: value reference {vr} is not a variable of this FMU; "
+                f"value {shown!r} ignored"
+            )
             return
         name = self._name_of(vr)
         if self._fmi_types[vr] != fmi_type:
-            self._error(f"{self._call_prefix}Set{fmi_type} on {name} (value reference {vr}), which is "
-                        f"{self._fmi_types[vr]}: wrong type, value {shown!r} ignored; "
-                        f"use {self._call_prefix}Set{self._fmi_types[vr]}")
+            self._error(
+                f"{self._call_prefix}Set{fmi_type} on {name} (value reference {vr}), which is "
+                f"{self._fmi_types[vr]}: wrong type, value {shown!r} ignored; "
+                f"use {self._call_prefix}Set{self._fmi_types[vr]}"
+            )
         elif self._causality[vr] in ("output", "independent"):
             self._error(f"{name} is an {self._causality[vr]} and cannot be set; value {shown!r} ignored")
         elif self._causality[vr] == "parameter" and self._mode in ("stepping", "terminated"):
@@ -182,12 +206,17 @@ class Variables:
 
     def _check_inputs(self) -> None:
         """Note non-finite inputs (stored, so a get shows them; the next doStep discards)."""
-        bad = [name for name in self._inputs if isinstance(getattr(self, name), float) and not math.isfinite(getattr(self, name))]
+        bad = [
+            name
+            for name in self._inputs
+            if isinstance(getattr(self, name), float) and not math.isfinite(getattr(self, name))
+        ]
         self._bad_inputs = bad or None
 
     def _non_finite_inputs(self) -> str:
-        return ", ".join(f"{name} = {getattr(self, name)!r}" for name in self._inputs
-                         if not math.isfinite(getattr(self, name)))
+        return ", ".join(
+            f"{name} = {getattr(self, name)!r}" for name in self._inputs if not math.isfinite(getattr(self, name))
+        )
 
     def _exact_starts(self, starts) -> None:
         """Write each Real start value of a model description in shortest round-trip form (repr):

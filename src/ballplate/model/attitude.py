@@ -21,6 +21,7 @@ variants (circle sense and side, approach, fraction of the rotation, turns), eac
 minimum-jerk profile per segment, and returns the fastest whose path keeps the limits of the
 scheduled rule (schedule.keeps_limits). Lengths m, times s, angles rad.
 """
+
 from __future__ import annotations
 
 import math
@@ -32,9 +33,11 @@ from .schedule import Limits, keeps_limits
 
 STEPS_PER_TURN = 200  # a circle takes at least this many steps at its fastest (its ZOH error ~ (2 pi / n)^2)
 PEAK = 1.875  # peak speed of the minimum-jerk profile over (length / duration)
-APPROACHES = ((0.0, 0.0),) + tuple((k * 0.015 * math.cos(a), k * 0.015 * math.sin(a))
-                                   for k in (1, 2, 3) for a in (-0.5 * math.pi, -0.75 * math.pi, -0.25 * math.pi,
-                                                                 0.0, math.pi))
+APPROACHES = ((0.0, 0.0),) + tuple(
+    (k * 0.015 * math.cos(a), k * 0.015 * math.sin(a))
+    for k in (1, 2, 3)
+    for a in (-0.5 * math.pi, -0.75 * math.pi, -0.25 * math.pi, 0.0, math.pi)
+)
 HEADINGS = tuple((math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)) for k in range(8))
 
 
@@ -101,8 +104,13 @@ def _segments(loop: Loop) -> list:
     start_angle = math.atan2(-ny, -nx)
     sweep = loop.sense * 2.0 * math.pi * loop.turns
     t = loop.times
-    return [(t[0], "line", (0.0, 0.0), a), (t[1], "line", a, leg), (t[2], "arc", centre, start_angle, sweep),
-            (t[3], "line", corner, (-leg[0], -leg[1])), (t[4], "line", a, (-a[0], -a[1]))]
+    return [
+        (t[0], "line", (0.0, 0.0), a),
+        (t[1], "line", a, leg),
+        (t[2], "arc", centre, start_angle, sweep),
+        (t[3], "line", corner, (-leg[0], -leg[1])),
+        (t[4], "line", a, (-a[0], -a[1])),
+    ]
 
 
 def position(loop: Loop, t: float) -> tuple[float, float]:
@@ -141,16 +149,24 @@ def _timed(loop: Loop, speed: float, h: float) -> Loop:
     """The loop with each piece's duration: a whole number of steps h, peak speed at most `speed`
     (m/s, of the ball centre) and, on the circles, at least STEPS_PER_TURN steps per turn."""
     arc = 2.0 * math.pi * loop.radius
-    lengths = (math.hypot(loop.ax, loop.ay), math.hypot(loop.lx, loop.ly), arc * loop.turns,
-               math.hypot(loop.lx, loop.ly), math.hypot(loop.ax, loop.ay))
+    lengths = (
+        math.hypot(loop.ax, loop.ay),
+        math.hypot(loop.lx, loop.ly),
+        arc * loop.turns,
+        math.hypot(loop.lx, loop.ly),
+        math.hypot(loop.ax, loop.ay),
+    )
     arc_speed = min(speed, arc / (STEPS_PER_TURN * h))
-    times = tuple(math.ceil(PEAK * length / (arc_speed if i == 2 else speed) / h - 1e-9) * h if length > 0 else 0.0
-                  for i, length in enumerate(lengths))
+    times = tuple(
+        math.ceil(PEAK * length / (arc_speed if i == 2 else speed) / h - 1e-9) * h if length > 0 else 0.0
+        for i, length in enumerate(lengths)
+    )
     return loop._replace(times=times)
 
 
 def _rho(angle: float, turns: int) -> float:
-    """rho of `turns` circles that turn the ball by `angle` (rad, in [0, 2 pi)): 2 pi n sqrt(1 + rho^2) = 2 pi n + angle."""
+    """rho of `turns` circles that turn the ball by `angle` (rad, in [0, 2 pi)):
+    2 pi n sqrt(1 + rho^2) = 2 pi n + angle."""
     return math.sqrt((1.0 + angle / (2.0 * math.pi * turns)) ** 2 - 1.0)
 
 
@@ -182,7 +198,7 @@ def candidates(rotation: tuple[float, float, float], r: float, speed: float, h: 
                                 tx, ty = side * uy, -side * ux  # t = -side e_z x u
                                 loop = Loop(ax, ay, lx, ly, rho * r, sense, tx, ty, float(turns))
                                 out.append((fraction, _timed(loop, speed, h)))
-    out.sort(key=lambda c: (c[1].duration / c[0]))
+    out.sort(key=lambda c: c[1].duration / c[0])
     return [loop for _, loop in out]
 
 
@@ -207,8 +223,17 @@ def check(loop: Loop, geometry: Geometry, limits: Limits, e0: tuple, z0: tuple, 
     return Choice(loop, smallest, safe)
 
 
-def plan(rotation: tuple, r: float, geometry: Geometry, limits: Limits, e0: tuple, z0: tuple, theta_e: float,
-         speed: float, h: float) -> Choice | None:
+def plan(
+    rotation: tuple,
+    r: float,
+    geometry: Geometry,
+    limits: Limits,
+    e0: tuple,
+    z0: tuple,
+    theta_e: float,
+    speed: float,
+    h: float,
+) -> Choice | None:
     """The fastest loop (per part of the rotation it does) that keeps the limits, else the one whose
     path keeps the largest singularity margin; None for no rotation."""
     options = candidates(rotation, r, speed, h)
@@ -222,5 +247,15 @@ def plan(rotation: tuple, r: float, geometry: Geometry, limits: Limits, e0: tupl
     return best
 
 
-__all__ = ["Choice", "Loop", "candidates", "check", "circle_rotation", "leg_rotation", "loop_rotation", "plan",
-           "position", "sampled"]
+__all__ = [
+    "Choice",
+    "Loop",
+    "candidates",
+    "check",
+    "circle_rotation",
+    "leg_rotation",
+    "loop_rotation",
+    "plan",
+    "position",
+    "sampled",
+]

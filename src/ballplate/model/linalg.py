@@ -11,6 +11,7 @@ Every sum is accumulated left to right in an explicit loop (never the builtin su
 rounding changed in Python 3.12), so results are the same bits on every Python version.
 Quantities are dimensionless here: the units are the caller's.
 """
+
 from __future__ import annotations
 
 import cmath
@@ -18,7 +19,7 @@ import math
 import numbers
 from collections.abc import Sequence
 
-EPS = 2.0 ** -52  # the spacing of floats at 1
+EPS = 2.0**-52  # the spacing of floats at 1
 MAX_QR_STEPS = 30  # QR steps allowed per eigenvalue before the iteration gives up
 MAX_JACOBI_SWEEPS = 30  # Jacobi sweeps allowed (convergence is quadratic: 5 to 10 are the rule)
 
@@ -72,8 +73,9 @@ def solve(a: Matrix, b: Matrix | Vector) -> list:
     vector = len(b) > 0 and isinstance(b[0], numbers.Number)
     rhs = [[bi] for bi in b] if vector else [list(row) for row in b]
     if any(len(row) != n for row in a) or len(rhs) != n:
-        raise ValueError(f"solve: a must be square and b have as many rows, got {n} x {len(a[0]) if n else 0} "
-                         f"and {len(rhs)} rows")
+        raise ValueError(
+            f"solve: a must be square and b have as many rows, got {n} x {len(a[0]) if n else 0} and {len(rhs)} rows"
+        )
     m = [list(row) + r for row, r in zip(a, rhs)]
     width = len(m[0]) if n else 0
     for k in range(n):
@@ -232,7 +234,7 @@ def eig(a: Matrix) -> tuple[list[complex], list[list[complex]]]:
             if abs(d) < smallest:  # a repeated eigenvalue: perturb, as LAPACK's ztrevc does
                 d = smallest
             y[j] = -s / d
-        x = [dot(row[:k + 1], y[:k + 1]) for row in z]
+        x = [dot(row[: k + 1], y[: k + 1]) for row in z]
         scale = _norm(x)
         for i in range(n):
             v[i][k] = x[i] / scale

@@ -14,6 +14,7 @@ Using one gain for both phases would make the return retrace the outbound path.
 The Riccati solver is apart from the design (as python-control's `lqr` calls `mateqn.care`).
 Plain Python (linalg.py): matrices are tuples of rows, and the FMUs need no numpy.
 """
+
 from __future__ import annotations
 
 import math
@@ -69,8 +70,12 @@ class LqWeights:
         return Q, ((self.r, 0.0), (0.0, self.r))
 
 
-def lq_weights(q_ball: float = LqWeights.q_ball, q_board: float = LqWeights.q_board,
-               q_psi: float = LqWeights.q_psi, r: float = LqWeights.r) -> tuple[Rows, Rows]:
+def lq_weights(
+    q_ball: float = LqWeights.q_ball,
+    q_board: float = LqWeights.q_board,
+    q_psi: float = LqWeights.q_psi,
+    r: float = LqWeights.r,
+) -> tuple[Rows, Rows]:
     """Q (4 x 4) and R (2 x 2) of `LqWeights(q_ball, q_board, q_psi, r)`."""
     return LqWeights(q_ball, q_board, q_psi, r).matrices()
 
@@ -110,8 +115,9 @@ def care(a: linalg.Matrix, b: linalg.Matrix, Q: linalg.Matrix, R: linalg.Matrix)
     """
     n = len(a)
     g = linalg.matmul(b, linalg.solve(R, linalg.transpose(b)))
-    hamiltonian = ([list(a[i]) + [-x for x in g[i]] for i in range(n)]
-                   + [[-x for x in Q[i]] + [-a[j][i] for j in range(n)] for i in range(n)])
+    hamiltonian = [list(a[i]) + [-x for x in g[i]] for i in range(n)] + [
+        [-x for x in Q[i]] + [-a[j][i] for j in range(n)] for i in range(n)
+    ]
     try:
         lam, vec = linalg.eig(hamiltonian)
     except ArithmeticError as exc:  # the QR iteration did not converge
@@ -119,8 +125,10 @@ def care(a: linalg.Matrix, b: linalg.Matrix, Q: linalg.Matrix, R: linalg.Matrix)
     scale = max(1.0, linalg.max_abs(hamiltonian))
     stable = [k for k in range(2 * n) if lam[k].real < -1e-9 * scale]
     if len(stable) != n or any(abs(x.real) <= 1e-9 * scale for x in lam):
-        raise ValueError("LQ design has no stabilising solution: the Hamiltonian has eigenvalues on the "
-                         "imaginary axis (Q leaves a mode of A unobserved, or (A, B) is not stabilisable)")
+        raise ValueError(
+            "LQ design has no stabilising solution: the Hamiltonian has eigenvalues on the "
+            "imaginary axis (Q leaves a mode of A unobserved, or (A, B) is not stabilisable)"
+        )
     u1t = [[vec[i][k] for i in range(n)] for k in stable]  # U1', U2'
     u2t = [[vec[n + i][k] for i in range(n)] for k in stable]
     pt = linalg.solve(u1t, u2t)  # (U2 U1^-1)'
@@ -137,8 +145,10 @@ def care(a: linalg.Matrix, b: linalg.Matrix, Q: linalg.Matrix, R: linalg.Matrix)
         if polished_error < error:
             P, error = polished, polished_error
     if not error <= RESIDUAL_TOL * max(1.0, linalg.max_abs(P)):
-        raise ValueError(f"LQ design: the Riccati equation is solved only to a residual of {error:.3g} "
-                         f"(|P| = {linalg.max_abs(P):.3g}): the weights make it too ill-conditioned")
+        raise ValueError(
+            f"LQ design: the Riccati equation is solved only to a residual of {error:.3g} "
+            f"(|P| = {linalg.max_abs(P):.3g}): the weights make it too ill-conditioned"
+        )
     return _tuples(P)
 
 
@@ -188,8 +198,7 @@ def closed_loop(k: linalg.Matrix) -> list[list[float]]:
     return [[A[i][j] - bk[i][j] for j in range(4)] for i in range(4)]
 
 
-def closed_loop_poles(k_plus: linalg.Matrix,
-                      k_minus: linalg.Matrix) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
+def closed_loop_poles(k_plus: linalg.Matrix, k_minus: linalg.Matrix) -> tuple[tuple[complex, ...], tuple[complex, ...]]:
     """Closed-loop poles per radian of the phase's own time axis (tau for +1, s = -tau for -1)."""
     minus = [[-x for x in row] for row in closed_loop(k_minus)]
     return tuple(linalg.eigvals(closed_loop(k_plus))), tuple(linalg.eigvals(minus))

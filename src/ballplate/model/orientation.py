@@ -19,6 +19,7 @@ the Magnus expansion to fourth order: its first term, the integral of omega, is 
 displacement of the centre and the change of the board angle; the second term (the commutator)
 is evaluated at the 3 Gauss-Legendre nodes the plant already uses for the position.
 """
+
 from __future__ import annotations
 
 import math
@@ -145,6 +146,20 @@ def tilt_between(a: tuple, b: tuple) -> float:
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
 
 
-__all__ = ["IDENTITY", "Quaternion", "advance", "angle_between", "angular_velocity", "body_z", "commutator_term",
-           "conjugate", "from_rotation_vector", "integral_of_omega", "multiply", "normalised", "rotate",
-           "rotation_vector", "tilt_between"]
+__all__ = [
+    "IDENTITY",
+    "Quaternion",
+    "advance",
+    "angle_between",
+    "angular_velocity",
+    "body_z",
+    "commutator_term",
+    "conjugate",
+    "from_rotation_vector",
+    "integral_of_omega",
+    "multiply",
+    "normalised",
+    "rotate",
+    "rotation_vector",
+    "tilt_between",
+]

@@ -22,6 +22,7 @@ Singularity measures (dimensionless, 1 = best, 0 = singular):
     serial_2   = |sin(phi2 - q2)|   Arm 2 stretched or folded
     parallel   = |sin(phi2 - phi1)| distal links collinear
 """
+
 from __future__ import annotations
 
 import math
@@ -117,11 +118,20 @@ def _forward(l: float, d: float, q1: float, q2: float) -> Pose:
     dphi1_dq1 = (-u1y * j11 + u1x * j21) / l - (u1y * s1 + u1x * c1)
     dphi1_dq2 = (-u1y * j12 + u1x * j22) / l
     return Pose(
-        xe, ye,
-        math.atan2(u1y, u1x), math.atan2(u2y, u2x),
-        j11, j12, j21, j22,
-        dphi1_dq1, dphi1_dq2,
-        abs(g1), abs(g2), abs(det), min(abs(g1), abs(g2), abs(det)),
+        xe,
+        ye,
+        math.atan2(u1y, u1x),
+        math.atan2(u2y, u2x),
+        j11,
+        j12,
+        j21,
+        j22,
+        dphi1_dq1,
+        dphi1_dq2,
+        abs(g1),
+        abs(g2),
+        abs(det),
+        min(abs(g1), abs(g2), abs(det)),
     )
 
 

@@ -23,6 +23,7 @@ The board is a square of half-width board_half_width centred on E. A step that s
 ball off the board is refused; a step during which it leaves the board raises BallLeftBoard,
 which carries the state reached.
 """
+
 from __future__ import annotations
 
 import cmath
@@ -41,8 +42,9 @@ GL_NODES = tuple(0.5 * (x + 1.0) for x in _GL_X)
 GL_WEIGHTS = tuple(0.5 * w for w in _GL_W)
 MAX_SUBSTEP = 0.005  # s: longer steps are split so the quadrature error stays below 1e-12 m
 # cubic Hermite basis (h00, h10, h01, h11) at the nodes: z(c dt) from z, dt dz/ds at both ends
-HERMITE_AT_NODES = tuple((2 * c**3 - 3 * c**2 + 1, c**3 - 2 * c**2 + c, -2 * c**3 + 3 * c**2, c**3 - c**2)
-                         for c in GL_NODES)
+HERMITE_AT_NODES = tuple(
+    (2 * c**3 - 3 * c**2 + 1, c**3 - 2 * c**2 + c, -2 * c**3 + 3 * c**2, c**3 - c**2) for c in GL_NODES
+)
 SPEED_LIMIT_MODES = ("refuse", "saturate")  # the Integer parameter speed_limit_mode indexes these
 
 
@@ -96,7 +98,7 @@ class InitialPose:
 class BallLeftBoard(KinematicsError):
     """The ball is not on the board (any more); `state` is the plant state reached."""
 
-    def __init__(self, message: str, state: "PlantState") -> None:
+    def __init__(self, message: str, state: PlantState) -> None:
         super().__init__(message)
         self.state = state
 
@@ -142,8 +144,8 @@ def _on_board(params: PlantParams, theta_e: float, xb: float, yb: float) -> bool
     return abs(c * xb + s * yb) <= w and abs(-s * xb + c * yb) <= w
 
 
-def _where(params: PlantParams, state: "PlantState") -> str:
-    return (f"ball at ({state.xb:.4g}, {state.yb:.4g}) m from E, board half-width {params.board_half_width} m")
+def _where(params: PlantParams, state: PlantState) -> str:
+    return f"ball at ({state.xb:.4g}, {state.yb:.4g}) m from E, board half-width {params.board_half_width} m"
 
 
 def _check_margin(params: PlantParams, pose: Pose) -> None:
@@ -163,8 +165,10 @@ def _applied(params: PlantParams, q1_dot: float, q2_dot: float, q3_dot: float) -
     commanded = (("q1_dot", q1_dot), ("q2_dot", q2_dot), ("q3_dot", q3_dot))
     name, value = next((n, v) for n, v in commanded if not -v_max <= v <= v_max)
     if params.speed_limit_mode == "refuse" or any(math.isnan(v) for _, v in commanded):
-        raise ValueError(f"{name} = {value!r} rad/s: must be within +/-{v_max:g} rad/s (max_joint_speed, "
-                         f"speed_limit_mode {params.speed_limit_mode!r})")
+        raise ValueError(
+            f"{name} = {value!r} rad/s: must be within +/-{v_max:g} rad/s (max_joint_speed, "
+            f"speed_limit_mode {params.speed_limit_mode!r})"
+        )
     return tuple(min(max(v, -v_max), v_max) for _, v in commanded)
 
 
@@ -183,20 +187,30 @@ def _motion(w: tuple, u: tuple, lag: float, dt: float) -> tuple[list, tuple]:
     if lag == 0.0:  # written out: this is once per step of the paper case
         u1, u2, u3 = u
         s1, s2, s3 = GL_NODES[0] * dt, GL_NODES[1] * dt, GL_NODES[2] * dt
-        return ([(GL_WEIGHTS[0], u1 * s1, u2 * s1, u3 * s1, u1, u2, u3),
-                 (GL_WEIGHTS[1], u1 * s2, u2 * s2, u3 * s2, u1, u2, u3),
-                 (GL_WEIGHTS[2], u1 * s3, u2 * s3, u3 * s3, u1, u2, u3)], (u1 * dt, u2 * dt, u3 * dt, u1, u2, u3))
+        return (
+            [
+                (GL_WEIGHTS[0], u1 * s1, u2 * s1, u3 * s1, u1, u2, u3),
+                (GL_WEIGHTS[1], u1 * s2, u2 * s2, u3 * s2, u1, u2, u3),
+                (GL_WEIGHTS[2], u1 * s3, u2 * s3, u3 * s3, u1, u2, u3),
+            ],
+            (u1 * dt, u2 * dt, u3 * dt, u1, u2, u3),
+        )
     nodes = []
     for x, weight in zip(GL_NODES, GL_WEIGHTS):
         s = x * dt
-        (a1, r1), (a2, r2), (a3, r3) = _joint(w[0], u[0], lag, s), _joint(w[1], u[1], lag, s), _joint(w[2], u[2], lag, s)
+        (a1, r1), (a2, r2), (a3, r3) = (
+            _joint(w[0], u[0], lag, s),
+            _joint(w[1], u[1], lag, s),
+            _joint(w[2], u[2], lag, s),
+        )
         nodes.append((weight, a1, a2, a3, r1, r2, r3))
     (a1, r1), (a2, r2), (a3, r3) = _joint(w[0], u[0], lag, dt), _joint(w[1], u[1], lag, dt), _joint(w[2], u[2], lag, dt)
     return nodes, (a1, a2, a3, r1, r2, r3)
 
 
-def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q3_dot: float, h: float,
-         attitude: bool = True) -> PlantState:
+def step(
+    params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q3_dot: float, h: float, attitude: bool = True
+) -> PlantState:
     """State after h seconds with the joint speeds (rad/s) commanded constant.
 
     attitude=False leaves the ball's orientation as it is (for a predictor that needs only the position).
@@ -243,8 +257,9 @@ def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q
         z1 = rot * (z - (1.0 - rho) * dt * integral)
         w1 = (w1n, w2n, w3n)
         if attitude:
-            quat, turned = _turn_ball(params, quat, turned, (pose0, w, z, theta0), (pose1, w1, z1, pose1.phi1 + q3n),
-                                      rates, dt)
+            quat, turned = _turn_ball(
+                params, quat, turned, (pose0, w, z, theta0), (pose1, w1, z1, pose1.phi1 + q3n), rates, dt
+            )
         q1, q2, q3, w, z, pose0 = q1n, q2n, q3n, w1, z1, pose1
     reached = PlantState(q1, q2, q3, z.real, z.imag, *quat, turned, *w)
     if not _on_board(params, pose0.phi1 + q3, reached.xb, reached.yb):
@@ -252,8 +267,9 @@ def step(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q
     return reached
 
 
-def _turn_ball(params: PlantParams, quat: tuple, turned: float, start: tuple, end: tuple, rates: list,
-               dt: float) -> tuple[tuple, float]:
+def _turn_ball(
+    params: PlantParams, quat: tuple, turned: float, start: tuple, end: tuple, rates: list, dt: float
+) -> tuple[tuple, float]:
     """The ball's orientation and rolled angle after a sub-step (orientation.py, written out in floats
     for speed): the integral of omega exactly (orientation.integral_of_omega), the commutator term
     (orientation.commutator_term) from omega (orientation.angular_velocity) at the nodes (rates:
@@ -262,10 +278,14 @@ def _turn_ball(params: PlantParams, quat: tuple, turned: float, start: tuple, en
     rho, r = params.rolling_ratio, params.ball_radius
     (pose0, (w1, w2, w3), z0, theta0), (pose1, (v1, v2, v3), z1, theta1) = start, end
     spin, slip = 1j * rho, 1.0 - rho
-    dz0 = dt * (spin * (pose0.dphi1_dq1 * w1 + pose0.dphi1_dq2 * w2 + w3) * z0  # dt dz/ds at the ends (eq. 12-13)
-                - slip * complex(pose0.j11 * w1 + pose0.j12 * w2, pose0.j21 * w1 + pose0.j22 * w2))
-    dz1 = dt * (spin * (pose1.dphi1_dq1 * v1 + pose1.dphi1_dq2 * v2 + v3) * z1
-                - slip * complex(pose1.j11 * v1 + pose1.j12 * v2, pose1.j21 * v1 + pose1.j22 * v2))
+    dz0 = dt * (
+        spin * (pose0.dphi1_dq1 * w1 + pose0.dphi1_dq2 * w2 + w3) * z0  # dt dz/ds at the ends (eq. 12-13)
+        - slip * complex(pose0.j11 * w1 + pose0.j12 * w2, pose0.j21 * w1 + pose0.j22 * w2)
+    )
+    dz1 = dt * (
+        spin * (pose1.dphi1_dq1 * v1 + pose1.dphi1_dq2 * v2 + v3) * z1
+        - slip * complex(pose1.j11 * v1 + pose1.j12 * v2, pose1.j21 * v1 + pose1.j22 * v2)
+    )
     (c1, c2, c3), ((e1, t1), (e2, t2), (e3, t3)) = HERMITE_AT_NODES, rates
     # ball centre velocity at the nodes (world axes, m/s); omega = (-v_y, v_x, theta_e_dot r / 2) / r
     u1 = rho * (e1 + 1j * t1 * (c1[0] * z0 + c1[1] * dz0 + c1[2] * z1 + c1[3] * dz1))
@@ -310,14 +330,26 @@ def outputs(params: PlantParams, state: PlantState) -> PlantOutputs:
     pose = forward(params.geometry, state.q1, state.q2)
     theta_e = pose.phi1 + state.q3
     return PlantOutputs(
-        state.q1, state.q2, state.q3,
-        pose.xe, pose.ye, theta_e,
-        state.xb, state.yb,
-        pose.xe + state.xb, pose.ye + state.yb,
+        state.q1,
+        state.q2,
+        state.q3,
+        pose.xe,
+        pose.ye,
+        theta_e,
+        state.xb,
+        state.yb,
+        pose.xe + state.xb,
+        pose.ye + state.yb,
         _on_board(params, theta_e, state.xb, state.yb),
         pose.margin,
-        state.qw, state.qx, state.qy, state.qz, state.ball_angle,
-        state.w1, state.w2, state.w3,
+        state.qw,
+        state.qx,
+        state.qy,
+        state.qz,
+        state.ball_angle,
+        state.w1,
+        state.w2,
+        state.w3,
     )
 
 
@@ -346,6 +378,16 @@ OUTPUT_DOC = {
 }
 
 __all__ = [
-    "BallLeftBoard", "InitialPose", "KinematicsError", "OUTPUT_DOC", "SPEED_LIMIT_MODES", "PlantOutputs", "PlantParams", "PlantState",
-    "SingularityError", "initial_state", "outputs", "step",
+    "BallLeftBoard",
+    "InitialPose",
+    "KinematicsError",
+    "OUTPUT_DOC",
+    "SPEED_LIMIT_MODES",
+    "PlantOutputs",
+    "PlantParams",
+    "PlantState",
+    "SingularityError",
+    "initial_state",
+    "outputs",
+    "step",
 ]

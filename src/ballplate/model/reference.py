@@ -5,6 +5,7 @@ At each t_k = k h the controller reads the plant outputs at t_k and its command 
 reproduce, and what the benchmarks compare against. Like a co-simulation whose plant discards the
 step, the loop ends when the ball leaves the board.
 """
+
 from __future__ import annotations
 
 import math

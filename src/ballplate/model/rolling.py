@@ -13,13 +13,15 @@ contacts, so it moves at half the velocity of the board point above it,
 and relative to E:  d(xb, yb)/dt = v_ball - (xe_dot, ye_dot), which is eq. 12-13.
 The ball radius drops out; the ball's spin about the vertical is not fixed by the constraints.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 
-def ball_velocity(xb: float, yb: float, xe_dot: float, ye_dot: float, theta_e_dot: float,
-                  ratio: float = 0.5) -> tuple[float, float]:
+def ball_velocity(
+    xb: float, yb: float, xe_dot: float, ye_dot: float, theta_e_dot: float, ratio: float = 0.5
+) -> tuple[float, float]:
     """Ball-centre velocity relative to E in world axes, m/s (eq. 12-13); `ratio` is the ball centre's
     velocity over the board's at the contact (1/2 without slip; other values model slip)."""
     return (
@@ -30,13 +32,15 @@ def ball_velocity(xb: float, yb: float, xe_dot: float, ye_dot: float, theta_e_do
 
 def input_matrix(chi: np.ndarray) -> np.ndarray:
     """P(chi) of eq. 14 (5 x 3): d chi/dt = P(chi) u, u = (xe_dot, ye_dot, theta_e_dot)."""
-    return np.array([
-        [-0.5, 0.0, -0.5 * chi[1]],
-        [0.0, -0.5, 0.5 * chi[0]],
-        [1.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [0.0, 0.0, 1.0],
-    ])
+    return np.array(
+        [
+            [-0.5, 0.0, -0.5 * chi[1]],
+            [0.0, -0.5, 0.5 * chi[0]],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ]
+    )
 
 
 def chi_dot(chi: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ with the largest smallest margin). Outbound direction +1 is the paper's (tau inc
 
 Lengths m, angles rad, speeds m/s and rad/s.
 """
+
 from __future__ import annotations
 
 import bisect
@@ -28,9 +29,15 @@ from .pantograph import Geometry
 
 # the default family, gentlest first (by the smallest singularity margin they reach from the box)
 FAMILY = (
-    LqWeights(1.0, 2.0, 8.0, 1.0), LqWeights(1.0, 2.0, 10.0, 1.0), LqWeights(1.0, 1.5, 8.0, 1.0),
-    LqWeights(1.0, 1.25, 8.0, 1.0), LqWeights(1.0, 1.5, 10.0, 1.0), LqWeights(1.0, 1.25, 10.0, 1.0),
-    LqWeights(1.0, 1.0, 10.0, 1.0), LqWeights(1.0, 1.5, 14.0, 1.0), LqWeights(1.0, 1.0, 14.0, 1.0),
+    LqWeights(1.0, 2.0, 8.0, 1.0),
+    LqWeights(1.0, 2.0, 10.0, 1.0),
+    LqWeights(1.0, 1.5, 8.0, 1.0),
+    LqWeights(1.0, 1.25, 8.0, 1.0),
+    LqWeights(1.0, 1.5, 10.0, 1.0),
+    LqWeights(1.0, 1.25, 10.0, 1.0),
+    LqWeights(1.0, 1.0, 10.0, 1.0),
+    LqWeights(1.0, 1.5, 14.0, 1.0),
+    LqWeights(1.0, 1.0, 14.0, 1.0),
 )
 Rows = list[tuple[float, ...]]  # a path: one tuple per sample
 
@@ -81,10 +88,12 @@ class Modes:
         (c0, c1, c2, c3), (l0, l1, l2, l3) = c, self.lam
         w0, w1, w2, w3 = c0 * cmath.exp(l0 * s), c1 * cmath.exp(l1 * s), c2 * cmath.exp(l2 * s), c3 * cmath.exp(l3 * s)
         r0, r1, r2, r3 = self.v
-        return ((r0[0] * w0 + r0[1] * w1 + r0[2] * w2 + r0[3] * w3).real,
-                (r1[0] * w0 + r1[1] * w1 + r1[2] * w2 + r1[3] * w3).real,
-                (r2[0] * w0 + r2[1] * w1 + r2[2] * w2 + r2[3] * w3).real,
-                (r3[0] * w0 + r3[1] * w1 + r3[2] * w2 + r3[3] * w3).real)
+        return (
+            (r0[0] * w0 + r0[1] * w1 + r0[2] * w2 + r0[3] * w3).real,
+            (r1[0] * w0 + r1[1] * w1 + r1[2] * w2 + r1[3] * w3).real,
+            (r2[0] * w0 + r2[1] * w1 + r2[2] * w2 + r2[3] * w3).real,
+            (r3[0] * w0 + r3[1] * w1 + r3[2] * w2 + r3[3] * w3).real,
+        )
 
     def path(self, x0: Sequence[float], s: Iterable[float]) -> Rows:
         """expm(F s_i) x0 for every s_i: one 4-tuple per s_i."""
@@ -141,7 +150,12 @@ def _point(l: float, d: float, xe: float, ye: float, vx: float, vy: float) -> tu
     l_sq = l * l
     h1_sq, h2_sq = l_sq - 0.25 * r1_sq, l_sq - 0.25 * r2_sq  # > 0 where reachable
     k1, k2 = 1.0 * math.sqrt(max(h1_sq, 0.0) / r1_sq), -1.0 * math.sqrt(max(h2_sq, 0.0) / r2_sq)
-    ax1, ay1, ax2, ay2 = 0.5 * rx1 - k1 * ry1, 0.5 * ry1 + k1 * rx1, 0.5 * rx2 - k2 * ry2, 0.5 * ry2 + k2 * rx2  # elbows
+    ax1, ay1, ax2, ay2 = (
+        0.5 * rx1 - k1 * ry1,
+        0.5 * ry1 + k1 * rx1,
+        0.5 * rx2 - k2 * ry2,
+        0.5 * ry2 + k2 * rx2,
+    )  # elbows
     # sin of each elbow angle: r / l * sqrt(1 - r^2 / 4 l^2)
     serial1 = math.hypot(rx1, ry1) / l * math.sqrt(h1_sq) / l if h1_sq > 0 else 0.0
     serial2 = math.hypot(rx2, ry2) / l * math.sqrt(h2_sq) / l if h2_sq > 0 else 0.0
@@ -161,8 +175,9 @@ def margins(geometry: Geometry, xe: Iterable[float], ye: Iterable[float]) -> lis
     return [_point(l, d, x, y, 0.0, 0.0)[0] for x, y in zip(xe, ye)]
 
 
-def _check(geometry: Geometry, goal: tuple[float, float], limits: Limits, xi: Rows, tau: list[float],
-           gain: tuple, mu3: float) -> tuple[float, bool]:
+def _check(
+    geometry: Geometry, goal: tuple[float, float], limits: Limits, xi: Rows, tau: list[float], gain: tuple, mu3: float
+) -> tuple[float, bool]:
     """Smallest margin on a path (rows xi at angles tau, flown with mu = -K xi at |mu3|) and
     whether it keeps every limit."""
     (k00, k01, k02, k03), (k10, k11, k12, k13) = gain
@@ -177,8 +192,14 @@ def _check(geometry: Geometry, goal: tuple[float, float], limits: Limits, xi: Ro
     return keeps_limits(geometry, limits, e, v, bx, by)
 
 
-def keeps_limits(geometry: Geometry, limits: Limits, e: Iterable[Sequence[float]], v: Iterable[Sequence[float]],
-                 bx: Iterable[float], by: Iterable[float]) -> tuple[float, bool]:
+def keeps_limits(
+    geometry: Geometry,
+    limits: Limits,
+    e: Iterable[Sequence[float]],
+    v: Iterable[Sequence[float]],
+    bx: Iterable[float],
+    by: Iterable[float],
+) -> tuple[float, bool]:
     """Smallest singularity margin on a path of the board centre (rows e, m) moving at the rows v
     (m/s), with the ball at (bx, by) m in board axes, and whether the path keeps every limit
     (1.0 and True for an empty path)."""
@@ -205,8 +226,9 @@ def _linspace(start: float, stop: float, num: int) -> list[float]:
     return points
 
 
-def predict(design: Design, direction: int, xi0: Sequence[float], tau0: float, threshold: float, tau_max: float,
-            grid: float) -> tuple[Rows, list[float], float] | None:
+def predict(
+    design: Design, direction: int, xi0: Sequence[float], tau0: float, threshold: float, tau_max: float, grid: float
+) -> tuple[Rows, list[float], float] | None:
     """The predicted path of one excursion: xi rows and their tau (outbound then return), and the
     turn point; None when the outbound phase cannot start in that direction (tau0 beyond the turn)."""
     out, back = design.loops(direction)
@@ -229,11 +251,21 @@ def predict(design: Design, direction: int, xi0: Sequence[float], tau0: float, t
     m = max(2, int(math.ceil(abs(tau_turn) / grid)) + 1)
     tau_back = _linspace(tau_turn, 0.0, m)
     xi_back = back.path(xi_out[i_turn], [t - tau_turn for t in tau_back])
-    return xi_out + xi_back, taus[:i_turn + 1] + tau_back, tau_turn
+    return xi_out + xi_back, taus[: i_turn + 1] + tau_back, tau_turn
 
 
-def plan(designs: list[Design], geometry: Geometry, goal: tuple[float, float], limits: Limits, xi0, tau0: float,
-         threshold: float, tau_max: float, mu3: float, directions=(1, -1)) -> Plan:
+def plan(
+    designs: list[Design],
+    geometry: Geometry,
+    goal: tuple[float, float],
+    limits: Limits,
+    xi0,
+    tau0: float,
+    threshold: float,
+    tau_max: float,
+    mu3: float,
+    directions=(1, -1),
+) -> Plan:
     """The fastest excursion from (xi0, tau0) that keeps the limits, else the gentlest one."""
     xi0 = tuple(float(x) for x in xi0)
     candidates = []

@@ -17,6 +17,7 @@ markings) only; the joint encoders are exact. Ideal by default: the reading is t
 - latency: delay_steps whole communication steps, the same for the whole reading; until that many
   readings exist the sensor repeats its first one.
 """
+
 from __future__ import annotations
 
 import math
@@ -46,7 +47,9 @@ class SensorParams:
         if not 0 <= self.seed < 2**63:
             raise ValueError(f"sensor_seed (seed) = {self.seed!r}: must be in [0, 2^63)")
         if not 0 <= self.delay_steps <= 1000:
-            raise ValueError(f"sensor_delay (delay_steps) = {self.delay_steps!r}: must be a whole number of steps in [0, 1000]")
+            raise ValueError(
+                f"sensor_delay (delay_steps) = {self.delay_steps!r}: must be a whole number of steps in [0, 1000]"
+            )
         if not (math.isfinite(self.orientation_noise) and 0.0 <= self.orientation_noise <= 10.0):
             raise ValueError(f"orientation_noise = {self.orientation_noise!r} deg: must be in [0, 10]")
 
@@ -128,7 +131,7 @@ class Sensor:
         """Go on from the state saved by to_dict (readings of offset only, as saved before the
         orientation was read, get the identity)."""
         self.samples = int(state["samples"])
-        self.pipe = [tuple(float(v) for v in (*r, *orientation.IDENTITY[len(r) - 2:])) for r in state["pipe"]]
+        self.pipe = [tuple(float(v) for v in (*r, *orientation.IDENTITY[len(r) - 2 :])) for r in state["pipe"]]
 
 
 __all__ = ["SENSOR_DOC", "Sensor", "SensorOutputs", "SensorParams", "gaussian_pair"]

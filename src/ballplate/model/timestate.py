@@ -19,6 +19,7 @@ controller's q3_dot is chosen so that theta_e advances by exactly mu3 h over a s
 speeds held, q3_dot = mu3 - (phi1(q + q_dot h) - phi1(q)) / h, the sampled form of
 q3_dot = mu3 - grad(phi1) . nu mu3 (the paper's eq. 26 has nu2 for grad(phi1) . nu, true for d = 0).
 """
+
 from __future__ import annotations
 
 import cmath
@@ -27,8 +28,7 @@ import sys
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from . import attitude, linalg, orientation, plant
-from . import schedule
+from . import attitude, linalg, orientation, plant, schedule
 from .lq import LqWeights, closed_loop, lq_gains
 from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inverse, joint_speeds
 
@@ -43,7 +43,7 @@ TRACK_GAIN = 0.25  # of the ball's measured distance from its planned path, per 
 STALE_ROLL = 1.0  # rad: the ball rolled this far with orientation inputs that never changed: not its measurement
 
 
-def _measured_orientation(y: "Measurement") -> tuple[tuple[float, float, float, float], float]:
+def _measured_orientation(y: Measurement) -> tuple[tuple[float, float, float, float], float]:
     """The orientation on the inputs ball_qw..ball_qz (body to world, scalar first) and its norm."""
     q = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
     return q, math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
@@ -136,7 +136,7 @@ class ControllerParams:
     orientation_samples: int = 1
 
     @classmethod
-    def from_weights(cls, weights: LqWeights, **kwargs) -> "ControllerParams":
+    def from_weights(cls, weights: LqWeights, **kwargs) -> ControllerParams:
         """Parameters with Q and R from scalar LQ weights."""
         Q, R = weights.matrices()
         return cls(Q=_matrix(Q), R=_matrix(R), **kwargs)
@@ -150,29 +150,63 @@ class ControllerParams:
             ("tau_max", self.tau_max, self.tau_max > 0 and not math.isnan(self.tau_max), "> 0 rad (inf allowed)"),
             ("turn_margin", self.turn_margin, 0 < self.turn_margin <= 1, "in (0, 1]"),
             ("min_margin", self.min_margin, 0 <= self.min_margin < 1, "in [0, 1)"),
-            ("command_delay", self.command_delay, self.command_delay in (AUTO_DELAY, 0, 1),
-             f"{AUTO_DELAY} (detect), 0 or 1 (steps)"),
+            (
+                "command_delay",
+                self.command_delay,
+                self.command_delay in (AUTO_DELAY, 0, 1),
+                f"{AUTO_DELAY} (detect), 0 or 1 (steps)",
+            ),
             ("turn_rule", self.turn_rule, self.turn_rule in TURN_RULES, " or ".join(TURN_RULES)),
             ("family", len(self.family), len(self.family) > 0 or self.turn_rule != "scheduled", "not empty"),
             ("recheck", self.recheck, self.recheck > 0 and not math.isnan(self.recheck), "> 0 rad"),
-            ("eps_restart", self.eps_restart, self.eps_restart is None or (
-                math.isfinite(self.eps_restart) and self.eps_restart >= self.eps_stop), ">= eps_stop (or None)"),
+            (
+                "eps_restart",
+                self.eps_restart,
+                self.eps_restart is None or (math.isfinite(self.eps_restart) and self.eps_restart >= self.eps_stop),
+                ">= eps_stop (or None)",
+            ),
             ("max_restarts", self.max_restarts, self.max_restarts >= -1, ">= 0, or -1 for no limit"),
-            ("mismatch_tol", self.mismatch_tol, math.isfinite(self.mismatch_tol) and self.mismatch_tol > 0,
-             "finite and > 0 m"),
+            (
+                "mismatch_tol",
+                self.mismatch_tol,
+                math.isfinite(self.mismatch_tol) and self.mismatch_tol > 0,
+                "finite and > 0 m",
+            ),
             ("motor_lag", self.motor_lag, 0 <= self.motor_lag <= 10, "in [0, 10] s"),
             ("time_budget", self.time_budget, self.time_budget > 0, "> 0 s (inf: no limit)"),
-            ("orientation_mode", self.orientation_mode, self.orientation_mode in ORIENTATION_MODES,
-             " or ".join(ORIENTATION_MODES)),
-            ("q_goal", self.q_goal, len(self.q_goal) == 4 and all(math.isfinite(c) for c in self.q_goal)
-             and math.hypot(*self.q_goal) > 1e-6, "4 finite numbers, not all 0 (w, x, y, z)"),
+            (
+                "orientation_mode",
+                self.orientation_mode,
+                self.orientation_mode in ORIENTATION_MODES,
+                " or ".join(ORIENTATION_MODES),
+            ),
+            (
+                "q_goal",
+                self.q_goal,
+                len(self.q_goal) == 4
+                and all(math.isfinite(c) for c in self.q_goal)
+                and math.hypot(*self.q_goal) > 1e-6,
+                "4 finite numbers, not all 0 (w, x, y, z)",
+            ),
             ("orientation_tol", self.orientation_tol, 0 < self.orientation_tol < 180, "in (0, 180) deg"),
-            ("ball_radius", self.ball_radius, math.isfinite(self.ball_radius) and self.ball_radius > 0,
-             "finite and > 0 m"),
-            ("loop_speed", self.loop_speed, math.isfinite(self.loop_speed) and self.loop_speed > 0,
-             "finite and > 0 m/s"),
-            ("orientation_samples", self.orientation_samples, 1 <= self.orientation_samples <= 100_000,
-             "a whole number in [1, 100000]"),
+            (
+                "ball_radius",
+                self.ball_radius,
+                math.isfinite(self.ball_radius) and self.ball_radius > 0,
+                "finite and > 0 m",
+            ),
+            (
+                "loop_speed",
+                self.loop_speed,
+                math.isfinite(self.loop_speed) and self.loop_speed > 0,
+                "finite and > 0 m/s",
+            ),
+            (
+                "orientation_samples",
+                self.orientation_samples,
+                1 <= self.orientation_samples <= 100_000,
+                "a whole number in [1, 100000]",
+            ),
         )
         for name, value, ok, allowed in checks:
             if not ok:
@@ -197,7 +231,7 @@ class Measurement(NamedTuple):
     ball_qz: float = 0.0
 
     @classmethod
-    def of(cls, y: plant.PlantOutputs, ball: tuple | None = None) -> "Measurement":
+    def of(cls, y: plant.PlantOutputs, ball: tuple | None = None) -> Measurement:
         """The measurement in the plant outputs y; `ball`: the ball offset (m), and optionally its
         orientation after it, as a sensor reports them instead of y's true values."""
         ball = (y.xb, y.yb) if ball is None else tuple(ball)
@@ -258,8 +292,11 @@ COMMAND_DOC = {
     "restarts": (None, "excursions started after the first"),
     "holding": (None, "more than max_restarts excursions would be needed: holding still"),
     "chi_norm": ("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)"),
-    "converged": (None, "stopped at the goal with |chi| <= eps_stop (and, in orientation_mode 1 or 2, the "
-                        "orientation within orientation_tol)"),
+    "converged": (
+        None,
+        "stopped at the goal with |chi| <= eps_stop (and, in orientation_mode 1 or 2, the "
+        "orientation within orientation_tol)",
+    ),
     "orientation_error": ("deg", "geodesic angle from the ball's orientation (inputs ball_q*) to the goal q_goal"),
     "tilt_error": ("deg", "angle between the ball's body z axis and the goal's"),
 }
@@ -304,7 +341,7 @@ class ControllerState:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self).items()}
 
     @classmethod
-    def from_dict(cls, state: dict) -> "ControllerState":
+    def from_dict(cls, state: dict) -> ControllerState:
         """The state saved by `to_dict` (its lists are this state's tuples)."""
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in state.items()})
 
@@ -337,8 +374,12 @@ class TimeStateController:
     def __init__(self, params: ControllerParams | None = None) -> None:
         self.params = p = params or ControllerParams()
         self.k_plus, self.k_minus = lq_gains(p.Q, p.R)
-        self._fixed = _excursions(self.k_plus, self.k_minus, schedule.Modes(closed_loop(self.k_plus)),
-                                  schedule.Modes(closed_loop(self.k_minus)))
+        self._fixed = _excursions(
+            self.k_plus,
+            self.k_minus,
+            schedule.Modes(closed_loop(self.k_plus)),
+            schedule.Modes(closed_loop(self.k_minus)),
+        )
         self._modes = self._fixed[1].landing
         self.designs = [schedule.Design(w) for w in p.family] if p.turn_rule == "scheduled" else []
         self._family = [_excursions(d.k_plus, d.k_minus, d.up, d.down) for d in self.designs]
@@ -380,9 +421,10 @@ class TimeStateController:
             # step: hold still once; the next sample is the plant at rest, and a real mismatch of l
             # or d is reported then.
             st.held_start = True
-            chi_norm = math.sqrt(y.xb ** 2 + y.yb ** 2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e ** 2)
-            cmd = Command(**{**self._diagnostics(delay, chi_norm, self._orientation_errors(y)),
-                             "restarts": 0, "holding": False})
+            chi_norm = math.sqrt(y.xb**2 + y.yb**2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e**2)
+            cmd = Command(
+                **{**self._diagnostics(delay, chi_norm, self._orientation_errors(y)), "restarts": 0, "holding": False}
+            )
         else:
             # with a motor lag, control the rest state q + T w: its rate is the command exactly, so
             # with delay 1 it is predicted at t + h from the command acting now like the lag-free plant
@@ -397,8 +439,16 @@ class TimeStateController:
     def _diagnostics(self, delay: int, chi_norm: float, errors: tuple[float, float]) -> dict:
         """The fields of a Command that report the controller's state, by name."""
         st = self.state
-        return dict(switches=st.switches, design=st.design, delay=delay, restarts=max(st.excursions - 1, 0),
-                    holding=st.holding, chi_norm=chi_norm, orientation_error=errors[0], tilt_error=errors[1])
+        return dict(
+            switches=st.switches,
+            design=st.design,
+            delay=delay,
+            restarts=max(st.excursions - 1, 0),
+            holding=st.holding,
+            chi_norm=chi_norm,
+            orientation_error=errors[0],
+            tilt_error=errors[1],
+        )
 
     def _done(self) -> bool:
         """Stopped at the goal: the position, and the orientation as orientation_mode asks."""
@@ -437,8 +487,9 @@ class TimeStateController:
         self._check_consistent(pose, y)
         q3 = y.theta_e - pose.phi1  # theta_e = phi1 + q3
         q, norm = _measured_orientation(y)
-        s = plant.step(pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb, *q), *self.state.last_q_dot, h,
-                       attitude=_is_rotation(norm))
+        s = plant.step(
+            pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb, *q), *self.state.last_q_dot, h, attitude=_is_rotation(norm)
+        )
         return Measurement.of(plant.outputs(pp, s))
 
     def _lagged(self, u: tuple, h: float) -> tuple[float, float, float]:
@@ -458,7 +509,9 @@ class TimeStateController:
         if rest is None:
             return y
         theta = rest.phi1 + (y.theta_e - pose.phi1) + lag * w[2]  # theta_e = phi1 + q3
-        z = cmath.exp(0.5j * (theta - y.theta_e)) * complex(y.xb, y.yb) - 0.5 * complex(rest.xe - pose.xe, rest.ye - pose.ye)
+        z = cmath.exp(0.5j * (theta - y.theta_e)) * complex(y.xb, y.yb) - 0.5 * complex(
+            rest.xe - pose.xe, rest.ye - pose.ye
+        )
         return y._replace(xb=z.real, yb=z.imag, xe=rest.xe, ye=rest.ye, theta_e=theta, q1=q1, q2=q2)
 
     def _turn_or_land(self, xi: tuple, tau: float, chi_norm: float) -> None:
@@ -503,8 +556,18 @@ class TimeStateController:
     def _plan(self, xi: tuple, tau: float, directions: tuple, designs: list | None = None) -> schedule.Plan:
         """The scheduler's choice among `designs` (default: the whole family) from (xi, tau)."""
         p = self.params
-        return schedule.plan(self.designs if designs is None else designs, p.geometry, (p.x_g, p.y_g), p.limits,
-                             xi, tau, p.turn_margin * p.eps_stop, p.tau_max, p.mu3_max, directions)
+        return schedule.plan(
+            self.designs if designs is None else designs,
+            p.geometry,
+            (p.x_g, p.y_g),
+            p.limits,
+            xi,
+            tau,
+            p.turn_margin * p.eps_stop,
+            p.tau_max,
+            p.mu3_max,
+            directions,
+        )
 
     def _start_excursion(self, xi: tuple, tau: float) -> None:
         """Choose the design and outbound direction of a new excursion (scheduled), or the fixed one;
@@ -563,8 +626,16 @@ class TimeStateController:
         q1_dot, q2_dot = joint_speeds(pose, mu1 * mu3, mu2 * mu3, p.min_margin)  # eq. 22-24
         phi1_next = forward(p.geometry, y.q1 + q1_dot * h, y.q2 + q2_dot * h).phi1
         q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
-        return Command(q1_dot=q1_dot, q2_dot=q2_dot, q3_dot=q3_dot, mu1=mu1, mu2=mu2, mu3=mu3, phase=st.phase,
-                       **self._diagnostics(delay, chi_norm, errors))
+        return Command(
+            q1_dot=q1_dot,
+            q2_dot=q2_dot,
+            q3_dot=q3_dot,
+            mu1=mu1,
+            mu2=mu2,
+            mu3=mu3,
+            phase=st.phase,
+            **self._diagnostics(delay, chi_norm, errors),
+        )
 
     # -- orientation (orientation_mode tilt, attitude; attitude.py) --------------------------------
     def _orientation_errors(self, y: Measurement) -> tuple[float, float]:
@@ -598,7 +669,8 @@ class TimeStateController:
                 f"inputs ball_qw..ball_qz = {st.q_first!r} have not changed since the first step, though the ball "
                 f"has rolled {st.rolled:.3g} rad since (its centre {st.rolled * self.params.ball_radius:.3g} m): "
                 "not a measurement of this ball (not connected, or delayed longer than the run so far); connect "
-                "them to the plant's ball_q*_sensed (or ball_q*), or use orientation_mode 0")
+                "them to the plant's ball_q*_sensed (or ball_q*), or use orientation_mode 0"
+            )
 
     def _averaged(self, y: Measurement) -> tuple | None:
         """The mean (normalised, signs aligned) of the last orientation_samples readings at rest once
@@ -606,8 +678,10 @@ class TimeStateController:
         st, n = self.state, self.params.orientation_samples
         q, norm = _measured_orientation(y)
         if not _is_rotation(norm):
-            raise ValueError(f"inputs ball_qw..ball_qz = {q!r}: not a rotation (|q| = {norm:.3g}, must be within "
-                             "0.5 to 1.5); connect them to the plant's ball_q*_sensed (or ball_q*)")
+            raise ValueError(
+                f"inputs ball_qw..ball_qz = {q!r}: not a rotation (|q| = {norm:.3g}, must be within "
+                "0.5 to 1.5); connect them to the plant's ball_q*_sensed (or ball_q*)"
+            )
         if n == 1:
             return q
         sign = 1.0 if st.q_count == 0 or linalg.dot(st.q_sum, q) >= 0.0 else -1.0
@@ -648,8 +722,17 @@ class TimeStateController:
         if 0 <= p.max_restarts < st.excursions:
             st.holding = True
             return False
-        choice = attitude.plan(self._rotation_needed(q), p.ball_radius, p.geometry, p.limits, (y.xe, y.ye),
-                               (y.xb, y.yb), y.theta_e, p.loop_speed, h)
+        choice = attitude.plan(
+            self._rotation_needed(q),
+            p.ball_radius,
+            p.geometry,
+            p.limits,
+            (y.xe, y.ye),
+            (y.xb, y.yb),
+            y.theta_e,
+            p.loop_speed,
+            h,
+        )
         if choice is None:
             return False
         st.excursions, st.loops, st.phase, st.loop_time = st.excursions + 1, st.loops + 1, LOOP, 0.0
@@ -688,8 +771,13 @@ class TimeStateController:
         st.loop_time = t_next
         if last:
             st.phase, st.loop, st.loop_from = 0, {}, ()
-        return Command(q1_dot=(q1 - y.q1) / h, q2_dot=(q2 - y.q2) / h, q3_dot=q3_dot, phase=LOOP,
-                       **self._diagnostics(delay, chi_norm, errors))
+        return Command(
+            q1_dot=(q1 - y.q1) / h,
+            q2_dot=(q2 - y.q2) / h,
+            q3_dot=q3_dot,
+            phase=LOOP,
+            **self._diagnostics(delay, chi_norm, errors),
+        )
 
 
 def _check_measurement(g: Geometry, y: Measurement, h: float) -> None:

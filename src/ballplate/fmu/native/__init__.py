@@ -11,6 +11,7 @@ each wrapper shipping beside the loader as MODEL.pythonfmu.so, and `wrapper.c` i
 self-contained kind, `runtime.c` starts the Python runtime the FMU carries (fmu/runtime.py),
 compiled with that Python's headers. `compile_loader` builds it with the system C compiler.
 """
+
 from __future__ import annotations
 
 import os
@@ -23,10 +24,21 @@ from pathlib import Path
 
 SOURCES = {2: ("pyhost.c", "wrapper.c", "fmi2.c"), 3: ("pyhost.c", "wrapper.c", "fmi3.c")}  # by FMI version
 HEADERS = ("pyhost.h", "wrapper.h")
-STANDARD_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),  # in FMI_HEADERS
-                    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
-FLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-fPIC", "-shared", "-fvisibility=hidden",
-         "-Wl,-z,nodelete", "-Wl,-z,defs")  # nodelete: a host's dlclose never unloads it (nor the wrapper)
+STANDARD_HEADERS = {
+    2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),  # in FMI_HEADERS
+    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
+}
+FLAGS = (
+    "-std=c11",
+    "-O2",
+    "-Wall",
+    "-Wextra",
+    "-fPIC",
+    "-shared",
+    "-fvisibility=hidden",
+    "-Wl,-z,nodelete",
+    "-Wl,-z,defs",
+)  # nodelete: a host's dlclose never unloads it (nor the wrapper)
 LIBS = ("-ldl", "-lpthread")
 WRAPPER_SUFFIX = ".pythonfmu.so"  # pythonfmu's wrapper beside the loader: MODEL.pythonfmu.so
 ENVIRONMENT_VARIABLE = "BALLPLATE_PYTHON"  # the user's choice of Python (pyhost.c)
@@ -52,9 +64,14 @@ class RuntimeSettings:
     include: str
 
     def defines(self) -> list[str]:
-        return [f"-DPYHOST_RUNTIME={_c_string(self.folder)}", f"-DPYHOST_RUNTIME_LIB={_c_string(self.libpython)}",
-                f"-DPYHOST_RUNTIME_ZIP={_c_string(self.zip)}", f"-DPYHOST_GLIBC_MAJOR={self.glibc[0]}",
-                f"-DPYHOST_GLIBC_MINOR={self.glibc[1]}", f"-I{self.include}"]
+        return [
+            f"-DPYHOST_RUNTIME={_c_string(self.folder)}",
+            f"-DPYHOST_RUNTIME_LIB={_c_string(self.libpython)}",
+            f"-DPYHOST_RUNTIME_ZIP={_c_string(self.zip)}",
+            f"-DPYHOST_GLIBC_MAJOR={self.glibc[0]}",
+            f"-DPYHOST_GLIBC_MINOR={self.glibc[1]}",
+            f"-I{self.include}",
+        ]
 
 
 class CompilerError(RuntimeError):
@@ -64,8 +81,10 @@ class CompilerError(RuntimeError):
 def source_files(fmi: int) -> list[Path]:
     """The C sources and headers of the loader for FMI version `fmi` (either kind), the standard's
     included, in a fixed order."""
-    return [*(HERE / name for name in (*HEADERS, *SOURCES[fmi], RUNTIME_SOURCE)),
-            *(FMI_HEADERS / name for name in STANDARD_HEADERS[fmi])]
+    return [
+        *(HERE / name for name in (*HEADERS, *SOURCES[fmi], RUNTIME_SOURCE)),
+        *(FMI_HEADERS / name for name in STANDARD_HEADERS[fmi]),
+    ]
 
 
 def find_compiler(environ: dict[str, str] | None = None) -> list[str]:
@@ -86,7 +105,8 @@ def find_compiler(environ: dict[str, str] | None = None) -> list[str]:
         tried.append(f"{name} (not on PATH)")
     raise CompilerError(
         "no C compiler found to build the FMUs' linux64 loader (tried " + ", ".join(tried) + "). It lets hosts "
-        "not written in Python load the FMUs; install gcc (Debian, Ubuntu: apt install gcc) or set CC.")
+        "not written in Python load the FMUs; install gcc (Debian, Ubuntu: apt install gcc) or set CC."
+    )
 
 
 def _c_string(text: str) -> str:
@@ -103,12 +123,21 @@ def defines(build_python: str) -> list[str]:
     the variable that names the user's choice, the wrapper's file name."""
     if MIN_PYTHON[0] != 3:
         raise ValueError(f"MIN_PYTHON {MIN_PYTHON}: the loader knows Python 3 only")
-    return [f"-DPYHOST_BUILD_PYTHON={_c_string(build_python)}", f"-DPYHOST_MIN_MINOR={MIN_PYTHON[1]}",
-            f"-DPYHOST_ENV={_c_string(ENVIRONMENT_VARIABLE)}", f"-DPYHOST_WRAPPER_SUFFIX={_c_string(WRAPPER_SUFFIX)}"]
+    return [
+        f"-DPYHOST_BUILD_PYTHON={_c_string(build_python)}",
+        f"-DPYHOST_MIN_MINOR={MIN_PYTHON[1]}",
+        f"-DPYHOST_ENV={_c_string(ENVIRONMENT_VARIABLE)}",
+        f"-DPYHOST_WRAPPER_SUFFIX={_c_string(WRAPPER_SUFFIX)}",
+    ]
 
 
-def compile_loader(out: Path, fmi: int = 2, build_python: str = BUILD_PYTHON, compiler: list[str] | None = None,
-                   runtime: RuntimeSettings | None = None) -> Path:
+def compile_loader(
+    out: Path,
+    fmi: int = 2,
+    build_python: str = BUILD_PYTHON,
+    compiler: list[str] | None = None,
+    runtime: RuntimeSettings | None = None,
+) -> Path:
     """Compile the loader of FMI version `fmi` into the shared library `out`: of the self-contained
     kind with `runtime`, else of the host-Python kind; CompilerError with the compiler's output if it
     fails."""
