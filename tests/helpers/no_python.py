@@ -10,6 +10,7 @@ the command, that `python3` cannot start and that no libpython is readable (but 
 unpacked self-contained FMUs, binaries/PLATFORM/python/, which only their own loader uses), and
 fails otherwise.
 """
+
 from __future__ import annotations
 
 import os
@@ -36,8 +37,10 @@ def why_not() -> str | None:
 
 def _find(root: str, prune: tuple[str, ...]) -> tuple[str, ...]:
     skip = "\\( " + " -o ".join(f"-path {shlex.quote(p)}" for p in prune) + " \\) -prune -o " if prune else ""
-    cmd = (f"find {shlex.quote(root)} {skip}\\( -name 'python*' -o -name 'libpython[0-9]*.so*' "
-           "-o -name pyvenv.cfg \\) -print 2>/dev/null")
+    cmd = (
+        f"find {shlex.quote(root)} {skip}\\( -name 'python*' -o -name 'libpython[0-9]*.so*' "
+        "-o -name pyvenv.cfg \\) -print 2>/dev/null"
+    )
     return tuple(subprocess.run(["sh", "-c", cmd], capture_output=True, text=True).stdout.splitlines())
 
 
@@ -85,23 +88,37 @@ def script(command: list[str], keep: tuple[Path, ...]) -> str:
     """The shell script that hides every Python, proves it, then runs command."""
     folders, files = hidden(keep)
     lines = ["set -e"]
-    lines += [f"mount -t tmpfs -o size=1m,mode=0755 ballplate-no-python {shlex.quote(f)}" for f in folders]
-    lines += [f"mount --bind /dev/null {shlex.quote(f)}" for f in files]
+    # a path gone since it was found (a test on another worker removed its unpacked FMU) needs no hiding
+    lines += [
+        f"mount -t tmpfs -o size=1m,mode=0755 ballplate-no-python {shlex.quote(f)} || [ ! -e {shlex.quote(f)} ]"
+        for f in folders
+    ]
+    lines += [f"mount --bind /dev/null {shlex.quote(f)} || [ ! -e {shlex.quote(f)} ]" for f in files]
     lines += ["if python3 -c 'print(1)' >/dev/null 2>&1; then echo 'no-python: python3 still starts' >&2; exit 97; fi"]
-    lines += [f"if {shlex.quote(f)} -c 'print(1)' >/dev/null 2>&1; then echo 'no-python: {f} still starts' >&2; exit 97; fi"
-              for f in files if "libpython" not in Path(f).name]
+    lines += [
+        f"if {shlex.quote(f)} -c 'print(1)' >/dev/null 2>&1; then echo 'no-python: {f} still starts' >&2; exit 97; fi"
+        for f in files
+        if "libpython" not in Path(f).name
+    ]
     keep_patterns = "|".join(shlex.quote(str(Path(k).resolve())) + "/*" for k in keep)
-    lines += ["for f in $(find / \\( -path /proc -o -path /sys -o -path /dev -o -path /run \\) -prune -o "
-              "\\( -name os.py -o -name 'libpython[0-9]*.so*' \\) -type f -size +0 -print 2>/dev/null); do",
-              f"  case \"$f\" in {keep_patterns}|*/binaries/*/python/libpython*) ;;",
-              "  */os.py) echo \"no-python: a standard library is readable: $f\" >&2; exit 98;;",
-              "  *) echo \"no-python: $f is readable\" >&2; exit 98;; esac",
-              "done",
-              "echo no-python: hidden", "exec " + shlex.join(command)]
+    lines += [
+        "for f in $(find / \\( -path /proc -o -path /sys -o -path /dev -o -path /run \\) -prune -o "
+        "\\( -name os.py -o -name 'libpython[0-9]*.so*' \\) -type f -size +0 -print 2>/dev/null); do",
+        f'  case "$f" in {keep_patterns}|*/binaries/*/python/libpython*) ;;',
+        '  */os.py) echo "no-python: a standard library is readable: $f" >&2; exit 98;;',
+        '  *) echo "no-python: $f is readable" >&2; exit 98;; esac',
+        "done",
+        "echo no-python: hidden",
+        "exec " + shlex.join(command),
+    ]
     return "\n".join(lines) + "\n"
 
 
 def run(command: list[str], keep: tuple[Path, ...], **kwargs) -> subprocess.CompletedProcess:
     """command in a mount namespace with no Python but under keep; its stdout starts 'no-python: hidden'."""
-    return subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c", script(command, keep)],
-                          capture_output=True, text=True, **kwargs)
+    return subprocess.run(
+        ["unshare", "-m", "--propagation", "private", "sh", "-c", script(command, keep)],
+        capture_output=True,
+        text=True,
+        **kwargs,
+    )
