@@ -1,6 +1,7 @@
 """Sweeps on Dask: the same rows as sequential runs, failures kept, resumable; sweep files; the plot."""
 
 import math
+import re
 import textwrap
 from pathlib import Path
 
@@ -348,3 +349,31 @@ def test_an_integers_axis_that_is_not_two_whole_numbers_is_refused(tmp_path, spe
     f.write_text(f'[sweep]\nname = "bad"\n[axes]\n"plant.sensor_seed" = {{ integers = {spec} }}\n')
     with pytest.raises(sweeps.SweepError, match="integers must be \\[low, high\\], whole numbers"):
         sweeps.load(f)
+
+
+@pytest.mark.parametrize(
+    "kind, spec, rule",
+    [
+        ("uniform", "[0.02, 0.01]", "low <= high"),
+        ("uniform", '["a", "b"]', "finite"),  # (strings compared as text before)
+        ("uniform", "[0.0, inf]", "finite"),
+        ("uniform", "[true, 1.0]", "finite"),
+        ("normal", "[0.0, -1.0]", "the deviation >= 0"),
+        ("normal", "[nan, 1.0]", "finite"),
+        ("integers", "[true, 2]", "whole numbers"),
+    ],
+)
+def test_every_random_axis_takes_two_finite_numbers_that_keep_its_rule(tmp_path, kind, spec, rule):
+    f = tmp_path / "bad.toml"
+    f.write_text(f'[axes]\n"plant.xb0" = {{ {kind} = {spec} }}\n')
+    with pytest.raises(sweeps.SweepError, match=f"axis 'plant.xb0': {kind} must be .*{re.escape(rule)}"):
+        sweeps.load(f)
+
+
+def test_the_metrics_of_a_run_are_its_summarys_under_the_names_metrics_lists(paper_run):
+    from ballplate.analysis.results import summarise
+
+    s = summarise(paper_run.trajectory.columns, paper_run.trajectory.data, (0.0, 0.35))
+    m = sweeps.summary_metrics(s)
+    assert list(m) == [k for k in sweeps.METRICS if k not in sweeps.RUN_METRICS]
+    assert m["peak_q3_dot"] == s.peak_joint_speeds[2] and m["final_chi"] == s.final_chi

@@ -39,8 +39,12 @@ import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .results import Summary
 
 BUILTIN = Path(__file__).resolve().parent / "sweeps"  # built-in sweep files, by name
 METRICS = (
@@ -67,6 +71,16 @@ METRICS = (
     "wall_time",
     "error",
 )
+RUN_METRICS = ("sim_time", "wall_time", "error")  # of the run itself; the others are its Summary's
+_JOINTS = ("peak_q1_dot", "peak_q2_dot", "peak_q3_dot")  # Summary.peak_joint_speeds, one metric each
+
+
+def summary_metrics(s: Summary) -> dict:
+    """The metrics of METRICS that a run's Summary gives, by name, in METRICS' order."""
+    joints = dict(zip(_JOINTS, s.peak_joint_speeds))
+    return {m: joints[m] if m in joints else getattr(s, m) for m in METRICS if m not in RUN_METRICS}
+
+
 _SWEEP_KEYS = {"name", "scenario", "samples", "seed", "stop_time", "settle", "step"}
 
 
@@ -178,35 +192,34 @@ def load(path: Path | str) -> Sweep:
             if linked:
                 sweep.linked[axis] = dict(linked)
         elif "uniform" in spec:
-            values = spec["uniform"]
-            if not (isinstance(values, list) and len(values) == 2 and values[0] <= values[1]):
-                raise SweepError(f"{path}: axis {axis!r}: uniform must be [low, high] with low <= high")
-            sweep.uniforms[axis] = (float(values[0]), float(values[1]))
+            sweep.uniforms[axis] = tuple(float(v) for v in _pair(path, axis, "uniform", spec["uniform"]))
         elif "integers" in spec:
-            values = spec["integers"]
-            if not (
-                isinstance(values, list)
-                and len(values) == 2
-                and all(type(v) is int for v in values)
-                and values[0] <= values[1]
-            ):
-                raise SweepError(f"{path}: axis {axis!r}: integers must be [low, high], whole numbers, low <= high")
-            sweep.integers[axis] = (values[0], values[1])
+            sweep.integers[axis] = tuple(_pair(path, axis, "integers", spec["integers"]))
         else:
-            values = spec["normal"]
-            if not (
-                isinstance(values, list)
-                and len(values) == 2
-                and all(isinstance(v, (int, float)) for v in values)
-                and math.isfinite(values[0])
-                and math.isfinite(values[1])
-                and values[1] >= 0
-            ):
-                raise SweepError(
-                    f"{path}: axis {axis!r}: normal must be [mean, standard deviation], finite, the deviation >= 0"
-                )
-            sweep.normals[axis] = (float(values[0]), float(values[1]))
+            sweep.normals[axis] = tuple(float(v) for v in _pair(path, axis, "normal", spec["normal"]))
     return sweep
+
+
+# the random axes' [a, b]: one rule, two numbers (whole for integers, else finite) that keep the relation
+_PAIRS = {
+    "uniform": ("[low, high], finite, low <= high", False, lambda a, b: a <= b),
+    "integers": ("[low, high], whole numbers, low <= high", True, lambda a, b: a <= b),
+    "normal": ("[mean, standard deviation], finite, the deviation >= 0", False, lambda a, b: b >= 0),
+}
+
+
+def _pair(path: Path, axis: str, kind: str, values: object) -> list:
+    """The [a, b] of a random axis of this kind, or SweepError saying what it must be."""
+    what, whole, keeps = _PAIRS[kind]
+
+    def number(v: object) -> bool:
+        if whole:
+            return type(v) is int
+        return type(v) in (int, float) and math.isfinite(v)
+
+    if not (isinstance(values, list) and len(values) == 2 and all(map(number, values)) and keeps(*values)):
+        raise SweepError(f"{path}: axis {axis!r}: {kind} must be {what}")
+    return values
 
 
 # -- one run, in a worker ------------------------------------------------------------------------
@@ -333,28 +346,7 @@ def _simulate(
     def metrics(sim_time: float) -> dict:
         out = dict(sim_time=sim_time)
         if stats:
-            s = stats[0].summary()
-            out.update(
-                converged=s.converged,
-                t_1e3=s.t_1e3,
-                t_1e6=s.t_1e6,
-                switches=s.switches,
-                peak_board_speed=s.peak_board_speed,
-                peak_q1_dot=s.peak_joint_speeds[0],
-                peak_q2_dot=s.peak_joint_speeds[1],
-                peak_q3_dot=s.peak_joint_speeds[2],
-                min_margin=s.min_margin,
-                left_board=s.left_board,
-                final_chi=s.final_chi,
-                band=s.band,
-                t_band=s.t_band,
-                restarts=s.restarts,
-                holding=s.holding,
-                t_converged=s.t_converged,
-                orientation_error=s.orientation_error,
-                tilt_error=s.tilt_error,
-                orientation_mode=s.orientation_mode,
-            )
+            out.update(summary_metrics(stats[0].summary()))
         return out
 
     def on_rows(columns, rows):
