@@ -285,3 +285,13 @@ def test_with_no_python_the_fmi3_pair_runs_the_paper_case_in_a_c_host(fmus3, tmp
     assert proc.returncode == 0 and proc.stderr == "", proc.stdout[-3000:] + proc.stderr
     settled = float(re.search(r"^settled (\S+)$", proc.stdout, re.M).group(1))
     assert settled == paper_run.trajectory.time_to(1e-6) and "reopened steps 50" in proc.stdout
+
+
+@needs_namespace
+def test_a_path_gone_before_the_namespace_covers_it_is_passed_over_without_a_word(tmp_path, monkeypatch):
+    """Tests on other workers unpack FMUs into the temporary folder and remove them at any time."""
+    found = no_python.hidden
+    gone = [str(tmp_path / "removed-folder")], [str(tmp_path / "removed" / "libpython3.11.so.1.0")]
+    monkeypatch.setattr(no_python, "hidden", lambda keep: (found(keep)[0] + gone[0], found(keep)[1] + gone[1]))
+    proc = no_python.run(["true"], (tmp_path,), timeout=300)
+    assert proc.returncode == 0 and proc.stderr == "" and proc.stdout == "no-python: hidden\n"

@@ -87,13 +87,17 @@ def hidden(keep: tuple[Path, ...]) -> tuple[list[str], list[str]]:
 def script(command: list[str], keep: tuple[Path, ...]) -> str:
     """The shell script that hides every Python, proves it, then runs command."""
     folders, files = hidden(keep)
-    lines = ["set -e"]
-    # a path gone since it was found (a test on another worker removed its unpacked FMU) needs no hiding
-    lines += [
-        f"mount -t tmpfs -o size=1m,mode=0755 ballplate-no-python {shlex.quote(f)} || [ ! -e {shlex.quote(f)} ]"
-        for f in folders
+    lines = [
+        "set -e",
+        # cover PATH MOUNT-ARGS: mount over PATH; a PATH gone since it was found (a test on another worker
+        # removed its unpacked FMU) needs no hiding, and says nothing; any other failure is reported
+        "cover() {",
+        "  p=$1; shift",
+        '  err=$(mount "$@" "$p" 2>&1) || [ ! -e "$p" ] || { echo "$err" >&2; exit 1; }',
+        "}",
     ]
-    lines += [f"mount --bind /dev/null {shlex.quote(f)} || [ ! -e {shlex.quote(f)} ]" for f in files]
+    lines += [f"cover {shlex.quote(f)} -t tmpfs -o size=1m,mode=0755 ballplate-no-python" for f in folders]
+    lines += [f"cover {shlex.quote(f)} --bind /dev/null" for f in files]
     lines += ["if python3 -c 'print(1)' >/dev/null 2>&1; then echo 'no-python: python3 still starts' >&2; exit 97; fi"]
     lines += [
         f"if {shlex.quote(f)} -c 'print(1)' >/dev/null 2>&1; then echo 'no-python: {f} still starts' >&2; exit 97; fi"
