@@ -54,16 +54,17 @@ def _value_text(value, vtype: str) -> str:
     return "true" if value else "false"
 
 
+def _has_connector(v) -> bool:
+    """Whether a model variable gets an SSP 1.0 connector: a parameter, input or output of an SSP 1.0
+    type that is no array."""
+    return v.causality in KINDS and not getattr(v, "dimensions", None) and v.type in SSP_TYPES
+
+
 def connectors(fmu: Path | str) -> set[str]:
-    """The names of the variables of an FMU that get an SSP 1.0 connector: the parameters, inputs and
-    outputs of an SSP 1.0 type that are no array."""
+    """The names of the variables of an FMU that get an SSP 1.0 connector."""
     from fmpy import read_model_description
 
-    return {
-        v.name
-        for v in read_model_description(str(fmu)).modelVariables
-        if v.causality in KINDS and not getattr(v, "dimensions", None) and v.type in SSP_TYPES
-    }
+    return {v.name for v in read_model_description(str(fmu)).modelVariables if _has_connector(v)}
 
 
 def unconnectable(sc: Scenario, fmu_paths: dict[str, Path]) -> list:
@@ -121,10 +122,9 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
                 "source": f"resources/{Path(fmu_paths[comp.name]).name}",
             },
         )
-        named = connectors(fmu_paths[comp.name])
         listed = SubElement(el, _q("ssd:Connectors"))
         for v in md.modelVariables:
-            if v.name not in named:
+            if not _has_connector(v):
                 continue
             kind = SSP_TYPES[v.type]
             c = SubElement(listed, _q("ssd:Connector"), {"name": v.name, "kind": KINDS[v.causality]})
@@ -139,7 +139,6 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
                 p = SubElement(params, _q("ssv:Parameter"), {"name": var})
                 SubElement(p, _q(f"ssv:{vtype}"), {"value": _value_text(value, vtype)})
     connections = SubElement(system, _q("ssd:Connections"))
-    left_out = unconnectable(sc, fmu_paths)
     for c in sc.connections:
         if c in left_out:
             continue
