@@ -25,6 +25,7 @@ from hypothesis import strategies as st
 
 from ballplate import cli
 from ballplate.analysis.sweep import METRICS
+from ballplate.cli.args import MAX_STEPS, Number, Whole
 
 JUNK = bytes(range(256)) * 4
 
@@ -114,7 +115,7 @@ def wholes(low, high):
 def out_of_range(action: argparse.Action):
     """Bad text for a number option, from the range its type checks (the range its --help states)."""
     t = action.type
-    return numbers(t.low, t.high, t.low_open) if isinstance(t, cli._Number) else wholes(t.low, t.high)
+    return numbers(t.low, t.high, t.low_open) if isinstance(t, Number) else wholes(t.low, t.high)
 
 
 class Range:
@@ -319,7 +320,7 @@ def test_a_bad_value_gets_one_error_line_and_leaves_no_file(work, command, optio
 def bound_values(t) -> tuple[list[str], list[str]]:
     """(values the type must take, values it must refuse): each bound, closed, and just inside and just
     outside it."""
-    if isinstance(t, cli._Whole):
+    if isinstance(t, Whole):
         return [str(t.low), str(t.high)], [str(t.low - 1), str(t.high + 1)]
     inside, outside = [], ["nan", "inf", "-inf"]
     if t.low is not None:
@@ -338,7 +339,7 @@ NUMBER_OPTIONS = [
     (command, name)
     for command, parser in commands().items()
     for name, action in options(parser).items()
-    if isinstance(action.type, (cli._Number, cli._Whole))
+    if isinstance(action.type, (Number, Whole))
 ]
 # the positionals a command needs besides the option under test (files that exist: their types check them)
 NEEDS = {
@@ -394,7 +395,7 @@ ALLOWED = {
     ],
     "simulate --every at its bounds": [
         (sim("--stop-time", "0.002", "--every", "1", "--no-plot"), 3),
-        (sim("--stop-time", "0.002", "--every", str(cli.MAX_STEPS), "--plot", "e.svg"), 3),
+        (sim("--stop-time", "0.002", "--every", str(MAX_STEPS), "--plot", "e.svg"), 3),
     ],
     "simulate --animate at the bounds of --fps and --speed": [
         (sim("--stop-time", "0.002", "--no-plot", "--animate", "--fps", "0.01", "--speed", "0.001"), 3),

@@ -28,11 +28,10 @@ from ..cosim.scenario import Scenario, apply_overrides
 from ..fmu.build import DEFAULT_DEST, STANDARDS
 from . import case
 from .results import Summary
+from .runlimits import MAX_STEPS, PLOT_SUFFIXES, check_steps
 
 __all__ = ["MAX_STEPS", "PLOT_SUFFIXES", "Result", "simulate"]
 
-MAX_STEPS = 10**9  # communication steps in one run (a day of wall time at 50 us a step), as the CLI allows
-PLOT_SUFFIXES = (".png", ".pdf", ".svg")  # what a plot can be written as
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
 
@@ -190,16 +189,6 @@ def _outputs(
         if other is not None and csv_path is not None and Path(_path(name, other)).resolve() == csv_path.resolve():
             raise ValueError(f"{name} {other}: the run's CSV too; give the CSV or the {name} another name")
     return csv_path, png
-
-
-def check_steps(stop_time: float, step: float, start_time: float = 0.0) -> None:
-    """A run of at least one and at most MAX_STEPS steps of `step` s from start_time to stop_time (s);
-    else ValueError naming both."""
-    n = (stop_time - start_time) / step
-    if not 0.5 <= n <= MAX_STEPS:
-        raise ValueError(
-            f"stop time {stop_time:g} s with step {step:g} s gives {n:.3g} steps; must be 1 to {MAX_STEPS:.0e}"
-        )
 
 
 def _check_arguments(fmi: int, keep: bool, progress) -> None:
