@@ -502,7 +502,7 @@ def test_every_api_directive_has_a_link_to_its_modules_source_above_it():
 
 # -- scenario and sweep files --------------------------------------------------------------------
 def test_formats_md_lists_exactly_the_keys_scenario_and_sweep_files_accept():
-    from ballplate.analysis import sweep
+    from ballplate.analysis.sweep import spec
     from ballplate.cosim import scenario
 
     text = (DOCS / "formats.md").read_text()
@@ -514,4 +514,4 @@ def test_formats_md_lists_exactly_the_keys_scenario_and_sweep_files_accept():
     )
     assert scenario._KEYS["component"] == {"fmu", "start"} and scenario._KEYS["connections"] == {"links"}
     keys = set(re.findall(r"^\| `(\w+)` \|", sweep_part, flags=re.M))
-    assert keys == sweep._SWEEP_KEYS and len(keys) >= 7
+    assert keys == spec._SWEEP_KEYS and len(keys) >= 7

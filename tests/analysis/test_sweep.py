@@ -224,15 +224,13 @@ def _gridded_results(tmp_path):
 
 
 def test_a_gridded_sweep_maps_consecutive_pairs_of_its_own_axes_not_the_ones_set_alongside(tmp_path):
-    from ballplate.analysis import sweepmaps
-
     r = sweeps.read_results(_gridded_results(tmp_path))
     settings = [c for c in r if c not in sweeps.METRICS and c != "run"]
-    assert sweepmaps.default_maps(r, settings) == [
+    assert sweeps.report.default_maps(r, settings) == [
         ("plant.rolling_ratio", "plant.motor_lag"),
         ("plant.sensor_noise", "plant.sensor_delay"),
     ]
-    assert sweepmaps.failed(r).sum() == 4  # ratio 0.45 with delay 3: 2 lags x 2 noises
+    assert sweeps.report.failed(r).sum() == 4  # ratio 0.45 with delay 3: 2 lags x 2 noises
 
 
 def test_sweep_plot_draws_the_maps_of_a_gridded_sweep(tmp_path):
