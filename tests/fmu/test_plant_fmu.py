@@ -154,5 +154,5 @@ def test_bad_parameters_and_nan_inputs_are_discarded_with_a_message_and_the_host
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, out
     assert "negative l: 2" in out and "unreachable: 2" in out and "nan input: 2" in out and "after fix: ok" in out
-    assert "link length l = -1.0 m" in out and "out of reach" in out and "input q1_dot = nan" in out
+    assert "l = -1.0 m: must be finite and > 0" in out and "out of reach" in out and "input q1_dot = nan" in out
     assert "alive" in out

@@ -22,10 +22,10 @@ from ..cosim.master import Component, RunResult, simulate
 from ..cosim.scenario import Scenario
 from ..cosim.system import Connection
 from ..fmu.build import FMUS, STANDARDS, build_fmus
-from ..model import orientation
+from ..model import declared, orientation
 from ..model.pantograph import Geometry
 from ..model.plant import PlantParams
-from ..model.timestate import ORIENTATION_MODES, ControllerParams
+from ..model.timestate import ControllerParams
 from .results import Decimated, RunStats, Summary
 from .runinfo import read_run_info, scenario_of, write_run_info
 
@@ -125,13 +125,11 @@ def attitude_goal(sc: Scenario) -> tuple[tuple[float, float, float, float], int]
     ctrl = component(sc, CONTROLLER)
     if ctrl is None:
         return None
-    defaults = ControllerParams()
-    q = tuple(float(ctrl.start.get(f"q_goal_{c}", v)) for c, v in zip("wxyz", defaults.q_goal))
+    defaults = {v.name: v.start for v in declared.variables(ControllerParams)}
+    q = tuple(float(ctrl.start.get(f"q_goal_{c}", defaults[f"q_goal_{c}"])) for c in "wxyz")
     if not (all(math.isfinite(c) for c in q) and math.hypot(*q) > 1e-6):
         return None
-    return tuple(orientation.normalised(q)), int(
-        ctrl.start.get("orientation_mode", ORIENTATION_MODES.index(defaults.orientation_mode))
-    )
+    return tuple(orientation.normalised(q)), int(ctrl.start.get("orientation_mode", defaults["orientation_mode"]))
 
 
 def plant_drawing(sc: Scenario) -> tuple[Geometry, float]:

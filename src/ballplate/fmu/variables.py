@@ -20,6 +20,8 @@ import math
 from operator import attrgetter
 from typing import Any, NamedTuple
 
+from ..model import declared
+
 _FALLBACK = {float: math.nan, int: 0, bool: False}
 _CACHE = 64  # lists of value references whose getter/setter is kept (a host uses a few fixed lists)
 
@@ -91,6 +93,17 @@ class Variables:
             self._inputs.extend(attributes)
             if len(attributes) == 1:
                 self._input_vrs[vr] = attributes[0]
+
+    def declare_parameters(self, params: type) -> None:
+        """Declare an FMU parameter for each variable of the parameter set `params` (a dataclass of
+        model/declared.py), in its order, with the model's default as the start value."""
+        for v in declared.variables(params):
+            self.declare(v.name, "parameter", v.start, v.unit, v.description, unsigned=v.unsigned)
+
+    def parameters(self, params: type, **given: Any) -> Any:
+        """The parameter set `params` made from the current values of its FMU parameters (ValueError
+        for a value out of range); `given`: its internal fields, when not their defaults."""
+        return declared.build(params, self.__getattribute__, **given)
 
     def declare_inputs(self, start: NamedTuple, doc: dict[str, tuple[str | None, str]]) -> None:
         """Declare one input per field of `start` (its start value), unit and description from doc."""

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 from . import linalg
+from .declared import var
 
 Rows = tuple[tuple[float, ...], ...]  # a matrix as a tuple of rows (what lq returns)
 
@@ -57,10 +58,10 @@ class LqWeights:
     gives the poles and the trade-off against the pantograph's singularity margin.
     """
 
-    q_ball: float = 1.0
-    q_board: float = 2.0
-    q_psi: float = 10.0
-    r: float = 1.0
+    q_ball: float = var(1.0, "1", "LQ state weight on the ball offset (xb, yb)")
+    q_board: float = var(2.0, "1", "LQ state weight on the board offset (xe - x_g, ye - y_g)")
+    q_psi: float = var(10.0, "1", "LQ state weight on psi = ball offset + board offset / 2")
+    r: float = var(1.0, "1", "LQ input weight on (mu1, mu2)", name="r_mu")
 
     def matrices(self) -> tuple[Rows, Rows]:
         """Q (4 x 4) and R (2 x 2), as tuples of rows."""

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import NamedTuple
 
+from .declared import check, var
+
 
 class KinematicsError(ValueError):
     """A pose the pantograph cannot reach or assemble."""
@@ -43,14 +45,19 @@ class SingularityError(KinematicsError):
 class Geometry:
     """Pantograph geometry: link length l (m) and distance between the arm roots d (m)."""
 
-    l: float = 0.238
-    d: float = 0.05
+    l: float = var(
+        0.238, "m", "length of every pantograph link", lambda l: math.isfinite(l) and l > 0.0, "finite and > 0"
+    )
+    d: float = var(
+        0.05,
+        "m",
+        "distance between the roots of Arm 1 (at the origin) and Arm 2",
+        lambda d, g: math.isfinite(d) and 0.0 <= d < 2.0 * g.l,
+        "finite, 0 <= d < 2 l",
+    )
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.l) and self.l > 0.0):
-            raise ValueError(f"link length l = {self.l!r} m: must be finite and > 0")
-        if not (math.isfinite(self.d) and 0.0 <= self.d < 2.0 * self.l):
-            raise ValueError(f"arm distance d = {self.d!r} m: must be finite, 0 <= d < 2 l = {2 * self.l} m")
+        check(self)
 
 
 class Pose(NamedTuple):

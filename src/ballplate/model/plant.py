@@ -28,10 +28,11 @@ from __future__ import annotations
 
 import cmath
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import NamedTuple
 
 from . import orientation
+from .declared import Names, check, group, internal, positive, var
 from .pantograph import Geometry, KinematicsError, Pose, SingularityError, forward, inverse
 
 # Gauss-Legendre nodes and weights on [0, 1], 3 points (exact for polynomials of degree 5): on
@@ -58,29 +59,40 @@ class PlantParams:
     velocity at the contact, 1/2 without slip, eq. 12-13) and `motor_lag` (s; time constant of a
     first-order lag from each commanded joint speed to the speed the motor delivers, 0: none)."""
 
-    geometry: Geometry = field(default_factory=Geometry)
-    board_half_width: float = 0.15
-    min_margin: float = 1e-3
-    max_joint_speed: float = 50.0
-    speed_limit_mode: str = "refuse"
-    ball_radius: float = 0.02
-    rolling_ratio: float = 0.5
-    motor_lag: float = 0.0
+    geometry: Geometry = group(Geometry)
+    board_half_width: float = var(0.15, "m", "half-width of the square board centred on E", positive, "finite and > 0")
+    min_margin: float = internal(
+        1e-3, "the controller keeps its own, larger margin", lambda m: 0.0 <= m < 1.0, "in [0, 1)"
+    )
+    max_joint_speed: float = var(
+        50.0, "rad/s", "largest |q_dot| a motor accepts; a faster command is refused", positive, "finite and > 0"
+    )
+    speed_limit_mode: str = var(
+        "refuse",
+        None,
+        "a joint speed beyond max_joint_speed: 0 refuses the step, 1 saturates the speed",
+        lambda mode: mode in SPEED_LIMIT_MODES,
+        " or ".join(SPEED_LIMIT_MODES),
+        codec=Names(SPEED_LIMIT_MODES),
+    )
+    ball_radius: float = var(0.02, "m", "ball radius (its orientation only)", positive, "finite and > 0")
+    rolling_ratio: float = var(
+        0.5,
+        "1",
+        "ball centre velocity over the board velocity at the contact (0.5: no slip)",
+        lambda rho: 0.0 < rho <= 1.0,
+        "in (0, 1]",
+    )
+    motor_lag: float = var(
+        0.0,
+        "s",
+        "time constant of each motor's first-order lag behind its commanded speed (0: none)",
+        lambda lag: 0.0 <= lag <= 10.0,
+        "in [0, 10]",
+    )
 
     def __post_init__(self) -> None:
-        checks = (
-            ("board_half_width", self.board_half_width, "m", self.board_half_width > 0.0, "finite and > 0"),
-            ("min_margin", self.min_margin, "", 0.0 <= self.min_margin < 1.0, "in [0, 1)"),
-            ("max_joint_speed", self.max_joint_speed, "rad/s", self.max_joint_speed > 0.0, "finite and > 0"),
-            ("ball_radius", self.ball_radius, "m", self.ball_radius > 0.0, "finite and > 0"),
-            ("rolling_ratio", self.rolling_ratio, "", 0.0 < self.rolling_ratio <= 1.0, "in (0, 1]"),
-            ("motor_lag", self.motor_lag, "s", 0.0 <= self.motor_lag <= 10.0, "in [0, 10]"),
-        )
-        for name, value, unit, ok, rule in checks:
-            if not (math.isfinite(value) and ok):
-                raise ValueError(f"{name} = {value!r}{' ' + unit if unit else ''}: must be {rule}")
-        if self.speed_limit_mode not in SPEED_LIMIT_MODES:
-            raise ValueError(f"speed_limit_mode = {self.speed_limit_mode!r}: must be one of {SPEED_LIMIT_MODES}")
+        check(self)
 
 
 @dataclass(frozen=True)
@@ -88,11 +100,11 @@ class InitialPose:
     """Where the plant starts: board centre E (m), board angle (rad), ball centre relative to E in
     world axes (m). The defaults are the nominal start of the paper case."""
 
-    xe0: float = 0.10
-    ye0: float = 0.28
-    theta_e0: float = 0.0
-    xb0: float = 0.03
-    yb0: float = -0.02
+    xe0: float = var(0.10, "m", "initial board centre E, x")
+    ye0: float = var(0.28, "m", "initial board centre E, y")
+    theta_e0: float = var(0.0, "rad", "initial board angle")
+    xb0: float = var(0.03, "m", "initial ball centre relative to E, world x")
+    yb0: float = var(-0.02, "m", "initial ball centre relative to E, world y")
 
 
 class BallLeftBoard(KinematicsError):

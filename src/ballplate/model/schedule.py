@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from . import linalg
+from .declared import check, internal, positive, var
 from .lq import LqWeights, closed_loop, lq_gains
 from .pantograph import Geometry
 
@@ -48,22 +49,34 @@ class Limits:
     from the board edge (m, board of half-width board_half_width), the largest joint speed (rad/s)
     and board speed (m/s); grid: the tau step at which the path is checked (rad)."""
 
-    min_margin: float = 0.2
-    board_half_width: float = 0.15
-    ball_edge: float = 0.02
-    max_joint_speed: float = 50.0
-    max_board_speed: float = 1.5
-    grid: float = 0.02
+    min_margin: float = var(
+        0.2,
+        "1",
+        "smallest singularity margin a scheduled path may reach",
+        lambda m: 0 <= m < 1,
+        "in [0, 1)",
+        name="safe_margin",
+    )
+    board_half_width: float = var(
+        0.15, "m", "half-width of the plant's board (as the plant)", positive, "finite and > 0"
+    )
+    ball_edge: float = var(
+        0.02,
+        "m",
+        "closest a scheduled path may bring the ball to the board edge",
+        lambda e, limits: 0 <= e < limits.board_half_width,
+        "in [0, board_half_width)",
+    )
+    max_joint_speed: float = var(
+        50.0, "rad/s", "largest joint speed a scheduled path may need", positive, "finite and > 0"
+    )
+    max_board_speed: float = var(
+        1.5, "m/s", "largest board speed a scheduled path may need", positive, "finite and > 0"
+    )
+    grid: float = internal(0.02, "the tau step at which a path is checked, rad", positive, "finite and > 0 rad")
 
     def __post_init__(self) -> None:
-        for name in ("board_half_width", "max_joint_speed", "max_board_speed", "grid"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} = {value!r}: must be finite and > 0")
-        if not 0 <= self.min_margin < 1:
-            raise ValueError(f"safe margin = {self.min_margin!r}: must be in [0, 1)")
-        if not 0 <= self.ball_edge < self.board_half_width:
-            raise ValueError(f"ball_edge = {self.ball_edge!r} m: must be in [0, board_half_width)")
+        check(self)
 
 
 class Modes:

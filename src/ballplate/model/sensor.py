@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from . import orientation
+from .declared import check, var
 
 _MASK = (1 << 64) - 1
 _TWO_PI = 2.0 * math.pi
@@ -36,22 +37,41 @@ class SensorParams:
     """Ball sensor: noise standard deviation (m) on each axis of the offset, its seed, latency
     (communication steps), noise standard deviation (deg) of the orientation about each world axis."""
 
-    noise_std: float = 0.0
-    seed: int = 1
-    delay_steps: int = 0
-    orientation_noise: float = 0.0
+    noise_std: float = var(
+        0.0,
+        "m",
+        "standard deviation of the ball sensor's noise, each axis",
+        lambda s: math.isfinite(s) and s >= 0.0,
+        "finite and >= 0",
+        name="sensor_noise",
+    )
+    seed: int = var(
+        1,
+        None,
+        "seed of the ball sensor's noise",
+        lambda n: 0 <= n < 2**63,
+        "in [0, 2^63)",
+        name="sensor_seed",
+        unsigned=True,
+    )
+    delay_steps: int = var(
+        0,
+        None,
+        "latency of the ball sensor, communication steps",
+        lambda n: 0 <= n <= 1000,
+        "a whole number of steps in [0, 1000]",
+        name="sensor_delay",
+    )
+    orientation_noise: float = var(
+        0.0,
+        "deg",
+        "standard deviation of the sensed orientation's error about each world axis",
+        lambda s: math.isfinite(s) and 0.0 <= s <= 10.0,
+        "in [0, 10]",
+    )
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.noise_std) and self.noise_std >= 0.0):
-            raise ValueError(f"sensor_noise (noise_std) = {self.noise_std!r} m: must be finite and >= 0")
-        if not 0 <= self.seed < 2**63:
-            raise ValueError(f"sensor_seed (seed) = {self.seed!r}: must be in [0, 2^63)")
-        if not 0 <= self.delay_steps <= 1000:
-            raise ValueError(
-                f"sensor_delay (delay_steps) = {self.delay_steps!r}: must be a whole number of steps in [0, 1000]"
-            )
-        if not (math.isfinite(self.orientation_noise) and 0.0 <= self.orientation_noise <= 10.0):
-            raise ValueError(f"orientation_noise = {self.orientation_noise!r} deg: must be in [0, 10]")
+        check(self)
 
     @property
     def ideal(self) -> bool:

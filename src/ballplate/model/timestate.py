@@ -22,22 +22,45 @@ q3_dot = mu3 - grad(phi1) . nu mu3 (the paper's eq. 26 has nu2 for grad(phi1) . 
 
 from __future__ import annotations
 
+__all__ = [  # the contract (contract.py) with the controller
+    "AUTO_DELAY",
+    "COMMAND_DOC",
+    "LAND_TOL",
+    "LOOP",
+    "MEASUREMENT_DOC",
+    "ORIENTATION_MODES",
+    "TURN_RULES",
+    "Command",
+    "ControllerParams",
+    "ControllerState",
+    "Measurement",
+    "TimeStateController",
+]
+
 import cmath
 import math
 import sys
-from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from . import attitude, linalg, orientation, plant, schedule
-from .lq import LqWeights, closed_loop, lq_gains
+from .contract import (
+    AUTO_DELAY,
+    COMMAND_DOC,
+    MEASUREMENT_DOC,
+    ORIENTATION_MODES,
+    TURN_RULES,
+    Command,
+    ControllerParams,
+    ControllerState,
+    Measurement,
+    _matrix,
+)
+from .lq import closed_loop, lq_gains
 from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inverse, joint_speeds
 
 LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
 ANGLE_LIMIT = 1e3  # rad: inputs theta_e, q1, q2 beyond this are refused (not a state of the plant)
-AUTO_DELAY = -1  # command_delay: detect whether the command acts at once or one step late
 DELAY_TOL = 1e-9  # rad: a board-angle advance this close to mu3 h shows which command acted
-TURN_RULES = ("paper", "predictive", "scheduled")
-ORIENTATION_MODES = ("position", "tilt", "attitude")  # the Integer parameter orientation_mode indexes these
 LOOP = 2  # phase: an orientation loop with theta_e held still
 TRACK_GAIN = 0.25  # of the ball's measured distance from its planned path, per step, in a loop
 STALE_ROLL = 1.0  # rad: the ball rolled this far with orientation inputs that never changed: not its measurement
@@ -53,297 +76,6 @@ def _is_rotation(norm: float) -> bool:
     """Whether orientation inputs of this norm are taken as a rotation (within 0.5 to 1.5): an
     importer's zeros, or inputs not connected, are not."""
     return 0.5 <= norm <= 1.5
-
-
-def _matrix(m) -> tuple:
-    """A matrix (any sequence of rows) as a tuple of rows of floats."""
-    return tuple(tuple(float(x) for x in row) for row in m)
-
-
-@dataclass(frozen=True)
-class ControllerParams:
-    """Time-state controller parameters. Lengths m, angles rad, speeds rad/s.
-
-    x_g, y_g: goal of the board centre and the ball. mu3_max: speed |mu3| of the new time axis.
-    Q, R: LQ weights of the fixed design (default `LqWeights()`), used by the turn rules "paper"
-    and "predictive". eps_stop: stop when |chi| <= eps_stop at tau = 0. tau_max: largest excursion
-    of tau in one outbound phase (rad). turn_margin: turn when the predicted |xi| at tau = 0 is
-    <= turn_margin * eps_stop. min_margin: singularity measure below which a commanded motion is
-    refused.
-    turn_rule: "paper" (the literal reading: phase +1 until |xi| <= eps_stop, then phase -1; the
-    paper bounds no excursion, so tau_max does not apply),
-    "predictive" (phase +1 until the landing of phase -1 is predicted to be small), "scheduled"
-    (the default: at each excursion's start the fastest design of `family` and outbound direction
-    whose predicted path keeps `limits`; every `recheck` rad of the outbound phase the rest of the
-    path is predicted again, and re-planned if it no longer keeps them; see schedule.py).
-    eps_restart: once stopped, start over only when |chi| exceeds this (hysteresis; None: eps_stop).
-    max_restarts: excursions allowed after the first (-1: no limit); past it the controller holds
-    still and says so (`holding`) instead of turning the board forever.
-    time_budget: seconds of steps (from the first) within which it must have stopped at the goal
-    (inf: no limit); past it, it holds still and says so (`holding`), wherever it is.
-    mismatch_tol: measured E farther than this (m) from where q1, q2 put it with this l and d is
-    refused as a geometry mismatch with the plant.
-    command_delay: AUTO_DELAY (-1, the default) to detect it, or the number of steps by which the
-    command computed from the plant at t acts late: 0 when it acts over [t, t + h] (Gauss-Seidel,
-    either order), 1 when it acts over [t + h, t + 2h] (Jacobi masters). With delay 1 the controller
-    predicts the plant at t + h from the command acting now with the plant model (exact when the
-    plant has the same l and d) and controls that state. Detection: theta_e advances by exactly
-    mu3 h over a held step, so the board angle's advance tells which command moved the plant (the
-    last one: delay 0, the one before: delay 1) whenever those two commands differ in mu3, as
-    they do on the first move; until then delay 0 is assumed.
-    orientation_mode: "position" (the default: the paper's goal, the ball's orientation not
-    controlled), "tilt" (also the ball's body z axis to q_goal's) or "attitude" (also the ball's whole
-    orientation to q_goal). Once stopped at the goal, the controller then flies loops of the ball with
-    theta_e held still (attitude.py), measures, and repeats until the orientation is within
-    orientation_tol (deg); the position controller cleans up what a loop left. Each loop counts
-    as an excursion (max_restarts, time_budget). q_goal: the goal orientation, body to world,
-    scalar first (normalised here). ball_radius (m): as the plant's. loop_speed: the ball centre's
-    peak speed in a loop (m/s; the board moves twice as fast). orientation_samples: readings of the
-    orientation averaged (the ball at rest at the goal) for each decision to fly a loop or stop, and
-    for its plan (1: each sample decides; more against a noisy reading, at h s each).
-    motor_lag: the time constant (s) of a first-order lag of each motor behind its command, as the
-    controller assumes it (0: none). The controller then tracks the motors' speeds w from its own
-    commands and controls the state the plant would come to rest in if the commands stopped now,
-    q + motor_lag w (per joint, with the board and ball moved accordingly to first order, eq.
-    12-13): that state obeys d/dt (q + T w) = u exactly, so the lag drops out of the loop.
-    """
-
-    geometry: Geometry = field(default_factory=Geometry)
-    x_g: float = 0.0
-    y_g: float = 0.35
-    mu3_max: float = 2.0
-    Q: tuple = field(default_factory=lambda: _matrix(LqWeights().matrices()[0]))
-    R: tuple = field(default_factory=lambda: _matrix(LqWeights().matrices()[1]))
-    eps_stop: float = 1e-6
-    tau_max: float = 4.0 * math.pi
-    turn_margin: float = 0.5
-    min_margin: float = 0.02
-    command_delay: int = -1
-    turn_rule: str = "scheduled"
-    eps_restart: float | None = None
-    max_restarts: int = -1
-    mismatch_tol: float = 1e-6
-    family: tuple = schedule.FAMILY
-    limits: schedule.Limits = field(default_factory=schedule.Limits)
-    recheck: float = 0.5
-    motor_lag: float = 0.0
-    time_budget: float = math.inf
-    orientation_mode: str = "position"
-    q_goal: tuple = orientation.IDENTITY
-    orientation_tol: float = 0.1
-    ball_radius: float = 0.02
-    loop_speed: float = 0.25
-    orientation_samples: int = 1
-
-    @classmethod
-    def from_weights(cls, weights: LqWeights, **kwargs) -> ControllerParams:
-        """Parameters with Q and R from scalar LQ weights."""
-        Q, R = weights.matrices()
-        return cls(Q=_matrix(Q), R=_matrix(R), **kwargs)
-
-    def __post_init__(self) -> None:
-        checks = (
-            ("x_g", self.x_g, math.isfinite(self.x_g), "finite"),
-            ("y_g", self.y_g, math.isfinite(self.y_g), "finite"),
-            ("mu3_max", self.mu3_max, math.isfinite(self.mu3_max) and self.mu3_max > 0, "finite and > 0 rad/s"),
-            ("eps_stop", self.eps_stop, math.isfinite(self.eps_stop) and self.eps_stop > 0, "finite and > 0"),
-            ("tau_max", self.tau_max, self.tau_max > 0 and not math.isnan(self.tau_max), "> 0 rad (inf allowed)"),
-            ("turn_margin", self.turn_margin, 0 < self.turn_margin <= 1, "in (0, 1]"),
-            ("min_margin", self.min_margin, 0 <= self.min_margin < 1, "in [0, 1)"),
-            (
-                "command_delay",
-                self.command_delay,
-                self.command_delay in (AUTO_DELAY, 0, 1),
-                f"{AUTO_DELAY} (detect), 0 or 1 (steps)",
-            ),
-            ("turn_rule", self.turn_rule, self.turn_rule in TURN_RULES, " or ".join(TURN_RULES)),
-            ("family", len(self.family), len(self.family) > 0 or self.turn_rule != "scheduled", "not empty"),
-            ("recheck", self.recheck, self.recheck > 0 and not math.isnan(self.recheck), "> 0 rad"),
-            (
-                "eps_restart",
-                self.eps_restart,
-                self.eps_restart is None or (math.isfinite(self.eps_restart) and self.eps_restart >= self.eps_stop),
-                ">= eps_stop (or None)",
-            ),
-            ("max_restarts", self.max_restarts, self.max_restarts >= -1, ">= 0, or -1 for no limit"),
-            (
-                "mismatch_tol",
-                self.mismatch_tol,
-                math.isfinite(self.mismatch_tol) and self.mismatch_tol > 0,
-                "finite and > 0 m",
-            ),
-            ("motor_lag", self.motor_lag, 0 <= self.motor_lag <= 10, "in [0, 10] s"),
-            ("time_budget", self.time_budget, self.time_budget > 0, "> 0 s (inf: no limit)"),
-            (
-                "orientation_mode",
-                self.orientation_mode,
-                self.orientation_mode in ORIENTATION_MODES,
-                " or ".join(ORIENTATION_MODES),
-            ),
-            (
-                "q_goal",
-                self.q_goal,
-                len(self.q_goal) == 4
-                and all(math.isfinite(c) for c in self.q_goal)
-                and math.hypot(*self.q_goal) > 1e-6,
-                "4 finite numbers, not all 0 (w, x, y, z)",
-            ),
-            ("orientation_tol", self.orientation_tol, 0 < self.orientation_tol < 180, "in (0, 180) deg"),
-            (
-                "ball_radius",
-                self.ball_radius,
-                math.isfinite(self.ball_radius) and self.ball_radius > 0,
-                "finite and > 0 m",
-            ),
-            (
-                "loop_speed",
-                self.loop_speed,
-                math.isfinite(self.loop_speed) and self.loop_speed > 0,
-                "finite and > 0 m/s",
-            ),
-            (
-                "orientation_samples",
-                self.orientation_samples,
-                1 <= self.orientation_samples <= 100_000,
-                "a whole number in [1, 100000]",
-            ),
-        )
-        for name, value, ok, allowed in checks:
-            if not ok:
-                raise ValueError(f"{name} = {value!r}: must be {allowed}")
-        object.__setattr__(self, "q_goal", tuple(orientation.normalised(self.q_goal)))
-        inverse(self.geometry, self.x_g, self.y_g)  # goal must be reachable (KinematicsError if not)
-
-
-class Measurement(NamedTuple):
-    """What the controller reads of the plant at a sample: plant outputs of the same names."""
-
-    xb: float  # ball centre relative to E, world axes, m
-    yb: float
-    xe: float  # board centre E, m
-    ye: float
-    theta_e: float  # board angle, rad
-    q1: float  # motor angles, rad
-    q2: float
-    ball_qw: float = 1.0  # ball orientation, body to world, scalar first (orientation_mode tilt, attitude)
-    ball_qx: float = 0.0
-    ball_qy: float = 0.0
-    ball_qz: float = 0.0
-
-    @classmethod
-    def of(cls, y: plant.PlantOutputs, ball: tuple | None = None) -> Measurement:
-        """The measurement in the plant outputs y; `ball`: the ball offset (m), and optionally its
-        orientation after it, as a sensor reports them instead of y's true values."""
-        ball = (y.xb, y.yb) if ball is None else tuple(ball)
-        q = ball[2:6] if len(ball) >= 6 else (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
-        return cls(ball[0], ball[1], y.xe, y.ye, y.theta_e, y.q1, y.q2, *q)
-
-
-# unit and meaning of each measured plant output (the controller FMU's inputs)
-MEASUREMENT_DOC = {
-    "xb": ("m", "ball centre relative to E, world x"),
-    "yb": ("m", "ball centre relative to E, world y"),
-    "xe": ("m", "board centre E, x"),
-    "ye": ("m", "board centre E, y"),
-    "theta_e": ("rad", "board angle"),
-    "q1": ("rad", "Motor 1 angle"),
-    "q2": ("rad", "Motor 2 angle"),
-    "ball_qw": ("1", "ball orientation quaternion, body to world, w (used in orientation_mode 1 and 2)"),
-    "ball_qx": ("1", "ball orientation quaternion, x"),
-    "ball_qy": ("1", "ball orientation quaternion, y"),
-    "ball_qz": ("1", "ball orientation quaternion, z"),
-}
-
-
-class Command(NamedTuple):
-    """What the controller commands for the next step, and its diagnostics (built by keyword; the
-    defaults are the controller at rest, the order is the FMU's output order)."""
-
-    q1_dot: float = 0.0  # rad/s
-    q2_dot: float = 0.0
-    q3_dot: float = 0.0
-    mu1: float = 0.0  # m/rad
-    mu2: float = 0.0
-    mu3: float = 0.0  # rad/s
-    phase: int = 0  # +1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop (theta_e still)
-    switches: int = 0  # reversals of the direction of tau so far
-    design: int = -1  # the design in use: its index in the family (scheduled), or -1 for the fixed Q, R design
-    delay: int = 0  # steps by which the command acts late, as used (detected or set): 0 or 1
-    restarts: int = 0  # excursions started after the first
-    holding: bool = False  # past max_restarts: holding still
-    chi_norm: float = 0.0  # |chi| at the sample, chi of eq. 10
-    converged: bool = False
-    orientation_error: float = math.nan  # deg, geodesic angle from the ball's orientation to q_goal
-    tilt_error: float = math.nan  # deg, angle between the ball's body z axis and q_goal's
-
-
-# unit (None: not a Real) and meaning of each command field (the controller FMU's outputs)
-COMMAND_DOC = {
-    "q1_dot": ("rad/s", "Motor 1 speed to hold over the step"),
-    "q2_dot": ("rad/s", "Motor 2 speed to hold over the step"),
-    "q3_dot": ("rad/s", "Motor 3 speed to hold over the step"),
-    "mu1": ("m/rad", "board x velocity per board angular velocity, u1/u3 (eq. 17)"),
-    "mu2": ("m/rad", "board y velocity per board angular velocity, u2/u3 (eq. 18)"),
-    "mu3": ("rad/s", "board angular velocity, speed of the time axis (eq. 19)"),
-    "phase": (None, "+1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop with theta_e held still"),
-    "switches": (None, "reversals of the direction of tau so far"),
-    "design": (None, "design in use: index in the family (turn_rule scheduled), -1 the fixed design (q_ball..r_mu)"),
-    "delay": (None, "steps by which the command acts late, as used (detected when command_delay = -1): 0 or 1"),
-    "restarts": (None, "excursions started after the first"),
-    "holding": (None, "more than max_restarts excursions would be needed: holding still"),
-    "chi_norm": ("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)"),
-    "converged": (
-        None,
-        "stopped at the goal with |chi| <= eps_stop (and, in orientation_mode 1 or 2, the "
-        "orientation within orientation_tol)",
-    ),
-    "orientation_error": ("deg", "geodesic angle from the ball's orientation (inputs ball_q*) to the goal q_goal"),
-    "tilt_error": ("deg", "angle between the ball's body z axis and the goal's"),
-}
-
-
-@dataclass
-class ControllerState:
-    """Everything that decides the controller's future besides its parameters."""
-
-    phase: int = 0
-    switches: int = 0
-    started: bool = False
-    converged: bool = False
-    last_q_dot: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the last command's joint speeds, rad/s
-    held_start: bool = False  # the first sample was not a plant state (importer without initial values)
-    delay: int = 0  # steps by which the command acts late, as detected (command_delay = -1)
-    theta_prev: float | None = None  # board angle at the previous sample, rad
-    h_prev: float = 0.0  # the previous step, s
-    mu3_sent: tuple[float, float] = (0.0, 0.0)  # mu3 of the last command and of the one before, rad/s
-    direction: int = 1  # outbound direction of the excursion: +1 tau up first, -1 down first
-    design: int = -1  # index in the family, or -1 for the fixed design
-    recheck_at: float = 0.0  # outbound progress |tau| at which the plan is checked next, rad
-    excursions: int = 0  # excursions started so far
-    holding: bool = False  # past max_restarts: holding still until reset
-    motor_speeds: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the motors' speeds as modelled (motor_lag), rad/s
-    elapsed: float = 0.0  # s of steps taken so far (time_budget)
-    stalled: bool = False  # the board did not move over the last step although both commands turned it
-    oriented: bool = False  # at the last stop, the orientation was within orientation_tol
-    loops: int = 0  # orientation loops started so far
-    loop: dict = field(default_factory=dict)  # the loop being flown (attitude.Loop's fields by name), or {}
-    loop_from: tuple = ()  # where it started: q1, q2 (rad), theta_e (rad), ball centre x, y, E x, y (m)
-    loop_time: float = 0.0  # s since the loop started
-    q_sum: tuple = (0.0, 0.0, 0.0, 0.0)  # the orientation readings at rest summed (signs aligned), for their mean
-    q_count: int = 0  # readings in q_sum
-    q_first: tuple = ()  # the first orientation reading (orientation_mode tilt, attitude), or ()
-    q_moved: bool = False  # the orientation inputs have differed from q_first since
-    rolled: float = 0.0  # rad the ball rolled (centre path / ball_radius) while they had not
-    centre_prev: tuple = ()  # the ball centre in the world at the previous sample, m
-
-    def to_dict(self) -> dict:
-        """A JSON-serialisable copy (tuples as lists)."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self).items()}
-
-    @classmethod
-    def from_dict(cls, state: dict) -> ControllerState:
-        """The state saved by `to_dict` (its lists are this state's tuples)."""
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in state.items()})
 
 
 class _Excursion(NamedTuple):

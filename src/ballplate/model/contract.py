@@ -1,0 +1,337 @@
+"""The time-state controller's contract (timestate.py): its parameters, what it measures, what it
+commands and its state. Lengths m, angles rad, speeds rad/s; each parameter is declared once, with
+its FMU variable (declared.py).
+
+Parameters that need more than their one-line description:
+- turn_rule: "paper" is the literal reading (phase +1 until |xi| <= eps_stop, then phase -1; the paper
+  bounds no excursion, so tau_max does not apply); "predictive" runs phase +1 until the landing of phase
+  -1 is predicted to be small; "scheduled" (the default) takes, at each excursion's start, the fastest
+  design of `family` and outbound direction whose predicted path keeps `limits`, predicts the rest of
+  the path again every `recheck` rad of the outbound phase and re-plans it if it no longer keeps them
+  (schedule.py). Q, R: the fixed design's LQ weights, used by "paper" and "predictive".
+- max_restarts, time_budget: past them the controller holds still and says so (`holding`) instead of
+  turning the board forever.
+- command_delay: AUTO_DELAY (-1, the default) to detect it, or the number of steps by which the command
+  computed from the plant at t acts late: 0 when it acts over [t, t + h] (Gauss-Seidel, either order),
+  1 when it acts over [t + h, t + 2h] (Jacobi masters). With delay 1 the controller predicts the plant at
+  t + h from the command acting now with the plant model (exact when the plant has the same l and d)
+  and controls that state. Detection: theta_e advances by exactly mu3 h over a held step, so the board
+  angle's advance tells which command moved the plant (the last one: delay 0, the one before: delay 1)
+  whenever those two commands differ in mu3, as they do on the first move; until then delay 0 is assumed.
+- orientation_mode: "position" (the paper's goal), "tilt" (also the ball's body z axis to q_goal's) or
+  "attitude" (also the ball's whole orientation to q_goal). Once stopped at the goal, the controller then
+  flies loops of the ball with theta_e held still (attitude.py), measures, and repeats until the
+  orientation is within orientation_tol; the position controller cleans up what a loop left. Each loop
+  counts as an excursion (max_restarts, time_budget). orientation_samples: readings averaged (the ball at
+  rest at the goal) for each decision to fly a loop or stop, and for its plan.
+- motor_lag: the controller then tracks the motors' speeds w from its own commands and controls the
+  state the plant would come to rest in if the commands stopped now, q + motor_lag w (per joint, with the
+  board and ball moved accordingly to first order, eq. 12-13): that state obeys d/dt (q + T w) = u
+  exactly, so the lag drops out of the loop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+from . import orientation, plant, schedule
+from .declared import Names, Prefix, Split, ZeroMeans, check, group, internal, positive, var
+from .lq import LqWeights
+from .pantograph import Geometry, inverse
+
+AUTO_DELAY = -1  # command_delay: detect whether the command acts at once or one step late
+TURN_RULES = ("paper", "predictive", "scheduled")  # the Integer parameter turn_rule indexes these
+ORIENTATION_MODES = ("position", "tilt", "attitude")  # the Integer parameter orientation_mode indexes these
+
+
+def _matrix(m) -> tuple:
+    """A matrix (any sequence of rows) as a tuple of rows of floats."""
+    return tuple(tuple(float(x) for x in row) for row in m)
+
+
+def _weights(w: LqWeights) -> dict:
+    """Q and R of the fixed design from its scalar LQ weights."""
+    Q, R = w.matrices()
+    return {"Q": _matrix(Q), "R": _matrix(R)}
+
+
+def _above(low: float):
+    return lambda x: not math.isnan(x) and x > low
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Time-state controller parameters (the module docstring says more of some)."""
+
+    geometry: Geometry = group(Geometry, suffix=" (as the plant)")
+    x_g: float = var(0.0, "m", "goal of the board centre and the ball, x", math.isfinite, "finite")
+    y_g: float = var(0.35, "m", "goal of the board centre and the ball, y", math.isfinite, "finite")
+    mu3_max: float = var(2.0, "rad/s", "speed of the new time axis |mu3|", positive, "finite and > 0")
+    Q: tuple = group(LqWeights, into=_weights, default_factory=lambda: _weights(LqWeights())["Q"])
+    R: tuple = internal(why="set with Q by the LQ weights", default_factory=lambda: _weights(LqWeights())["R"])
+    eps_stop: float = var(
+        1e-6, "1", "stop when |chi| <= eps_stop at tau = 0 (SI norm of chi)", positive, "finite and > 0"
+    )
+    tau_max: float = var(
+        4.0 * math.pi, "rad", "largest excursion of tau in one increasing phase", _above(0), "> 0 (inf allowed)"
+    )
+    turn_margin: float = var(
+        0.5,
+        "1",
+        "turn when the predicted |xi| at tau = 0 is <= turn_margin * eps_stop",
+        lambda m: 0 < m <= 1,
+        "in (0, 1]",
+    )
+    min_margin: float = internal(
+        0.02, "the singularity measure below which a commanded motion is refused", lambda m: 0 <= m < 1, "in [0, 1)"
+    )
+    turn_rule: str = var(
+        "scheduled",
+        None,
+        "0: the paper's literal rule (turn when |xi| <= eps_stop); 1: predictive (turn when the landing "
+        "is predicted <= turn_margin eps_stop); 2: scheduled (the fastest safe design of the family)",
+        lambda rule: rule in TURN_RULES,
+        " or ".join(TURN_RULES),
+        codec=Names(TURN_RULES),
+    )
+    family: tuple = var(
+        schedule.FAMILY,
+        None,
+        f"designs of the family the scheduler may use, gentlest first (1 to {len(schedule.FAMILY)})",
+        lambda family, p: len(family) > 0 or p.turn_rule != "scheduled",
+        "not empty",
+        name="family_size",
+        codec=Prefix(),
+    )
+    limits: schedule.Limits = group(schedule.Limits)
+    recheck: float = var(0.5, "rad", "the scheduled plan is checked again every recheck rad of tau", _above(0), "> 0")
+    eps_restart: float | None = var(
+        None,
+        "1",
+        "once stopped, start over only when |chi| exceeds this (hysteresis, >= eps_stop; 0: eps_stop)",
+        lambda eps, p: eps is None or (math.isfinite(eps) and eps >= p.eps_stop),
+        ">= eps_stop (or None)",
+        codec=ZeroMeans(None),
+    )
+    max_restarts: int = var(
+        -1,
+        None,
+        "excursions allowed after the first; past it the controller holds still (-1: no limit)",
+        lambda n: n >= -1,
+        ">= 0, or -1 for no limit",
+    )
+    time_budget: float = var(
+        math.inf,
+        "s",
+        "stop at the goal within this long, else hold still (output holding; 0: no limit)",
+        _above(0),
+        "> 0 (inf: no limit)",
+        codec=ZeroMeans(math.inf),
+    )
+    mismatch_tol: float = var(
+        1e-6,
+        "m",
+        "measured E farther than this from where q1, q2 "
+        "put it with l and d is refused as a geometry mismatch with the plant",
+        positive,
+        "finite and > 0",
+    )
+    motor_lag: float = var(
+        0.0,
+        "s",
+        "the motors' first-order lag as the controller assumes "
+        "it (0: none); it then controls the state the plant would come to rest in",
+        lambda lag: 0 <= lag <= 10,
+        "in [0, 10]",
+    )
+    command_delay: int = var(
+        AUTO_DELAY,
+        None,
+        "-1: detect from the plant's response whether the command acts at once or one step late; "
+        "0: it acts over [t, t+h] (Gauss-Seidel); 1: one step late (Jacobi), the plant at t+h is predicted",
+        lambda n: n in (AUTO_DELAY, 0, 1),
+        f"{AUTO_DELAY} (detect), 0 or 1 (steps)",
+    )
+    orientation_mode: str = var(
+        "position",
+        None,
+        "0: position only (the paper); 1: also the ball's body z axis to the goal's (tilt); 2: also the "
+        "ball's whole orientation to the goal (loops with theta_e still once at the goal)",
+        lambda mode: mode in ORIENTATION_MODES,
+        " or ".join(ORIENTATION_MODES),
+        codec=Names(ORIENTATION_MODES),
+    )
+    q_goal: tuple = var(
+        orientation.IDENTITY,
+        "1",
+        "goal orientation of the ball, body to world, {} (normalised by the controller)",
+        lambda q: len(q) == 4 and all(math.isfinite(c) for c in q) and math.hypot(*q) > 1e-6,
+        "4 finite numbers, not all 0 (w, x, y, z)",
+        codec=Split(("w", "x", "y", "z")),
+    )
+    orientation_tol: float = var(
+        0.1,
+        "deg",
+        "orientation (or tilt) error within which the goal counts as reached",
+        lambda tol: 0 < tol < 180,
+        "in (0, 180)",
+    )
+    ball_radius: float = var(0.02, "m", "ball radius (as the plant)", positive, "finite and > 0")
+    loop_speed: float = var(
+        0.25,
+        "m/s",
+        "peak speed of the ball's centre in an orientation loop (the board moves twice as fast)",
+        positive,
+        "finite and > 0",
+    )
+    orientation_samples: int = var(
+        1,
+        None,
+        "orientation readings averaged "
+        "(the ball at rest at the goal) for each decision to fly a loop or stop (1: each sample)",
+        lambda n: 1 <= n <= 100_000,
+        "a whole number in [1, 100000]",
+    )
+
+    @classmethod
+    def from_weights(cls, weights: LqWeights, **kwargs) -> ControllerParams:
+        """Parameters with Q and R from scalar LQ weights."""
+        return cls(**_weights(weights), **kwargs)
+
+    def __post_init__(self) -> None:
+        check(self)
+        object.__setattr__(self, "q_goal", tuple(orientation.normalised(self.q_goal)))
+        inverse(self.geometry, self.x_g, self.y_g)  # goal must be reachable (KinematicsError if not)
+
+
+class Measurement(NamedTuple):
+    """What the controller reads of the plant at a sample: plant outputs of the same names."""
+
+    xb: float  # ball centre relative to E, world axes, m
+    yb: float
+    xe: float  # board centre E, m
+    ye: float
+    theta_e: float  # board angle, rad
+    q1: float  # motor angles, rad
+    q2: float
+    ball_qw: float = 1.0  # ball orientation, body to world, scalar first (orientation_mode tilt, attitude)
+    ball_qx: float = 0.0
+    ball_qy: float = 0.0
+    ball_qz: float = 0.0
+
+    @classmethod
+    def of(cls, y: plant.PlantOutputs, ball: tuple | None = None) -> Measurement:
+        """The measurement in the plant outputs y; `ball`: the ball offset (m), and optionally its
+        orientation after it, as a sensor reports them instead of y's true values."""
+        ball = (y.xb, y.yb) if ball is None else tuple(ball)
+        q = ball[2:6] if len(ball) >= 6 else (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
+        return cls(ball[0], ball[1], y.xe, y.ye, y.theta_e, y.q1, y.q2, *q)
+
+
+# unit and meaning of each measured plant output (the controller FMU's inputs)
+MEASUREMENT_DOC = {
+    "xb": ("m", "ball centre relative to E, world x"),
+    "yb": ("m", "ball centre relative to E, world y"),
+    "xe": ("m", "board centre E, x"),
+    "ye": ("m", "board centre E, y"),
+    "theta_e": ("rad", "board angle"),
+    "q1": ("rad", "Motor 1 angle"),
+    "q2": ("rad", "Motor 2 angle"),
+    "ball_qw": ("1", "ball orientation quaternion, body to world, w (used in orientation_mode 1 and 2)"),
+    "ball_qx": ("1", "ball orientation quaternion, x"),
+    "ball_qy": ("1", "ball orientation quaternion, y"),
+    "ball_qz": ("1", "ball orientation quaternion, z"),
+}
+
+
+class Command(NamedTuple):
+    """What the controller commands for the next step, and its diagnostics (built by keyword; the
+    defaults are the controller at rest, the order is the FMU's output order)."""
+
+    q1_dot: float = 0.0  # rad/s
+    q2_dot: float = 0.0
+    q3_dot: float = 0.0
+    mu1: float = 0.0  # m/rad
+    mu2: float = 0.0
+    mu3: float = 0.0  # rad/s
+    phase: int = 0  # +1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop (theta_e still)
+    switches: int = 0  # reversals of the direction of tau so far
+    design: int = -1  # the design in use: its index in the family (scheduled), or -1 for the fixed Q, R design
+    delay: int = 0  # steps by which the command acts late, as used (detected or set): 0 or 1
+    restarts: int = 0  # excursions started after the first
+    holding: bool = False  # past max_restarts: holding still
+    chi_norm: float = 0.0  # |chi| at the sample, chi of eq. 10
+    converged: bool = False
+    orientation_error: float = math.nan  # deg, geodesic angle from the ball's orientation to q_goal
+    tilt_error: float = math.nan  # deg, angle between the ball's body z axis and q_goal's
+
+
+# unit (None: not a Real) and meaning of each command field (the controller FMU's outputs)
+COMMAND_DOC = {
+    "q1_dot": ("rad/s", "Motor 1 speed to hold over the step"),
+    "q2_dot": ("rad/s", "Motor 2 speed to hold over the step"),
+    "q3_dot": ("rad/s", "Motor 3 speed to hold over the step"),
+    "mu1": ("m/rad", "board x velocity per board angular velocity, u1/u3 (eq. 17)"),
+    "mu2": ("m/rad", "board y velocity per board angular velocity, u2/u3 (eq. 18)"),
+    "mu3": ("rad/s", "board angular velocity, speed of the time axis (eq. 19)"),
+    "phase": (None, "+1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop with theta_e held still"),
+    "switches": (None, "reversals of the direction of tau so far"),
+    "design": (None, "design in use: index in the family (turn_rule scheduled), -1 the fixed design (q_ball..r_mu)"),
+    "delay": (None, "steps by which the command acts late, as used (detected when command_delay = -1): 0 or 1"),
+    "restarts": (None, "excursions started after the first"),
+    "holding": (None, "more than max_restarts excursions would be needed: holding still"),
+    "chi_norm": ("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)"),
+    "converged": (
+        None,
+        "stopped at the goal with |chi| <= eps_stop (and, in orientation_mode 1 or 2, the "
+        "orientation within orientation_tol)",
+    ),
+    "orientation_error": ("deg", "geodesic angle from the ball's orientation (inputs ball_q*) to the goal q_goal"),
+    "tilt_error": ("deg", "angle between the ball's body z axis and the goal's"),
+}
+
+
+@dataclass
+class ControllerState:
+    """Everything that decides the controller's future besides its parameters."""
+
+    phase: int = 0
+    switches: int = 0
+    started: bool = False
+    converged: bool = False
+    last_q_dot: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the last command's joint speeds, rad/s
+    held_start: bool = False  # the first sample was not a plant state (importer without initial values)
+    delay: int = 0  # steps by which the command acts late, as detected (command_delay = -1)
+    theta_prev: float | None = None  # board angle at the previous sample, rad
+    h_prev: float = 0.0  # the previous step, s
+    mu3_sent: tuple[float, float] = (0.0, 0.0)  # mu3 of the last command and of the one before, rad/s
+    direction: int = 1  # outbound direction of the excursion: +1 tau up first, -1 down first
+    design: int = -1  # index in the family, or -1 for the fixed design
+    recheck_at: float = 0.0  # outbound progress |tau| at which the plan is checked next, rad
+    excursions: int = 0  # excursions started so far
+    holding: bool = False  # past max_restarts: holding still until reset
+    motor_speeds: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the motors' speeds as modelled (motor_lag), rad/s
+    elapsed: float = 0.0  # s of steps taken so far (time_budget)
+    stalled: bool = False  # the board did not move over the last step although both commands turned it
+    oriented: bool = False  # at the last stop, the orientation was within orientation_tol
+    loops: int = 0  # orientation loops started so far
+    loop: dict = field(default_factory=dict)  # the loop being flown (attitude.Loop's fields by name), or {}
+    loop_from: tuple = ()  # where it started: q1, q2 (rad), theta_e (rad), ball centre x, y, E x, y (m)
+    loop_time: float = 0.0  # s since the loop started
+    q_sum: tuple = (0.0, 0.0, 0.0, 0.0)  # the orientation readings at rest summed (signs aligned), for their mean
+    q_count: int = 0  # readings in q_sum
+    q_first: tuple = ()  # the first orientation reading (orientation_mode tilt, attitude), or ()
+    q_moved: bool = False  # the orientation inputs have differed from q_first since
+    rolled: float = 0.0  # rad the ball rolled (centre path / ball_radius) while they had not
+    centre_prev: tuple = ()  # the ball centre in the world at the previous sample, m
+
+    def to_dict(self) -> dict:
+        """A JSON-serialisable copy (tuples as lists)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self).items()}
+
+    @classmethod
+    def from_dict(cls, state: dict) -> ControllerState:
+        """The state saved by `to_dict` (its lists are this state's tuples)."""
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in state.items()})
