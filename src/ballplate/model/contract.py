@@ -44,6 +44,7 @@ from .pantograph import Geometry, inverse
 AUTO_DELAY = -1  # command_delay: detect whether the command acts at once or one step late
 TURN_RULES = ("paper", "predictive", "scheduled")  # the Integer parameter turn_rule indexes these
 ORIENTATION_MODES = ("position", "tilt", "attitude")  # the Integer parameter orientation_mode indexes these
+LOOP = 2  # phase: an orientation loop with theta_e held still (loops.py)
 
 
 def _matrix(m) -> tuple:

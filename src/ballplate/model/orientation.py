@@ -163,3 +163,20 @@ __all__ = [
     "rotation_vector",
     "tilt_between",
 ]
+
+
+def rotation_to(q: tuple, goal: tuple, tilt_only: bool = False) -> tuple[float, float, float]:
+    """The world rotation vector (rad) that takes the orientation q (normalised here) to the unit
+    quaternion `goal`: all of it, or with `tilt_only` the smallest one that takes the body z axis to
+    the goal's."""
+    q = normalised(q)
+    if not tilt_only:
+        return rotation_vector(multiply(goal, conjugate(q)))
+    (ax, ay, az), (bx, by, bz) = body_z(q), body_z(goal)
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    s = math.sqrt(cx * cx + cy * cy + cz * cz)
+    angle = math.atan2(s, ax * bx + ay * by + az * bz)
+    if s < 1e-12:  # parallel (nothing to do) or opposite (any axis at right angles to a)
+        cx, cy, cz = (ay, -ax, 0.0) if math.hypot(ax, ay) > 1e-6 else (1.0, 0.0, 0.0)
+        s = math.sqrt(cx * cx + cy * cy + cz * cz)
+    return (angle * cx / s, angle * cy / s, angle * cz / s)

@@ -42,10 +42,11 @@ import math
 import sys
 from typing import NamedTuple
 
-from . import attitude, linalg, orientation, plant, schedule
+from . import loops, plant, schedule
 from .contract import (
     AUTO_DELAY,
     COMMAND_DOC,
+    LOOP,
     MEASUREMENT_DOC,
     ORIENTATION_MODES,
     TURN_RULES,
@@ -56,26 +57,11 @@ from .contract import (
     _matrix,
 )
 from .lq import closed_loop, lq_gains
-from .pantograph import Geometry, KinematicsError, forward, forward_or_none, inverse, joint_speeds
+from .pantograph import Geometry, KinematicsError, forward, forward_or_none, joint_speeds
 
 LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
 ANGLE_LIMIT = 1e3  # rad: inputs theta_e, q1, q2 beyond this are refused (not a state of the plant)
 DELAY_TOL = 1e-9  # rad: a board-angle advance this close to mu3 h shows which command acted
-LOOP = 2  # phase: an orientation loop with theta_e held still
-TRACK_GAIN = 0.25  # of the ball's measured distance from its planned path, per step, in a loop
-STALE_ROLL = 1.0  # rad: the ball rolled this far with orientation inputs that never changed: not its measurement
-
-
-def _measured_orientation(y: Measurement) -> tuple[tuple[float, float, float, float], float]:
-    """The orientation on the inputs ball_qw..ball_qz (body to world, scalar first) and its norm."""
-    q = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz)
-    return q, math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-
-
-def _is_rotation(norm: float) -> bool:
-    """Whether orientation inputs of this norm are taken as a rotation (within 0.5 to 1.5): an
-    importer's zeros, or inputs not connected, are not."""
-    return 0.5 <= norm <= 1.5
 
 
 class _Excursion(NamedTuple):
@@ -141,7 +127,7 @@ class TimeStateController:
         p, st = self.params, self.state
         _check_measurement(p.geometry, y, h)
         if p.orientation_mode != "position" and not st.q_moved:
-            self._watch_orientation(y)
+            loops.watch(p, st, y)
         if p.command_delay == AUTO_DELAY and st.theta_prev is not None:
             self._detect_delay(y.theta_e)
         if st.elapsed >= p.time_budget and not self._done():  # out of time: hold still, wherever it is
@@ -154,9 +140,7 @@ class TimeStateController:
             # or d is reported then.
             st.held_start = True
             chi_norm = math.sqrt(y.xb**2 + y.yb**2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e**2)
-            cmd = Command(
-                **{**self._diagnostics(delay, chi_norm, self._orientation_errors(y)), "restarts": 0, "holding": False}
-            )
+            cmd = Command(**{**self._diagnostics(delay, chi_norm, loops.errors(p, y)), "restarts": 0, "holding": False})
         else:
             # with a motor lag, control the rest state q + T w: its rate is the command exactly, so
             # with delay 1 it is predicted at t + h from the command acting now like the lag-free plant
@@ -218,9 +202,13 @@ class TimeStateController:
         pose = forward(pp.geometry, y.q1, y.q2)
         self._check_consistent(pose, y)
         q3 = y.theta_e - pose.phi1  # theta_e = phi1 + q3
-        q, norm = _measured_orientation(y)
+        q, norm = loops.measured(y)
         s = plant.step(
-            pp, plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb, *q), *self.state.last_q_dot, h, attitude=_is_rotation(norm)
+            pp,
+            plant.PlantState(y.q1, y.q2, q3, y.xb, y.yb, *q),
+            *self.state.last_q_dot,
+            h,
+            attitude=loops.is_rotation(norm),
         )
         return Measurement.of(plant.outputs(pp, s))
 
@@ -330,16 +318,16 @@ class TimeStateController:
         xi = (y.xb, y.yb, y.xe - p.x_g, y.ye - p.y_g)  # eq. 15
         tau = y.theta_e  # eq. 16
         chi_norm = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2 + tau * tau)  # |chi|, eq. 10
-        errors = self._orientation_errors(y)
+        errors = loops.errors(p, y)
         if st.phase == LOOP:
             return self._fly(y, h, delay, chi_norm, errors)
         self._turn_or_land(xi, tau, chi_norm)
         if p.orientation_mode != "position" and st.phase == 0 and st.converged and not st.holding:
-            self._check_live_orientation()
-            seen = self._averaged(y)
+            loops.check_live(p, st)
+            seen = loops.averaged(p, st, y)
             if seen is not None:
-                st.oriented = self._error(seen) <= p.orientation_tol
-                if not st.oriented and self._start_loop(y, seen, h):
+                st.oriented = loops.error(p, seen) <= p.orientation_tol
+                if not st.oriented and loops.start(p, st, y, seen, h):
                     return self._fly(y, h, delay, chi_norm, errors)
         elif st.q_count:  # readings at rest are averaged only while at rest
             st.q_sum, st.q_count = (0.0, 0.0, 0.0, 0.0), 0
@@ -369,146 +357,14 @@ class TimeStateController:
             **self._diagnostics(delay, chi_norm, errors),
         )
 
-    # -- orientation (orientation_mode tilt, attitude; attitude.py) --------------------------------
-    def _orientation_errors(self, y: Measurement) -> tuple[float, float]:
-        """Orientation and tilt error (deg) of the measured orientation from q_goal; NaN when the
-        inputs are no rotation (|q| not within 0.5 to 1.5: an importer's zeros, not connected)."""
-        q, n = _measured_orientation(y)
-        if not _is_rotation(n):
-            return math.nan, math.nan
-        q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
-        goal = self.params.q_goal
-        return math.degrees(orientation.angle_between(q, goal)), math.degrees(orientation.tilt_between(q, goal))
-
-    def _watch_orientation(self, y: Measurement) -> None:
-        """Until the orientation inputs first change: how far the ball has rolled (rad) since the
-        first sample. Rolling without slipping on the floor turns the ball by |centre path| / r."""
-        st = self.state
-        q, centre = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz), (y.xe + y.xb, y.ye + y.yb)
-        if not st.q_first:
-            st.q_first, st.centre_prev = q, centre
-            return
-        st.q_moved = q != st.q_first
-        st.rolled += math.hypot(centre[0] - st.centre_prev[0], centre[1] - st.centre_prev[1]) / self.params.ball_radius
-        st.centre_prev = centre
-
-    def _check_live_orientation(self) -> None:
-        """Refuse orientation inputs that cannot be a measurement of this ball: unchanged since the
-        first sample (not connected: still at their start values) while it rolled over STALE_ROLL."""
-        st = self.state
-        if not st.q_moved and st.rolled > STALE_ROLL:
-            raise ValueError(
-                f"inputs ball_qw..ball_qz = {st.q_first!r} have not changed since the first step, though the ball "
-                f"has rolled {st.rolled:.3g} rad since (its centre {st.rolled * self.params.ball_radius:.3g} m): "
-                "not a measurement of this ball (not connected, or delayed longer than the run so far); connect "
-                "them to the plant's ball_q*_sensed (or ball_q*), or use orientation_mode 0"
-            )
-
-    def _averaged(self, y: Measurement) -> tuple | None:
-        """The mean (normalised, signs aligned) of the last orientation_samples readings at rest once
-        that many are in, else None. A reading that is no rotation is refused."""
-        st, n = self.state, self.params.orientation_samples
-        q, norm = _measured_orientation(y)
-        if not _is_rotation(norm):
-            raise ValueError(
-                f"inputs ball_qw..ball_qz = {q!r}: not a rotation (|q| = {norm:.3g}, must be within "
-                "0.5 to 1.5); connect them to the plant's ball_q*_sensed (or ball_q*)"
-            )
-        if n == 1:
-            return q
-        sign = 1.0 if st.q_count == 0 or linalg.dot(st.q_sum, q) >= 0.0 else -1.0
-        st.q_sum, st.q_count = tuple(a + sign * b for a, b in zip(st.q_sum, q)), st.q_count + 1
-        if st.q_count < n:
-            return None
-        mean = orientation.normalised(st.q_sum)
-        st.q_sum, st.q_count = (0.0, 0.0, 0.0, 0.0), 0
-        return mean
-
-    def _error(self, q: tuple) -> float:
-        """The error (rad turned into deg) orientation_mode controls: of the whole orientation, or of the tilt."""
-        q, goal = orientation.normalised(q), self.params.q_goal
-        if self.params.orientation_mode == "tilt":
-            return math.degrees(orientation.tilt_between(q, goal))
-        return math.degrees(orientation.angle_between(q, goal))
-
-    def _rotation_needed(self, q: tuple) -> tuple[float, float, float]:
-        """The world rotation vector (rad) that takes the orientation q to the goal: all of it
-        (attitude), or the smallest one that takes the body z axis to the goal's (tilt)."""
-        q = orientation.normalised(q)
-        goal = self.params.q_goal
-        if self.params.orientation_mode == "attitude":
-            return orientation.rotation_vector(orientation.multiply(goal, orientation.conjugate(q)))
-        (ax, ay, az), (bx, by, bz) = orientation.body_z(q), orientation.body_z(goal)
-        cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
-        s = math.sqrt(cx * cx + cy * cy + cz * cz)
-        angle = math.atan2(s, ax * bx + ay * by + az * bz)
-        if s < 1e-12:  # parallel (nothing to do) or opposite (any axis at right angles to a)
-            cx, cy, cz = (ay, -ax, 0.0) if math.hypot(ax, ay) > 1e-6 else (1.0, 0.0, 0.0)
-            s = math.sqrt(cx * cx + cy * cy + cz * cz)
-        return (angle * cx / s, angle * cy / s, angle * cz / s)
-
-    def _start_loop(self, y: Measurement, q: tuple, h: float) -> bool:
-        """Plan the loop that turns the ball from the orientation q towards the goal from here and
-        start it (phase LOOP); past max_restarts, hold still instead. False when there is nothing to fly."""
-        p, st = self.params, self.state
-        if 0 <= p.max_restarts < st.excursions:
-            st.holding = True
-            return False
-        choice = attitude.plan(
-            self._rotation_needed(q),
-            p.ball_radius,
-            p.geometry,
-            p.limits,
-            (y.xe, y.ye),
-            (y.xb, y.yb),
-            y.theta_e,
-            p.loop_speed,
-            h,
-        )
-        if choice is None:
-            return False
-        st.excursions, st.loops, st.phase, st.loop_time = st.excursions + 1, st.loops + 1, LOOP, 0.0
-        st.loop = choice.loop._asdict()
-        st.loop_from = (y.q1, y.q2, y.theta_e, y.xe + y.xb, y.ye + y.yb, y.xe, y.ye)
-        return True
-
     def _fly(self, y: Measurement, h: float, delay: int, chi_norm: float, errors: tuple) -> Command:
-        """The step of the loop: the board centre to where the planned path puts the ball at the
-        step's end (E moves by twice the ball, eq. 12-13 with theta_e still), corrected by
-        TRACK_GAIN of the ball's measured distance from the path now; theta_e held; the last step
-        returns the motors to where the loop started."""
-        p, st = self.params, self.state
-        g = p.geometry
-        loop = attitude.Loop(**{**st.loop, "times": tuple(st.loop["times"])})
-        q1_0, q2_0, theta_0, cx0, cy0, ex0, ey0 = st.loop_from
-        pose = forward(g, y.q1, y.q2)
+        """The step of an orientation loop (loops.fly), theta_e held still."""
+        pose = forward(self.params.geometry, y.q1, y.q2)
         if not delay:
             self._check_consistent(pose, y)
-        t_next = st.loop_time + h
-        last = t_next >= loop.duration - 0.5 * h
-        if last:
-            q1, q2 = q1_0, q2_0
-        else:
-            nx, ny = attitude.position(loop, st.loop_time)
-            cx, cy = attitude.position(loop, t_next)
-            off_x, off_y = cx0 + nx - (y.xe + y.xb), cy0 + ny - (y.ye + y.yb)
-            q1, q2 = inverse(g, ex0 + 2.0 * (cx + TRACK_GAIN * off_x), ey0 + 2.0 * (cy + TRACK_GAIN * off_y))
-            q1 = y.q1 + math.remainder(q1 - y.q1, 2.0 * math.pi)
-            q2 = y.q2 + math.remainder(q2 - y.q2, 2.0 * math.pi)
-        target = forward(g, q1, q2)
-        for at in (pose, target):
-            if at.margin <= p.min_margin:
-                joint_speeds(at, 0.0, 0.0, p.min_margin)  # raises SingularityError, naming the pose
-        q3_dot = (theta_0 - y.theta_e - (target.phi1 - pose.phi1)) / h  # theta_e = phi1 + q3 held
-        st.loop_time = t_next
-        if last:
-            st.phase, st.loop, st.loop_from = 0, {}, ()
+        q1_dot, q2_dot, q3_dot = loops.fly(self.params, self.state, y, h, pose)
         return Command(
-            q1_dot=(q1 - y.q1) / h,
-            q2_dot=(q2 - y.q2) / h,
-            q3_dot=q3_dot,
-            phase=LOOP,
-            **self._diagnostics(delay, chi_norm, errors),
+            q1_dot=q1_dot, q2_dot=q2_dot, q3_dot=q3_dot, phase=LOOP, **self._diagnostics(delay, chi_norm, errors)
         )
 
 
