@@ -123,6 +123,11 @@ def simulate(
     case.resolve_fmus(sc, Path(_path("build_dir", build_dir)), fmi)
     setup = time.perf_counter() - t0
     run = case.run_and_summarise(sc, csv_path, png, progress=progress, checkpoint=checkpoint, resume=resume, keep=keep)
+    return _result(run, sc, csv_path, keep, setup)
+
+
+def _result(run: case.CaseRun, sc: Scenario, csv_path: Path | None, keep: bool, setup: float) -> Result:
+    """The Result of `simulate` from its run of the scenario `sc` (`setup`: the wall time before the run, s)."""
     columns = tuple(run.result.columns)
     data = run.result.data if keep else np.empty((0, len(columns)))
     return Result(

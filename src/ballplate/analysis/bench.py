@@ -5,7 +5,7 @@ measurements interleaved, so that the ratios hold on a noisy shared machine:
 
 1. floor: two pass-through FMUs built with pythonfmu, with as many inputs and outputs of each type
    as the plant and the controller, stepped by a bare loop of raw FMI calls (ctypes, preallocated
-   arrays, no copies): what the FMI call path itself costs per macro step;
+   arrays, no copies): what the FMI call path itself costs per macro step (bench_floor.py);
 2. master on the pass-through FMUs: our master's own overhead over (1);
 3. in-process: the library's reference loop (plant + controller, no FMI), paper case;
 4. co-simulation: our master with our two FMUs, paper case, ratio to (3);
@@ -29,159 +29,8 @@ import time
 import zipfile
 from pathlib import Path
 
-from .case import CONTROLLER, PLANT
-
-# A pass-through FMU: Real inputs copied to the first Real outputs, other outputs constant.
-_PASSTHROUGH = """\
-from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, Fmi2Initial, Real, Integer, Boolean
-
-
-class {model}(Fmi2Slave):
-    description = "pass-through FMU for the ballplate benchmark"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.values = []
-        for i in range({n_in}):
-            self._add(Real, "u%d" % i, 0.0, Fmi2Causality.input, Fmi2Variability.continuous, None)
-        for i in range({n_real}):
-            self._add(Real, "y%d" % i, 0.0, Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.exact)
-        for i in range({n_int}):
-            self._add(Integer, "k%d" % i, 0, Fmi2Causality.output, Fmi2Variability.discrete, Fmi2Initial.exact)
-        for i in range({n_bool}):
-            self._add(Boolean, "b%d" % i, False, Fmi2Causality.output, Fmi2Variability.discrete, Fmi2Initial.exact)
-        self.n_in = {n_in}
-        self.n_copy = min({n_in}, {n_real})
-
-    def _add(self, cls, name, value, causality, variability, initial):
-        setattr(self, name, value)
-        self.register_variable(cls(name, causality=causality, variability=variability, initial=initial))
-        self.values.append(value)
-
-    def do_step(self, t, h):
-        v = self.values
-        v[self.n_in:self.n_in + self.n_copy] = v[:self.n_copy]
-        return True
-
-    def get_real(self, vrs):
-        v = self.values
-        return [v[i] for i in vrs]
-
-    get_integer = get_boolean = get_real
-
-    def set_real(self, vrs, values):
-        v = self.values
-        for i, x in zip(vrs, values):
-            v[i] = x
-"""
-
-
-def _counts(fmu: Path) -> dict[str, int]:
-    """Numbers of Real inputs and of Real, Integer, Boolean outputs of an FMU."""
-    from fmpy import read_model_description
-
-    md = read_model_description(str(fmu))
-    n = dict(n_in=0, n_real=0, n_int=0, n_bool=0)
-    for v in md.modelVariables:
-        if v.causality == "input" and v.type == "Real":
-            n["n_in"] += 1
-        elif v.causality == "output":
-            n[{"Real": "n_real", "Integer": "n_int", "Boolean": "n_bool"}[v.type]] += 1
-    return n
-
-
-def build_passthrough(ours: dict[str, Path], dest: Path) -> dict[str, Path]:
-    """Pass-through FMUs shaped like ours (same counts of inputs and outputs per type)."""
-    import logging
-
-    from pythonfmu.builder import FmuBuilder
-
-    logging.getLogger("pythonfmu").setLevel(logging.WARNING)
-    out = {}
-    for model, fmu in ours.items():
-        name = f"BenchPass{model}"
-        script = dest / f"bench_pass_{model.lower()}.py"  # unique module name per FMU
-        script.write_text(_PASSTHROUGH.format(model=name, **_counts(fmu)))
-        FmuBuilder.build_FMU(script, dest=dest)
-        sys.modules.pop(script.stem, None)
-        out[model] = dest / f"{name}.fmu"
-    return out
-
-
-def _pass_system(fmus: dict[str, Path]):
-    """Components and connections of the pass-through pair, wired like the paper case."""
-    from ..cosim.master import Component
-
-    comps = [Component("controller", fmus[CONTROLLER]), Component("plant", fmus[PLANT])]
-    n_c, n_p = _counts(fmus[CONTROLLER]), _counts(fmus[PLANT])
-    conns = [f"controller.y{i} -> plant.u{i}" for i in range(n_p["n_in"])]
-    conns += [f"plant.y{i} -> controller.u{i}" for i in range(n_c["n_in"])]
-    return comps, conns
-
-
-def floor_us(fmus: dict[str, Path], n_steps: int, h: float = 1e-3) -> float:
-    """µs per macro step of a bare raw-FMI loop over the pass-through pair (Gauss-Seidel pattern)."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
-
-    insts, tmp = [], tempfile.mkdtemp(prefix="ballplate_bench_")
-    try:
-        calls = {}
-        for role in (CONTROLLER, PLANT):
-            md = read_model_description(str(fmus[role]))
-            fmu = FMU2Slave(
-                guid=md.guid,
-                unzipDirectory=extract(str(fmus[role]), os.path.join(tmp, role)),
-                modelIdentifier=md.coSimulation.modelIdentifier,
-                instanceName=role,
-            )
-            fmu.instantiate()
-            insts.append(fmu)
-            fmu.setupExperiment(startTime=0.0)
-            fmu.enterInitializationMode()
-            fmu.exitInitializationMode()
-            by = {}
-            for v in md.modelVariables:
-                key = "in" if v.causality == "input" else v.type
-                by.setdefault(key, []).append(v.valueReference)
-            f = fmu._functions
-            gets = []
-            for vtype, ctype in (("Real", fmi2Real), ("Integer", fmi2Integer), ("Boolean", fmi2Boolean)):
-                if vtype in by:
-                    vrs = by[vtype]
-                    gets.append(
-                        (f[f"fmi2Get{vtype}"], (fmi2ValueReference * len(vrs))(*vrs), len(vrs), (ctype * len(vrs))())
-                    )
-            calls[role] = (
-                fmu.component,
-                f["fmi2DoStep"],
-                gets,
-                f["fmi2SetReal"],
-                (fmi2ValueReference * len(by["in"]))(*by["in"]),
-                len(by["in"]),
-            )
-        c, p = calls[CONTROLLER], calls[PLANT]
-        c_comp, c_step, c_gets, c_set, c_in, c_n = c
-        p_comp, p_step, p_gets, p_set, p_in, p_n = p
-        c_out, p_out = c_gets[0][3], p_gets[0][3]  # the first Real outputs feed the other's inputs
-        t0 = time.perf_counter()
-        for k in range(n_steps):
-            t = k * h
-            if c_step(c_comp, t, h, 1):
-                raise RuntimeError("doStep failed")
-            for get, vrs, n, buf in c_gets:
-                get(c_comp, vrs, n, buf)
-            p_set(p_comp, p_in, p_n, c_out)
-            if p_step(p_comp, t, h, 1):
-                raise RuntimeError("doStep failed")
-            for get, vrs, n, buf in p_gets:
-                get(p_comp, vrs, n, buf)
-            c_set(c_comp, c_in, c_n, p_out)
-        return (time.perf_counter() - t0) / n_steps * 1e6
-    finally:
-        for fmu in insts:
-            fmu.terminate()
-            fmu.freeInstance()
+from .bench_floor import build_passthrough, floor_us, pass_system
+from .case import PLANT
 
 
 def master_us(comps, conns, n_steps: int, h: float = 1e-3, order=None) -> float:
@@ -317,6 +166,25 @@ def run(
     build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, plot: bool = True, out=print
 ) -> dict[str, float]:
     """Measure everything, print the table, return the medians (µs per step, s for the cold start)."""
+    samples, colds, builds, instantiation = _measure(build_dir, repeats, n_steps, cold, plot)
+    med = {k: statistics.median(v) for k, v in samples.items()}
+    cold_med = {k: statistics.median(c[k] for c in colds) for k in colds[0]} if colds else {}
+    out(f"machine: {machine()}")
+    out(f"medians of {repeats} runs of {n_steps} steps (h = 1 ms, active part of the paper case)")
+    rows = _step_rows(med)
+    width = max(len(r[0]) for r in rows)
+    for name, value, ratio in rows:
+        out(f"{name:<{width}}  {value:>14}  {ratio}")
+    _print_cold(cold_med, cold, plot, out)
+    figures = _print_builds(builds, instantiation, out)
+    return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures}
+
+
+def _measure(
+    build_dir: Path, repeats: int, n_steps: int, cold: int, plot: bool
+) -> tuple[dict[str, list[float]], list[dict[str, float]], dict[str, dict], dict[str, float | None]]:
+    """The samples of `run`, interleaved after a warm-up: µs per step of each loop (`repeats` each),
+    the phases (s) of `cold` cold starts, the build figures and the cold instantiation (s) per kind."""
     from ..fmu.build import build_fmus
     from .case import paper_scenario
 
@@ -326,7 +194,7 @@ def run(
     with tempfile.TemporaryDirectory(prefix="ballplate_bench_") as tmp:
         tmp = Path(tmp)
         passthrough = build_passthrough(ours, tmp)
-        pass_comps, pass_conns = _pass_system(passthrough)
+        pass_comps, pass_conns = pass_system(passthrough)
         # warm-up: imports, first instantiation, caches
         floor_us(passthrough, 100)
         master_us(pass_comps, pass_conns, 100)
@@ -341,9 +209,12 @@ def run(
         colds = [cold_start(build_dir, tmp, plot) for _ in range(cold)]
         builds = build_figures(tmp / "kinds")
         instantiation = {kind: cold_instantiation(builds[kind]["fmus"], tmp, kind) for kind in KINDS}
-    med = {k: statistics.median(v) for k, v in samples.items()}
-    cold_med = {k: statistics.median(c[k] for c in colds) for k in colds[0]} if colds else {}
-    rows = [
+    return samples, colds, builds, instantiation
+
+
+def _step_rows(med: dict[str, float]) -> list[tuple[str, str, str]]:
+    """The table's rows 1 to 4 and fmpy's: name, µs per step, ratio (medians `med`, µs per step)."""
+    return [
         ("1. floor: raw FMI loop, pass-through FMUs", f"{med['floor']:.1f} µs/step", ""),
         (
             "2. our master, pass-through FMUs",
@@ -362,13 +233,12 @@ def run(
             f"{med['simulate_fmu'] / med['floor']:.2f} x floor",
         ),
     ]
-    out(f"machine: {machine()}")
-    out(f"medians of {repeats} runs of {n_steps} steps (h = 1 ms, active part of the paper case)")
-    width = max(len(r[0]) for r in rows)
-    for name, value, ratio in rows:
-        out(f"{name:<{width}}  {value:>14}  {ratio}")
+
+
+def _print_cold(cold_med: dict[str, float], cold: int, plot: bool, out) -> None:
+    """Line 5 of the table: the medians (s) of the cold start's phases over `cold` runs."""
     keys = [k for k in ("wall", "interpreter", "imports", "load", "run", "csv", "plot") if k in cold_med]
-    if colds:
+    if cold_med:
         plotted = ", with plot" if plot else ""
         out(
             f"5. cold start, `ballplate simulate` paper case (30 s at 1 ms, FMUs built{plotted}), "
@@ -376,6 +246,10 @@ def run(
         )
     else:
         out("5. cold start: not measured (--cold 0)")
+
+
+def _print_builds(builds: dict[str, dict], instantiation: dict[str, float | None], out) -> dict[str, float]:
+    """Lines 6 of the table, one per kind of FMU; returns their figures (build s, bytes, instantiation s)."""
     figures = {}
     for kind in KINDS:
         sizes = ", ".join(f"{model} {size / 1e6:.2f} MB" for model, size in builds[kind]["bytes"].items())
@@ -393,7 +267,7 @@ def run(
         figures.update({f"bytes_{kind}_{m}": b for m, b in builds[kind]["bytes"].items()})
         if cold_s is not None:
             figures[f"instantiate_s_{kind}"] = cold_s
-    return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures}
+    return figures
 
 
 def rss_mb(pid: int | str = "self") -> float:

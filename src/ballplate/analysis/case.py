@@ -180,12 +180,8 @@ def run_and_summarise(
     PLOT_ROWS rows) when both csv and png are given. The run information (scenario, FMU
     identities) is written beside the CSV once the FMUs are loaded and initialised, before the
     first row (runinfo.py): a run that cannot start leaves no file."""
-    from .plot import plot_run
-
     t0 = time.perf_counter()
-    if not (math.isfinite(sc.stop_time - sc.start_time) and math.isfinite(sc.step) and sc.step > 0):
-        raise ValueError(f"stop time {sc.stop_time!r} s, step {sc.step!r} s: both must be finite, the step > 0")
-    n_rows = int(round((sc.stop_time - sc.start_time) / sc.step)) // sc.every + 1
+    n_rows = _logged_rows(sc)  # checks the stop time and step first
     kept = Decimated(n_rows, PLOT_ROWS) if png and csv else None
     earlier, partial = _read_stats(resume) if resume is not None else (None, "")  # the resumed run's part before
     stats: list[RunStats] = []
@@ -218,18 +214,31 @@ def run_and_summarise(
         on_start=(lambda: write_run_info(csv, sc)) if csv else None,
     )
     t1 = time.perf_counter()
-    drawn = None
-    if kept is not None:
-        geometry, half_width = plant_drawing(sc)
-        title = f"ball between floor and board: {Path(csv).name}" + (
-            f" (every {kept.k}-th row drawn)" if kept.k > 1 else ""
-        )
-        drawn = plot_run(result.columns, kept.data(), png, geometry, goal(sc), half_width, title)
+    drawn = _draw(sc, result.columns, kept, csv, png) if kept is not None else None
     seconds = dict(run=t1 - t0, plot=time.perf_counter() - t1)
     if checkpoint is not None:
         _write_stats(checkpoint, stats[0])
     whole = resume is None or (earlier is not None and stats[0] is earlier)
     return CaseRun(result, stats[0].summary(), Path(csv) if csv else None, drawn, seconds, whole, partial)
+
+
+def _logged_rows(sc: Scenario) -> int:
+    """The rows a whole run of the scenario logs (every `every`-th communication point, the first
+    included); ValueError for a stop time or step that is not finite, or a step <= 0 s."""
+    if not (math.isfinite(sc.stop_time - sc.start_time) and math.isfinite(sc.step) and sc.step > 0):
+        raise ValueError(f"stop time {sc.stop_time!r} s, step {sc.step!r} s: both must be finite, the step > 0")
+    return int(round((sc.stop_time - sc.start_time) / sc.step)) // sc.every + 1
+
+
+def _draw(sc: Scenario, columns: list[str], kept: Decimated, csv: str | Path, png: str | Path) -> Path:
+    """Draw the rows `kept` of a run of the scenario to png (geometry and goal in m from the scenario)."""
+    from .plot import plot_run
+
+    geometry, half_width = plant_drawing(sc)
+    title = f"ball between floor and board: {Path(csv).name}" + (
+        f" (every {kept.k}-th row drawn)" if kept.k > 1 else ""
+    )
+    return plot_run(columns, kept.data(), png, geometry, goal(sc), half_width, title)
 
 
 def stats_path(checkpoint: str | Path) -> Path:

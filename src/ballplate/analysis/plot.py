@@ -77,40 +77,44 @@ def plot_run(
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    col = {
-        v: column(data, names, v)
-        for v in (
-            "xb",
-            "yb",
-            "xe",
-            "ye",
-            "theta_e",
-            "q1",
-            "q2",
-            "q1_dot",
-            "q2_dot",
-            "q3_dot",
-            "x_ball",
-            "y_ball",
-            "phase",
-        )
-    }
-    missing = [v for v in ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2") if col[v] is None]
-    if missing or "time" not in names:
-        raise ValueError(f"no column for {', '.join(missing or ['time'])} (need time and the plant outputs)")
+    col = _columns(data, names)
     t = data[:, names.index("time")]
-    xg, yg = goal
-    chi = np.sqrt(col["xb"] ** 2 + col["yb"] ** 2 + (col["xe"] - xg) ** 2 + (col["ye"] - yg) ** 2 + col["theta_e"] ** 2)
-
     fig = Figure(figsize=(13, 9))
     FigureCanvasAgg(fig)
     gs = fig.add_gridspec(
         4, 2, width_ratios=[1.3, 1], left=0.07, right=0.97, bottom=0.06, top=0.93, wspace=0.22, hspace=0.12
     )
-    ax = [fig.add_subplot(gs[i, 0]) for i in range(4)]
+    _time_panels([fig.add_subplot(gs[i, 0]) for i in range(4)], t, col, goal)
+    _plane_view(fig.add_subplot(gs[:, 1]), col, geometry, goal, board_half_width)
+    fig.suptitle(title)
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    return png
+
+
+# the variables drawn (None where a run has no column for one), and those a figure cannot do without
+_DRAWN = ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2", "q1_dot", "q2_dot", "q3_dot", "x_ball", "y_ball", "phase")
+_NEEDED = ("xb", "yb", "xe", "ye", "theta_e", "q1", "q2")
+
+
+def _columns(data: np.ndarray, names: list[str]) -> dict[str, np.ndarray | None]:
+    """The column of each variable drawn, None where there is none; ValueError if time or a needed
+    plant output has none."""
+    col = {v: column(data, names, v) for v in _DRAWN}
+    missing = [v for v in _NEEDED if col[v] is None]
+    if missing or "time" not in names:
+        raise ValueError(f"no column for {', '.join(missing or ['time'])} (need time and the plant outputs)")
+    return col
+
+
+def _time_panels(ax: list, t: np.ndarray, col: dict, goal: tuple[float, float]) -> None:
+    """The four panels against time t (s): ball offset from E and board offset from the goal (cm), with
+    theta_e (rad) on a twin axis, the joint speeds (rad/s) and |chi| (log scale)."""
     for a in ax[1:]:
         a.sharex(ax[0])
-
+    xg, yg = goal
+    chi = np.sqrt(col["xb"] ** 2 + col["yb"] ** 2 + (col["xe"] - xg) ** 2 + (col["ye"] - yg) ** 2 + col["theta_e"] ** 2)
     ax[0].plot(t, col["xb"] * 100, label="$x_b$")
     ax[0].plot(t, col["yb"] * 100, label="$y_b$")
     ax[0].set_ylabel("ball offset\nfrom E [cm]")
@@ -136,13 +140,6 @@ def plot_run(
         a.legend(loc="upper right", fontsize=8)
         a.grid(alpha=0.3)
     ax[3].grid(alpha=0.3, which="both")
-
-    _plane_view(fig.add_subplot(gs[:, 1]), col, geometry, goal, board_half_width)
-    fig.suptitle(title)
-    png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png, dpi=110)
-    return png
 
 
 def _plane_view(plane, col: dict, geometry: Geometry, goal: tuple[float, float], board_half_width: float) -> None:

@@ -119,30 +119,13 @@ def simulate(
     run = _validate(components, connections, stop_time, step, start_time, algorithm, order, every, resume)
     csv_path = Path(csv) if csv is not None else None
     instances: dict[str, Instance] = {}
-    timings = dict(load=0.0, init=0.0, run=0.0, csv=0.0)
-    log = RowLog(keep, on_rows, timings)
+    log = RowLog(keep, on_rows, dict(load=0.0, init=0.0, run=0.0, csv=0.0))
     try:
-        for comp in components:
-            instances[comp.name] = Instance(comp, log_to)
-        plan = Plan(instances, run.connections)
-        log.setup(plan.columns, plan.dtype, start_time, every * step)
-        timings["load"] = time.perf_counter() - t_begin
-        _initialise(components, instances, run)
-        if on_start is not None:
-            on_start()
-        log.writer = _open_csv(csv_path, log.columns)
-        _first_row(plan, log, run)
-        timings["init"] = time.perf_counter() - t_begin - timings["load"]
-        t_loop = time.perf_counter()
-        steps_done = _loop(plan, log, run, stop_when, progress, stop_after)
-        log.flush()
-        timings["run"] = time.perf_counter() - t_loop - timings["csv"]
-        _finish_csv(log, csv_path)
-        if checkpoint is not None:
-            write_checkpoint(Path(checkpoint), instances, start_time, step, every, algorithm, run.k0 + steps_done)
-        if progress is not None:
-            progress(1.0)
-        return RunResult(log.columns, log.data(), csv_path, steps_done, timings)
+        plan = _load(components, instances, log, run, log_to, every, t_begin)
+        _begin(components, instances, plan, log, run, on_start, csv_path, t_begin)
+        steps_done = _run_steps(plan, log, run, stop_when, progress, stop_after)
+        _finish(log, csv_path, instances, run, every, checkpoint, progress, steps_done)
+        return RunResult(log.columns, log.data(), csv_path, steps_done, log.timings)
     except MasterError:
         raise
     except Exception as exc:  # anything unexpected still frees the instances and names itself
@@ -181,6 +164,45 @@ def _validate(components, connections, stop_time, step, start_time, algorithm, o
             f"stop_time - start_time = {stop_time - start_time!r} s is not a whole number of steps of {step!r} s"
         )
     return Run(names, order, conns, start_time, stop_time, step, algorithm, every, k0, n_steps, saved)
+
+
+def _load(
+    components: Sequence[Component],
+    instances: dict[str, Instance],
+    log: RowLog,
+    run: Run,
+    log_to: Callable[[str], None] | None,
+    every: int,
+    t_begin: float,
+) -> Plan:
+    """Load every FMU into `instances` and lay out the rows (`every` as the caller gave it);
+    log.timings["load"] gets the wall time since t_begin (s)."""
+    for comp in components:
+        instances[comp.name] = Instance(comp, log_to)
+    plan = Plan(instances, run.connections)
+    log.setup(plan.columns, plan.dtype, run.start_time, every * run.step)
+    log.timings["load"] = time.perf_counter() - t_begin
+    return plan
+
+
+def _begin(
+    components: Sequence[Component],
+    instances: dict[str, Instance],
+    plan: Plan,
+    log: RowLog,
+    run: Run,
+    on_start: Callable[[], None] | None,
+    csv_path: Path | None,
+    t_begin: float,
+) -> None:
+    """Initialise, call on_start, open the CSV and log the first row; log.timings["init"] gets the
+    wall time (s) since loading ended."""
+    _initialise(components, instances, run)
+    if on_start is not None:
+        on_start()
+    log.writer = _open_csv(csv_path, log.columns)
+    _first_row(plan, log, run)
+    log.timings["init"] = time.perf_counter() - t_begin - log.timings["load"]
 
 
 def _initialise(components: Sequence[Component], instances: dict[str, Instance], run: Run) -> None:
@@ -264,6 +286,44 @@ def _loop(plan: Plan, log: RowLog, run: Run, stop_when: str | None, progress, st
         if progress is not None and k % progress_every == 0:
             progress((k - k0) / n_steps)
     return n_steps
+
+
+def _run_steps(
+    plan: Plan,
+    log: RowLog,
+    run: Run,
+    stop_when: str | None,
+    progress: Callable[[float], None] | None,
+    stop_after: float,
+) -> int:
+    """The step loop and the last rows flushed; returns the steps done. log.timings["run"] gets its
+    wall time (s), the CSV's writing excluded."""
+    t_loop = time.perf_counter()
+    steps_done = _loop(plan, log, run, stop_when, progress, stop_after)
+    log.flush()
+    log.timings["run"] = time.perf_counter() - t_loop - log.timings["csv"]
+    return steps_done
+
+
+def _finish(
+    log: RowLog,
+    csv_path: Path | None,
+    instances: dict[str, Instance],
+    run: Run,
+    every: int,
+    checkpoint: Path | str | None,
+    progress: Callable[[float], None] | None,
+    steps_done: int,
+) -> None:
+    """The run is complete: NAME.csv in place, the checkpoint written (`every` as the caller gave
+    it), progress at 1."""
+    _finish_csv(log, csv_path)
+    if checkpoint is not None:
+        write_checkpoint(
+            Path(checkpoint), instances, run.start_time, run.step, every, run.algorithm, run.k0 + steps_done
+        )
+    if progress is not None:
+        progress(1.0)
 
 
 def _finish_csv(log: RowLog, csv_path: Path | None) -> None:

@@ -17,6 +17,7 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
 
 from .scenario import Scenario
+from .system import Component
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -102,43 +103,62 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
     units: dict[str, dict[str, str]] = {}
     for comp in sc.components:
         md = read_model_description(str(fmu_paths[comp.name]))
-        for u in md.unitDefinitions:
-            b = u.baseUnit
-            units[u.name] = {
-                k: str(getattr(b, k))
-                for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-                if b is not None and getattr(b, k)
-            }
-        by_name = {v.name: v for v in md.modelVariables}
-        unknown = sorted(set(comp.start) - set(by_name))
-        if unknown:
-            raise ValueError(f"{comp.name}: start values for unknown variables {unknown}")
-        el = SubElement(
-            elements,
-            _q("ssd:Component"),
-            {
-                "name": comp.name,
-                "type": "application/x-fmu-sharedlibrary",
-                "source": f"resources/{Path(fmu_paths[comp.name]).name}",
-            },
-        )
-        listed = SubElement(el, _q("ssd:Connectors"))
-        for v in md.modelVariables:
-            if not _has_connector(v):
-                continue
-            kind = SSP_TYPES[v.type]
-            c = SubElement(listed, _q("ssd:Connector"), {"name": v.name, "kind": KINDS[v.causality]})
-            SubElement(c, _q(f"ssc:{kind}"), {"unit": v.unit} if kind == "Real" and v.unit else {})
-        if comp.start:
-            bindings = SubElement(el, _q("ssd:ParameterBindings"))
-            values = SubElement(SubElement(bindings, _q("ssd:ParameterBinding")), _q("ssd:ParameterValues"))
-            pset = SubElement(values, _q("ssv:ParameterSet"), {"version": "1.0", "name": f"{comp.name}_start"})
-            params = SubElement(pset, _q("ssv:Parameters"))
-            for var, value in comp.start.items():
-                vtype = SSP_TYPES[by_name[var].type]
-                p = SubElement(params, _q("ssv:Parameter"), {"name": var})
-                SubElement(p, _q(f"ssv:{vtype}"), {"value": _value_text(value, vtype)})
-    connections = SubElement(system, _q("ssd:Connections"))
+        _add_units(units, md)
+        _add_component(elements, comp, md, fmu_paths[comp.name])
+    _add_connections(SubElement(system, _q("ssd:Connections")), sc, left_out)
+    if units:
+        u_el = SubElement(root, _q("ssd:Units"))
+        for uname, base in units.items():
+            SubElement(SubElement(u_el, _q("ssc:Unit"), {"name": uname}), _q("ssc:BaseUnit"), base)
+    _add_experiment(root, sc)
+    indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
+
+
+def _add_units(units: dict[str, dict[str, str]], md) -> None:
+    """Add the unit definitions of a model description to `units` (name -> SI base unit exponents)."""
+    for u in md.unitDefinitions:
+        b = u.baseUnit
+        units[u.name] = {
+            k: str(getattr(b, k))
+            for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+            if b is not None and getattr(b, k)
+        }
+
+
+def _add_component(elements: Element, comp: Component, md, fmu_path: Path | str) -> None:
+    """The ssd:Component of instance `comp` (of the FMU fmu_path, described by md) in `elements`: its
+    connectors and its start values as inline parameter bindings; ValueError for a start value of a
+    variable the FMU does not have."""
+    by_name = {v.name: v for v in md.modelVariables}
+    unknown = sorted(set(comp.start) - set(by_name))
+    if unknown:
+        raise ValueError(f"{comp.name}: start values for unknown variables {unknown}")
+    el = SubElement(
+        elements,
+        _q("ssd:Component"),
+        {"name": comp.name, "type": "application/x-fmu-sharedlibrary", "source": f"resources/{Path(fmu_path).name}"},
+    )
+    listed = SubElement(el, _q("ssd:Connectors"))
+    for v in md.modelVariables:
+        if not _has_connector(v):
+            continue
+        kind = SSP_TYPES[v.type]
+        c = SubElement(listed, _q("ssd:Connector"), {"name": v.name, "kind": KINDS[v.causality]})
+        SubElement(c, _q(f"ssc:{kind}"), {"unit": v.unit} if kind == "Real" and v.unit else {})
+    if comp.start:
+        bindings = SubElement(el, _q("ssd:ParameterBindings"))
+        values = SubElement(SubElement(bindings, _q("ssd:ParameterBinding")), _q("ssd:ParameterValues"))
+        pset = SubElement(values, _q("ssv:ParameterSet"), {"version": "1.0", "name": f"{comp.name}_start"})
+        params = SubElement(pset, _q("ssv:Parameters"))
+        for var, value in comp.start.items():
+            vtype = SSP_TYPES[by_name[var].type]
+            p = SubElement(params, _q("ssv:Parameter"), {"name": var})
+            SubElement(p, _q(f"ssv:{vtype}"), {"value": _value_text(value, vtype)})
+
+
+def _add_connections(connections: Element, sc: Scenario, left_out: list) -> None:
+    """An ssd:Connection in `connections` for each connection of the scenario not in left_out."""
     for c in sc.connections:
         if c in left_out:
             continue
@@ -148,10 +168,10 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
             _q("ssd:Connection"),
             {"startElement": si, "startConnector": sv, "endElement": di, "endConnector": dv},
         )
-    if units:
-        u_el = SubElement(root, _q("ssd:Units"))
-        for uname, base in units.items():
-            SubElement(SubElement(u_el, _q("ssc:Unit"), {"name": uname}), _q("ssc:BaseUnit"), base)
+
+
+def _add_experiment(root: Element, sc: Scenario) -> None:
+    """The ssd:DefaultExperiment: start and stop time (s), and the fixed step (s) as an OSP annotation."""
     exp = SubElement(
         root, _q("ssd:DefaultExperiment"), {"startTime": repr(sc.start_time), "stopTime": repr(sc.stop_time)}
     )
@@ -159,8 +179,6 @@ def system_description(sc: Scenario, fmu_paths: dict[str, Path], name: str, desc
         SubElement(exp, _q("ssd:Annotations")), _q("ssc:Annotation"), {"type": "com.opensimulationplatform"}
     )
     SubElement(SubElement(ann, _q("osp:Algorithm")), _q("osp:FixedStepAlgorithm"), {"baseStepSize": repr(sc.step)})
-    indent(root)
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
 
 
 def export_ssp(sc: Scenario, fmu_paths: dict[str, Path], dest: Path | str, description: str = "") -> Path:
