@@ -7,6 +7,8 @@ import sysconfig
 import zipfile
 from pathlib import Path
 
+from ballplate.fmu import native
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -31,10 +33,16 @@ def test_a_wheel_installed_in_a_fresh_venv_builds_both_fmus_and_simulates(tmp_pa
     wheel = next((tmp_path / "dist").glob("ballplate-*.whl"))
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
+        adapters_init = z.read("ballplate/fmu/adapters/__init__.py")
     assert {
         "ballplate/fmu/adapters/ballplate_plant.py",
         "ballplate/fmu/adapters/timestate_controller.py",
         "ballplate/analysis/scenarios/paper.toml",
+    } <= names
+    # the adapters package is fmu_src/ itself, not the checkout's stub (src/ballplate/fmu/adapters/)
+    assert adapters_init == (ROOT / "fmu_src" / "__init__.py").read_bytes()
+    assert {
+        f"ballplate/fmu/native/{p.relative_to(native.HERE)}" for f in (2, 3) for p in native.source_files(f)
     } <= names
     venv = tmp_path / "venv"
     run(sys.executable, "-m", "venv", "--without-pip", venv)

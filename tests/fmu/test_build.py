@@ -28,6 +28,9 @@ MODEL_FILES = (
     "reference",
     "attitude",
     "linalg",
+    "contract",
+    "declared",
+    "loops",
 )
 BASE_FILES = ("__init__", "fmi2", "slave", "variables", "state", "units", "structure")
 PYTHONFMU_FILES = ("__init__", "fmi2slave", "enums", "variables", "logmsg", "default_experiment", "_version")

@@ -53,13 +53,17 @@ def test_two_builds_of_the_plant_that_differ_run_side_by_side_each_with_its_own_
     # a variant of this checkout with another default start of the ball, built in a process of its own
     src = tmp_path / "src"
     shutil.copytree(PACKAGE_DIR, src / "ballplate", ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(
-        ROOT / "fmu_src", src / "ballplate" / "fmu" / "adapters", ignore=shutil.ignore_patterns("__pycache__")
+    shutil.copytree(  # over the checkout's stub package (src/ballplate/fmu/adapters/), as a wheel lays them
+        ROOT / "fmu_src",
+        src / "ballplate" / "fmu" / "adapters",
+        ignore=shutil.ignore_patterns("__pycache__"),
+        dirs_exist_ok=True,
     )
     plant_py = src / "ballplate" / "model" / "plant.py"
     text = plant_py.read_text()
-    assert "    xb0: float = 0.03\n" in text
-    plant_py.write_text(text.replace("    xb0: float = 0.03\n", "    xb0: float = 0.01\n"))
+    default = '    xb0: float = var(0.03, "m",'
+    assert default in text
+    plant_py.write_text(text.replace(default, '    xb0: float = var(0.01, "m",'))
     build = (
         "import ballplate, sys; from ballplate.fmu.build import build_fmus; "
         f"assert ballplate.__file__.startswith({str(src)!r}), ballplate.__file__; build_fmus({str(tmp_path / 'v')!r})"

@@ -249,8 +249,11 @@ def other_build(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("other_build")
     src = tmp / "src"
     shutil.copytree(ROOT / "src" / "ballplate", src / "ballplate", ignore=shutil.ignore_patterns("__pycache__"))
-    shutil.copytree(
-        ROOT / "fmu_src", src / "ballplate" / "fmu" / "adapters", ignore=shutil.ignore_patterns("__pycache__")
+    shutil.copytree(  # over the checkout's stub package (src/ballplate/fmu/adapters/), as a wheel lays them
+        ROOT / "fmu_src",
+        src / "ballplate" / "fmu" / "adapters",
+        ignore=shutil.ignore_patterns("__pycache__"),
+        dirs_exist_ok=True,
     )
     plant_py = src / "ballplate" / "model" / "plant.py"
     plant_py.write_text(plant_py.read_text() + "\n# another build\n")

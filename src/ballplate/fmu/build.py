@@ -32,7 +32,9 @@ package and pythonfmu under their own names. The model description is pythonfmu'
 the FMU class) as the dialect completes it.
 
 The adapter scripts live in the top-level fmu_src/ of the source tree and are installed with the
-package as `ballplate.fmu.adapters`, so building works from a checkout and from an installed wheel.
+package as `ballplate.fmu.adapters`, so building works from an installed wheel; in a checkout that
+is not installed (`PYTHONPATH=src`), the stub package src/ballplate/fmu/adapters/ puts fmu_src/ on
+its path, so building works there too.
 """
 
 from __future__ import annotations
@@ -45,7 +47,6 @@ import tempfile
 import warnings
 import zipfile
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import tostring
@@ -161,11 +162,14 @@ def _runtime_version(standard: Standard) -> str:
 
 
 def adapter_script(model: str) -> Path:
-    """The adapter script of a built-in FMU (from the installed package or the source tree)."""
-    script = Path(str(resources.files("ballplate.fmu.adapters").joinpath(FMUS[model])))
-    if not script.is_file():
-        raise FileNotFoundError(f"adapter script {FMUS[model]} of {model} not found at {script}")
-    return script
+    """The adapter script of a built-in FMU: the file `ballplate.fmu.adapters.NAME` imports, the first
+    along the package's path (an installed wheel's folder; in a checkout, fmu_src/)."""
+    folders = list(importlib.import_module("ballplate.fmu.adapters").__path__)
+    for folder in folders:
+        script = Path(folder) / FMUS[model]
+        if script.is_file():
+            return script
+    raise FileNotFoundError(f"adapter script {FMUS[model]} of {model} not found in {', '.join(folders)}")
 
 
 def source_digest(
