@@ -44,7 +44,7 @@ GLIBC_LIBRARIES = frozenset(
     }
 )
 _EXERCISE = Path(__file__).with_name("exercise.py")
-MAX_LIBRARIES = 32  # the loader loads at most this many from libs/ (native/pyhost.c)
+MAX_LIBRARIES = 32  # the loader loads at most this many from libs/ (native/pyhost_start.c)
 
 
 class RuntimeBuildError(RuntimeError):

@@ -1,9 +1,12 @@
 """The C side of the FMUs: the linux64 binary every ballplate FMU ships as binaries/linux64/MODEL.so.
 
 pythonfmu's wrapper library (which runs the FMU's Python code) does not link libpython, so a host
-not written in Python cannot load it. Our binary is a small loader in front of it: `pyhost.c`
-gives the process a Python (the host's own, or one it finds and starts, pinned to that Python's
-home) and makes the process exit safe; `fmi2.c` forwards every FMI 2.0 function to pythonfmu's
+not written in Python cannot load it. Our binary is a small loader in front of it: pyhost gives
+the process a Python (the host's own, or one it finds and starts, pinned to that Python's home)
+and makes the process exit safe, in three files that share `pyhost_internal.h` (`pyhost.h` is what
+the rest sees): `pyhost.c` the entry path (the locks, which Python, the wrapper, the exit),
+`pyhost_find.c` finding a Python of the host, `pyhost_start.c` the Python in the process and
+starting one (the FMU's own runtime too); `fmi2.c` forwards every FMI 2.0 function to pythonfmu's
 wrapper, `fmi3.c` every FMI 3.0 function pythonfmu3's implements (and answers the others itself),
 each wrapper shipping beside the loader as MODEL.pythonfmu.so, and `wrapper.c` is what the two share
 (the wrapper's functions looked up once). Both include the FMI standard's headers, kept in
@@ -22,8 +25,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-SOURCES = {2: ("pyhost.c", "wrapper.c", "fmi2.c"), 3: ("pyhost.c", "wrapper.c", "fmi3.c")}  # by FMI version
-HEADERS = ("pyhost.h", "wrapper.h")
+PYHOST_SOURCES = ("pyhost.c", "pyhost_find.c", "pyhost_start.c")
+SOURCES = {2: (*PYHOST_SOURCES, "wrapper.c", "fmi2.c"), 3: (*PYHOST_SOURCES, "wrapper.c", "fmi3.c")}  # by FMI version
+HEADERS = ("pyhost.h", "pyhost_internal.h", "wrapper.h")
 STANDARD_HEADERS = {
     2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),  # in FMI_HEADERS
     3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
