@@ -9,9 +9,10 @@ xb_sensed, yb_sensed (the controller's xb, yb are connected to them).
 """
 
 from dataclasses import asdict
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 from ...model import plant, sensor
+from ...model.declared import Signal, signal_docs
 from ..slave import DefaultExperiment, SafeSlave  # the base every ballplate FMU shares
 
 DEFAULTS = plant.PlantParams()
@@ -19,16 +20,9 @@ START = plant.InitialPose()
 
 
 class JointSpeeds(NamedTuple):
-    q1_dot: float = 0.0
-    q2_dot: float = 0.0
-    q3_dot: float = 0.0
-
-
-INPUT_DOC = {
-    "q1_dot": ("rad/s", "Motor 1 speed (link 1 of Arm 1)"),
-    "q2_dot": ("rad/s", "Motor 2 speed (link 1 of Arm 2)"),
-    "q3_dot": ("rad/s", "Motor 3 speed (board relative to Arm 1's distal link)"),
-}
+    q1_dot: Annotated[float, Signal("rad/s", "Motor 1 speed (link 1 of Arm 1)")] = 0.0
+    q2_dot: Annotated[float, Signal("rad/s", "Motor 2 speed (link 1 of Arm 2)")] = 0.0
+    q3_dot: Annotated[float, Signal("rad/s", "Motor 3 speed (board relative to Arm 1's distal link)")] = 0.0
 
 
 # the parameters each output's initial value is calculated from (exitInitializationMode)
@@ -68,7 +62,7 @@ class BallPlatePlant(SafeSlave):
         self.declare_parameters(plant.PlantParams)
         self.declare_parameters(plant.InitialPose)
         self.declare_parameters(sensor.SensorParams)
-        self.declare_inputs(JointSpeeds(), INPUT_DOC)
+        self.declare_inputs(JointSpeeds(), signal_docs(JointSpeeds))
         start = plant.initial_state(DEFAULTS, **asdict(START))
         self.declare_outputs(plant.outputs(DEFAULTS, start), plant.OUTPUT_DOC, depends_on=INITIAL_DEPENDENCIES)
         self.declare_outputs(

@@ -123,3 +123,22 @@ def test_the_same_fmu_name_declared_twice_is_refused():
 
     with pytest.raises(TypeError, match=r"Twice: FMU variables declared twice: \['a'\]"):
         declared.variables(Twice)
+
+
+def test_a_signal_tuples_units_and_descriptions_come_from_its_fields_in_their_order():
+    from ballplate.model.contract import COMMAND_DOC, Command
+
+    assert list(COMMAND_DOC) == list(Command._fields)
+    assert COMMAND_DOC["mu1"] == ("m/rad", "board x velocity per board angular velocity, u1/u3 (eq. 17)")
+    assert COMMAND_DOC["phase"][0] is None  # an Integer has no unit
+
+
+def test_a_signal_field_without_unit_and_description_is_refused():
+    from typing import Annotated, NamedTuple
+
+    class Outputs(NamedTuple):
+        a: Annotated[float, declared.Signal("m", "a length")] = 0.0
+        b: float = 0.0
+
+    with pytest.raises(TypeError, match=r"Outputs\.b: no Signal\(unit, description\)"):
+        declared.signal_docs(Outputs)

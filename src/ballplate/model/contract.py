@@ -34,10 +34,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 from . import orientation, plant, schedule
-from .declared import Names, Prefix, Split, ZeroMeans, check, group, internal, positive, var
+from .declared import Names, Prefix, Signal, Split, ZeroMeans, check, group, internal, positive, signal_docs, var
 from .lq import LqWeights
 from .pantograph import Geometry, inverse
 
@@ -210,17 +210,19 @@ class ControllerParams:
 class Measurement(NamedTuple):
     """What the controller reads of the plant at a sample: plant outputs of the same names."""
 
-    xb: float  # ball centre relative to E, world axes, m
-    yb: float
-    xe: float  # board centre E, m
-    ye: float
-    theta_e: float  # board angle, rad
-    q1: float  # motor angles, rad
-    q2: float
-    ball_qw: float = 1.0  # ball orientation, body to world, scalar first (orientation_mode tilt, attitude)
-    ball_qx: float = 0.0
-    ball_qy: float = 0.0
-    ball_qz: float = 0.0
+    xb: Annotated[float, Signal("m", "ball centre relative to E, world x")]
+    yb: Annotated[float, Signal("m", "ball centre relative to E, world y")]
+    xe: Annotated[float, Signal("m", "board centre E, x")]
+    ye: Annotated[float, Signal("m", "board centre E, y")]
+    theta_e: Annotated[float, Signal("rad", "board angle")]
+    q1: Annotated[float, Signal("rad", "Motor 1 angle")]
+    q2: Annotated[float, Signal("rad", "Motor 2 angle")]
+    ball_qw: Annotated[
+        float, Signal("1", "ball orientation quaternion, body to world, w (used in orientation_mode 1 and 2)")
+    ] = 1.0
+    ball_qx: Annotated[float, Signal("1", "ball orientation quaternion, x")] = 0.0
+    ball_qy: Annotated[float, Signal("1", "ball orientation quaternion, y")] = 0.0
+    ball_qz: Annotated[float, Signal("1", "ball orientation quaternion, z")] = 0.0
 
     @classmethod
     def of(cls, y: plant.PlantOutputs, ball: tuple | None = None) -> Measurement:
@@ -231,67 +233,49 @@ class Measurement(NamedTuple):
         return cls(ball[0], ball[1], y.xe, y.ye, y.theta_e, y.q1, y.q2, *q)
 
 
-# unit and meaning of each measured plant output (the controller FMU's inputs)
-MEASUREMENT_DOC = {
-    "xb": ("m", "ball centre relative to E, world x"),
-    "yb": ("m", "ball centre relative to E, world y"),
-    "xe": ("m", "board centre E, x"),
-    "ye": ("m", "board centre E, y"),
-    "theta_e": ("rad", "board angle"),
-    "q1": ("rad", "Motor 1 angle"),
-    "q2": ("rad", "Motor 2 angle"),
-    "ball_qw": ("1", "ball orientation quaternion, body to world, w (used in orientation_mode 1 and 2)"),
-    "ball_qx": ("1", "ball orientation quaternion, x"),
-    "ball_qy": ("1", "ball orientation quaternion, y"),
-    "ball_qz": ("1", "ball orientation quaternion, z"),
-}
+MEASUREMENT_DOC = signal_docs(Measurement)  # unit and description of each field
 
 
 class Command(NamedTuple):
     """What the controller commands for the next step, and its diagnostics (built by keyword; the
     defaults are the controller at rest, the order is the FMU's output order)."""
 
-    q1_dot: float = 0.0  # rad/s
-    q2_dot: float = 0.0
-    q3_dot: float = 0.0
-    mu1: float = 0.0  # m/rad
-    mu2: float = 0.0
-    mu3: float = 0.0  # rad/s
-    phase: int = 0  # +1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop (theta_e still)
-    switches: int = 0  # reversals of the direction of tau so far
-    design: int = -1  # the design in use: its index in the family (scheduled), or -1 for the fixed Q, R design
-    delay: int = 0  # steps by which the command acts late, as used (detected or set): 0 or 1
-    restarts: int = 0  # excursions started after the first
-    holding: bool = False  # past max_restarts: holding still
-    chi_norm: float = 0.0  # |chi| at the sample, chi of eq. 10
-    converged: bool = False
-    orientation_error: float = math.nan  # deg, geodesic angle from the ball's orientation to q_goal
-    tilt_error: float = math.nan  # deg, angle between the ball's body z axis and q_goal's
+    q1_dot: Annotated[float, Signal("rad/s", "Motor 1 speed to hold over the step")] = 0.0
+    q2_dot: Annotated[float, Signal("rad/s", "Motor 2 speed to hold over the step")] = 0.0
+    q3_dot: Annotated[float, Signal("rad/s", "Motor 3 speed to hold over the step")] = 0.0
+    mu1: Annotated[float, Signal("m/rad", "board x velocity per board angular velocity, u1/u3 (eq. 17)")] = 0.0
+    mu2: Annotated[float, Signal("m/rad", "board y velocity per board angular velocity, u2/u3 (eq. 18)")] = 0.0
+    mu3: Annotated[float, Signal("rad/s", "board angular velocity, speed of the time axis (eq. 19)")] = 0.0
+    phase: Annotated[
+        int,
+        Signal(None, "+1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop with theta_e held still"),
+    ] = 0
+    switches: Annotated[int, Signal(None, "reversals of the direction of tau so far")] = 0
+    design: Annotated[
+        int,
+        Signal(None, "design in use: index in the family (turn_rule scheduled), -1 the fixed design (q_ball..r_mu)"),
+    ] = -1
+    delay: Annotated[
+        int, Signal(None, "steps by which the command acts late, as used (detected when command_delay = -1): 0 or 1")
+    ] = 0
+    restarts: Annotated[int, Signal(None, "excursions started after the first")] = 0
+    holding: Annotated[bool, Signal(None, "more than max_restarts excursions would be needed: holding still")] = False
+    chi_norm: Annotated[float, Signal("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)")] = 0.0
+    converged: Annotated[
+        bool,
+        Signal(
+            None,
+            "stopped at the goal with |chi| <= eps_stop (and, in orientation_mode 1 or 2, the "
+            "orientation within orientation_tol)",
+        ),
+    ] = False
+    orientation_error: Annotated[
+        float, Signal("deg", "geodesic angle from the ball's orientation (inputs ball_q*) to the goal q_goal")
+    ] = math.nan
+    tilt_error: Annotated[float, Signal("deg", "angle between the ball's body z axis and the goal's")] = math.nan
 
 
-# unit (None: not a Real) and meaning of each command field (the controller FMU's outputs)
-COMMAND_DOC = {
-    "q1_dot": ("rad/s", "Motor 1 speed to hold over the step"),
-    "q2_dot": ("rad/s", "Motor 2 speed to hold over the step"),
-    "q3_dot": ("rad/s", "Motor 3 speed to hold over the step"),
-    "mu1": ("m/rad", "board x velocity per board angular velocity, u1/u3 (eq. 17)"),
-    "mu2": ("m/rad", "board y velocity per board angular velocity, u2/u3 (eq. 18)"),
-    "mu3": ("rad/s", "board angular velocity, speed of the time axis (eq. 19)"),
-    "phase": (None, "+1 tau increasing, -1 tau decreasing, 0 stopped, 2 an orientation loop with theta_e held still"),
-    "switches": (None, "reversals of the direction of tau so far"),
-    "design": (None, "design in use: index in the family (turn_rule scheduled), -1 the fixed design (q_ball..r_mu)"),
-    "delay": (None, "steps by which the command acts late, as used (detected when command_delay = -1): 0 or 1"),
-    "restarts": (None, "excursions started after the first"),
-    "holding": (None, "more than max_restarts excursions would be needed: holding still"),
-    "chi_norm": ("1", "|chi| of eq. 10 at the last sample (SI units mixed: m and rad)"),
-    "converged": (
-        None,
-        "stopped at the goal with |chi| <= eps_stop (and, in orientation_mode 1 or 2, the "
-        "orientation within orientation_tol)",
-    ),
-    "orientation_error": ("deg", "geodesic angle from the ball's orientation (inputs ball_q*) to the goal q_goal"),
-    "tilt_error": ("deg", "angle between the ball's body z axis and the goal's"),
-}
+COMMAND_DOC = signal_docs(Command)  # unit and description of each field
 
 
 @dataclass

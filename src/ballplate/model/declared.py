@@ -1,4 +1,4 @@
-"""The FMU variables of a parameter set, declared once, on the fields they stand for (no FMI here).
+"""The FMU variables of the model, declared once, on the fields they stand for (no FMI here).
 
 A parameter set is a frozen dataclass, and each of its fields is made by one of these:
 - `var`: an FMU parameter. It carries the unit, the description, the checked range, and how an FMI
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -237,3 +238,24 @@ def build(cls: type, read: Callable[[str], Any], **given: Any) -> Any:
         else:
             values[f.name] = decl.codec.value(decl.name or f.name, read, _default(f))
     return cls(**values)
+
+
+class Signal(NamedTuple):
+    """An FMU input or output as the model declares it, on its NamedTuple field:
+    `name: Annotated[float, Signal("m", "what it is")] = start`."""
+
+    unit: str | None  # None: not a Real
+    description: str
+
+
+def signal_docs(cls: type) -> dict[str, tuple[str | None, str]]:
+    """The unit and description of each field of a NamedTuple of signals, from its Annotated hints
+    (TypeError for a field without a Signal)."""
+    hints = typing.get_type_hints(cls, include_extras=True)
+    docs = {}
+    for name in cls._fields:
+        signal = next((m for m in getattr(hints.get(name), "__metadata__", ()) if isinstance(m, Signal)), None)
+        if signal is None:
+            raise TypeError(f"{cls.__name__}.{name}: no Signal(unit, description) in its annotation")
+        docs[name] = (signal.unit, signal.description)
+    return docs

@@ -29,10 +29,10 @@ from __future__ import annotations
 import cmath
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 from . import orientation
-from .declared import Names, check, group, internal, positive, var
+from .declared import Names, Signal, check, group, internal, positive, signal_docs, var
 from .pantograph import Geometry, KinematicsError, Pose, SingularityError, forward, inverse
 
 # Gauss-Legendre nodes and weights on [0, 1], 3 points (exact for polynomials of degree 5): on
@@ -315,26 +315,30 @@ def _turn_ball(
 class PlantOutputs(NamedTuple):
     """What the plant shows: angles (rad), board pose (m, rad), ball (m) and flags."""
 
-    q1: float
-    q2: float
-    q3: float
-    xe: float
-    ye: float
-    theta_e: float
-    xb: float
-    yb: float
-    x_ball: float  # ball centre in world axes, m
-    y_ball: float
-    on_board: bool
-    singularity_margin: float  # smallest singularity measure, 1
-    ball_qw: float  # ball orientation, body to world, scalar first
-    ball_qx: float
-    ball_qy: float
-    ball_qz: float
-    ball_angle: float  # angle the ball has rolled through since the start, rad
-    q1_dot_motor: float  # joint speeds the motors deliver, rad/s
-    q2_dot_motor: float
-    q3_dot_motor: float
+    q1: Annotated[float, Signal("rad", "absolute angle of link 1 of Arm 1")]
+    q2: Annotated[float, Signal("rad", "absolute angle of link 1 of Arm 2")]
+    q3: Annotated[float, Signal("rad", "board angle relative to Arm 1's distal link")]
+    xe: Annotated[float, Signal("m", "board centre E, x")]
+    ye: Annotated[float, Signal("m", "board centre E, y")]
+    theta_e: Annotated[float, Signal("rad", "board angle, phi1 + q3")]
+    xb: Annotated[float, Signal("m", "ball centre relative to E, world x")]
+    yb: Annotated[float, Signal("m", "ball centre relative to E, world y")]
+    x_ball: Annotated[float, Signal("m", "ball centre, world x")]
+    y_ball: Annotated[float, Signal("m", "ball centre, world y")]
+    on_board: Annotated[bool, Signal(None, "ball centre within the board")]
+    singularity_margin: Annotated[float, Signal("1", "smallest pantograph singularity measure (0 = singular)")]
+    ball_qw: Annotated[float, Signal("1", "ball orientation quaternion (body to world axes, identity at the start), w")]
+    ball_qx: Annotated[float, Signal("1", "ball orientation quaternion, x")]
+    ball_qy: Annotated[float, Signal("1", "ball orientation quaternion, y")]
+    ball_qz: Annotated[float, Signal("1", "ball orientation quaternion, z")]
+    ball_angle: Annotated[
+        float, Signal("rad", "angle the ball has rolled through since the start (integral of |omega|)")
+    ]
+    q1_dot_motor: Annotated[
+        float, Signal("rad/s", "speed Motor 1 delivers (the command after saturation and motor lag)")
+    ]
+    q2_dot_motor: Annotated[float, Signal("rad/s", "speed Motor 2 delivers")]
+    q3_dot_motor: Annotated[float, Signal("rad/s", "speed Motor 3 delivers")]
 
 
 def outputs(params: PlantParams, state: PlantState) -> PlantOutputs:
@@ -365,29 +369,7 @@ def outputs(params: PlantParams, state: PlantState) -> PlantOutputs:
     )
 
 
-# unit (None: not a Real) and meaning of each output (the plant FMU's outputs)
-OUTPUT_DOC = {
-    "q1": ("rad", "absolute angle of link 1 of Arm 1"),
-    "q2": ("rad", "absolute angle of link 1 of Arm 2"),
-    "q3": ("rad", "board angle relative to Arm 1's distal link"),
-    "xe": ("m", "board centre E, x"),
-    "ye": ("m", "board centre E, y"),
-    "theta_e": ("rad", "board angle, phi1 + q3"),
-    "xb": ("m", "ball centre relative to E, world x"),
-    "yb": ("m", "ball centre relative to E, world y"),
-    "x_ball": ("m", "ball centre, world x"),
-    "y_ball": ("m", "ball centre, world y"),
-    "on_board": (None, "ball centre within the board"),
-    "singularity_margin": ("1", "smallest pantograph singularity measure (0 = singular)"),
-    "ball_qw": ("1", "ball orientation quaternion (body to world axes, identity at the start), w"),
-    "ball_qx": ("1", "ball orientation quaternion, x"),
-    "ball_qy": ("1", "ball orientation quaternion, y"),
-    "ball_qz": ("1", "ball orientation quaternion, z"),
-    "ball_angle": ("rad", "angle the ball has rolled through since the start (integral of |omega|)"),
-    "q1_dot_motor": ("rad/s", "speed Motor 1 delivers (the command after saturation and motor lag)"),
-    "q2_dot_motor": ("rad/s", "speed Motor 2 delivers"),
-    "q3_dot_motor": ("rad/s", "speed Motor 3 delivers"),
-}
+OUTPUT_DOC = signal_docs(PlantOutputs)  # unit and description of each field
 
 __all__ = [
     "BallLeftBoard",

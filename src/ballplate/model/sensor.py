@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 from . import orientation
-from .declared import check, var
+from .declared import Signal, check, signal_docs, var
 
 _MASK = (1 << 64) - 1
 _TWO_PI = 2.0 * math.pi
@@ -82,22 +82,21 @@ class SensorOutputs(NamedTuple):
     """The ball offset (m, world axes) and orientation (body to world, scalar first) as the sensor
     reports them."""
 
-    xb_sensed: float
-    yb_sensed: float
-    ball_qw_sensed: float = 1.0
-    ball_qx_sensed: float = 0.0
-    ball_qy_sensed: float = 0.0
-    ball_qz_sensed: float = 0.0
+    xb_sensed: Annotated[
+        float, Signal("m", "ball centre relative to E, world x, as the ball sensor reports it (noise, latency)")
+    ]
+    yb_sensed: Annotated[
+        float, Signal("m", "ball centre relative to E, world y, as the ball sensor reports it (noise, latency)")
+    ]
+    ball_qw_sensed: Annotated[
+        float, Signal("1", "ball orientation quaternion as the sensor reports it (noise, latency), w")
+    ] = 1.0
+    ball_qx_sensed: Annotated[float, Signal("1", "ball orientation quaternion as the sensor reports it, x")] = 0.0
+    ball_qy_sensed: Annotated[float, Signal("1", "ball orientation quaternion as the sensor reports it, y")] = 0.0
+    ball_qz_sensed: Annotated[float, Signal("1", "ball orientation quaternion as the sensor reports it, z")] = 0.0
 
 
-SENSOR_DOC = {
-    "xb_sensed": ("m", "ball centre relative to E, world x, as the ball sensor reports it (noise, latency)"),
-    "yb_sensed": ("m", "ball centre relative to E, world y, as the ball sensor reports it (noise, latency)"),
-    "ball_qw_sensed": ("1", "ball orientation quaternion as the sensor reports it (noise, latency), w"),
-    "ball_qx_sensed": ("1", "ball orientation quaternion as the sensor reports it, x"),
-    "ball_qy_sensed": ("1", "ball orientation quaternion as the sensor reports it, y"),
-    "ball_qz_sensed": ("1", "ball orientation quaternion as the sensor reports it, z"),
-}
+SENSOR_DOC = signal_docs(SensorOutputs)  # unit and description of each field
 
 
 def _splitmix64(x: int) -> int:
