@@ -331,35 +331,6 @@ def _model_description(standard: Standard, model: str, res: Path, host_python: b
     return parseString(tostring(slave.to_xml(capabilities), "UTF-8")).toprettyxml(encoding="UTF-8")
 
 
-def _dependencies(standard: Standard, glibc: tuple[int, int] | None, glibcxx: tuple[int, ...] | None = None) -> str:
-    """documentation/externalDependencies.txt: what the FMU needs on the host."""
-    if glibc is None:
-        return (
-            f"This FMU runs its model in a Python of the host: it needs x86_64 Linux with a Python "
-            f"{native.MIN_PYTHON[0]}.{native.MIN_PYTHON[1]} or newer that has a shared libpython (no packages). "
-            f"A host written in Python runs it in its own interpreter; any other host gets the one named by "
-            f"${native.ENVIRONMENT_VARIABLE}, else the interpreter it was built with, else python3 on PATH, "
-            f"/usr/local/bin/python3 or /usr/bin/python3.\nBinaries: binaries/{standard.platform} only.\n"
-        )
-    cxx = (
-        (
-            f" and libstdc++ with GLIBCXX_{'.'.join(map(str, glibcxx))} or newer (the C++ runtime of GCC; "
-            f"{standard.runtime}'s wrapper is C++)"
-        )
-        if glibcxx
-        else ""
-    )
-    return (
-        f"This FMU is self-contained: it needs x86_64 Linux with glibc {glibc[0]}.{glibc[1]} or newer{cxx}, and "
-        f"nothing else: no Python. It carries its Python {sys.version_info[0]}.{sys.version_info[1]} runtime "
-        f"(binaries/"
-        f"{standard.platform}/{runtime_module.FOLDER}/: libpython, the standard-library modules it imports, "
-        f"their extension modules and libraries). A host written in Python 3.11 or newer runs it in its own "
-        f"interpreter instead (no packages needed); ${native.ENVIRONMENT_VARIABLE} names another Python to use.\n"
-        f"Binaries: binaries/{standard.platform} only.\n"
-    )
-
-
 def _build_one(
     standard: Standard, model: str, script: Path, fmu: Path, digest: str, folder: Path, host_python: bool
 ) -> None:
@@ -399,7 +370,9 @@ def _build_one(
             z.writestr(info, data, compresslevel=9)
 
         add("modelDescription.xml", _model_description(standard, model, res, host_python))
-        add(DEPENDENCIES_NAME, _dependencies(standard, glibc, glibcxx).encode())
+        add(
+            DEPENDENCIES_NAME, runtime_module.dependencies(standard.platform, standard.runtime, glibc, glibcxx).encode()
+        )
         for path in sorted(res.rglob("*")):
             if path.is_file() and "__pycache__" not in path.parts:
                 add((Path("resources") / path.relative_to(res)).as_posix(), path.read_bytes())

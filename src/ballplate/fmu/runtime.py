@@ -28,6 +28,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import native
+
 FOLDER = "python"  # binaries/PLATFORM/FOLDER/
 MODULE_LIST = "modules.txt"
 # part of glibc on every system (the extension modules may need them; they are never shipped)
@@ -243,3 +245,35 @@ def assemble(
     _write_zip(pure, interp, folder / interp.zip_name)
     (folder / MODULE_LIST).write_text("".join(f"{name}\n" for name in sorted({*pure, *extensions})))
     return binaries
+
+
+def dependencies(
+    platform: str, wrapper: str, glibc: tuple[int, int] | None, glibcxx: tuple[int, ...] | None = None
+) -> str:
+    """documentation/externalDependencies.txt: what an FMU needs on the host (binaries/PLATFORM; the
+    wrapper pythonfmu or pythonfmu3); glibc None for the host-Python kind."""
+    if glibc is None:
+        return (
+            f"This FMU runs its model in a Python of the host: it needs x86_64 Linux with a Python "
+            f"{native.MIN_PYTHON[0]}.{native.MIN_PYTHON[1]} or newer that has a shared libpython (no packages). "
+            f"A host written in Python runs it in its own interpreter; any other host gets the one named by "
+            f"${native.ENVIRONMENT_VARIABLE}, else the interpreter it was built with, else python3 on PATH, "
+            f"/usr/local/bin/python3 or /usr/bin/python3.\nBinaries: binaries/{platform} only.\n"
+        )
+    cxx = (
+        (
+            f" and libstdc++ with GLIBCXX_{'.'.join(map(str, glibcxx))} or newer (the C++ runtime of GCC; "
+            f"{wrapper}'s wrapper is C++)"
+        )
+        if glibcxx
+        else ""
+    )
+    return (
+        f"This FMU is self-contained: it needs x86_64 Linux with glibc {glibc[0]}.{glibc[1]} or newer{cxx}, and "
+        f"nothing else: no Python. It carries its Python {sys.version_info[0]}.{sys.version_info[1]} runtime "
+        f"(binaries/"
+        f"{platform}/{FOLDER}/: libpython, the standard-library modules it imports, "
+        f"their extension modules and libraries). A host written in Python 3.11 or newer runs it in its own "
+        f"interpreter instead (no packages needed); ${native.ENVIRONMENT_VARIABLE} names another Python to use.\n"
+        f"Binaries: binaries/{platform} only.\n"
+    )
