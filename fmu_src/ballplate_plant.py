@@ -75,8 +75,8 @@ class BallPlatePlant(SafeSlave):
         self._sensor = None
 
     def _initialize(self):
-        self._params = self._plant_params()
-        self._sensor = sensor.Sensor(self._sensor_params())
+        self._params = self.parameters(plant.PlantParams)
+        self._sensor = sensor.Sensor(self.parameters(sensor.SensorParams))
         self._state = plant.initial_state(self._params, **asdict(self.parameters(plant.InitialPose)))
         self._publish(plant.outputs(self._params, self._state))
         self._publish(self._sensor.read(self._state.xb, self._state.yb, _quaternion(self._state)))
@@ -98,16 +98,10 @@ class BallPlatePlant(SafeSlave):
         return {"state": list(self._state), "sensor": self._sensor.to_dict()}
 
     def _restore_model_state(self, state):
-        self._params = self._plant_params()
+        self._params = self.parameters(plant.PlantParams)
         self._state = plant.PlantState(*state["state"])
-        self._sensor = sensor.Sensor(self._sensor_params())
+        self._sensor = sensor.Sensor(self.parameters(sensor.SensorParams))
         self._sensor.restore(state["sensor"])
-
-    def _plant_params(self):
-        return self.parameters(plant.PlantParams)
-
-    def _sensor_params(self):
-        return self.parameters(sensor.SensorParams)
 
 
 def _quaternion(state):

@@ -108,7 +108,7 @@ def test_a_value_out_of_range_is_refused_with_its_fmu_name_unit_and_range():
 
 
 def test_a_range_that_involves_another_field_is_checked_against_it():
-    with pytest.raises(ValueError, match=r"^d = 0.5 m: must be finite, 0 <= d < 2 l$"):
+    with pytest.raises(ValueError, match=r"^d = 0.5 m: must be finite, 0 <= d < 2 l = 0.4 m$"):
         Geometry(l=0.2, d=0.5)
     assert Geometry(l=0.3, d=0.5).d == 0.5
     with pytest.raises(ValueError, match="eps_restart = 1e-07: must be >= eps_stop"):

@@ -294,7 +294,7 @@ def sweep_memory(
     out(f"{runs} runs of {stop_time:g} s of the paper case in one sweep worker; resident memory every {every} runs")
     for k in range(runs + 1):
         if k % every == 0:
-            runner = sweeps._RUNNER
+            runner = sweeps.run._RUNNER  # this worker's runner child, made by the first run with a time limit
             marks.append((k, rss_mb(), rss_mb(runner.pid) if runner and runner.pid else float("nan")))
             out(
                 f"  after {k:5d} runs: worker {marks[-1][1]:6.1f} MB, its runner child {marks[-1][2]:6.1f} MB "

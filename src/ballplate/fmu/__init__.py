@@ -4,6 +4,6 @@ Inside an FMU run only `fmi2` (pythonfmu's classes), `slave`, `variables`, `stat
 `structure` (with `ballplate.model`), from the FMU's private copy; `build` and `native` (the C
 loader that is the FMU's linux64 binary, compiled by the build) run on the developer's side. The
 adapter scripts themselves are in the top-level `fmu_src/`, installed with the package as
-`ballplate.fmu.adapters` (in a checkout that is not installed, the stub package `adapters/` here
+`ballplate.fmu.adapters` (in a checkout, installed editable or not at all, the stub package `adapters/` here
 puts `fmu_src/` on its path).
 """

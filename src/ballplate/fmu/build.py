@@ -32,9 +32,9 @@ package and pythonfmu under their own names. The model description is pythonfmu'
 the FMU class) as the dialect completes it.
 
 The adapter scripts live in the top-level fmu_src/ of the source tree and are installed with the
-package as `ballplate.fmu.adapters`, so building works from an installed wheel; in a checkout that
-is not installed (`PYTHONPATH=src`), the stub package src/ballplate/fmu/adapters/ puts fmu_src/ on
-its path, so building works there too.
+package as `ballplate.fmu.adapters`, so building works from an installed wheel; in a checkout
+(`PYTHONPATH=src`, or installed editable), the stub package src/ballplate/fmu/adapters/ puts
+fmu_src/ on its path, so building works there too.
 """
 
 from __future__ import annotations

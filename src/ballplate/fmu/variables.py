@@ -100,10 +100,10 @@ class Variables:
         for v in declared.variables(params):
             self.declare(v.name, "parameter", v.start, v.unit, v.description, unsigned=v.unsigned)
 
-    def parameters(self, params: type, **given: Any) -> Any:
+    def parameters(self, params: type) -> Any:
         """The parameter set `params` made from the current values of its FMU parameters (ValueError
-        for a value out of range); `given`: its internal fields, when not their defaults."""
-        return declared.build(params, self.__getattribute__, **given)
+        for a value out of range); its internal fields keep their defaults."""
+        return declared.build(params, self.__getattribute__)
 
     def declare_inputs(self, start: NamedTuple, doc: dict[str, tuple[str | None, str]]) -> None:
         """Declare one input per field of `start` (its start value), unit and description from doc."""

@@ -9,6 +9,8 @@ Parameters that need more than their one-line description:
   design of `family` and outbound direction whose predicted path keeps `limits`, predicts the rest of
   the path again every `recheck` rad of the outbound phase and re-plans it if it no longer keeps them
   (schedule.py). Q, R: the fixed design's LQ weights, used by "paper" and "predictive".
+- eps_restart None (eps_stop) and time_budget inf (no limit) are 0 in the FMU, as their descriptions
+  say: the descriptions are the FMU variables'.
 - max_restarts, time_budget: past them the controller holds still and says so (`holding`) instead of
   turning the board forever.
 - command_delay: AUTO_DELAY (-1, the default) to detect it, or the number of steps by which the command
@@ -47,7 +49,7 @@ ORIENTATION_MODES = ("position", "tilt", "attitude")  # the Integer parameter or
 LOOP = 2  # phase: an orientation loop with theta_e held still (loops.py)
 
 
-def _matrix(m) -> tuple:
+def as_rows(m) -> tuple:
     """A matrix (any sequence of rows) as a tuple of rows of floats."""
     return tuple(tuple(float(x) for x in row) for row in m)
 
@@ -55,7 +57,7 @@ def _matrix(m) -> tuple:
 def _weights(w: LqWeights) -> dict:
     """Q and R of the fixed design from its scalar LQ weights."""
     Q, R = w.matrices()
-    return {"Q": _matrix(Q), "R": _matrix(R)}
+    return {"Q": as_rows(Q), "R": as_rows(R)}
 
 
 def _above(low: float):

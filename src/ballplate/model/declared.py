@@ -118,7 +118,9 @@ class Declaration(NamedTuple):
     unit: str | None = None
     description: str = ""
     ok: Callable[..., bool] | None = None  # ok(value), or ok(value, params) for a rule across fields
-    allowed: str = ""  # the range as text, after "must be" (the message gives the unit with the value)
+    allowed: str | Callable[[Any], str] = (
+        ""  # the range after "must be", or allowed(params) (the message gives the unit)
+    )
     name: str | None = None  # the FMU variable's name, when it is not the field's
     codec: Codec = IDENTITY
     unsigned: bool = False
@@ -140,7 +142,7 @@ def var(
     unit: str | None = None,
     description: str = "",
     ok: Callable[..., bool] | None = None,
-    allowed: str = "",
+    allowed: str | Callable[[Any], str] = "",
     *,
     name: str | None = None,
     codec: Codec = IDENTITY,
@@ -155,7 +157,7 @@ def internal(
     default: Any = dataclasses.MISSING,
     why: str = "",
     ok: Callable[..., bool] | None = None,
-    allowed: str = "",
+    allowed: str | Callable[[Any], str] = "",
     *,
     default_factory: Any = dataclasses.MISSING,
 ) -> Any:
@@ -197,7 +199,8 @@ def check(params: Any) -> None:
         if not (decl.ok(value, params) if two else decl.ok(value)):
             label = f"{decl.name} ({f.name})" if decl.name else f.name
             unit = f" {decl.unit}" if decl.unit not in (None, "1") else ""
-            raise ValueError(f"{label} = {value!r}{unit}: must be {decl.allowed}")
+            allowed = decl.allowed(params) if callable(decl.allowed) else decl.allowed
+            raise ValueError(f"{label} = {value!r}{unit}: must be {allowed}")
 
 
 def _default(f: dataclasses.Field) -> Any:
@@ -224,10 +227,10 @@ def variables(cls: type) -> list[Variable]:
     return out
 
 
-def build(cls: type, read: Callable[[str], Any], **given: Any) -> Any:
+def build(cls: type, read: Callable[[str], Any]) -> Any:
     """The parameter set `cls` from the values of its FMU variables (`read`: name -> value); the
-    internal fields keep their defaults unless `given`."""
-    values = dict(given)
+    internal fields keep their defaults."""
+    values: dict[str, Any] = {}
     for f in dataclasses.fields(cls):
         decl = declaration(f)
         if decl is None or decl.internal is not None or f.name in values:

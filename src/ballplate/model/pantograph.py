@@ -53,7 +53,7 @@ class Geometry:
         "m",
         "distance between the roots of Arm 1 (at the origin) and Arm 2",
         lambda d, g: math.isfinite(d) and 0.0 <= d < 2.0 * g.l,
-        "finite, 0 <= d < 2 l",
+        lambda g: f"finite, 0 <= d < 2 l = {2 * g.l} m",
     )
 
     def __post_init__(self) -> None:

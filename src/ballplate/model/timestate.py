@@ -54,7 +54,7 @@ from .contract import (
     ControllerParams,
     ControllerState,
     Measurement,
-    _matrix,
+    as_rows,
 )
 from .lq import closed_loop, lq_gains
 from .pantograph import Geometry, KinematicsError, forward, forward_or_none, joint_speeds
@@ -76,7 +76,7 @@ class _Excursion(NamedTuple):
 def _excursions(k_plus, k_minus, up: schedule.Modes, down: schedule.Modes) -> dict[int, _Excursion]:
     """The design's excursion for each outbound direction (+1: K+ out, K- back; -1: the mirror), with
     `up` and `down` the closed loops of K+ and K- (schedule.Modes)."""
-    kp, km = _matrix(k_plus), _matrix(k_minus)
+    kp, km = as_rows(k_plus), as_rows(k_minus)
     return {1: _Excursion(kp, km, down), -1: _Excursion(km, kp, up)}
 
 

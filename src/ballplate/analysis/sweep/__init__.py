@@ -62,11 +62,3 @@ __all__ = [
     "table_lines",
     "write_parquet",
 ]
-
-
-def __getattr__(name: str):
-    """`_RUNNER`: this worker's runner child (run._RUNNER, made by the first run with a time limit), read
-    by `ballplate bench --sweep-runs`."""
-    if name == "_RUNNER":
-        return run._RUNNER
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,5 +1,6 @@
-"""`ballplate.fmu.adapters` in a checkout that is not installed (`PYTHONPATH=src`): the adapter scripts
-are in the checkout's top-level fmu_src/, and this stub puts that folder on the package's path, so
+"""`ballplate.fmu.adapters` in a checkout (`PYTHONPATH=src`, or an editable install, whose finder comes
+after this folder on the path): the adapter scripts are in the checkout's top-level fmu_src/, and
+this stub puts that folder on the package's path, so
 that `ballplate.fmu.adapters.timestate_controller` imports from it and the build finds the scripts
 there (build.adapter_script looks along `__path__`).
 
