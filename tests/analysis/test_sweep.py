@@ -81,6 +81,15 @@ def test_results_are_in_parquet_and_csv_with_the_same_rows(dask_rows):
     assert pq["t_1e6"].tolist() == pytest.approx([r["t_1e6"] for r in rows], nan_ok=True)
 
 
+def test_the_csv_reads_back_as_the_rows_in_memory_also_for_failed_runs(dask_rows):
+    out, rows = dask_rows
+    back = {r["run"]: r for r in sweeps.read_rows(out.with_suffix(".csv"))}
+    assert any(r["error"] for r in rows)
+    for r in rows:
+        for key, value in r.items():
+            assert same(back[r["run"]][key], value), (r["run"], key, back[r["run"]][key], value)
+
+
 def test_an_interrupted_sweep_resumes_with_the_rows_it_kept(small, build_dir, dask_rows, tmp_path):
     out, rows = dask_rows
     csv = tmp_path / "small.csv"

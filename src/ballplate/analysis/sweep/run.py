@@ -74,7 +74,10 @@ def run_one(
     t0 = time.perf_counter()
     row = dict(settings)
     row.update({m: math.nan for m in METRICS})
-    row.update(converged=False, left_board=False, holding=False, switches=-1, restarts=-1, error="")
+    # a run that fails before its summary: the Summary's "not known" for the counts (as the CSV reads back)
+    row.update(
+        converged=False, left_board=False, holding=False, switches=-1, restarts=-1, orientation_mode=-1, error=""
+    )
     try:
         files = {model: str(path) for model, path in _fmu_files(fmu_data).items()}
         job = (settings, base, stop_time, step, files, keep_runs, settle)
