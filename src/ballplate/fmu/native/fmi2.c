@@ -9,6 +9,8 @@
 #include "wrapper.h"
 
 #include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
 
 /* X(name, parameters, arguments): every function forwarded with a component. */
 #define FMI2_FORWARDED(X)                                                                                        \
@@ -83,16 +85,22 @@ static void report(void *context, int level, const char *message)
 {
     const logger_t *log = context;
     if (!log->functions || !log->functions->logger || (level == PYHOST_INFO && !log->logging_on)) return;
-    char escaped[16384]; /* the message is a format string for the logger: % as %% */
-    size_t j = 0;
-    for (size_t i = 0; message[i] && j + 2 < sizeof escaped; i++) {
-        if (message[i] == '%') escaped[j++] = '%';
-        escaped[j++] = message[i];
+    /* the message is a format string for the logger: % as %%, escaped on the heap (a host's thread
+       may have a small stack) */
+    size_t n = strlen(message);
+    char *escaped = malloc(2 * n + 1);
+    if (escaped) {
+        size_t j = 0;
+        for (size_t i = 0; i < n; i++) {
+            if (message[i] == '%') escaped[j++] = '%';
+            escaped[j++] = message[i];
+        }
+        escaped[j] = '\0';
     }
-    escaped[j] = '\0';
     static const fmi2Status status[] = {fmi2OK, fmi2Warning, fmi2Error};
     log->functions->logger(log->functions->componentEnvironment, log->instance ? log->instance : "", status[level],
-                           wrapper_category[level], escaped);
+                           wrapper_category[level], escaped ? escaped : "ballplate: no memory to report a message");
+    free(escaped);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
