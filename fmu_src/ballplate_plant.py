@@ -9,48 +9,17 @@ xb_sensed, yb_sensed (the controller's xb, yb are connected to them).
 """
 
 from dataclasses import asdict
-from typing import Annotated, NamedTuple
 
-from ...model import plant, sensor
-from ...model.declared import Signal, signal_docs
+from ...model import declared, plant, sensor
 from ..slave import DefaultExperiment, SafeSlave  # the base every ballplate FMU shares
 
 DEFAULTS = plant.PlantParams()
 START = plant.InitialPose()
-
-
-class JointSpeeds(NamedTuple):
-    q1_dot: Annotated[float, Signal("rad/s", "Motor 1 speed (link 1 of Arm 1)")] = 0.0
-    q2_dot: Annotated[float, Signal("rad/s", "Motor 2 speed (link 1 of Arm 2)")] = 0.0
-    q3_dot: Annotated[float, Signal("rad/s", "Motor 3 speed (board relative to Arm 1's distal link)")] = 0.0
-
-
-# the parameters each output's initial value is calculated from (exitInitializationMode)
-_POSE = ("l", "d", "xe0", "ye0")
-INITIAL_DEPENDENCIES = {
-    "q1": _POSE,
-    "q2": _POSE,
-    "q3": (*_POSE, "theta_e0"),
-    "xe": _POSE,
-    "ye": _POSE,
-    "theta_e": (*_POSE, "theta_e0"),
-    "xb": ("xb0",),
-    "yb": ("yb0",),
-    "x_ball": (*_POSE, "xb0"),
-    "y_ball": (*_POSE, "yb0"),
-    "on_board": (*_POSE, "theta_e0", "xb0", "yb0", "board_half_width"),
-    "singularity_margin": _POSE,
-    "xb_sensed": ("xb0", "sensor_noise", "sensor_seed"),
-    "yb_sensed": ("yb0", "sensor_noise", "sensor_seed"),
-    **{f"ball_q{c}_sensed": ("orientation_noise", "sensor_seed") for c in "wxyz"},
-}
+OUTPUTS = (plant.PlantOutputs, sensor.SensorOutputs)  # in this order, each field as the model declares it
 
 
 class BallPlatePlant(SafeSlave):
-    ARRAYS = {
-        "ball_q": ("ball_qw", "ball_qx", "ball_qy", "ball_qz"),  # one Float64 array each in FMI 3.0
-        "ball_q_sensed": ("ball_qw_sensed", "ball_qx_sensed", "ball_qy_sensed", "ball_qz_sensed"),
-    }
+    ARRAYS = declared.arrays(*OUTPUTS)  # ball_q, ball_q_sensed: one Float64 array each in FMI 3.0
     description = (
         "Ball rolling without slipping between a fixed floor and a board carried by a five-bar "
         "pantograph (Motors 1, 2) and turned by Motor 3; joint speeds held over each step"
@@ -62,13 +31,12 @@ class BallPlatePlant(SafeSlave):
         self.declare_parameters(plant.PlantParams)
         self.declare_parameters(plant.InitialPose)
         self.declare_parameters(sensor.SensorParams)
-        self.declare_inputs(JointSpeeds(), signal_docs(JointSpeeds))
+        self.declare_inputs(plant.JointSpeeds(), declared.signal_docs(plant.JointSpeeds))
         start = plant.initial_state(DEFAULTS, **asdict(START))
-        self.declare_outputs(plant.outputs(DEFAULTS, start), plant.OUTPUT_DOC, depends_on=INITIAL_DEPENDENCIES)
+        initial = declared.initial_dependencies(*OUTPUTS)
+        self.declare_outputs(plant.outputs(DEFAULTS, start), plant.OUTPUT_DOC, depends_on=initial)
         self.declare_outputs(
-            sensor.SensorOutputs(start.xb, start.yb, *_quaternion(start)),
-            sensor.SENSOR_DOC,
-            depends_on=INITIAL_DEPENDENCIES,
+            sensor.SensorOutputs(start.xb, start.yb, *_quaternion(start)), sensor.SENSOR_DOC, depends_on=initial
         )
         self._params = None
         self._state = None

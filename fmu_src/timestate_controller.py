@@ -30,16 +30,7 @@ class TimeStateController(SafeSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.declare_parameters(timestate.ControllerParams)
-        source = {
-            "xb": "xb_sensed, the ball sensor (or xb)",
-            "yb": "yb_sensed, the ball sensor (or yb)",
-            **{f"ball_q{c}": f"ball_q{c}_sensed, the sensor (or ball_q{c})" for c in "wxyz"},
-        }
-        doc = {
-            name: (unit, f"{text} (plant output {source.get(name, name)})")
-            for name, (unit, text) in timestate.MEASUREMENT_DOC.items()
-        }
-        self.declare_inputs(START_INPUTS, doc)
+        self.declare_inputs(START_INPUTS, timestate.MEASUREMENT_DOC)
         self.declare_outputs(timestate.Command(orientation_error=0.0, tilt_error=0.0), timestate.COMMAND_DOC)
         self._controller = None
         self._read_inputs = attrgetter(*timestate.Measurement._fields)
@@ -68,7 +59,7 @@ class TimeStateController(SafeSlave):
         if self._controller.state.holding and not holding:
             why = (
                 f"time_budget = {self.time_budget} s ran out"
-                if self._controller.state.elapsed > self.time_budget > 0
+                if self._controller.state.elapsed > self._controller.params.budget
                 else f"max_restarts = {self.max_restarts} excursions after the first did not reach |chi| <= eps_stop"
                 + (" and the orientation within orientation_tol" if self.orientation_mode else "")
             )

@@ -18,7 +18,7 @@ from ballplate.analysis import case
 from ballplate.cosim.master import MasterError, simulate
 from ballplate.model import reference
 from ballplate.model.lq import LqWeights
-from ballplate.model.plant import SPEED_LIMIT_MODES, InitialPose, PlantParams
+from ballplate.model.plant import InitialPose, PlantParams
 from ballplate.model.sensor import SensorParams
 from ballplate.model.timestate import ControllerParams
 from helpers.systems import paper_system
@@ -33,13 +33,13 @@ def library_defaults() -> dict[str, dict]:
         board_half_width=p.board_half_width,
         max_joint_speed=p.max_joint_speed,
         **asdict(InitialPose()),
-        speed_limit_mode=SPEED_LIMIT_MODES.index(p.speed_limit_mode),
+        speed_limit_mode=int(p.speed_limit_mode),
         ball_radius=p.ball_radius,
         rolling_ratio=p.rolling_ratio,
         motor_lag=p.motor_lag,
-        sensor_noise=s.noise_std,
-        sensor_seed=s.seed,
-        sensor_delay=s.delay_steps,
+        sensor_noise=s.sensor_noise,
+        sensor_seed=s.sensor_seed,
+        sensor_delay=s.sensor_delay,
     )
     controller = dict(
         l=c.geometry.l,
@@ -50,7 +50,7 @@ def library_defaults() -> dict[str, dict]:
         q_ball=w.q_ball,
         q_board=w.q_board,
         q_psi=w.q_psi,
-        r_mu=w.r,
+        r_mu=w.r_mu,
         eps_stop=c.eps_stop,
         tau_max=c.tau_max,
         turn_margin=c.turn_margin,

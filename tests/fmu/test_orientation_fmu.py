@@ -12,6 +12,7 @@ import pytest
 
 from ballplate.cosim.master import simulate
 from ballplate.model import orientation, reference
+from ballplate.model.contract import OrientationMode, goal_fields
 from ballplate.model.timestate import LOOP, ControllerParams
 from helpers.fmu import Slave
 from helpers.systems import paper_system
@@ -48,7 +49,7 @@ def test_the_fmus_bring_the_ball_to_the_goal_orientation_and_say_converged(orien
 
 def test_the_fmus_fly_the_library_loop_to_the_last_bit(orientation_run):
     ref = reference.run(
-        controller_params=ControllerParams(orientation_mode="attitude", q_goal=GOAL), t_stop=12.0
+        controller_params=ControllerParams(orientation_mode=OrientationMode.ATTITUDE, **goal_fields(GOAL)), t_stop=12.0
     ).trajectory
     for name in PLANT_COLUMNS:
         assert np.array_equal(orientation_run[f"plant.{name}"], ref[name]), name

@@ -61,7 +61,7 @@ def test_rollback_through_the_fmu_state_repeats_quaternion_noise_and_motors_bit_
 
 
 def test_the_fmu_is_the_library_plant_and_sensor_step_for_step(fmus):
-    params = plant.PlantParams(rolling_ratio=0.49, motor_lag=0.01, speed_limit_mode="saturate")
+    params = plant.PlantParams(rolling_ratio=0.49, motor_lag=0.01, speed_limit_mode=plant.SpeedLimitMode.SATURATE)
     ball = sensor.Sensor(sensor.SensorParams(1e-4, 42, 2, orientation_noise=0.2))
     state = plant.initial_state(params, **{k: v for k, v in plant.InitialPose().__dict__.items()})
     s = Slave(fmus["BallPlatePlant"], start=IMPERFECT)

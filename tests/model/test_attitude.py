@@ -114,7 +114,7 @@ def test_a_rotation_by_pi_is_one_loop_whose_ball_path_is_at_most_0_27_m():
 def test_the_planned_loops_from_the_goal_keep_the_limits_of_the_scheduled_rule():
     for rotation in random_rotations(30, seed=4):
         choice = attitude.plan(rotation, R, P.geometry, LIMITS, GOAL, (0.0, 0.0), 0.0, 0.25, 1e-3)
-        assert choice.safe and choice.min_margin >= LIMITS.min_margin
+        assert choice.safe and choice.min_margin >= LIMITS.safe_margin
 
 
 def test_near_the_workspace_edge_the_planner_takes_a_variant_that_keeps_the_margin():
@@ -125,7 +125,7 @@ def test_near_the_workspace_edge_the_planner_takes_a_variant_that_keeps_the_marg
     unsafe = attitude.check(fastest, P.geometry, LIMITS, start, (0.0, 0.0), 0.0, 1e-3)
     chosen = attitude.plan(rotation, R, P.geometry, LIMITS, start, (0.0, 0.0), 0.0, 0.25, 1e-3)
     assert not unsafe.safe
-    assert chosen.safe and chosen.min_margin >= LIMITS.min_margin and chosen.loop != fastest
+    assert chosen.safe and chosen.min_margin >= LIMITS.safe_margin and chosen.loop != fastest
 
 
 def test_a_loop_starts_and_ends_at_rest_and_its_pieces_take_whole_steps():

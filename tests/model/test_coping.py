@@ -29,7 +29,7 @@ def run(plant=None, sensor=None, t_stop=20.0, **controller):
 
 
 def test_with_0_1_mm_of_sensor_noise_the_practical_stop_ends_stopped_inside_the_band_without_restarting():
-    result, tr = run(sensor=SensorParams(noise_std=1e-4, seed=3), eps_stop=5e-4, eps_restart=2e-3)
+    result, tr = run(sensor=SensorParams(sensor_noise=1e-4, sensor_seed=3), eps_stop=5e-4, eps_restart=2e-3)
     assert result.converged and tr["phase"][-1] == 0 and tr["restarts"][-1] == 0
     t_stop = np.nonzero(tr["converged"])[0][0]
     assert np.all(tr["converged"][t_stop:])  # stopped for good: noise alone never starts it again
@@ -37,7 +37,7 @@ def test_with_0_1_mm_of_sensor_noise_the_practical_stop_ends_stopped_inside_the_
 
 
 def test_without_hysteresis_the_same_noise_makes_it_start_over_again_and_again():
-    _, tr = run(sensor=SensorParams(noise_std=1e-4, seed=3), eps_stop=5e-4)
+    _, tr = run(sensor=SensorParams(sensor_noise=1e-4, sensor_seed=3), eps_stop=5e-4)
     assert tr["restarts"][-1] >= 3
 
 
@@ -49,7 +49,7 @@ def test_with_2_percent_slip_the_feedback_still_reaches_the_papers_tolerance(rat
 
 
 def test_with_one_step_of_sensor_latency_it_reaches_the_papers_tolerance():
-    result, tr = run(sensor=SensorParams(delay_steps=1))
+    result, tr = run(sensor=SensorParams(sensor_delay=1))
     assert result.converged and true_chi(tr)[-1] <= 2e-6
 
 
@@ -88,6 +88,7 @@ def test_past_its_time_budget_the_controller_holds_still_mid_excursion_and_says_
     assert np.all(tr["phase"][k:] == 0) and abs(tr["theta_e"][k]) > 0.1  # it stopped where it was
 
 
-def test_a_time_budget_that_is_not_positive_is_a_clear_error():
-    with pytest.raises(ValueError, match="time_budget"):
-        ControllerParams(time_budget=0.0)
+def test_a_time_budget_that_is_negative_or_not_a_number_is_a_clear_error():
+    for bad in (-1.0, math.nan):
+        with pytest.raises(ValueError, match="time_budget"):
+            ControllerParams(time_budget=bad)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ballplate.model import plant
-from ballplate.model.plant import PlantParams
+from ballplate.model.plant import PlantParams, SpeedLimitMode
 from helpers.odes import tight_reference
 
 START = dict(xe0=0.05, ye0=0.30, theta_e0=0.2, xb0=0.02, yb0=-0.01)
@@ -72,14 +72,14 @@ def test_a_speed_beyond_the_limit_is_refused_by_default():
 
 
 def test_a_speed_beyond_the_limit_is_clamped_when_saturating():
-    saturating = PlantParams(max_joint_speed=1.0, speed_limit_mode="saturate")
+    saturating = PlantParams(max_joint_speed=1.0, speed_limit_mode=SpeedLimitMode.SATURATE)
     s = run(saturating, qdot=(6.0, -0.5, -9.0), n=10)
     assert (s.w1, s.w2, s.w3) == (1.0, -0.5, -1.0)
     assert s == run(PlantParams(max_joint_speed=1.0), qdot=(1.0, -0.5, -1.0), n=10)
 
 
 def test_a_speed_that_is_not_a_number_is_refused_even_when_saturating():
-    saturating = PlantParams(max_joint_speed=1.0, speed_limit_mode="saturate")
+    saturating = PlantParams(max_joint_speed=1.0, speed_limit_mode=SpeedLimitMode.SATURATE)
     for qdot in ((math.nan, 0.0, 0.0), (9.0, math.nan, 0.0)):
         with pytest.raises(ValueError, match="must be within"):
             run(saturating, qdot=qdot, n=1)

@@ -125,7 +125,7 @@ def test_the_messages_name_what_is_wrong_with_the_weights(Q, R, message):
 
 
 def test_scalar_weights_build_q_with_the_psi_term_and_r():
-    Q, R = LqWeights(q_ball=1.0, q_board=2.0, q_psi=10.0, r=3.0).matrices()
+    Q, R = LqWeights(q_ball=1.0, q_board=2.0, q_psi=10.0, r_mu=3.0).matrices()
     # psi = (xb, yb) + (xe - xg, ye - yg)/2: the cross terms ball-board are q_psi / 2
     assert Q[0][0] == 11.0 and Q[2][2] == 2.0 + 10.0 / 4 and Q[0][2] == 5.0 and Q[0][1] == 0.0
     assert np.array_equal(R, 3.0 * np.eye(2))

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from ballplate.model import orientation, plant, reference
+from ballplate.model.contract import OrientationMode, goal_fields
 from ballplate.model.plant import PlantParams
 from ballplate.model.sensor import SensorParams
 from ballplate.model.timestate import LOOP, ControllerParams, Measurement, TimeStateController
@@ -21,9 +22,9 @@ def goals(n, seed):
     return [tuple(orientation.normalised(tuple(rng.normal(size=4)))) for _ in range(n)]
 
 
-def run(goal, mode="attitude", start=None, t_stop=30.0, sensor=None, **kwargs):
+def run(goal, mode=OrientationMode.ATTITUDE, start=None, t_stop=30.0, sensor=None, **kwargs):
     return reference.run(
-        controller_params=ControllerParams(orientation_mode=mode, q_goal=goal, **kwargs),
+        controller_params=ControllerParams(orientation_mode=mode, **goal_fields(goal), **kwargs),
         start=start,
         t_stop=t_stop,
         stop_when_converged=True,
@@ -49,7 +50,7 @@ def attitude_runs():
 def test_in_position_mode_the_goal_orientation_changes_nothing_but_the_error_outputs():
     paper = reference.run(t_stop=12.0).trajectory
     other = reference.run(
-        controller_params=ControllerParams(q_goal=goals(1, 2)[0], orientation_tol=5.0, orientation_samples=7),
+        controller_params=ControllerParams(**goal_fields(goals(1, 2)[0]), orientation_tol=5.0, orientation_samples=7),
         t_stop=12.0,
     ).trajectory
     keep = [i for i, c in enumerate(paper.columns) if c not in ("orientation_error", "tilt_error")]
@@ -106,7 +107,7 @@ def test_the_loops_keep_the_singularity_margin_and_the_ball_on_the_board(attitud
 
 def test_tilt_mode_brings_the_body_z_axis_to_the_goals():
     for goal in goals(6, seed=32):
-        r = run(goal, mode="tilt")
+        r = run(goal, mode=OrientationMode.TILT)
         q = final_quaternion(r.trajectory)
         assert r.converged and math.degrees(orientation.tilt_between(q, goal)) <= 0.1
         assert chi(r.trajectory) <= 1e-6
@@ -115,7 +116,7 @@ def test_tilt_mode_brings_the_body_z_axis_to_the_goals():
 def test_tilt_mode_turns_no_more_than_the_body_z_axis_needs():
     goal = goals(1, seed=33)[0]
     q0 = final_quaternion(reference.run(t_stop=12.0).trajectory)  # where the paper's controller leaves it
-    r = run(goal, mode="tilt")
+    r = run(goal, mode=OrientationMode.TILT)
     q1 = final_quaternion(r.trajectory)
     needed = orientation.tilt_between(q0, goal)
     assert orientation.angle_between(q0, q1) == pytest.approx(needed, abs=math.radians(0.01))
@@ -136,7 +137,10 @@ def test_a_goal_orientation_already_held_needs_no_loop():
 def test_an_unreachable_orientation_tolerance_holds_still_with_holding():
     r = reference.run(
         controller_params=ControllerParams(
-            orientation_mode="attitude", q_goal=goals(1, 36)[0], orientation_tol=1e-13, max_restarts=3
+            orientation_mode=OrientationMode.ATTITUDE,
+            **goal_fields(goals(1, 36)[0]),
+            orientation_tol=1e-13,
+            max_restarts=3,
         ),
         t_stop=30.0,
     )
@@ -148,7 +152,9 @@ def test_an_unreachable_orientation_tolerance_holds_still_with_holding():
 
 def test_a_time_budget_that_runs_out_in_a_loop_holds_still_there():
     r = reference.run(
-        controller_params=ControllerParams(orientation_mode="attitude", q_goal=goals(1, 37)[0], time_budget=10.0),
+        controller_params=ControllerParams(
+            orientation_mode=OrientationMode.ATTITUDE, **goal_fields(goals(1, 37)[0]), time_budget=10.0
+        ),
         t_stop=12.0,
     )
     tr = r.trajectory
@@ -159,7 +165,7 @@ def test_a_time_budget_that_runs_out_in_a_loop_holds_still_there():
 
 def test_an_orientation_disturbed_after_convergence_starts_a_new_loop():
     goal = goals(1, seed=38)[0]
-    ctrl = TimeStateController(ControllerParams(orientation_mode="attitude", q_goal=goal))
+    ctrl = TimeStateController(ControllerParams(orientation_mode=OrientationMode.ATTITUDE, **goal_fields(goal)))
     s = plant.initial_state(PlantParams(), 0.0, 0.35, 0.0, 0.0, 0.0)._replace(
         qw=goal[0], qx=goal[1], qy=goal[2], qz=goal[3]
     )
@@ -176,7 +182,7 @@ def test_averaged_readings_of_a_noisy_orientation_sensor_reach_the_goal_to_its_t
     for i, goal in enumerate(goals(3, seed=39)):
         r = run(
             goal,
-            sensor=SensorParams(noise_std=1e-4, seed=i + 1, orientation_noise=0.1),
+            sensor=SensorParams(sensor_noise=1e-4, sensor_seed=i + 1, orientation_noise=0.1),
             eps_stop=5e-4,
             eps_restart=2e-3,
             orientation_samples=100,
@@ -187,10 +193,11 @@ def test_averaged_readings_of_a_noisy_orientation_sensor_reach_the_goal_to_its_t
 @pytest.mark.parametrize(
     "kwargs",
     [
+        dict(orientation_mode=3),
         dict(orientation_mode="full"),
-        dict(q_goal=(0.0, 0.0, 0.0, 0.0)),
-        dict(q_goal=(1.0, math.nan, 0.0, 0.0)),
-        dict(q_goal=(1.0, 0.0)),
+        goal_fields((0.0, 0.0, 0.0, 0.0)),
+        goal_fields((1.0, math.nan, 0.0, 0.0)),
+        dict(q_goal_x=math.inf),
         dict(orientation_tol=0.0),
         dict(orientation_tol=180.0),
         dict(ball_radius=0.0),
@@ -200,16 +207,16 @@ def test_averaged_readings_of_a_noisy_orientation_sensor_reach_the_goal_to_its_t
     ],
 )
 def test_orientation_settings_out_of_range_are_refused_with_a_clear_error(kwargs):
-    with pytest.raises(ValueError, match="must be"):
+    with pytest.raises(ValueError, match="must"):
         ControllerParams(**kwargs)
 
 
 def test_the_goal_orientation_is_normalised():
-    assert ControllerParams(q_goal=(2.0, 0.0, 0.0, 0.0)).q_goal == (1.0, 0.0, 0.0, 0.0)
+    assert ControllerParams(q_goal_w=2.0).q_goal == (1.0, 0.0, 0.0, 0.0)
 
 
 def test_an_orientation_input_that_is_no_rotation_is_refused_in_orientation_mode():
-    ctrl = TimeStateController(ControllerParams(orientation_mode="attitude"))
+    ctrl = TimeStateController(ControllerParams(orientation_mode=OrientationMode.ATTITUDE))
     y = plant.outputs(PlantParams(), plant.initial_state(PlantParams(), 0.0, 0.35, 0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="not a rotation"):
         ctrl.step(Measurement.of(y)._replace(ball_qw=0.1), 1e-3)
@@ -221,7 +228,7 @@ def closed_loop_with_stale_orientation(mode, t_stop=30.0, h=1e-3, **kwargs):
     """The paper case with the controller's orientation inputs left at their start values (1, 0, 0, 0),
     as in a system that does not connect them: the first error the controller raises, with its time."""
     pp = PlantParams()
-    ctrl = TimeStateController(ControllerParams(orientation_mode=mode, q_goal=GOAL_OFF_START, **kwargs))
+    ctrl = TimeStateController(ControllerParams(orientation_mode=mode, **goal_fields(GOAL_OFF_START), **kwargs))
     state = plant.initial_state(pp, **reference.NOMINAL_START)
     for k in range(int(round(t_stop / h))):
         y = Measurement.of(plant.outputs(pp, state))._replace(ball_qw=1.0, ball_qx=0.0, ball_qy=0.0, ball_qz=0.0)
@@ -236,7 +243,7 @@ def closed_loop_with_stale_orientation(mode, t_stop=30.0, h=1e-3, **kwargs):
 GOAL_OFF_START = (1.0, 0.0, 0.0, 0.0)  # the start values themselves: a stale reading says "at the goal"
 
 
-@pytest.mark.parametrize("mode", ["tilt", "attitude"])
+@pytest.mark.parametrize("mode", [OrientationMode.TILT, OrientationMode.ATTITUDE])
 def test_orientation_inputs_that_never_change_while_the_ball_rolls_are_refused_at_the_goal(mode):
     t, message, ctrl = closed_loop_with_stale_orientation(mode)
     assert t is not None, "the controller took unchanging orientation inputs for a measurement"
@@ -245,13 +252,13 @@ def test_orientation_inputs_that_never_change_while_the_ball_rolls_are_refused_a
 
 
 def test_position_mode_does_not_look_at_orientation_inputs_that_never_change():
-    t, message, ctrl = closed_loop_with_stale_orientation("position")
+    t, message, ctrl = closed_loop_with_stale_orientation(OrientationMode.POSITION)
     assert message is None and ctrl.state.converged and ctrl.state.rolled == 0.0
 
 
 def test_a_ball_that_has_not_rolled_keeps_its_unchanged_reading_valid():
     """At rest at the goal from the start, an unchanged reading is the truth: no refusal."""
-    ctrl = TimeStateController(ControllerParams(orientation_mode="attitude"))
+    ctrl = TimeStateController(ControllerParams(orientation_mode=OrientationMode.ATTITUDE))
     y = plant.outputs(PlantParams(), plant.initial_state(PlantParams(), 0.0, 0.35, 0.0, 0.0, 0.0))
     for _ in range(5):
         cmd = ctrl.step(Measurement.of(y), 1e-3)
@@ -264,7 +271,9 @@ def test_orientation_readings_a_second_late_are_not_taken_for_stale(attitude_run
     from collections import deque
 
     goal, pp = attitude_runs[0][0], PlantParams()
-    ctrl = TimeStateController(ControllerParams(orientation_mode="attitude", q_goal=goal, orientation_samples=1000))
+    ctrl = TimeStateController(
+        ControllerParams(orientation_mode=OrientationMode.ATTITUDE, **goal_fields(goal), orientation_samples=1000)
+    )
     state = plant.initial_state(pp, **reference.NOMINAL_START)
     late = deque([(state.qw, state.qx, state.qy, state.qz)] * 1000)
     for _ in range(20_000):  # 20 s: at the goal from 9.5 s, then loops on the late readings

@@ -88,7 +88,7 @@ def test_stretched_arm_has_zero_serial_measure_and_refuses_motion():
     p = forward(g0, *inverse(g0, xe, ye))
     assert p.serial_1 < 0.01 and p.serial_2 < 0.01
     with pytest.raises(SingularityError, match="singularity"):
-        joint_speeds(p, 0.1, 0.0, min_margin=0.02)
+        joint_speeds(p, 0.1, 0.0, 0.02)
 
 
 def test_margins_are_near_one_at_the_goal():

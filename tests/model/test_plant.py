@@ -86,7 +86,9 @@ def test_unreachable_initial_pose_is_a_clear_error():
         plant.initial_state(P, xe0=0.0, ye0=0.6, theta_e0=0.0, xb0=0.0, yb0=0.0)
 
 
-@pytest.mark.parametrize("kwargs", [dict(board_half_width=0.0), dict(board_half_width=math.inf), dict(min_margin=1.5)])
+@pytest.mark.parametrize(
+    "kwargs", [dict(board_half_width=0.0), dict(board_half_width=math.inf), dict(margin_limit=1.5)]
+)
 def test_bad_plant_parameters_are_rejected(kwargs):
     with pytest.raises(ValueError):
         PlantParams(**kwargs)

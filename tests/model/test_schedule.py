@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from ballplate.model import lq, reference, schedule
 from ballplate.model.lq import LqWeights
 from ballplate.model.pantograph import Geometry, KinematicsError, forward, inverse
-from ballplate.model.timestate import TURN_RULES, ControllerParams
+from ballplate.model.timestate import ControllerParams, TurnRule
 
 A, B = np.array(lq.A), np.array(lq.B)  # the time-state form (lq.py keeps it as tuples of rows)
 G, GOAL, LIMITS = Geometry(), (0.0, 0.35), schedule.Limits()
@@ -101,7 +101,7 @@ def test_the_scheduler_never_picks_a_path_below_the_margin_it_was_given(state):
     smallest = min(_margin(xe + GOAL[0], ye + GOAL[1]) for xe, ye in np.asarray(path)[:, 2:4])
     assert smallest == pytest.approx(chosen.min_margin, abs=1e-12)
     if chosen.safe:
-        assert smallest >= LIMITS.min_margin
+        assert smallest >= LIMITS.safe_margin
     else:  # nothing was safe: the gentlest path
         others = [schedule.plan([d], G, GOAL, LIMITS, xi, tau, THRESHOLD, 4 * math.pi, 2.0) for d in DESIGNS]
         assert not any(o.safe for o in others) and chosen.min_margin >= max(o.min_margin for o in others) - 1e-12
@@ -121,7 +121,7 @@ def test_the_scheduler_is_faster_than_a_safe_candidate_it_did_not_pick():
     assert chosen.safe and gentle.safe and chosen.duration < gentle.duration
 
 
-@pytest.mark.parametrize("rule", TURN_RULES)
+@pytest.mark.parametrize("rule", TurnRule)
 def test_every_rule_converges_on_the_nominal_start_in_process(rule):
     r = reference.run(controller_params=ControllerParams(turn_rule=rule), t_stop=30.0, stop_when_converged=True)
     assert r.converged and r.trajectory["chi_norm"][-1] <= 1e-6
@@ -141,18 +141,20 @@ def test_the_scheduled_controller_flies_the_design_and_direction_it_planned(pape
     assert tr["phase"][0] == planned.direction  # the outbound direction
     turn = int(np.argmax(tr["phase"] == -planned.direction))
     assert tr["theta_e"][turn] == pytest.approx(planned.tau_turn, abs=0.03)  # the predicted turn (0.02 rad grid)
-    assert tr["singularity_margin"].min() >= LIMITS.min_margin
+    assert tr["singularity_margin"].min() >= LIMITS.safe_margin
     assert np.abs(tr["mu3"]).max() <= p.mu3_max
 
 
 def test_bad_limits_and_rules_are_refused():
     with pytest.raises(ValueError, match="turn_rule"):
-        ControllerParams(turn_rule="fast")
+        ControllerParams(turn_rule=3)
     with pytest.raises(ValueError, match="ball_edge"):
         schedule.Limits(ball_edge=0.2)
     with pytest.raises(ValueError, match="recheck"):
         ControllerParams(recheck=0.0)
-    assert ControllerParams(family=(LqWeights(),)).family == (LqWeights(),)
+    with pytest.raises(ValueError, match="family_size = 0: must be 1 to 9"):
+        ControllerParams(family_size=0)
+    assert ControllerParams(family_size=1).family == schedule.FAMILY[:1]
 
 
 def test_a_recheck_replans_when_the_design_being_flown_is_no_longer_safe():
@@ -162,7 +164,9 @@ def test_a_recheck_replans_when_the_design_being_flown_is_no_longer_safe():
 
     start = random_starts(50)[25]  # far edge of the box: the fast design drives Arm 2 into a singularity
     gentle, fast = LqWeights(1.0, 2.0, 10.0, 1.0), LqWeights(1.0, 1.0, 10.0, 1.0)
-    c = TimeStateController(ControllerParams(family=(gentle, fast), command_delay=0))  # y is held: no detection
+    c = TimeStateController(
+        ControllerParams(family_size=2, command_delay=0), family=(gentle, fast)
+    )  # y is held: no detection
     pp = plant.PlantParams()
     y = Measurement.of(plant.outputs(pp, plant.initial_state(pp, **start)))
     c.step(y, 1e-3)

@@ -7,10 +7,10 @@ import pytest
 import scipy.linalg
 
 from ballplate.model import lq, plant, reference
-from ballplate.model.lq import lq_weights
+from ballplate.model.lq import LqWeights
 from ballplate.model.pantograph import KinematicsError, forward, inverse
 from ballplate.model.plant import PlantParams
-from ballplate.model.timestate import LAND_TOL, ControllerParams, Measurement, TimeStateController
+from ballplate.model.timestate import LAND_TOL, ControllerParams, Measurement, TimeStateController, TurnRule
 from helpers.starts import random_starts
 
 A, B = np.array(lq.A), np.array(lq.B)  # the time-state form (lq.py keeps it as tuples of rows)
@@ -23,7 +23,7 @@ def test_bad_controller_parameters_are_rejected(kwargs):
 
 
 def test_unreachable_goal_is_rejected():
-    with pytest.raises(KinematicsError):
+    with pytest.raises(ValueError, match="^goal: board centre .* is out of reach"):
         ControllerParams(y_g=0.6)
 
 
@@ -93,7 +93,7 @@ def test_from_a_start_off_the_step_grid_the_last_step_of_each_return_lands_exact
 @pytest.mark.parametrize("tau_max, time, switches", [(2 * math.pi, 15.322, 5), (4 * math.pi, 12.568, 1)])
 def test_regression_pin_of_the_fixed_design_predictive_rule(tau_max, time, switches):
     r = reference.run(
-        controller_params=ControllerParams(turn_rule="predictive", tau_max=tau_max),
+        controller_params=ControllerParams(turn_rule=TurnRule.PREDICTIVE, tau_max=tau_max),
         t_stop=30.0,
         stop_when_converged=True,
     )
@@ -104,7 +104,7 @@ def test_regression_pin_of_the_fixed_design_predictive_rule(tau_max, time, switc
 def test_the_predictive_rule_flies_whole_excursions_of_tau_max_but_the_last(tau_max):
     # each excursion that does not turn early goes out to tau_max and back: 2 tau_max / mu3 s; the
     # time to converge is that per excursion but the last, plus the last one's own, plus a step
-    p = ControllerParams(turn_rule="predictive", tau_max=tau_max)
+    p = ControllerParams(turn_rule=TurnRule.PREDICTIVE, tau_max=tau_max)
     r = reference.run(controller_params=p, t_stop=30.0, stop_when_converged=True)
     excursions = (int(r.trajectory["switches"][-1]) + 1) // 2
     whole = 2 * tau_max / p.mu3_max
@@ -112,7 +112,7 @@ def test_the_predictive_rule_flies_whole_excursions_of_tau_max_but_the_last(tau_
 
 
 def test_regression_pin_of_the_papers_literal_rule_and_its_derivation():
-    p = ControllerParams(turn_rule="paper")
+    p = ControllerParams(turn_rule=TurnRule.PAPER)
     r = reference.run(controller_params=p, t_stop=40.0, stop_when_converged=True)
     tr = r.trajectory
     assert r.t_converged == pytest.approx(23.058, abs=1e-9) and tr["switches"][-1] == 1  # the pin
@@ -159,8 +159,8 @@ def test_a_stopped_controller_starts_over_when_the_plant_leaves_the_goal():
 def test_command_delay_predicts_the_plant_one_step_ahead():
     """With command_delay = 1 the command from the plant at t equals the undelayed one at t + h."""
     pp = PlantParams()
-    delayed = TimeStateController(ControllerParams(command_delay=1, turn_rule="predictive"))
-    direct = TimeStateController(ControllerParams(turn_rule="predictive"))
+    delayed = TimeStateController(ControllerParams(command_delay=1, turn_rule=TurnRule.PREDICTIVE))
+    direct = TimeStateController(ControllerParams(turn_rule=TurnRule.PREDICTIVE))
     s = plant.initial_state(pp, **reference.NOMINAL_START)
     y = plant.outputs(pp, s)
     h = 1e-3
@@ -216,8 +216,7 @@ def test_bad_stop_and_mismatch_parameters_are_refused(kwargs, name):
 # (1, 2, 8, 1), the gentlest design of the family, has a double real pole, -sqrt(2)
 @pytest.mark.parametrize("weights", [(1, 2, 10, 1), (5, 0.1, 0, 1), (1, 1, 0, 1), (1, 2, 8, 1)])
 def test_predicted_landing_is_the_phase_minus_closed_loop_run_back_to_tau_zero(weights):
-    Q, R = lq_weights(*weights)
-    c = TimeStateController(ControllerParams(Q=tuple(map(tuple, Q)), R=tuple(map(tuple, R))))
+    c = TimeStateController(ControllerParams(weights=LqWeights(*weights)))
     xi = np.array([0.03, -0.02, 0.1, -0.07])
     for tau in (0.0, 0.4, 1.3, 5.0):
         expected = np.linalg.norm(scipy.linalg.expm(-(A - B @ c.k_minus) * tau) @ xi)
@@ -240,7 +239,7 @@ def test_with_hysteresis_a_stopped_controller_stays_stopped_inside_the_restart_b
 
 
 def test_past_max_restarts_the_controller_holds_still_and_says_so():
-    p = ControllerParams(turn_rule="predictive", tau_max=2 * math.pi, max_restarts=1)  # needs 3 excursions
+    p = ControllerParams(turn_rule=TurnRule.PREDICTIVE, tau_max=2 * math.pi, max_restarts=1)  # needs 3 excursions
     tr = reference.run(controller_params=p, t_stop=30.0).trajectory
     k = int(np.argmax(tr["holding"] == 1))
     assert k > 0 and np.all(tr["holding"][k:] == 1) and not tr["converged"].any()

@@ -95,7 +95,7 @@ def _element(end: str, models: dict[str, str]) -> str:
 def array_members(model: str) -> dict[str, tuple[str, ...]]:
     """The arrays of a built-in FMU as FMI 3.0 declares them: array name -> its members' FMI 2.0 names."""
     adapter = importlib.import_module(f"ballplate.fmu.adapters.{Path(FMUS[model]).stem}")
-    return dict(getattr(adapter, model).ARRAYS)
+    return {name: members for name, (_, members) in getattr(adapter, model).ARRAYS.items()}
 
 
 def paper_scenario(build_dir: Path) -> Scenario:

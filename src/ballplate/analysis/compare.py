@@ -1,7 +1,7 @@
 """The three turn rules side by side (`ballplate compare`): the nominal start and the robustness
 box in the in-process loop, as a Markdown table and a figure.
 
-For each rule ("paper", "predictive", "scheduled"; see model/timestate.py) with the library
+For each rule (paper, predictive, scheduled: TurnRule, see model/contract.py) with the library
 defaults otherwise: the nominal start's time to converge and switches, and over the starts of
 the built-in robustness sweep: how many converge, median and worst time, most switches, peak
 |tau|, peak board and joint speeds, smallest singularity margin and largest ball offset from E.
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model import reference
-from ..model.timestate import TURN_RULES, ControllerParams
+from ..model.timestate import ControllerParams, TurnRule
 
 T_STOP = 30.0  # s, at most per run
 H = 1e-3  # s
@@ -46,7 +46,7 @@ class Outcome:
     error: str = ""
 
 
-def run_rule(rule: str, start: dict) -> Outcome:
+def run_rule(rule: TurnRule, start: dict) -> Outcome:
     """The in-process loop under one rule from one start, until it converges or T_STOP."""
     try:
         r = reference.run(
@@ -86,12 +86,12 @@ def box_starts(n: int | None = None) -> list[dict]:
 def n_runs(n_starts: int | None = None) -> int:
     """Runs of a comparison of the first n_starts starts of the box (all when None): each rule on each, and
     on the nominal start."""
-    return len(TURN_RULES) * (1 + len(box_starts(n_starts)))
+    return len(TurnRule) * (1 + len(box_starts(n_starts)))
 
 
 def estimate_seconds(n_starts: int | None = None, workers: int = 2) -> float:
     """Estimated wall time of `write(..., n_starts, workers)`, s."""
-    return POOL_START_S + math.ceil(n_runs(n_starts) / workers) * RUN_S + len(TURN_RULES) * FIGURE_RUN_S
+    return POOL_START_S + math.ceil(n_runs(n_starts) / workers) * RUN_S + len(TurnRule) * FIGURE_RUN_S
 
 
 def announcement(n_starts: int | None = None, workers: int = 2) -> str:
@@ -102,7 +102,7 @@ def announcement(n_starts: int | None = None, workers: int = 2) -> str:
     n = len(box_starts(n_starts))
     starts = f"the first {n} starts" if n_starts and n > 1 else "the first start" if n_starts else f"all {n} starts"
     line = (
-        f"{n_runs(n_starts)} runs of the in-process loop ({len(TURN_RULES)} turn rules from the nominal start "
+        f"{n_runs(n_starts)} runs of the in-process loop ({len(TurnRule)} turn rules from the nominal start "
         f"and {starts} of the robustness box), {about(estimate_seconds(n_starts, workers))} on "
         f"{count(workers, 'worker')}"
     )
@@ -118,13 +118,13 @@ def _run(args):
 def compare(n_starts: int | None = None, workers: int = 2) -> dict[str, dict]:
     """Outcomes per rule: {"nominal": Outcome, "box": [Outcome, ...]}."""
     starts = box_starts(n_starts)
-    jobs = [(rule, reference.NOMINAL_START) for rule in TURN_RULES] + [(rule, s) for rule in TURN_RULES for s in starts]
+    jobs = [(rule, reference.NOMINAL_START) for rule in TurnRule] + [(rule, s) for rule in TurnRule for s in starts]
     with ProcessPoolExecutor(max_workers=workers) as pool:
         outcomes = list(pool.map(_run, jobs, chunksize=8))
     n = len(starts)
     return {
-        rule: dict(nominal=outcomes[i], box=outcomes[len(TURN_RULES) + i * n : len(TURN_RULES) + (i + 1) * n])
-        for i, rule in enumerate(TURN_RULES)
+        rule.name.lower(): dict(nominal=outcomes[i], box=outcomes[len(TurnRule) + i * n : len(TurnRule) + (i + 1) * n])
+        for i, rule in enumerate(TurnRule)
     }
 
 
@@ -159,7 +159,9 @@ def figure(results: dict[str, dict], png: Path) -> Path:
     FigureCanvasAgg(fig)
     left, right = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
     for rule in results:
-        tr = reference.run(controller_params=ControllerParams(turn_rule=rule), h=H, t_stop=T_STOP).trajectory
+        tr = reference.run(
+            controller_params=ControllerParams(turn_rule=TurnRule[rule.upper()]), h=H, t_stop=T_STOP
+        ).trajectory
         left.semilogy(tr["time"], np.maximum(tr["chi_norm"], 1e-12), lw=1, label=rule)
         times = [o.time for o in results[rule]["box"] if o.converged]
         right.hist(times, bins=40, alpha=0.6, label=f"{rule} ({len(times)}/{len(results[rule]['box'])})")

@@ -167,7 +167,7 @@ class Fmi3Dialect(Fmi3Slave):
         for v in outputs:
             SubElement(structure, "Output", valueReference=str(v.value_reference), dependencies="")
         for v in outputs:
-            members = self.ARRAYS.get(v.name, (v.name,))
+            members = self.ARRAYS[v.name][1] if v.name in self.ARRAYS else (v.name,)
             deps = sorted({vr[p] for m in members for p in self._initial_dependencies.get(m, ())})
             if any(m in self._initial_dependencies for m in members):
                 SubElement(

@@ -11,7 +11,8 @@ and `_set` with that type. The rules:
 - non-finite inputs are stored (so a get shows them) and noted for the next doStep to refuse.
 
 An array variable of the FMI 3.0 dialect stands for several declared scalars (class attribute
-ARRAYS, e.g. the quaternion `ball_q` for ball_qw .. ball_qz): its value reference reads them in order.
+ARRAYS, e.g. the quaternion `ball_q` for ball_qw .. ball_qz, as the model declares them:
+declared.arrays): its value reference reads them in order.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ _CACHE = 64  # lists of value references whose getter/setter is kept (a host use
 class Variables:
     """Declared variables by value reference, with cached access paths."""
 
-    ARRAYS: dict[str, tuple[str, ...]] = {}  # array variable (FMI 3.0) -> the declared scalars it holds
+    ARRAYS: dict[str, tuple[declared.Array, tuple[str, ...]]] = {}  # array (FMI 3.0) -> it, the scalars it holds
 
     def _init_variables(self) -> None:
         self._units: dict[str, str] = {}  # variable name -> unit
@@ -73,16 +74,21 @@ class Variables:
         if unit is not None:
             self._units[name] = unit
         self._declared[name] = (kind, vtype, unit, description, calculated, unsigned)
-        array = next((a for a, members in self.ARRAYS.items() if name in members), None)
+        array = next((a for a, (_, members) in self.ARRAYS.items() if name in members), None)
         if array is None or not self._arrays:
             self._add(self._register(name, kind, vtype, description, calculated, unsigned, 1), (name,), kind, vtype)
-        elif name == self.ARRAYS[array][-1]:  # the array, once its last member is declared
-            members = self.ARRAYS[array]
+        elif name == self.ARRAYS[array][1][-1]:  # the array, once its last member is declared
+            what, members = self.ARRAYS[array]
             if unit is not None:
                 self._units[array] = unit
-            first = self._declared[members[0]][3].rsplit(",", 1)[0]  # "ball orientation quaternion (...), w"
             vr = self._register(
-                array, kind, vtype, f"{first}: {', '.join(members)} in this order", calculated, unsigned, len(members)
+                array,
+                kind,
+                vtype,
+                f"{what.description}: {', '.join(members)} in this order",
+                calculated,
+                unsigned,
+                len(members),
             )
             self._add(vr, members, kind, vtype)
 
@@ -127,7 +133,7 @@ class Variables:
 
     def _start_value(self, name: str):
         """The value a model description gives as the start of variable `name` (an array: its members)."""
-        members = self.ARRAYS.get(name) if self._arrays else None
+        members = self.ARRAYS[name][1] if self._arrays and name in self.ARRAYS else None
         return [getattr(self, m) for m in members] if members else getattr(self, name)
 
     # -- access --------------------------------------------------------------------------
@@ -138,7 +144,7 @@ class Variables:
 
     def _name_of(self, vr: int) -> str:
         names = self._names[vr]
-        return next((a for a, m in self.ARRAYS.items() if m == names), names[0]) if len(names) > 1 else names[0]
+        return next((a for a, (_, m) in self.ARRAYS.items() if m == names), names[0]) if len(names) > 1 else names[0]
 
     def _get(self, vrs: list[int], fmi_type: str, vtype: type) -> list:
         try:

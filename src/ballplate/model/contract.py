@@ -3,14 +3,15 @@ commands and its state. Lengths m, angles rad, speeds rad/s; each parameter is d
 its FMU variable (declared.py).
 
 Parameters that need more than their one-line description:
-- turn_rule: "paper" is the literal reading (phase +1 until |xi| <= eps_stop, then phase -1; the paper
-  bounds no excursion, so tau_max does not apply); "predictive" runs phase +1 until the landing of phase
-  -1 is predicted to be small; "scheduled" (the default) takes, at each excursion's start, the fastest
-  design of `family` and outbound direction whose predicted path keeps `limits`, predicts the rest of
-  the path again every `recheck` rad of the outbound phase and re-plans it if it no longer keeps them
-  (schedule.py). Q, R: the fixed design's LQ weights, used by "paper" and "predictive".
-- eps_restart None (eps_stop) and time_budget inf (no limit) are 0 in the FMU, as their descriptions
-  say: the descriptions are the FMU variables'.
+- turn_rule: PAPER is the literal reading (phase +1 until |xi| <= eps_stop, then phase -1; the paper
+  bounds no excursion, so tau_max does not apply); PREDICTIVE runs phase +1 until the landing of phase
+  -1 is predicted to be small; SCHEDULED (the default) takes, at each excursion's start, the fastest
+  design of the first `family_size` of schedule.FAMILY and outbound direction whose predicted path keeps
+  `limits`, predicts the rest of the path again every `recheck` rad of the outbound phase and re-plans it
+  if it no longer keeps them (schedule.py). `weights`: the fixed design's LQ weights, used by PAPER and
+  PREDICTIVE.
+- eps_restart 0 means eps_stop, time_budget 0 (or inf) no limit, as their descriptions say: a
+  parameter's value is its FMU variable's.
 - max_restarts, time_budget: past them the controller holds still and says so (`holding`) instead of
   turning the board forever.
 - command_delay: AUTO_DELAY (-1, the default) to detect it, or the number of steps by which the command
@@ -20,8 +21,8 @@ Parameters that need more than their one-line description:
   and controls that state. Detection: theta_e advances by exactly mu3 h over a held step, so the board
   angle's advance tells which command moved the plant (the last one: delay 0, the one before: delay 1)
   whenever those two commands differ in mu3, as they do on the first move; until then delay 0 is assumed.
-- orientation_mode: "position" (the paper's goal), "tilt" (also the ball's body z axis to q_goal's) or
-  "attitude" (also the ball's whole orientation to q_goal). Once stopped at the goal, the controller then
+- orientation_mode: POSITION (the paper's goal), TILT (also the ball's body z axis to q_goal's) or
+  ATTITUDE (also the ball's whole orientation to q_goal). Once stopped at the goal, the controller then
   flies loops of the ball with theta_e held still (attitude.py), measures, and repeats until the
   orientation is within orientation_tol; the position controller cleans up what a loop left. Each loop
   counts as an excursion (max_restarts, time_budget). orientation_samples: readings averaged (the ball at
@@ -34,19 +35,49 @@ Parameters that need more than their one-line description:
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Annotated, NamedTuple
 
-from . import orientation, plant, schedule
-from .declared import Names, Prefix, Signal, Split, ZeroMeans, check, group, internal, positive, signal_docs, var
+from . import orientation, plant, schedule, sensor
+from .declared import (
+    FINITE,
+    NOT_NEGATIVE,
+    POSITIVE,
+    Interval,
+    OneOf,
+    Reads,
+    Signal,
+    check,
+    group,
+    internal,
+    signal_docs,
+    sources,
+    var,
+)
 from .lq import LqWeights
-from .pantograph import Geometry, inverse
+from .pantograph import Geometry, KinematicsError, inverse
 
 AUTO_DELAY = -1  # command_delay: detect whether the command acts at once or one step late
-TURN_RULES = ("paper", "predictive", "scheduled")  # the Integer parameter turn_rule indexes these
-ORIENTATION_MODES = ("position", "tilt", "attitude")  # the Integer parameter orientation_mode indexes these
 LOOP = 2  # phase: an orientation loop with theta_e held still (loops.py)
+
+
+class TurnRule(enum.IntEnum):
+    """When phase +1 turns (the Integer parameter turn_rule; the module docstring says more)."""
+
+    PAPER = 0
+    PREDICTIVE = 1
+    SCHEDULED = 2
+
+
+class OrientationMode(enum.IntEnum):
+    """What the controller brings to the goal besides the position (the Integer parameter orientation_mode)."""
+
+    POSITION = 0
+    TILT = 1
+    ATTITUDE = 2
 
 
 def as_rows(m) -> tuple:
@@ -54,14 +85,35 @@ def as_rows(m) -> tuple:
     return tuple(tuple(float(x) for x in row) for row in m)
 
 
-def _weights(w: LqWeights) -> dict:
-    """Q and R of the fixed design from its scalar LQ weights."""
-    Q, R = w.matrices()
-    return {"Q": as_rows(Q), "R": as_rows(R)}
+def goal_fields(q) -> dict[str, float]:
+    """The parameters q_goal_w .. q_goal_z of the goal orientation q = (w, x, y, z)."""
+    w, x, y, z = q
+    return {"q_goal_w": w, "q_goal_x": x, "q_goal_y": y, "q_goal_z": z}
 
 
-def _above(low: float):
-    return lambda x: not math.isnan(x) and x > low
+# -- the rules across the controller's fields (declared.py) -----------------------------------
+def restart_not_below_stop(p: ControllerParams) -> str | None:
+    """A restart threshold is eps_stop (0) or above it: else the controller would start over at once."""
+    if p.eps_restart == 0.0 or p.eps_restart >= p.eps_stop:
+        return None
+    return f"eps_restart = {p.eps_restart!r}: must be >= eps_stop = {p.eps_stop!r} (or 0 for eps_stop)"
+
+
+def goal_is_rotation(p: ControllerParams) -> str | None:
+    """The goal orientation is a quaternion that can be normalised."""
+    q = (p.q_goal_w, p.q_goal_x, p.q_goal_y, p.q_goal_z)
+    if math.hypot(*q) > 1e-6:
+        return None
+    return f"q_goal_w .. q_goal_z = {q!r}: must not all be 0 (|q| > 1e-6)"
+
+
+def goal_reachable(p: ControllerParams) -> str | None:
+    """The goal (x_g, y_g) is in reach of both arms."""
+    try:
+        inverse(p.geometry, p.x_g, p.y_g)
+    except KinematicsError as exc:
+        return f"goal: {exc}"
+    return None
 
 
 @dataclass(frozen=True)
@@ -69,162 +121,171 @@ class ControllerParams:
     """Time-state controller parameters (the module docstring says more of some)."""
 
     geometry: Geometry = group(Geometry, suffix=" (as the plant)")
-    x_g: float = var(0.0, "m", "goal of the board centre and the ball, x", math.isfinite, "finite")
-    y_g: float = var(0.35, "m", "goal of the board centre and the ball, y", math.isfinite, "finite")
-    mu3_max: float = var(2.0, "rad/s", "speed of the new time axis |mu3|", positive, "finite and > 0")
-    Q: tuple = group(LqWeights, into=_weights, default_factory=lambda: _weights(LqWeights())["Q"])
-    R: tuple = internal(why="set with Q by the LQ weights", default_factory=lambda: _weights(LqWeights())["R"])
-    eps_stop: float = var(
-        1e-6, "1", "stop when |chi| <= eps_stop at tau = 0 (SI norm of chi)", positive, "finite and > 0"
-    )
+    x_g: float = var(0.0, "m", "goal of the board centre and the ball, x", FINITE)
+    y_g: float = var(0.35, "m", "goal of the board centre and the ball, y", FINITE)
+    mu3_max: float = var(2.0, "rad/s", "speed of the new time axis |mu3|", POSITIVE)
+    weights: LqWeights = group(LqWeights)  # the fixed design's (turn_rule paper, predictive)
+    eps_stop: float = var(1e-6, "1", "stop when |chi| <= eps_stop at tau = 0 (SI norm of chi)", POSITIVE)
     tau_max: float = var(
-        4.0 * math.pi, "rad", "largest excursion of tau in one increasing phase", _above(0), "> 0 (inf allowed)"
+        4.0 * math.pi,
+        "rad",
+        "largest excursion of tau in one increasing phase",
+        Interval(0.0, math.inf, low_open=True),
     )
     turn_margin: float = var(
         0.5,
         "1",
         "turn when the predicted |xi| at tau = 0 is <= turn_margin * eps_stop",
-        lambda m: 0 < m <= 1,
-        "in (0, 1]",
+        Interval(0.0, 1.0, low_open=True),
     )
-    min_margin: float = internal(
-        0.02, "the singularity measure below which a commanded motion is refused", lambda m: 0 <= m < 1, "in [0, 1)"
+    margin_limit: float = internal(
+        0.02,
+        "the singularity measure at or below which a commanded motion is refused",
+        Interval(0.0, 1.0, high_open=True),
     )
-    turn_rule: str = var(
-        "scheduled",
+    turn_rule: TurnRule = var(
+        TurnRule.SCHEDULED,
         None,
         "0: the paper's literal rule (turn when |xi| <= eps_stop); 1: predictive (turn when the landing "
         "is predicted <= turn_margin eps_stop); 2: scheduled (the fastest safe design of the family)",
-        lambda rule: rule in TURN_RULES,
-        " or ".join(TURN_RULES),
-        codec=Names(TURN_RULES),
+        OneOf.of(TurnRule),
     )
-    family: tuple = var(
-        schedule.FAMILY,
+    family_size: int = var(
+        len(schedule.FAMILY),
         None,
         f"designs of the family the scheduler may use, gentlest first (1 to {len(schedule.FAMILY)})",
-        lambda family, p: len(family) > 0 or p.turn_rule != "scheduled",
-        "not empty",
-        name="family_size",
-        codec=Prefix(),
+        Interval(1, len(schedule.FAMILY), text=f"1 to {len(schedule.FAMILY)}"),
     )
     limits: schedule.Limits = group(schedule.Limits)
-    recheck: float = var(0.5, "rad", "the scheduled plan is checked again every recheck rad of tau", _above(0), "> 0")
-    eps_restart: float | None = var(
-        None,
+    recheck: float = var(
+        0.5,
+        "rad",
+        "the scheduled plan is checked again every recheck rad of tau",
+        Interval(0.0, math.inf, low_open=True, text="> 0"),
+    )
+    eps_restart: float = var(
+        0.0,
         "1",
         "once stopped, start over only when |chi| exceeds this (hysteresis, >= eps_stop; 0: eps_stop)",
-        lambda eps, p: eps is None or (math.isfinite(eps) and eps >= p.eps_stop),
-        ">= eps_stop (or None)",
-        codec=ZeroMeans(None),
+        NOT_NEGATIVE,
     )
     max_restarts: int = var(
         -1,
         None,
         "excursions allowed after the first; past it the controller holds still (-1: no limit)",
-        lambda n: n >= -1,
-        ">= 0, or -1 for no limit",
+        Interval(-1, math.inf, text=">= 0, or -1 for no limit"),
     )
     time_budget: float = var(
-        math.inf,
+        0.0,
         "s",
         "stop at the goal within this long, else hold still (output holding; 0: no limit)",
-        _above(0),
-        "> 0 (inf: no limit)",
-        codec=ZeroMeans(math.inf),
+        Interval(0.0, math.inf, text=">= 0 (0 or inf: no limit)"),
     )
     mismatch_tol: float = var(
         1e-6,
         "m",
         "measured E farther than this from where q1, q2 "
         "put it with l and d is refused as a geometry mismatch with the plant",
-        positive,
-        "finite and > 0",
+        POSITIVE,
     )
     motor_lag: float = var(
         0.0,
         "s",
         "the motors' first-order lag as the controller assumes "
         "it (0: none); it then controls the state the plant would come to rest in",
-        lambda lag: 0 <= lag <= 10,
-        "in [0, 10]",
+        Interval(0.0, 10.0),
     )
     command_delay: int = var(
         AUTO_DELAY,
         None,
         "-1: detect from the plant's response whether the command acts at once or one step late; "
         "0: it acts over [t, t+h] (Gauss-Seidel); 1: one step late (Jacobi), the plant at t+h is predicted",
-        lambda n: n in (AUTO_DELAY, 0, 1),
-        f"{AUTO_DELAY} (detect), 0 or 1 (steps)",
+        OneOf((AUTO_DELAY, 0, 1), text=f"{AUTO_DELAY} (detect), 0 or 1 (steps)"),
     )
-    orientation_mode: str = var(
-        "position",
+    orientation_mode: OrientationMode = var(
+        OrientationMode.POSITION,
         None,
         "0: position only (the paper); 1: also the ball's body z axis to the goal's (tilt); 2: also the "
         "ball's whole orientation to the goal (loops with theta_e still once at the goal)",
-        lambda mode: mode in ORIENTATION_MODES,
-        " or ".join(ORIENTATION_MODES),
-        codec=Names(ORIENTATION_MODES),
+        OneOf.of(OrientationMode),
     )
-    q_goal: tuple = var(
-        orientation.IDENTITY,
-        "1",
-        "goal orientation of the ball, body to world, {} (normalised by the controller)",
-        lambda q: len(q) == 4 and all(math.isfinite(c) for c in q) and math.hypot(*q) > 1e-6,
-        "4 finite numbers, not all 0 (w, x, y, z)",
-        codec=Split(("w", "x", "y", "z")),
+    q_goal_w: float = var(
+        1.0, "1", "goal orientation of the ball, body to world, w (normalised by the controller)", FINITE
+    )
+    q_goal_x: float = var(
+        0.0, "1", "goal orientation of the ball, body to world, x (normalised by the controller)", FINITE
+    )
+    q_goal_y: float = var(
+        0.0, "1", "goal orientation of the ball, body to world, y (normalised by the controller)", FINITE
+    )
+    q_goal_z: float = var(
+        0.0, "1", "goal orientation of the ball, body to world, z (normalised by the controller)", FINITE
     )
     orientation_tol: float = var(
         0.1,
         "deg",
         "orientation (or tilt) error within which the goal counts as reached",
-        lambda tol: 0 < tol < 180,
-        "in (0, 180)",
+        Interval(0.0, 180.0, low_open=True, high_open=True),
     )
-    ball_radius: float = var(0.02, "m", "ball radius (as the plant)", positive, "finite and > 0")
+    ball_radius: float = var(0.02, "m", "ball radius (as the plant)", POSITIVE)
     loop_speed: float = var(
         0.25,
         "m/s",
         "peak speed of the ball's centre in an orientation loop (the board moves twice as fast)",
-        positive,
-        "finite and > 0",
+        POSITIVE,
     )
     orientation_samples: int = var(
         1,
         None,
         "orientation readings averaged "
         "(the ball at rest at the goal) for each decision to fly a loop or stop (1: each sample)",
-        lambda n: 1 <= n <= 100_000,
-        "a whole number in [1, 100000]",
+        Interval(1, 100_000, text="a whole number in [1, 100000]"),
     )
 
-    @classmethod
-    def from_weights(cls, weights: LqWeights, **kwargs) -> ControllerParams:
-        """Parameters with Q and R from scalar LQ weights."""
-        return cls(**_weights(weights), **kwargs)
+    RULES = (restart_not_below_stop, goal_is_rotation, goal_reachable)  # rules across fields (declared.py)
 
     def __post_init__(self) -> None:
         check(self)
-        object.__setattr__(self, "q_goal", tuple(orientation.normalised(self.q_goal)))
-        inverse(self.geometry, self.x_g, self.y_g)  # goal must be reachable (KinematicsError if not)
+
+    @cached_property
+    def q_goal(self) -> orientation.Quaternion:
+        """The goal orientation, normalised (body to world, scalar first)."""
+        return orientation.normalised((self.q_goal_w, self.q_goal_x, self.q_goal_y, self.q_goal_z))
+
+    @property
+    def restart_threshold(self) -> float:
+        """|chi| above which a stopped controller starts over (eps_restart, or eps_stop for 0)."""
+        return self.eps_restart or self.eps_stop
+
+    @property
+    def budget(self) -> float:
+        """The time budget (s): time_budget, or inf for 0 (no limit)."""
+        return self.time_budget or math.inf
+
+    @property
+    def family(self) -> tuple[LqWeights, ...]:
+        """The designs the scheduler may use: the first family_size of schedule.FAMILY."""
+        return schedule.FAMILY[: self.family_size]
+
+
+_PLANT, _SENSOR = plant.PlantOutputs, sensor.SensorOutputs
 
 
 class Measurement(NamedTuple):
-    """What the controller reads of the plant at a sample: plant outputs of the same names."""
+    """What the controller reads of the plant at a sample: each field the plant output it names (the
+    sensor's, standing for the true value beside it)."""
 
-    xb: Annotated[float, Signal("m", "ball centre relative to E, world x")]
-    yb: Annotated[float, Signal("m", "ball centre relative to E, world y")]
-    xe: Annotated[float, Signal("m", "board centre E, x")]
-    ye: Annotated[float, Signal("m", "board centre E, y")]
-    theta_e: Annotated[float, Signal("rad", "board angle")]
-    q1: Annotated[float, Signal("rad", "Motor 1 angle")]
-    q2: Annotated[float, Signal("rad", "Motor 2 angle")]
-    ball_qw: Annotated[
-        float, Signal("1", "ball orientation quaternion, body to world, w (used in orientation_mode 1 and 2)")
-    ] = 1.0
-    ball_qx: Annotated[float, Signal("1", "ball orientation quaternion, x")] = 0.0
-    ball_qy: Annotated[float, Signal("1", "ball orientation quaternion, y")] = 0.0
-    ball_qz: Annotated[float, Signal("1", "ball orientation quaternion, z")] = 0.0
+    xb: Annotated[float, Reads(_SENSOR, "xb_sensed", instead=(_PLANT, "xb"))]
+    yb: Annotated[float, Reads(_SENSOR, "yb_sensed", instead=(_PLANT, "yb"))]
+    xe: Annotated[float, Reads(_PLANT, "xe")]
+    ye: Annotated[float, Reads(_PLANT, "ye")]
+    theta_e: Annotated[float, Reads(_PLANT, "theta_e")]
+    q1: Annotated[float, Reads(_PLANT, "q1")]
+    q2: Annotated[float, Reads(_PLANT, "q2")]
+    ball_qw: Annotated[float, Reads(_SENSOR, "ball_qw_sensed", instead=(_PLANT, "ball_qw"))] = 1.0
+    ball_qx: Annotated[float, Reads(_SENSOR, "ball_qx_sensed", instead=(_PLANT, "ball_qx"))] = 0.0
+    ball_qy: Annotated[float, Reads(_SENSOR, "ball_qy_sensed", instead=(_PLANT, "ball_qy"))] = 0.0
+    ball_qz: Annotated[float, Reads(_SENSOR, "ball_qz_sensed", instead=(_PLANT, "ball_qz"))] = 0.0
 
     @classmethod
     def of(cls, y: plant.PlantOutputs, ball: tuple | None = None) -> Measurement:
@@ -278,6 +339,15 @@ class Command(NamedTuple):
 
 
 COMMAND_DOC = signal_docs(Command)  # unit and description of each field
+PLANT, CONTROLLER = "plant", "controller"  # the instances of the plant and the controller in the built-in scenarios
+
+
+def wiring() -> list[tuple[str, str]]:
+    """The connections between the plant and the controller, "instance.variable" (output, input), as
+    their signals declare them: the controller's inputs from what each Reads, the plant's inputs
+    (plant.JointSpeeds) from the controller's outputs of the same names."""
+    links = [(f"{r.fmu}.{r.name}", f"{CONTROLLER}.{name}") for name, r in sources(Measurement).items()]
+    return links + [(f"{CONTROLLER}.{name}", f"{PLANT}.{name}") for name in plant.JointSpeeds._fields]
 
 
 @dataclass

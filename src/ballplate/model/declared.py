@@ -1,21 +1,33 @@
-"""The FMU variables of the model, declared once, on the fields they stand for (no FMI here).
+"""The FMU variables of the model, declared once, on the fields and signals they stand for (no FMI here).
 
-A parameter set is a frozen dataclass, and each of its fields is made by one of these:
-- `var`: an FMU parameter. It carries the unit, the description, the checked range, and how an FMI
-  value maps to the field's value (`codec`: `Names`, `ZeroMeans`, `Prefix`, `Split`; by default
-  the value itself, of the default's type: float Real, int Integer, bool Boolean).
-- `group`: a nested parameter set, whose own variables are declared in its place.
-- `internal`: not an FMU variable, with the reason why.
+Parameters. A parameter set is a frozen dataclass; each field is made by one of:
+- `var(default, unit, description, range)`: an FMU parameter of the field's name (one name per
+  parameter), whose value is the FMU variable's value (float: Real, int: Integer, an IntEnum:
+  Integer, bool: Boolean) and whose default is its start value;
+- `group(cls, suffix)`: a nested parameter set, whose own variables are declared in its place;
+- `internal(default, why, range)`: not an FMU variable, with the reason why.
+A range is data, from which another language's check can be generated: an `Interval` (bounds,
+each open or closed; NaN is in none) or `OneOf` (an integer set, the values of an IntEnum). The
+few rules that involve more than one field are named functions of the parameter set, listed in
+the set's `RULES`: each returns None when the rule holds, else the message of the refusal.
 
 What comes from the declarations:
-- `check(params)`, called by `__post_init__`, raises ValueError for a value out of its range.
-- `variables(cls)` lists the FMU variables in field order, with the defaults as start values.
-- `build(cls, read)` makes the parameter set from the variables' values, with read(name) -> value.
+- `check(params)`, called by `__post_init__`: ValueError for the first field outside its range
+  ("name = value unit: must be RANGE"), then for the first rule that does not hold;
+- `variables(cls)`: the FMU variables in field order, with the defaults as start values;
+- `build(cls, read)`: the parameter set from the variables' values, with read(name) -> value.
+
+Signals. An FMU input or output is one field of a NamedTuple of signals, declared in its
+annotation: `name: Annotated[float, Signal("m", "what it is")] = start`. A Signal may name the FMI
+3.0 array it is a member of (`array`), and, for an output whose initial value is calculated from
+parameters, those parameters (`initial`). An input that another FMU's output feeds is declared
+by `Reads(source, ...)`: its unit and description are the source's (`signals(cls)` resolves them).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import enum
 import math
 import typing
 from collections.abc import Callable
@@ -24,6 +36,81 @@ from typing import Any, NamedTuple
 KEY = "ballplate.declared"  # the key of a field's declaration in its dataclass metadata
 
 
+# -- ranges ----------------------------------------------------------------------------------
+def _number(x: float) -> str:
+    """A bound as the messages write it: 2^63 for 2**63, else the shortest form (0, 1, 0.5, 1e+06)."""
+    if x == 2**63:
+        return "2^63"
+    return f"{x:g}"
+
+
+class Interval(NamedTuple):
+    """The numbers from low to high, each bound included (closed) or not (open); NaN is never in
+    it, and an infinite bound is in it only when closed. `text` is what "must be" says (default
+    made from the bounds)."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+    text: str = ""
+
+    def holds(self, x: float) -> bool:
+        """Whether x is in the interval."""
+        above = x > self.low if self.low_open else x >= self.low
+        below = x < self.high if self.high_open else x <= self.high
+        return above and below  # False for NaN
+
+    def allowed(self) -> str:
+        """What a value must be, as the refusal says it."""
+        if self.text:
+            return self.text
+        low, high = math.isinf(self.low), math.isinf(self.high)
+        finite = self.high_open or not high  # inf excluded
+        if low and high:
+            return "finite" if finite and self.low_open else "any number"
+        if high:
+            return f"{'finite and ' if finite else ''}{'>' if self.low_open else '>='} {_number(self.low)}" + (
+                "" if finite else " (inf allowed)"
+            )
+        if low:
+            return f"{'<' if self.high_open else '<='} {_number(self.high)}"
+        return (
+            f"in {'(' if self.low_open else '['}{_number(self.low)}, {_number(self.high)}"
+            f"{')' if self.high_open else ']'}"
+        )
+
+
+class OneOf(NamedTuple):
+    """One of a set of integers: the values of an IntEnum (each named) or plain ones."""
+
+    values: tuple[int, ...]
+    names: tuple[str, ...] = ()  # the values' names, when they have them
+    text: str = ""
+
+    @classmethod
+    def of(cls, names: type[enum.IntEnum]) -> OneOf:
+        """The values of an IntEnum, with their names (lower case)."""
+        return cls(tuple(int(m) for m in names), tuple(m.name.lower() for m in names))
+
+    def holds(self, x: int) -> bool:
+        return not isinstance(x, (float, bool)) and x in self.values
+
+    def allowed(self) -> str:
+        if self.text:
+            return self.text
+        choices = [f"{v} ({n})" for v, n in zip(self.values, self.names)] if self.names else list(map(str, self.values))
+        return ", ".join(choices[:-1]) + " or " + choices[-1] if len(choices) > 1 else choices[0]
+
+
+Range = Interval | OneOf
+POSITIVE = Interval(0.0, math.inf, low_open=True, high_open=True)  # finite and > 0: a length, speed or tolerance
+FINITE = Interval(-math.inf, math.inf, low_open=True, high_open=True)
+NOT_NEGATIVE = Interval(0.0, math.inf, high_open=True)  # finite and >= 0
+UNIT = Interval(0.0, 1.0, high_open=True)  # in [0, 1): a singularity margin
+
+
+# -- parameters ------------------------------------------------------------------------------
 class Variable(NamedTuple):
     """An FMU parameter as the model declares it; the start value's type gives the FMI type."""
 
@@ -32,150 +119,54 @@ class Variable(NamedTuple):
     unit: str | None  # None: not a Real
     description: str
     unsigned: bool = False  # an Integer that is unsigned by nature (a seed): UInt64 in FMI 3.0
+    range: Range | None = None
 
 
-class Codec:
-    """How a field's value is its FMU variables: by default one variable holding the value itself."""
+class Var(NamedTuple):
+    """A field that is an FMU parameter of the field's name."""
 
-    def variables(self, name: str, default: Any, decl: Declaration) -> list[Variable]:
-        """The field's FMU variables, with `default` as their start value."""
-        return [Variable(name, default, decl.unit, decl.description, decl.unsigned)]
-
-    def value(self, name: str, read: Callable[[str], Any], default: Any) -> Any:
-        """The field's value from its FMU variables (`read`: variable name -> value)."""
-        return read(name)
-
-
-class Names(Codec):
-    """A name from a table, as its index (an Integer)."""
-
-    def __init__(self, table: tuple[str, ...]) -> None:
-        self.table = table
-
-    def variables(self, name: str, default: Any, decl: Declaration) -> list[Variable]:
-        return [Variable(name, self.table.index(default), decl.unit, decl.description)]
-
-    def value(self, name: str, read: Callable[[str], Any], default: Any) -> Any:
-        index = read(name)
-        if index not in range(len(self.table)):
-            choices = [f"{i} ({n})" for i, n in enumerate(self.table)]
-            raise ValueError(f"{name} = {index!r}: must be {', '.join(choices[:-1])} or {choices[-1]}")
-        return self.table[index]
-
-
-class ZeroMeans(Codec):
-    """A value with a meaning outside the Real range (None, inf), written 0 in the FMU."""
-
-    def __init__(self, meaning: Any) -> None:
-        self.meaning = meaning
-
-    def variables(self, name: str, default: Any, decl: Declaration) -> list[Variable]:
-        return [Variable(name, 0.0 if default == self.meaning else default, decl.unit, decl.description)]
-
-    def value(self, name: str, read: Callable[[str], Any], default: Any) -> Any:
-        return read(name) or self.meaning
-
-
-class Prefix(Codec):
-    """The first n items of the default tuple, as the Integer n (1 to all of them)."""
-
-    def variables(self, name: str, default: Any, decl: Declaration) -> list[Variable]:
-        return [Variable(name, len(default), decl.unit, decl.description)]
-
-    def value(self, name: str, read: Callable[[str], Any], default: Any) -> Any:
-        n = read(name)
-        if not 1 <= n <= len(default):
-            raise ValueError(f"{name} = {n!r}: must be 1 to {len(default)}")
-        return default[:n]
-
-
-class Split(Codec):
-    """A tuple as one variable per item, named field_SUFFIX; the description's {} is the suffix."""
-
-    def __init__(self, suffixes: tuple[str, ...]) -> None:
-        self.suffixes = suffixes
-
-    def variables(self, name: str, default: Any, decl: Declaration) -> list[Variable]:
-        return [
-            Variable(f"{name}_{s}", v, decl.unit, decl.description.format(s)) for s, v in zip(self.suffixes, default)
-        ]
-
-    def value(self, name: str, read: Callable[[str], Any], default: Any) -> Any:
-        return tuple(read(f"{name}_{s}") for s in self.suffixes)
-
-
-IDENTITY = Codec()
-
-
-def positive(x: float) -> bool:
-    """The usual range of a length, speed or tolerance: finite and > 0."""
-    return math.isfinite(x) and x > 0
-
-
-class Declaration(NamedTuple):
-    """A field's declaration (in its metadata under KEY)."""
-
-    unit: str | None = None
-    description: str = ""
-    ok: Callable[..., bool] | None = None  # ok(value), or ok(value, params) for a rule across fields
-    allowed: str | Callable[[Any], str] = (
-        ""  # the range after "must be", or allowed(params) (the message gives the unit)
-    )
-    name: str | None = None  # the FMU variable's name, when it is not the field's
-    codec: Codec = IDENTITY
+    unit: str | None
+    description: str
+    range: Range | None = None
     unsigned: bool = False
-    internal: str | None = None  # why the field is no FMU variable
-    group: type | None = None  # the nested parameter set of a group
-    into: Callable[[Any], dict] | None = None  # a group's fields of the parameter set from the nested one
-    suffix: str = ""  # added to a group's descriptions
 
 
-def _field(decl: Declaration, default: Any, default_factory: Any) -> Any:
-    metadata = {KEY: decl}
+class Group(NamedTuple):
+    """A field that holds a nested parameter set, whose variables are declared in its place."""
+
+    cls: type
+    suffix: str = ""  # added to each of its descriptions
+
+
+class Internal(NamedTuple):
+    """A field that is no FMU variable."""
+
+    why: str
+    range: Range | None = None
+
+
+Declaration = Var | Group | Internal
+
+
+def _field(decl: Declaration, default: Any, default_factory: Any = dataclasses.MISSING) -> Any:
     if default_factory is not dataclasses.MISSING:
-        return dataclasses.field(default_factory=default_factory, metadata=metadata)
-    return dataclasses.field(default=default, metadata=metadata)
+        return dataclasses.field(default_factory=default_factory, metadata={KEY: decl})
+    return dataclasses.field(default=default, metadata={KEY: decl})
 
 
-def var(
-    default: Any = dataclasses.MISSING,
-    unit: str | None = None,
-    description: str = "",
-    ok: Callable[..., bool] | None = None,
-    allowed: str | Callable[[Any], str] = "",
-    *,
-    name: str | None = None,
-    codec: Codec = IDENTITY,
-    unsigned: bool = False,
-    default_factory: Any = dataclasses.MISSING,
-) -> Any:
-    """A field that is an FMU parameter (see the module docstring); `ok` checks the model's value."""
-    return _field(Declaration(unit, description, ok, allowed, name, codec, unsigned), default, default_factory)
+def var(default: Any, unit: str | None, description: str, range: Range | None = None, *, unsigned: bool = False) -> Any:
+    """A field that is an FMU parameter (see the module docstring)."""
+    return _field(Var(unit, description, range, unsigned), default)
 
 
-def internal(
-    default: Any = dataclasses.MISSING,
-    why: str = "",
-    ok: Callable[..., bool] | None = None,
-    allowed: str | Callable[[Any], str] = "",
-    *,
-    default_factory: Any = dataclasses.MISSING,
-) -> Any:
+def internal(default: Any, why: str, range: Range | None = None) -> Any:
     """A field that is no FMU variable (`why`: the reason), optionally with a checked range."""
-    return _field(Declaration(ok=ok, allowed=allowed, internal=why), default, default_factory)
+    return _field(Internal(why, range), default)
 
 
-def group(
-    cls: type,
-    *,
-    suffix: str = "",
-    into: Callable[[Any], dict] | None = None,
-    default_factory: Any = dataclasses.MISSING,
-) -> Any:
-    """A field holding the nested parameter set `cls`, whose variables are declared in its place.
-    `into(nested)`: the parameter set's field values made from it (default: this field's value)."""
-    decl = Declaration(group=cls, into=into, suffix=suffix)
-    return _field(decl, dataclasses.MISSING, cls if default_factory is dataclasses.MISSING else default_factory)
+def group(cls: type, *, suffix: str = "") -> Any:
+    """A field holding the nested parameter set `cls` (its defaults), whose variables are declared in its place."""
+    return _field(Group(cls, suffix), dataclasses.MISSING, cls)
 
 
 def declaration(f: dataclasses.Field) -> Declaration | None:
@@ -184,27 +175,44 @@ def declaration(f: dataclasses.Field) -> Declaration | None:
 
 
 def undeclared(cls: type) -> list[str]:
-    """The fields of a parameter set that are neither an FMU variable nor marked internal."""
+    """The fields of a parameter set that are neither an FMU variable, a group nor marked internal."""
     return [f.name for f in dataclasses.fields(cls) if declaration(f) is None]
 
 
+def rules(cls: type) -> tuple[Callable[[Any], str | None], ...]:
+    """The rules across fields of a parameter set (its RULES), in their order."""
+    return tuple(getattr(cls, "RULES", ()))
+
+
+def refusal(name: str, value: Any, unit: str | None, allowed: str) -> str:
+    """The message of a value outside its range: "name = value unit: must be allowed"."""
+    shown = f" {unit}" if unit not in (None, "1") else ""
+    return f"{name} = {value!r}{shown}: must be {allowed}"
+
+
+def _enums(cls: type) -> dict[str, type[enum.IntEnum]]:
+    """The fields of a parameter set whose type is an IntEnum."""
+    hints = typing.get_type_hints(cls)
+    return {n: t for n, t in hints.items() if isinstance(t, type) and issubclass(t, enum.IntEnum)}
+
+
 def check(params: Any) -> None:
-    """Raise ValueError for the first field whose value is out of its declared range."""
+    """Raise ValueError for the first field outside its declared range, then for the first rule
+    (RULES) that does not hold. A field of an IntEnum type given as a plain integer becomes its member."""
+    enums = _enums(type(params))
     for f in dataclasses.fields(params):
         decl = declaration(f)
-        if decl is None or decl.ok is None:
-            continue
-        value = getattr(params, f.name)
-        two = getattr(decl.ok, "__code__", None) is not None and decl.ok.__code__.co_argcount == 2
-        if not (decl.ok(value, params) if two else decl.ok(value)):
-            label = f"{decl.name} ({f.name})" if decl.name else f.name
-            unit = f" {decl.unit}" if decl.unit not in (None, "1") else ""
-            allowed = decl.allowed(params) if callable(decl.allowed) else decl.allowed
-            raise ValueError(f"{label} = {value!r}{unit}: must be {allowed}")
-
-
-def _default(f: dataclasses.Field) -> Any:
-    return f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        if isinstance(decl, (Var, Internal)) and decl.range is not None:
+            value = getattr(params, f.name)
+            if not decl.range.holds(value):
+                unit = decl.unit if isinstance(decl, Var) else None
+                raise ValueError(refusal(f.name, value, unit, decl.range.allowed()))
+            if f.name in enums and not isinstance(value, enums[f.name]):
+                object.__setattr__(params, f.name, enums[f.name](value))  # a frozen set's own field, checked
+    for rule in rules(type(params)):
+        message = rule(params)
+        if message is not None:
+            raise ValueError(message)
 
 
 def variables(cls: type) -> list[Variable]:
@@ -213,12 +221,12 @@ def variables(cls: type) -> list[Variable]:
     out = []
     for f in dataclasses.fields(cls):
         decl = declaration(f)
-        if decl is None or decl.internal is not None:
-            continue
-        if decl.group is not None:
-            out += [v._replace(description=v.description + decl.suffix) for v in variables(decl.group)]
-        else:
-            out += decl.codec.variables(decl.name or f.name, _default(f), decl)
+        if isinstance(decl, Group):
+            out += [v._replace(description=v.description + decl.suffix) for v in variables(decl.cls)]
+        elif isinstance(decl, Var):
+            default = f.default
+            start = int(default) if isinstance(default, enum.IntEnum) else default
+            out.append(Variable(f.name, start, decl.unit, decl.description, decl.unsigned, decl.range))
     names = [v.name for v in out]
     if len(set(names)) != len(names):
         raise TypeError(
@@ -233,32 +241,92 @@ def build(cls: type, read: Callable[[str], Any]) -> Any:
     values: dict[str, Any] = {}
     for f in dataclasses.fields(cls):
         decl = declaration(f)
-        if decl is None or decl.internal is not None or f.name in values:
-            continue
-        if decl.group is not None:
-            nested = build(decl.group, read)
-            values.update(decl.into(nested) if decl.into else {f.name: nested})
-        else:
-            values[f.name] = decl.codec.value(decl.name or f.name, read, _default(f))
+        if isinstance(decl, Group):
+            values[f.name] = build(decl.cls, read)
+        elif isinstance(decl, Var):
+            values[f.name] = read(f.name)
     return cls(**values)
 
 
-class Signal(NamedTuple):
-    """An FMU input or output as the model declares it, on its NamedTuple field:
-    `name: Annotated[float, Signal("m", "what it is")] = start`."""
+# -- signals ---------------------------------------------------------------------------------
+class Array(NamedTuple):
+    """An FMI 3.0 array of signals: its name and what it holds (its members name it in their Signal)."""
 
-    unit: str | None  # None: not a Real
+    name: str
     description: str
 
 
-def signal_docs(cls: type) -> dict[str, tuple[str | None, str]]:
-    """The unit and description of each field of a NamedTuple of signals, from its Annotated hints
-    (TypeError for a field without a Signal)."""
+class Signal(NamedTuple):
+    """An FMU input or output as the model declares it, on its NamedTuple field."""
+
+    unit: str | None  # None: not a Real
+    description: str
+    array: Array | None = None  # the FMI 3.0 array it is a member of (in field order)
+    initial: tuple[str, ...] | None = None  # an output: the parameters its initial value is calculated from
+
+
+class Reads(NamedTuple):
+    """An input fed by another FMU's output: the NamedTuple of signals that declares that output, and
+    its field; optionally (NamedTuple, field) of the value it stands for, when that is another output
+    (the true value beside a sensed one); `fmu`: the instance that has them in the scenarios."""
+
+    source: type
+    name: str
+    instead: tuple[type, str] | None = None
+    fmu: str = "plant"
+
+    def signal(self) -> Signal:
+        """The input's Signal: the unit and description of the value it stands for, and where it comes from."""
+        cls, name = self.instead or (self.source, self.name)
+        base = _declared_signals(cls)[name]
+        feeds = f"{self.name} or {name}" if self.instead else self.name
+        return Signal(base.unit, f"{base.description} ({self.fmu} output {feeds})")
+
+
+def _declared_signals(cls: type) -> dict[str, Signal]:
     hints = typing.get_type_hints(cls, include_extras=True)
-    docs = {}
+    out = {}
     for name in cls._fields:
-        signal = next((m for m in getattr(hints.get(name), "__metadata__", ()) if isinstance(m, Signal)), None)
-        if signal is None:
-            raise TypeError(f"{cls.__name__}.{name}: no Signal(unit, description) in its annotation")
-        docs[name] = (signal.unit, signal.description)
-    return docs
+        found = [m for m in getattr(hints.get(name), "__metadata__", ()) if isinstance(m, (Signal, Reads))]
+        if not found:
+            raise TypeError(f"{cls.__name__}.{name}: no Signal(unit, description) or Reads(...) in its annotation")
+        out[name] = found[0].signal() if isinstance(found[0], Reads) else found[0]
+    return out
+
+
+def signals(cls: type) -> dict[str, Signal]:
+    """The Signal of each field of a NamedTuple of signals, in field order (TypeError for a field
+    without one); an input declared by Reads gets the unit and description of what feeds it."""
+    return _declared_signals(cls)
+
+
+def sources(cls: type) -> dict[str, Reads]:
+    """The inputs of a NamedTuple of signals that another FMU's outputs feed: field -> its Reads."""
+    hints = typing.get_type_hints(cls, include_extras=True)
+    out = {}
+    for name in cls._fields:
+        found = [m for m in getattr(hints.get(name), "__metadata__", ()) if isinstance(m, Reads)]
+        if found:
+            out[name] = found[0]
+    return out
+
+
+def signal_docs(cls: type) -> dict[str, tuple[str | None, str]]:
+    """The unit and description of each field of a NamedTuple of signals (see `signals`)."""
+    return {name: (s.unit, s.description) for name, s in signals(cls).items()}
+
+
+def arrays(*classes: type) -> dict[str, tuple[Array, tuple[str, ...]]]:
+    """The FMI 3.0 arrays of NamedTuples of signals: array name -> (its Array, its members in order)."""
+    out: dict[str, tuple[Array, tuple[str, ...]]] = {}
+    for cls in classes:
+        for name, s in signals(cls).items():
+            if s.array is not None:
+                array, members = out.get(s.array.name, (s.array, ()))
+                out[s.array.name] = (array, (*members, name))
+    return out
+
+
+def initial_dependencies(*classes: type) -> dict[str, tuple[str, ...]]:
+    """The outputs whose initial value is calculated from parameters: output -> those parameters."""
+    return {name: s.initial for cls in classes for name, s in signals(cls).items() if s.initial is not None}

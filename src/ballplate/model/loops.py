@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from . import attitude, linalg, orientation
-from .contract import LOOP, ControllerParams, ControllerState, Measurement
+from .contract import LOOP, ControllerParams, ControllerState, Measurement, OrientationMode
 from .pantograph import Pose, forward, inverse, joint_speeds
 
 TRACK_GAIN = 0.25  # of the ball's measured distance from its planned path, per step, in a loop
@@ -90,7 +90,7 @@ def averaged(p: ControllerParams, st: ControllerState, y: Measurement) -> tuple 
 def error(p: ControllerParams, q: tuple) -> float:
     """The error (deg) that orientation_mode controls: of the whole orientation, or of the tilt."""
     q, goal = orientation.normalised(q), p.q_goal
-    if p.orientation_mode == "tilt":
+    if p.orientation_mode == OrientationMode.TILT:
         return math.degrees(orientation.tilt_between(q, goal))
     return math.degrees(orientation.angle_between(q, goal))
 
@@ -102,7 +102,7 @@ def start(p: ControllerParams, st: ControllerState, y: Measurement, q: tuple, h:
         st.holding = True
         return False
     choice = attitude.plan(
-        orientation.rotation_to(q, p.q_goal, tilt_only=p.orientation_mode != "attitude"),
+        orientation.rotation_to(q, p.q_goal, tilt_only=p.orientation_mode != OrientationMode.ATTITUDE),
         p.ball_radius,
         p.geometry,
         p.limits,
@@ -141,8 +141,8 @@ def fly(p: ControllerParams, st: ControllerState, y: Measurement, h: float, pose
         q2 = y.q2 + math.remainder(q2 - y.q2, 2.0 * math.pi)
     target = forward(g, q1, q2)
     for at in (pose, target):
-        if at.margin <= p.min_margin:
-            joint_speeds(at, 0.0, 0.0, p.min_margin)  # raises SingularityError, naming the pose
+        if at.margin <= p.margin_limit:
+            joint_speeds(at, 0.0, 0.0, p.margin_limit)  # raises SingularityError, naming the pose
     q3_dot = (theta_0 - y.theta_e - (target.phi1 - pose.phi1)) / h  # theta_e = phi1 + q3 held
     st.loop_time = t_next
     if last:

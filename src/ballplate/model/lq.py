@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 from . import linalg
-from .declared import var
+from .declared import NOT_NEGATIVE, POSITIVE, check, var
 
 Rows = tuple[tuple[float, ...], ...]  # a matrix as a tuple of rows (what lq returns)
 
@@ -52,33 +52,36 @@ def _tuples(m: linalg.Matrix) -> Rows:
 
 @dataclass(frozen=True)
 class LqWeights:
-    """Scalar LQ weights (dimensionless): Q = diag(q_ball I, q_board I) + q_psi C_psi' C_psi, R = r I.
+    """Scalar LQ weights (dimensionless): Q = diag(q_ball I, q_board I) + q_psi C_psi' C_psi, R = r_mu I.
 
     Weighting psi speeds up the slow closed-loop pair that only rotation can move; docs/model.md
     gives the poles and the trade-off against the pantograph's singularity margin.
     """
 
-    q_ball: float = var(1.0, "1", "LQ state weight on the ball offset (xb, yb)")
-    q_board: float = var(2.0, "1", "LQ state weight on the board offset (xe - x_g, ye - y_g)")
-    q_psi: float = var(10.0, "1", "LQ state weight on psi = ball offset + board offset / 2")
-    r: float = var(1.0, "1", "LQ input weight on (mu1, mu2)", name="r_mu")
+    q_ball: float = var(1.0, "1", "LQ state weight on the ball offset (xb, yb)", NOT_NEGATIVE)
+    q_board: float = var(2.0, "1", "LQ state weight on the board offset (xe - x_g, ye - y_g)", NOT_NEGATIVE)
+    q_psi: float = var(10.0, "1", "LQ state weight on psi = ball offset + board offset / 2", NOT_NEGATIVE)
+    r_mu: float = var(1.0, "1", "LQ input weight on (mu1, mu2)", POSITIVE)
+
+    def __post_init__(self) -> None:
+        check(self)
 
     def matrices(self) -> tuple[Rows, Rows]:
         """Q (4 x 4) and R (2 x 2), as tuples of rows."""
         diagonal = (self.q_ball, self.q_ball, self.q_board, self.q_board)
         psi = linalg.matmul(linalg.transpose(C_PSI), C_PSI)
         Q = tuple(tuple((diagonal[i] if i == j else 0.0) + self.q_psi * psi[i][j] for j in range(4)) for i in range(4))
-        return Q, ((self.r, 0.0), (0.0, self.r))
+        return Q, ((self.r_mu, 0.0), (0.0, self.r_mu))
 
 
 def lq_weights(
     q_ball: float = LqWeights.q_ball,
     q_board: float = LqWeights.q_board,
     q_psi: float = LqWeights.q_psi,
-    r: float = LqWeights.r,
+    r_mu: float = LqWeights.r_mu,
 ) -> tuple[Rows, Rows]:
-    """Q (4 x 4) and R (2 x 2) of `LqWeights(q_ball, q_board, q_psi, r)`."""
-    return LqWeights(q_ball, q_board, q_psi, r).matrices()
+    """Q (4 x 4) and R (2 x 2) of `LqWeights(q_ball, q_board, q_psi, r_mu)`."""
+    return LqWeights(q_ball, q_board, q_psi, r_mu).matrices()
 
 
 def _residual(a: linalg.Matrix, g: linalg.Matrix, Q: linalg.Matrix, P: linalg.Matrix) -> list[list[float]]:

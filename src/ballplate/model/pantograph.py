@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import NamedTuple
 
-from .declared import check, var
+from .declared import NOT_NEGATIVE, POSITIVE, check, var
 
 
 class KinematicsError(ValueError):
@@ -41,20 +41,21 @@ class SingularityError(KinematicsError):
     """A pose at (or within the guard margin of) a pantograph singularity."""
 
 
+def d_below_two_l(g: Geometry) -> str | None:
+    """The arms' roots closer than two links: else the linkage cannot close."""
+    if g.d < 2.0 * g.l:
+        return None
+    return f"d = {g.d!r} m: must be finite, 0 <= d < 2 l = {2 * g.l} m"
+
+
 @dataclass(frozen=True)
 class Geometry:
     """Pantograph geometry: link length l (m) and distance between the arm roots d (m)."""
 
-    l: float = var(
-        0.238, "m", "length of every pantograph link", lambda l: math.isfinite(l) and l > 0.0, "finite and > 0"
-    )
-    d: float = var(
-        0.05,
-        "m",
-        "distance between the roots of Arm 1 (at the origin) and Arm 2",
-        lambda d, g: math.isfinite(d) and 0.0 <= d < 2.0 * g.l,
-        lambda g: f"finite, 0 <= d < 2 l = {2 * g.l} m",
-    )
+    l: float = var(0.238, "m", "length of every pantograph link", POSITIVE)
+    d: float = var(0.05, "m", "distance between the roots of Arm 1 (at the origin) and Arm 2", NOT_NEGATIVE)
+
+    RULES = (d_below_two_l,)  # rules across fields (declared.py)
 
     def __post_init__(self) -> None:
         check(self)
@@ -172,17 +173,17 @@ def inverse(geometry: Geometry, xe: float, ye: float) -> tuple[float, float]:
     return q[0], q[1]
 
 
-def joint_speeds(pose: Pose, xe_dot: float, ye_dot: float, min_margin: float = 0.0) -> tuple[float, float]:
+def joint_speeds(pose: Pose, xe_dot: float, ye_dot: float, limit: float = 0.0) -> tuple[float, float]:
     """Motor speeds (q1_dot, q2_dot) in rad/s that move E at (xe_dot, ye_dot) m/s (eq. 24).
 
-    Raises SingularityError when the pose's smallest singularity measure is below min_margin
+    Raises SingularityError when the pose's smallest singularity measure is at or below `limit`
     (or is exactly 0), instead of returning a blown-up speed.
     """
-    if pose.margin <= min_margin or pose.serial_1 == 0.0 or pose.serial_2 == 0.0:
+    if pose.margin <= limit or pose.serial_1 == 0.0 or pose.serial_2 == 0.0:
         raise SingularityError(
             f"pantograph at E = ({pose.xe:.6g}, {pose.ye:.6g}) m is too close to a singularity: "
             f"serial_1 = {pose.serial_1:.3g}, serial_2 = {pose.serial_2:.3g}, parallel = {pose.parallel:.3g}, "
-            f"allowed > {min_margin:g}"
+            f"allowed > {limit:g}"
         )
     det = pose.j11 * pose.j22 - pose.j12 * pose.j21
     return (

@@ -27,12 +27,13 @@ which carries the state reached.
 from __future__ import annotations
 
 import cmath
+import enum
 import math
 from dataclasses import dataclass
 from typing import Annotated, NamedTuple
 
 from . import orientation
-from .declared import Names, Signal, check, group, internal, positive, signal_docs, var
+from .declared import POSITIVE, UNIT, Array, Interval, OneOf, Signal, check, group, internal, signal_docs, var
 from .pantograph import Geometry, KinematicsError, Pose, SingularityError, forward, inverse
 
 # Gauss-Legendre nodes and weights on [0, 1], 3 points (exact for polynomials of degree 5): on
@@ -46,49 +47,46 @@ MAX_SUBSTEP = 0.005  # s: longer steps are split so the quadrature error stays b
 HERMITE_AT_NODES = tuple(
     (2 * c**3 - 3 * c**2 + 1, c**3 - 2 * c**2 + c, -2 * c**3 + 3 * c**2, c**3 - c**2) for c in GL_NODES
 )
-SPEED_LIMIT_MODES = ("refuse", "saturate")  # the Integer parameter speed_limit_mode indexes these
+
+
+class SpeedLimitMode(enum.IntEnum):
+    """What happens to a joint speed beyond max_joint_speed (the Integer parameter speed_limit_mode)."""
+
+    REFUSE = 0  # the step is refused
+    SATURATE = 1  # the speed is clamped to the limit
 
 
 @dataclass(frozen=True)
 class PlantParams:
     """Plant parameters: pantograph geometry, board half-width (m, square board centred on E),
-    the singularity margin (1) below which a step is refused, the largest joint speed a motor
-    accepts (rad/s) and what happens to a faster command (`speed_limit_mode` "refuse": the step is
-    refused; "saturate": the speed is clamped), the ball radius (m, for its orientation only), and
+    the singularity margin (1) at or below which a step is refused, the largest joint speed a motor
+    accepts (rad/s) and what happens to a faster command (`speed_limit_mode`: REFUSE the step or
+    SATURATE the speed), the ball radius (m, for its orientation only), and
     two imperfections, ideal by default: `rolling_ratio` (1; ball centre velocity over the board
     velocity at the contact, 1/2 without slip, eq. 12-13) and `motor_lag` (s; time constant of a
     first-order lag from each commanded joint speed to the speed the motor delivers, 0: none)."""
 
     geometry: Geometry = group(Geometry)
-    board_half_width: float = var(0.15, "m", "half-width of the square board centred on E", positive, "finite and > 0")
-    min_margin: float = internal(
-        1e-3, "the controller keeps its own, larger margin", lambda m: 0.0 <= m < 1.0, "in [0, 1)"
-    )
+    board_half_width: float = var(0.15, "m", "half-width of the square board centred on E", POSITIVE)
+    margin_limit: float = internal(1e-3, "the controller keeps its own, larger margin", UNIT)
     max_joint_speed: float = var(
-        50.0, "rad/s", "largest |q_dot| a motor accepts; a faster command is refused", positive, "finite and > 0"
+        50.0, "rad/s", "largest |q_dot| a motor accepts; a faster command is refused", POSITIVE
     )
-    speed_limit_mode: str = var(
-        "refuse",
+    speed_limit_mode: SpeedLimitMode = var(
+        SpeedLimitMode.REFUSE,
         None,
         "a joint speed beyond max_joint_speed: 0 refuses the step, 1 saturates the speed",
-        lambda mode: mode in SPEED_LIMIT_MODES,
-        " or ".join(SPEED_LIMIT_MODES),
-        codec=Names(SPEED_LIMIT_MODES),
+        OneOf.of(SpeedLimitMode),
     )
-    ball_radius: float = var(0.02, "m", "ball radius (its orientation only)", positive, "finite and > 0")
+    ball_radius: float = var(0.02, "m", "ball radius (its orientation only)", POSITIVE)
     rolling_ratio: float = var(
         0.5,
         "1",
         "ball centre velocity over the board velocity at the contact (0.5: no slip)",
-        lambda rho: 0.0 < rho <= 1.0,
-        "in (0, 1]",
+        Interval(0.0, 1.0, low_open=True),
     )
     motor_lag: float = var(
-        0.0,
-        "s",
-        "time constant of each motor's first-order lag behind its commanded speed (0: none)",
-        lambda lag: 0.0 <= lag <= 10.0,
-        "in [0, 10]",
+        0.0, "s", "time constant of each motor's first-order lag behind its commanded speed (0: none)", Interval(0, 10)
     )
 
     def __post_init__(self) -> None:
@@ -161,25 +159,25 @@ def _where(params: PlantParams, state: PlantState) -> str:
 
 
 def _check_margin(params: PlantParams, pose: Pose) -> None:
-    if pose.margin <= params.min_margin:
+    if pose.margin <= params.margin_limit:
         raise SingularityError(
             f"pantograph singularity at E = ({pose.xe:.6g}, {pose.ye:.6g}) m: serial_1 = {pose.serial_1:.3g}, "
-            f"serial_2 = {pose.serial_2:.3g}, parallel = {pose.parallel:.3g}, allowed > {params.min_margin:g}"
+            f"serial_2 = {pose.serial_2:.3g}, parallel = {pose.parallel:.3g}, allowed > {params.margin_limit:g}"
         )
 
 
 def _applied(params: PlantParams, q1_dot: float, q2_dot: float, q3_dot: float) -> tuple[float, float, float]:
     """The joint speeds the motors are asked for (rad/s): refused beyond max_joint_speed, or clamped to it
-    (speed_limit_mode "saturate"); a speed that is not a number is always refused."""
+    (speed_limit_mode SATURATE); a speed that is not a number is always refused."""
     v_max = params.max_joint_speed
     if -v_max <= q1_dot <= v_max and -v_max <= q2_dot <= v_max and -v_max <= q3_dot <= v_max:
         return q1_dot, q2_dot, q3_dot
     commanded = (("q1_dot", q1_dot), ("q2_dot", q2_dot), ("q3_dot", q3_dot))
     name, value = next((n, v) for n, v in commanded if not -v_max <= v <= v_max)
-    if params.speed_limit_mode == "refuse" or any(math.isnan(v) for _, v in commanded):
+    if params.speed_limit_mode == SpeedLimitMode.REFUSE or any(math.isnan(v) for _, v in commanded):
         raise ValueError(
             f"{name} = {value!r} rad/s: must be within +/-{v_max:g} rad/s (max_joint_speed, "
-            f"speed_limit_mode {params.speed_limit_mode!r})"
+            f"speed_limit_mode {params.speed_limit_mode.name.lower()!r})"
         )
     return tuple(min(max(v, -v_max), v_max) for _, v in commanded)
 
@@ -234,7 +232,7 @@ def step(
     u = _applied(params, q1_dot, q2_dot, q3_dot)
     if not 0.0 < h < math.inf:
         raise ValueError(f"h = {h!r} s: must be finite and > 0")
-    g, lag, rho, min_margin = params.geometry, params.motor_lag, params.rolling_ratio, params.min_margin
+    g, lag, rho, margin_limit = params.geometry, params.motor_lag, params.rolling_ratio, params.margin_limit
     pose0 = forward(g, state.q1, state.q2)
     if not _on_board(params, pose0.phi1 + state.q3, state.xb, state.yb):
         raise KinematicsError(f"the ball has left the board ({_where(params, state)})")
@@ -255,7 +253,7 @@ def step(
         rates = []
         for weight, b1, b2, b3, r1, r2, r3 in nodes:
             p = forward(g, q1 + b1, q2 + b2)
-            if p.margin <= min_margin:
+            if p.margin <= margin_limit:
                 _check_margin(params, p)
             e_dot = complex(p.j11 * r1 + p.j12 * r2, p.j21 * r1 + p.j22 * r2)
             integral += weight * cmath.exp(complex(0.0, -rho * (p.phi1 + q3 + b3 - theta0))) * e_dot  # eq. 12-13
@@ -263,7 +261,7 @@ def step(
                 rates.append((e_dot, p.dphi1_dq1 * r1 + p.dphi1_dq2 * r2 + r3))
         q1n, q2n, q3n = q1 + a1, q2 + a2, q3 + a3
         pose1 = forward(g, q1n, q2n)
-        if pose1.margin <= min_margin:
+        if pose1.margin <= margin_limit:
             _check_margin(params, pose1)
         rot = cmath.exp(complex(0.0, rho * (pose1.phi1 + q3n - theta0)))
         z1 = rot * (z - (1.0 - rho) * dt * integral)
@@ -312,25 +310,43 @@ def _turn_ball(
     return orientation.advance(quat, (rx, ry, rz)), turned + math.sqrt(rx * rx + ry * ry + rz * rz)
 
 
+class JointSpeeds(NamedTuple):
+    """The plant's inputs: the joint speeds (rad/s) held over a step."""
+
+    q1_dot: Annotated[float, Signal("rad/s", "Motor 1 speed (link 1 of Arm 1)")] = 0.0
+    q2_dot: Annotated[float, Signal("rad/s", "Motor 2 speed (link 1 of Arm 2)")] = 0.0
+    q3_dot: Annotated[float, Signal("rad/s", "Motor 3 speed (board relative to Arm 1's distal link)")] = 0.0
+
+
+BALL_Q = Array("ball_q", "ball orientation quaternion (body to world axes, identity at the start)")
+# the parameters an output's initial value is calculated from (the pose's, from the initial pose)
+_POSE = ("l", "d", "xe0", "ye0")
+
+
 class PlantOutputs(NamedTuple):
     """What the plant shows: angles (rad), board pose (m, rad), ball (m) and flags."""
 
-    q1: Annotated[float, Signal("rad", "absolute angle of link 1 of Arm 1")]
-    q2: Annotated[float, Signal("rad", "absolute angle of link 1 of Arm 2")]
-    q3: Annotated[float, Signal("rad", "board angle relative to Arm 1's distal link")]
-    xe: Annotated[float, Signal("m", "board centre E, x")]
-    ye: Annotated[float, Signal("m", "board centre E, y")]
-    theta_e: Annotated[float, Signal("rad", "board angle, phi1 + q3")]
-    xb: Annotated[float, Signal("m", "ball centre relative to E, world x")]
-    yb: Annotated[float, Signal("m", "ball centre relative to E, world y")]
-    x_ball: Annotated[float, Signal("m", "ball centre, world x")]
-    y_ball: Annotated[float, Signal("m", "ball centre, world y")]
-    on_board: Annotated[bool, Signal(None, "ball centre within the board")]
-    singularity_margin: Annotated[float, Signal("1", "smallest pantograph singularity measure (0 = singular)")]
-    ball_qw: Annotated[float, Signal("1", "ball orientation quaternion (body to world axes, identity at the start), w")]
-    ball_qx: Annotated[float, Signal("1", "ball orientation quaternion, x")]
-    ball_qy: Annotated[float, Signal("1", "ball orientation quaternion, y")]
-    ball_qz: Annotated[float, Signal("1", "ball orientation quaternion, z")]
+    q1: Annotated[float, Signal("rad", "absolute angle of link 1 of Arm 1", initial=_POSE)]
+    q2: Annotated[float, Signal("rad", "absolute angle of link 1 of Arm 2", initial=_POSE)]
+    q3: Annotated[float, Signal("rad", "board angle relative to Arm 1's distal link", initial=(*_POSE, "theta_e0"))]
+    xe: Annotated[float, Signal("m", "board centre E, x", initial=_POSE)]
+    ye: Annotated[float, Signal("m", "board centre E, y", initial=_POSE)]
+    theta_e: Annotated[float, Signal("rad", "board angle, phi1 + q3", initial=(*_POSE, "theta_e0"))]
+    xb: Annotated[float, Signal("m", "ball centre relative to E, world x", initial=("xb0",))]
+    yb: Annotated[float, Signal("m", "ball centre relative to E, world y", initial=("yb0",))]
+    x_ball: Annotated[float, Signal("m", "ball centre, world x", initial=(*_POSE, "xb0"))]
+    y_ball: Annotated[float, Signal("m", "ball centre, world y", initial=(*_POSE, "yb0"))]
+    on_board: Annotated[
+        bool,
+        Signal(None, "ball centre within the board", initial=(*_POSE, "theta_e0", "xb0", "yb0", "board_half_width")),
+    ]
+    singularity_margin: Annotated[
+        float, Signal("1", "smallest pantograph singularity measure (0 = singular)", initial=_POSE)
+    ]
+    ball_qw: Annotated[float, Signal("1", f"{BALL_Q.description}, w", BALL_Q)]
+    ball_qx: Annotated[float, Signal("1", "ball orientation quaternion, x", BALL_Q)]
+    ball_qy: Annotated[float, Signal("1", "ball orientation quaternion, y", BALL_Q)]
+    ball_qz: Annotated[float, Signal("1", "ball orientation quaternion, z", BALL_Q)]
     ball_angle: Annotated[
         float, Signal("rad", "angle the ball has rolled through since the start (integral of |omega|)")
     ]
@@ -375,12 +391,14 @@ __all__ = [
     "BallLeftBoard",
     "InitialPose",
     "KinematicsError",
+    "BALL_Q",
+    "JointSpeeds",
     "OUTPUT_DOC",
-    "SPEED_LIMIT_MODES",
     "PlantOutputs",
     "PlantParams",
     "PlantState",
     "SingularityError",
+    "SpeedLimitMode",
     "initial_state",
     "outputs",
     "step",

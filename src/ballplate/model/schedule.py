@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from . import linalg
-from .declared import check, internal, positive, var
+from .declared import NOT_NEGATIVE, POSITIVE, UNIT, check, internal, var
 from .lq import LqWeights, closed_loop, lq_gains
 from .pantograph import Geometry
 
@@ -43,37 +43,29 @@ FAMILY = (
 Rows = list[tuple[float, ...]]  # a path: one tuple per sample
 
 
+def ball_edge_within_board(limits: Limits) -> str | None:
+    """The edge distance a path keeps must leave some board."""
+    if limits.ball_edge < limits.board_half_width:
+        return None
+    return f"ball_edge = {limits.ball_edge!r} m: must be in [0, board_half_width)"
+
+
 @dataclass(frozen=True)
 class Limits:
     """What a predicted path must keep: the smallest singularity margin (1), the ball's distance
     from the board edge (m, board of half-width board_half_width), the largest joint speed (rad/s)
     and board speed (m/s); grid: the tau step at which the path is checked (rad)."""
 
-    min_margin: float = var(
-        0.2,
-        "1",
-        "smallest singularity margin a scheduled path may reach",
-        lambda m: 0 <= m < 1,
-        "in [0, 1)",
-        name="safe_margin",
+    safe_margin: float = var(0.2, "1", "smallest singularity margin a scheduled path may reach", UNIT)
+    board_half_width: float = var(0.15, "m", "half-width of the plant's board (as the plant)", POSITIVE)
+    ball_edge: float = var(0.02, "m", "closest a scheduled path may bring the ball to the board edge", NOT_NEGATIVE)
+    max_joint_speed: float = var(50.0, "rad/s", "largest joint speed a scheduled path may need", POSITIVE)
+    max_board_speed: float = var(1.5, "m/s", "largest board speed a scheduled path may need", POSITIVE)
+    grid: float = internal(
+        0.02, "the tau step at which a path is checked, rad", POSITIVE._replace(text="finite and > 0 rad")
     )
-    board_half_width: float = var(
-        0.15, "m", "half-width of the plant's board (as the plant)", positive, "finite and > 0"
-    )
-    ball_edge: float = var(
-        0.02,
-        "m",
-        "closest a scheduled path may bring the ball to the board edge",
-        lambda e, limits: 0 <= e < limits.board_half_width,
-        "in [0, board_half_width)",
-    )
-    max_joint_speed: float = var(
-        50.0, "rad/s", "largest joint speed a scheduled path may need", positive, "finite and > 0"
-    )
-    max_board_speed: float = var(
-        1.5, "m/s", "largest board speed a scheduled path may need", positive, "finite and > 0"
-    )
-    grid: float = internal(0.02, "the tau step at which a path is checked, rad", positive, "finite and > 0 rad")
+
+    RULES = (ball_edge_within_board,)  # rules across fields (declared.py)
 
     def __post_init__(self) -> None:
         check(self)
@@ -225,7 +217,7 @@ def keeps_limits(
         safe = safe and abs(x) <= edge and abs(y) <= edge and q_dot <= max_q and math.hypot(vx, vy) <= max_v
     if smallest == math.inf:
         smallest = 1.0
-    return smallest, safe and smallest >= limits.min_margin
+    return smallest, safe and smallest >= limits.safe_margin
 
 
 def _linspace(start: float, stop: float, num: int) -> list[float]:

@@ -6,7 +6,7 @@ turned into world axes with the exact encoder angles, so noise and latency act o
 (xb, yb) from E (m, world axes) and on the orientation (a camera's estimate of the ball's
 markings) only; the joint encoders are exact. Ideal by default: the reading is the truth, bit for bit.
 
-- noise: independent zero-mean Gaussian samples of standard deviation noise_std (m) on xb and yb,
+- noise: independent zero-mean Gaussian samples of standard deviation sensor_noise (m) on xb and yb,
   drawn from a counter-based generator (splitmix64 of the seed and the sample index, Box-Muller),
   so the n-th reading's noise depends on (seed, n) only: reruns, rollback and checkpoints repeat it
   bit for bit, and the sensor's whole state is the sample index and the readings in the pipe.
@@ -14,7 +14,7 @@ markings) only; the joint encoders are exact. Ideal by default: the reading is t
   rotation vector has independent zero-mean Gaussian components of standard deviation
   orientation_noise (deg), from a second stream of the same generator (the position noise is the
   same with or without it).
-- latency: delay_steps whole communication steps, the same for the whole reading; until that many
+- latency: sensor_delay whole communication steps, the same for the whole reading; until that many
   readings exist the sensor repeats its first one.
 """
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from typing import Annotated, NamedTuple
 
 from . import orientation
-from .declared import Signal, check, signal_docs, var
+from .declared import NOT_NEGATIVE, Array, Interval, Signal, check, signal_docs, var
 
 _MASK = (1 << 64) - 1
 _TWO_PI = 2.0 * math.pi
@@ -37,37 +37,18 @@ class SensorParams:
     """Ball sensor: noise standard deviation (m) on each axis of the offset, its seed, latency
     (communication steps), noise standard deviation (deg) of the orientation about each world axis."""
 
-    noise_std: float = var(
-        0.0,
-        "m",
-        "standard deviation of the ball sensor's noise, each axis",
-        lambda s: math.isfinite(s) and s >= 0.0,
-        "finite and >= 0",
-        name="sensor_noise",
+    sensor_noise: float = var(0.0, "m", "standard deviation of the ball sensor's noise, each axis", NOT_NEGATIVE)
+    sensor_seed: int = var(
+        1, None, "seed of the ball sensor's noise", Interval(0, 2**63, high_open=True), unsigned=True
     )
-    seed: int = var(
-        1,
-        None,
-        "seed of the ball sensor's noise",
-        lambda n: 0 <= n < 2**63,
-        "in [0, 2^63)",
-        name="sensor_seed",
-        unsigned=True,
-    )
-    delay_steps: int = var(
+    sensor_delay: int = var(
         0,
         None,
         "latency of the ball sensor, communication steps",
-        lambda n: 0 <= n <= 1000,
-        "a whole number of steps in [0, 1000]",
-        name="sensor_delay",
+        Interval(0, 1000, text="a whole number of steps in [0, 1000]"),
     )
     orientation_noise: float = var(
-        0.0,
-        "deg",
-        "standard deviation of the sensed orientation's error about each world axis",
-        lambda s: math.isfinite(s) and 0.0 <= s <= 10.0,
-        "in [0, 10]",
+        0.0, "deg", "standard deviation of the sensed orientation's error about each world axis", Interval(0.0, 10.0)
     )
 
     def __post_init__(self) -> None:
@@ -75,7 +56,11 @@ class SensorParams:
 
     @property
     def ideal(self) -> bool:
-        return self.noise_std == 0.0 and self.delay_steps == 0 and self.orientation_noise == 0.0
+        return self.sensor_noise == 0.0 and self.sensor_delay == 0 and self.orientation_noise == 0.0
+
+
+BALL_Q_SENSED = Array("ball_q_sensed", "ball orientation quaternion as the sensor reports it (noise, latency)")
+_NOISE = ("sensor_noise", "sensor_seed")  # the parameters an initial reading is calculated from, besides the truth
 
 
 class SensorOutputs(NamedTuple):
@@ -83,17 +68,51 @@ class SensorOutputs(NamedTuple):
     reports them."""
 
     xb_sensed: Annotated[
-        float, Signal("m", "ball centre relative to E, world x, as the ball sensor reports it (noise, latency)")
+        float,
+        Signal(
+            "m",
+            "ball centre relative to E, world x, as the ball sensor reports it (noise, latency)",
+            initial=("xb0", *_NOISE),
+        ),
     ]
     yb_sensed: Annotated[
-        float, Signal("m", "ball centre relative to E, world y, as the ball sensor reports it (noise, latency)")
+        float,
+        Signal(
+            "m",
+            "ball centre relative to E, world y, as the ball sensor reports it (noise, latency)",
+            initial=("yb0", *_NOISE),
+        ),
     ]
     ball_qw_sensed: Annotated[
-        float, Signal("1", "ball orientation quaternion as the sensor reports it (noise, latency), w")
+        float, Signal("1", f"{BALL_Q_SENSED.description}, w", BALL_Q_SENSED, ("orientation_noise", "sensor_seed"))
     ] = 1.0
-    ball_qx_sensed: Annotated[float, Signal("1", "ball orientation quaternion as the sensor reports it, x")] = 0.0
-    ball_qy_sensed: Annotated[float, Signal("1", "ball orientation quaternion as the sensor reports it, y")] = 0.0
-    ball_qz_sensed: Annotated[float, Signal("1", "ball orientation quaternion as the sensor reports it, z")] = 0.0
+    ball_qx_sensed: Annotated[
+        float,
+        Signal(
+            "1",
+            "ball orientation quaternion as the sensor reports it, x",
+            BALL_Q_SENSED,
+            ("orientation_noise", "sensor_seed"),
+        ),
+    ] = 0.0
+    ball_qy_sensed: Annotated[
+        float,
+        Signal(
+            "1",
+            "ball orientation quaternion as the sensor reports it, y",
+            BALL_Q_SENSED,
+            ("orientation_noise", "sensor_seed"),
+        ),
+    ] = 0.0
+    ball_qz_sensed: Annotated[
+        float,
+        Signal(
+            "1",
+            "ball orientation quaternion as the sensor reports it, z",
+            BALL_Q_SENSED,
+            ("orientation_noise", "sensor_seed"),
+        ),
+    ] = 0.0
 
 
 SENSOR_DOC = signal_docs(SensorOutputs)  # unit and description of each field
@@ -122,7 +141,7 @@ class Sensor:
     def __init__(self, params: SensorParams | None = None) -> None:
         self.params = params or SensorParams()
         self.samples = 0  # readings taken
-        self.pipe: list[tuple] = []  # the last delay_steps + 1 noisy readings (xb, yb, qw, qx, qy, qz), oldest first
+        self.pipe: list[tuple] = []  # the last sensor_delay + 1 noisy readings (xb, yb, qw, qx, qy, qz), oldest first
 
     def read(self, xb: float, yb: float, q: tuple = orientation.IDENTITY) -> SensorOutputs:
         """Take the reading of the true offset (m) and orientation q at this sample and report the one due now."""
@@ -130,16 +149,16 @@ class Sensor:
         if p.ideal:
             self.samples += 1
             return SensorOutputs(xb, yb, *q)
-        if p.noise_std > 0.0:
-            nx, ny = gaussian_pair(p.seed, self.samples)
-            xb, yb = xb + p.noise_std * nx, yb + p.noise_std * ny
+        if p.sensor_noise > 0.0:
+            nx, ny = gaussian_pair(p.sensor_seed, self.samples)
+            xb, yb = xb + p.sensor_noise * nx, yb + p.sensor_noise * ny
         if p.orientation_noise > 0.0:
-            stream, k = p.seed ^ _ORIENTATION_STREAM, math.radians(p.orientation_noise)
+            stream, k = p.sensor_seed ^ _ORIENTATION_STREAM, math.radians(p.orientation_noise)
             (n1, n2), (n3, _) = gaussian_pair(stream, 2 * self.samples), gaussian_pair(stream, 2 * self.samples + 1)
             q = orientation.advance(q, (k * n1, k * n2, k * n3))
         self.samples += 1
         self.pipe.append((xb, yb, *q))
-        if len(self.pipe) > p.delay_steps + 1:
+        if len(self.pipe) > p.sensor_delay + 1:
             del self.pipe[0]
         return SensorOutputs(*self.pipe[0])
 
@@ -153,4 +172,4 @@ class Sensor:
         self.pipe = [tuple(float(v) for v in (*r, *orientation.IDENTITY[len(r) - 2 :])) for r in state["pipe"]]
 
 
-__all__ = ["SENSOR_DOC", "Sensor", "SensorOutputs", "SensorParams", "gaussian_pair"]
+__all__ = ["BALL_Q_SENSED", "SENSOR_DOC", "Sensor", "SensorOutputs", "SensorParams", "gaussian_pair"]

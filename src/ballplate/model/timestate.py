@@ -28,8 +28,8 @@ __all__ = [  # the contract (contract.py) with the controller
     "LAND_TOL",
     "LOOP",
     "MEASUREMENT_DOC",
-    "ORIENTATION_MODES",
-    "TURN_RULES",
+    "OrientationMode",
+    "TurnRule",
     "Command",
     "ControllerParams",
     "ControllerState",
@@ -40,6 +40,7 @@ __all__ = [  # the contract (contract.py) with the controller
 import cmath
 import math
 import sys
+from collections.abc import Sequence
 from typing import NamedTuple
 
 from . import loops, plant, schedule
@@ -48,15 +49,15 @@ from .contract import (
     COMMAND_DOC,
     LOOP,
     MEASUREMENT_DOC,
-    ORIENTATION_MODES,
-    TURN_RULES,
     Command,
     ControllerParams,
     ControllerState,
     Measurement,
+    OrientationMode,
+    TurnRule,
     as_rows,
 )
-from .lq import closed_loop, lq_gains
+from .lq import LqWeights, closed_loop, lq_gains
 from .pantograph import Geometry, KinematicsError, forward, forward_or_none, joint_speeds
 
 LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
@@ -89,9 +90,10 @@ def _landing(back: schedule.Modes, xi: tuple[float, float, float, float], tau: f
 class TimeStateController:
     """Sampled time-state controller: reads the plant at t_k and commands joint speeds for [t_k, t_k + h]."""
 
-    def __init__(self, params: ControllerParams | None = None) -> None:
+    def __init__(self, params: ControllerParams | None = None, family: Sequence[LqWeights] = schedule.FAMILY) -> None:
+        """The controller with `params`; the scheduler's designs are the first family_size of `family`."""
         self.params = p = params or ControllerParams()
-        self.k_plus, self.k_minus = lq_gains(p.Q, p.R)
+        self.k_plus, self.k_minus = lq_gains(*p.weights.matrices())
         self._fixed = _excursions(
             self.k_plus,
             self.k_minus,
@@ -99,10 +101,12 @@ class TimeStateController:
             schedule.Modes(closed_loop(self.k_minus)),
         )
         self._modes = self._fixed[1].landing
-        self.designs = [schedule.Design(w) for w in p.family] if p.turn_rule == "scheduled" else []
+        self.designs = (
+            [schedule.Design(w) for w in family[: p.family_size]] if p.turn_rule == TurnRule.SCHEDULED else []
+        )
         self._family = [_excursions(d.k_plus, d.k_minus, d.up, d.down) for d in self.designs]
         # for command_delay = 1: the plant's motion, without its singularity guard or (in effect) board edge
-        self._plant_model = plant.PlantParams(p.geometry, board_half_width=sys.float_info.max, min_margin=0.0)
+        self._plant_model = plant.PlantParams(p.geometry, board_half_width=sys.float_info.max, margin_limit=0.0)
         self.state = ControllerState()
 
     def reset(self) -> None:
@@ -126,11 +130,11 @@ class TimeStateController:
         """
         p, st = self.params, self.state
         _check_measurement(p.geometry, y, h)
-        if p.orientation_mode != "position" and not st.q_moved:
+        if p.orientation_mode != OrientationMode.POSITION and not st.q_moved:
             loops.watch(p, st, y)
         if p.command_delay == AUTO_DELAY and st.theta_prev is not None:
             self._detect_delay(y.theta_e)
-        if st.elapsed >= p.time_budget and not self._done():  # out of time: hold still, wherever it is
+        if st.elapsed >= p.budget and not self._done():  # out of time: hold still, wherever it is
             st.holding, st.phase = True, 0
         st.elapsed += h
         delay = st.delay if p.command_delay == AUTO_DELAY else p.command_delay
@@ -169,7 +173,9 @@ class TimeStateController:
     def _done(self) -> bool:
         """Stopped at the goal: the position, and the orientation as orientation_mode asks."""
         st = self.state
-        return st.converged and st.phase == 0 and (self.params.orientation_mode == "position" or st.oriented)
+        return (
+            st.converged and st.phase == 0 and (self.params.orientation_mode == OrientationMode.POSITION or st.oriented)
+        )
 
     def _detect_delay(self, theta_e: float) -> None:
         """Which command moved the board since the last sample: the last one (delay 0) or the one before (1);
@@ -242,8 +248,7 @@ class TimeStateController:
         p, st = self.params, self.state
         if st.holding:
             return
-        restart = p.eps_stop if p.eps_restart is None else p.eps_restart
-        if st.converged and chi_norm > restart:  # moved off the goal since the stop: start over
+        if st.converged and chi_norm > p.restart_threshold:  # moved off the goal since the stop: start over
             st.started = st.converged = False
         if not st.started:
             st.started = True
@@ -255,7 +260,7 @@ class TimeStateController:
         if st.phase == sigma and sigma * tau > 0.0:
             if self.designs and sigma * tau >= st.recheck_at:
                 self._recheck(xi, tau)
-            bounded = sigma * tau >= p.tau_max and p.turn_rule != "paper"
+            bounded = sigma * tau >= p.tau_max and p.turn_rule != TurnRule.PAPER
             if bounded or self._small(xi, tau) <= p.turn_margin * p.eps_stop:
                 st.phase, st.switches = -sigma, st.switches + 1
         elif st.phase == -sigma and sigma * tau <= LAND_TOL:
@@ -269,7 +274,7 @@ class TimeStateController:
     def _small(self, xi: tuple, tau: float) -> float:
         """What the turn test compares with turn_margin eps_stop: its predicted landing, or for the
         paper's literal rule |xi| / turn_margin (that is, |xi| itself against eps_stop)."""
-        if self.params.turn_rule == "paper":
+        if self.params.turn_rule == TurnRule.PAPER:
             return math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2) * self.params.turn_margin
         return _landing(self._excursion().landing, xi, tau)
 
@@ -322,7 +327,7 @@ class TimeStateController:
         if st.phase == LOOP:
             return self._fly(y, h, delay, chi_norm, errors)
         self._turn_or_land(xi, tau, chi_norm)
-        if p.orientation_mode != "position" and st.phase == 0 and st.converged and not st.holding:
+        if p.orientation_mode != OrientationMode.POSITION and st.phase == 0 and st.converged and not st.holding:
             loops.check_live(p, st)
             seen = loops.averaged(p, st, y)
             if seen is not None:
@@ -343,7 +348,7 @@ class TimeStateController:
         pose = forward(p.geometry, y.q1, y.q2)
         if not delay:  # (predicted inputs are consistent by construction)
             self._check_consistent(pose, y)
-        q1_dot, q2_dot = joint_speeds(pose, mu1 * mu3, mu2 * mu3, p.min_margin)  # eq. 22-24
+        q1_dot, q2_dot = joint_speeds(pose, mu1 * mu3, mu2 * mu3, p.margin_limit)  # eq. 22-24
         phi1_next = forward(p.geometry, y.q1 + q1_dot * h, y.q2 + q2_dot * h).phi1
         q3_dot = mu3 - (phi1_next - pose.phi1) / h  # eq. 26-27 with theta_e = phi1 + q3
         return Command(
