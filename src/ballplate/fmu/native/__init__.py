@@ -12,7 +12,9 @@ each wrapper shipping beside the loader as MODEL.pythonfmu.so, and `wrapper.c` i
 (the wrapper's functions looked up once). Both include the FMI standard's headers, kept in
 `vendor/fmi/` (its README says from where), which declare every function they define. In the
 self-contained kind, `runtime.c` starts the Python runtime the FMU carries (fmu/runtime.py),
-compiled with that Python's headers. `compile_loader` builds it with the system C compiler.
+compiled with that Python's headers. Every one of these files uses `pyhost_common.c` (and `.h`),
+the leaf that uses none of them: the messages for the host's logger (`pyhost_put`, `pyhost_append`,
+`pyhost_fail`). `compile_loader` builds it with the system C compiler.
 """
 
 from __future__ import annotations
@@ -25,9 +27,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-PYHOST_SOURCES = ("pyhost.c", "pyhost_find.c", "pyhost_start.c")
+PYHOST_SOURCES = ("pyhost_common.c", "pyhost.c", "pyhost_find.c", "pyhost_start.c")
 SOURCES = {2: (*PYHOST_SOURCES, "wrapper.c", "fmi2.c"), 3: (*PYHOST_SOURCES, "wrapper.c", "fmi3.c")}  # by FMI version
-HEADERS = ("pyhost.h", "pyhost_internal.h", "wrapper.h")
+HEADERS = ("pyhost_common.h", "pyhost.h", "pyhost_internal.h", "wrapper.h")
 STANDARD_HEADERS = {
     2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),  # in FMI_HEADERS
     3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),

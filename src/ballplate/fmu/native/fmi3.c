@@ -13,7 +13,6 @@
 
 #include <pthread.h>
 #include <stddef.h>
-#include <stdio.h>
 #include <stdlib.h>
 
 typedef const fmi3ValueReference *VRS;
@@ -173,7 +172,7 @@ static void refuse(fmi3Instance c, const char *function, const char *why)
     while (entry && entry->instance != c) entry = entry->next;
     if (entry && entry->log) {
         char message[512];
-        snprintf(message, sizeof message, "%s: not supported by this FMU: %s", function, why);
+        pyhost_put(message, sizeof message, "%s: not supported by this FMU: %s", function, why);
         entry->log(entry->environment, fmi3Error, "logStatusError", message);
     }
     pthread_mutex_unlock(&lock);

@@ -33,7 +33,6 @@
 #include <dlfcn.h>
 #include <errno.h>
 #include <pthread.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -58,53 +57,22 @@ __attribute__((constructor)) static void remember_self_path(void)
 
 const char *pyhost_choice(void) { return choice; }
 
-/* -- messages (declared in pyhost_internal.h) --------------------------------------------- */
-
-void put(char *buffer, size_t size, const char *format, ...)
-{
-    va_list args;
-    va_start(args, format);
-    vsnprintf(buffer, size, format, args);
-    va_end(args);
-}
-
-void append(char *buffer, size_t size, const char *format, ...)
-{
-    size_t used = strlen(buffer);
-    if (used + 1 >= size) return;
-    va_list args;
-    va_start(args, format);
-    vsnprintf(buffer + used, size - used, format, args);
-    va_end(args);
-}
-
-int fail(pyhost_report report, void *context, const char *format, ...)
-{
-    static char message[MESSAGE_SIZE];
-    va_list args;
-    va_start(args, format);
-    vsnprintf(message, sizeof message, format, args);
-    va_end(args);
-    report(context, PYHOST_ERROR, message);
-    return -1;
-}
-
 /* -- which Python ------------------------------------------------------------------------ */
 
 static int fail_no_python(pyhost_report report, void *context, const char *tried)
 {
-    return fail(report, context, "ballplate: no Python found to run this FMU (it needs Python 3.%d or newer and "
-                "its shared libpython). Tried:%s\nTo fix it: set %s to a python3 executable (for example a virtual "
-                "environment's bin/python), or to that Python's libpython3.X.so; or install a Python 3.%d+ with a "
-                "shared libpython (or use the self-contained kind of FMU, which needs no Python).",
-                PYHOST_MIN_MINOR, tried, PYHOST_ENV, PYHOST_MIN_MINOR);
+    return pyhost_fail(report, context, "ballplate: no Python found to run this FMU (it needs Python 3.%d or newer "
+                       "and its shared libpython). Tried:%s\nTo fix it: set %s to a python3 executable (for example a "
+                       "virtual environment's bin/python), or to that Python's libpython3.X.so; or install a Python "
+                       "3.%d+ with a shared libpython (or use the self-contained kind of FMU, which needs no Python).",
+                       PYHOST_MIN_MINOR, tried, PYHOST_ENV, PYHOST_MIN_MINOR);
 }
 
 /* Make sure the process has a usable, running Python; 0 if so (choice says which), else -1. */
 static int prepare_python(pyhost_report report, void *context)
 {
     /* static, not on the caller's (maybe small) stack: only one thread is here at a time (load_lock) */
-    static char name[PATH_MAX], why[400], where[PATH_MAX + 40], tried[MESSAGE_SIZE / 2];
+    static char name[PATH_MAX], why[400], where[PATH_MAX + 40], tried[PYHOST_MESSAGE_SIZE / 2];
     static python_t py;
     tried[0] = '\0';
     void *lib = pyhost_python_in_process(name, sizeof name);
@@ -112,31 +80,32 @@ static int prepare_python(pyhost_report report, void *context)
         cpython_t api;
         int major = 0, minor = 0;
         if (pyhost_resolve(lib, &api, why, sizeof why) != 0 || sscanf(api.GetVersion(), "%d.%d", &major, &minor) != 2)
-            return fail(report, context, "ballplate: this process has a Python (%s) that cannot be used: it lacks %s",
-                        name, why);
+            return pyhost_fail(report, context, "ballplate: this process has a Python (%s) that cannot be used: it "
+                               "lacks %s", name, why);
         if (major != 3 || minor < PYHOST_MIN_MINOR)
-            return fail(report, context, "ballplate: this process already has Python %d.%d (%s), and this FMU "
-                        "needs Python 3.%d or newer; one process cannot hold two Pythons. Run the FMU in a host "
-                        "process without Python, or with Python 3.%d or newer.", major, minor, name, PYHOST_MIN_MINOR,
-                        PYHOST_MIN_MINOR);
+            return pyhost_fail(report, context, "ballplate: this process already has Python %d.%d (%s), and this "
+                               "FMU needs Python 3.%d or newer; one process cannot hold two Pythons. Run the FMU in a "
+                               "host process without Python, or with Python 3.%d or newer.", major, minor, name,
+                               PYHOST_MIN_MINOR, PYHOST_MIN_MINOR);
         /* an FMU's own runtime that did not start (or is being started by another FMU's loader on
          * another thread, which the process-wide lock rules out): never start it a second way */
         if (!api.IsInitialized() && strstr(name, "/binaries/") && strstr(name, "/python/libpython"))
-            return fail(report, context, "ballplate: the Python runtime of an FMU in this process (%s) did not "
-                        "start%s%s; this FMU cannot run in this process", name, pyhost_start_failure()[0] ? ": " : "",
-                        pyhost_start_failure());
+            return pyhost_fail(report, context, "ballplate: the Python runtime of an FMU in this process (%s) did "
+                               "not start%s%s; this FMU cannot run in this process", name,
+                               pyhost_start_failure()[0] ? ": " : "", pyhost_start_failure());
         if (api.IsInitialized()) {
-            put(choice, sizeof choice, "ballplate: running in the Python already in this process (%d.%d, %s)",
-                     major, minor, name);
+            pyhost_put(choice, sizeof choice, "ballplate: running in the Python already in this process (%d.%d, %s)",
+                       major, minor, name);
             return 0;
         }
         /* loaded but not started (a preloaded libpython): start it with the home of a Python of its version */
         if (pyhost_choose(minor, &py, where, sizeof where, tried, sizeof tried) != 0)
             return fail_no_python(report, context, tried);
         if (pyhost_start_python(lib, py.executable, why, sizeof why) != 0)
-            return fail(report, context, "ballplate: cannot start the Python in this process (%s): %s", name, why);
-        put(choice, sizeof choice, "ballplate: started the libpython already in this process (%s) as %s "
-                 "(%s)", name, py.executable, where);
+            return pyhost_fail(report, context, "ballplate: cannot start the Python in this process (%s): %s", name,
+                               why);
+        pyhost_put(choice, sizeof choice, "ballplate: started the libpython already in this process (%s) as %s "
+                   "(%s)", name, py.executable, where);
         return 0;
     }
 #ifdef PYHOST_RUNTIME
@@ -147,13 +116,13 @@ static int prepare_python(pyhost_report report, void *context)
         return fail_no_python(report, context, tried);
     lib = dlopen(py.libpython, RTLD_NOW | RTLD_GLOBAL);
     if (!lib)
-        return fail(report, context, "ballplate: cannot load %s of %s (%s): %s", py.libpython, py.executable, where,
-                    dlerror());
+        return pyhost_fail(report, context, "ballplate: cannot load %s of %s (%s): %s", py.libpython, py.executable,
+                           where, dlerror());
     if (pyhost_start_python(lib, py.executable, why, sizeof why) != 0)
-        return fail(report, context, "ballplate: cannot start Python %d.%d from %s: %s", py.major, py.minor,
-                    py.libpython, why);
-    put(choice, sizeof choice, "ballplate: started Python %d.%d of %s (%s), libpython %s",
-             py.major, py.minor, py.executable, where, py.libpython);
+        return pyhost_fail(report, context, "ballplate: cannot start Python %d.%d from %s: %s", py.major, py.minor,
+                           py.libpython, why);
+    pyhost_put(choice, sizeof choice, "ballplate: started Python %d.%d of %s (%s), libpython %s", py.major, py.minor,
+               py.executable, where, py.libpython);
     return 0;
 }
 
@@ -170,13 +139,14 @@ static void *load_wrapper(pyhost_report report, void *context)
     char path[PATH_MAX + 32];
     size_t n = strlen(self_path);
     if (n < 4 || strcmp(self_path + n - 3, ".so") != 0) {
-        fail(report, context, "ballplate: cannot tell where this FMU's binary is (dladdr gave '%s')", self_path);
+        pyhost_fail(report, context, "ballplate: cannot tell where this FMU's binary is (dladdr gave '%s')",
+                    self_path);
         return NULL;
     }
-    put(path, sizeof path, "%.*s%s", (int)(n - 3), self_path, PYHOST_WRAPPER_SUFFIX);
+    pyhost_put(path, sizeof path, "%.*s%s", (int)(n - 3), self_path, PYHOST_WRAPPER_SUFFIX);
     void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
-        fail(report, context, "ballplate: cannot load pythonfmu's wrapper %s: %s", path, dlerror());
+        pyhost_fail(report, context, "ballplate: cannot load pythonfmu's wrapper %s: %s", path, dlerror());
         return NULL;
     }
     /* NULL for a wrapper without it (pythonfmu 0.7.0 and pythonfmu3 0.3.4 have it): nothing to empty */

@@ -7,9 +7,7 @@
 #ifndef BALLPLATE_PYHOST_H
 #define BALLPLATE_PYHOST_H
 
-/* How a message reaches the host's logger: level 0 info, 1 warning, 2 error. */
-enum { PYHOST_INFO, PYHOST_WARNING, PYHOST_ERROR };
-typedef void (*pyhost_report)(void *context, int level, const char *message);
+#include "pyhost_common.h" /* how a message reaches the host's logger: pyhost_report, PYHOST_INFO, ... */
 
 /* The wrapper's dlopen handle, with a usable Python in the process; NULL after reporting why
  * (one error naming what was tried and how to fix it). Safe to call again: once it succeeds, it

@@ -56,7 +56,7 @@ static int spawn_query(const char *exe, pid_t *pid, char *why, size_t why_size)
 {
     int fds[2];
     if (pipe2(fds, O_CLOEXEC) != 0) {
-        put(why, why_size, "cannot make a pipe (%s)", strerror(errno));
+        pyhost_put(why, why_size, "cannot make a pipe (%s)", strerror(errno));
         return -1;
     }
     posix_spawn_file_actions_t actions;
@@ -79,7 +79,7 @@ static int spawn_query(const char *exe, pid_t *pid, char *why, size_t why_size)
     close(fds[1]);
     if (rc != 0) {
         close(fds[0]);
-        put(why, why_size, "cannot run it (%s)", strerror(rc));
+        pyhost_put(why, why_size, "cannot run it (%s)", strerror(rc));
         return -1;
     }
     return fds[0];
@@ -127,7 +127,7 @@ static int run_query(const char *exe, char *out, size_t size, char *why, size_t 
     int status = 0;
     while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
     if (timed_out) {
-        put(why, why_size, "did not answer within %d s", QUERY_SECONDS);
+        pyhost_put(why, why_size, "did not answer within %d s", QUERY_SECONDS);
         return -1;
     }
     return 0; /* the exit status says little (the host may reap children itself): the output decides */
@@ -159,32 +159,32 @@ static void ask(const char *exe, python_t *py)
     char why[300], text[400];
     memset(py, 0, sizeof *py);
     if (run_query(exe, out, sizeof out, why, sizeof why) != 0) {
-        put(py->problem, sizeof py->problem, "%s", why);
+        pyhost_put(py->problem, sizeof py->problem, "%s", why);
         return;
     }
     if (!field(out, "version", text, sizeof text) || sscanf(text, "%d.%d", &py->major, &py->minor) != 2) {
         char first[200] = "";
         sscanf(out, "%199[^\n]", first);
-        put(py->problem, sizeof py->problem, "not a Python that answered (%s)", first[0] ? first : "no output");
+        pyhost_put(py->problem, sizeof py->problem, "not a Python that answered (%s)", first[0] ? first : "no output");
         return;
     }
     field(out, "executable", py->executable, sizeof py->executable);
     field(out, "libpython", py->libpython, sizeof py->libpython);
     if (py->major != 3 || py->minor < PYHOST_MIN_MINOR)
-        put(py->problem, sizeof py->problem, "Python %d.%d, but this FMU needs Python 3.%d or newer",
-                 py->major, py->minor, PYHOST_MIN_MINOR);
+        pyhost_put(py->problem, sizeof py->problem, "Python %d.%d, but this FMU needs Python 3.%d or newer",
+                   py->major, py->minor, PYHOST_MIN_MINOR);
     else if (!py->libpython[0])
-        put(py->problem, sizeof py->problem, "Python %d.%d has no shared libpython (built without "
-                 "--enable-shared; install its libpython3.%d package or use another Python)",
-                 py->major, py->minor, py->minor);
+        pyhost_put(py->problem, sizeof py->problem, "Python %d.%d has no shared libpython (built without "
+                   "--enable-shared; install its libpython3.%d package or use another Python)",
+                   py->major, py->minor, py->minor);
 }
 
 /* A problem for chosen if the process already has libpython 3.minor (minor >= 0) and it is another. */
 static void need_minor(python_t *chosen, int minor)
 {
     if (!chosen->problem[0] && minor >= 0 && chosen->minor != minor)
-        put(chosen->problem, sizeof chosen->problem, "Python 3.%d, but this process already has "
-                 "libpython 3.%d loaded", chosen->minor, minor);
+        pyhost_put(chosen->problem, sizeof chosen->problem, "Python 3.%d, but this process already has "
+                   "libpython 3.%d loaded", chosen->minor, minor);
 }
 
 /* For $BALLPLATE_PYTHON naming a libpython: the python executable of the same installation. */
@@ -196,13 +196,13 @@ static int executable_of_libpython(const char *lib, char *exe, size_t size)
     if (!realpath(lib, real) || sscanf(base, "libpython3.%d", &minor) != 1) return -1;
     for (int up = 2; up <= 3; up++) { /* PREFIX/lib/libpython.. or PREFIX/lib/MULTIARCH/libpython.. */
         char prefix[PATH_MAX];
-        put(prefix, sizeof prefix, "%s", real);
+        pyhost_put(prefix, sizeof prefix, "%s", real);
         for (int i = 0; i < up; i++) {
             char *slash = strrchr(prefix, '/');
             if (!slash || slash == prefix) return -1;
             *slash = '\0';
         }
-        put(exe, size, "%s/bin/python3.%d", prefix, minor);
+        pyhost_put(exe, size, "%s/bin/python3.%d", prefix, minor);
         if (access(exe, X_OK) == 0) return 0;
     }
     return -1;
@@ -217,20 +217,20 @@ static int choose_user(const char *env, int minor, python_t *chosen, char *where
     const char *base = strrchr(env, '/') ? strrchr(env, '/') + 1 : env;
     char exe[PATH_MAX];
     int is_lib = strncmp(base, "libpython", 9) == 0;
-    put(where, where_size, "%s=%s", PYHOST_ENV, env);
+    pyhost_put(where, where_size, "%s=%s", PYHOST_ENV, env);
     if (is_lib && !file_exists(env)) {
-        append(tried, tried_size, "\n  - %s: no such file", where);
+        pyhost_append(tried, tried_size, "\n  - %s: no such file", where);
         return -1;
     }
     if (is_lib && executable_of_libpython(env, exe, sizeof exe) != 0) {
-        append(tried, tried_size, "\n  - %s: no python3.X executable found beside that libpython "
-               "(PREFIX/bin for PREFIX/lib/libpython3.X.so); name the executable instead", where);
+        pyhost_append(tried, tried_size, "\n  - %s: no python3.X executable found beside that libpython "
+                      "(PREFIX/bin for PREFIX/lib/libpython3.X.so); name the executable instead", where);
         return -1;
     }
     ask(is_lib ? exe : env, chosen);
-    if (is_lib && !chosen->problem[0]) put(chosen->libpython, sizeof chosen->libpython, "%s", env);
+    if (is_lib && !chosen->problem[0]) pyhost_put(chosen->libpython, sizeof chosen->libpython, "%s", env);
     need_minor(chosen, minor);
-    if (chosen->problem[0]) append(tried, tried_size, "\n  - %s: %s", where, chosen->problem);
+    if (chosen->problem[0]) pyhost_append(tried, tried_size, "\n  - %s: %s", where, chosen->problem);
     return chosen->problem[0] ? -1 : 0;
 }
 
@@ -246,18 +246,18 @@ static int candidates(candidate_t *list, int capacity)
     const char *build = PYHOST_BUILD_PYTHON;
     if (build[0] && n < capacity) {
         list[n].where = "the interpreter this FMU was built with";
-        put(list[n++].path, PATH_MAX, "%s", build);
+        pyhost_put(list[n++].path, PATH_MAX, "%s", build);
     }
     const char *path_env = getenv("PATH");
     char dirs[8192];
-    put(dirs, sizeof dirs, "%s", path_env ? path_env : "");
+    pyhost_put(dirs, sizeof dirs, "%s", path_env ? path_env : "");
     for (char *save = NULL, *dir = strtok_r(dirs, ":", &save); dir && n < capacity; dir = strtok_r(NULL, ":", &save)) {
-        put(list[n].path, PATH_MAX, "%s/python3", dir);
+        pyhost_put(list[n].path, PATH_MAX, "%s/python3", dir);
         if (access(list[n].path, X_OK) == 0) list[n++].where = "python3 on PATH";
     }
     static const char *const usual[] = {"/usr/local/bin/python3", "/usr/bin/python3"};
     for (size_t i = 0; i < sizeof usual / sizeof *usual && n < capacity; i++) {
-        put(list[n].path, PATH_MAX, "%s", usual[i]);
+        pyhost_put(list[n].path, PATH_MAX, "%s", usual[i]);
         if (access(list[n].path, X_OK) == 0) list[n++].where = "a usual place";
     }
     return n;
@@ -267,37 +267,37 @@ int pyhost_choose(int minor, python_t *chosen, char *where, size_t where_size, c
 {
     const char *env = getenv(PYHOST_ENV);
     if (env && env[0]) return choose_user(env, minor, chosen, where, where_size, tried, tried_size);
-    append(tried, tried_size, "\n  - %s is not set", PYHOST_ENV);
+    pyhost_append(tried, tried_size, "\n  - %s is not set", PYHOST_ENV);
     enum { CAPACITY = 64 };
     candidate_t *list = malloc(CAPACITY * sizeof *list);
     char (*seen)[PATH_MAX] = malloc(CAPACITY * sizeof *seen); /* on the heap: hosts' threads have small stacks */
     if (!list || !seen) {
         free(list);
         free(seen);
-        append(tried, tried_size, "\n  - out of memory");
+        pyhost_append(tried, tried_size, "\n  - out of memory");
         return -1;
     }
     int n = candidates(list, CAPACITY), n_seen = 0, found = -1;
     for (int i = 0; i < n; i++) {
         char real[PATH_MAX];
         if (!realpath(list[i].path, real)) {
-            append(tried, tried_size, "\n  - %s (%s): not found", list[i].path, list[i].where);
+            pyhost_append(tried, tried_size, "\n  - %s (%s): not found", list[i].path, list[i].where);
             continue;
         }
         int again = 0;
         for (int j = 0; j < n_seen; j++) again |= strcmp(seen[j], real) == 0;
         if (again) continue;
-        put(seen[n_seen++], PATH_MAX, "%s", real);
+        pyhost_put(seen[n_seen++], PATH_MAX, "%s", real);
         ask(list[i].path, chosen);
         need_minor(chosen, minor);
         if (!chosen->problem[0]) {
-            put(where, where_size, "%s", list[i].where);
+            pyhost_put(where, where_size, "%s", list[i].where);
             found = 0;
             break;
         }
-        append(tried, tried_size, "\n  - %s (%s): %s", list[i].path, list[i].where, chosen->problem);
+        pyhost_append(tried, tried_size, "\n  - %s (%s): %s", list[i].path, list[i].where, chosen->problem);
     }
-    if (n == 0) append(tried, tried_size, "\n  - no python3 on PATH nor in /usr/local/bin, /usr/bin");
+    if (n == 0) pyhost_append(tried, tried_size, "\n  - no python3 on PATH nor in /usr/local/bin, /usr/bin");
     free(list);
     free(seen);
     return found;

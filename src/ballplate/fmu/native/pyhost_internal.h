@@ -1,10 +1,11 @@
 /* What the three files of pyhost share (pyhost.h is what the rest of the loader sees):
  * - pyhost.c: the entry path (pyhost_wrapper): the locks, which Python to use, pythonfmu's wrapper
- *   and the process exit; and the messages (put, append, fail);
+ *   and the process exit;
  * - pyhost_find.c: finding a Python of the host (each candidate asked in a child process);
  * - pyhost_start.c: the Python already in the process, and starting one on a thread of this library
  *   (the FMU's own runtime too, after its glibc check).
- * Each .c file defines _GNU_SOURCE before it includes this header.
+ * Each .c file defines _GNU_SOURCE before it includes this header. Their messages are pyhost_common.h's
+ * (pyhost_put, pyhost_append, pyhost_fail), the leaf all the loader's files share.
  */
 #ifndef BALLPLATE_PYHOST_INTERNAL_H
 #define BALLPLATE_PYHOST_INTERNAL_H
@@ -30,19 +31,6 @@
 #if defined(PYHOST_RUNTIME) && !defined(PYHOST_RUNTIME_LIB)
 #error "PYHOST_RUNTIME needs PYHOST_RUNTIME_LIB, PYHOST_RUNTIME_ZIP, PYHOST_GLIBC_MAJOR and PYHOST_GLIBC_MINOR"
 #endif
-#define MESSAGE_SIZE 8192
-
-/* -- messages (pyhost.c) ------------------------------------------------------------------ */
-
-/* snprintf into buffer, truncating long paths silently (messages, not data). */
-__attribute__((format(printf, 3, 4))) void put(char *buffer, size_t size, const char *format, ...);
-
-/* put at the end of what buffer holds. */
-__attribute__((format(printf, 3, 4))) void append(char *buffer, size_t size, const char *format, ...);
-
-/* Report the error `format` says through the host's logger; -1 (for `return fail(...)`). Under
- * load_lock, like everything that fails here: its buffer is not on the caller's (maybe small) stack. */
-__attribute__((format(printf, 3, 4))) int fail(pyhost_report report, void *context, const char *format, ...);
 
 /* -- finding a Python of the host (pyhost_find.c) ----------------------------------------- */
 

@@ -46,7 +46,7 @@ static int find_libpython(struct dl_phdr_info *info, size_t size, void *found)
     const char *name = info->dlpi_name ? info->dlpi_name : "";
     const char *base = strrchr(name, '/') ? strrchr(name, '/') + 1 : name;
     if (strncmp(base, "libpython3", 10) == 0 && strstr(base, ".so")) {
-        put(found, PATH_MAX, "%s", name);
+        pyhost_put(found, PATH_MAX, "%s", name);
         return 1;
     }
     return 0;
@@ -57,10 +57,10 @@ void *pyhost_python_in_process(char *name, size_t size)
     char found[PATH_MAX] = "";
     dl_iterate_phdr(find_libpython, found);
     if (found[0]) {
-        put(name, size, "%s", found);
+        pyhost_put(name, size, "%s", found);
         return dlopen(found, RTLD_NOW | RTLD_NOLOAD | RTLD_GLOBAL);
     }
-    put(name, size, "the host executable");
+    pyhost_put(name, size, "the host executable");
     return dlsym(RTLD_DEFAULT, "Py_IsInitialized") ? RTLD_DEFAULT : NULL;
 }
 
@@ -75,7 +75,7 @@ int pyhost_resolve(void *lib, cpython_t *api, char *missing, size_t size)
     missing[0] = '\0';
     for (size_t i = 0; i < sizeof table / sizeof *table; i++) {
         *table[i].slot = dlsym(lib, table[i].name);
-        if (!*table[i].slot) append(missing, size, "%s%s", missing[0] ? ", " : "", table[i].name);
+        if (!*table[i].slot) pyhost_append(missing, size, "%s%s", missing[0] ? ", " : "", table[i].name);
     }
     return missing[0] ? -1 : 0;
 }
@@ -118,7 +118,7 @@ int pyhost_start_python(void *lib, const char *exe, char *why, size_t size)
 {
     char missing[300];
     if (pyhost_resolve(lib, &own.api, missing, sizeof missing) != 0) {
-        put(why, size, "its libpython lacks %s", missing);
+        pyhost_put(why, size, "its libpython lacks %s", missing);
         return -1;
     }
     own.program = exe ? own.api.DecodeLocale(exe, NULL) : NULL; /* kept until the process ends */
@@ -126,7 +126,7 @@ int pyhost_start_python(void *lib, const char *exe, char *why, size_t size)
     own.pid = getpid();
     int rc = pthread_create(&own.thread, NULL, python_thread, NULL);
     if (rc != 0) {
-        put(why, size, "cannot start a thread for it (%s)", strerror(rc));
+        pyhost_put(why, size, "cannot start a thread for it (%s)", strerror(rc));
         return -1;
     }
     pthread_mutex_lock(&own.lock);
@@ -135,7 +135,7 @@ int pyhost_start_python(void *lib, const char *exe, char *why, size_t size)
     pthread_mutex_unlock(&own.lock);
     if (failed) {
         pthread_join(own.thread, NULL);
-        put(why, size, "%s", own.why);
+        pyhost_put(why, size, "%s", own.why);
         return -1;
     }
     return 0;
@@ -169,7 +169,7 @@ static int preload_libraries(const char *dir, char *why, size_t size)
     static char names[MAX_LIBRARIES][PATH_MAX];
     int n = 0, done[MAX_LIBRARIES] = {0};
     for (struct dirent *e = readdir(d); e && n < MAX_LIBRARIES; e = readdir(d))
-        if (e->d_name[0] != '.') put(names[n++], PATH_MAX, "%s/%s", dir, e->d_name);
+        if (e->d_name[0] != '.') pyhost_put(names[n++], PATH_MAX, "%s/%s", dir, e->d_name);
     closedir(d);
     int left = n;
     for (int pass = 0; pass < n && left > 0; pass++)
@@ -178,7 +178,7 @@ static int preload_libraries(const char *dir, char *why, size_t size)
     for (int i = 0; i < n; i++)
         if (!done[i]) {
             void *again = dlopen(names[i], RTLD_NOW | RTLD_LOCAL);
-            put(why, size, "cannot load %s: %s", names[i], again ? "?" : dlerror());
+            pyhost_put(why, size, "cannot load %s: %s", names[i], again ? "?" : dlerror());
             return -1;
         }
     return 0;
@@ -191,31 +191,36 @@ int pyhost_start_own_runtime(const char *self_path, char *choice, size_t choice_
     char why[600];
     int major = 0, minor = 0;
     if (own.state == FAILED) /* once is enough: a half-started interpreter is not started again */
-        return fail(report, context, "ballplate: this FMU's Python runtime (%s) did not start: %s", own.home, own.why);
+        return pyhost_fail(report, context, "ballplate: this FMU's Python runtime (%s) did not start: %s", own.home,
+                           own.why);
     const char *glibc = gnu_get_libc_version();
     if (sscanf(glibc, "%d.%d", &major, &minor) != 2 || major < PYHOST_GLIBC_MAJOR ||
         (major == PYHOST_GLIBC_MAJOR && minor < PYHOST_GLIBC_MINOR))
-        return fail(report, context, "ballplate: this FMU's Python runtime needs glibc %d.%d or newer, and this "
-                    "system has glibc %s. Run it on a newer Linux, or build the FMU on a system with this glibc.",
-                    PYHOST_GLIBC_MAJOR, PYHOST_GLIBC_MINOR, glibc);
+        return pyhost_fail(report, context, "ballplate: this FMU's Python runtime needs glibc %d.%d or newer, and "
+                           "this system has glibc %s. Run it on a newer Linux, or build the FMU on a system with this "
+                           "glibc.", PYHOST_GLIBC_MAJOR, PYHOST_GLIBC_MINOR, glibc);
     const char *slash = strrchr(self_path, '/');
     if (!slash)
-        return fail(report, context, "ballplate: cannot tell where this FMU's binary is (dladdr gave '%s')", self_path);
-    put(own.home, sizeof own.home, "%.*s/%s", (int)(slash - self_path), self_path, PYHOST_RUNTIME);
-    put(own.zip, sizeof own.zip, "%s/%s", own.home, PYHOST_RUNTIME_ZIP);
-    put(own.dynload, sizeof own.dynload, "%s/lib-dynload", own.home);
-    put(lib_path, sizeof lib_path, "%s/libs", own.home);
+        return pyhost_fail(report, context, "ballplate: cannot tell where this FMU's binary is (dladdr gave '%s')",
+                           self_path);
+    pyhost_put(own.home, sizeof own.home, "%.*s/%s", (int)(slash - self_path), self_path, PYHOST_RUNTIME);
+    pyhost_put(own.zip, sizeof own.zip, "%s/%s", own.home, PYHOST_RUNTIME_ZIP);
+    pyhost_put(own.dynload, sizeof own.dynload, "%s/lib-dynload", own.home);
+    pyhost_put(lib_path, sizeof lib_path, "%s/libs", own.home);
     if (preload_libraries(lib_path, why, sizeof why) != 0)
-        return fail(report, context, "ballplate: cannot load the libraries of this FMU's Python runtime: %s", why);
-    put(lib_path, sizeof lib_path, "%s/%s", own.home, PYHOST_RUNTIME_LIB);
+        return pyhost_fail(report, context, "ballplate: cannot load the libraries of this FMU's Python runtime: %s",
+                           why);
+    pyhost_put(lib_path, sizeof lib_path, "%s/%s", own.home, PYHOST_RUNTIME_LIB);
     void *lib = dlopen(lib_path, RTLD_NOW | RTLD_GLOBAL);
     if (!lib)
-        return fail(report, context, "ballplate: cannot load this FMU's Python runtime %s: %s", lib_path, dlerror());
+        return pyhost_fail(report, context, "ballplate: cannot load this FMU's Python runtime %s: %s", lib_path,
+                           dlerror());
     if (pyhost_start_python(lib, NULL, why, sizeof why) != 0)
-        return fail(report, context, "ballplate: cannot start this FMU's Python runtime (%s): %s", own.home, why);
+        return pyhost_fail(report, context, "ballplate: cannot start this FMU's Python runtime (%s): %s", own.home,
+                           why);
     const char *version = own.api.GetVersion();
-    put(choice, choice_size, "ballplate: started the Python runtime this FMU carries (%s, Python %.*s)", own.home,
-        (int)strcspn(version, " "), version);
+    pyhost_put(choice, choice_size, "ballplate: started the Python runtime this FMU carries (%s, Python %.*s)",
+               own.home, (int)strcspn(version, " "), version);
     return 0;
 }
 #endif

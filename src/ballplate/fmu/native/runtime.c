@@ -13,10 +13,9 @@
 #include <Python.h>
 
 #include <dlfcn.h>
-#include <stdio.h>
 #include <string.h>
 
-#include "pyhost.h"
+#include "pyhost_common.h"
 
 typedef void (*init_preconfig_t)(PyPreConfig *);
 typedef PyStatus (*preinitialize_t)(const PyPreConfig *);
@@ -33,15 +32,15 @@ typedef void (*free_t)(void *);
 static int need(void *lib, const char *name, void **slot, char *why, size_t size)
 {
     *slot = dlsym(lib, name);
-    if (!*slot) snprintf(why, size, "its libpython lacks %s", name);
+    if (!*slot) pyhost_put(why, size, "its libpython lacks %s", name);
     return *slot ? 0 : -1;
 }
 
 static int failed(PyStatus status, is_exception_t is_exception, const char *what, char *why, size_t size)
 {
     if (!is_exception(status)) return 0;
-    snprintf(why, size, "%s: %s%s%s", what, status.func ? status.func : "", status.func ? ": " : "",
-             status.err_msg ? status.err_msg : "failed");
+    pyhost_put(why, size, "%s: %s%s%s", what, status.func ? status.func : "", status.func ? ": " : "",
+               status.err_msg ? status.err_msg : "failed");
     return -1;
 }
 
@@ -83,8 +82,8 @@ int pyhost_runtime_initialize(void *lib, const char *home, const char *zip, cons
     config.module_search_paths_set = 1;
     char executable[4200], option[4200];
     /* none there: sys.executable names no Python of the host's */
-    snprintf(executable, sizeof executable, "%s/bin/python3", home);
-    snprintf(option, sizeof option, "ballplate_runtime=%s", home);
+    pyhost_put(executable, sizeof executable, "%s/bin/python3", home);
+    pyhost_put(option, sizeof option, "ballplate_runtime=%s", home);
     int rc = failed(set_string(&config, &config.home, home), is_exception, "home", why, size);
     if (rc == 0)
         rc = failed(set_string(&config, &config.executable, executable), is_exception, "executable", why, size);
@@ -93,7 +92,7 @@ int pyhost_runtime_initialize(void *lib, const char *home, const char *zip, cons
     for (size_t i = 0; rc == 0 && i < sizeof items / sizeof *items; i++) {
         wchar_t *wide = decode(items[i].text, NULL);
         if (!wide) {
-            snprintf(why, size, "cannot decode %s", items[i].text);
+            pyhost_put(why, size, "cannot decode %s", items[i].text);
             rc = -1;
             break;
         }

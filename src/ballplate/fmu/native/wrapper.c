@@ -29,7 +29,8 @@ int wrapper_ready(const char *runtime, wrapper_resolve resolve, pyhost_report re
         resolve(lib, missing, sizeof missing);
         resolved = !missing[0];
         if (!resolved) {
-            snprintf(message, sizeof message, "ballplate: %s's wrapper lacks the FMI functions%s", runtime, missing);
+            pyhost_put(message, sizeof message, "ballplate: %s's wrapper lacks the FMI functions%s", runtime,
+                       missing);
             report(context, PYHOST_ERROR, message);
         }
     }
