@@ -14,7 +14,8 @@ each wrapper shipping beside the loader as MODEL.pythonfmu.so, and `wrapper.c` i
 self-contained kind, `runtime.c` starts the Python runtime the FMU carries (fmu/runtime.py),
 compiled with that Python's headers. Every one of these files uses `pyhost_common.c` (and `.h`),
 the leaf that uses none of them: the messages for the host's logger (`pyhost_put`, `pyhost_append`,
-`pyhost_fail`). `compile_loader` builds it with the system C compiler.
+`pyhost_fail`) and the one way a table of symbols is looked up in a library, each missing one named
+(`pyhost_lookup`). `compile_loader` builds it with the system C compiler.
 """
 
 from __future__ import annotations

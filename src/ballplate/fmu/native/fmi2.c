@@ -56,7 +56,7 @@
     X(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value), (c, s, value))       \
     X(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *value), (c, s, value))
 
-/* The wrapper's functions, of the standard's types, set once by resolve. */
+/* The wrapper's functions, of the standard's types, set once by wrapper_ready from wrapped_symbols. */
 static struct {
 #define SLOT(name, params, args) name##TYPE *name;
     FMI2_FORWARDED(SLOT)
@@ -65,14 +65,11 @@ static struct {
     fmi2FreeInstanceTYPE *fmi2FreeInstance;
 } wrapped;
 
-static void resolve(void *lib, char *missing, size_t size)
-{
-#define LOOKUP(name, params, args) wrapped.name = (name##TYPE *)wrapper_symbol(lib, #name, missing, size);
-    FMI2_FORWARDED(LOOKUP)
-    LOOKUP(fmi2Instantiate, , )
-    LOOKUP(fmi2FreeInstance, , )
-#undef LOOKUP
-}
+#define SYMBOL(name, params, args) {#name, (void **)&wrapped.name},
+static const pyhost_symbol wrapped_symbols[] = {
+    FMI2_FORWARDED(SYMBOL) SYMBOL(fmi2Instantiate, , ) SYMBOL(fmi2FreeInstance, , )
+};
+#undef SYMBOL
 
 /* Where a message of pyhost goes: the host's logger of the instance being created. */
 typedef struct {
@@ -111,7 +108,7 @@ fmi2Component fmi2Instantiate(fmi2String instance, fmi2Type type, fmi2String gui
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean logging_on)
 {
     logger_t log = {functions, instance, logging_on};
-    if (!wrapper_ready("pythonfmu", resolve, report, &log)) return NULL;
+    if (!wrapper_ready("pythonfmu", wrapped_symbols, PYHOST_COUNT(wrapped_symbols), report, &log)) return NULL;
     report(&log, PYHOST_INFO, pyhost_choice());
     return wrapped.fmi2Instantiate(instance, type, guid, resources, functions, visible, logging_on);
 }

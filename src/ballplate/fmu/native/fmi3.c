@@ -122,7 +122,7 @@ typedef const fmi3ValueReference *VRS;
     X(fmi3GetNumberOfEventIndicators, (fmi3Instance c, size_t *n), "a co-simulation FMU, not for Model Exchange")  \
     X(fmi3GetNumberOfContinuousStates, (fmi3Instance c, size_t *n), "a co-simulation FMU, not for Model Exchange")
 
-/* The wrapper's functions, of the standard's types, set once by resolve. */
+/* The wrapper's functions, of the standard's types, set once by wrapper_ready from wrapped_symbols. */
 static struct {
 #define SLOT(name, params, args) name##TYPE *name;
     FMI3_FORWARDED(SLOT)
@@ -131,14 +131,11 @@ static struct {
     fmi3FreeInstanceTYPE *fmi3FreeInstance;
 } wrapped;
 
-static void resolve(void *lib, char *missing, size_t size)
-{
-#define LOOKUP(name, params, args) wrapped.name = (name##TYPE *)wrapper_symbol(lib, #name, missing, size);
-    FMI3_FORWARDED(LOOKUP)
-    LOOKUP(fmi3InstantiateCoSimulation, , )
-    LOOKUP(fmi3FreeInstance, , )
-#undef LOOKUP
-}
+#define SYMBOL(name, params, args) {#name, (void **)&wrapped.name},
+static const pyhost_symbol wrapped_symbols[] = {
+    FMI3_FORWARDED(SYMBOL) SYMBOL(fmi3InstantiateCoSimulation, , ) SYMBOL(fmi3FreeInstance, , )
+};
+#undef SYMBOL
 
 /* Each live instance's logger, for the messages of the functions answered here. */
 typedef struct instance_log {
@@ -188,7 +185,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
                                          fmi3IntermediateUpdateCallback intermediate)
 {
     logger_t log = {environment, log_message, logging_on};
-    if (!wrapper_ready("pythonfmu3", resolve, report, &log)) return NULL;
+    if (!wrapper_ready("pythonfmu3", wrapped_symbols, PYHOST_COUNT(wrapped_symbols), report, &log)) return NULL;
     instance_log *entry = malloc(sizeof *entry);
     if (!entry) {
         report(&log, PYHOST_ERROR, "ballplate: out of memory");

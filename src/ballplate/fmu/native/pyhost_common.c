@@ -1,6 +1,7 @@
 /* The leaf of the loader: see pyhost_common.h. */
 #include "pyhost_common.h"
 
+#include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -32,4 +33,16 @@ int pyhost_fail(pyhost_report report, void *context, const char *format, ...)
     va_end(args);
     report(context, PYHOST_ERROR, message);
     return -1;
+}
+
+size_t pyhost_lookup(void *lib, const pyhost_symbol *table, size_t n, const char *separator, char *missing,
+                     size_t size)
+{
+    size_t lacking = 0;
+    if (size) missing[0] = '\0';
+    for (size_t i = 0; i < n; i++) {
+        *table[i].slot = dlsym(lib, table[i].name);
+        if (!*table[i].slot) pyhost_append(missing, size, "%s%s", lacking++ ? separator : "", table[i].name);
+    }
+    return lacking;
 }

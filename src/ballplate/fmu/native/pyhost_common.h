@@ -1,5 +1,6 @@
 /* The leaf of the loader: what its other files use, using nothing of theirs (nor Python): the
- * messages for the host's logger (pyhost_put, pyhost_append, pyhost_fail).
+ * messages for the host's logger (pyhost_put, pyhost_append, pyhost_fail) and the one way symbols
+ * are looked up in a library (pyhost_lookup).
  */
 #ifndef BALLPLATE_PYHOST_COMMON_H
 #define BALLPLATE_PYHOST_COMMON_H
@@ -22,5 +23,18 @@ __attribute__((format(printf, 3, 4))) void pyhost_append(char *buffer, size_t si
  * buffer is static, not on the caller's (maybe small) stack: its callers are serialised (pyhost.c's
  * load_lock, under which everything that fails there runs). */
 __attribute__((format(printf, 3, 4))) int pyhost_fail(pyhost_report report, void *context, const char *format, ...);
+
+/* A symbol to look up: its name, and where its address goes (a function pointer's address, cast). */
+typedef struct {
+    const char *name;
+    void **slot;
+} pyhost_symbol;
+
+#define PYHOST_COUNT(array) (sizeof(array) / sizeof *(array)) /* the n of a table */
+
+/* dlsym each of the n symbols of table in lib into its slot (NULL for one lib lacks); the number
+ * lib lacks, their names into missing (size bytes), separator between two. */
+size_t pyhost_lookup(void *lib, const pyhost_symbol *table, size_t n, const char *separator, char *missing,
+                     size_t size);
 
 #endif

@@ -66,18 +66,13 @@ void *pyhost_python_in_process(char *name, size_t size)
 
 int pyhost_resolve(void *lib, cpython_t *api, char *missing, size_t size)
 {
-    struct { const char *name; void **slot; } table[] = {
+    const pyhost_symbol table[] = {
         {"Py_IsInitialized", (void **)&api->IsInitialized}, {"Py_GetVersion", (void **)&api->GetVersion},
         {"Py_SetProgramName", (void **)&api->SetProgramName}, {"Py_DecodeLocale", (void **)&api->DecodeLocale},
         {"Py_InitializeEx", (void **)&api->InitializeEx}, {"PyEval_SaveThread", (void **)&api->SaveThread},
         {"PyEval_RestoreThread", (void **)&api->RestoreThread}, {"Py_FinalizeEx", (void **)&api->FinalizeEx},
     };
-    missing[0] = '\0';
-    for (size_t i = 0; i < sizeof table / sizeof *table; i++) {
-        *table[i].slot = dlsym(lib, table[i].name);
-        if (!*table[i].slot) pyhost_append(missing, size, "%s%s", missing[0] ? ", " : "", table[i].name);
-    }
-    return missing[0] ? -1 : 0;
+    return pyhost_lookup(lib, table, PYHOST_COUNT(table), ", ", missing, size) ? -1 : 0;
 }
 
 /* -- the interpreter's thread ------------------------------------------------------------- */

@@ -12,28 +12,43 @@
  */
 #include <Python.h>
 
-#include <dlfcn.h>
-#include <string.h>
-
 #include "pyhost_common.h"
 
-typedef void (*init_preconfig_t)(PyPreConfig *);
-typedef PyStatus (*preinitialize_t)(const PyPreConfig *);
-typedef void (*init_config_t)(PyConfig *);
-typedef PyStatus (*set_string_t)(PyConfig *, wchar_t **, const char *);
-typedef PyStatus (*append_t)(PyWideStringList *, const wchar_t *);
-typedef PyStatus (*initialize_t)(const PyConfig *);
 typedef int (*is_exception_t)(PyStatus);
-typedef void (*clear_t)(PyConfig *);
-typedef wchar_t *(*decode_t)(const char *, size_t *);
-typedef void (*free_t)(void *);
 
-/* The symbol `name` of lib into *slot; -1 (and why) if it is missing. */
-static int need(void *lib, const char *name, void **slot, char *why, size_t size)
+/* The functions used, by name from the loaded libpython, of the types of its headers. */
+typedef struct {
+    void (*init_preconfig)(PyPreConfig *);
+    PyStatus (*preinitialize)(const PyPreConfig *);
+    void (*init_config)(PyConfig *);
+    PyStatus (*set_string)(PyConfig *, wchar_t **, const char *);
+    PyStatus (*append)(PyWideStringList *, const wchar_t *);
+    PyStatus (*initialize)(const PyConfig *);
+    is_exception_t is_exception;
+    void (*clear)(PyConfig *);
+    wchar_t *(*decode)(const char *, size_t *);
+    void (*raw_free)(void *);
+} runtime_api_t;
+
+/* api's functions from lib; 0, else -1 with why naming the missing ones. */
+static int resolve(void *lib, runtime_api_t *api, char *why, size_t size)
 {
-    *slot = dlsym(lib, name);
-    if (!*slot) pyhost_put(why, size, "its libpython lacks %s", name);
-    return *slot ? 0 : -1;
+    const pyhost_symbol table[] = {
+        {"PyPreConfig_InitIsolatedConfig", (void **)&api->init_preconfig},
+        {"Py_PreInitialize", (void **)&api->preinitialize},
+        {"PyConfig_InitIsolatedConfig", (void **)&api->init_config},
+        {"PyConfig_SetBytesString", (void **)&api->set_string},
+        {"PyWideStringList_Append", (void **)&api->append},
+        {"Py_InitializeFromConfig", (void **)&api->initialize},
+        {"PyStatus_Exception", (void **)&api->is_exception},
+        {"PyConfig_Clear", (void **)&api->clear},
+        {"Py_DecodeLocale", (void **)&api->decode},
+        {"PyMem_RawFree", (void **)&api->raw_free},
+    };
+    char missing[400];
+    if (pyhost_lookup(lib, table, PYHOST_COUNT(table), ", ", missing, sizeof missing) == 0) return 0;
+    pyhost_put(why, size, "its libpython lacks %s", missing);
+    return -1;
 }
 
 static int failed(PyStatus status, is_exception_t is_exception, const char *what, char *why, size_t size)
@@ -47,33 +62,14 @@ static int failed(PyStatus status, is_exception_t is_exception, const char *what
 int pyhost_runtime_initialize(void *lib, const char *home, const char *zip, const char *dynload, char *why,
                               size_t size)
 {
-    init_preconfig_t init_preconfig;
-    preinitialize_t preinitialize;
-    init_config_t init_config;
-    set_string_t set_string;
-    append_t append;
-    initialize_t initialize;
-    is_exception_t is_exception;
-    clear_t clear;
-    decode_t decode;
-    free_t raw_free;
-    if (need(lib, "PyPreConfig_InitIsolatedConfig", (void **)&init_preconfig, why, size) ||
-        need(lib, "Py_PreInitialize", (void **)&preinitialize, why, size) ||
-        need(lib, "PyConfig_InitIsolatedConfig", (void **)&init_config, why, size) ||
-        need(lib, "PyConfig_SetBytesString", (void **)&set_string, why, size) ||
-        need(lib, "PyWideStringList_Append", (void **)&append, why, size) ||
-        need(lib, "Py_InitializeFromConfig", (void **)&initialize, why, size) ||
-        need(lib, "PyStatus_Exception", (void **)&is_exception, why, size) ||
-        need(lib, "PyConfig_Clear", (void **)&clear, why, size) ||
-        need(lib, "Py_DecodeLocale", (void **)&decode, why, size) ||
-        need(lib, "PyMem_RawFree", (void **)&raw_free, why, size))
-        return -1;
+    runtime_api_t api;
+    if (resolve(lib, &api, why, size) != 0) return -1;
     PyPreConfig preconfig;
-    init_preconfig(&preconfig);
+    api.init_preconfig(&preconfig);
     preconfig.utf8_mode = 1;
-    if (failed(preinitialize(&preconfig), is_exception, "Py_PreInitialize", why, size)) return -1;
+    if (failed(api.preinitialize(&preconfig), api.is_exception, "Py_PreInitialize", why, size)) return -1;
     PyConfig config;
-    init_config(&config); /* isolated: no environment variables, no user site, no signal handlers */
+    api.init_config(&config); /* isolated: no environment variables, no user site, no signal handlers */
     config.site_import = 0;
     config.write_bytecode = 0;
     config.install_signal_handlers = 0;
@@ -84,22 +80,23 @@ int pyhost_runtime_initialize(void *lib, const char *home, const char *zip, cons
     /* none there: sys.executable names no Python of the host's */
     pyhost_put(executable, sizeof executable, "%s/bin/python3", home);
     pyhost_put(option, sizeof option, "ballplate_runtime=%s", home);
-    int rc = failed(set_string(&config, &config.home, home), is_exception, "home", why, size);
+    int rc = failed(api.set_string(&config, &config.home, home), api.is_exception, "home", why, size);
     if (rc == 0)
-        rc = failed(set_string(&config, &config.executable, executable), is_exception, "executable", why, size);
+        rc = failed(api.set_string(&config, &config.executable, executable), api.is_exception, "executable", why,
+                    size);
     struct { PyWideStringList *list; const char *text; } items[] = {
         {&config.module_search_paths, zip}, {&config.module_search_paths, dynload}, {&config.xoptions, option}};
     for (size_t i = 0; rc == 0 && i < sizeof items / sizeof *items; i++) {
-        wchar_t *wide = decode(items[i].text, NULL);
+        wchar_t *wide = api.decode(items[i].text, NULL);
         if (!wide) {
             pyhost_put(why, size, "cannot decode %s", items[i].text);
             rc = -1;
             break;
         }
-        rc = failed(append(items[i].list, wide), is_exception, "module search path", why, size);
-        raw_free(wide);
+        rc = failed(api.append(items[i].list, wide), api.is_exception, "module search path", why, size);
+        api.raw_free(wide);
     }
-    if (rc == 0) rc = failed(initialize(&config), is_exception, "Py_InitializeFromConfig", why, size);
-    clear(&config);
+    if (rc == 0) rc = failed(api.initialize(&config), api.is_exception, "Py_InitializeFromConfig", why, size);
+    api.clear(&config);
     return rc;
 }

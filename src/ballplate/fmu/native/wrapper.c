@@ -1,22 +1,11 @@
 /* What fmi2.c and fmi3.c share: see wrapper.h. */
 #include "wrapper.h"
 
-#include <dlfcn.h>
 #include <pthread.h>
-#include <stdio.h>
-#include <string.h>
 
 const char *const wrapper_category[3] = {"logAll", "logStatusWarning", "logStatusError"};
 
-void *wrapper_symbol(void *lib, const char *name, char *missing, size_t size)
-{
-    void *found = dlsym(lib, name);
-    size_t used = strlen(missing);
-    if (!found && used + 1 < size) snprintf(missing + used, size - used, " %s", name);
-    return found;
-}
-
-int wrapper_ready(const char *runtime, wrapper_resolve resolve, pyhost_report report, void *context)
+int wrapper_ready(const char *runtime, const pyhost_symbol *table, size_t n, pyhost_report report, void *context)
 {
     static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
     static int resolved = 0;
@@ -25,11 +14,9 @@ int wrapper_ready(const char *runtime, wrapper_resolve resolve, pyhost_report re
     if (!lib) return 0;
     pthread_mutex_lock(&lock);
     if (!resolved) {
-        missing[0] = '\0';
-        resolve(lib, missing, sizeof missing);
-        resolved = !missing[0];
+        resolved = pyhost_lookup(lib, table, n, " ", missing, sizeof missing) == 0;
         if (!resolved) {
-            pyhost_put(message, sizeof message, "ballplate: %s's wrapper lacks the FMI functions%s", runtime,
+            pyhost_put(message, sizeof message, "ballplate: %s's wrapper lacks the FMI functions %s", runtime,
                        missing);
             report(context, PYHOST_ERROR, message);
         }

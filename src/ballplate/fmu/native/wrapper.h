@@ -11,15 +11,9 @@
 /* The log category of a message of each pyhost level: logAll, logStatusWarning, logStatusError. */
 extern const char *const wrapper_category[3];
 
-/* Looks up every function of the wrapper lib with wrapper_symbol, into the caller's table. */
-typedef void (*wrapper_resolve)(void *lib, char *missing, size_t size);
-
-/* The address of `name` in the wrapper lib; NULL after adding " name" to missing (size bytes). */
-void *wrapper_symbol(void *lib, const char *name, char *missing, size_t size);
-
-/* 1 when the process has a Python and the wrapper (pyhost_wrapper) and resolve has found all the
- * wrapper's functions (looked up once, the first time); else 0 after reporting why, the functions
- * missing named as those of `runtime`'s wrapper (pythonfmu, pythonfmu3). */
-int wrapper_ready(const char *runtime, wrapper_resolve resolve, pyhost_report report, void *context);
+/* 1 when the process has a Python and the wrapper (pyhost_wrapper) and the wrapper has all the n
+ * functions of table (looked up once, the first time, into their slots); else 0 after reporting why,
+ * the functions missing named as those of `runtime`'s wrapper (pythonfmu, pythonfmu3). */
+int wrapper_ready(const char *runtime, const pyhost_symbol *table, size_t n, pyhost_report report, void *context);
 
 #endif
