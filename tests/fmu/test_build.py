@@ -103,33 +103,52 @@ def test_the_digest_covers_the_build_python_and_the_loader_settings():
     assert source_digest(script, "/usr/bin/python3") != source_digest(script, sys.executable)
 
 
-@pytest.mark.parametrize("kind", ["host-Python", "self-contained"])
-@pytest.mark.parametrize("fmi", [2, 3])
-def test_the_loader_compiles_without_a_warning(tmp_path, fmi, kind):
-    cc = native.find_compiler()
-    sources, extra = list(native.SOURCES[fmi]), []
-    if kind == "self-contained":
-        interp = runtime.build_interpreter()
-        sources.append(native.RUNTIME_SOURCE)
-        extra = native.RuntimeSettings(
-            "python", "libpython.so", interp.zip_name, (2, 17), str(interp.include)
-        ).defines()
-    proc = subprocess.run(
+def _settings() -> native.RuntimeSettings:
+    """Settings of a self-contained loader, for compiling it (not for running it)."""
+    interp = runtime.build_interpreter()
+    return native.RuntimeSettings(
+        "python", "libpython.so", interp.zip_name, (2, 17), str(interp.include), runtime.MAX_LIBRARIES
+    )
+
+
+def _compile(out: Path, sources: list[str], extra: list[str]) -> subprocess.CompletedProcess:
+    """Compile the loader's sources as compile_loader does, warnings as errors."""
+    return subprocess.run(
         [
-            *cc,
+            *native.find_compiler(),
             *native.FLAGS,
             "-Werror",
             *native.defines(sys.executable),
             *extra,
             "-o",
-            str(tmp_path / "l.so"),
+            str(out),
             *map(str, (native.HERE / s for s in sources)),
             *native.LIBS,
         ],
         capture_output=True,
         text=True,
     )
+
+
+@pytest.mark.parametrize("kind", ["host-Python", "self-contained"])
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_the_loader_compiles_without_a_warning(tmp_path, fmi, kind):
+    sources, extra = list(native.SOURCES[fmi]), []
+    if kind == "self-contained":
+        sources.append(native.RUNTIME_SOURCE)
+        extra = _settings().defines()
+    proc = _compile(tmp_path / "l.so", sources, extra)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_the_self_contained_loader_does_not_compile_without_the_library_limit_of_runtime_py(tmp_path):
+    limit = f"-DPYHOST_MAX_LIBRARIES={runtime.MAX_LIBRARIES}"
+    defines = _settings().defines()
+    assert limit in defines
+    defines.remove(limit)
+    proc = _compile(tmp_path / "l.so", [*native.SOURCES[2], native.RUNTIME_SOURCE], defines)
+    assert proc.returncode != 0
+    assert "#error" in proc.stderr and "PYHOST_MAX_LIBRARIES" in proc.stderr, proc.stderr
 
 
 def test_without_a_c_compiler_the_build_stops_with_one_clear_line(tmp_path):

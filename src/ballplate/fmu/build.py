@@ -349,7 +349,12 @@ def _build_one(
         except runtime_module.RuntimeBuildError as exc:
             raise BuildError(f"{model}: {exc}") from None
         settings = native.RuntimeSettings(
-            runtime_module.FOLDER, interp.libpython.name, interp.zip_name, glibc, str(interp.include)
+            runtime_module.FOLDER,
+            interp.libpython.name,
+            interp.zip_name,
+            glibc,
+            str(interp.include),
+            runtime_module.MAX_LIBRARIES,
         )
     loader = folder / "loader.so"
     try:

@@ -46,7 +46,9 @@ GLIBC_LIBRARIES = frozenset(
     }
 )
 _EXERCISE = Path(__file__).with_name("exercise.py")
-MAX_LIBRARIES = 32  # the loader loads at most this many from libs/ (native/pyhost_start.c)
+# the loader loads at most this many from libs/: compiled into it (native.RuntimeSettings,
+# -DPYHOST_MAX_LIBRARIES; native/pyhost_start.c), and a runtime that needs more is refused here
+MAX_LIBRARIES = 32
 
 
 class RuntimeBuildError(RuntimeError):

@@ -61,14 +61,16 @@ RUNTIME_SOURCE = "runtime.c"  # the self-contained kind's: starts the runtime th
 @dataclass(frozen=True)
 class RuntimeSettings:
     """What the loader of a self-contained FMU is compiled with: where the runtime lies beside it
-    (binaries/PLATFORM/FOLDER/), its libpython and zip file names, the oldest glibc it runs on, and
-    the include folder of its Python (for PyConfig's layout)."""
+    (binaries/PLATFORM/FOLDER/), its libpython and zip file names, the oldest glibc it runs on, the
+    include folder of its Python (for PyConfig's layout), and how many libraries of the runtime's
+    libs/ it loads at most (runtime.MAX_LIBRARIES, the one place that number is written)."""
 
     folder: str
     libpython: str
     zip: str
     glibc: tuple[int, int]
     include: str
+    max_libraries: int
 
     def defines(self) -> list[str]:
         return [
@@ -77,6 +79,7 @@ class RuntimeSettings:
             f"-DPYHOST_RUNTIME_ZIP={_c_string(self.zip)}",
             f"-DPYHOST_GLIBC_MAJOR={self.glibc[0]}",
             f"-DPYHOST_GLIBC_MINOR={self.glibc[1]}",
+            f"-DPYHOST_MAX_LIBRARIES={self.max_libraries}",
             f"-I{self.include}",
         ]
 

@@ -31,6 +31,11 @@
 #if defined(PYHOST_RUNTIME) && !defined(PYHOST_RUNTIME_LIB)
 #error "PYHOST_RUNTIME needs PYHOST_RUNTIME_LIB, PYHOST_RUNTIME_ZIP, PYHOST_GLIBC_MAJOR and PYHOST_GLIBC_MINOR"
 #endif
+/* How many libraries of the runtime's libs/ are loaded at most: no default here, so that its one
+ * home is fmu/runtime.py (MAX_LIBRARIES, which refuses a runtime needing more). */
+#if defined(PYHOST_RUNTIME) && !defined(PYHOST_MAX_LIBRARIES)
+#error "PYHOST_RUNTIME needs PYHOST_MAX_LIBRARIES (fmu/runtime.py's MAX_LIBRARIES, passed by native.RuntimeSettings)"
+#endif
 
 /* -- finding a Python of the host (pyhost_find.c) ----------------------------------------- */
 

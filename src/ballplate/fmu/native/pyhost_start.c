@@ -155,15 +155,15 @@ void pyhost_stop_python(void)
 
 #ifdef PYHOST_RUNTIME
 /* dlopen every shared library in dir (the extension modules' own libraries, for their DT_NEEDED to
- * find), retrying those that need another one of them; 0, else -1 with the first failure in why. */
+ * find; PYHOST_MAX_LIBRARIES at most), retrying those that need another one of them; 0, else -1 with
+ * the first failure in why. */
 static int preload_libraries(const char *dir, char *why, size_t size)
 {
     DIR *d = opendir(dir);
     if (!d) return 0; /* none to load */
-    enum { MAX_LIBRARIES = 32 };
-    static char names[MAX_LIBRARIES][PATH_MAX];
-    int n = 0, done[MAX_LIBRARIES] = {0};
-    for (struct dirent *e = readdir(d); e && n < MAX_LIBRARIES; e = readdir(d))
+    static char names[PYHOST_MAX_LIBRARIES][PATH_MAX];
+    int n = 0, done[PYHOST_MAX_LIBRARIES] = {0};
+    for (struct dirent *e = readdir(d); e && n < PYHOST_MAX_LIBRARIES; e = readdir(d))
         if (e->d_name[0] != '.') pyhost_put(names[n++], PATH_MAX, "%s/%s", dir, e->d_name);
     closedir(d);
     int left = n;
