@@ -131,3 +131,63 @@ def test_scalar_weights_build_q_with_the_psi_term_and_r():
     assert np.array_equal(R, 3.0 * np.eye(2))
     C = np.array(lq.C_PSI)
     assert np.array_equal(Q, np.diag([1.0, 1.0, 2.0, 2.0]) + 10.0 * C.T @ C)  # bit for bit as numpy builds it
+
+
+@pytest.mark.parametrize("factor", [1e-12, 1e-6, 1e4, 1e8])
+def test_scaling_q_and_r_together_leaves_the_gains_as_they_are_to_round_off(factor):
+    Q, R = map(np.array, lq_weights())
+    for scaled, unscaled in zip(lq_gains(Q * factor, R * factor), lq_gains(Q, R)):
+        np.testing.assert_allclose(scaled, unscaled, rtol=1e-13, atol=1e-13)
+
+
+def test_the_hamiltonian_is_rescaled_by_a_power_of_two_only_when_q_and_g_are_far_apart():
+    Q, R = lq_weights()
+    g = [[0.25, 0, -0.5, 0], [0, 0.25, 0, -0.5], [-0.5, 0, 1, 0], [0, -0.5, 0, 1]]  # B R^-1 B' for R = I
+    assert lq.balance(Q, g) == 1.0  # the defaults: |Q| = 11, |g| = 1
+    big = [[x * 1e8 for x in row] for row in Q]
+    s = lq.balance(big, g)
+    assert s == 2.0 ** round(0.5 * np.log2(11e8)) and 0.5 <= (11e8 / s) / s <= 2.0
+
+
+def _corner_weights():
+    low, high = lq.STATE_WEIGHT, lq.INPUT_WEIGHT
+    q = [0.0, low.high**-0.5, 1.0, low.high**0.5, low.high]
+    r = [high.low, high.low**0.5, 1.0, high.high**0.5, high.high]
+    return [LqWeights(a, b, c, d) for a in q for b in q for c in q for d in r]
+
+
+def test_within_their_ranges_the_weights_are_solved_accurately_or_refused_for_a_pole_too_slow():
+    """On a grid of the ranges' corners: the gains within 1e-10 of scipy's, or refused saying that the
+    slowest pole would be at most SLOWEST_POLE per rad, which scipy's solution confirms (or scipy finds
+    no solution either)."""
+    refused = 0
+    for w in _corner_weights():
+        Q, R = map(np.array, w.matrices())
+        try:
+            gains = w.gains()
+        except ValueError as exc:
+            refused += 1
+            assert "pole with |Re| <= 0.001" in str(exc) and f"q_psi = {w.q_psi!r}" in str(exc), exc
+            try:
+                p = scipy.linalg.solve_continuous_are(A, B, Q, R)
+            except np.linalg.LinAlgError:  # "eigenvalues too close to the imaginary axis"
+                continue
+            slowest = -np.linalg.eigvals(A - B @ np.linalg.solve(R, B.T @ p)).real.max()
+            assert slowest <= 2 * lq.SLOWEST_POLE, w
+            continue
+        expected = [scipy.linalg.solve_continuous_are(a, b, Q, R) for a, b in ((A, B), (-A, -B))]
+        for got, p, b in zip(gains, expected, (B, -B)):
+            k = np.linalg.solve(R, b.T @ p)
+            assert np.abs(np.array(got) - k).max() <= 1e-10 * np.abs(k).max(), w
+    assert 0 < refused < len(_corner_weights()) // 4
+
+
+def test_weights_outside_their_ranges_are_refused_naming_them():
+    for kwargs, text in [
+        (dict(q_ball=-1.0), r"^q_ball = -1.0: must be in \[0, 10000\]$"),
+        (dict(q_psi=1e5), r"^q_psi = 100000.0: must be in \[0, 10000\]$"),
+        (dict(r_mu=1e-5), r"^r_mu = 1e-05: must be in \[0.0001, 10000\]$"),
+        (dict(r_mu=np.nan), r"^r_mu = nan: must be in \[0.0001, 10000\]$"),
+    ]:
+        with pytest.raises(ValueError, match=text):
+            LqWeights(**kwargs)

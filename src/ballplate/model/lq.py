@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 from . import linalg
-from .declared import NOT_NEGATIVE, POSITIVE, check, var
+from .declared import Interval, check, var
 
 Rows = tuple[tuple[float, ...], ...]  # a matrix as a tuple of rows (what lq returns)
 
@@ -43,11 +43,19 @@ C_PSI: Rows = (
     (1.0, 0.0, 0.5, 0.0),
     (0.0, 1.0, 0.0, 0.5),
 )
-RESIDUAL_TOL = 1e-10  # largest |Riccati residual| accepted, relative to max(1, |P|)
+RESIDUAL_TOL = 1e-10  # largest |Riccati residual| accepted, relative to the size of its terms Q and P g P
+BALANCE_BAND = 2.0**8  # |Q| and |g| within this factor of each other: the Hamiltonian is not rescaled
+SLOWEST_POLE = 1e-3  # per rad of tau: a Hamiltonian eigenvalue with |Re| at or below this is refused (see care)
 
 
 def _tuples(m: linalg.Matrix) -> Rows:
     return tuple(tuple(float(x) for x in row) for row in m)
+
+
+# Within these ranges every design is either solved to 1e-10 of scipy's gains or refused because its
+# slowest pole would be slower than SLOWEST_POLE (checked on a grid of their corners: tests/model/test_lq.py)
+STATE_WEIGHT = Interval(0.0, 1e4)
+INPUT_WEIGHT = Interval(1e-4, 1e4)
 
 
 @dataclass(frozen=True)
@@ -58,13 +66,24 @@ class LqWeights:
     gives the poles and the trade-off against the pantograph's singularity margin.
     """
 
-    q_ball: float = var(1.0, "1", "LQ state weight on the ball offset (xb, yb)", NOT_NEGATIVE)
-    q_board: float = var(2.0, "1", "LQ state weight on the board offset (xe - x_g, ye - y_g)", NOT_NEGATIVE)
-    q_psi: float = var(10.0, "1", "LQ state weight on psi = ball offset + board offset / 2", NOT_NEGATIVE)
-    r_mu: float = var(1.0, "1", "LQ input weight on (mu1, mu2)", POSITIVE)
+    q_ball: float = var(1.0, "1", "LQ state weight on the ball offset (xb, yb)", STATE_WEIGHT)
+    q_board: float = var(2.0, "1", "LQ state weight on the board offset (xe - x_g, ye - y_g)", STATE_WEIGHT)
+    q_psi: float = var(10.0, "1", "LQ state weight on psi = ball offset + board offset / 2", STATE_WEIGHT)
+    r_mu: float = var(1.0, "1", "LQ input weight on (mu1, mu2)", INPUT_WEIGHT)
 
     def __post_init__(self) -> None:
         check(self)
+
+    def gains(self) -> tuple[Rows, Rows]:
+        """The LQ gains (K+, K-) of these weights (`lq_gains`); ValueError naming the weights when
+        the design is refused."""
+        try:
+            return lq_gains(*self.matrices())
+        except ValueError as exc:
+            raise ValueError(
+                f"LQ weights q_ball = {self.q_ball!r}, q_board = {self.q_board!r}, q_psi = {self.q_psi!r}, "
+                f"r_mu = {self.r_mu!r}: {exc}"
+            ) from None
 
     def matrices(self) -> tuple[Rows, Rows]:
         """Q (4 x 4) and R (2 x 2), as tuples of rows."""
@@ -106,37 +125,54 @@ def _lyapunov(m: linalg.Matrix, w: linalg.Matrix) -> list[list[float]]:
     return [[0.5 * (x[i * n + j] + x[j * n + i]) for j in range(n)] for i in range(n)]
 
 
+def balance(Q: linalg.Matrix, g: linalg.Matrix) -> float:
+    """The factor s (a power of 2) by which the Hamiltonian's coupling blocks are rescaled,
+    [[a, -g s], [-Q / s, -a']] = T^-1 H T with T = diag(I, s I): 1 while |Q| and |g| are within
+    BALANCE_BAND of each other, else the one that makes them alike. Scaling Q and R together by c
+    scales s by c, so the rescaled Hamiltonian, its eigenvalues and the gains do not change."""
+    q, r = linalg.max_abs(Q), linalg.max_abs(g)
+    if q == 0.0 or r == 0.0 or 1.0 / BALANCE_BAND <= q / r <= BALANCE_BAND:
+        return 1.0
+    return 2.0 ** round(0.5 * math.log2(q / r))
+
+
 def care(a: linalg.Matrix, b: linalg.Matrix, Q: linalg.Matrix, R: linalg.Matrix) -> Rows:
     """Stabilising solution P of the continuous algebraic Riccati equation
-    a' P + P a - P b R^-1 b' P + Q = 0: P = U2 U1^-1 from the eigenvectors (U1; U2) of the
-    Hamiltonian [[a, -g], [-Q, -a']] (g = b R^-1 b') for its stable eigenvalues, then one
-    Newton-Kleinman step, (a - g P)' P+ + P+ (a - g P) + Q + P g P = 0, kept when it lowers the residual.
+    a' P + P a - P b R^-1 b' P + Q = 0: P = s U2 U1^-1 from the eigenvectors (U1; U2) of the
+    Hamiltonian [[a, -g s], [-Q / s, -a']] (g = b R^-1 b', s from `balance`) for its stable
+    eigenvalues, then one Newton-Kleinman step, (a - g P)' P+ + P+ (a - g P) + Q + P g P = 0, kept when it
+    lowers the residual.
 
     Plain Python (linalg.py), so that python-control and scipy.linalg are not imported at run time
-    (the tests check this against control.lqr and scipy.linalg.solve_continuous_are). Raises
-    ValueError when there is no stabilising solution, or when the residual is not small
-    (|residual| > RESIDUAL_TOL max(1, |P|): an ill-conditioned design).
+    (the tests check this against control.lqr and scipy.linalg.solve_continuous_are). Both refusals
+    are scale-invariant (Q and R scaled together give the same gains and the same verdict): ValueError
+    when the Hamiltonian has an eigenvalue with |Re| <= SLOWEST_POLE (its eigenvalues are the closed
+    loop's poles and their mirror images: such a design has no stabilising solution, when Q leaves a
+    mode of a unobserved or (a, b) is not stabilisable, or one whose slowest mode would not converge
+    in any excursion), or when the residual is not small (> RESIDUAL_TOL times the size of its terms
+    Q and P g P: the weights make the equation too ill-conditioned to solve accurately).
     """
     n = len(a)
     g = linalg.matmul(b, linalg.solve(R, linalg.transpose(b)))
-    hamiltonian = [list(a[i]) + [-x for x in g[i]] for i in range(n)] + [
-        [-x for x in Q[i]] + [-a[j][i] for j in range(n)] for i in range(n)
+    s = balance(Q, g)
+    hamiltonian = [list(a[i]) + [-x * s for x in g[i]] for i in range(n)] + [
+        [-x / s for x in Q[i]] + [-a[j][i] for j in range(n)] for i in range(n)
     ]
     try:
         lam, vec = linalg.eig(hamiltonian)
     except ArithmeticError as exc:  # the QR iteration did not converge
         raise ValueError(f"LQ design: {exc}") from exc
-    scale = max(1.0, linalg.max_abs(hamiltonian))
-    stable = [k for k in range(2 * n) if lam[k].real < -1e-9 * scale]
-    if len(stable) != n or any(abs(x.real) <= 1e-9 * scale for x in lam):
+    stable = [k for k in range(2 * n) if lam[k].real < -SLOWEST_POLE]
+    if len(stable) != n or any(abs(x.real) <= SLOWEST_POLE for x in lam):
         raise ValueError(
-            "LQ design has no stabilising solution: the Hamiltonian has eigenvalues on the "
-            "imaginary axis (Q leaves a mode of A unobserved, or (A, B) is not stabilisable)"
+            f"LQ design: the closed loop would have a pole with |Re| <= {SLOWEST_POLE:g} per rad of tau (the "
+            "Hamiltonian's eigenvalue nearest the imaginary axis): no stabilising solution (Q leaves a mode of A "
+            "unobserved, or (A, B) is not stabilisable), or one too slow to converge in any excursion"
         )
     u1t = [[vec[i][k] for i in range(n)] for k in stable]  # U1', U2'
     u2t = [[vec[n + i][k] for i in range(n)] for k in stable]
     pt = linalg.solve(u1t, u2t)  # (U2 U1^-1)'
-    P = [[0.5 * (pt[j][i].real + pt[i][j].real) for j in range(n)] for i in range(n)]
+    P = [[s * (0.5 * (pt[j][i].real + pt[i][j].real)) for j in range(n)] for i in range(n)]
     error = linalg.max_abs(_residual(a, g, Q, P))
     closed = [[a[i][j] - linalg.dot(g[i], [P[k][j] for k in range(n)]) for j in range(n)] for i in range(n)]
     pgp = linalg.matmul(linalg.matmul(P, g), P)
@@ -148,10 +184,11 @@ def care(a: linalg.Matrix, b: linalg.Matrix, Q: linalg.Matrix, R: linalg.Matrix)
         polished_error = linalg.max_abs(_residual(a, g, Q, polished))
         if polished_error < error:
             P, error = polished, polished_error
-    if not error <= RESIDUAL_TOL * max(1.0, linalg.max_abs(P)):
+    size = max(linalg.max_abs(Q), linalg.max_abs(linalg.matmul(linalg.matmul(P, g), P)))
+    if not error <= RESIDUAL_TOL * size:
         raise ValueError(
-            f"LQ design: the Riccati equation is solved only to a residual of {error:.3g} "
-            f"(|P| = {linalg.max_abs(P):.3g}): the weights make it too ill-conditioned"
+            f"LQ design: the Riccati equation is solved only to a residual of {error:.3g} against terms of "
+            f"{size:.3g}: the weights make it too ill-conditioned to solve accurately"
         )
     return _tuples(P)
 

@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 from . import linalg
 from .declared import NOT_NEGATIVE, POSITIVE, UNIT, check, internal, var
-from .lq import LqWeights, closed_loop, lq_gains
+from .lq import LqWeights, closed_loop
 from .pantograph import Geometry
 
 # the default family, gentlest first (by the smallest singularity margin they reach from the box)
@@ -119,7 +119,7 @@ class Design:
     k_minus: tuple = field(init=False)
 
     def __post_init__(self) -> None:
-        self.k_plus, self.k_minus = lq_gains(*self.weights.matrices())
+        self.k_plus, self.k_minus = self.weights.gains()
         self.up = Modes(closed_loop(self.k_plus))  # d xi / d tau with tau increasing
         self.down = Modes(closed_loop(self.k_minus))  # d xi / d tau with tau decreasing (stable as tau falls)
 

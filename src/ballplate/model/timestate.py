@@ -57,7 +57,7 @@ from .contract import (
     TurnRule,
     as_rows,
 )
-from .lq import LqWeights, closed_loop, lq_gains
+from .lq import LqWeights, closed_loop
 from .pantograph import Geometry, KinematicsError, forward, forward_or_none, joint_speeds
 
 LAND_TOL = 1e-10  # rad: |tau| below this after the landing step counts as tau = 0
@@ -93,7 +93,7 @@ class TimeStateController:
     def __init__(self, params: ControllerParams | None = None, family: Sequence[LqWeights] = schedule.FAMILY) -> None:
         """The controller with `params`; the scheduler's designs are the first family_size of `family`."""
         self.params = p = params or ControllerParams()
-        self.k_plus, self.k_minus = lq_gains(*p.weights.matrices())
+        self.k_plus, self.k_minus = p.weights.gains()
         self._fixed = _excursions(
             self.k_plus,
             self.k_minus,
