@@ -198,25 +198,29 @@ def outcome(f: Callable, *args):
     return value, OK, ""
 
 
-def _same(a, b) -> bool:
-    """Equal to the bit (a NaN's sign and payload too), for floats, ints and complex numbers."""
+def _same(a, b, nan_bits: bool = True) -> bool:
+    """Equal to the bit, for floats, ints and complex numbers; a NaN's sign and payload too unless
+    not nan_bits (then any NaN is the same as any other)."""
     if isinstance(a, complex) or isinstance(b, complex):
-        return _same(complex(a).real, complex(b).real) and _same(complex(a).imag, complex(b).imag)
+        a, b = complex(a), complex(b)
+        return _same(a.real, b.real, nan_bits) and _same(a.imag, b.imag, nan_bits)
     if isinstance(a, float) or isinstance(b, float):
-        return bits_of(float(a)) == bits_of(float(b))
+        return bits_of(float(a)) == bits_of(float(b)) or (not nan_bits and math.isnan(a) and math.isnan(b))
     return a == b
 
 
-def differences(label: str, args: Sequence[tuple], expected: list, got: tuple, limit: int = 5) -> list[str]:
+def differences(
+    label: str, args: Sequence[tuple], expected: list, got: tuple, limit: int = 5, nan_bits: bool = True
+) -> list[str]:
     """What differs between this Python's outcomes and the C ones (values, codes, messages), the
-    first `limit` cases named."""
+    first `limit` cases named; NaNs to the bit if nan_bits."""
     values, codes, messages = got
     found = []
     for k, (want, args_k) in enumerate(zip(expected, args)):
         value, code, message = want
         if code != codes[k] or (code in (VALUE, OVERFLOW, ZERO_DIVISION) and message != messages[k]):
             found.append(f"{label}{args_k!r}: Python {code} {message!r}, C {codes[k]} {messages[k]!r}")
-        elif code == OK and not _same(value, values[k]):
+        elif code == OK and not _same(value, values[k], nan_bits):
             found.append(f"{label}{args_k!r}: Python {value!r}, C {values[k]!r}")
     return found[:limit] + ([f"... {len(found)} in all of {len(expected)}"] if len(found) > limit else [])
 
@@ -237,8 +241,12 @@ def check_to_int(lib: Compat, name: str, xs: Sequence[float]) -> list[str]:
 
 
 def check_complex(lib: Compat, name: str, zs: Sequence[complex], ws: Sequence[complex]) -> list[str]:
+    """The complex operation `name` against Python's, any NaN the same as any other: where two NaNs
+    meet in a + b or a * b, x86 returns the first operand's, and compilers swap the operands of
+    these commutative operations as they like (gcc compiled CPython's, clang compat.c); a NaN is a
+    NaN either way, its sign and payload are not a property of the source."""
     expected = [outcome(COMPLEX[name], z, w) for z, w in zip(zs, ws)]
-    return differences(name, list(zip(zs, ws)), expected, lib.complex(name, zs, ws))
+    return differences(name, list(zip(zs, ws)), expected, lib.complex(name, zs, ws), nan_bits=False)
 
 
 def check_texts(lib: Compat, xs: Sequence[float], spec: str | None, limit: int = 5) -> list[str]:
