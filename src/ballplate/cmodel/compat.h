@@ -104,9 +104,10 @@ double py_radians(double x);
 
 /* math.hypot(x, y): vector_norm of two coordinates (not libm's hypot). 3.12 changed it: 3.11
  * squares with a Veltkamp-Dekker split and three compensation terms, 3.12 and 3.13 with fma() and
- * two; their results are the same for every pair whose larger magnitude is a normal float, but
- * when both are subnormal 3.11 divides by the larger and takes a plain square root, where 3.12 and
- * 3.13 scale up by DBL_MIN and keep the accurate path (they differ for about 1 in 200 such pairs).
+ * two. Where the larger magnitude is 2**-1024 or more their results were the same for 100 million
+ * random pairs (measured, not proven); below (subnormals) 3.11 divides by the larger and takes a
+ * plain square root, where 3.12 and 3.13 scale up by 1/DBL_MIN and keep the accurate path: they
+ * differ for about 1 in 200 pairs of random subnormals. 3.12 and 3.13 are the same.
  * py_hypot is the 3.12 and 3.13 algorithm, or 3.11's when compiled with -DPYCOMPAT_HYPOT_311;
  * both are always there by name. math.hypot never raises (an overflow gives inf). */
 double py_hypot(double x, double y);
