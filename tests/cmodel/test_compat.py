@@ -119,10 +119,28 @@ def test_hypot_is_this_pythons_vector_norm(lib):
     assert cases.check_binary(lib, cases.HYPOT_OF_THIS_PYTHON, xs, ys) == []
 
 
-def test_hypot_is_the_3_12_algorithm_unless_compiled_for_3_11(lib):
+def same_bits(a: list[float], b: list[float]) -> bool:
+    return [cases.bits_of(v) for v in a] == [cases.bits_of(v) for v in b]
+
+
+def test_hypot_is_the_3_12_algorithm_by_default(lib):
     xs, ys = hypot_inputs(rng("hypot default"))
-    default, v312 = lib.binary("hypot", xs, ys)[0], lib.binary("hypot_312", xs, ys)[0]
-    assert [cases.bits_of(v) for v in default] == [cases.bits_of(v) for v in v312]
+    assert same_bits(lib.binary("hypot", xs, ys)[0], lib.binary("hypot_312", xs, ys)[0])
+
+
+def test_hypot_is_the_3_11_algorithm_when_compiled_for_3_11(compiled, tmp_path):
+    sources = [toolchain.CMODEL / "compat.c", cases.HARNESS]
+    out = toolchain.compile_c(
+        sources,
+        tmp_path / "compat_311.so",
+        defines=["PYCOMPAT_HYPOT_311"],
+        include_dirs=[toolchain.CMODEL],
+        visibility_hidden=False,
+        warnings_as_errors=True,
+    )
+    lib311 = cases.Compat(out)
+    xs, ys = hypot_inputs(rng("hypot 3.11"))
+    assert same_bits(lib311.binary("hypot", xs, ys)[0], lib311.binary("hypot_311", xs, ys)[0])
 
 
 def test_hypots_of_3_11_and_3_12_differ_only_for_subnormal_pairs(lib):

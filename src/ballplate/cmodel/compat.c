@@ -663,11 +663,11 @@ static void bn_sub_mul(bignum *a, const bignum *b, uint32_t m)
         a->n--;
 }
 
-/* The top of a as a double, counted in units of 2**(32 * (words - 3)). */
-static double bn_top(const bignum *a, int words)
+/* Words top down to top - 3 of a as a double: a / 2**(32 * (top - 3)), about. */
+static double bn_top(const bignum *a, int top)
 {
     double v = 0.0;
-    for (int i = words; i >= words - 3; i--)
+    for (int i = top; i >= top - 3; i--)
         v = v * 4294967296.0 + (i >= 0 && i < a->n ? a->w[i] : 0);
     return v;
 }
@@ -678,7 +678,7 @@ static int bn_digit(bignum *b, const bignum *s)
 {
     if (bn_cmp(b, s) < 0)
         return 0;
-    int q = (int)(bn_top(b, s->n) / bn_top(s, s->n - 1) / 4294967296.0) - 1;
+    int q = (int)(bn_top(b, s->n) / bn_top(s, s->n - 1) * 4294967296.0) - 1; /* b/s, less 1 */
     q = q < 0 ? 0 : (q > 9 ? 9 : q);
     if (q > 0)
         bn_sub_mul(b, s, (uint32_t)q);
