@@ -232,6 +232,13 @@ def test_format_is_pythons(lib, spec):
     assert cases.check_texts(lib, xs, spec) == []
 
 
+@pytest.mark.parametrize("spec", [".1100f", ".800e", ".766e", ".780g", "#.780g", ".1000%", "1500.3f", "<1500"])
+def test_format_gives_every_digit_of_the_longest_floats(lib, spec):
+    # (2**53 - 1) * 2**-1074 has 767 significant digits, the most a float has
+    xs = [5e-324, (2**53 - 1) * 5e-324, sys.float_info.min, sys.float_info.max, 1e-320, 0.1, 1 / 3]
+    assert cases.check_texts(lib, xs + [-x for x in xs], spec) == []
+
+
 def test_format_rounds_exact_halves_to_even_as_python_does(lib):
     found = []
     for x, spec in cases.halfway_cases(rng("halfway"), 30000):

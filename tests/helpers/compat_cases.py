@@ -13,6 +13,7 @@ import ctypes
 import math
 import operator
 import random
+import re
 import struct
 import sys
 from collections.abc import Callable, Sequence
@@ -172,7 +173,8 @@ class Compat:
 
     def texts(self, xs: Sequence[float], spec: str | None) -> list[str] | None:
         """repr (spec None) or format(x, spec) of each x; None if a spec is refused."""
-        cap = len(xs) * 420 + 1024 if spec is None or "f" not in spec.lower() else len(xs) * 1200 + 1024
+        numbers = [int(m) for m in re.findall(r"\d+", spec or "")]  # a width and a precision add to the text
+        cap = len(xs) * (40 + sum(numbers) + (330 if spec and spec[-1] in "fF%" else 0)) + 1024
         buf = ctypes.create_string_buffer(cap)
         used = self.lib.h_texts(len(xs), self._doubles(xs), None if spec is None else spec.encode(), buf, cap)
         if used == ctypes.c_size_t(-1).value:
