@@ -324,3 +324,13 @@ def test_the_library_needs_only_libc_and_libm_of_glibc_2_17(compiled):
     assert set(needs.needed) <= toolchain.ALLOWED_LIBRARIES and "libm.so.6" in needs.needed
     assert needs.glibc_versions() and max(needs.glibc_versions()) <= (2, 17)
     assert toolchain.audit(compiled) == []
+
+
+def test_compat_has_no_writable_global_data(compiled, tmp_path):
+    # no .data, .bss or thread-local sections: nothing to share between threads (or FMU instances)
+    out = toolchain.compile_c([toolchain.CMODEL / "compat.c"], tmp_path / "alone.so", visibility_hidden=False)
+    sections = toolchain.elf_sections(out)
+    assert sections.get(".text", 0) > 10000
+    assert {
+        name: size for name, size in sections.items() if name in (".data", ".bss", ".tdata", ".tbss") and size
+    } == {}

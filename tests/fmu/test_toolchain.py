@@ -93,6 +93,16 @@ def test_the_flags_keep_libm_calls_as_calls(tc, tmp_path):
     assert [lib.two_to(x) for x in xs] == [2.0**x for x in xs]
 
 
+def test_the_same_sources_give_the_same_bytes_in_another_folder(tc, tmp_path):
+    built = []
+    for folder in ("one", "another/deeper"):
+        (tmp_path / folder).mkdir(parents=True)
+        source = tmp_path / folder / "same.c"
+        source.write_text("#include <math.h>\ndouble f(double x) { return sin(x) + 1.0; }\n")
+        built.append(toolchain.compile_c([source], tmp_path / folder / "same.so", toolchain=tc).read_bytes())
+    assert built[0] == built[1]
+
+
 def test_visibility_hidden_exports_only_what_is_marked(tc, tmp_path):
     source = tmp_path / "vis.c"
     source.write_text(

@@ -23,6 +23,8 @@ mirrors CPython's float and complex operations, its math functions and its forma
   that Python computes with the library call. Per-function flags (-fno-builtin-pow ...) would do as
   long as the list stays complete; the whole flag cannot miss one. compat.h uses `__builtin_fabs`
   and the like where a builtin is exact.
+- `-g0`: no debug information, which zig cc otherwise writes and which carries the build folder's
+  paths: without it the same sources give other bytes in another folder.
 - `-std=c11 -O2 -Wall -Wextra` (`-Werror` on request: the tests ask for it; a user's newer compiler
   with new warnings still builds), `-fPIC`, `-fvisibility=hidden` for an FMU (only the FMI functions
   it marks are exported), `-lm`.
@@ -47,7 +49,7 @@ LINUX_X86_64 = "x86_64-linux-gnu.2.17"  # zig's target for linux64 binaries: gli
 TARGETS = {"linux64": LINUX_X86_64}  # by FMI platform; x86_64-windows-gnu and aarch64-linux-gnu.2.17 to come
 MAX_GLIBC = (2, 17)  # the newest glibc symbol version a linux binary may need (manylinux2014)
 ALLOWED_LIBRARIES = frozenset({"libc.so.6", "libm.so.6"})  # what a native FMU's binary may link
-FLAGS = ("-std=c11", "-O2", "-Wall", "-Wextra", "-ffp-contract=off", "-fno-builtin")  # see the module docstring
+FLAGS = ("-std=c11", "-O2", "-g0", "-Wall", "-Wextra", "-ffp-contract=off", "-fno-builtin")  # see the docstring
 LIBS = ("-lm",)
 CMODEL = Path(__file__).resolve().parents[1] / "cmodel"  # the C model's sources (package data)
 
@@ -154,21 +156,37 @@ _SHT_DYNSYM, _SHT_DYNAMIC, _SHT_VERNEED, _SHT_VERSYM = 11, 6, 0x6FFFFFFE, 0x6FFF
 _DT_NEEDED = 1
 
 
-def elf_needs(path: str | os.PathLike) -> ElfNeeds:
-    """Read what the ELF file at `path` needs (ElfNeeds) from its section headers, .dynamic,
-    .gnu.version_r, .dynsym and .gnu.version, in pure Python (no binutils); ValueError if it is no
-    ELF file."""
+def _elf(path: str | os.PathLike) -> tuple[bytes, bool, str, list[tuple]]:
+    """The bytes of the ELF file at `path`, whether it is 64-bit, its byte order for struct, and its
+    section headers (name type flags addr offset size link info align entsize); ValueError if it
+    is no ELF file."""
     data = Path(path).read_bytes()
     if data[:4] != b"\x7fELF" or data[4] not in (1, 2) or data[5] not in (1, 2):
         raise ValueError(f"{path}: not an ELF file")
     wide, end = data[4] == 2, "<" if data[5] == 1 else ">"
     if wide:
         shoff, shentsize, shnum = struct.unpack_from(end + "Q10xHH", data, 0x28)
-        section = struct.Struct(end + "IIQQQQIIQQ")  # name type flags addr offset size link info align entsize
+        section = struct.Struct(end + "IIQQQQIIQQ")
     else:
         shoff, shentsize, shnum = struct.unpack_from(end + "I10xHH", data, 0x20)
         section = struct.Struct(end + "IIIIIIIIII")
-    sections = [section.unpack_from(data, shoff + i * shentsize) for i in range(shnum)]
+    return data, wide, end, [section.unpack_from(data, shoff + i * shentsize) for i in range(shnum)]
+
+
+def elf_sections(path: str | os.PathLike) -> dict[str, int]:
+    """The sections of the ELF file at `path`: name -> size in bytes (in the file's order)."""
+    data, _, end, sections = _elf(path)
+    shstrndx = struct.unpack_from(end + "H", data, 0x3E if data[4] == 2 else 0x32)[0]
+    names = sections[shstrndx]
+    strtab = data[names[4] : names[4] + names[5]]
+    return {strtab[s[0] : strtab.index(b"\0", s[0])].decode(): s[5] for s in sections[1:]}
+
+
+def elf_needs(path: str | os.PathLike) -> ElfNeeds:
+    """Read what the ELF file at `path` needs (ElfNeeds) from its section headers, .dynamic,
+    .gnu.version_r, .dynsym and .gnu.version, in pure Python (no binutils); ValueError if it is no
+    ELF file."""
+    data, wide, end, sections = _elf(path)
 
     def body(s):  # a section's bytes
         return data[s[4] : s[4] + s[5]]
