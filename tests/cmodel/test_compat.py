@@ -320,6 +320,8 @@ def test_no_error_leaves_the_record_alone_and_null_is_allowed(lib):
 
 
 def test_the_library_needs_only_libc_and_libm_of_glibc_2_17(compiled):
+    if not toolchain.find_toolchain().zig:
+        pytest.skip(f"${toolchain.ENVIRONMENT_VARIABLE} names a system compiler: it links this machine's glibc")
     needs = toolchain.elf_needs(compiled)
     assert set(needs.needed) <= toolchain.ALLOWED_LIBRARIES and "libm.so.6" in needs.needed
     assert needs.glibc_versions() and max(needs.glibc_versions()) <= (2, 17)

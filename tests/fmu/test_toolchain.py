@@ -54,8 +54,10 @@ def test_a_system_compiler_builds_for_this_machine_only():
         system.target_flags("aarch64-linux-gnu.2.17" if os.uname().machine == "x86_64" else "x86_64-linux-gnu.2.17")
 
 
-def test_zig_is_given_the_target(tc):
-    assert tc.zig and tc.target_flags(toolchain.LINUX_X86_64) == ["-target", "x86_64-linux-gnu.2.17"]
+def test_zig_is_given_the_target():
+    zig = toolchain.Toolchain(("zig", "cc"), zig=True)
+    assert zig.target_flags(toolchain.LINUX_X86_64) == ["-target", "x86_64-linux-gnu.2.17"]
+    assert zig.target_flags("aarch64-linux-gnu.2.17") == ["-target", "aarch64-linux-gnu.2.17"]
 
 
 def test_a_compile_error_carries_the_command_and_the_compilers_message(tc, tmp_path):
