@@ -13,6 +13,13 @@
  * NULL. The value returned on an error is the one CPython's C code computed before raising (an
  * infinity, a NaN, 0...); the C model must not go on with it as if Python had.
  *
+ * NaNs: the functions return CPython's NaN bits (Py_NAN, 0x7ff8000000000000, where CPython
+ * returns it), with two exceptions that no C code can rule out: where two NaNs meet in a + or a *,
+ * x86 returns the first operand's, and compilers order the operands of these commutative operations
+ * as they like (gcc compiled CPython, clang compat.c); and a signaling NaN (which no arithmetic
+ * makes, only a host's raw bits) comes out quiet from Python's x - 0.0 or x * 1.0 but may come out
+ * signaling where the compiler dropped the operation. A NaN is a NaN either way.
+ *
  * Formatting: the functions write into a caller's buffer `buf` of `n` bytes and return the length
  * of the whole text (without the NUL), as snprintf does: at most n - 1 bytes and a NUL are written
  * (nothing when n == 0), so a return >= n means the text was cut. No allocation, no global state,
