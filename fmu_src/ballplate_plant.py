@@ -15,11 +15,15 @@ from ..slave import DefaultExperiment, SafeSlave  # the base every ballplate FMU
 
 DEFAULTS = plant.PlantParams()
 START = plant.InitialPose()
-OUTPUTS = (plant.PlantOutputs, sensor.SensorOutputs)  # in this order, each field as the model declares it
+PARTS = declared.Parts(  # what the FMU is made of, in this order, each field as the model declares it
+    parameters=(plant.PlantParams, plant.InitialPose, sensor.SensorParams),
+    inputs=(plant.JointSpeeds,),
+    outputs=(plant.PlantOutputs, sensor.SensorOutputs),
+)
 
 
 class BallPlatePlant(SafeSlave):
-    ARRAYS = declared.arrays(*OUTPUTS)  # ball_q, ball_q_sensed: one Float64 array each in FMI 3.0
+    ARRAYS = declared.arrays(*PARTS.outputs)  # ball_q, ball_q_sensed: one Float64 array each in FMI 3.0
     description = (
         "Ball rolling without slipping between a fixed floor and a board carried by a five-bar "
         "pantograph (Motors 1, 2) and turned by Motor 3; joint speeds held over each step"
@@ -28,12 +32,11 @@ class BallPlatePlant(SafeSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.declare_parameters(plant.PlantParams)
-        self.declare_parameters(plant.InitialPose)
-        self.declare_parameters(sensor.SensorParams)
+        for params in PARTS.parameters:
+            self.declare_parameters(params)
         self.declare_inputs(plant.JointSpeeds(), declared.signal_docs(plant.JointSpeeds))
         start = plant.initial_state(DEFAULTS, **asdict(START))
-        initial = declared.initial_dependencies(*OUTPUTS)
+        initial = declared.initial_dependencies(*PARTS.outputs)
         self.declare_outputs(plant.outputs(DEFAULTS, start), plant.OUTPUT_DOC, depends_on=initial)
         self.declare_outputs(
             sensor.SensorOutputs(start.xb, start.yb, *_quaternion(start)), sensor.SENSOR_DOC, depends_on=initial

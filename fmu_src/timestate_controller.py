@@ -9,7 +9,7 @@ library's default.
 from dataclasses import asdict
 from operator import attrgetter
 
-from ...model import plant, timestate
+from ...model import declared, plant, timestate
 from ..slave import DefaultExperiment, SafeSlave  # the base every ballplate FMU shares
 
 # the inputs start at the plant's initial outputs for its default pose, so that a tool running the
@@ -17,6 +17,11 @@ from ..slave import DefaultExperiment, SafeSlave  # the base every ballplate FMU
 _PLANT = plant.PlantParams()
 START_INPUTS = timestate.Measurement.of(
     plant.outputs(_PLANT, plant.initial_state(_PLANT, **asdict(plant.InitialPose())))
+)
+
+
+PARTS = declared.Parts(  # what the FMU is made of, each field as the model declares it
+    parameters=(timestate.ControllerParams,), inputs=(timestate.Measurement,), outputs=(timestate.Command,)
 )
 
 
@@ -29,7 +34,8 @@ class TimeStateController(SafeSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.declare_parameters(timestate.ControllerParams)
+        for params in PARTS.parameters:
+            self.declare_parameters(params)
         self.declare_inputs(START_INPUTS, timestate.MEASUREMENT_DOC)
         self.declare_outputs(timestate.Command(orientation_error=0.0, tilt_error=0.0), timestate.COMMAND_DOC)
         self._controller = None
@@ -39,27 +45,24 @@ class TimeStateController(SafeSlave):
         self._controller = timestate.TimeStateController(self.parameters(timestate.ControllerParams))
 
     def _step(self, t, h):
-        held, holding, stalled = (
-            self._controller.state.held_start,
-            self._controller.state.holding,
-            self._controller.state.stalled,
-        )
+        st = self._controller.state
+        held, holding, stalled = st.held_start, st.budget.holding, st.delay.stalled
         self._publish(self._controller.step(timestate.Measurement._make(self._read_inputs(self)), h))
-        if self._controller.state.stalled and not stalled:
+        if st.delay.stalled and not stalled:
             self._warning(
                 f"t = {t!r} s: the board angle theta_e has not moved over the last step although the "
                 "commands turned it: the plant does not follow (are the inputs connected to the plant's "
                 "outputs?)"
             )
-        if self._controller.state.held_start and not held:
+        if st.held_start and not held:
             self._warning(
                 f"the inputs at t = {t!r} s are not a plant state (did the importer pass the plant's "
                 "initial outputs on?); holding still for this first step"
             )
-        if self._controller.state.holding and not holding:
+        if st.budget.holding and not holding:
             why = (
                 f"time_budget = {self.time_budget} s ran out"
-                if self._controller.state.elapsed > self._controller.params.budget
+                if st.budget.elapsed > self._controller.params.budget
                 else f"max_restarts = {self.max_restarts} excursions after the first did not reach |chi| <= eps_stop"
                 + (" and the orientation within orientation_tol" if self.orientation_mode else "")
             )

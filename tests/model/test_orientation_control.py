@@ -173,7 +173,7 @@ def test_an_orientation_disturbed_after_convergence_starts_a_new_loop():
     assert ctrl.step(Measurement.of(y), 1e-3).converged
     turned = orientation.multiply(orientation.from_rotation_vector(0.0, 0.01, 0.0), goal)
     cmd = ctrl.step(Measurement.of(y)._replace(**dict(zip(QUATERNION, turned))), 1e-3)
-    assert cmd.phase == LOOP and not cmd.converged and cmd.restarts == 0 and ctrl.state.loops == 1
+    assert cmd.phase == LOOP and not cmd.converged and cmd.restarts == 0 and ctrl.state.loop.loops == 1
 
 
 def test_averaged_readings_of_a_noisy_orientation_sensor_reach_the_goal_to_its_tolerance():
@@ -248,12 +248,12 @@ def test_orientation_inputs_that_never_change_while_the_ball_rolls_are_refused_a
     t, message, ctrl = closed_loop_with_stale_orientation(mode)
     assert t is not None, "the controller took unchanging orientation inputs for a measurement"
     assert ctrl.state.converged and "have not changed since the first step" in message and "ball_qw" in message
-    assert ctrl.state.rolled > 1.0  # rad: the ball rolled (the paper case rolls it about 20 rad)
+    assert ctrl.state.watch.rolled > 1.0  # rad: the ball rolled (the paper case rolls it about 20 rad)
 
 
 def test_position_mode_does_not_look_at_orientation_inputs_that_never_change():
     t, message, ctrl = closed_loop_with_stale_orientation(OrientationMode.POSITION)
-    assert message is None and ctrl.state.converged and ctrl.state.rolled == 0.0
+    assert message is None and ctrl.state.converged and ctrl.state.watch.rolled == 0.0
 
 
 def test_a_ball_that_has_not_rolled_keeps_its_unchanged_reading_valid():
@@ -262,7 +262,7 @@ def test_a_ball_that_has_not_rolled_keeps_its_unchanged_reading_valid():
     y = plant.outputs(PlantParams(), plant.initial_state(PlantParams(), 0.0, 0.35, 0.0, 0.0, 0.0))
     for _ in range(5):
         cmd = ctrl.step(Measurement.of(y), 1e-3)
-    assert cmd.converged and ctrl.state.rolled == 0.0
+    assert cmd.converged and ctrl.state.watch.rolled == 0.0
 
 
 def test_orientation_readings_a_second_late_are_not_taken_for_stale(attitude_runs):
@@ -281,4 +281,4 @@ def test_orientation_readings_a_second_late_are_not_taken_for_stale(attitude_run
         late.append((y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz))
         cmd = ctrl.step(y._replace(**dict(zip(QUATERNION, late.popleft()))), 1e-3)  # raises if refused
         state = plant.step(pp, state, cmd.q1_dot, cmd.q2_dot, cmd.q3_dot, 1e-3)
-    assert ctrl.state.q_moved and ctrl.state.loops >= 1
+    assert ctrl.state.watch.q_moved and ctrl.state.loop.loops >= 1

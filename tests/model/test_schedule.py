@@ -44,10 +44,11 @@ def test_the_predicted_path_is_the_matrix_exponential_of_the_closed_loop():
     import scipy.linalg
 
     d, xi0 = DESIGNS[3], np.array([0.03, -0.02, 0.1, -0.07])
-    xi, tau, tau_turn = schedule.predict(d, 1, xi0, 0.0, THRESHOLD, 4 * math.pi, 0.05)
+    path = schedule.predict(d, 1, xi0, 0.0, THRESHOLD, 4 * math.pi, 0.05)
+    xi, tau, tau_turn = path.xi, path.tau, path.tau_turn
     k = int(np.searchsorted(tau, 2.0))  # a point of the outbound phase
     np.testing.assert_allclose(xi[k], scipy.linalg.expm((A - B @ d.k_plus) * tau[k]) @ xi0, atol=1e-13)
-    landed = scipy.linalg.expm(-(A - B @ d.k_minus) * tau_turn) @ xi[np.searchsorted(tau, tau_turn)]
+    landed = scipy.linalg.expm(-(A - B @ d.k_minus) * tau_turn) @ xi[path.turn]
     assert np.linalg.norm(landed) <= THRESHOLD and abs(tau[-1]) == 0.0
     np.testing.assert_allclose(xi[-1], landed, atol=1e-12)
 
@@ -171,8 +172,68 @@ def test_a_recheck_replans_when_the_design_being_flown_is_no_longer_safe():
     y = Measurement.of(plant.outputs(pp, plant.initial_state(pp, **start)))
     c.step(y, 1e-3)
     st = c.state
-    st.design, st.direction, st.phase, st.recheck_at = 1, 1, 1, 0.0  # as if the fast one had been chosen, tau up
+    st.excursion.design, st.excursion.direction, st.phase, st.excursion.recheck_at = 1, 1, 1, 0.0  # the fast one, up
     cmd = c.step(y, 1e-3)
-    assert cmd.design == 0 and st.recheck_at == pytest.approx(y.theta_e + c.params.recheck)
-    st.recheck_at = 0.0
+    assert cmd.design == 0 and st.excursion.recheck_at == pytest.approx(y.theta_e + c.params.recheck)
+    st.excursion.recheck_at = 0.0
     assert c.step(y, 1e-3).design == 0  # the gentle one, still safe, is kept
+
+
+@pytest.mark.parametrize("direction, tau0", [(1, 0.0), (1, 0.7), (1, -0.4), (-1, -0.7), (-1, 0.3)])
+def test_a_predicted_path_knows_its_turn_outbound_rows_up_to_it_then_the_return_to_zero(direction, tau0):
+    path = schedule.predict(DESIGNS[2], direction, (0.02, -0.01, 0.05, -0.04), tau0, THRESHOLD, 4 * math.pi, 0.02)
+    out, back = [direction * t for t in path.tau[: path.turn + 1]], path.tau[path.turn + 1 :]
+    assert out == sorted(out) and direction * path.tau_turn == max(out)  # rising to the turn
+    assert [direction * t for t in back] == sorted((direction * t for t in back), reverse=True) and back[-1] == 0.0
+
+
+def _board_speeds(path, rows, gain, mu3):
+    k = np.array(gain)
+    return [float(np.hypot(*(-(k @ np.array(path.xi[i])) * mu3))) for i in rows]
+
+
+def test_the_return_leg_is_checked_with_the_return_gain():
+    """A re-check late in the outbound leg (tau0 != 0, from a state the design flew to) sees a short outbound
+    leg and a return leg whose rows need the board speeds of the return gain, 1.4 times what the outbound
+    gain gives: a limit between the two refuses the plan (the whole path checked with the outbound gain,
+    as a wrong split did, would keep it)."""
+    d, direction, mu3 = DESIGNS[4], 1, 2.0
+    flown = schedule.predict(d, direction, (0.02, -0.01, 0.08, -0.05), 0.0, THRESHOLD, 4 * math.pi, LIMITS.grid)
+    k = 9 * flown.turn // 10
+    xi0, tau0 = tuple(flown.xi[k]), flown.tau[k]
+    path = schedule.predict(d, direction, xi0, tau0, THRESHOLD, 4 * math.pi, LIMITS.grid)
+    k_out, k_back = d.gains(direction)
+    rows_out, rows_back = range(path.turn + 1), range(path.turn + 1, len(path.xi))
+    needed = max(max(_board_speeds(path, rows_out, k_out, mu3)), max(_board_speeds(path, rows_back, k_back, mu3)))
+    with_outbound_gain = max(_board_speeds(path, range(len(path.xi)), k_out, mu3))
+    assert needed > with_outbound_gain  # the return gain asks more of the board here
+    between = schedule.Limits(max_board_speed=0.5 * (needed + with_outbound_gain))
+    assert not schedule.plan([d], G, GOAL, between, xi0, tau0, THRESHOLD, 4 * math.pi, mu3, (direction,)).safe
+    above = schedule.Limits(max_board_speed=1.01 * needed)
+    assert schedule.plan([d], G, GOAL, above, xi0, tau0, THRESHOLD, 4 * math.pi, mu3, (direction,)).safe
+
+
+@pytest.mark.parametrize("tau_max", [4 * math.pi, 1e4, 1e8, math.inf])
+def test_a_plans_grid_ends_once_the_turn_is_certain_whatever_tau_max(tau_max):
+    """The outbound grid is made as it goes and ends at the turn, which `reach` bounds: the same short
+    path for a horizon of 4 pi or of 1e8 rad (it was built whole first, 5e9 points for 1e8)."""
+    path = schedule.predict(DESIGNS[0], 1, (0.03, -0.02, 0.1, -0.07), 0.0, THRESHOLD, tau_max, LIMITS.grid)
+    out, back = DESIGNS[0].loops(1)
+    limit = schedule.reach(out, back, 1, out.coordinates((0.03, -0.02, 0.1, -0.07)), 0.0, THRESHOLD)
+    assert path.tau_turn <= limit + 2 * LIMITS.grid and len(path.xi) < 3 * limit / LIMITS.grid
+
+
+def test_past_its_reach_the_landing_is_below_the_threshold():
+    """reach bounds the landing from above: at every grid point beyond it the predicted landing is at
+    most the threshold, for every design, both directions and seeded starts."""
+    rng = np.random.default_rng(5)
+    for d in DESIGNS:
+        for direction in (1, -1):
+            out, back = d.loops(direction)
+            for _ in range(3):
+                xi0, tau0 = rng.uniform(-0.1, 0.1, 4), rng.uniform(-1.0, 1.0)
+                c = out.coordinates(xi0)
+                s0 = schedule.reach(out, back, direction, c, tau0, THRESHOLD)
+                for s in s0 + np.linspace(0.0, 20.0, 21):
+                    landing = np.linalg.norm(back.at(out._modal(c, direction * s), -(tau0 + direction * s)))
+                    assert landing <= THRESHOLD, (direction, s0, s)

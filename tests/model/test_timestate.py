@@ -235,7 +235,7 @@ def test_with_hysteresis_a_stopped_controller_stays_stopped_inside_the_restart_b
     cmd = ctrl.step(Measurement(5e-5, 0.0, 0.0, 0.35, 0.0, q1, q2), 1e-3)  # above eps_stop, inside the band
     assert cmd.phase == 0 and cmd.converged and cmd.q1_dot == 0.0 and cmd.restarts == 0
     cmd = ctrl.step(Measurement(2e-4, 0.0, 0.0, 0.35, 0.0, q1, q2), 1e-3)  # beyond it: start over
-    assert cmd.phase != 0 and not cmd.converged and ctrl.state.excursions == 1
+    assert cmd.phase != 0 and not cmd.converged and ctrl.state.budget.excursions == 1
 
 
 def test_past_max_restarts_the_controller_holds_still_and_says_so():
@@ -258,3 +258,46 @@ def test_the_geometry_mismatch_tolerance_is_a_parameter():
         strict.step(y, 1e-3)  # ... the second is refused
     tolerant = TimeStateController(ControllerParams(mismatch_tol=1e-3))
     assert tolerant.step(y, 1e-3).phase != 0
+
+
+def test_at_tau_max_a_due_recheck_turns_instead_of_planning():
+    """The sample where tau first passes tau_max with a re-check due: the controller turns (the plan
+    would have no span left), instead of raising from an empty choice."""
+    p = ControllerParams(tau_max=2 * math.pi, command_delay=0)
+    c = TimeStateController(p)
+    q1, q2 = inverse(p.geometry, 0.0, 0.35)
+    st = c.state
+    st.started, st.phase = True, 1
+    st.excursion.design, st.excursion.direction, st.excursion.recheck_at = 0, 1, 0.0
+    pose = forward(p.geometry, q1, q2)
+    tau = 2 * math.pi + 1e-3
+    y = Measurement(0.01, 0.0, pose.xe, pose.ye, tau, q1, q2)
+    cmd = c.step(y, 1e-2)
+    assert cmd.phase == -1 and cmd.switches == 1
+
+
+# the seeded starts of the box (helpers.starts.random_starts) on which runs raised before the turn at
+# tau_max came before the re-check (found by running every start on the code before the fix)
+ABORTED_2PI_10MS = [89, 118, 119, 142, 161, 189, 193]  # 7 of the first 200
+ABORTED_2PI_MU3_6 = [10, 13, 18, 71]  # 4 of the first 100
+
+
+@pytest.mark.parametrize(
+    "kwargs, h, starts",
+    [
+        (dict(tau_max=2 * math.pi), 1e-2, ABORTED_2PI_10MS),
+        (dict(tau_max=2 * math.pi, mu3_max=6.0), 1e-3, ABORTED_2PI_MU3_6),
+    ],
+)
+def test_starts_of_the_box_that_aborted_at_tau_max_now_run(kwargs, h, starts):
+    """Seeded starts of the robustness box on which the run raised at tau_max (ValueError: max() arg is
+    an empty sequence) before the turn came first: they run to their end and converge."""
+    for i in starts:
+        r = reference.run(
+            controller_params=ControllerParams(**kwargs),
+            start=random_starts(200)[i],
+            h=h,
+            t_stop=40.0,
+            stop_when_converged=True,
+        )
+        assert r.converged, i

@@ -35,13 +35,14 @@ Parameters that need more than their one-line description:
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Annotated, NamedTuple
 
-from . import orientation, plant, schedule, sensor
+from . import attitude, orientation, plant, schedule, sensor
 from .declared import (
     FINITE,
     NOT_NEGATIVE,
@@ -350,45 +351,141 @@ def wiring() -> list[tuple[str, str]]:
     return links + [(f"{CONTROLLER}.{name}", f"{PLANT}.{name}") for name in plant.JointSpeeds._fields]
 
 
-@dataclass
-class ControllerState:
-    """Everything that decides the controller's future besides its parameters."""
+class LoopStart(NamedTuple):
+    """Where an orientation loop started: motor angles q1, q2 (rad), board angle (rad), the ball's
+    centre and the board centre E in the world (m)."""
 
-    phase: int = 0
-    switches: int = 0
-    started: bool = False
-    converged: bool = False
-    last_q_dot: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the last command's joint speeds, rad/s
-    held_start: bool = False  # the first sample was not a plant state (importer without initial values)
-    delay: int = 0  # steps by which the command acts late, as detected (command_delay = -1)
-    theta_prev: float | None = None  # board angle at the previous sample, rad
+    q1: float
+    q2: float
+    theta_e: float
+    cx: float
+    cy: float
+    ex: float
+    ey: float
+
+
+@dataclass
+class DelayWatch:
+    """command_delay -1: which command moved the board since the last sample (timestate._detect_delay)."""
+
+    detected: int = 0  # steps by which the command acts late, as detected (0 until a move tells)
+    theta_prev: float | None = None  # board angle at the previous sample, rad (None: no sample yet)
     h_prev: float = 0.0  # the previous step, s
     mu3_sent: tuple[float, float] = (0.0, 0.0)  # mu3 of the last command and of the one before, rad/s
-    direction: int = 1  # outbound direction of the excursion: +1 tau up first, -1 down first
+    stalled: bool = False  # the board did not move over the last step although both commands turned it
+
+
+@dataclass
+class Excursion:
+    """The excursion being flown (timestate): its outbound direction and design (schedule.py)."""
+
+    direction: int = 1  # +1 tau up first, -1 down first
     design: int = -1  # index in the family, or -1 for the fixed design
     recheck_at: float = 0.0  # outbound progress |tau| at which the plan is checked next, rad
-    excursions: int = 0  # excursions started so far
-    holding: bool = False  # past max_restarts: holding still until reset
-    motor_speeds: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the motors' speeds as modelled (motor_lag), rad/s
-    elapsed: float = 0.0  # s of steps taken so far (time_budget)
-    stalled: bool = False  # the board did not move over the last step although both commands turned it
+
+
+@dataclass
+class Budget:
+    """What the controller has spent against max_restarts and time_budget, and whether it holds still."""
+
+    excursions: int = 0  # excursions (position and orientation loops) started so far
+    elapsed: float = 0.0  # s of steps taken so far
+    holding: bool = False  # past max_restarts or time_budget: holding still until reset
+
+    def exhausted(self, p: ControllerParams) -> bool:
+        """Whether another excursion would be more than max_restarts after the first."""
+        return 0 <= p.max_restarts < self.excursions
+
+    @property
+    def restarts(self) -> int:
+        """Excursions started after the first."""
+        return max(self.excursions - 1, 0)
+
+
+@dataclass
+class LoopFlight:
+    """The orientation loops (loops.py): the one being flown, the readings at rest averaged for the
+    next decision, and the last one."""
+
+    loop: attitude.Loop | None = None  # the loop being flown, or None
+    start: LoopStart | None = None  # where it started
+    time: float = 0.0  # s since it started
+    loops: int = 0  # loops started so far
     oriented: bool = False  # at the last stop, the orientation was within orientation_tol
-    loops: int = 0  # orientation loops started so far
-    loop: dict = field(default_factory=dict)  # the loop being flown (attitude.Loop's fields by name), or {}
-    loop_from: tuple = ()  # where it started: q1, q2 (rad), theta_e (rad), ball centre x, y, E x, y (m)
-    loop_time: float = 0.0  # s since the loop started
-    q_sum: tuple = (0.0, 0.0, 0.0, 0.0)  # the orientation readings at rest summed (signs aligned), for their mean
+    q_sum: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # readings at rest summed (signs aligned)
     q_count: int = 0  # readings in q_sum
-    q_first: tuple = ()  # the first orientation reading (orientation_mode tilt, attitude), or ()
+
+
+@dataclass
+class InputWatch:
+    """Until the orientation inputs first change: the first reading and how far the ball has rolled since
+    (loops.watch, loops.check_live)."""
+
+    q_first: tuple[float, float, float, float] | None = None  # the first orientation reading
     q_moved: bool = False  # the orientation inputs have differed from q_first since
     rolled: float = 0.0  # rad the ball rolled (centre path / ball_radius) while they had not
-    centre_prev: tuple = ()  # the ball centre in the world at the previous sample, m
+    centre_prev: tuple[float, float] = (0.0, 0.0)  # the ball centre in the world at the previous sample, m
+
+
+@dataclass
+class ControllerState:
+    """Everything that decides the controller's future besides its parameters: the phase machine's own
+    fields and one sub-state per concern."""
+
+    phase: int = 0  # +1, -1, 0 stopped, LOOP
+    switches: int = 0  # reversals of the direction of tau so far
+    started: bool = False  # the first excursion (or the stop) has been decided
+    converged: bool = False  # stopped at the goal with |chi| <= eps_stop
+    held_start: bool = False  # the first sample was not a plant state (importer without initial values)
+    last_q_dot: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the last command's joint speeds, rad/s
+    motor_speeds: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the motors' speeds as modelled (motor_lag), rad/s
+    delay: DelayWatch = field(default_factory=DelayWatch)
+    excursion: Excursion = field(default_factory=Excursion)
+    budget: Budget = field(default_factory=Budget)
+    loop: LoopFlight = field(default_factory=LoopFlight)
+    watch: InputWatch = field(default_factory=InputWatch)
 
     def to_dict(self) -> dict:
-        """A JSON-serialisable copy (tuples as lists)."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in vars(self).items()}
+        """A JSON-serialisable copy (the sub-states as dicts, tuples as lists)."""
+        return _plain(dataclasses.asdict(self))
 
     @classmethod
     def from_dict(cls, state: dict) -> ControllerState:
-        """The state saved by `to_dict` (its lists are this state's tuples)."""
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in state.items()})
+        """The state saved by `to_dict`."""
+        d = _tuples(state)
+        loop = dict(d["loop"])
+        if loop["loop"] is not None:
+            loop["loop"] = attitude.Loop(**loop["loop"])
+        if loop["start"] is not None:
+            loop["start"] = LoopStart(**loop["start"])
+        return cls(
+            **{k: v for k, v in d.items() if k not in _SUBSTATES},
+            delay=DelayWatch(**d["delay"]),
+            excursion=Excursion(**d["excursion"]),
+            budget=Budget(**d["budget"]),
+            loop=LoopFlight(**loop),
+            watch=InputWatch(**d["watch"]),
+        )
+
+
+_SUBSTATES = ("delay", "excursion", "budget", "loop", "watch")
+
+
+def _plain(x):
+    """x with NamedTuples as dicts and tuples as lists, recursively (for JSON)."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if hasattr(x, "_asdict"):
+        return _plain(x._asdict())
+    if isinstance(x, (tuple, list)):
+        return [_plain(v) for v in x]
+    return x
+
+
+def _tuples(x):
+    """x with lists as tuples, recursively (the inverse of _plain but for the NamedTuples)."""
+    if isinstance(x, dict):
+        return {k: _tuples(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return tuple(_tuples(v) for v in x)
+    return x

@@ -215,18 +215,27 @@ def check(params: Any) -> None:
             raise ValueError(message)
 
 
-def variables(cls: type) -> list[Variable]:
-    """The FMU variables of parameter set `cls`, in field order (groups in their place), with the
-    defaults as start values."""
+def paths(cls: type) -> list[tuple[Variable, str]]:
+    """The FMU variables of parameter set `cls` in field order, each with its path of fields from
+    `cls` ("geometry.l" for l of the nested Geometry), with the defaults as start values."""
     out = []
     for f in dataclasses.fields(cls):
         decl = declaration(f)
         if isinstance(decl, Group):
-            out += [v._replace(description=v.description + decl.suffix) for v in variables(decl.cls)]
+            out += [
+                (v._replace(description=v.description + decl.suffix), f"{f.name}.{path}") for v, path in paths(decl.cls)
+            ]
         elif isinstance(decl, Var):
             default = f.default
             start = int(default) if isinstance(default, enum.IntEnum) else default
-            out.append(Variable(f.name, start, decl.unit, decl.description, decl.unsigned, decl.range))
+            out.append((Variable(f.name, start, decl.unit, decl.description, decl.unsigned, decl.range), f.name))
+    return out
+
+
+def variables(cls: type) -> list[Variable]:
+    """The FMU variables of parameter set `cls`, in field order (groups in their place), with the
+    defaults as start values."""
+    out = [v for v, _ in paths(cls)]
     names = [v.name for v in out]
     if len(set(names)) != len(names):
         raise TypeError(
@@ -246,6 +255,15 @@ def build(cls: type, read: Callable[[str], Any]) -> Any:
         elif isinstance(decl, Var):
             values[f.name] = read(f.name)
     return cls(**values)
+
+
+class Parts(NamedTuple):
+    """What an FMU is made of, in the order it declares them: its parameter sets, the NamedTuples of
+    signals of its inputs and those of its outputs."""
+
+    parameters: tuple[type, ...]
+    inputs: tuple[type, ...]
+    outputs: tuple[type, ...]
 
 
 # -- signals ---------------------------------------------------------------------------------

@@ -12,7 +12,16 @@ from __future__ import annotations
 import math
 
 from . import attitude, linalg, orientation
-from .contract import LOOP, ControllerParams, ControllerState, Measurement, OrientationMode
+from .contract import (
+    LOOP,
+    ControllerParams,
+    ControllerState,
+    InputWatch,
+    LoopFlight,
+    LoopStart,
+    Measurement,
+    OrientationMode,
+)
 from .pantograph import Pose, forward, inverse, joint_speeds
 
 TRACK_GAIN = 0.25  # of the ball's measured distance from its planned path, per step, in a loop
@@ -42,31 +51,31 @@ def errors(p: ControllerParams, y: Measurement) -> tuple[float, float]:
     return math.degrees(orientation.angle_between(q, goal)), math.degrees(orientation.tilt_between(q, goal))
 
 
-def watch(p: ControllerParams, st: ControllerState, y: Measurement) -> None:
+def watch(p: ControllerParams, w: InputWatch, y: Measurement) -> None:
     """Until the orientation inputs first change: how far the ball has rolled (rad) since the
     first sample. Rolling without slipping on the floor turns the ball by |centre path| / r."""
     q, centre = (y.ball_qw, y.ball_qx, y.ball_qy, y.ball_qz), (y.xe + y.xb, y.ye + y.yb)
-    if not st.q_first:
-        st.q_first, st.centre_prev = q, centre
+    if w.q_first is None:
+        w.q_first, w.centre_prev = q, centre
         return
-    st.q_moved = q != st.q_first
-    st.rolled += math.hypot(centre[0] - st.centre_prev[0], centre[1] - st.centre_prev[1]) / p.ball_radius
-    st.centre_prev = centre
+    w.q_moved = q != w.q_first
+    w.rolled += math.hypot(centre[0] - w.centre_prev[0], centre[1] - w.centre_prev[1]) / p.ball_radius
+    w.centre_prev = centre
 
 
-def check_live(p: ControllerParams, st: ControllerState) -> None:
+def check_live(p: ControllerParams, w: InputWatch) -> None:
     """Refuse orientation inputs that cannot be a measurement of this ball: unchanged since the
     first sample (not connected: still at their start values) while it rolled over STALE_ROLL."""
-    if not st.q_moved and st.rolled > STALE_ROLL:
+    if not w.q_moved and w.rolled > STALE_ROLL:
         raise ValueError(
-            f"inputs ball_qw..ball_qz = {st.q_first!r} have not changed since the first step, though the ball "
-            f"has rolled {st.rolled:.3g} rad since (its centre {st.rolled * p.ball_radius:.3g} m): "
+            f"inputs ball_qw..ball_qz = {w.q_first!r} have not changed since the first step, though the ball "
+            f"has rolled {w.rolled:.3g} rad since (its centre {w.rolled * p.ball_radius:.3g} m): "
             "not a measurement of this ball (not connected, or delayed longer than the run so far); connect "
             "them to the plant's ball_q*_sensed (or ball_q*), or use orientation_mode 0"
         )
 
 
-def averaged(p: ControllerParams, st: ControllerState, y: Measurement) -> tuple | None:
+def averaged(p: ControllerParams, st: LoopFlight, y: Measurement) -> tuple | None:
     """The mean (normalised, signs aligned) of the last orientation_samples readings at rest once
     that many are in, else None. A reading that is no rotation is refused."""
     n = p.orientation_samples
@@ -98,8 +107,8 @@ def error(p: ControllerParams, q: tuple) -> float:
 def start(p: ControllerParams, st: ControllerState, y: Measurement, q: tuple, h: float) -> bool:
     """Plan the loop that turns the ball from the orientation q towards the goal from here and
     start it (phase LOOP); past max_restarts, hold still instead. False when there is nothing to fly."""
-    if 0 <= p.max_restarts < st.excursions:
-        st.holding = True
+    if st.budget.exhausted(p):
+        st.budget.holding = True
         return False
     choice = attitude.plan(
         orientation.rotation_to(q, p.q_goal, tilt_only=p.orientation_mode != OrientationMode.ATTITUDE),
@@ -114,9 +123,10 @@ def start(p: ControllerParams, st: ControllerState, y: Measurement, q: tuple, h:
     )
     if choice is None:
         return False
-    st.excursions, st.loops, st.phase, st.loop_time = st.excursions + 1, st.loops + 1, LOOP, 0.0
-    st.loop = choice.loop._asdict()
-    st.loop_from = (y.q1, y.q2, y.theta_e, y.xe + y.xb, y.ye + y.yb, y.xe, y.ye)
+    st.budget.excursions, st.phase = st.budget.excursions + 1, LOOP
+    flight = st.loop
+    flight.loops, flight.time, flight.loop = flight.loops + 1, 0.0, choice.loop
+    flight.start = LoopStart(y.q1, y.q2, y.theta_e, y.xe + y.xb, y.ye + y.yb, y.xe, y.ye)
     return True
 
 
@@ -125,15 +135,15 @@ def fly(p: ControllerParams, st: ControllerState, y: Measurement, h: float, pose
     centre to where the planned path puts the ball at the step's end (E moves by twice the ball,
     eq. 12-13 with theta_e still), corrected by TRACK_GAIN of the ball's measured distance from the
     path now; theta_e held; the last step returns the motors to where the loop started."""
-    g = p.geometry
-    loop = attitude.Loop(**{**st.loop, "times": tuple(st.loop["times"])})
-    q1_0, q2_0, theta_0, cx0, cy0, ex0, ey0 = st.loop_from
-    t_next = st.loop_time + h
+    g, flight = p.geometry, st.loop
+    loop = flight.loop
+    q1_0, q2_0, theta_0, cx0, cy0, ex0, ey0 = flight.start
+    t_next = flight.time + h
     last = t_next >= loop.duration - 0.5 * h
     if last:
         q1, q2 = q1_0, q2_0
     else:
-        nx, ny = attitude.position(loop, st.loop_time)
+        nx, ny = attitude.position(loop, flight.time)
         cx, cy = attitude.position(loop, t_next)
         off_x, off_y = cx0 + nx - (y.xe + y.xb), cy0 + ny - (y.ye + y.yb)
         q1, q2 = inverse(g, ex0 + 2.0 * (cx + TRACK_GAIN * off_x), ey0 + 2.0 * (cy + TRACK_GAIN * off_y))
@@ -144,7 +154,7 @@ def fly(p: ControllerParams, st: ControllerState, y: Measurement, h: float, pose
         if at.margin <= p.margin_limit:
             joint_speeds(at, 0.0, 0.0, p.margin_limit)  # raises SingularityError, naming the pose
     q3_dot = (theta_0 - y.theta_e - (target.phi1 - pose.phi1)) / h  # theta_e = phi1 + q3 held
-    st.loop_time = t_next
+    flight.time = t_next
     if last:
-        st.phase, st.loop, st.loop_from = 0, {}, ()
+        st.phase, flight.loop, flight.start = 0, None, None
     return (q1 - y.q1) / h, (q2 - y.q2) / h, q3_dot

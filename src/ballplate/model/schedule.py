@@ -16,7 +16,6 @@ Lengths m, angles rad, speeds m/s and rad/s.
 
 from __future__ import annotations
 
-import bisect
 import cmath
 import math
 from collections.abc import Iterable, Sequence
@@ -71,6 +70,15 @@ class Limits:
         check(self)
 
 
+def _frobenius(m: linalg.Matrix) -> float:
+    """The Frobenius norm of a real or complex matrix (an upper bound of its 2-norm)."""
+    total = 0.0
+    for row in m:
+        for x in row:
+            total += x.real * x.real + x.imag * x.imag
+    return math.sqrt(total)
+
+
 class Modes:
     """expm(F s) x for a 4 x 4 closed-loop matrix F (per radian of tau), from its eigen-decomposition
     F = V diag(lam) V^-1: expm(F s) x = Re sum_k V[:, k] exp(lam_k s) (V^-1 x)_k."""
@@ -78,6 +86,9 @@ class Modes:
     def __init__(self, F: linalg.Matrix) -> None:
         self.lam, self.v = linalg.eig(F)
         self.vinv = linalg.inv(self.v)
+        # |expm(F s) x| <= gain max_k |exp(lam_k s)| |x| (Frobenius norms bound the 2-norms), for `reach`
+        self.v_norm = _frobenius(self.v)
+        self.gain = self.v_norm * _frobenius(self.vinv)
 
     def coordinates(self, x: Sequence[float]) -> list[complex]:
         """The modal coordinates V^-1 x of x."""
@@ -231,32 +242,75 @@ def _linspace(start: float, stop: float, num: int) -> list[float]:
     return points
 
 
+class Path(NamedTuple):
+    """A predicted excursion: the xi rows and their tau, outbound up to and with the turn, then the
+    return from the turn back to tau = 0; `turn`: the index of the turn, the last outbound row."""
+
+    xi: Rows
+    tau: list[float]
+    turn: int
+
+    @property
+    def tau_turn(self) -> float:
+        """Where the outbound phase turns, rad."""
+        return self.tau[self.turn]
+
+
+HORIZON = 8.0 * math.pi  # rad of outbound progress predicted when tau_max is inf
+
+
+def reach(out: Modes, back: Modes, direction: int, c: Sequence[complex], tau0: float, threshold: float) -> float:
+    """Outbound progress s (rad) from tau0 by which the landing predicted from the outbound path is
+    certainly at most threshold: with xi(s) = Re V diag(exp(lam direction s)) c (out) decaying at
+    a = -max Re(lam) direction and the return from tau at b = min Re(lam') direction (back), the
+    landing is at most M exp(-a s - b (direction tau0 + s)), M = 2 |V'| |V'^-1| |V| |c| (Frobenius
+    norms, V of out and V' of back; the 2 for round-off). inf for modes that do not decay."""
+    a = -max(lam.real * direction for lam in out.lam)
+    b = min(lam.real * direction for lam in back.lam)
+    if not (a > 0.0 and b > 0.0):
+        return math.inf
+    m = 2.0 * back.gain * out.v_norm * _frobenius([c])
+    start = max(0.0, -direction * tau0)  # no turn before tau has passed 0
+    if m == 0.0:
+        return start
+    return max(start, (math.log(m / threshold) - b * direction * tau0) / (a + b))
+
+
 def predict(
     design: Design, direction: int, xi0: Sequence[float], tau0: float, threshold: float, tau_max: float, grid: float
-) -> tuple[Rows, list[float], float] | None:
-    """The predicted path of one excursion: xi rows and their tau (outbound then return), and the
-    turn point; None when the outbound phase cannot start in that direction (tau0 beyond the turn)."""
+) -> Path | None:
+    """The predicted path of one excursion (a Path); None when the outbound phase cannot start in that
+    direction (tau0 at or beyond the turn at tau_max). The outbound phase turns at the first grid
+    point where the return, started there, lands with |xi| <= threshold, else at the last one: at
+    tau_max (the grid's end), or once past the progress by which the landing is certainly small
+    (`reach`; only round-off could keep it above the threshold there). The grid is made as it goes:
+    its cost is bounded by `reach`, whatever tau_max is."""
     out, back = design.loops(direction)
-    span = tau_max - direction * tau0 if math.isfinite(tau_max) else 8.0 * math.pi
+    span = tau_max - direction * tau0 if math.isfinite(tau_max) else HORIZON
     if span <= 0:
         return None
     n = max(2, int(math.ceil(span / grid)) + 1)
-    s = _linspace(0.0, span, n)  # outbound progress, rad
-    taus = [tau0 + direction * si for si in s]
+    step = span / (n - 1)  # the grid of _linspace(0.0, span, n), point by point
     c = out.coordinates(xi0)
-    xi_out = []  # the outbound path, up to the turn
-    for si, tau in zip(s, taus):
-        xi_out.append(out._modal(c, direction * si))
+    limit = reach(out, back, direction, c, tau0, threshold) + grid
+    xi, taus = [], []  # the outbound path, up to the turn
+    for i in range(n):
+        si = span if i == n - 1 else i * step + 0.0  # outbound progress, rad
+        tau = tau0 + direction * si
+        xi.append(out._modal(c, direction * si))
+        taus.append(tau)
         if direction * tau > 0:  # turn here if the return, started here, lands with |xi| <= threshold
-            y0, y1, y2, y3 = back.at(xi_out[-1], -tau)  # xi at tau = 0
+            y0, y1, y2, y3 = back.at(xi[-1], -tau)  # xi at tau = 0
             if math.sqrt(y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3) <= threshold:
                 break
-    i_turn = len(xi_out) - 1  # n - 1 when no point qualifies
-    tau_turn = taus[i_turn]
+        if si > limit:
+            break
+    turn = len(xi) - 1
+    tau_turn = taus[turn]
     m = max(2, int(math.ceil(abs(tau_turn) / grid)) + 1)
     tau_back = _linspace(tau_turn, 0.0, m)
-    xi_back = back.path(xi_out[i_turn], [t - tau_turn for t in tau_back])
-    return xi_out + xi_back, taus[: i_turn + 1] + tau_back, tau_turn
+    xi_back = back.path(xi[turn], [t - tau_turn for t in tau_back])
+    return Path(xi + xi_back, taus + tau_back, turn)
 
 
 def plan(
@@ -270,24 +324,24 @@ def plan(
     tau_max: float,
     mu3: float,
     directions=(1, -1),
-) -> Plan:
-    """The fastest excursion from (xi0, tau0) that keeps the limits, else the gentlest one."""
+) -> Plan | None:
+    """The fastest excursion from (xi0, tau0) that keeps the limits, else the gentlest one; None when
+    no excursion can start in the directions asked (tau0 at or beyond tau_max in each)."""
     xi0 = tuple(float(x) for x in xi0)
     candidates = []
     for i, design in enumerate(designs):
         for direction in directions:
-            predicted = predict(design, direction, xi0, tau0, threshold, tau_max, limits.grid)
-            if predicted is None:
+            path = predict(design, direction, xi0, tau0, threshold, tau_max, limits.grid)
+            if path is None:
                 continue
-            xi, tau, tau_turn = predicted
-            # as numpy.searchsorted did: a binary search, though direction * tau rises to the turn and then
-            # falls, so for tau0 != 0 it gives len(tau) (the whole path checked with the outbound gain)
-            n_out = bisect.bisect_left([direction * t for t in tau], direction * tau_turn) + 1
+            n_out = path.turn + 1  # the outbound rows, flown with the outbound gain; then the return's
             k_out, k_back = design.gains(direction)
-            m_out, ok_out = _check(geometry, goal, limits, xi[:n_out], tau[:n_out], k_out, mu3)
-            m_back, ok_back = _check(geometry, goal, limits, xi[n_out:], tau[n_out:], k_back, mu3)
-            duration = (abs(tau_turn - tau0) + abs(tau_turn)) / mu3
-            candidates.append(Plan(i, direction, tau_turn, duration, min(m_out, m_back), ok_out and ok_back))
+            m_out, ok_out = _check(geometry, goal, limits, path.xi[:n_out], path.tau[:n_out], k_out, mu3)
+            m_back, ok_back = _check(geometry, goal, limits, path.xi[n_out:], path.tau[n_out:], k_back, mu3)
+            duration = (abs(path.tau_turn - tau0) + abs(path.tau_turn)) / mu3
+            candidates.append(Plan(i, direction, path.tau_turn, duration, min(m_out, m_back), ok_out and ok_back))
+    if not candidates:
+        return None
     safe = [c for c in candidates if c.safe]
     if safe:
         return min(safe, key=lambda c: (c.duration, -c.min_margin))

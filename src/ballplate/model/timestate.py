@@ -81,6 +81,11 @@ def _excursions(k_plus, k_minus, up: schedule.Modes, down: schedule.Modes) -> di
     return {1: _Excursion(kp, km, down), -1: _Excursion(km, kp, up)}
 
 
+def _chi_norm(xi: tuple[float, float, float, float], tau: float) -> float:
+    """|chi| of eq. 10 (SI units mixed: m and rad) from xi (eq. 15) and tau (eq. 16)."""
+    return math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2 + tau * tau)
+
+
 def _landing(back: schedule.Modes, xi: tuple[float, float, float, float], tau: float) -> float:
     """|xi| on arrival at tau = 0 under the return closed loop `back`, started at tau."""
     y0, y1, y2, y3 = back.at(xi, -tau)  # xi(0) = expm(-F tau) xi(tau)
@@ -119,7 +124,7 @@ class TimeStateController:
 
     def _excursion(self) -> _Excursion:
         st = self.state
-        return (self._family[st.design] if st.design >= 0 else self._fixed)[st.direction]
+        return (self._family[st.excursion.design] if st.excursion.design >= 0 else self._fixed)[st.excursion.direction]
 
     def step(self, y: Measurement, h: float) -> Command:
         """Command for the step [t, t + h] (h in s) from the plant measured at t.
@@ -130,20 +135,20 @@ class TimeStateController:
         """
         p, st = self.params, self.state
         _check_measurement(p.geometry, y, h)
-        if p.orientation_mode != OrientationMode.POSITION and not st.q_moved:
-            loops.watch(p, st, y)
-        if p.command_delay == AUTO_DELAY and st.theta_prev is not None:
+        if p.orientation_mode != OrientationMode.POSITION and not st.watch.q_moved:
+            loops.watch(p, st.watch, y)
+        if p.command_delay == AUTO_DELAY and st.delay.theta_prev is not None:
             self._detect_delay(y.theta_e)
-        if st.elapsed >= p.budget and not self._done():  # out of time: hold still, wherever it is
-            st.holding, st.phase = True, 0
-        st.elapsed += h
-        delay = st.delay if p.command_delay == AUTO_DELAY else p.command_delay
+        if st.budget.elapsed >= p.budget and not self._done():  # out of time: hold still, wherever it is
+            st.budget.holding, st.phase = True, 0
+        st.budget.elapsed += h
+        delay = st.delay.detected if p.command_delay == AUTO_DELAY else p.command_delay
         if not st.started and not st.held_start and not self._consistent(forward_or_none(p.geometry, y.q1, y.q2), y):
             # Importers that do not pass the initial outputs on (fmpy.ssp) give zeros on the first
             # step: hold still once; the next sample is the plant at rest, and a real mismatch of l
             # or d is reported then.
             st.held_start = True
-            chi_norm = math.sqrt(y.xb**2 + y.yb**2 + (y.xe - p.x_g) ** 2 + (y.ye - p.y_g) ** 2 + y.theta_e**2)
+            chi_norm = _chi_norm((y.xb, y.yb, y.xe - p.x_g, y.ye - p.y_g), y.theta_e)
             cmd = Command(**{**self._diagnostics(delay, chi_norm, loops.errors(p, y)), "restarts": 0, "holding": False})
         else:
             # with a motor lag, control the rest state q + T w: its rate is the command exactly, so
@@ -153,7 +158,7 @@ class TimeStateController:
         if p.motor_lag > 0.0:  # the motors over [t, t + h] follow the command acting then
             st.motor_speeds = self._lagged(st.last_q_dot if delay else cmd[:3], h)
         st.last_q_dot = cmd[:3]
-        st.theta_prev, st.h_prev, st.mu3_sent = y.theta_e, h, (cmd.mu3, st.mu3_sent[0])
+        st.delay.theta_prev, st.delay.h_prev, st.delay.mu3_sent = y.theta_e, h, (cmd.mu3, st.delay.mu3_sent[0])
         return cmd
 
     def _diagnostics(self, delay: int, chi_norm: float, errors: tuple[float, float]) -> dict:
@@ -161,10 +166,10 @@ class TimeStateController:
         st = self.state
         return dict(
             switches=st.switches,
-            design=st.design,
+            design=st.excursion.design,
             delay=delay,
-            restarts=max(st.excursions - 1, 0),
-            holding=st.holding,
+            restarts=st.budget.restarts,
+            holding=st.budget.holding,
             chi_norm=chi_norm,
             orientation_error=errors[0],
             tilt_error=errors[1],
@@ -174,21 +179,23 @@ class TimeStateController:
         """Stopped at the goal: the position, and the orientation as orientation_mode asks."""
         st = self.state
         return (
-            st.converged and st.phase == 0 and (self.params.orientation_mode == OrientationMode.POSITION or st.oriented)
+            st.converged
+            and st.phase == 0
+            and (self.params.orientation_mode == OrientationMode.POSITION or st.loop.oriented)
         )
 
     def _detect_delay(self, theta_e: float) -> None:
         """Which command moved the board since the last sample: the last one (delay 0) or the one before (1);
         and whether it moved at all (not: the plant does not follow, or the inputs are not connected)."""
         st = self.state
-        advance = theta_e - st.theta_prev
-        st.stalled = advance == 0.0 and st.mu3_sent[0] != 0.0 and st.mu3_sent[1] != 0.0
-        off_0 = abs(advance - st.mu3_sent[0] * st.h_prev)
-        off_1 = abs(advance - st.mu3_sent[1] * st.h_prev)
+        advance = theta_e - st.delay.theta_prev
+        st.delay.stalled = advance == 0.0 and st.delay.mu3_sent[0] != 0.0 and st.delay.mu3_sent[1] != 0.0
+        off_0 = abs(advance - st.delay.mu3_sent[0] * st.delay.h_prev)
+        off_1 = abs(advance - st.delay.mu3_sent[1] * st.delay.h_prev)
         if off_0 <= DELAY_TOL < off_1:
-            st.delay = 0
+            st.delay.detected = 0
         elif off_1 <= DELAY_TOL < off_0:
-            st.delay = 1
+            st.delay.detected = 1
 
     def _consistent(self, pose, y: Measurement) -> bool:
         return pose is not None and abs(pose.xe - y.xe) + abs(pose.ye - y.ye) <= self.params.mismatch_tol
@@ -246,7 +253,7 @@ class TimeStateController:
         An excursion flies outbound (phase = direction) until it turns, then returns (phase =
         -direction) and lands on tau = 0; direction +1 is the paper's order."""
         p, st = self.params, self.state
-        if st.holding:
+        if st.budget.holding:
             return
         if st.converged and chi_norm > p.restart_threshold:  # moved off the goal since the stop: start over
             st.started = st.converged = False
@@ -256,11 +263,13 @@ class TimeStateController:
                 st.converged = True
             else:
                 self._start_excursion(xi, tau)
-        sigma = st.direction
+        sigma = st.excursion.direction
         if st.phase == sigma and sigma * tau > 0.0:
-            if self.designs and sigma * tau >= st.recheck_at:
-                self._recheck(xi, tau)
             bounded = sigma * tau >= p.tau_max and p.turn_rule != TurnRule.PAPER
+            if (
+                not bounded and self.designs and sigma * tau >= st.excursion.recheck_at
+            ):  # (at tau_max it turns: no plan)
+                self._recheck(xi, tau)
             if bounded or self._small(xi, tau) <= p.turn_margin * p.eps_stop:
                 st.phase, st.switches = -sigma, st.switches + 1
         elif st.phase == -sigma and sigma * tau <= LAND_TOL:
@@ -298,47 +307,48 @@ class TimeStateController:
         """Choose the design and outbound direction of a new excursion (scheduled), or the fixed one;
         past max_restarts, hold still instead."""
         st = self.state
-        if 0 <= self.params.max_restarts < st.excursions:
-            st.holding, st.phase = True, 0
+        if st.budget.exhausted(self.params):
+            st.budget.holding, st.phase = True, 0
             return
-        st.excursions += 1
+        st.budget.excursions += 1
         if self.designs:
             chosen = self._plan(xi, tau, (1, -1))
-            st.design, st.direction = chosen.design, chosen.direction
-            st.recheck_at = st.direction * tau + self.params.recheck
+            st.excursion.design, st.excursion.direction = chosen.design, chosen.direction
+            st.excursion.recheck_at = st.excursion.direction * tau + self.params.recheck
         else:
-            st.design, st.direction = -1, 1
-        st.phase = st.direction
+            st.excursion.design, st.excursion.direction = -1, 1
+        st.phase = st.excursion.direction
 
     def _recheck(self, xi: tuple, tau: float) -> None:
         """Check that the rest of the excursion, as predicted from here, still keeps the limits; if
         not, re-plan it in its direction and take the design that picks."""
         st = self.state
-        if not self._plan(xi, tau, (st.direction,), [self.designs[st.design]]).safe:
-            st.design = self._plan(xi, tau, (st.direction,)).design
-        st.recheck_at = st.direction * tau + self.params.recheck
+        flown = self._plan(xi, tau, (st.excursion.direction,), [self.designs[st.excursion.design]])
+        if flown is not None and not flown.safe:  # (None: tau at tau_max, the turn is now)
+            st.excursion.design = self._plan(xi, tau, (st.excursion.direction,)).design
+        st.excursion.recheck_at = st.excursion.direction * tau + self.params.recheck
 
     def _command(self, y: Measurement, h: float, delay: int) -> Command:
         p, st = self.params, self.state
         xi = (y.xb, y.yb, y.xe - p.x_g, y.ye - p.y_g)  # eq. 15
         tau = y.theta_e  # eq. 16
-        chi_norm = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2 + xi[3] ** 2 + tau * tau)  # |chi|, eq. 10
+        chi_norm = _chi_norm(xi, tau)
         errors = loops.errors(p, y)
         if st.phase == LOOP:
             return self._fly(y, h, delay, chi_norm, errors)
         self._turn_or_land(xi, tau, chi_norm)
-        if p.orientation_mode != OrientationMode.POSITION and st.phase == 0 and st.converged and not st.holding:
-            loops.check_live(p, st)
-            seen = loops.averaged(p, st, y)
+        if p.orientation_mode != OrientationMode.POSITION and st.phase == 0 and st.converged and not st.budget.holding:
+            loops.check_live(p, st.watch)
+            seen = loops.averaged(p, st.loop, y)
             if seen is not None:
-                st.oriented = loops.error(p, seen) <= p.orientation_tol
-                if not st.oriented and loops.start(p, st, y, seen, h):
+                st.loop.oriented = loops.error(p, seen) <= p.orientation_tol
+                if not st.loop.oriented and loops.start(p, st, y, seen, h):
                     return self._fly(y, h, delay, chi_norm, errors)
-        elif st.q_count:  # readings at rest are averaged only while at rest
-            st.q_sum, st.q_count = (0.0, 0.0, 0.0, 0.0), 0
+        elif st.loop.q_count:  # readings at rest are averaged only while at rest
+            st.loop.q_sum, st.loop.q_count = (0.0, 0.0, 0.0, 0.0), 0
         if st.phase == 0:
             return Command(converged=self._done(), **self._diagnostics(delay, chi_norm, errors))
-        excursion, sigma = self._excursion(), st.direction
+        excursion, sigma = self._excursion(), st.excursion.direction
         if st.phase == sigma:
             k, mu3 = excursion.k_out, sigma * p.mu3_max
         else:
