@@ -28,6 +28,20 @@ static int repr_string(const char *s, char *out, size_t n) {
     return (int)len;
 }
 
+/* repr() of an unsigned 64-bit int (a UInt64 of FMI 3.0 may be beyond int64). */
+static int repr_uint64(uint64_t v, char *out, size_t n) {
+    char digits[24];
+    int k = 0;
+    do {
+        digits[k++] = (char)('0' + (int)(v % 10u));
+        v /= 10u;
+    } while (v);
+    size_t len = 0;
+    while (k > 0) append(out, n, &len, &digits[--k], 1);
+    if (n) out[len < n ? len : n - 1] = '\0';
+    return (int)len;
+}
+
 /* One {directive}: its text for the next argument, into piece (of `size` bytes); its length. */
 static int directive(const char *spec, size_t spec_len, va_list *args, char *piece, size_t size) {
     char s[32];
@@ -36,6 +50,7 @@ static int directive(const char *spec, size_t spec_len, va_list *args, char *pie
     s[spec_len] = '\0';
     if (strcmp(s, "r") == 0) return py_repr(va_arg(*args, double), piece, size);
     if (strcmp(s, "d") == 0) return py_repr_int64((int64_t)va_arg(*args, long long), piece, size);
+    if (strcmp(s, "u") == 0) return repr_uint64((uint64_t)va_arg(*args, unsigned long long), piece, size);
     if (strcmp(s, "s") == 0) {
         const char *text = va_arg(*args, const char *);
         size_t len = strlen(text);

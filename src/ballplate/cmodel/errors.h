@@ -34,6 +34,7 @@ int error_is_kinematics(ErrorKind kind);
 /* Record the error (kind and message) in err (which may be NULL) and return kind. The message is
  * `format` with each {...} replaced by the next argument, as Python's f-string would print it:
  *   {r}      repr() of a double                 {d}   repr() of an int64_t (long long)
+ *                                              {u}   repr() of a uint64_t (unsigned long long)
  *   {SPEC}   format(double, SPEC), e.g. {.3g}   {s}   a C string as it is
  *   {q}      repr() of a C string: 'text'       {t4}  repr() of a tuple of 4 doubles (const double *)
  *   {{ }}    literal braces
