@@ -62,7 +62,7 @@ DIGEST_NAME = "resources/build_digest.txt"
 NAME_DIGITS = 16  # hex digits of the digest in the private names
 MAX_FMU_BYTES = 4_000_000  # the FMI cross-check rules' limit (and FMPy's validator's)
 DEPENDENCIES_NAME = "documentation/externalDependencies.txt"
-_COMMON_FMU_MODULES = ("__init__.py", "slave.py", "variables.py", "state.py", "units.py", "structure.py")
+_COMMON_FMU_MODULES = ("__init__.py", "slave.py", "protocol.py", "variables.py", "state.py", "units.py", "structure.py")
 
 # The module the wrapper imports. pythonfmu 0.7.0 runs its code again at every instantiation, in the
 # module's namespace, and takes the class whose ancestors reach Fmi2Slave deepest; pythonfmu3 finds

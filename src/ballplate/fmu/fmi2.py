@@ -21,6 +21,7 @@ else:
     from pythonfmu.fmi2slave import Fmi2Slave
     from pythonfmu.variables import Boolean, Integer, Real
 
+from .protocol import Causality, Registration, Variable
 from .structure import declare_dependencies
 from .units import add_units
 
@@ -37,14 +38,19 @@ CAPABILITIES = dict(
     canInterpolateInputs=False,
     canBeInstantiatedOnlyOncePerProcess=False,
 )
-_CAUSALITY = {"parameter": Fmi2Causality.parameter, "input": Fmi2Causality.input, "output": Fmi2Causality.output}
+_CAUSALITY = {
+    Causality.PARAMETER: Fmi2Causality.parameter,
+    Causality.INPUT: Fmi2Causality.input,
+    Causality.OUTPUT: Fmi2Causality.output,
+}
 _FMI_TYPE = {float: ("Real", Real), int: ("Integer", Integer), bool: ("Boolean", Boolean)}
 
 __all__ = ["CAPABILITIES", "Fmi2Dialect", "RUNTIME_MODULES", "RUNTIME_PACKAGE"]
 
 
 class Fmi2Dialect(Fmi2Slave):
-    """pythonfmu's Fmi2Slave as the FMU base uses it (mixed in after SafeSlave)."""
+    """pythonfmu's Fmi2Slave as the FMU base uses it (mixed in after SafeSlave): protocol.Dialect, and
+    of the base only what protocol.Base lists."""
 
     _call_prefix = "fmi2"
     _arrays = False  # every declared variable is a ScalarVariable
@@ -54,27 +60,31 @@ class Fmi2Dialect(Fmi2Slave):
     def _declare_standard_variables(self) -> None:
         """None: FMI 2.0 requires no variable of every FMU."""
 
-    def _register(
-        self, name: str, kind: str, vtype: type, description: str, calculated: bool, unsigned: bool, size: int
-    ) -> tuple[int, str]:
-        fmi_type, cls = _FMI_TYPE[vtype]
-        variability = (
-            Fmi2Variability.fixed
-            if kind == "parameter"
-            else (Fmi2Variability.continuous if vtype is float else Fmi2Variability.discrete)
+    def _register(self, variable: Variable, *, size: int) -> Registration:
+        """A ScalarVariable (FMI 2.0 has no arrays: size is always 1)."""
+        fmi_type, cls = _FMI_TYPE[variable.vtype]
+        if variable.causality is Causality.PARAMETER:
+            variability = Fmi2Variability.fixed
+        else:
+            variability = Fmi2Variability.continuous if variable.vtype is float else Fmi2Variability.discrete
+        if variable.causality is Causality.INPUT:
+            initial = None
+        else:
+            initial = Fmi2Initial.calculated if variable.calculated else Fmi2Initial.exact
+        var = cls(
+            variable.name,
+            causality=_CAUSALITY[variable.causality],
+            variability=variability,
+            initial=initial,
+            description=variable.description,
         )
-        initial = None if kind == "input" else (Fmi2Initial.calculated if calculated else Fmi2Initial.exact)
-        var = cls(name, causality=_CAUSALITY[kind], variability=variability, initial=initial, description=description)
         self.register_variable(var)
-        return var.value_reference, fmi_type
+        return Registration(var.value_reference, fmi_type)
 
     def setup_experiment(
         self, start_time: float, stop_time: float | None = None, tolerance: float | None = None
     ) -> None:
-        try:
-            self._time = float(start_time)
-        except Exception as exc:  # never escape
-            self._error(f"setupExperiment: {exc}")
+        self._setup_experiment(start_time)
 
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
         """pythonfmu's model description plus units (<UnitDefinitions>, unit= on each Real), start

@@ -39,6 +39,7 @@ else:
     from pythonfmu3.fmi3slave import Fmi3Slave
     from pythonfmu3.variables import Boolean, Dimension, Float64, Int32, UInt64
 
+from .protocol import Causality, Registration, Variable
 from .units import add_units
 
 RUNTIME_PACKAGE = "pythonfmu3"
@@ -73,10 +74,10 @@ CAPABILITIES = dict(
     providesEvaluateDiscreteStates=False,
 )
 _CAUSALITY = {
-    "parameter": Fmi3Causality.parameter,
-    "input": Fmi3Causality.input,
-    "output": Fmi3Causality.output,
-    "independent": Fmi3Causality.independent,
+    Causality.PARAMETER: Fmi3Causality.parameter,
+    Causality.INPUT: Fmi3Causality.input,
+    Causality.OUTPUT: Fmi3Causality.output,
+    Causality.INDEPENDENT: Fmi3Causality.independent,
 }
 
 __all__ = ["CAPABILITIES", "Fmi3Dialect", "RUNTIME_MODULES", "RUNTIME_PACKAGE"]
@@ -95,7 +96,8 @@ def _text(value) -> str:
 
 
 class Fmi3Dialect(Fmi3Slave):
-    """pythonfmu3's Fmi3Slave as the FMU base uses it (mixed in after SafeSlave)."""
+    """pythonfmu3's Fmi3Slave as the FMU base uses it (mixed in after SafeSlave): protocol.Dialect, and
+    of the base only what protocol.Base lists."""
 
     _call_prefix = "fmi3"
     _arrays = True  # the adapter's ARRAYS are array variables
@@ -103,37 +105,32 @@ class Fmi3Dialect(Fmi3Slave):
     _status_error, _status_warning = Fmi3Status.error, Fmi3Status.warning
 
     def _declare_standard_variables(self) -> None:
-        self._units["time"] = "s"
-        self._add(
-            self._register("time", "independent", float, "simulation time", False, False, 1),
-            ("_time",),
-            "independent",
-            float,
-        )
+        """time, the independent variable (value reference 0), held in the base's time of the last step's end."""
+        self._declare_variable(Variable("time", Causality.INDEPENDENT, float, "s", "simulation time"), ("_time",))
 
-    def _register(
-        self, name: str, kind: str, vtype: type, description: str, calculated: bool, unsigned: bool, size: int
-    ) -> tuple[int, str]:
-        fmi_type, cls = _fmi_type(vtype, unsigned)
-        if kind == "parameter":
+    def _register(self, variable: Variable, *, size: int) -> Registration:
+        """A variable of pythonfmu3's (an array of `size` Float64 when size > 1)."""
+        fmi_type, cls = _fmi_type(variable.vtype, variable.unsigned)
+        if variable.causality is Causality.PARAMETER:
             variability = Fmi3Variability.fixed
         else:
-            variability = Fmi3Variability.continuous if vtype is float else Fmi3Variability.discrete
-        initial = (
-            None if kind in ("input", "independent") else (Fmi3Initial.calculated if calculated else Fmi3Initial.exact)
-        )
+            variability = Fmi3Variability.continuous if variable.vtype is float else Fmi3Variability.discrete
+        if variable.causality in (Causality.INPUT, Causality.INDEPENDENT):
+            initial = None
+        else:
+            initial = Fmi3Initial.calculated if variable.calculated else Fmi3Initial.exact
         var = cls(
-            name,
-            causality=_CAUSALITY[kind],
+            variable.name,
+            causality=_CAUSALITY[variable.causality],
             variability=variability,
             initial=initial,
-            description=description,
+            description=variable.description,
             getter=lambda: None,
         )  # values come from our accessors, never from pythonfmu3's
         if size > 1:  # set after: pythonfmu3 imports numpy for any variable created with dimensions
             var._dimensions = [Dimension(start=str(size))]
         self.register_variable(var)
-        return var.value_reference, fmi_type
+        return Registration(var.value_reference, fmi_type)
 
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
         """pythonfmu3's model description made right: every capability flag, the default experiment,
@@ -167,7 +164,7 @@ class Fmi3Dialect(Fmi3Slave):
         for v in outputs:
             SubElement(structure, "Output", valueReference=str(v.value_reference), dependencies="")
         for v in outputs:
-            members = self.ARRAYS[v.name][1] if v.name in self.ARRAYS else (v.name,)
+            members = self._members(v.name)
             deps = sorted({vr[p] for m in members for p in self._initial_dependencies.get(m, ())})
             if any(m in self._initial_dependencies for m in members):
                 SubElement(

@@ -4,7 +4,12 @@ on, for FMI 2.0 and 3.0. "Adapter" means those scripts only; the standard's part
 The standard's own part is a dialect mixed in after this base (fmi2.Fmi2Dialect on pythonfmu,
 fmi3.Fmi3Dialect on pythonfmu3): the pythonfmu base class, the variable types and accessors, the
 model description, where the start time comes from. An FMU's class is the adapter (a SafeSlave)
-and one dialect, composed in the module pythonfmu imports (fmu/build.py).
+and one dialect, composed in the module pythonfmu imports (fmu/build.py). What the base needs of a
+dialect and what a dialect may use of the base are protocol.Dialect and protocol.Base.
+
+The lifecycle follows the FMI standard's state machine on four modes (protocol.Mode): a call is
+allowed in the modes protocol.ALLOWED gives it; in another it is logged at error level and ignored
+(a doStep: discarded).
 
 pythonfmu turns any exception escaping a callback into Fatal and frees the Python object, after
 which the host may crash. This base lets no exception escape: it logs a message naming the
@@ -12,6 +17,7 @@ variable, the value and what is allowed, and reports the failure the only way py
 besides Fatal, by returning Discard from doStep. The rules (variable access in variables.py, FMU
 state in state.py):
 
+- a call in a mode that does not allow it (protocol.ALLOWED): logged at error level, ignored.
 - invalid parameters (checked at exitInitializationMode): logged at error level; every doStep
   discards with the message until the instance is reset.
 - doStep before initialisation, with a non-positive or non-finite step, or whose
@@ -41,10 +47,12 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from .protocol import ALLOWED, Call, Mode, refusal
 from .state import StateStore
 from .variables import Variables
 
 __all__ = ["DefaultExperiment", "FmuError", "SafeSlave"]
+_DO_STEP = Call.DO_STEP  # a module global: an enum member's look-up on its class is slow in Python 3.11
 
 
 class DefaultExperiment:
@@ -76,7 +84,7 @@ class SafeSlave(Variables, StateStore):
         super().__init__(**kwargs)
         _forget_import_path(self.resources)
         self._init_variables()
-        self._mode = "instantiated"  # -> initialization -> stepping -> terminated
+        self._mode = Mode.INSTANTIATED  # -> INITIALIZATION -> STEPPING -> TERMINATED (protocol.ALLOWED)
         self._time = 0.0
         self._time_from_first_step = self._start_from_first_step  # FMI 3.0: the start time never reaches Python
         self._init_error: str | None = None
@@ -118,10 +126,28 @@ class SafeSlave(Variables, StateStore):
             warnings.showwarning = shown
 
     # -- lifecycle -----------------------------------------------------------------------
+    def _allows(self, call: Call) -> bool:
+        """Whether `call` is allowed in the current mode (protocol.ALLOWED); if not, say so at error level."""
+        if self._mode in ALLOWED[call]:
+            return True
+        self._error(refusal(call, self._mode, f"{self._call_prefix}{call.value}"))
+        return False
+
+    def _setup_experiment(self, start_time: float) -> None:
+        """FMI 2.0's setupExperiment: time starts at start_time (s)."""
+        try:
+            if self._allows(Call.SETUP_EXPERIMENT):
+                self._time = float(start_time)
+        except Exception as exc:  # never escape
+            self._error(f"setupExperiment: {exc}")
+
     def enter_initialization_mode(self) -> None:
-        self._mode = "initialization"
+        if self._allows(Call.ENTER_INITIALIZATION_MODE):
+            self._mode = Mode.INITIALIZATION
 
     def exit_initialization_mode(self) -> None:
+        if not self._allows(Call.EXIT_INITIALIZATION_MODE):
+            return
         if self._time_from_first_step:
             self._time = math.nan  # no step is where this is: the first one sets it (_refuse_step)
         try:
@@ -130,15 +156,16 @@ class SafeSlave(Variables, StateStore):
         except Exception as exc:
             self._init_error = str(exc)
             self._error(f"invalid parameters: {exc}")
-        self._mode = "stepping"
+        self._mode = Mode.STEPPING
 
     def terminate(self) -> None:
-        self._mode = "terminated"
+        if self._allows(Call.TERMINATE):
+            self._mode = Mode.TERMINATED
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
             if not (
-                self._mode == "stepping"
+                self._mode in ALLOWED[_DO_STEP]
                 and self._init_error is None
                 and self._bad_inputs is None
                 and 0.0 < step_size < math.inf
@@ -154,9 +181,9 @@ class SafeSlave(Variables, StateStore):
 
     def _refuse_step(self, current_time: float, step_size: float) -> None:
         """Raise FmuError saying why a doStep cannot run."""
-        if self._mode != "stepping":
+        if self._mode not in ALLOWED[_DO_STEP]:
             raise FmuError(
-                f"doStep called in state '{self._mode}': the FMU must be initialised first "
+                f"doStep called in state '{self._mode.value}': the FMU must be initialised first "
                 "(enterInitializationMode, exitInitializationMode)"
             )
         if self._init_error is not None:

@@ -2,26 +2,46 @@
 
 pythonfmu's default state covers only registered variables; the model's state (integrator state,
 controller phase and counters) comes from the adapter's `_model_state` / `_restore_model_state`.
-Mixed into `SafeSlave`; no exception escapes.
+A part of `SafeSlave`; no exception escapes.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from typing import Any
+
+from .protocol import Call, Mode, Variable
 
 
 class StateStore:
     """getFMUstate / setFMUstate / serialisation over the variables and the model state."""
 
+    # what this part uses of the others (SafeSlave, Variables)
+    _mode: Mode
+    _time: float
+    _time_from_first_step: bool
+    _init_error: str | None
+    _declared: dict[str, Variable]
+    _allows: Callable[[Call], bool]
+    _error: Callable[[str], None]
+    _call_model: Callable[..., Any]
+    _check_inputs: Callable[[], None]
+    _model_state: Callable[[], dict]
+    _restore_model_state: Callable[[dict], None]
+
     def _get_fmu_state(self) -> dict:
         try:
+            if not self._allows(Call.GET_FMU_STATE):
+                return {"invalid": f"getFMUstate in state '{self._mode.value}'"}
             return {
                 "variables": {name: getattr(self, name) for name in self._declared},
-                "mode": self._mode,
+                "mode": self._mode.value,
                 "time": self._time,
                 "time_from_first_step": self._time_from_first_step,
                 "init_error": self._init_error,
-                "model": self._model_state() if self._mode == "stepping" and self._init_error is None else None,
+                # the model's state once it is built (a model that can step)
+                "model": self._model_state() if self._mode is Mode.STEPPING and self._init_error is None else None,
             }
         except Exception as exc:
             self._error(f"getFMUstate: {exc}")
@@ -29,6 +49,8 @@ class StateStore:
 
     def _set_fmu_state(self, state: dict) -> None:
         try:
+            if not self._allows(Call.SET_FMU_STATE):
+                return
             if not isinstance(state, dict) or "invalid" in state:
                 raise ValueError(
                     f"not a state of this FMU ({state.get('invalid') if isinstance(state, dict) else state!r})"
@@ -37,7 +59,7 @@ class StateStore:
                 if name not in self._declared:
                     raise ValueError(f"state names an unknown variable {name!r}")
                 setattr(self, name, value)
-            self._mode, self._time, self._init_error = state["mode"], state["time"], state["init_error"]
+            self._mode, self._time, self._init_error = Mode(state["mode"]), state["time"], state["init_error"]
             self._time_from_first_step = bool(state.get("time_from_first_step", False))
             if state["model"] is not None:
                 self._call_model(self._restore_model_state, state["model"])

@@ -1,12 +1,14 @@
 """Variable declaration and access for the ballplate FMUs, for FMI 2.0 and 3.0 alike: fast, and no
 exception escapes.
 
-Mixed into `SafeSlave`, which provides `_error` (log at error level). The FMI standard's own part
-comes from a dialect (fmi2.py, fmi3.py): `_register` makes and registers the pythonfmu variable of
-a declaration and says its FMI type; the dialect's accessors (getReal, getFloat64, ...) call `_get`
-and `_set` with that type. The rules:
-- set on an unknown value reference, on an output, on a fixed parameter after initialisation, or
-  with another FMI type than the variable's: logged at error level, the value is ignored;
+A part of `SafeSlave` (slave.py), which provides the mode and `_error` (log at error level); the
+FMI standard's own part comes from a dialect (fmi2.py, fmi3.py), as protocol.Dialect lists:
+`_register` makes and registers the pythonfmu variable of a declared `Variable` and says its FMI
+type; the dialect's accessors (getReal, getFloat64, ...) call `_get` and `_set` with that type. Each
+value reference is a `Registered` record. The rules:
+- set on an unknown value reference, with another FMI type than the variable's, or on a variable
+  whose causality may not be set in the current mode (protocol.SETTABLE: an output never, a fixed
+  parameter not after initialisation): logged at error level, the value is ignored;
 - get with another FMI type: logged at error level, a fallback value (NaN, 0, false) returned;
 - non-finite inputs are stored (so a get shows them) and noted for the next doStep to refuse.
 
@@ -18,47 +20,61 @@ declared.arrays): its value reference reads them in order.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import replace
 from operator import attrgetter
 from typing import Any, NamedTuple
 
 from ..model import declared
+from .protocol import ALLOWED, SETTABLE, Call, Causality, Mode, Registered, Registration, Variable, refusal
 
 _FALLBACK = {float: math.nan, int: 0, bool: False}
 _CACHE = 64  # lists of value references whose getter/setter is kept (a host uses a few fixed lists)
+# module globals: an enum member's look-up on its class is slow in Python 3.11, and these are on every step's path
+_GET, _SET, _INPUT = Call.GET, Call.SET, Causality.INPUT
+_NOT_SETTABLE = {  # why a variable of this causality cannot be set now (protocol.SETTABLE)
+    Causality.PARAMETER: "{name} is a fixed parameter and cannot be set after initialisation; value {shown} ignored",
+    Causality.OUTPUT: "{name} is an output and cannot be set; value {shown} ignored",
+    Causality.INDEPENDENT: "{name} is an independent and cannot be set; value {shown} ignored",
+}
 
 
 class Variables:
     """Declared variables by value reference, with cached access paths."""
 
     ARRAYS: dict[str, tuple[declared.Array, tuple[str, ...]]] = {}  # array (FMI 3.0) -> it, the scalars it holds
+    # what this part uses of the others (SafeSlave) and of the dialect (protocol.Dialect)
+    _mode: Mode
+    _error: Callable[[str], None]
+    _call_prefix: str
+    _arrays: bool
+    _register: Callable[..., Registration]
 
     def _init_variables(self) -> None:
         self._units: dict[str, str] = {}  # variable name -> unit
-        self._names: dict[int, tuple[str, ...]] = {}  # value reference -> the attribute(s) it reads
-        self._fmi_types: dict[int, str] = {}  # value reference -> its FMI type ("Real", "Float64", ...)
-        self._pytypes: dict[int, type] = {}  # value reference -> float, int or bool
-        self._causality: dict[int, str] = {}
+        self._declared: dict[str, Variable] = {}  # name -> the declared variable, in declaration order
+        self._registered: dict[int, Registered] = {}  # value reference -> what it reads and writes
+        self._by_name: dict[str, Registered] = {}  # FMI variable name -> the same
         self._inputs: list[str] = []
         self._input_vrs: dict[int, str] = {}  # value reference -> name, for the fast set path
         self._getters: dict[tuple, Any] = {}
         self._setters: dict[tuple, list[str]] = {}  # value references of Real inputs -> names
         self._bad_inputs: list[str] | None = None
         self._initial_dependencies: dict[str, tuple[str, ...]] = {}  # calculated output -> parameters
-        self._declared: dict[str, tuple] = {}  # name -> (kind, python type, unit, description, calculated, unsigned)
 
     # -- declaration ---------------------------------------------------------------------
     def declare(
         self,
         name: str,
-        kind: str,
+        causality: Causality,
         value: Any,
         unit: str | None,
         description: str,
+        *,
         depends_on: tuple[str, ...] | None = None,
         unsigned: bool = False,
     ) -> None:
-        """Declare a variable `name` of kind 'parameter', 'input', 'output' (or 'independent': the
-        dialect's time) with its start value.
+        """Declare a variable `name` (a parameter, input or output) with its start value.
 
         The value's type (float, int, bool) decides the FMI type (with `unsigned`, an integer that is
         unsigned by nature, such as a seed: UInt64 in FMI 3.0); Reals are continuous (parameters
@@ -67,35 +83,38 @@ class Variables:
         (initial="calculated", listed as an initial unknown with those dependencies).
         """
         setattr(self, name, value)
-        vtype = type(value)
-        calculated = kind == "output" and depends_on is not None
+        calculated = causality is Causality.OUTPUT and depends_on is not None
+        array = next((a for a, (_, members) in self.ARRAYS.items() if name in members), None)
+        variable = Variable(
+            name, causality, type(value), unit, description, calculated=calculated, unsigned=unsigned, array=array
+        )
         if calculated:
             self._initial_dependencies[name] = tuple(depends_on)
         if unit is not None:
             self._units[name] = unit
-        self._declared[name] = (kind, vtype, unit, description, calculated, unsigned)
-        array = next((a for a, (_, members) in self.ARRAYS.items() if name in members), None)
+        self._declared[name] = variable
         if array is None or not self._arrays:
-            self._add(self._register(name, kind, vtype, description, calculated, unsigned, 1), (name,), kind, vtype)
+            self._declare_variable(variable, (name,))
         elif name == self.ARRAYS[array][1][-1]:  # the array, once its last member is declared
             what, members = self.ARRAYS[array]
-            if unit is not None:
-                self._units[array] = unit
-            vr = self._register(
-                array,
-                kind,
-                vtype,
-                f"{what.description}: {', '.join(members)} in this order",
-                calculated,
-                unsigned,
-                len(members),
-            )
-            self._add(vr, members, kind, vtype)
+            description = f"{what.description}: {', '.join(members)} in this order"
+            self._declare_variable(replace(variable, name=array, description=description, array=None), members)
 
-    def _add(self, vr: tuple[int, str], attributes: tuple[str, ...], kind: str, vtype: type) -> None:
-        vr, fmi_type = vr
-        self._names[vr], self._fmi_types[vr], self._pytypes[vr], self._causality[vr] = attributes, fmi_type, vtype, kind
-        if kind == "input":
+    def _declare_variable(self, variable: Variable, attributes: tuple[str, ...]) -> None:
+        """Register `variable` through the dialect; its value is held in `attributes` (an array: its members)."""
+        vr, fmi_type = self._register(variable, size=len(attributes))
+        if variable.unit is not None:
+            self._units[variable.name] = variable.unit
+        registered = Registered(
+            value_reference=vr,
+            name=variable.name,
+            fmi_type=fmi_type,
+            vtype=variable.vtype,
+            causality=variable.causality,
+            attributes=attributes,
+        )
+        self._registered[vr] = self._by_name[variable.name] = registered
+        if variable.causality is Causality.INPUT:
             self._inputs.extend(attributes)
             if len(attributes) == 1:
                 self._input_vrs[vr] = attributes[0]
@@ -104,7 +123,7 @@ class Variables:
         """Declare an FMU parameter for each variable of the parameter set `params` (a dataclass of
         model/declared.py), in its order, with the model's default as the start value."""
         for v in declared.variables(params):
-            self.declare(v.name, "parameter", v.start, v.unit, v.description, unsigned=v.unsigned)
+            self.declare(v.name, Causality.PARAMETER, v.start, v.unit, v.description, unsigned=v.unsigned)
 
     def parameters(self, params: type) -> Any:
         """The parameter set `params` made from the current values of its FMU parameters (ValueError
@@ -114,7 +133,7 @@ class Variables:
     def declare_inputs(self, start: NamedTuple, doc: dict[str, tuple[str | None, str]]) -> None:
         """Declare one input per field of `start` (its start value), unit and description from doc."""
         for name, value in zip(start._fields, start):
-            self.declare(name, "input", value, *doc[name])
+            self.declare(name, Causality.INPUT, value, *doc[name])
 
     def declare_outputs(
         self,
@@ -125,75 +144,100 @@ class Variables:
         """Declare one output per field of `start` (its start value), unit and description from doc;
         depends_on: output -> the parameters its initial value is calculated from (see `declare`)."""
         for name, value in zip(start._fields, start):
-            self.declare(name, "output", value, *doc[name], depends_on=(depends_on or {}).get(name))
+            self.declare(name, Causality.OUTPUT, value, *doc[name], depends_on=(depends_on or {}).get(name))
 
     def _publish(self, outputs: NamedTuple) -> None:
         """Set the output variables from a NamedTuple whose fields are named like them."""
         self.__dict__.update(zip(outputs._fields, outputs))
 
+    def _members(self, name: str) -> tuple[str, ...]:
+        """The attributes that hold the value of the FMI variable `name` (an array: its members; else itself)."""
+        return self._by_name[name].attributes
+
     def _start_value(self, name: str):
         """The value a model description gives as the start of variable `name` (an array: its members)."""
-        members = self.ARRAYS[name][1] if self._arrays and name in self.ARRAYS else None
-        return [getattr(self, m) for m in members] if members else getattr(self, name)
+        registered = self._by_name[name]
+        values = [getattr(self, a) for a in registered.attributes]
+        return values if registered.is_array else values[0]
 
     # -- access --------------------------------------------------------------------------
     def _describe(self, vr: int) -> str:
-        if vr not in self._names:
+        registered = self._registered.get(vr)
+        if registered is None:
             return f"value reference {vr} (no such variable)"
-        return f"{self._name_of(vr)} (value reference {vr}, {self._fmi_types[vr]})"
-
-    def _name_of(self, vr: int) -> str:
-        names = self._names[vr]
-        return next((a for a, (_, m) in self.ARRAYS.items() if m == names), names[0]) if len(names) > 1 else names[0]
+        return f"{registered.name} (value reference {vr}, {registered.fmi_type})"
 
     def _get(self, vrs: list[int], fmi_type: str, vtype: type) -> list:
         try:
+            if self._mode not in ALLOWED[_GET]:
+                self._error(refusal(_GET, self._mode, f"{self._call_prefix}Get{fmi_type}"))
+                return [_FALLBACK[vtype] for vr in vrs for _ in self._members_of(vr)]
             getter = self._getters.get((fmi_type, *vrs))
             if getter is None:
                 getter = self._make_getter(vrs, fmi_type)
             values = getter(self)
             return list(values) if isinstance(values, tuple) else [values]
         except Exception:
-            bad = [self._describe(vr) for vr in vrs if self._fmi_types.get(vr) != fmi_type]
-            self._error(
-                f"{self._call_prefix}Get{fmi_type} on {', '.join(bad)}: wrong type; "
-                f"{_FALLBACK[vtype]!r} returned for each"
-            )
-            out = []
-            for vr in vrs:
-                if self._fmi_types.get(vr) == fmi_type:
-                    out.extend(vtype(getattr(self, a)) for a in self._names[vr])
-                else:
-                    out.append(_FALLBACK[vtype])
-            return out
+            try:
+                return self._get_each(vrs, fmi_type, vtype)
+            except Exception:  # never escape: a fallback for every value
+                return [_FALLBACK[vtype] for vr in vrs for _ in self._members_of(vr)]
+
+    def _get_each(self, vrs: list[int], fmi_type: str, vtype: type) -> list:
+        """The values of a get with some value references of another type (or none): those of the
+        right type, a fallback for each other, and an error naming them."""
+        bad = [self._describe(vr) for vr in vrs if self._type_of(vr) != fmi_type]
+        self._error(
+            f"{self._call_prefix}Get{fmi_type} on {', '.join(bad)}: wrong type; {_FALLBACK[vtype]!r} returned for each"
+        )
+        out = []
+        for vr in vrs:
+            if self._type_of(vr) == fmi_type:
+                out.extend(_value(vtype, getattr(self, a)) for a in self._registered[vr].attributes)
+            else:
+                out.append(_FALLBACK[vtype])
+        return out
+
+    def _type_of(self, vr: int) -> str | None:
+        registered = self._registered.get(vr)
+        return None if registered is None else registered.fmi_type
+
+    def _members_of(self, vr: int) -> tuple[str, ...]:
+        registered = self._registered.get(vr)
+        return ("",) if registered is None else registered.attributes
 
     def _make_getter(self, vrs: list[int], fmi_type: str):
         """attrgetter of the variables' attributes (cached per list of value references; all of fmi_type)."""
-        if not vrs or any(self._fmi_types.get(vr) != fmi_type for vr in vrs):
+        if not vrs or any(self._type_of(vr) != fmi_type for vr in vrs):
             raise TypeError("wrong type")
-        getter = attrgetter(*[a for vr in vrs for a in self._names[vr]])
+        getter = attrgetter(*[a for vr in vrs for a in self._registered[vr].attributes])
         if len(self._getters) < _CACHE:
             self._getters[(fmi_type, *vrs)] = getter
         return getter
 
     def _set(self, vrs: list[int], values: list, fmi_type: str, vtype: type) -> None:
         try:
+            if self._mode not in ALLOWED[_SET]:
+                self._error(refusal(_SET, self._mode, f"{self._call_prefix}Set{fmi_type}"))
+                return
             names = self._setters.get((fmi_type, *vrs)) if vtype is float else None
-            if names is not None and math.isfinite(sum(values)):  # fast path: finite Real inputs
+            if (
+                names is not None and self._mode in SETTABLE[_INPUT] and math.isfinite(sum(values))
+            ):  # finite Real inputs
                 self.__dict__.update(zip(names, values))
                 if self._bad_inputs is not None:
                     self._check_inputs()
                 return
             offset = 0
             for vr in vrs:
-                n = len(self._names.get(vr, ("",)))
+                n = len(self._members_of(vr))
                 self._set_one(vr, values[offset : offset + n], fmi_type, vtype)
                 offset += n
             if (
                 vtype is float
                 and vrs
                 and len(self._setters) < _CACHE
-                and all(vr in self._input_vrs and self._fmi_types[vr] == fmi_type for vr in vrs)
+                and all(vr in self._input_vrs and self._type_of(vr) == fmi_type for vr in vrs)
             ):
                 self._setters[(fmi_type, *vrs)] = [self._input_vrs[vr] for vr in vrs]
             self._check_inputs()
@@ -202,25 +246,22 @@ class Variables:
 
     def _set_one(self, vr: int, values: list, fmi_type: str, vtype: type) -> None:
         shown = values[0] if len(values) == 1 else values
-        if vr not in self._names:
+        registered = self._registered.get(vr)
+        if registered is None:
             self._error(
                 f"{self._call_prefix}Set{fmi_type}: value reference {vr} is not a variable of this FMU; "
                 f"value {shown!r} ignored"
             )
-            return
-        name = self._name_of(vr)
-        if self._fmi_types[vr] != fmi_type:
+        elif registered.fmi_type != fmi_type:
             self._error(
-                f"{self._call_prefix}Set{fmi_type} on {name} (value reference {vr}), which is "
-                f"{self._fmi_types[vr]}: wrong type, value {shown!r} ignored; "
-                f"use {self._call_prefix}Set{self._fmi_types[vr]}"
+                f"{self._call_prefix}Set{fmi_type} on {registered.name} (value reference {vr}), which is "
+                f"{registered.fmi_type}: wrong type, value {shown!r} ignored; "
+                f"use {self._call_prefix}Set{registered.fmi_type}"
             )
-        elif self._causality[vr] in ("output", "independent"):
-            self._error(f"{name} is an {self._causality[vr]} and cannot be set; value {shown!r} ignored")
-        elif self._causality[vr] == "parameter" and self._mode in ("stepping", "terminated"):
-            self._error(f"{name} is a fixed parameter and cannot be set after initialisation; value {shown!r} ignored")
+        elif self._mode not in SETTABLE[registered.causality]:
+            self._error(_NOT_SETTABLE[registered.causality].format(name=registered.name, shown=repr(shown)))
         else:
-            for attribute, value in zip(self._names[vr], values):
+            for attribute, value in zip(registered.attributes, values):
                 setattr(self, attribute, vtype(value))
 
     def _check_inputs(self) -> None:
@@ -245,3 +286,11 @@ class Variables:
         for name, element in starts:
             value = self._start_value(name)
             element.set("start", " ".join(map(repr, value)) if isinstance(value, list) else repr(float(value)))
+
+
+def _value(vtype: type, value: Any) -> Any:
+    """value as vtype, or vtype's fallback when it is none (a get never raises)."""
+    try:
+        return vtype(value)
+    except Exception:
+        return _FALLBACK[vtype]
