@@ -81,13 +81,16 @@ class Causality(enum.Enum):
 
 
 ANY = frozenset(Mode)
-# The modes in which each call is allowed.
+# The modes in which each call is allowed: the FMI standard's state machines of Co-Simulation (FMI 2.0
+# section 4.2.4, and FMI 3.0's; the Reference FMUs' masks) on our four modes. Where FMI 2.0 and 3.0 differ,
+# the one that allows more: a get before initialisation (the start values) is FMI 3.0's, a set after
+# terminate too. A master that keeps to either standard is never refused.
 ALLOWED: dict[Call, frozenset[Mode]] = {
-    Call.SETUP_EXPERIMENT: ANY,
-    Call.ENTER_INITIALIZATION_MODE: ANY,
-    Call.EXIT_INITIALIZATION_MODE: ANY,
+    Call.SETUP_EXPERIMENT: frozenset({Mode.INSTANTIATED}),
+    Call.ENTER_INITIALIZATION_MODE: frozenset({Mode.INSTANTIATED}),
+    Call.EXIT_INITIALIZATION_MODE: frozenset({Mode.INITIALIZATION}),
     Call.DO_STEP: frozenset({Mode.STEPPING}),  # a discarded step stays in STEPPING: the next one says again why
-    Call.TERMINATE: ANY,
+    Call.TERMINATE: frozenset({Mode.STEPPING}),
     Call.GET: ANY,
     Call.SET: ANY,  # what a set may change: SETTABLE
     Call.GET_FMU_STATE: ANY,
@@ -104,8 +107,9 @@ SETTABLE: dict[Causality, frozenset[Mode]] = {
 
 def refusal(call: Call, mode: Mode, function: str) -> str:
     """The message of `call` refused in `mode`; `function`: the FMI function's name (fmi2Terminate, fmi3GetFloat64)."""
-    allowed = " or ".join(f"'{m.value}'" for m in Mode if m in ALLOWED[call]) or "none"
-    return f"{function} called in state '{mode.value}': allowed only in state {allowed}; ignored"
+    allowed = " or ".join(f"'{m.value}'" for m in Mode if m in ALLOWED[call])
+    where = f"allowed only in state {allowed}" if allowed else "allowed in no state"
+    return f"{function} called in state '{mode.value}': {where}; ignored"
 
 
 # -- the records -------------------------------------------------------------------------------

@@ -34,6 +34,7 @@ _CACHE = 64  # lists of value references whose getter/setter is kept (a host use
 _GET, _SET, _INPUT = Call.GET, Call.SET, Causality.INPUT
 _NOT_SETTABLE = {  # why a variable of this causality cannot be set now (protocol.SETTABLE)
     Causality.PARAMETER: "{name} is a fixed parameter and cannot be set after initialisation; value {shown} ignored",
+    Causality.INPUT: "{name} is an input and cannot be set in state '{mode}'; value {shown} ignored",
     Causality.OUTPUT: "{name} is an output and cannot be set; value {shown} ignored",
     Causality.INDEPENDENT: "{name} is an independent and cannot be set; value {shown} ignored",
 }
@@ -259,7 +260,8 @@ class Variables:
                 f"use {self._call_prefix}Set{registered.fmi_type}"
             )
         elif self._mode not in SETTABLE[registered.causality]:
-            self._error(_NOT_SETTABLE[registered.causality].format(name=registered.name, shown=repr(shown)))
+            why = _NOT_SETTABLE[registered.causality]
+            self._error(why.format(name=registered.name, shown=repr(shown), mode=self._mode.value))
         else:
             for attribute, value in zip(registered.attributes, values):
                 setattr(self, attribute, vtype(value))
