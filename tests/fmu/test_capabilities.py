@@ -117,6 +117,18 @@ def test_a_call_with_the_wrong_type_is_logged_as_an_error_naming_the_variable_an
     assert any("fmi2GetReal on phase" in m and "wrong type" in m for m in errors), errors
 
 
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_a_get_of_no_variables_returns_none_and_logs_nothing(fmus, fmus3, fmi):
+    messages = []
+    s = Slave((fmus if fmi == 2 else fmus3)["BallPlatePlant"], logging=True, logger=messages.append)
+    try:
+        assert list(s.fmu.getReal([]) if fmi == 2 else s.fmu.getFloat64([], 0)) == []
+        assert list(s.fmu.getInteger([]) if fmi == 2 else s.fmu.getInt32([], 0)) == []
+    finally:
+        s.close()
+    assert [m for status, m in messages if status >= 1] == []  # it said "fmi2GetReal on : wrong type; ..."
+
+
 def test_the_first_error_an_fmu_logged_heads_the_masters_failure_message(fmus):
     sc = paper_system(fmus, plant=dict(ye0=0.6))  # unreachable: refused at initialisation, then Discard
     with pytest.raises(MasterError) as err:

@@ -170,6 +170,8 @@ class Variables:
 
     def _get(self, vrs: list[int], fmi_type: str, vtype: type) -> list:
         try:
+            if not vrs:  # a get of no variables (legal, nvr = 0): nothing to return or say
+                return []
             if self._mode not in ALLOWED[_GET]:
                 self._error(refusal(_GET, self._mode, f"{self._call_prefix}Get{fmi_type}"))
                 return [_FALLBACK[vtype] for vr in vrs for _ in self._members_of(vr)]
