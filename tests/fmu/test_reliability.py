@@ -176,3 +176,41 @@ def _library_value(model):
     for _ in range(20):
         cmd = c.step(timestate.Measurement(**inputs), 1e-3)
     return cmd.q1_dot
+
+
+# -- FMU states from anywhere: refused whole, never a Fatal -----------------------------------
+def _crafted(s, **changes):
+    """The serialised state of s now with some of its variables changed (or added)."""
+    state = json.loads(bytes(s.serialize(saved := s.get_state())).decode())
+    s.free_state(saved)
+    state["variables"] = {**changes, **state["variables"], **changes}
+    return s.deserialize(json.dumps(state).encode())
+
+
+def test_a_state_that_gives_an_unsigned_seed_a_fraction_is_refused_and_the_seed_still_reads(fmus3):
+    messages = []
+    s = Slave(fmus3["BallPlatePlant"], logging=True, logger=messages.append)
+    try:
+        s.set_state(_crafted(s, sensor_seed=1.5))  # getUInt64 raised in Python on it: Fatal
+        assert s.fmu.getUInt64([s.vr("sensor_seed")]) == [1]  # its start value
+    finally:
+        s.close()
+    assert any("state gives sensor_seed = 1.5, which is no int" in m for status, m in messages if status == 3)
+
+
+def test_a_state_with_an_unknown_variable_is_refused_whole(fmus):
+    messages = []
+    s = Slave(fmus["BallPlatePlant"], logging=True, logger=messages.append)
+    try:
+        s.set_state(_crafted(s, xb=0.5, no_such_variable=1.0))  # xb, before it, was taken
+        assert s.get("xb") == 0.03
+    finally:
+        s.close()
+    assert any("unknown variable 'no_such_variable'" in m for status, m in messages if status == 3)
+
+
+def test_a_state_that_cannot_be_serialised_gives_the_bytes_of_one_that_says_why():
+    from ballplate.fmu.state import StateStore
+
+    data = StateStore._fmu_state_to_bytes({"variables": {"xb": object()}})  # json.dumps raised: Fatal
+    assert StateStore._fmu_state_from_bytes(data)["invalid"].startswith("cannot serialize the FMU state: ")
