@@ -214,3 +214,79 @@ def test_a_state_that_cannot_be_serialised_gives_the_bytes_of_one_that_says_why(
 
     data = StateStore._fmu_state_to_bytes({"variables": {"xb": object()}})  # json.dumps raised: Fatal
     assert StateStore._fmu_state_from_bytes(data)["invalid"].startswith("cannot serialize the FMU state: ")
+
+
+# -- every callback of the wrappers, in this process: none raises (pythonfmu would return Fatal) ----
+# the methods pythonfmu 0.7.0's and pythonfmu3 0.3.4's wrappers call (PySlaveInstance.cpp), and the C
+# type of each accessor's values
+ACCESSORS = {
+    2: {"real": float, "integer": int, "boolean": bool, "string": str},
+    3: {"float64": float, "int32": int, "int64": int, "uint64": int, "boolean": bool, "string": str},
+}
+ODD_VALUES = {
+    float: [0.0, -0.0, math.nan, math.inf, -math.inf, 1e300],
+    int: [0, -1, 2**31 - 1, -(2**31)],
+    bool: [False, True],
+    str: ["", "x"],
+}
+ODD_STATES = [
+    None,
+    [],
+    {},
+    {"invalid": 1},
+    {"variables": []},
+    {"variables": {}, "mode": "x"},
+    {"variables": {"l": "x"}},
+]
+ODD_BYTES = [b"", b"\xff", b"[]", b"{}", b"null", b'{"variables": 1}']
+
+
+def _in_every_mode(fmi, model):
+    """The FMU class's Python object in each mode, as a master brings it there."""
+    from ballplate.fmu.build import fmu_class
+
+    for steps in range(4):
+        s = fmu_class(model, fmi)(instance_name="callbacks", resources=None)
+        calls = [s.enter_initialization_mode, s.exit_initialization_mode, lambda: s.do_step(0.0, 1e-3), s.terminate]
+        if fmi == 2:
+            s.setup_experiment(0.0, None, None)
+        for call in calls[: steps + (steps == 3)]:
+            call()
+        yield s
+
+
+def _value_count(s, vrs):
+    return sum(len(s._registered[vr].attributes) if vr in s._registered else 1 for vr in vrs)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
+def test_no_accessor_raises_and_each_returns_a_value_of_its_type_for_every_value_asked(fmi, model):
+    for s in _in_every_mode(fmi, model):
+        every = [*s._registered, 10**6]  # and a value reference that is no variable
+        for name, ctype in ACCESSORS[fmi].items():
+            get, put = getattr(s, f"get_{name}"), getattr(s, f"set_{name}")
+            for vrs in [[], every, *([vr] for vr in every)]:
+                values = get(vrs)
+                assert len(values) == _value_count(s, vrs), (name, vrs)
+                if name == "uint64":
+                    values = [v.value for v in values]  # ctypes.c_uint64, as pythonfmu3 reads them
+                assert all(isinstance(v, ctype) or (ctype is float and type(v) is int) for v in values), (name, vrs)
+                for value in ODD_VALUES[ctype]:
+                    put(vrs, [value] * _value_count(s, vrs))
+        s.log_queue.clear()
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_no_lifecycle_or_state_callback_raises_on_odd_calls(fmi):
+    for s in _in_every_mode(fmi, "BallPlatePlant"):
+        for t, h in [(math.nan, 1e-3), (0.0, math.nan), (math.inf, 1.0), (0.0, -1.0), (1e300, 1e300)]:
+            assert s.do_step(t, h) in (True, False)
+        if fmi == 2:
+            s.setup_experiment(math.nan, math.inf, -1.0)
+        for state in [*ODD_STATES, *map(type(s)._fmu_state_from_bytes, ODD_BYTES), s._get_fmu_state()]:
+            data = type(s)._fmu_state_to_bytes(state)
+            assert isinstance(data, bytes) and isinstance(type(s)._fmu_state_from_bytes(data), dict)
+            s._set_fmu_state(state)
+        for call in (s.enter_initialization_mode, s.exit_initialization_mode, s.terminate):
+            call()

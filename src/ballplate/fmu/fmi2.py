@@ -107,7 +107,7 @@ class Fmi2Dialect(Fmi2Slave):
 
     def get_string(self, vrs):
         self._error(f"getString: value references {list(vrs)}: this FMU has no String variables")
-        return ["" for _ in vrs]
+        return [""] * sum(map(self._size, vrs))  # one for each value the wrapper reads
 
     def set_real(self, vrs, values):
         self._set(vrs, values, "Real", float)

@@ -191,7 +191,7 @@ class Fmi3Dialect(Fmi3Slave):
 
     def get_string(self, vrs):
         self._error(f"fmi3GetString: value references {list(vrs)}: this FMU has no String variables")
-        return ["" for _ in vrs]
+        return [""] * sum(map(self._size, vrs))  # one for each value the wrapper reads
 
     def set_float64(self, vrs, values):
         self._set(vrs, values, "Float64", float)

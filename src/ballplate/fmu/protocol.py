@@ -202,6 +202,9 @@ class Base(Protocol):
     def _declare_variable(self, variable: Variable, attributes: tuple[str, ...]) -> None:
         """Register `variable` through the dialect; its value is held in `attributes`."""
 
+    def _size(self, vr: int) -> int:
+        """The number of values of value reference vr (an array: its members; one for a scalar or no variable)."""
+
     def _members(self, name: str) -> tuple[str, ...]:
         """The declared scalars that the variable `name` holds (an array: its members; else itself)."""
 

@@ -174,7 +174,7 @@ class Variables:
                 return []
             if self._mode not in ALLOWED[_GET]:
                 self._error(refusal(_GET, self._mode, f"{self._call_prefix}Get{fmi_type}"))
-                return [_FALLBACK[vtype] for vr in vrs for _ in self._members_of(vr)]
+                return [_FALLBACK[vtype]] * sum(map(self._size, vrs))
             getter = self._getters.get((fmi_type, *vrs))
             if getter is None:
                 getter = self._make_getter(vrs, fmi_type)
@@ -184,7 +184,7 @@ class Variables:
             try:
                 return self._get_each(vrs, fmi_type, vtype)
             except Exception:  # never escape: a fallback for every value
-                return [_FALLBACK[vtype] for vr in vrs for _ in self._members_of(vr)]
+                return [_FALLBACK[vtype]] * sum(map(self._size, vrs))
 
     def _get_each(self, vrs: list[int], fmi_type: str, vtype: type) -> list:
         """The values of a get with some value references of another type (or none): those of the
@@ -197,17 +197,18 @@ class Variables:
         for vr in vrs:
             if self._type_of(vr) == fmi_type:
                 out.extend(_value(vtype, getattr(self, a)) for a in self._registered[vr].attributes)
-            else:
-                out.append(_FALLBACK[vtype])
+            else:  # one for each of its values (an array: as many as it has), as the wrapper reads them
+                out.extend([_FALLBACK[vtype]] * self._size(vr))
         return out
 
     def _type_of(self, vr: int) -> str | None:
         registered = self._registered.get(vr)
         return None if registered is None else registered.fmi_type
 
-    def _members_of(self, vr: int) -> tuple[str, ...]:
+    def _size(self, vr: int) -> int:
+        """The number of values of value reference vr (an array: its members; one for a scalar or no variable)."""
         registered = self._registered.get(vr)
-        return ("",) if registered is None else registered.attributes
+        return 1 if registered is None else len(registered.attributes)
 
     def _make_getter(self, vrs: list[int], fmi_type: str):
         """attrgetter of the variables' attributes (cached per list of value references; all of fmi_type)."""
@@ -233,7 +234,7 @@ class Variables:
                 return
             offset = 0
             for vr in vrs:
-                n = len(self._members_of(vr))
+                n = self._size(vr)
                 self._set_one(vr, values[offset : offset + n], fmi_type, vtype)
                 offset += n
             if (
