@@ -32,7 +32,7 @@ MODEL_FILES = (
     "declared",
     "loops",
 )
-BASE_FILES = ("__init__", "fmi2", "slave", "variables", "state", "units", "structure")
+BASE_FILES = ("__init__", "fmi2", "slave", "protocol", "variables", "state", "units", "structure")
 PYTHONFMU_FILES = ("__init__", "fmi2slave", "enums", "variables", "logmsg", "default_experiment", "_version")
 
 
