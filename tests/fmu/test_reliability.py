@@ -2,6 +2,9 @@
 
 import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -290,3 +293,20 @@ def test_no_lifecycle_or_state_callback_raises_on_odd_calls(fmi):
             s._set_fmu_state(state)
         for call in (s.enter_initialization_mode, s.exit_initialization_mode, s.terminate):
             call()
+
+
+@pytest.mark.parametrize("get, fallback", [("getInt32", 0), ("getBoolean", False), ("getUInt64", 0), ("getString", "")])
+def test_a_get_of_the_wrong_type_on_an_fmi3_array_gives_a_fallback_for_each_member(fmus3, get, fallback):
+    # pythonfmu3's wrapper reads as many values as the host asks (4 for ball_q): one fallback was read
+    # past, a crash of the host for Boolean, UInt64 and String; in a fresh process, so that one would show
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parents[1])!r})\n"
+        "from helpers.fmu import Slave\n"
+        f"s = Slave({fmus3['BallPlatePlant']!r})\n"
+        f"values = list(s.fmu.{get}([s.vr('ball_q')], 4))\n"
+        "s.close()\n"
+        "print([v.decode() if isinstance(v, bytes) else v for v in values])\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.splitlines()[-1] == repr([fallback] * 4)
