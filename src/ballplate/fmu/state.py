@@ -14,7 +14,7 @@ import json
 from collections.abc import Callable
 from typing import Any
 
-from .protocol import Call, Mode, Variable
+from .protocol import ALLOWED, Call, Mode, Variable
 
 # the values a variable of each Python type may take from a state (bool is an int; JSON writes a float with a point)
 _VALUES = {float: (int, float), int: (int,), bool: (int,)}
@@ -46,8 +46,10 @@ class StateStore:
                 "time": self._time,
                 "time_from_first_step": self._time_from_first_step,
                 "init_error": self._init_error,
-                # the model's state once it is built (a model that can step)
-                "model": self._model_state() if self._mode is Mode.STEPPING and self._init_error is None else None,
+                # the model's state where a step may follow (what a replay needs), and the model is built
+                "model": self._model_state()
+                if self._mode in ALLOWED[Call.DO_STEP] and self._init_error is None
+                else None,
             }
         except Exception as exc:
             self._error(f"getFMUstate: {exc}")
