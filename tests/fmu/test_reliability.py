@@ -2,6 +2,9 @@
 
 import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -176,3 +179,134 @@ def _library_value(model):
     for _ in range(20):
         cmd = c.step(timestate.Measurement(**inputs), 1e-3)
     return cmd.q1_dot
+
+
+# -- FMU states from anywhere: refused whole, never a Fatal -----------------------------------
+def _crafted(s, **changes):
+    """The serialised state of s now with some of its variables changed (or added)."""
+    state = json.loads(bytes(s.serialize(saved := s.get_state())).decode())
+    s.free_state(saved)
+    state["variables"] = {**changes, **state["variables"], **changes}
+    return s.deserialize(json.dumps(state).encode())
+
+
+def test_a_state_that_gives_an_unsigned_seed_a_fraction_is_refused_and_the_seed_still_reads(fmus3):
+    messages = []
+    s = Slave(fmus3["BallPlatePlant"], logging=True, logger=messages.append)
+    try:
+        s.set_state(_crafted(s, sensor_seed=1.5))  # getUInt64 raised in Python on it: Fatal
+        assert s.fmu.getUInt64([s.vr("sensor_seed")]) == [1]  # its start value
+    finally:
+        s.close()
+    assert any("state gives sensor_seed = 1.5, which is no int" in m for status, m in messages if status == 3)
+
+
+def test_a_state_with_an_unknown_variable_is_refused_whole(fmus):
+    messages = []
+    s = Slave(fmus["BallPlatePlant"], logging=True, logger=messages.append)
+    try:
+        s.set_state(_crafted(s, xb=0.5, no_such_variable=1.0))  # xb, before it, was taken
+        assert s.get("xb") == 0.03
+    finally:
+        s.close()
+    assert any("unknown variable 'no_such_variable'" in m for status, m in messages if status == 3)
+
+
+def test_a_state_that_cannot_be_serialised_gives_the_bytes_of_one_that_says_why():
+    from ballplate.fmu.state import StateStore
+
+    data = StateStore._fmu_state_to_bytes({"variables": {"xb": object()}})  # json.dumps raised: Fatal
+    assert StateStore._fmu_state_from_bytes(data)["invalid"].startswith("cannot serialize the FMU state: ")
+
+
+# -- every callback of the wrappers, in this process: none raises (pythonfmu would return Fatal) ----
+# the methods pythonfmu 0.7.0's and pythonfmu3 0.3.4's wrappers call (PySlaveInstance.cpp), and the C
+# type of each accessor's values
+ACCESSORS = {
+    2: {"real": float, "integer": int, "boolean": bool, "string": str},
+    3: {"float64": float, "int32": int, "int64": int, "uint64": int, "boolean": bool, "string": str},
+}
+ODD_VALUES = {
+    float: [0.0, -0.0, math.nan, math.inf, -math.inf, 1e300],
+    int: [0, -1, 2**31 - 1, -(2**31)],
+    bool: [False, True],
+    str: ["", "x"],
+}
+ODD_STATES = [
+    None,
+    [],
+    {},
+    {"invalid": 1},
+    {"variables": []},
+    {"variables": {}, "mode": "x"},
+    {"variables": {"l": "x"}},
+]
+ODD_BYTES = [b"", b"\xff", b"[]", b"{}", b"null", b'{"variables": 1}']
+
+
+def _in_every_mode(fmi, model):
+    """The FMU class's Python object in each mode, as a master brings it there."""
+    from ballplate.fmu.build import fmu_class
+
+    for steps in range(4):
+        s = fmu_class(model, fmi)(instance_name="callbacks", resources=None)
+        calls = [s.enter_initialization_mode, s.exit_initialization_mode, lambda: s.do_step(0.0, 1e-3), s.terminate]
+        if fmi == 2:
+            s.setup_experiment(0.0, None, None)
+        for call in calls[: steps + (steps == 3)]:
+            call()
+        yield s
+
+
+def _value_count(s, vrs):
+    return sum(len(s._registered[vr].attributes) if vr in s._registered else 1 for vr in vrs)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
+def test_no_accessor_raises_and_each_returns_a_value_of_its_type_for_every_value_asked(fmi, model):
+    for s in _in_every_mode(fmi, model):
+        every = [*s._registered, 10**6]  # and a value reference that is no variable
+        for name, ctype in ACCESSORS[fmi].items():
+            get, put = getattr(s, f"get_{name}"), getattr(s, f"set_{name}")
+            for vrs in [[], every, *([vr] for vr in every)]:
+                values = get(vrs)
+                assert len(values) == _value_count(s, vrs), (name, vrs)
+                if name == "uint64":
+                    values = [v.value for v in values]  # ctypes.c_uint64, as pythonfmu3 reads them
+                assert all(isinstance(v, ctype) or (ctype is float and type(v) is int) for v in values), (name, vrs)
+                for value in ODD_VALUES[ctype]:
+                    put(vrs, [value] * _value_count(s, vrs))
+        s.log_queue.clear()
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_no_lifecycle_or_state_callback_raises_on_odd_calls(fmi):
+    for s in _in_every_mode(fmi, "BallPlatePlant"):
+        for t, h in [(math.nan, 1e-3), (0.0, math.nan), (math.inf, 1.0), (0.0, -1.0), (1e300, 1e300)]:
+            assert s.do_step(t, h) in (True, False)
+        if fmi == 2:
+            s.setup_experiment(math.nan, math.inf, -1.0)
+        for state in [*ODD_STATES, *map(type(s)._fmu_state_from_bytes, ODD_BYTES), s._get_fmu_state()]:
+            data = type(s)._fmu_state_to_bytes(state)
+            assert isinstance(data, bytes) and isinstance(type(s)._fmu_state_from_bytes(data), dict)
+            s._set_fmu_state(state)
+        for call in (s.enter_initialization_mode, s.exit_initialization_mode, s.terminate):
+            call()
+
+
+@pytest.mark.parametrize("get, fallback", [("getInt32", 0), ("getBoolean", False), ("getUInt64", 0), ("getString", "")])
+def test_a_get_of_the_wrong_type_on_an_fmi3_array_gives_a_fallback_for_each_member(fmus3, get, fallback):
+    # pythonfmu3's wrapper reads as many values as the host asks (4 for ball_q): one fallback was read
+    # past, a crash of the host for Boolean, UInt64 and String; in a fresh process, so that one would show
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parents[1])!r})\n"
+        "from helpers.fmu import Slave\n"
+        f"s = Slave({fmus3['BallPlatePlant']!r})\n"
+        f"values = list(s.fmu.{get}([s.vr('ball_q')], 4))\n"
+        "s.close()\n"
+        "print([v.decode() if isinstance(v, bytes) else v for v in values])\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.splitlines()[-1] == repr([fallback] * 4)
