@@ -112,7 +112,8 @@ static int orientation_op(int op, const double *v, double *out, ModelError *e) {
     case 12: out[0] = orientation_tilt_between(quat(v), quat(v + 4)); return 0;
     case 13: return orientation_rotation_to(quat(v), quat(v + 4), v[8] != 0.0, out, e);
     case 14: out[0] = orientation_commutator_weight(); return 0;
-    default: quat_out(IDENTITY, out); return 0;
+    case 15: quat_out(IDENTITY, out); return 0;
+    default: return -1;
     }
     if (!r) quat_out(q, out);
     return r;

@@ -42,6 +42,7 @@ ORIENTATION = (
     "tilt_between",
     "rotation_to",
     "COMMUTATOR_WEIGHT",
+    "IDENTITY",
 )
 ORIENTATION_IN = 10  # doubles in per case
 
@@ -121,14 +122,17 @@ class Results:
 
     def differences(self, expected: Sequence[tuple[object, int, str]], to_row: Callable = tuple) -> list[str]:
         """What differs from the Python's outcomes (value, kind, message) case by case; a value is
-        compared where the Python has one (to_row makes it a row of floats)."""
+        compared where the Python has one (to_row makes it a row of floats, which is compared with
+        as many of the case's values)."""
         found = []
         for i, (value, kind, message) in enumerate(expected):
             got = (self.kinds[i], self.messages[i])
             if got != (kind, message):
                 found.append(f"case {i}: C {got}, Python {(kind, message)}")
-            elif value is not None and not same(self.value(i), [float(v) for v in to_row(value)]):
-                found.append(f"case {i}: C {self.value(i)}, Python {list(to_row(value))}")
+            elif value is not None:
+                row = [float(v) for v in to_row(value)]
+                if not same(self.value(i)[: len(row)], row):
+                    found.append(f"case {i}: C {self.value(i)}, Python {row}")
         return found
 
 
