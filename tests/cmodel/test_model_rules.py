@@ -1,0 +1,62 @@
+"""The C model's files (pantograph.c, orientation.c, sensor.c, plant.c) keep the rules of
+cmodel/README.md that a compiler or the compiled library can show: no warning with -Wall -Wextra,
+no stack frame over 16 KiB, no function over 60 lines, no writable global data, no allocation."""
+
+import re
+import subprocess
+
+import pytest
+
+from ballplate.fmu import toolchain
+from helpers import cmodel
+
+FILES = [toolchain.CMODEL / f"{name}.c" for name in cmodel.MODULES]
+
+
+@pytest.fixture(scope="module")
+def tc():
+    try:
+        return toolchain.find_toolchain()
+    except toolchain.ToolchainError as exc:
+        pytest.skip(str(exc))
+
+
+@pytest.mark.parametrize("source", FILES, ids=lambda p: p.name)
+def test_a_file_compiles_without_warnings_and_no_stack_frame_over_16_kib(tc, source, tmp_path):
+    cmd = [*tc.command, *tc.target_flags(toolchain.LINUX_X86_64), *toolchain.FLAGS, "-Werror"]
+    cmd += ["-Wframe-larger-than=16384", f"-I{toolchain.CMODEL}", "-c", str(source), "-o", str(tmp_path / "x.o")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+
+
+def function_lengths(text: str) -> dict[str, int]:
+    """Lines of each function defined at the top level (from its name's line to its closing brace
+    in the first column)."""
+    lengths, start, name = {}, None, None
+    for number, line in enumerate(text.splitlines(), 1):
+        found = re.match(r"^[A-Za-z].*?\b(\w+)\(", line)
+        if start is None and found and not line.rstrip().endswith(";") and not line.startswith("typedef"):
+            start, name = number, found.group(1)
+            if line.rstrip().endswith("}"):  # on one line
+                lengths[name], start = 1, None
+        elif start is not None and line.startswith("}"):
+            lengths[name] = number - start + 1
+            start = None
+    return lengths
+
+
+@pytest.mark.parametrize("source", FILES, ids=lambda p: p.name)
+def test_no_function_is_over_60_lines(source):
+    lengths = function_lengths(source.read_text())
+    assert len(lengths) >= 5
+    assert {name: n for name, n in lengths.items() if n > 60} == {}
+
+
+def test_the_model_has_no_writable_global_data_and_allocates_nothing(tmp_path):
+    sources = [toolchain.CMODEL / "compat.c", toolchain.CMODEL / "errors.c", *FILES]
+    out = toolchain.compile_c(sources, tmp_path / "model.so", visibility_hidden=False, warnings_as_errors=True)
+    sections = toolchain.elf_sections(out)
+    assert {n: size for n, size in sections.items() if n in (".data", ".bss", ".tdata", ".tbss") and size} == {}
+    imported = set(toolchain.elf_needs(out).symbols)
+    assert {"cos", "sin", "atan2", "pow"} <= imported
+    assert imported & {"malloc", "calloc", "realloc", "free", "aligned_alloc", "posix_memalign"} == set()
