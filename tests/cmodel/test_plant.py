@@ -8,6 +8,7 @@ slipping and attitude-free plants."""
 
 import math
 import random
+import sys
 
 import pytest
 
@@ -195,16 +196,35 @@ def test_states_no_check_lets_through_raise_what_the_pythons_arithmetic_raises(m
 
 def test_parameters_no_check_lets_through_raise_what_the_pythons_arithmetic_raises(model):
     # a ball of radius 0 (ZeroDivisionError in _turn_ball), a lag so short that half of it is 0.0
-    # (h / substep divides by zero), a limit that is not a number (every speed refused), a negative
-    # lag (math.expm1 overflows)
+    # (h / substep divides by zero), a limit that is not a number (every speed refused), negative
+    # lags (math.expm1 overflows for -1e-6)
     params = [unchecked(ball_radius=0.0), unchecked(motor_lag=5e-324), unchecked(max_joint_speed=math.nan)]
-    params += [unchecked(motor_lag=-1e-3), unchecked(ball_radius=-0.02), unchecked(rolling_ratio=2.0)]
+    params += [unchecked(motor_lag=-1e-3), unchecked(motor_lag=-1e-6), unchecked(ball_radius=-0.02)]
+    params += [unchecked(rolling_ratio=2.0)]
     state = plant.initial_state(PARAMS[0], **NOMINAL_START)
     commands = [(0.5, -0.5, 0.2, 1e-3, 1.0), (0.5, -0.5, 0.2, 1e-3, 0.0)] * len(params)
     params = [p for p in params for _ in range(2)]
     expected = [cmodel.outcome(python_step, p, state, *c) for p, c in zip(params, commands)]
     assert {kind for _, kind, _ in expected} == {cmodel.ERR_NONE, cmodel.ERR_VALUE, cmodel.ERR_ARITHMETIC}
+    assert "math range error" in {message for _, _, message in expected}
     assert check_steps(model, params, [state] * len(params), commands) == []
+
+
+def test_a_board_angle_that_overflows_during_a_step_raises_cmath_exps_value_error_as_python_does(model):
+    # q3 the largest float and a speed no check lets through: q3 + a3 is inf at the nodes
+    p = unchecked(max_joint_speed=math.inf)
+    state = plant.initial_state(PARAMS[0], **NOMINAL_START)._replace(q3=sys.float_info.max)
+    commands = [(0.0, 0.0, 1e300, 1e-3, 1.0), (0.1, 0.0, 1.0, 1e-3, 1.0)]
+    expected = [cmodel.outcome(python_step, p, state, *c) for c in commands]
+    assert [kind for _, kind, _ in expected] == [cmodel.ERR_VALUE, cmodel.ERR_NONE]
+    assert check_steps(model, [p, p], [state, state], commands) == []
+
+
+def test_a_step_of_more_than_2_63_sub_steps_is_refused_where_the_pythons_loop_would_not_end(model):
+    # the one place where the C cannot do as the Python does: math.ceil(h / MAX_SUBSTEP) beyond int64
+    state = plant.initial_state(PARAMS[0], **NOMINAL_START)
+    got = model.step([PARAMS[0]], [state], [(0.1, 0.0, 0.0, 1e17, 1.0)])
+    assert (got.kinds, got.messages) == ([cmodel.ERR_VALUE], ["h = 1e+17 s: more than 2**63 sub-steps"])
 
 
 # ---- whole runs --------------------------------------------------------------------------------
