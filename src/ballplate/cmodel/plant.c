@@ -17,8 +17,10 @@ void plant_constants(PlantConstants *out) {
         out->GL_NODES[i] = 0.5 * (gl_x[i] + 1.0);
         out->GL_WEIGHTS[i] = 0.5 * gl_w[i];
     }
-    for (int i = 0; i < 3; i++) { /* (2 * c**3 - 3 * c**2 + 1, c**3 - 2 * c**2 + c, -2 * c**3 + 3 * c**2, c**3 - c**2) */
-        double c = out->GL_NODES[i], c3 = py_pow(c, 3.0, NULL), c2 = py_pow(c, 2.0, NULL); /* float ** int */
+    /* HERMITE_AT_NODES: (2 * c**3 - 3 * c**2 + 1, c**3 - 2 * c**2 + c, -2 * c**3 + 3 * c**2, c**3 - c**2),
+     * c**3 a float ** int (float_pow: pow(c, 3.0)), 2 * x the int made a float */
+    for (int i = 0; i < 3; i++) {
+        double c = out->GL_NODES[i], c3 = py_pow(c, 3.0, NULL), c2 = py_pow(c, 2.0, NULL);
         out->HERMITE_AT_NODES[i][0] = 2.0 * c3 - 3.0 * c2 + 1.0;
         out->HERMITE_AT_NODES[i][1] = c3 - 2.0 * c2 + c;
         out->HERMITE_AT_NODES[i][2] = -2.0 * c3 + 3.0 * c2;
@@ -272,7 +274,7 @@ static int substep(const PlantParams *p, const PlantConstants *k, const Motion *
 /* The number of sub-steps, max(1, math.ceil(h / substep - 1e-9)), into *n_sub. */
 static int substeps(const PlantParams *p, double h, int64_t *n_sub, ModelError *err) {
     double lag = p->motor_lag;
-    double substep = lag == 0.0 ? MAX_SUBSTEP : py_min(MAX_SUBSTEP, 0.5 * lag); /* the lag's exponential is smooth on it */
+    double substep = lag == 0.0 ? MAX_SUBSTEP : py_min(MAX_SUBSTEP, 0.5 * lag); /* the lag's exponential: smooth */
     py_err e = {PY_OK, NULL};
     double ratio = py_div(h, substep, &e);
     int64_t n = py_ceil(ratio - 1e-9, &e);
