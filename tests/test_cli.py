@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 from fmpy.util import read_csv
-from test_cli_fuzz import run_main  # cli.main in a folder: its exit code, stdout and stderr
+from test_cli_fuzz import commands, run_main  # each command's parser; cli.main in a folder: exit code, stdout, stderr
 
 
 def ballplate(*args, cwd=None):
@@ -62,6 +62,26 @@ def test_help_lists_every_option(command, words):
     assert proc.returncode == 0
     for w in words:
         assert w in proc.stdout, w
+
+
+# `ballplate ARGS` as `python -m ballplate` runs it, then one more line: whether numpy was imported
+HELP_IMPORTS = """import runpy, sys
+sys.argv = ["ballplate", *sys.argv[1:]]
+try:
+    runpy.run_module("ballplate", run_name="__main__", alter_sys=True)
+except SystemExit as exc:
+    code = exc.code
+print(f"exit {code}, numpy imported: {'numpy' in sys.modules}")
+"""
+
+
+@pytest.mark.parametrize("command", [None, *commands()])
+def test_help_imports_no_numpy(command):
+    """--help builds every parser (their ranges, the built-in sweeps' and figures' names) and answers at once."""
+    args = [command, "--help"] if command else ["--help"]
+    proc = subprocess.run([sys.executable, "-c", HELP_IMPORTS, *args], capture_output=True, text=True, timeout=120)
+    assert proc.stdout.startswith("usage: ballplate"), proc.stderr
+    assert proc.stdout.splitlines()[-1] == "exit 0, numpy imported: False"
 
 
 def test_simulate_runs_the_paper_case_end_to_end(fmus, tmp_path):

@@ -1,7 +1,10 @@
 """The figures of the documentation and the README, each made from runs by one command
 (`ballplate docs-figures`), never by hand: the paper case's plot and the robustness maps of the
 built-in sweeps `imperfections` and `lag-mismatch`. `quick` makes each with fewer runs (a look at
-them, not the documentation's figures): the sweeps at the first and last value of each grid axis."""
+them, not the documentation's figures): the sweeps at the first and last value of each grid axis.
+
+Importing it imports no numpy (the command line's --help names the figures): the functions that make
+them import the runs and the sweeps."""
 
 from __future__ import annotations
 
@@ -9,10 +12,10 @@ import dataclasses
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
-from . import case
-from . import sweep as sweeps
+if TYPE_CHECKING:
+    from .sweep import Sweep
 
 DEFAULT_OUT = Path("docs") / "figures"
 QUICK_OUT = Path("results") / "docs-figures-quick"  # where --quick draws them: the documentation's stay as they are
@@ -31,13 +34,15 @@ class Figure(NamedTuple):
 
 def paper(out: Path, build_dir: Path, workers: int, quick: bool = False) -> Path:
     """The paper case through the FMUs and our master, drawn (its CSV in a temporary folder)."""
+    from . import case
+
     sc = case.paper_scenario(build_dir)
     with tempfile.TemporaryDirectory(prefix="ballplate_figures_") as tmp:
         run = case.run_and_summarise(sc, Path(tmp) / "paper.csv", out / FIGURES["paper"].png)
     return run.png
 
 
-def quick_sweep(sw: sweeps.Sweep) -> sweeps.Sweep:
+def quick_sweep(sw: Sweep) -> Sweep:
     """The sweep with fewer runs: the first and the last value of each grid axis (and what is set alongside
     them), and at most 2 random samples per grid point."""
     ends = {axis: [0, len(values) - 1] if len(values) > 1 else [0] for axis, values in sw.grids.items()}
@@ -52,13 +57,17 @@ def quick_sweep(sw: sweeps.Sweep) -> sweeps.Sweep:
     )
 
 
-def _sweep_of(name: str, quick: bool) -> sweeps.Sweep:
+def _sweep_of(name: str, quick: bool) -> Sweep:
+    from . import sweep as sweeps
+
     sw = sweeps.load(name)
     return quick_sweep(sw) if quick else sw
 
 
 def _sweep_map(name: str) -> Callable[[Path, Path, int, bool], Path]:
     def make(out: Path, build_dir: Path, workers: int, quick: bool = False) -> Path:
+        from . import sweep as sweeps
+
         sw = _sweep_of(name, quick)
         with tempfile.TemporaryDirectory(prefix="ballplate_figures_") as tmp:
             results = Path(tmp) / f"{name}.parquet"
@@ -83,6 +92,9 @@ FIGURES: dict[str, Figure] = {
 
 def cost(name: str, workers: int = 2, quick: bool = False) -> tuple[int, float]:
     """The runs a figure takes and their estimated wall time on `workers` worker processes, s."""
+    from . import case
+    from . import sweep as sweeps
+
     sweep = FIGURES[name].sweep
     if sweep is None:
         sc = case.load_scenario()
@@ -94,6 +106,8 @@ def cost(name: str, workers: int = 2, quick: bool = False) -> tuple[int, float]:
 def announcement(names: list[str], workers: int = 2, quick: bool = False) -> str:
     """One line saying what making the figures `names` does and roughly how long it takes (and with --quick,
     when that is shorter), to print before it starts."""
+    from . import sweep as sweeps
+
     costs = {name: cost(name, workers, quick) for name in names}
     runs, seconds = sum(c[0] for c in costs.values()), sum(c[1] for c in costs.values())
     each = ", ".join(f"{name} {n}" for name, (n, _) in costs.items())
@@ -118,6 +132,8 @@ def make_figures(
 ) -> list[Path]:
     """Make the figures `names` (keys of FIGURES) into the folder `out` (with fewer runs if quick); return
     their files."""
+    from . import sweep as sweeps
+
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
         raise ValueError(f"unknown figure(s) {', '.join(unknown)}; known: {', '.join(FIGURES)}")

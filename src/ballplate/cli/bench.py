@@ -76,7 +76,7 @@ def _add_bench(sub) -> None:
 
 
 def _add_docs_figures(sub) -> None:
-    from ..analysis.figures import DEFAULT_OUT, FIGURES, QUICK_OUT  # (this imports numpy, through case)
+    from ..analysis.figures import DEFAULT_OUT, FIGURES, QUICK_OUT  # (no numpy: --help imports it)
 
     p = sub.add_parser(
         "docs-figures",
