@@ -38,6 +38,7 @@ def test_a_wheel_installed_in_a_fresh_venv_builds_both_fmus_and_simulates(tmp_pa
         "ballplate/fmu/adapters/ballplate_plant.py",
         "ballplate/fmu/adapters/timestate_controller.py",
         "ballplate/analysis/scenarios/paper.toml",
+        "ballplate/analysis/builtin_sweeps/robustness.toml",
     } <= names
     # the adapters package is fmu_src/ itself, not the checkout's stub (src/ballplate/fmu/adapters/)
     assert adapters_init == (ROOT / "fmu_src" / "__init__.py").read_bytes()

@@ -16,7 +16,7 @@ import pytest
 
 from ballplate.analysis import bench
 from ballplate.analysis import sweep as sweeps
-from ballplate.analysis.runner import Runner
+from ballplate.analysis.sweep.runner import Runner
 from helpers.dask_cluster import external_cluster, tls_files
 
 HANGING = '''

@@ -287,7 +287,7 @@ def sweep_memory(
     memory every `every` runs; returns (runs done, worker MB, child MB) rows."""
     from . import sweep as sweeps
 
-    sw = sweeps.load(sweeps.BUILTIN / "robustness.toml")
+    sw = sweeps.load("robustness")
     base, data = sweeps.prepare(sw, build_dir)
     marks = []
     t0 = time.perf_counter()

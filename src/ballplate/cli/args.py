@@ -12,9 +12,8 @@ from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..analysis import runlimits
+from ..analysis import builtin_sweeps, runlimits
 from ..analysis.runlimits import MAX_STEPS, PLOT_SUFFIXES
-from ..analysis.sweep_files import BUILTIN, builtin_names
 from .exits import BAD_COMMAND_LINE
 
 __all__ = ["DEFAULT_BUILD", "MAX_STEPS", "PLOT_SUFFIXES", "Number", "Parser", "Whole"]
@@ -214,12 +213,12 @@ def output_folder(value: str) -> str:
 
 def sweep_file(value: str) -> str:
     """argparse type: a sweep file, or the name of a built-in sweep."""
-    if value and not Path(value).suffix and (BUILTIN / f"{value}.toml").is_file():
+    if value and not Path(value).suffix and (builtin_sweeps.FOLDER / f"{value}.toml").is_file():
         return value
     try:
         return input_file(value)
     except argparse.ArgumentTypeError:
-        names = ", ".join(builtin_names())
+        names = ", ".join(builtin_sweeps.names())
         raise argparse.ArgumentTypeError(f"{value!r}: no such file nor built-in sweep ({names})") from None
 
 

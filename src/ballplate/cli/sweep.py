@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..analysis.sweep_files import builtin_names
+from ..analysis import builtin_sweeps
 from .args import (
     PLOT_SUFFIXES,
     add_build_dir,
@@ -95,7 +95,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _add_sweep(sub) -> None:
-    names = ", ".join(builtin_names())
+    names = ", ".join(builtin_sweeps.names())
     p = sub.add_parser(
         "sweep",
         help=f"run a sweep of co-simulations on Dask (built-in: {names})",

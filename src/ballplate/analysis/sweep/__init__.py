@@ -2,11 +2,12 @@
 
 By job: `spec` reads and checks sweep files (the runs they make, the columns of a row), `run` is one
 run in a Dask worker, `results` the CSV and Parquet files of a sweep's rows (and resuming from the
-CSV), `driver` runs a sweep on Dask (and estimates how long it takes), `report` sums up the rows in
-lines, a table and a figure. The names below are those the rest of ballplate uses.
+CSV), `driver` runs a sweep on Dask (and estimates how long it takes), `runner` the child process a
+worker runs each run in (to stop one past its time limit), `report` sums up the rows in lines, a table
+and a figure. The built-in sweep files are in ballplate.analysis.builtin_sweeps. The names below are
+those the rest of ballplate uses.
 """
 
-from ..sweep_files import BUILTIN
 from . import driver, report, results, run, spec
 from .driver import (
     CLUSTER_START_S,
@@ -28,7 +29,6 @@ from .run import prepare, run_one
 from .spec import METRICS, RUN_METRICS, Sweep, SweepError, load, summary_metrics
 
 __all__ = [
-    "BUILTIN",
     "CLUSTER_START_S",
     "LONG_S",
     "METRICS",

@@ -97,7 +97,7 @@ def _in_runner(job: tuple, run_timeout: float) -> dict:
     """The cells of a run's row from _simulate(*job) in this process's runner child, stopped after
     run_timeout s of wall time: its metrics, or what it had reached and why it ended without them."""
     global _RUNNER
-    from ..runner import Runner
+    from .runner import Runner
 
     _RUNNER = _RUNNER or Runner()
     kind, payload = _RUNNER.run(_simulate, job, run_timeout)

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..sweep_files import BUILTIN
+from .. import builtin_sweeps
 
 if TYPE_CHECKING:
     from ..results import Summary
@@ -125,8 +125,8 @@ class Sweep:
 def load(path: Path | str) -> Sweep:
     """Read a sweep file, or a built-in sweep by name (e.g. "robustness"). Raises SweepError."""
     path = Path(path)
-    if not path.suffix and (BUILTIN / f"{path.name}.toml").exists():
-        path = BUILTIN / f"{path.name}.toml"
+    if not path.suffix and (builtin_sweeps.FOLDER / f"{path.name}.toml").exists():
+        path = builtin_sweeps.FOLDER / f"{path.name}.toml"
     data = _tables(path)
     sweep = _sweep_table(path, data.get("sweep", {}))
     for axis, spec in data.get("axes", {}).items():
