@@ -348,9 +348,9 @@ def _wiring() -> list[tuple[str, str, str]]:
 def _ssp_connections(fmus: dict[str, str], fmi: int, tmp_path: Path) -> list[tuple[str, str, str, str]]:
     """(start element, connector, end element, connector) of each connection of the SSP that
     `ballplate export-ssp --fmi FMI` writes, the session's FMUs (up to date) in its build folder."""
-    from ballplate.analysis import case, interop
+    from ballplate.analysis import builtin, interop
 
-    folder = case.fmu_folder(tmp_path / "build", fmi)
+    folder = builtin.fmu_folder(tmp_path / "build", fmi)
     folder.mkdir(parents=True)
     for path in fmus.values():
         (folder / Path(path).name).symlink_to(path)
@@ -367,7 +367,7 @@ def _ssp_connections(fmus: dict[str, str], fmi: int, tmp_path: Path) -> list[tup
 def test_the_wiring_table_lists_every_controller_input_as_the_scenario_and_the_ssp_connect_it(
     variables, fmus, fmus3, fmi, tmp_path
 ):
-    from ballplate.analysis import case
+    from ballplate.analysis import builtin
 
     rows = _wiring()
     inputs = [v.name for v in variables[fmi]["TimeStateController"] if v.causality == "input"]
@@ -377,9 +377,9 @@ def test_the_wiring_table_lists_every_controller_input_as_the_scenario_and_the_s
     for source in sources:
         name = source.split("[")[0]
         assert name in plant and plant[name].causality == "output", source
-    scenario = case.load_scenario()  # the built-in paper case, named as `simulate --fmi N` runs it
+    scenario = builtin.load_scenario()  # the built-in paper case, named as `simulate --fmi N` runs it
     if fmi == 3:
-        case.for_fmi3(scenario)
+        scenario = builtin.for_fmi3(scenario)
     table = sorted(
         [
             *(("plant", s, "controller", i) for s, i in zip(sources, inputs)),

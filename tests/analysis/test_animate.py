@@ -10,7 +10,8 @@ import pytest
 from PIL import Image
 
 from ballplate.analysis import animate as anim
-from ballplate.analysis import case, results
+from ballplate.analysis import results, runs
+from ballplate.analysis.animate import animate_csv
 from ballplate.analysis.plot import read_run_csv
 from ballplate.analysis.report import write_report
 from ballplate.cosim.csvout import format_rows, header_line
@@ -25,9 +26,8 @@ FPS, SPEED = 10.0, 1.0
 def run_csv(fmus, tmp_path_factory):
     """A 2 s run of the paper case through our master, with its run information beside it."""
     sc = paper_system(fmus)
-    sc.stop_time = 2.0
     csv = tmp_path_factory.mktemp("anim") / "short.csv"
-    case.run_and_summarise(sc, csv, None)
+    runs.run_and_summarise(sc, sc.options(stop_time=2.0, csv=csv))
     return csv
 
 
@@ -37,7 +37,7 @@ def expected_frames(csv) -> int:
 
 
 def test_a_gif_opens_with_the_expected_frame_count_and_size(run_csv, tmp_path):
-    a = case.animate_csv(run_csv, tmp_path / "a.gif", FPS, SPEED)
+    a = animate_csv(run_csv, tmp_path / "a.gif", FPS, SPEED)
     with Image.open(a.path) as im:
         assert (im.n_frames, im.size) == (expected_frames(run_csv), anim.SIZE) == (21, (768, 672))
         assert im.info["duration"] == 100  # ms per frame at 10 fps
@@ -46,7 +46,7 @@ def test_a_gif_opens_with_the_expected_frame_count_and_size(run_csv, tmp_path):
 def test_an_mp4_opens_with_the_expected_frame_count_and_size(run_csv, tmp_path):
     import imageio_ffmpeg
 
-    a = case.animate_csv(run_csv, tmp_path / "a.mp4", FPS, SPEED)
+    a = animate_csv(run_csv, tmp_path / "a.mp4", FPS, SPEED)
     reader = imageio_ffmpeg.read_frames(str(a.path))
     meta = next(reader)
     assert tuple(meta["size"]) == anim.SIZE and meta["fps"] == FPS
@@ -123,7 +123,7 @@ def test_a_csv_without_the_plant_outputs_is_one_clear_error(tmp_path):
 def test_mp4_without_the_video_extra_names_the_extra(run_csv, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # as if not installed
     with pytest.raises(anim.AnimationError, match=r"ballplate\[video\]"):
-        case.animate_csv(run_csv, tmp_path / "a.mp4", FPS, SPEED)
+        animate_csv(run_csv, tmp_path / "a.mp4", FPS, SPEED)
 
 
 def test_the_report_is_self_contained_and_shows_the_summary_of_its_run(run_csv, tmp_path):
@@ -171,8 +171,8 @@ def test_the_ball_is_drawn_at_the_plants_ball_radius_from_the_run_information(ru
     info_path(csv).write_text(json.dumps(info))
     drawn = []
     monkeypatch.setattr(animate_module, "animate", lambda *args, **kwargs: drawn.append(args[7]))  # ball_radius
-    case.animate_csv(csv, tmp_path / "big.gif", FPS, SPEED)
-    case.animate_csv(run_csv, tmp_path / "default.gif", FPS, SPEED)
+    animate_csv(csv, tmp_path / "big.gif", FPS, SPEED)
+    animate_csv(run_csv, tmp_path / "default.gif", FPS, SPEED)
     assert drawn == [0.035, anim.BALL_RADIUS]
 
 

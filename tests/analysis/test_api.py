@@ -95,7 +95,8 @@ def test_settings_take_effect(build_dir, tmp_path, monkeypatch):
         stop_time=0.1, step=0.002, every=5, algorithm="jacobi", order="plant, controller", build_dir=build_dir
     )
     assert r.steps == 50 and len(r.data) == 11 and r["time"][1] == 0.01
-    assert (r.scenario.algorithm, r.scenario.order, r.scenario.every) == ("jacobi", ["plant", "controller"], 5)
+    assert (r.scenario.algorithm, r.scenario.order, r.scenario.every) == ("jacobi", ("plant", "controller"), 5)
+    assert r.scenario.step == 0.002 and r.scenario.stop_time == 0.1  # the scenario as run
 
 
 def test_fmi3_runs_the_paper_case_as_fmi2_does(build_dir, fmus3, tmp_path):

@@ -1,12 +1,13 @@
-"""The paper case in one place: the built-in scenario agrees with the library's defaults, and the
-plant's on-board rule gives the same end in the in-process loop and the co-simulation."""
+"""The paper case: the built-in scenario agrees with the library's defaults, its instances are found
+by their FMUs, the plant's on-board rule gives the same end in the in-process loop and the
+co-simulation, and a run's summary (also of a resumed run) is the whole run's."""
 
 import math
 import os
 import shutil
 import subprocess
 import sys
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.util import read_csv
 
-from ballplate.analysis import case
+from ballplate.analysis import builtin, roles, runs
 from ballplate.cosim.master import MasterError, simulate
 from ballplate.model import reference
 from ballplate.model.lq import LqWeights
@@ -57,16 +58,16 @@ def library_defaults() -> dict[str, dict]:
         command_delay=c.command_delay,
         motor_lag=c.motor_lag,
     )
-    return {case.PLANT: plant, case.CONTROLLER: controller}
+    return {roles.PLANT: plant, roles.CONTROLLER: controller}
 
 
 def test_the_builtin_scenario_restates_the_library_defaults():
-    sc = case.load_scenario()
+    sc = builtin.load_scenario()
     defaults = library_defaults()
     for comp in sc.components:
         for name, value in comp.start.items():
             assert value == defaults[comp.fmu][name], (comp.name, name)
-    assert case.goal(sc) == (0.0, 0.35)
+    assert roles.goal(sc) == (0.0, 0.35)
 
 
 def test_the_fmus_declare_the_library_defaults_as_start_values(fmus):
@@ -78,10 +79,10 @@ def test_the_fmus_declare_the_library_defaults_as_start_values(fmus):
 
 def test_the_paper_case_is_found_by_fmu_not_by_instance_name(fmus):
     sc = paper_system(fmus)
-    for comp in sc.components:
-        comp.name = {"plant": "rig", "controller": "brain"}[comp.name]
-    assert case.component(sc, case.CONTROLLER).name == "brain" and case.stop_when_converged(sc) == "brain.converged"
-    assert case.component(sc, case.PLANT).name == "rig" and case.plant_drawing(sc)[0].l == 0.238
+    renamed = {"plant": "rig", "controller": "brain"}
+    sc = sc.replace(components=[replace(c, name=renamed[c.name]) for c in sc.components])
+    assert roles.component(sc, roles.CONTROLLER).name == "brain" and roles.stop_when_converged(sc) == "brain.converged"
+    assert roles.component(sc, roles.PLANT).name == "rig" and roles.plant_drawing(sc)[0].l == 0.238
 
 
 OFF_BOARD = dict(xe0=0.10, ye0=0.28, theta_e0=0.0, xb0=0.12, yb0=-0.02)  # ball 3 cm from the edge
@@ -105,8 +106,7 @@ def test_the_in_process_loop_and_the_cosimulation_end_alike_when_the_ball_leaves
 
 def test_a_run_that_stops_before_it_settles_says_so_not_nan(fmus, tmp_path):
     sc = paper_system(fmus)
-    sc.stop_time = 2.0
-    lines = case.run_and_summarise(sc, tmp_path / "short.csv", None).summary.lines()
+    lines = runs.run_and_summarise(sc, sc.options(stop_time=2.0, csv=tmp_path / "short.csv")).summary.lines()
     assert not any("nan" in line for line in lines), lines
     assert "did not settle" in lines[4] and "to 1e-6: never" in lines[1]
     assert lines[-1].startswith("ball orientation:") and lines[-1].endswith("(not controlled: orientation_mode 0)")
@@ -114,25 +114,22 @@ def test_a_run_that_stops_before_it_settles_says_so_not_nan(fmus, tmp_path):
 
 def test_an_orientation_run_that_stops_before_it_converges_says_never(fmus, tmp_path):
     sc = paper_system(fmus, controller=dict(orientation_mode=2, q_goal_x=1.0))
-    sc.stop_time = 2.0
-    lines = case.run_and_summarise(sc, tmp_path / "short.csv", None).summary.lines()
+    lines = runs.run_and_summarise(sc, sc.options(stop_time=2.0, csv=tmp_path / "short.csv")).summary.lines()
     assert not any("nan" in line for line in lines), lines
     assert lines[-1].startswith("ball orientation:") and lines[-1].endswith("converged from: never (not to the end)")
 
 
 def test_a_resumed_runs_summary_is_the_whole_runs(fmus, tmp_path):
-    whole = paper_system(fmus)
-    whole.stop_time = 12.0
-    one_go = case.run_and_summarise(whole, tmp_path / "whole.csv", None)
-    first, second = paper_system(fmus), paper_system(fmus)
-    first.stop_time, second.stop_time = 6.0, 12.0  # the first part ends before the controller settles
-    case.run_and_summarise(first, tmp_path / "a.csv", None, checkpoint=tmp_path / "ck.json")
-    resumed = case.run_and_summarise(second, tmp_path / "b.csv", None, resume=tmp_path / "ck.json")
+    sc, ck = paper_system(fmus), tmp_path / "ck.json"
+    one_go = runs.run_and_summarise(sc, sc.options(stop_time=12.0, csv=tmp_path / "whole.csv"))
+    # the first part ends before the controller settles
+    runs.run_and_summarise(sc, sc.options(stop_time=6.0, csv=tmp_path / "a.csv", checkpoint=ck))
+    resumed = runs.run_and_summarise(sc, sc.options(stop_time=12.0, csv=tmp_path / "b.csv", resume=ck))
     assert resumed.whole_run and resumed.summary.differences(one_go.summary) == []
-    case.stats_path(tmp_path / "ck.json").unlink()  # without the summary beside the checkpoint: this part's only
-    part = case.run_and_summarise(second, tmp_path / "d.csv", None, resume=tmp_path / "ck.json")
+    runs.stats_path(ck).unlink()  # without the summary beside the checkpoint: this part's only
+    part = runs.run_and_summarise(sc, sc.options(stop_time=12.0, csv=tmp_path / "d.csv", resume=ck))
     assert not part.whole_run and part.summary.min_margin > one_go.summary.min_margin
-    assert part.partial == f"{case.stats_path(tmp_path / 'ck.json')} was not found"
+    assert part.partial == f"{runs.stats_path(tmp_path / 'ck.json')} was not found"
 
 
 def _simulate(tmp_path, seed, *args):

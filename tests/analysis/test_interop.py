@@ -14,7 +14,8 @@ from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
 from fmpy.util import read_csv
 
-from ballplate.analysis import case, crosscheck, interop
+from ballplate.analysis import builtin, crosscheck, interop
+from ballplate.analysis.roles import CONTROLLER, PLANT
 from ballplate.cosim import ssp
 from ballplate.cosim.master import simulate
 from helpers.systems import paper_system
@@ -26,9 +27,7 @@ H = 1e-3
 @pytest.fixture(scope="module")
 def system(fmus):
     """The paper case as SSP importers run it (Jacobi), with its FMU files."""
-    sc = paper_system(fmus)
-    case.for_jacobi(sc)
-    return sc
+    return builtin.for_jacobi(paper_system(fmus))
 
 
 @pytest.fixture(scope="module")
@@ -129,7 +128,7 @@ def test_fmpy_ssp_equals_our_jacobi_master_row_for_row(ssp_file, jacobi_run):
     )
 
 
-MODELS = [case.PLANT, case.CONTROLLER]
+MODELS = [PLANT, CONTROLLER]
 
 
 @pytest.fixture(scope="module")
@@ -169,7 +168,7 @@ def test_fmpys_vendor_repository_validator_finds_no_problem_in_the_crosscheck_fi
 def test_fmpys_vendor_repository_validator_reports_a_crosscheck_file_over_1_mb(crosscheck_root, tmp_path):
     # the validator does check sizes: the test above would see a file grow past the limit
     shutil.copytree(crosscheck_root, tmp_path / "xc")
-    readme = crosscheck.crosscheck_folder(tmp_path / "xc", case.PLANT) / "ReadMe.md"
+    readme = crosscheck.crosscheck_folder(tmp_path / "xc", PLANT) / "ReadMe.md"
     readme.write_text("x" * 1_000_001)
     problems = validate_repo(str(tmp_path / "xc"))[2]
     assert problems == [f"{readme} is larger than 1 MB (1 MB)"]
@@ -194,7 +193,7 @@ def test_fmpy_importing_the_crosscheck_files_reproduces_the_reference_to_1e_9(im
 @pytest.mark.filterwarnings("ignore:Please import:DeprecationWarning")  # fmpy imports scipy.ndimage.filters
 def test_fmpys_crosscheck_comparison_rejects_a_reference_1_cm_off(imported):
     # the tube is wide (1 mm off still passes it), hence the 1e-9 bound in the test above
-    result, ref, opts = imported[case.PLANT]
+    result, ref, opts = imported[PLANT]
     off = ref.copy()
     off["xb"] += 1e-2
     assert (
@@ -203,19 +202,19 @@ def test_fmpys_crosscheck_comparison_rejects_a_reference_1_cm_off(imported):
     )
 
 
-@pytest.mark.parametrize("model, bound", [(case.PLANT, 2e-5), (case.CONTROLLER, 1e-4)])
+@pytest.mark.parametrize("model, bound", [(PLANT, 2e-5), (CONTROLLER, 1e-4)])
 def test_the_crosscheck_references_are_the_paper_case_settling(crosscheck_root, paper_run, model, bound):
     # the references run the models on the inputs an importer interpolates from _in.csv, not the closed loop
     # itself: they stay within 2e-5 m, rad of its plant and 1e-4 rad/s of its commands, and settle when it does
     ref = read_csv(str(crosscheck.crosscheck_folder(crosscheck_root, model) / f"{model}_ref.csv"))
     k = np.rint(ref["time"] / H).astype(int)
     closed = {
-        n: paper_run.trajectory[n] if model == case.PLANT else np.r_[0.0, paper_run.trajectory[n]]
+        n: paper_run.trajectory[n] if model == PLANT else np.r_[0.0, paper_run.trajectory[n]]
         for n in ref.dtype.names[1:]
     }  # the controller's command at t_k is read at t_(k+1)
     assert max(np.abs(ref[n] - closed[n][k]).max() for n in ref.dtype.names[1:]) <= bound
     assert ref["time"][-1] > paper_run.t_converged
-    if model == case.CONTROLLER:
+    if model == CONTROLLER:
         assert np.array_equal(ref["converged"], closed["converged"][k]) and ref["converged"][-1] == 1
 
 

@@ -141,7 +141,7 @@ def test_sweep_plot_draws_the_map_and_distributions(dask_rows, tmp_path):
 
 
 def test_kept_runs_can_be_replayed_and_animated_also_the_failed_ones(dask_rows, kept_runs, tmp_path):
-    from ballplate.analysis import case
+    from ballplate.analysis.animate import animate_csv
     from ballplate.analysis.plot import read_run_csv
 
     _, rows = dask_rows
@@ -153,7 +153,7 @@ def test_kept_runs_can_be_replayed_and_animated_also_the_failed_ones(dask_rows, 
         if not r["error"]:
             assert data[-1, 0] == pytest.approx(r["sim_time"])  # the run up to where it stopped
     failed = next(r for r in rows if r["error"])
-    a = case.animate_csv(kept_runs / f"run-{failed['run']}.partial.csv", tmp_path / "failed.gif", 10.0, 1.0)
+    a = animate_csv(kept_runs / f"run-{failed['run']}.partial.csv", tmp_path / "failed.gif", 10.0, 1.0)
     assert a.frames >= 1 and a.path.stat().st_size > 0
 
 

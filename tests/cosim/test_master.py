@@ -8,7 +8,7 @@ import pytest
 from fmpy.util import read_csv
 from scipy.integrate import solve_ivp
 
-from ballplate.analysis import case
+from ballplate.analysis import builtin
 from ballplate.cosim import scenario
 from ballplate.cosim.master import Component, Connection, MasterError, simulate
 from ballplate.model import reference
@@ -162,7 +162,7 @@ def failing_fmu(tmp_path_factory):
 
 def test_an_fmu_failing_mid_run_stops_it_with_a_clear_message_and_a_partial_csv(fmus, failing_fmu, tmp_path):
     sc = paper_system(fmus)
-    comps = sc.components + [Component("bad", failing_fmu)]
+    comps = [*sc.components, Component("bad", failing_fmu)]
     csv = tmp_path / "run.csv"
     csv.write_text("old complete-looking file")
     with pytest.raises(MasterError) as err:
@@ -196,7 +196,7 @@ def test_a_corrupt_fmu_is_one_clear_error(tmp_path, content):
 
 def test_a_connection_to_a_variable_that_does_not_exist_names_it(fmus):
     sc = paper_system(fmus)
-    conns = sc.connections + [Connection("plant.xbb", "controller.xb")]
+    conns = [*sc.connections, Connection("plant.xbb", "controller.xb")]
     with pytest.raises(MasterError, match="plant .BallPlatePlant.fmu. has no variable 'xbb'"):
         simulate(sc.components, conns, stop_time=0.1, step=1e-3)
 
@@ -247,10 +247,12 @@ def test_a_scenario_with_a_typo_names_the_key(tmp_path):
         scenario.load(f, named=("BallPlatePlant",))
 
 
-def test_overrides_parse_values_and_reject_unknown_instances():
-    sc = case.load_scenario()
-    scenario.apply_overrides(sc, ["plant.xb0=0.01"])
-    assert next(c for c in sc.components if c.name == "plant").start["xb0"] == 0.01
+def test_overrides_parse_values_into_a_new_scenario_and_reject_unknown_instances():
+    sc = builtin.load_scenario()
+    moved = scenario.apply_overrides(sc, ["plant.xb0=0.01", "controller.turn_rule=1"])
+    assert next(c for c in moved.components if c.name == "plant").start["xb0"] == 0.01
+    assert next(c for c in moved.components if c.name == "controller").start["turn_rule"] == 1
+    assert next(c for c in sc.components if c.name == "plant").start["xb0"] == 0.03  # the scenario is unchanged
     with pytest.raises(scenario.ScenarioError, match="no instance 'plnt'"):
         scenario.apply_overrides(sc, ["plnt.xb0=0.01"])
 

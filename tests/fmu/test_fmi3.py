@@ -14,7 +14,7 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from ballplate.analysis.case import array_members
+from ballplate.analysis.builtin import array_members
 from ballplate.cosim.master import simulate
 from helpers.fmu import SCRIPTS, Slave, compile_c_host, replay_from_state, run_script
 from helpers.systems import paper_system
@@ -259,14 +259,11 @@ def test_the_ssp_of_the_fmi3_pair_passes_the_ssp_schema_and_fmpy(fmus3, tmp_path
     """SSP 1.0 has no arrays: the four links from the plant's ball_q_sensed array are left out and named."""
     from fmpy.ssp.ssd import read_ssd
 
-    from ballplate.analysis import case, interop
+    from ballplate.analysis import builtin, interop
+    from ballplate.cosim.scenario import resolve
     from ballplate.cosim.ssp import export_ssp
 
-    sc = case.load_scenario()
-    case.for_jacobi(sc)
-    case.for_fmi3(sc)
-    for c in sc.components:
-        c.fmu = fmus3[c.fmu]
+    sc = resolve(builtin.for_fmi3(builtin.for_jacobi(builtin.load_scenario())), fmus3)
     ssp = export_ssp(sc, {c.name: Path(c.fmu) for c in sc.components}, tmp_path / "BallPlate.ssp")
     found = dict(interop.validate([Path(fmus3[m]) for m in MODELS], [ssp]))
     assert all(problems == [] for problems in found.values()), found

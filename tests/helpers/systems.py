@@ -2,16 +2,13 @@
 
 from fmpy import read_model_description
 
-from ballplate.analysis import case
+from ballplate.analysis import builtin
+from ballplate.cosim.scenario import resolve
 
 
 def paper_system(fmus: dict[str, str], **starts: dict):
     """The built-in paper scenario with its components pointed at `fmus` (model -> file, FMI 2.0 or
     3.0, mixed as they come) and extra start values per instance (e.g. controller={"command_delay": 1})."""
-    sc = case.load_scenario()
-    case.for_fmi3(sc, [c.name for c in sc.components if read_model_description(fmus[c.fmu]).fmiVersion.startswith("3")])
-    for c in sc.components:
-        c.fmu = fmus[c.fmu]
-        c.start.update(starts.get(c.name, {}))
-    sc.named_fmus = set()
-    return sc
+    sc = builtin.load_scenario()
+    fmi3 = [c.name for c in sc.components if read_model_description(fmus[c.fmu]).fmiVersion.startswith("3")]
+    return resolve(builtin.for_fmi3(sc, fmi3), fmus).with_starts(starts)

@@ -24,7 +24,7 @@ from ..model import orientation
 from ..model.pantograph import Geometry, forward
 from .plot import column, read_run_csv
 
-BALL_RADIUS = 0.02  # m, drawn size of the ball by default (case.animate_csv draws the plant's ball_radius)
+BALL_RADIUS = 0.02  # m, drawn size of the ball by default (animate_csv draws the plant's ball_radius)
 TRACE_SECONDS = 3.0  # s of simulated time shown as fading traces
 TRACE_POINTS = 150  # at most, per trace
 SIZE = (768, 672)  # px, a multiple of 16 each (video encoders work on 16 x 16 blocks)
@@ -341,6 +341,30 @@ def animate(
     else:
         _write_mp4(out, frames, fps)
     return Animation(out, len(rows), SIZE, time.perf_counter() - t0)
+
+
+def animate_csv(
+    csv: str | Path, out: str | Path, fps: float, speed: float, ball_radius: float | None = None
+) -> Animation:
+    """Animate the run in a CSV (`ballplate animate`): geometry, ball radius and goal from its run
+    information, else the library defaults."""
+    from . import roles
+    from .runinfo import read_run_info, scenario_of
+
+    sc = scenario_of(read_run_info(csv))
+    geometry, half_width = roles.plant_drawing(sc)
+    attitude = roles.attitude_goal(sc)
+    return animate(
+        csv,
+        out,
+        geometry,
+        roles.goal(sc),
+        half_width,
+        fps,
+        speed,
+        roles.ball_radius(sc) if ball_radius is None else ball_radius,
+        attitude[0] if attitude is not None and attitude[1] != 0 else None,
+    )
 
 
 def _write_gif(out: Path, frames, fps: float, sample: np.ndarray) -> None:

@@ -6,17 +6,17 @@
     print(result.converged, result.summary.t_1e6)  # True, s to |chi| <= 1e-6
     x = result["plant.xb"]                          # m, one value a logged row
 
-It is what `ballplate simulate` runs (the command is a thin layer on it), built from the paper
-case's pieces (case.py): the scenario (default: the built-in paper case) with its start values and
-settings overridden, the built-in FMUs built when missing or stale, the run streamed, summarised and
-drawn by `case.run_and_summarise`. Unlike the command, it writes no file unless asked: `csv` and
-`plot` name them (True: where the command writes them).
+It is what `ballplate simulate` runs (the command is a thin layer on it): the scenario (default:
+the built-in paper case) with its start values overridden, the run's options (`RunOptions`, made
+and checked once, from the scenario's experiment and the arguments), the built-in FMUs built when
+missing or stale (builtin.py), the run streamed, summarised and drawn by `runs.run_and_summarise`.
+Unlike the command, it writes no file unless asked: `csv` and `plot` name them (True: where the
+command writes them).
 """
 
 from __future__ import annotations
 
 import math
-import numbers
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -24,15 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cosim.options import MAX_STEPS
 from ..cosim.scenario import Scenario, apply_overrides
 from ..fmu.build import DEFAULT_DEST, STANDARDS
-from . import case
+from . import builtin, runs
+from .outputs import PLOT_SUFFIXES, plot_path
 from .results import Summary
-from .runlimits import MAX_STEPS, PLOT_SUFFIXES, check_steps
 
 __all__ = ["MAX_STEPS", "PLOT_SUFFIXES", "Result", "simulate"]
-
-ALGORITHMS = ("gauss-seidel", "jacobi")
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,12 +92,14 @@ def simulate(
 
     Args:
         scenario: a scenario TOML file; None: the built-in paper case (goal (0, 0.35) m, h = 1 ms, 30 s).
-        stop_time: simulated time to stop at, s; step: the communication step h, s; algorithm:
-            "gauss-seidel" or "jacobi"; every: log every N-th communication point; order: the
-            Gauss-Seidel stepping order, a list or "plant,controller". None: the scenario's.
+        stop_time: simulated time to stop at, s; None: the scenario's (30 for the paper case).
+        step: the communication step h, s; None: the scenario's (0.001).
         start: start values to override, {"instance.variable": value} (a number or a bool, in the
             variable's unit), or the command line's "instance.variable=value" texts (`--set`).
         fmi: the FMI version of the built-in FMUs, 2 or 3.
+        algorithm: "gauss-seidel" or "jacobi"; None: the scenario's (gauss-seidel).
+        order: the Gauss-Seidel stepping order, a list or "plant,controller"; None: the scenario's.
+        every: log every N-th communication point; None: the scenario's (1).
         csv: False: no CSV; True: the scenario's [output] csv, else results/NAME.csv (where `ballplate
             simulate` writes it); or a path ending in .csv. NAME.run.json is written beside it.
         plot: False: no figure; True: the scenario's [output] plot, else the CSV's name with .png; or a
@@ -106,38 +107,53 @@ def simulate(
         build_dir: where the built-in FMUs are built when missing or stale (FMI 3.0: its fmi3/).
         keep: hold the rows in `Result.data` (False: constant memory, no rows; the CSV has them).
             Without `csv` they pass through a temporary CSV, removed before the call returns.
-        checkpoint: a file to write the FMU states to at the end; resume: one to continue from.
+        checkpoint: a file to write the FMU states to at the end.
+        resume: a checkpoint file to continue from.
         progress: called with the fraction done (0 to 1) as the run goes.
 
     Raises:
-        ValueError: a bad argument (of the wrong kind or out of range), or a stop time and step
-            giving less than 1 or more than MAX_STEPS steps: one line naming it, before any build.
+        ValueError: a bad argument (of the wrong kind or out of range, RunOptions names the master's),
+            or a stop time and step giving less than 1 or more than MAX_STEPS steps: one line naming
+            it, before any build.
         MasterError: a scenario that cannot be used (ScenarioError, also for a bad "--set" text), or
             a run that cannot start or finish (an unknown variable, an FMU's error).
         BuildError: the FMUs could not be built.
     """
     t0 = time.perf_counter()
-    _check_arguments(fmi, keep, progress)
-    sc = _scenario(scenario, start, stop_time, step, algorithm, order, every)
-    csv_path, png = _outputs(sc, csv, plot, checkpoint, resume)
-    case.resolve_fmus(sc, Path(_path("build_dir", build_dir)), fmi)
+    if fmi not in STANDARDS or isinstance(fmi, bool):
+        raise ValueError(f"fmi {fmi!r}: must be {' or '.join(map(str, STANDARDS))}")
+    sc = builtin.load_scenario(_path("scenario", scenario) if scenario is not None else None)
+    sc = _with_start(sc, start)
+    csv_path, png = _outputs(sc, csv, plot)
+    options = sc.options(
+        stop_time=stop_time,
+        step=step,
+        algorithm=algorithm,
+        order=order,
+        every=every,
+        csv=csv_path,
+        keep=keep,
+        checkpoint=checkpoint,
+        resume=resume,
+        progress=progress,
+    )
+    sc = builtin.resolve_fmus(sc, Path(_path("build_dir", build_dir)), fmi)
     setup = time.perf_counter() - t0
-    run = case.run_and_summarise(sc, csv_path, png, progress=progress, checkpoint=checkpoint, resume=resume, keep=keep)
-    return _result(run, sc, csv_path, keep, setup)
+    return _result(runs.run_and_summarise(sc, options, png), keep, setup)
 
 
-def _result(run: case.CaseRun, sc: Scenario, csv_path: Path | None, keep: bool, setup: float) -> Result:
-    """The Result of `simulate` from its run of the scenario `sc` (`setup`: the wall time before the run, s)."""
+def _result(run: runs.SummarisedRun, keep: bool, setup: float) -> Result:
+    """The Result of `simulate` from its run (`setup`: the wall time before the run, s)."""
     columns = tuple(run.result.columns)
     data = run.result.data if keep else np.empty((0, len(columns)))
     return Result(
         columns,
         data,
         run.summary,
-        csv_path,
+        run.csv,
         run.png,
         run.result.steps,
-        sc,
+        run.scenario,
         run.whole_run,
         run.partial,
         dict(setup=setup, **run.seconds),
@@ -145,69 +161,15 @@ def _result(run: case.CaseRun, sc: Scenario, csv_path: Path | None, keep: bool, 
     )
 
 
-def _scenario(
-    scenario: str | Path | None,
-    start,
-    stop_time: float | None,
-    step: float | None,
-    algorithm: str | None,
-    order,
-    every: int | None,
-) -> Scenario:
-    """The scenario to run: loaded (None: the paper case), its start values and settings overridden, checked."""
-    for name, value in (("stop_time", stop_time), ("step", step)):
-        if value is not None and not (_is_number(value) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} {value!r}: must be a finite number > 0 s")
-    if algorithm is not None and algorithm not in ALGORITHMS:
-        raise ValueError(f"algorithm {algorithm!r}: must be {' or '.join(map(repr, ALGORITHMS))}")
-    if every is not None and not (
-        isinstance(every, numbers.Integral) and not isinstance(every, bool) and 1 <= every <= MAX_STEPS
-    ):
-        raise ValueError(f"every {every!r}: must be a whole number from 1 to {MAX_STEPS:.0e}")
-    order = _order(order)
-    sc = case.load_scenario(_path("scenario", scenario) if scenario is not None else None)
-    _apply_start(sc, start)
-    for name, value in (("stop_time", stop_time), ("step", step), ("algorithm", algorithm), ("order", order)):
-        if value is not None:
-            setattr(sc, name, float(value) if name in ("stop_time", "step") else value)
-    if every is not None:
-        sc.every = int(every)
-    check_steps(sc.stop_time, sc.step, sc.start_time)
-    return sc
-
-
-def _outputs(
-    sc: Scenario,
-    csv: str | Path | bool,
-    plot: str | Path | bool,
-    checkpoint: str | Path | None,
-    resume: str | Path | None,
-) -> tuple[Path | None, Path | None]:
-    """The CSV and the figure to write (None: not asked for), checked against the checkpoint files."""
+def _outputs(sc: Scenario, csv: str | Path | bool, plot: str | Path | bool) -> tuple[Path | None, Path | None]:
+    """The CSV and the figure to write (None: not asked for)."""
     csv_path = Path(sc.csv) if csv is True else _output("csv", csv, (".csv",))
     png = _output("plot", plot, PLOT_SUFFIXES)
     if plot is True or png is not None:
         if csv_path is None:
             raise ValueError(f"plot {plot!r}: the figure is drawn from the run's CSV; give csv too (True or a path)")
-        png = case.plot_path(sc, csv_path) if plot is True else png
-    for name, other in (("checkpoint", checkpoint), ("resume", resume)):
-        if other is not None and csv_path is not None and Path(_path(name, other)).resolve() == csv_path.resolve():
-            raise ValueError(f"{name} {other}: the run's CSV too; give the CSV or the {name} another name")
+        png = plot_path(sc, csv_path) if plot is True else png
     return csv_path, png
-
-
-def _check_arguments(fmi: int, keep: bool, progress) -> None:
-    """ValueError naming the first of these arguments of `simulate` that is of the wrong kind."""
-    if fmi not in STANDARDS or isinstance(fmi, bool):
-        raise ValueError(f"fmi {fmi!r}: must be {' or '.join(map(str, STANDARDS))}")
-    if not isinstance(keep, bool):
-        raise ValueError(f"keep {keep!r}: must be True or False")
-    if progress is not None and not callable(progress):
-        raise ValueError(f"progress {progress!r}: must be a function of the fraction done, or None")
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def _path(name: str, value: object) -> str | Path:
@@ -229,22 +191,10 @@ def _output(name: str, value: object, suffixes: tuple[str, ...]) -> Path | None:
     return path
 
 
-def _order(order: str | Sequence[str] | None) -> list[str] | None:
-    """The stepping order as a list of instance names ("plant,controller" split at its commas)."""
-    if order is None:
-        return None
-    names = [n.strip() for n in order.split(",")] if isinstance(order, str) else order
-    if not (isinstance(names, Sequence) and names and all(isinstance(n, str) and n for n in names)):
-        raise ValueError(
-            f"order {order!r}: must list instance names, e.g. ['controller', 'plant'] or 'controller,plant'"
-        )
-    return list(names)
-
-
-def _apply_start(sc: Scenario, start: Mapping[str, float | int | bool] | Iterable[str] | None) -> None:
-    """Set the start values `start` gives on the scenario's instances (see `simulate`)."""
+def _with_start(sc: Scenario, start: Mapping[str, float | int | bool] | Iterable[str] | None) -> Scenario:
+    """The scenario with the start values `start` gives set on its instances (see `simulate`)."""
     if start is None:
-        return
+        return sc
     if isinstance(start, str):
         start = [start]
     if not isinstance(start, Mapping):
@@ -253,16 +203,17 @@ def _apply_start(sc: Scenario, start: Mapping[str, float | int | bool] | Iterabl
             raise ValueError(
                 f"start {start!r}: must be a mapping {{'instance.variable': value}} or 'instance.variable=value' texts"
             )
-        apply_overrides(sc, texts)
-        return
-    by_name = {c.name: c for c in sc.components}
+        return apply_overrides(sc, texts)
+    names = {c.name for c in sc.components}
+    values: dict[str, dict[str, float | int | bool]] = {}
     for key, value in start.items():
         inst, dot, var = (part.strip() for part in key.partition(".")) if isinstance(key, str) else ("", "", "")
         if not (dot and inst and var):
             raise ValueError(f"start {key!r}: expected 'instance.variable', e.g. 'plant.xb0'")
-        if inst not in by_name:
-            raise ValueError(f"start {key!r}: no instance {inst!r} (instances: {', '.join(by_name)})")
+        if inst not in names:
+            raise ValueError(f"start {key!r}: no instance {inst!r} (instances: {sc.instances()})")
         value = value.item() if isinstance(value, np.generic) else value
         if not isinstance(value, (bool, int, float)) or (isinstance(value, float) and math.isnan(value)):
             raise ValueError(f"start {key!r}: {value!r} is not a number (NaN neither) or True/False")
-        by_name[inst].start[var] = value
+        values.setdefault(inst, {})[var] = value
+    return sc.with_starts(values)

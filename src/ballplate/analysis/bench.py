@@ -30,7 +30,7 @@ import zipfile
 from pathlib import Path
 
 from .bench_floor import build_passthrough, floor_us, pass_system
-from .case import PLANT
+from .roles import PLANT
 
 
 def master_us(comps, conns, n_steps: int, h: float = 1e-3, order=None) -> float:
@@ -185,11 +185,12 @@ def _measure(
 ) -> tuple[dict[str, list[float]], list[dict[str, float]], dict[str, dict], dict[str, float | None]]:
     """The samples of `run`, interleaved after a warm-up: µs per step of each loop (`repeats` each),
     the phases (s) of `cold` cold starts, the build figures and the cold instantiation (s) per kind."""
+    from ..cosim.scenario import resolve
     from ..fmu.build import build_fmus
-    from .case import paper_scenario
+    from .builtin import load_scenario
 
-    ours = build_fmus(build_dir)
-    sc = paper_scenario(build_dir)
+    ours = build_fmus(build_dir)  # built once: the paper case runs on these
+    sc = resolve(load_scenario(), ours)
     samples: dict[str, list[float]] = {k: [] for k in ("floor", "master_pass", "in_process", "cosim", "simulate_fmu")}
     with tempfile.TemporaryDirectory(prefix="ballplate_bench_") as tmp:
         tmp = Path(tmp)

@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .case import CONTROLLER, PLANT
+from .roles import CONTROLLER, PLANT
 
 # A pass-through FMU: Real inputs copied to the first Real outputs, other outputs constant.
 _PASSTHROUGH = """\

@@ -42,7 +42,7 @@ from .. import __version__
 from ..cosim.csvout import format_rows, header_line
 from ..model import plant, reference, timestate
 from ..model.pantograph import forward_or_none
-from .case import CONTROLLER, PLANT
+from .roles import CONTROLLER, PLANT
 
 STEP = 1e-3  # s: the FMUs' communication step (their default experiment), as in the paper case
 STOP_TIME = 12.0  # s: past the paper case's settling at 9.524 s, so that the references end at rest

@@ -34,11 +34,12 @@ class Figure(NamedTuple):
 
 def paper(out: Path, build_dir: Path, workers: int, quick: bool = False) -> Path:
     """The paper case through the FMUs and our master, drawn (its CSV in a temporary folder)."""
-    from . import case
+    from .builtin import paper_scenario
+    from .runs import run_and_summarise
 
-    sc = case.paper_scenario(build_dir)
+    sc = paper_scenario(build_dir)
     with tempfile.TemporaryDirectory(prefix="ballplate_figures_") as tmp:
-        run = case.run_and_summarise(sc, Path(tmp) / "paper.csv", out / FIGURES["paper"].png)
+        run = run_and_summarise(sc, sc.options(csv=Path(tmp) / "paper.csv"), out / FIGURES["paper"].png)
     return run.png
 
 
@@ -92,12 +93,12 @@ FIGURES: dict[str, Figure] = {
 
 def cost(name: str, workers: int = 2, quick: bool = False) -> tuple[int, float]:
     """The runs a figure takes and their estimated wall time on `workers` worker processes, s."""
-    from . import case
     from . import sweep as sweeps
+    from .builtin import load_scenario
 
     sweep = FIGURES[name].sweep
     if sweep is None:
-        sc = case.load_scenario()
+        sc = load_scenario()
         return 1, (sc.stop_time - sc.start_time) / sc.step * sweeps.STEP_S + PLOT_S
     sw = _sweep_of(sweep, quick)
     return len(sw.runs()), sweeps.estimate_seconds(sw, workers)

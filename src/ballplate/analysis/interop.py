@@ -7,19 +7,17 @@ import zipfile
 from pathlib import Path
 
 from ..cosim.ssp import LEFT_OUT, export_ssp
-from . import case
+from . import builtin
 
 DESCRIPTION = "ball between floor and board, pantograph plant and time-state controller"
 
 
 def export_scenario_ssp(scenario: str | Path | None, build_dir: Path, out: Path | None = None, fmi: int = 2) -> Path:
     """Write the SSP of a scenario (default: the paper case) as SSP importers step it (Jacobi, see
-    `case.for_jacobi`), with its FMUs (the built-in ones of FMI version `fmi`), to out (default
+    `builtin.for_jacobi`), with its FMUs (the built-in ones of FMI version `fmi`), to out (default
     BallPlate.ssp beside those FMUs: BUILD_DIR/ or BUILD_DIR/fmi3/)."""
-    sc = case.load_scenario(scenario)
-    case.for_jacobi(sc)
-    case.resolve_fmus(sc, build_dir, fmi)
-    out = Path(out) if out else case.fmu_folder(build_dir, fmi) / "BallPlate.ssp"
+    sc = builtin.resolve_fmus(builtin.for_jacobi(builtin.load_scenario(scenario)), build_dir, fmi)
+    out = Path(out) if out else builtin.fmu_folder(build_dir, fmi) / "BallPlate.ssp"
     return export_ssp(sc, {c.name: Path(c.fmu) for c in sc.components}, out, DESCRIPTION)
 
 

@@ -64,6 +64,26 @@ def plot_csv(
     )
 
 
+def draw_csv(
+    csv: str | Path,
+    png: str | Path,
+    l: float | None = None,
+    d: float | None = None,
+    x_g: float | None = None,
+    y_g: float | None = None,
+    board_half_width: float | None = None,
+) -> Path:
+    """Draw the run in a CSV to png (`ballplate plot`); lengths and goal (m) not given are the library
+    defaults."""
+    from ..model.plant import PlantParams
+    from ..model.timestate import ControllerParams
+
+    p, c = PlantParams(), ControllerParams()
+    geometry = Geometry(p.geometry.l if l is None else l, p.geometry.d if d is None else d)
+    target = (c.x_g if x_g is None else x_g, c.y_g if y_g is None else y_g)
+    return plot_csv(csv, png, geometry, target, p.board_half_width if board_half_width is None else board_half_width)
+
+
 def plot_run(
     names: list[str],
     data: np.ndarray,

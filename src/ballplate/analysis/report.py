@@ -8,7 +8,8 @@ import html
 import tempfile
 from pathlib import Path
 
-from . import case
+from . import roles
+from .animate import animate_csv
 from .plot import plot_run, read_run_csv
 from .results import RunStats, Summary
 from .runinfo import read_run_info, scenario_of
@@ -25,11 +26,11 @@ def write_report(
     info = read_run_info(csv)
     sc = scenario_of(info)
     names, data = read_run_csv(csv)
-    summary = RunStats(names, case.goal(sc), case.attitude_goal(sc)).update(data).summary()
-    geometry, half_width = case.plant_drawing(sc)
+    summary = RunStats(names, roles.goal(sc), roles.attitude_goal(sc)).update(data).summary()
+    geometry, half_width = roles.plant_drawing(sc)
     with tempfile.TemporaryDirectory(prefix="ballplate_report_") as tmp:
-        png = plot_run(names, data, Path(tmp) / "run.png", geometry, case.goal(sc), half_width, f"run {csv.name}")
-        gif = case.animate_csv(csv, Path(tmp) / "run.gif", fps, speed).path
+        png = plot_run(names, data, Path(tmp) / "run.png", geometry, roles.goal(sc), half_width, f"run {csv.name}")
+        gif = animate_csv(csv, Path(tmp) / "run.gif", fps, speed).path
         images = (_data_uri(png, "image/png"), _data_uri(gif, "image/gif"))
     page = _page(csv, summary, info, len(data), *images, speed)
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -85,7 +85,7 @@ def read_run_info(csv: str | Path) -> dict | None:
 
 
 def scenario_of(info: dict | None) -> Scenario:
-    """The scenario recorded in run information (an empty one for None): what `case` reads its
+    """The scenario recorded in run information (an empty one for None): what `roles` reads its
     goal and geometry from."""
     if info is None:
         return Scenario([], [])

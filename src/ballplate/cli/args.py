@@ -12,8 +12,10 @@ from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..analysis import builtin_sweeps, runlimits
-from ..analysis.runlimits import MAX_STEPS, PLOT_SUFFIXES
+from ..analysis import builtin_sweeps
+from ..analysis.outputs import PLOT_SUFFIXES
+from ..cosim import options
+from ..cosim.options import MAX_STEPS
 from .exits import BAD_COMMAND_LINE
 
 __all__ = ["DEFAULT_BUILD", "MAX_STEPS", "PLOT_SUFFIXES", "Number", "Parser", "Whole"]
@@ -230,7 +232,7 @@ def animation_file(value: str) -> str:
 def check_steps(stop_time: float, step: float, start_time: float = 0.0) -> None:
     """A run of at least one and at most MAX_STEPS steps of `step` s from start_time to stop_time (s);
     else ValueError naming both options, --stop-time and --step."""
-    runlimits.check_steps(stop_time, step, start_time, stop_name="--stop-time", step_name="--step")
+    options.check_steps(stop_time, step, start_time, stop_name="--stop-time", step_name="--step")
 
 
 def add_fmi(p: argparse.ArgumentParser) -> None:

@@ -20,10 +20,7 @@ def add_parsers(sub) -> None:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from ..analysis.bench import run, sweep_memory
 
-    if args.sweep_runs:
-        from ..fmu.build import build_fmus
-
-        build_fmus(Path(args.build_dir))
+    if args.sweep_runs:  # (the sweep builds the FMUs when stale)
         sweep_memory(Path(args.build_dir), runs=args.sweep_runs, every=max(1, args.sweep_runs // 10))
         return OK
     run(Path(args.build_dir), repeats=args.repeats, n_steps=args.steps, cold=args.cold, plot=not args.no_plot)

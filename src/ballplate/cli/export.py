@@ -20,7 +20,7 @@ def add_parsers(sub) -> None:
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from ..analysis.case import fmu_folder
+    from ..analysis.builtin import fmu_folder
     from ..fmu.build import build_fmus
 
     for model, path in build_fmus(
@@ -35,7 +35,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
 
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
-    from ..analysis.case import fmu_folder
+    from ..analysis.builtin import fmu_folder
     from ..analysis.interop import export_scenario_ssp, left_out
 
     out = Path(args.out) if args.out else None
@@ -50,7 +50,7 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
 
 
 def _cmd_export_crosscheck(args: argparse.Namespace) -> int:
-    from ..analysis.case import fmu_folder
+    from ..analysis.builtin import fmu_folder
     from ..analysis.crosscheck import export_crosscheck
     from ..fmu.build import build_fmus
 
@@ -62,7 +62,7 @@ def _cmd_export_crosscheck(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from ..analysis.case import fmu_folder
+    from ..analysis.builtin import fmu_folder
     from ..analysis.interop import export_scenario_ssp, validate
     from ..fmu.build import build_fmus
 

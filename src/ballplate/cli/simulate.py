@@ -93,7 +93,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _print_run(args: argparse.Namespace, run) -> None:
     """Print what a run of `simulate` did: its scenario, summary and files (the animation drawn first)."""
-    from ..analysis.case import animate_csv
+    from ..analysis.animate import animate_csv
 
     sc = run.scenario
     print(f"{sc.source}: {sc.algorithm}, h = {sc.step:g} s, {run.steps} steps to t = {sc.stop_time:g} s")
@@ -115,7 +115,7 @@ def _print_run(args: argparse.Namespace, run) -> None:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from ..analysis.case import draw_csv
+    from ..analysis.plot import draw_csv
 
     out = args.out or str(Path(args.csv).with_suffix(".png"))
     print(f"plot: {draw_csv(args.csv, out, args.l, args.d, args.x_g, args.y_g, args.board_half_width)}")
@@ -123,7 +123,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from ..analysis.case import animate_csv
+    from ..analysis.animate import animate_csv
 
     out = args.out or str(Path(args.csv).with_suffix(".gif"))
     a = animate_csv(args.csv, out, args.fps, args.speed, args.ball_radius)
@@ -139,7 +139,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_reference(args: argparse.Namespace) -> int:
-    from ..analysis.case import reference_run
+    from ..analysis.runs import reference_run
 
     check_steps(args.stop_time, args.step)
     run = reference_run(args.step, args.stop_time, Path(args.out) if args.out else None)

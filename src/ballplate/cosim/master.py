@@ -14,7 +14,8 @@ Coupling orders:
   and fmpy.ssp do); outputs are exchanged after all have stepped.
 In both, the initial outputs (after exitInitializationMode) are propagated before the first step.
 
-`simulate` reads as validate -> plan -> initialise -> loop -> finish. The step loop calls the FMI
+How to run is one `RunOptions` (options.py), checked when it is made. `simulate` reads as plan (the
+instances, the order, the checkpoint) -> load -> initialise -> loop -> finish. The step loop calls the FMI
 functions directly through ctypes with preallocated arrays (plan.py). A failing FMU stops the run
 with a MasterError naming the instance, the time, the status and the FMU's own log; the CSV
 written so far is kept as NAME.partial.csv and never renamed to NAME.csv.
@@ -22,10 +23,10 @@ written so far is kept as NAME.partial.csv and never renamed to NAME.csv.
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -35,12 +36,12 @@ import numpy as np
 from .checkpoint import read_checkpoint, restore, write_checkpoint
 from .csvout import CsvWriter
 from .instance import Instance
+from .options import ALGORITHMS, RunOptions
 from .plan import Plan, exchange
 from .rowlog import RowLog
 from .system import Component, Connection, MasterError
 
-ALGORITHMS = ("gauss-seidel", "jacobi")
-__all__ = ["ALGORITHMS", "Component", "Connection", "MasterError", "RunResult", "simulate"]
+__all__ = ["ALGORITHMS", "Component", "Connection", "MasterError", "RunOptions", "RunResult", "simulate"]
 
 
 @dataclass
@@ -59,16 +60,14 @@ class RunResult:
 
 
 class Run(NamedTuple):
-    """A validated run: what to step, how, and from where (k0 steps done before, by a checkpoint)."""
+    """A run planned: its options, its components and what to step how (k0 steps done before, by a
+    checkpoint, n_steps to do now)."""
 
+    options: RunOptions
+    components: Sequence[Component]
     names: list[str]
     order: list[str]
     connections: list[Connection]
-    start_time: float
-    stop_time: float
-    step: float
-    algorithm: str
-    every: int
     k0: int
     n_steps: int
     saved: dict | None
@@ -77,55 +76,32 @@ class Run(NamedTuple):
 def simulate(
     components: Sequence[Component],
     connections: Sequence[Connection | str],
-    stop_time: float,
-    step: float,
-    start_time: float = 0.0,
-    algorithm: str = "gauss-seidel",
-    order: Sequence[str] | None = None,
-    csv: Path | str | None = None,
-    every: int = 1,
-    progress: Callable[[float], None] | None = None,
-    log_to: Callable[[str], None] | None = None,
-    keep: bool = True,
-    on_rows: Callable[[list[str], np.ndarray], None] | None = None,
-    checkpoint: Path | str | None = None,
-    resume: Path | str | None = None,
-    stop_when: str | None = None,
-    stop_after: float = 0.0,
-    on_start: Callable[[], None] | None = None,
+    options: RunOptions | None = None,
+    /,
+    **settings,
 ) -> RunResult:
-    """Co-simulate `components` coupled by `connections` from start_time to stop_time (s) with step h (s).
+    """Co-simulate `components` coupled by `connections` as `options` say: a RunOptions, or its fields
+    as keywords (`simulate(components, connections, stop_time=30.0, step=1e-3)`); keywords given with
+    options replace those fields.
 
     Every output (and every connection's source) of every instance is logged at every `every`-th
     communication point: kept in memory (RunResult.data) when `keep`, streamed to `csv`, and passed
     in chunks of rows to `on_rows(columns, rows)`; memory stays constant when keep is False.
-    `order` is the Gauss-Seidel stepping order (default: as listed).
-    `checkpoint`: a file to which the serialized FMU states are written at the end of the run;
-    `resume`: such a file, to continue that run from where it ended up to stop_time (same
-    components, step, every and algorithm): the rows then start after the checkpoint's time, and
-    the two runs' rows together are those of one uninterrupted run, bit for bit.
-    `stop_when`: an output "instance.variable"; the run ends at the first logged row where it is
-    nonzero (e.g. "controller.converged"), instead of at stop_time; with `stop_after` (s), at the
-    first logged row at least that long after it first was (to let a plant settle), still at most
-    at stop_time.
-    `log_to` receives every FMU log line as it comes. `on_start()` is called once the FMUs are loaded
-    and initialised (start values, and a resume file's states, accepted), before the first row is
-    written: a run that cannot start leaves nothing of it behind. Raises MasterError with one clear
-    line (and the FMU's log) on any failure.
+    A run resumed from a checkpoint continues that run up to stop_time: its rows start after the
+    checkpoint's time, and the two runs' rows together are those of one uninterrupted run, bit for bit.
+    Raises ValueError for options that cannot be (RunOptions says which), and MasterError with one
+    clear line (and the FMU's log) on any other failure.
     """
     t_begin = time.perf_counter()
-    if not 0.0 <= stop_after < math.inf:
-        raise MasterError(f"stop_after = {stop_after!r} s: must be finite and >= 0")
-    run = _validate(components, connections, stop_time, step, start_time, algorithm, order, every, resume)
-    csv_path = Path(csv) if csv is not None else None
+    run = _plan_run(components, connections, _options(options, settings))
     instances: dict[str, Instance] = {}
-    log = RowLog(keep, on_rows, dict(load=0.0, init=0.0, run=0.0, csv=0.0))
+    log = RowLog(run.options.keep, run.options.on_rows, dict(load=0.0, init=0.0, run=0.0, csv=0.0))
     try:
-        plan = _load(components, instances, log, run, log_to, every, t_begin)
-        _begin(components, instances, plan, log, run, on_start, csv_path, t_begin)
-        steps_done = _run_steps(plan, log, run, stop_when, progress, stop_after)
-        _finish(log, csv_path, instances, run, every, checkpoint, progress, steps_done)
-        return RunResult(log.columns, log.data(), csv_path, steps_done, log.timings)
+        plan = _load(instances, log, run, t_begin)
+        _begin(instances, plan, log, run, t_begin)
+        steps_done = _run_steps(plan, log, run)
+        _finish(log, instances, run, steps_done)
+        return RunResult(log.columns, log.data(), run.options.csv, steps_done, log.timings)
     except MasterError:
         raise
     except Exception as exc:  # anything unexpected still frees the instances and names itself
@@ -136,81 +112,65 @@ def simulate(
             inst.free()
 
 
-def _validate(components, connections, stop_time, step, start_time, algorithm, order, every, resume) -> Run:
-    """The run's settings, checked (MasterError naming the first bad one)."""
-    if algorithm not in ALGORITHMS:
-        raise MasterError(f"algorithm {algorithm!r}: expected 'gauss-seidel' or 'jacobi'")
-    if not (math.isfinite(step) and step > 0):
-        raise MasterError(f"step = {step!r} s: must be finite and > 0")
-    if not (math.isfinite(start_time) and math.isfinite(stop_time) and stop_time >= start_time):
-        raise MasterError(f"start/stop time {start_time!r}/{stop_time!r} s: need finite values with stop >= start")
-    if int(every) != every or every < 1:
-        raise MasterError(f"every = {every!r}: must be a whole number >= 1")
-    every = int(every)
+def _options(options: RunOptions | None, settings: dict) -> RunOptions:
+    """The options of a run: `options` with the fields `settings` replace, or those fields alone."""
+    if options is None:
+        return RunOptions(**settings)
+    if not isinstance(options, RunOptions):
+        raise TypeError(f"options {options!r}: must be a RunOptions (or give its fields as keywords)")
+    return dataclasses.replace(options, **settings) if settings else options
+
+
+def _plan_run(components: Sequence[Component], connections: Sequence[Connection | str], options: RunOptions) -> Run:
+    """The run of these components with these (checked) options: MasterError naming the first instance
+    name, order or checkpoint that does not fit them."""
     names = [c.name for c in components]
     if len(set(names)) != len(names) or any(not n or "." in n for n in names):
         raise MasterError(f"instance names {names}: must be unique, non-empty and without '.'")
-    order = list(order) if order else names
+    order = list(options.order) if options.order else names
     if sorted(order) != sorted(names):
         raise MasterError(f"order {order}: must list every instance {names} once")
     conns = [Connection.parse(c) if isinstance(c, str) else c for c in connections]
-    saved = read_checkpoint(resume, names, step, every, algorithm, start_time) if resume is not None else None
+    o = options
+    saved = read_checkpoint(o.resume, names, o.step, o.every, o.algorithm, o.start_time) if o.resume else None
     k0 = saved["steps"] if saved else 0  # steps already done before this run
-    n_steps = int(round((stop_time - start_time) / step)) - k0
+    n_steps = o.steps - k0
     if n_steps < 0:
-        raise MasterError(f"stop_time = {stop_time!r} s is before the checkpoint's time {start_time + k0 * step!r} s")
-    if abs((n_steps + k0) * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
         raise MasterError(
-            f"stop_time - start_time = {stop_time - start_time!r} s is not a whole number of steps of {step!r} s"
+            f"stop_time = {o.stop_time!r} s is before the checkpoint's time {o.start_time + k0 * o.step!r} s"
         )
-    return Run(names, order, conns, start_time, stop_time, step, algorithm, every, k0, n_steps, saved)
+    return Run(options, components, names, order, conns, k0, n_steps, saved)
 
 
-def _load(
-    components: Sequence[Component],
-    instances: dict[str, Instance],
-    log: RowLog,
-    run: Run,
-    log_to: Callable[[str], None] | None,
-    every: int,
-    t_begin: float,
-) -> Plan:
-    """Load every FMU into `instances` and lay out the rows (`every` as the caller gave it);
-    log.timings["load"] gets the wall time since t_begin (s)."""
-    for comp in components:
-        instances[comp.name] = Instance(comp, log_to)
+def _load(instances: dict[str, Instance], log: RowLog, run: Run, t_begin: float) -> Plan:
+    """Load every FMU into `instances` and lay out the rows; log.timings["load"] gets the wall time
+    since t_begin (s)."""
+    for comp in run.components:
+        instances[comp.name] = Instance(comp, run.options.log_to)
     plan = Plan(instances, run.connections)
-    log.setup(plan.columns, plan.dtype, run.start_time, every * run.step)
+    log.setup(plan.columns, plan.dtype, run.options.start_time, run.options.every * run.options.step)
     log.timings["load"] = time.perf_counter() - t_begin
     return plan
 
 
-def _begin(
-    components: Sequence[Component],
-    instances: dict[str, Instance],
-    plan: Plan,
-    log: RowLog,
-    run: Run,
-    on_start: Callable[[], None] | None,
-    csv_path: Path | None,
-    t_begin: float,
-) -> None:
+def _begin(instances: dict[str, Instance], plan: Plan, log: RowLog, run: Run, t_begin: float) -> None:
     """Initialise, call on_start, open the CSV and log the first row; log.timings["init"] gets the
     wall time (s) since loading ended."""
-    _initialise(components, instances, run)
-    if on_start is not None:
-        on_start()
-    log.writer = _open_csv(csv_path, log.columns)
+    _initialise(instances, run)
+    if run.options.on_start is not None:
+        run.options.on_start()
+    log.writer = _open_csv(run.options.csv, log.columns)
     _first_row(plan, log, run)
     log.timings["init"] = time.perf_counter() - t_begin - log.timings["load"]
 
 
-def _initialise(components: Sequence[Component], instances: dict[str, Instance], run: Run) -> None:
+def _initialise(instances: dict[str, Instance], run: Run) -> None:
     """setupExperiment, start values, exitInitializationMode; then the checkpoint's states, if resuming."""
-    for comp in components:
+    o = run.options
+    for comp in run.components:
         inst = instances[comp.name]
         try:
-            inst.enter_initialization(run.start_time + run.k0 * run.step, run.stop_time)
+            inst.enter_initialization(o.start_time + run.k0 * o.step, o.stop_time)
             for var, value in comp.start.items():
                 inst.set_start(var, value)
             inst.exit_initialization()
@@ -243,26 +203,27 @@ def _first_row(plan: Plan, log: RowLog, run: Run) -> None:
     exchange(
         [g for n in names for g in plan.gets(n)],
         [s for n in names for s in plan.sets(n)],
-        run.start_time + run.k0 * run.step,
+        run.options.start_time + run.k0 * run.options.step,
     )
     if run.saved:
-        log.rows = run.k0 // run.every + 1
+        log.rows = run.k0 // run.options.every + 1
     else:
         log.history.extend(plan.row)
 
 
-def _loop(plan: Plan, log: RowLog, run: Run, stop_when: str | None, progress, stop_after: float = 0.0) -> int:
+def _loop(plan: Plan, log: RowLog, run: Run) -> int:
     """The steps; returns how many were done (fewer than run.n_steps when stop_when fired)."""
-    jacobi = run.algorithm == "jacobi"
+    o = run.options
+    jacobi = o.algorithm == "jacobi"
     stages = plan.stages(run.order, exchange_after_each=not jacobi)
     all_gets = [g for n in run.names for g in plan.gets(n)] if jacobi else []
     all_sets = [s for n in run.names for s in plan.sets(n)] if jacobi else []
-    stop_buf, stop_i = plan.output_slot(stop_when) if stop_when is not None else (None, 0)
+    stop_buf, stop_i = plan.output_slot(o.stop_when) if o.stop_when is not None else (None, 0)
     history, row, chunk_bytes = log.history, plan.row, log.chunk_bytes
-    start_time, step, k0, n_steps, every = run.start_time, run.step, run.k0, run.n_steps, run.every
+    start_time, step, k0, n_steps, every, progress = o.start_time, o.step, run.k0, run.n_steps, o.every, o.progress
     progress_every = max(1, n_steps // 100)
     countdown = every
-    linger, stop_at = int(round(stop_after / step)), None  # steps after stop_when first fired
+    linger, stop_at = int(round(o.stop_after / step)), None  # steps after stop_when first fired
     for k in range(k0, k0 + n_steps):
         t = start_time + k * step
         for do_step, component, extra, inst, gets, sets in stages:
@@ -288,42 +249,24 @@ def _loop(plan: Plan, log: RowLog, run: Run, stop_when: str | None, progress, st
     return n_steps
 
 
-def _run_steps(
-    plan: Plan,
-    log: RowLog,
-    run: Run,
-    stop_when: str | None,
-    progress: Callable[[float], None] | None,
-    stop_after: float,
-) -> int:
+def _run_steps(plan: Plan, log: RowLog, run: Run) -> int:
     """The step loop and the last rows flushed; returns the steps done. log.timings["run"] gets its
     wall time (s), the CSV's writing excluded."""
     t_loop = time.perf_counter()
-    steps_done = _loop(plan, log, run, stop_when, progress, stop_after)
+    steps_done = _loop(plan, log, run)
     log.flush()
     log.timings["run"] = time.perf_counter() - t_loop - log.timings["csv"]
     return steps_done
 
 
-def _finish(
-    log: RowLog,
-    csv_path: Path | None,
-    instances: dict[str, Instance],
-    run: Run,
-    every: int,
-    checkpoint: Path | str | None,
-    progress: Callable[[float], None] | None,
-    steps_done: int,
-) -> None:
-    """The run is complete: NAME.csv in place, the checkpoint written (`every` as the caller gave
-    it), progress at 1."""
-    _finish_csv(log, csv_path)
-    if checkpoint is not None:
-        write_checkpoint(
-            Path(checkpoint), instances, run.start_time, run.step, every, run.algorithm, run.k0 + steps_done
-        )
-    if progress is not None:
-        progress(1.0)
+def _finish(log: RowLog, instances: dict[str, Instance], run: Run, steps_done: int) -> None:
+    """The run is complete: NAME.csv in place, the checkpoint written, progress at 1."""
+    o = run.options
+    _finish_csv(log, o.csv)
+    if o.checkpoint is not None:
+        write_checkpoint(o.checkpoint, instances, o.start_time, o.step, o.every, o.algorithm, run.k0 + steps_done)
+    if o.progress is not None:
+        o.progress(1.0)
 
 
 def _finish_csv(log: RowLog, csv_path: Path | None) -> None:

@@ -12,12 +12,14 @@ Named FMUs are names (without ".fmu") that the caller knows how to provide, e.g.
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
-from .system import Component, Connection, MasterError
+from .options import EXPERIMENT, RunOptions
+from .system import Component, Connection, MasterError, StartValue
 
 _KEYS = {
     "": {"experiment", "output", "components", "connections"},
@@ -32,22 +34,61 @@ class ScenarioError(MasterError):
     """A scenario file that cannot be used as written."""
 
 
-@dataclass
+@dataclass(frozen=True)
 class Scenario:
-    """A co-simulation to run: what the master needs, plus where to write the results."""
+    """A co-simulation to run: what the master needs (components, connections, the experiment),
+    plus where to write the results. Never changed: `replace`, `with_starts`, `apply_overrides` and
+    `resolve` return a new one. Its experiment is as the file gives it; `options` checks it."""
 
-    components: list[Component]
-    connections: list[Connection]
+    components: tuple[Component, ...]
+    connections: tuple[Connection, ...]
     start_time: float = 0.0
     stop_time: float = 30.0
     step: float = 1e-3
     algorithm: str = "gauss-seidel"
-    order: list[str] | None = None
+    order: tuple[str, ...] | None = None
     csv: str | None = None
     plot: str | None = None
     every: int = 1
     source: str = "<scenario>"
-    named_fmus: set[str] = field(default_factory=set)  # FMUs given by name, not yet resolved to files
+    named_fmus: frozenset[str] = frozenset()  # FMUs given by name, not yet resolved to files
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "components", tuple(self.components))
+        set_(self, "connections", tuple(self.connections))
+        set_(self, "named_fmus", frozenset(self.named_fmus))
+        if isinstance(self.order, list):
+            set_(self, "order", tuple(self.order))
+
+    def replace(self, **changes) -> Scenario:
+        """This scenario with the fields `changes` names changed."""
+        return dataclasses.replace(self, **changes)
+
+    def with_starts(self, values: Mapping[str, Mapping[str, StartValue]]) -> Scenario:
+        """This scenario with start values set per instance, e.g. {"plant": {"xb0": 0.01}}; ScenarioError
+        for an instance it does not have."""
+        unknown = sorted(set(values) - {c.name for c in self.components})
+        if unknown:
+            raise ScenarioError(f"{self.source}: no instance {unknown[0]!r} (instances: {self.instances()})")
+        return self.replace(
+            components=tuple(c.with_start(values[c.name]) if c.name in values else c for c in self.components)
+        )
+
+    def instances(self) -> str:
+        """The instance names, as error messages list them: "plant, controller"."""
+        return ", ".join(c.name for c in self.components)
+
+    def options(self, **changes) -> RunOptions:
+        """The options of a run of this scenario, checked: its experiment (start_time, stop_time, step,
+        algorithm, order, every), with the RunOptions fields `changes` gives (an experiment field given
+        as None: the scenario's). ValueError as RunOptions gives it."""
+        given = {name: value for name, value in changes.items() if value is not None or name not in EXPERIMENT}
+        return RunOptions(**{**{name: getattr(self, name) for name in EXPERIMENT}, **given})
+
+    def as_run(self, options: RunOptions) -> Scenario:
+        """This scenario with the experiment of `options`: the record of what a run of it ran."""
+        return self.replace(**options.experiment())
 
 
 def _check_keys(where: str, table: dict, allowed: set[str], source: str) -> None:
@@ -98,8 +139,8 @@ def parse(text: str, source: str, base: Path, named: Collection[str] = ()) -> Sc
     except MasterError as exc:
         raise ScenarioError(f"{source}: {exc}") from None
     return Scenario(
-        comps,
-        links,
+        tuple(comps),
+        tuple(links),
         start_time=float(exp.get("start_time", 0.0)),
         stop_time=float(exp.get("stop_time", 30.0)),
         step=float(exp.get("step", 1e-3)),
@@ -113,31 +154,34 @@ def parse(text: str, source: str, base: Path, named: Collection[str] = ()) -> Sc
     )
 
 
-def apply_overrides(scenario: Scenario, overrides: list[str]) -> None:
-    """Apply `instance.variable=value` overrides to the start values (value parsed as TOML)."""
-    by_name = {c.name: c for c in scenario.components}
+def apply_overrides(scenario: Scenario, overrides: list[str]) -> Scenario:
+    """The scenario with `instance.variable=value` overrides of its start values (value parsed as TOML)."""
+    by_name = {c.name for c in scenario.components}
+    values: dict[str, dict[str, StartValue]] = {}
     for text in overrides:
         key, sep, raw = text.partition("=")
         inst, dot, var = key.strip().partition(".")
         if not sep or not dot or not var:
             raise ScenarioError(f"--set {text!r}: expected instance.variable=value, e.g. plant.xb0=0.01")
         if inst not in by_name:
-            raise ScenarioError(f"--set {text!r}: no instance {inst!r} (instances: {', '.join(by_name)})")
+            raise ScenarioError(f"--set {text!r}: no instance {inst!r} (instances: {scenario.instances()})")
         try:
             value = tomllib.loads(f"v = {raw.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             raise ScenarioError(f"--set {text!r}: {raw.strip()!r} is not a number or true/false") from None
         if not isinstance(value, (int, float, bool)) or value != value:  # value != value: NaN
             raise ScenarioError(f"--set {text!r}: {raw.strip()!r} is not a number (NaN neither) or true/false")
-        by_name[inst].start[var] = value
+        values.setdefault(inst, {})[var] = value
+    return scenario.with_starts(values)
 
 
-def resolve(scenario: Scenario, paths: Mapping[str, Path]) -> None:
-    """Point the components that name an FMU at its file (paths: name -> file)."""
+def resolve(scenario: Scenario, paths: Mapping[str, Path]) -> Scenario:
+    """The scenario with the components that name an FMU pointed at its file (paths: name -> file)."""
     missing = sorted(scenario.named_fmus - set(paths))
     if missing:
         raise ScenarioError(f"{scenario.source}: no file for the named FMU(s) {', '.join(missing)}")
-    for comp in scenario.components:
-        if comp.fmu in scenario.named_fmus:
-            comp.fmu = str(paths[comp.fmu])
-    scenario.named_fmus = set()
+    components = tuple(
+        dataclasses.replace(c, fmu=str(paths[c.fmu])) if c.fmu in scenario.named_fmus else c
+        for c in scenario.components
+    )
+    return scenario.replace(components=components, named_fmus=frozenset())

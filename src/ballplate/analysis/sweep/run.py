@@ -8,7 +8,7 @@ metrics, not its trajectory; a failed run is a row with its error message.
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 import hashlib
 import math
 import os
@@ -44,16 +44,11 @@ def prepare(sweep: Sweep, build_dir: Path) -> tuple:
 
     Both travel to the workers, which read no file of ours.
     """
-    from .. import case
+    from .. import builtin
 
-    sc = case.load_scenario(sweep.scenario)
-    case.resolve_fmus(sc, Path(build_dir))
-    fmu_data = {}
-    for comp in sc.components:
-        key = Path(comp.fmu).name
-        fmu_data[key] = Path(comp.fmu).read_bytes()
-        comp.fmu = key
-    return sc, fmu_data
+    sc = builtin.resolve_fmus(builtin.load_scenario(sweep.scenario), Path(build_dir))
+    fmu_data = {Path(comp.fmu).name: Path(comp.fmu).read_bytes() for comp in sc.components}
+    return sc.replace(components=tuple(dataclasses.replace(c, fmu=Path(c.fmu).name) for c in sc.components)), fmu_data
 
 
 def run_one(
@@ -123,7 +118,7 @@ def _simulate(
 ) -> dict:
     """The metrics of one run (raises on failure); `report(metrics so far)` as it goes on."""
     from ...cosim import master
-    from .. import case
+    from .. import roles
     from ..results import RunStats
 
     sc, step = _scenario(base, files, settings, step)
@@ -138,7 +133,7 @@ def _simulate(
 
     def on_rows(columns, rows):
         if not stats:
-            stats.append(RunStats(columns, case.goal(sc), case.attitude_goal(sc)))
+            stats.append(RunStats(columns, roles.goal(sc), roles.attitude_goal(sc)))
         stats[0].update(rows)
         if report is not None:
             report(metrics(float(rows[-1, 0])))
@@ -148,30 +143,28 @@ def _simulate(
             report({**(metrics(fraction * n * step) if stats else {}), "sim_time": fraction * n * step})
 
     csv = _kept_run(sc, Path(keep_runs), settings["run"], n, step) if keep_runs is not None else None
-    r = master.simulate(
-        sc.components,
-        sc.connections,
+    options = sc.options(
         stop_time=n * step,
         step=step,
         start_time=0.0,
-        algorithm=sc.algorithm,
-        order=sc.order,
+        every=1,  # every row: the metrics are of the whole run, whatever the base scenario logs
         keep=False,
         on_rows=on_rows,
-        stop_when=case.stop_when_converged(sc),
+        stop_when=roles.stop_when_converged(sc),
         stop_after=settle,
         csv=csv,
         progress=progress if report is not None else None,
     )
+    r = master.simulate(sc.components, sc.connections, options)
     return metrics(r.steps * step)
 
 
 def _scenario(base, files: dict[str, str], settings: dict, step: float) -> tuple:
-    """A copy of the base scenario with the run's FMU files and settings, and the run's step, s (the
-    default step, or an axis experiment.step's value). SweepError on an axis that names no instance."""
-    sc = copy.deepcopy(base)
-    for comp in sc.components:
-        comp.fmu = files[comp.fmu]
+    """The base scenario with the run's FMU files and settings, and the run's step, s (the default
+    step, or an axis experiment.step's value). SweepError on an axis that names no instance."""
+    sc = base.replace(components=tuple(dataclasses.replace(c, fmu=files[c.fmu]) for c in base.components))
+    names = [c.name for c in sc.components]
+    starts: dict[str, dict] = {}
     for axis, value in settings.items():
         if axis == "run":
             continue
@@ -181,11 +174,10 @@ def _scenario(base, files: dict[str, str], settings: dict, step: float) -> tuple
                 raise SweepError(f"axis {axis!r}: only experiment.step can be swept")
             step = float(value)
             continue
-        comp = next((c for c in sc.components if c.name == inst), None)
-        if comp is None:
-            raise SweepError(f"axis {axis!r}: no instance {inst!r} (instances: {[c.name for c in sc.components]})")
-        comp.start[var] = value
-    return sc, step
+        if inst not in names:
+            raise SweepError(f"axis {axis!r}: no instance {inst!r} (instances: {names})")
+        starts.setdefault(inst, {})[var] = value
+    return sc.with_starts(starts), step
 
 
 def _kept_run(sc, keep_runs: Path, run: int, n: int, step: float) -> Path:
@@ -194,6 +186,5 @@ def _kept_run(sc, keep_runs: Path, run: int, n: int, step: float) -> Path:
     from ..runinfo import write_run_info
 
     csv = keep_runs / f"run-{run}.csv"
-    sc.stop_time, sc.step = n * step, step
-    write_run_info(csv, sc)
+    write_run_info(csv, sc.replace(stop_time=n * step, step=step))
     return csv
