@@ -268,6 +268,30 @@ def spy(monkeypatch, module, name: str, result=None, call: bool = False) -> list
     return seen
 
 
+BUILDING = (  # what `simulate` says before it builds the FMUs into b/
+    r"simulate: building BallPlatePlant.fmu and TimeStateController.fmu "
+    r"\((self-contained|host-Python), FMI 2.0\) into b"
+)
+
+
+def test_a_command_that_builds_the_fmus_says_so_in_one_line_on_stderr_before_it_builds(monkeypatch, tmp_path):
+    from ballplate.fmu import build
+
+    seen = spy(monkeypatch, build, "_build_one", call=True)
+    argv = ["simulate", "--stop-time", "0.001", "--no-plot", "--build-dir", "b", "--out", "run.csv"]
+    code, out, err = run_main(argv, tmp_path)
+    assert code == 3, err
+    assert len(seen) == 2 and re.fullmatch(rf"(ballplate: warning: .*\n)?{BUILDING}\n", seen[0][0]), seen[0][0]
+    assert err == seen[0][0]  # the one line, said before the first FMU was built; nothing after it
+    assert out.startswith("<built-in paper>: gauss-seidel, h = 0.001 s, 1 steps to t = 0.001 s\n")  # stdout: the run's
+
+
+def test_a_command_whose_fmus_are_up_to_date_says_nothing_of_a_build(fmus, tmp_path):
+    build_dir = str(Path(fmus["BallPlatePlant"]).parent)
+    code, out, err = run_main(["simulate", "--stop-time", "0.001", "--no-plot", "--build-dir", build_dir], tmp_path)
+    assert code == 3 and err == "" and "csv: results/paper.csv" in out
+
+
 def test_export_ssp_of_a_scenario_names_the_ssp_after_it(monkeypatch, tmp_path):
     from ballplate.analysis import interop
 

@@ -1,10 +1,12 @@
 """Command-line interface: `ballplate COMMAND ...` (also `python -m ballplate`).
 
 Each command parses its arguments and makes one call into ballplate.analysis (or fmu.build);
-what it prints is the result. Every bad argument or file ends in one line on stderr,
+what it prints on stdout is the result. Every bad argument or file ends in one line on stderr,
 `ballplate COMMAND: error: ...`, never a traceback (`--debug` or BALLPLATE_DEBUG=1 shows it for
-an unexpected error). Exit codes (exits.py): 0 success (and, for runs, converged), 1 error, 2 a bad
-command line (an unknown option, a value out of range), 3 a run that completed but did not converge.
+an unexpected error). What a command says before a long wait is one line on stderr too, after the
+command's name (`sweep: 400 runs ...`, `simulate: building BallPlatePlant.fmu and ...`). Exit codes
+(exits.py): 0 success (and, for runs, converged), 1 error, 2 a bad command line (an unknown option,
+a value out of range), 3 a run that completed but did not converge.
 
 The commands, each parser beside its handler: simulate.py (simulate, plot, reference, animate,
 report), export.py (build, export-ssp, export-crosscheck, validate), sweep.py (sweep, sweep-plot,
@@ -14,6 +16,8 @@ compare), bench.py (bench, docs-figures); args.py holds the argument types they 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
 import os
 import sys
 import time
@@ -56,6 +60,25 @@ def _debug(args: argparse.Namespace | None) -> bool:
     return bool(getattr(args, "debug", False)) or os.environ.get("BALLPLATE_DEBUG", "") not in ("", "0")
 
 
+@contextlib.contextmanager
+def _say_builds(command: str):
+    """While a command runs: the build's "building ..." line (fmu.build logs it) as one line on stderr,
+    `COMMAND: building ...`, before the FMUs are built."""
+    log = logging.getLogger("ballplate.fmu.build")
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(f"{command}: %(message)s"))
+    level, propagate = log.level, log.propagate
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    try:
+        yield
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
+        log.propagate = propagate
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command; its exit code. Never raises (but for KeyboardInterrupt, as 130)."""
     started = time.perf_counter()  # s, for simulate --timings
@@ -71,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     warnings.formatwarning = lambda message, category, *_, **__: f"ballplate: warning: {message}\n"  # one line
 
     try:
-        return args.func(args)
+        with _say_builds(args.command):
+            return args.func(args)
     except (
         MasterError,
         KinematicsError,

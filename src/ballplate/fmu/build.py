@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import logging
 import shutil
 import sys
 import tempfile
@@ -220,6 +221,9 @@ def default_dest(fmi: int = 2) -> Path:
     return DEFAULT_DEST / STANDARDS[fmi].folder
 
 
+_LOG = logging.getLogger(__name__)  # "building ...": one line before a build, for the command line to show
+
+
 class HostPythonWarning(UserWarning):
     """The build made host-Python FMUs because a self-contained one cannot be made here."""
 
@@ -238,7 +242,9 @@ def build_fmus(
     keeps up-to-date host-Python FMUs and otherwise makes self-contained ones. Where this build
     cannot make self-contained FMUs it makes host-Python ones, with one HostPythonWarning saying why
     and how to fix it. Raises BuildError when the loader cannot be compiled (no C compiler, say), or
-    an FMU would be over 4 MB."""
+    an FMU would be over 4 MB. Before it builds, it logs one line saying what it builds (INFO, on the
+    logger ballplate.fmu.build; the command line shows it on stderr); with quiet False it prints a line
+    for each FMU built."""
     if fmi not in STANDARDS:
         raise BuildError(f"FMI version {fmi!r}: must be one of {sorted(STANDARDS)}")
     dest = Path(dest) if dest is not None else default_dest(fmi)
@@ -263,6 +269,8 @@ def build_fmus(
                 HostPythonWarning,
                 stacklevel=2,
             )
+        kind = "host-Python" if host_python else "self-contained"
+        _LOG.info("building %s (%s, FMI %d.0) into %s", " and ".join(f"{m}.fmu" for m in stale), kind, fmi, dest)
     with tempfile.TemporaryDirectory(prefix="ballplate_build_") as tmp:
         for model in stale:
             fmu = dest / f"{model}.fmu"
