@@ -54,7 +54,7 @@ def executed(path: Path) -> str:
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError
 
-    from ballplate.analysis.case import fmu_folder
+    from ballplate.analysis.builtin import fmu_folder
     from ballplate.fmu.build import build_fmus
 
     nb = jupytext.read(path)

@@ -18,7 +18,7 @@ _built: dict[int, dict[str, Path]] = {}
 
 def _fmus(fmi: int) -> dict[str, Path]:
     if fmi not in _built:
-        from ballplate.analysis.case import fmu_folder
+        from ballplate.analysis.builtin import fmu_folder
         from ballplate.fmu.build import build_fmus
 
         base = os.environ.get("BALLPLATE_DOCS_BUILD_DIR") or os.environ.setdefault(
