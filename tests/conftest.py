@@ -51,6 +51,18 @@ _BEFORE = pytest.StashKey[set]()
 
 
 @pytest.fixture(scope="session")
+def c_toolchain():
+    """The C toolchain of the native build (ballplate.fmu.toolchain: $BALLPLATE_CC, else the ziglang
+    package, a dependency); the tests that compile skip, saying what to install, only without one."""
+    from ballplate.fmu import toolchain
+
+    try:
+        return toolchain.find_toolchain()
+    except toolchain.ToolchainError as exc:
+        pytest.skip(str(exc))
+
+
+@pytest.fixture(scope="session")
 def paper_run():
     """The paper case in the in-process reference loop, h = 1 ms, 30 s."""
     return reference.run(h=1e-3, t_stop=30.0)

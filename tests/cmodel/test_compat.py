@@ -20,12 +20,9 @@ ALL_KINDS = ("unit", "moderate", "wide", "bits", "subnormal", "integer", "half",
 
 
 @pytest.fixture(scope="module")
-def compiled(tmp_path_factory):
+def compiled(tmp_path_factory, c_toolchain):
     """compat.c and the harness as one shared library (warnings are errors)."""
-    try:
-        tc = toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+    tc = c_toolchain
     out = tmp_path_factory.mktemp("compat") / "compat_test.so"
     sources = [toolchain.CMODEL / "compat.c", cases.HARNESS]
     return toolchain.compile_c(

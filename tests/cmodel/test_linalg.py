@@ -21,11 +21,8 @@ SPECIAL = [0.0, -0.0, 1.0, -1.0, 0.5, -2.0, 1e-300, 5e-324, 1e300, math.inf, -ma
 
 
 @pytest.fixture(scope="module")
-def lib(tmp_path_factory):
-    try:
-        tc = toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+def lib(tmp_path_factory, c_toolchain):
+    tc = c_toolchain
     return cases.Lib(cases.compile_library(tmp_path_factory.mktemp("linalg") / "lq_test.so", toolchain, tc))
 
 

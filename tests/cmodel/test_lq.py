@@ -28,11 +28,8 @@ POLE_REFUSAL = (
 
 
 @pytest.fixture(scope="module")
-def lib(tmp_path_factory):
-    try:
-        tc = toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+def lib(tmp_path_factory, c_toolchain):
+    tc = c_toolchain
     return cases.Lib(cases.compile_library(tmp_path_factory.mktemp("lq") / "lq_test.so", toolchain, tc))
 
 
@@ -296,13 +293,10 @@ def test_gains_of_weights_outside_their_ranges_are_pythons_refused_or_not(lib):
 BENCH = Path(__file__).with_name("lq_bench.c")
 
 
-def test_the_benchmark_designs_what_the_python_designs(tmp_path):
+def test_the_benchmark_designs_what_the_python_designs(tmp_path, c_toolchain):
     """tests/cmodel/lq_bench.c, which the instruction count of the C design is measured on (the
     fixed design and the family's: 20 CARE solutions), prints the Python's gains to the bit."""
-    try:
-        tc = toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+    tc = c_toolchain
     cmodel = toolchain.CMODEL
     sources = [BENCH, *(cmodel / name for name in ("lq.c", "linalg.c", "compat.c", "errors.c"))]
     exe = toolchain.compile_c(

@@ -14,11 +14,8 @@ FILES = [toolchain.CMODEL / f"{name}.c" for name in cmodel.MODULES]
 
 
 @pytest.fixture(scope="module")
-def tc():
-    try:
-        return toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+def tc(c_toolchain):
+    return c_toolchain
 
 
 @pytest.mark.parametrize("source", FILES, ids=lambda p: p.name)

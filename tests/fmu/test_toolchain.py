@@ -17,11 +17,8 @@ from ballplate.fmu import toolchain
 
 
 @pytest.fixture(scope="module")
-def tc():
-    try:
-        return toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+def tc(c_toolchain):
+    return c_toolchain
 
 
 def test_no_toolchain_is_one_line_that_says_what_to_install(monkeypatch):

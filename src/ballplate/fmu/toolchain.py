@@ -114,9 +114,11 @@ def compile_c(
     visibility_hidden: bool = True,
     warnings_as_errors: bool = False,
     toolchain: Toolchain | None = None,
+    libs: Iterable[str] = (),
 ) -> Path:
     """Compile and link the C `sources` into `out` (a shared library, else an executable) for
-    `target` with the fixed FLAGS; `defines` are NAME or NAME=VALUE (-D), `include_dirs` -I. The
+    `target` with the fixed FLAGS; `defines` are NAME or NAME=VALUE (-D), `include_dirs` -I, `libs`
+    more libraries to link after libm (-ldl, for a host). The
     path of `out`; ToolchainError with the command and the compiler's output if it fails."""
     tc = toolchain or find_toolchain()
     out = Path(out)
@@ -125,7 +127,7 @@ def compile_c(
     cmd += ["-shared", "-fPIC"] if shared else []
     cmd += ["-fvisibility=hidden"] if visibility_hidden else []
     cmd += [f"-D{d}" for d in defines] + [f"-I{os.fspath(d)}" for d in include_dirs]
-    cmd += ["-o", str(out), *(os.fspath(s) for s in sources), *LIBS]
+    cmd += ["-o", str(out), *(os.fspath(s) for s in sources), *LIBS, *libs]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     except OSError as exc:
