@@ -10,6 +10,7 @@ measurements interleaved, so that the ratios hold on a noisy shared machine:
 3. in-process: the library's reference loop (plant + controller, no FMI), paper case;
 4. co-simulation: our master with our two FMUs, paper case, ratio to (3);
 5. cold start: `ballplate simulate` on the paper case in a fresh process, split into phases;
+6. one plan of the scheduled family at each prediction horizon (bench_plan.py);
 and fmpy's `simulate_fmu` on the plant FMU alone, for comparison.
 
 Per-step figures are for the active part of the paper case (the first 10 s, before the
@@ -29,6 +30,7 @@ import time
 import zipfile
 from pathlib import Path
 
+from . import bench_plan
 from .bench_floor import build_passthrough, floor_us, pass_system
 from .roles import PLANT
 
@@ -177,6 +179,8 @@ def run(
         out(f"{name:<{width}}  {value:>14}  {ratio}")
     _print_cold(cold_med, cold, plot, out)
     figures = _print_builds(builds, instantiation, out)
+    for line in bench_plan.lines(repeats=1):  # the scheduler's one plan per excursion, by horizon
+        out(line)
     return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures}
 
 
