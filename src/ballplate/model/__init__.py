@@ -1,4 +1,4 @@
-"""Pure models of the ball between floor and board, no FMI: exactly what an FMU carries.
+"""Pure models of the ball between floor and board, no FMI: the single source of truth of every FMU.
 
 - rolling: the rolling constraint, eq. 12-14 (the continuous-time equations; the tests check the
   plant and the time-state form against it);
@@ -13,6 +13,8 @@
 - sensor: the ball sensor's noise, latency and orientation noise, seeded per reading;
 - reference: the in-process closed loop that a co-simulation must reproduce.
 
-Units are SI (m, rad, s). Nothing here imports another part of ballplate. What the FMUs import
-(everything but rolling and reference, which only the tests and the analysis import) needs no numpy.
+Units are SI (m, rad, s). Nothing here imports another part of ballplate. A pythonfmu FMU carries
+the whole package (fmu/build.py ships every module); what it imports (everything but rolling and
+reference, which only the tests and the analysis import) needs no numpy. The native FMUs carry its
+C mirror, ballplate/cmodel/.
 """
