@@ -1,0 +1,601 @@
+/* fmu.c: the core of the native FMUs (fmu.h): the Python FMU base's rules and messages
+ * (fmu/slave.py, variables.py, state.py, protocol.py) over the generated tables and a model
+ * adapter. Each function names the Python method it mirrors. */
+#include "fmu.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* protocol.ALLOWED: the modes in which each call is allowed, one bit per mode. */
+#define BIT(m) (1u << (m))
+#define ANY_MODE (BIT(MODE_INSTANTIATED) | BIT(MODE_INITIALIZATION) | BIT(MODE_STEPPING) | BIT(MODE_TERMINATED))
+static const unsigned ALLOWED[CALL_COUNT] = {
+    [CALL_SETUP_EXPERIMENT] = BIT(MODE_INSTANTIATED),
+    [CALL_ENTER_INITIALIZATION_MODE] = BIT(MODE_INSTANTIATED),
+    [CALL_EXIT_INITIALIZATION_MODE] = BIT(MODE_INITIALIZATION),
+    [CALL_DO_STEP] = BIT(MODE_STEPPING),
+    [CALL_TERMINATE] = BIT(MODE_STEPPING),
+    [CALL_GET] = ANY_MODE,
+    [CALL_SET] = ANY_MODE,
+    [CALL_GET_FMU_STATE] = ANY_MODE,
+    [CALL_SET_FMU_STATE] = ANY_MODE,
+};
+/* protocol.SETTABLE: the modes in which a variable of each causality may be set. */
+static const unsigned SETTABLE[] = {
+    [CAUSALITY_PARAMETER] = BIT(MODE_INSTANTIATED) | BIT(MODE_INITIALIZATION),
+    [CAUSALITY_INPUT] = ANY_MODE,
+    [CAUSALITY_OUTPUT] = 0,
+    [CAUSALITY_INDEPENDENT] = 0,
+};
+static const char *const MODE_NAMES[MODE_COUNT] = {"instantiated", "initialization", "stepping", "terminated"};
+static const char *const CALL_NAMES[CALL_COUNT] = {
+    "SetupExperiment", "EnterInitializationMode", "ExitInitializationMode", "DoStep",      "Terminate",
+    "Get",             "Set",                     "GetFMUstate",            "SetFMUstate",
+};
+/* variables._NOT_SETTABLE */
+static const char *const NOT_SETTABLE[] = {
+    [CAUSALITY_PARAMETER] = "{s} is a fixed parameter and cannot be set after initialisation; value {s} ignored",
+    [CAUSALITY_INPUT] = "{s} is an input and cannot be set in state '{s}'; value {s} ignored",
+    [CAUSALITY_OUTPUT] = "{s} is an output and cannot be set; value {s} ignored",
+    [CAUSALITY_INDEPENDENT] = "{s} is an independent and cannot be set; value {s} ignored",
+};
+static const char STATE_MAGIC[8] = "BPSTATE";
+
+/* A message being written: model_format's pieces one after another, cut at the buffer's end. */
+typedef struct {
+    char text[4096];
+    size_t len;
+} Text;
+
+static void grow(Text *t, int written) {
+    if (written > 0)
+        t->len += (size_t)written;
+    if (t->len >= sizeof t->text)
+        t->len = sizeof t->text - 1;
+}
+#define APPEND(t, ...) grow((t), model_format((t)->text + (t)->len, sizeof((t)->text) - (t)->len, __VA_ARGS__))
+
+/* -- memory and messages ------------------------------------------------------------------- */
+static void *allocate(const Host *host, size_t size) {
+    void *p = host->allocate ? host->allocate(1, size) : calloc(1, size);
+    if (p)
+        memset(p, 0, size);
+    return p;
+}
+
+static void release(const Host *host, void *p) {
+    if (p == NULL)
+        return;
+    if (host->release)
+        host->release(p);
+    else
+        free(p);
+}
+
+/* pythonfmu's Fmi2Slave.log: the category of a status (logStatusX, else logAll). */
+static unsigned category_of(Status status, const char **name) {
+    static const char *const NAMES[] = {"logAll", "logStatusWarning", "logStatusDiscard", "logStatusError",
+                                        "logStatusFatal"};
+    static const unsigned BITS[] = {CATEGORY_ALL, CATEGORY_WARNING, CATEGORY_DISCARD, CATEGORY_ERROR, CATEGORY_FATAL};
+    int i = status >= STATUS_OK && status <= STATUS_FATAL ? (int)status : 0;
+    *name = NAMES[i];
+    return BITS[i];
+}
+
+/* pythonfmu's PyLogger.log: only with logging on, and only the categories named if any were. */
+static void deliver(const Fmu *f, Status status, const char *category, unsigned bit, const char *message) {
+    if (!f->logging_on || f->host.logger == NULL)
+        return;
+    if (f->categories_given && (bit == 0 || !(f->categories & bit)))
+        return;
+    f->host.logger(f->host.env, f->instance_name, (int)status, category, message);
+}
+
+/* SafeSlave._error / _warning: "INSTANCE: message". */
+void fmu_log(const Fmu *f, Status status, const char *message) {
+    Text t = {.len = 0};
+    const char *category;
+    unsigned bit = category_of(status, &category);
+    APPEND(&t, "{s}: {s}", f->instance_name, message);
+    deliver(f, status, category, bit, t.text);
+}
+
+void fmu_log_plain(const Fmu *f, Status status, const char *message) { deliver(f, status, NULL, 0, message); }
+
+/* SafeSlave._allows: whether `call` is allowed now; if not, say so (protocol.refusal). */
+static bool allows(const Fmu *f, Call call) {
+    if (ALLOWED[call] & BIT(f->core.mode))
+        return true;
+    Text t = {.len = 0};
+    APPEND(&t, "{s}{s} called in state '{s}': ", f->prefix, CALL_NAMES[call], MODE_NAMES[f->core.mode]);
+    if (ALLOWED[call] == 0) {
+        APPEND(&t, "allowed in no state; ignored");
+    } else {
+        APPEND(&t, "allowed only in state ");
+        const char *sep = "";
+        for (int m = 0; m < MODE_COUNT; m++)
+            if (ALLOWED[call] & BIT(m)) {
+                APPEND(&t, "{s}'{s}'", sep, MODE_NAMES[m]);
+                sep = " or ";
+            }
+        APPEND(&t, "; ignored");
+    }
+    fmu_log(f, STATUS_ERROR, t.text);
+    return false;
+}
+
+/* -- instances ----------------------------------------------------------------------------- */
+/* SafeSlave.__init__ (pythonfmu makes one at instantiation and at reset): start values, the
+ * first mode, the model's instantiation. */
+static int start(Fmu *f, ModelError *err) {
+    memcpy(f->slots, FMU_TABLES.starts, FMU_TABLES.n_slots * sizeof(Slot));
+    memset(f->model, 0, FMU_MODEL.size);
+    f->core.mode = MODE_INSTANTIATED;
+    f->core.time = 0.0;
+    f->core.init_failed = false;
+    f->core.init_error[0] = '\0';
+    f->bad_inputs = false;
+    return FMU_MODEL.instantiate ? FMU_MODEL.instantiate(f->model, f->slots, err) : 0;
+}
+
+static void fail_instantiation(const Host *host, const char *instance_name, const char *message) {
+    if (host->logger)
+        host->logger(host->env, instance_name, STATUS_FATAL, "logStatusFatal", message);
+}
+
+Fmu *fmu_instantiate(const char *instance_name, const char *prefix, const Host *host, bool logging_on) {
+    const char *name = instance_name ? instance_name : "";
+    Fmu *f = allocate(host, sizeof(Fmu));
+    if (f == NULL) {
+        fail_instantiation(host, name, "cannot allocate the instance");
+        return NULL;
+    }
+    f->host = *host;
+    f->prefix = prefix;
+    f->logging_on = logging_on;
+    f->last_successful_time = NAN;
+    f->instance_name = allocate(host, strlen(name) + 1);
+    f->slots = allocate(host, (FMU_TABLES.n_slots ? FMU_TABLES.n_slots : 1) * sizeof(Slot));
+    f->model = allocate(host, FMU_MODEL.size ? FMU_MODEL.size : 1);
+    if (f->instance_name == NULL || f->slots == NULL || f->model == NULL) {
+        fail_instantiation(host, name, "cannot allocate the instance");
+        fmu_free(f);
+        return NULL;
+    }
+    memcpy(f->instance_name, name, strlen(name) + 1);
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    if (start(f, &err)) {
+        Text t = {.len = 0};
+        APPEND(&t, "{s}: cannot instantiate: {s}", name, err.message);
+        fail_instantiation(host, name, t.text);
+        fmu_free(f);
+        return NULL;
+    }
+    return f;
+}
+
+void fmu_free(Fmu *f) {
+    if (f == NULL)
+        return;
+    Host host = f->host;
+    release(&host, f->instance_name);
+    release(&host, f->slots);
+    release(&host, f->model);
+    release(&host, f);
+}
+
+/* fmi2Reset: pythonfmu makes a new Python instance (the wrapper's logger and status stay). */
+Status fmu_reset(Fmu *f) {
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    if (start(f, &err)) {
+        fmu_log(f, STATUS_ERROR, err.message);
+        return STATUS_ERROR;
+    }
+    return STATUS_OK;
+}
+
+/* pythonfmu's fmi2SetDebugLogging: logging on or off, and the categories named (all if none). */
+void fmu_set_debug_logging(Fmu *f, bool on, size_t n, const char *const categories[]) {
+    static const char *const NAMES[] = {"logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal",
+                                        "logAll"};
+    f->logging_on = on;
+    f->categories_given = n > 0;
+    f->categories = 0;
+    for (size_t i = 0; i < n && categories; i++)
+        for (unsigned b = 0; b < 5; b++)
+            if (categories[i] && strcmp(categories[i], NAMES[b]) == 0)
+                f->categories |= 1u << b;
+}
+
+/* -- the lifecycle (SafeSlave) -------------------------------------------------------------- */
+Status fmu_setup_experiment(Fmu *f, double start_time) {
+    if (allows(f, CALL_SETUP_EXPERIMENT))
+        f->core.time = start_time;
+    return STATUS_OK;
+}
+
+Status fmu_enter_initialization_mode(Fmu *f) {
+    if (allows(f, CALL_ENTER_INITIALIZATION_MODE))
+        f->core.mode = MODE_INITIALIZATION;
+    return STATUS_OK;
+}
+
+Status fmu_exit_initialization_mode(Fmu *f) {
+    if (!allows(f, CALL_EXIT_INITIALIZATION_MODE))
+        return STATUS_OK;
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    if (FMU_MODEL.initialize(f->model, f->slots, &err)) {
+        f->core.init_failed = true;
+        memcpy(f->core.init_error, err.message, sizeof f->core.init_error);
+        Text t = {.len = 0};
+        APPEND(&t, "invalid parameters: {s}", err.message);
+        fmu_log(f, STATUS_ERROR, t.text);
+    } else {
+        f->core.init_failed = false;
+        f->core.init_error[0] = '\0';
+    }
+    f->core.mode = MODE_STEPPING;
+    return STATUS_OK;
+}
+
+Status fmu_terminate(Fmu *f) {
+    if (allows(f, CALL_TERMINATE))
+        f->core.mode = MODE_TERMINATED;
+    return STATUS_OK;
+}
+
+/* Variables._non_finite_inputs: "name = value, ..." of the inputs that are not finite. */
+static void non_finite_inputs(const Fmu *f, Text *t) {
+    const char *sep = "";
+    for (size_t i = 0; i < FMU_TABLES.n_variables; i++) {
+        const VarInfo *v = &FMU_TABLES.variables[i];
+        if (v->causality != CAUSALITY_INPUT || v->kind != SLOT_REAL)
+            continue;
+        for (unsigned k = 0; k < v->count; k++)
+            if (!isfinite(f->slots[v->slot + k].real)) {
+                APPEND(t, "{s}{s} = {r}", sep, v->name, f->slots[v->slot + k].real);
+                sep = ", ";
+            }
+    }
+}
+
+/* SafeSlave._refuse_step: why a doStep cannot run (FMI 2.0: the start time is known). */
+static void why_not(const Fmu *f, double t, double h, Text *out) {
+    if (!(ALLOWED[CALL_DO_STEP] & BIT(f->core.mode))) {
+        APPEND(out, "doStep called in state '{s}': the FMU must be initialised first "
+                    "(enterInitializationMode, exitInitializationMode)",
+               MODE_NAMES[f->core.mode]);
+    } else if (f->core.init_failed) {
+        APPEND(out, "cannot step: invalid parameters ({s})", f->core.init_error);
+    } else if (!(isfinite(h) && h > 0.0)) {
+        APPEND(out, "communicationStepSize = {r} s: must be finite and > 0", h);
+    } else if (f->bad_inputs) {
+        APPEND(out, "input ");
+        non_finite_inputs(f, out);
+        APPEND(out, ": must be finite");
+    } else {
+        APPEND(out, "currentCommunicationPoint = {r} s is not where the last step ended ({r} s)", t, f->core.time);
+    }
+}
+
+/* SafeSlave.do_step */
+Status fmu_do_step(Fmu *f, double t, double h) {
+    double scale = fabs(f->core.time) > 1.0 ? fabs(f->core.time) : 1.0; /* Python's max(1.0, abs(time)) */
+    Text why = {.len = 0};
+    if (!(ALLOWED[CALL_DO_STEP] & BIT(f->core.mode)) || f->core.init_failed || f->bad_inputs ||
+        !(0.0 < h && h < INFINITY) || !(fabs(t - f->core.time) <= 1e-9 * scale)) {
+        why_not(f, t, h, &why);
+    } else {
+        ModelError err = {.kind = ERR_NONE, .message = ""};
+        if (FMU_MODEL.step(f->model, f->slots, t, h, &err) == 0) {
+            f->core.time = t + h;
+            f->last_successful_time = t + h;
+            return STATUS_OK;
+        }
+        APPEND(&why, "{s}", err.message);
+    }
+    Text t2 = {.len = 0};
+    APPEND(&t2, "step at t = {r} s refused: {s}", t, why.text);
+    fmu_log(f, STATUS_ERROR, t2.text);
+    f->last_successful_time = t;
+    f->wants_to_terminate = true;
+    return STATUS_DISCARD;
+}
+
+/* -- variables (variables.py) -------------------------------------------------------------- */
+static const VarInfo *variable(uint32_t vr) {
+    for (size_t i = 0; i < FMU_TABLES.n_variables; i++)
+        if (FMU_TABLES.variables[i].vr == vr)
+            return &FMU_TABLES.variables[i];
+    return NULL;
+}
+
+/* A value as the Python's repr shows it (an int32 for an Integer, True/False for a Boolean). */
+static void shown(Text *t, SlotKind kind, const void *values, size_t i) {
+    if (kind == SLOT_REAL)
+        APPEND(t, "{r}", ((const double *)values)[i]);
+    else if (kind == SLOT_BOOLEAN)
+        APPEND(t, "{s}", ((const int *)values)[i] ? "True" : "False");
+    else
+        APPEND(t, "{d}", (long long)((const int32_t *)values)[i]);
+}
+
+static void store(Slot *slot, SlotKind kind, const void *values, size_t i) {
+    if (kind == SLOT_REAL)
+        slot->real = ((const double *)values)[i];
+    else if (kind == SLOT_BOOLEAN)
+        slot->boolean = ((const int *)values)[i] != 0;
+    else
+        slot->integer = ((const int32_t *)values)[i];
+}
+
+static void fetch(const Slot *slot, SlotKind kind, void *values, size_t i) {
+    if (kind == SLOT_REAL)
+        ((double *)values)[i] = slot->real;
+    else if (kind == SLOT_BOOLEAN)
+        ((int *)values)[i] = slot->boolean;
+    else
+        ((int32_t *)values)[i] = (int32_t)slot->integer;
+}
+
+static void fallback(SlotKind kind, void *values, size_t i) {
+    Slot none = {.integer = 0};
+    if (kind == SLOT_REAL)
+        none.real = NAN;
+    fetch(&none, kind, values, i);
+}
+
+/* Variables._describe */
+static void describe(Text *t, uint32_t vr, const VarInfo *v) {
+    if (v == NULL)
+        APPEND(t, "value reference {d} (no such variable)", (long long)(int32_t)vr);
+    else
+        APPEND(t, "{s} (value reference {d}, {s})", v->name, (long long)(int32_t)vr, v->type_name);
+}
+
+/* Variables._get and _get_each: the values, and for a value reference of another type (or none)
+ * the fallback and one error naming them all. */
+Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, void *values) {
+    bool bad = false;
+    for (size_t i = 0; i < n; i++) {
+        const VarInfo *v = variable(vr[i]);
+        if (v != NULL && v->kind == kind && v->causality != CAUSALITY_INDEPENDENT) {
+            fetch(&f->slots[v->slot], kind, values, i);
+        } else {
+            fallback(kind, values, i);
+            bad = true;
+        }
+    }
+    if (!bad)
+        return STATUS_OK;
+    Text t = {.len = 0};
+    APPEND(&t, "{s}Get{s} on ", f->prefix, type);
+    const char *sep = "";
+    for (size_t i = 0; i < n; i++) {
+        const VarInfo *v = variable(vr[i]);
+        if (v == NULL || v->kind != kind) {
+            APPEND(&t, "{s}", sep);
+            describe(&t, vr[i], v);
+            sep = ", ";
+        }
+    }
+    const char *none = kind == SLOT_REAL ? "nan" : kind == SLOT_BOOLEAN ? "False" : "0"; /* variables._FALLBACK */
+    APPEND(&t, ": wrong type; {s} returned for each", none);
+    fmu_log(f, STATUS_ERROR, t.text);
+    return STATUS_OK;
+}
+
+/* Variables._set_one */
+static void set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const void *values, size_t i) {
+    const VarInfo *v = variable(vr);
+    Text t = {.len = 0}, value = {.len = 0};
+    shown(&value, kind, values, i);
+    if (v == NULL) {
+        APPEND(&t, "{s}Set{s}: value reference {d} is not a variable of this FMU; value {s} ignored", f->prefix, type,
+               (long long)(int32_t)vr, value.text);
+    } else if (v->kind != kind) {
+        APPEND(&t, "{s}Set{s} on {s} (value reference {d}), which is {s}: wrong type, value {s} ignored; use {s}Set{s}",
+               f->prefix, type, v->name, (long long)(int32_t)vr, v->type_name, value.text, f->prefix, v->type_name);
+    } else if (!(SETTABLE[v->causality] & BIT(f->core.mode))) {
+        if (v->causality == CAUSALITY_INPUT)
+            APPEND(&t, NOT_SETTABLE[v->causality], v->name, MODE_NAMES[f->core.mode], value.text);
+        else
+            APPEND(&t, NOT_SETTABLE[v->causality], v->name, value.text);
+    } else {
+        store(&f->slots[v->slot], kind, values, i);
+        return;
+    }
+    fmu_log(f, STATUS_ERROR, t.text);
+}
+
+/* Variables._check_inputs: whether an input is not finite (stored; the next doStep refuses). */
+static void check_inputs(Fmu *f) {
+    f->bad_inputs = false;
+    for (size_t i = 0; i < FMU_TABLES.n_variables; i++) {
+        const VarInfo *v = &FMU_TABLES.variables[i];
+        if (v->causality == CAUSALITY_INPUT && v->kind == SLOT_REAL)
+            for (unsigned k = 0; k < v->count; k++)
+                if (!isfinite(f->slots[v->slot + k].real))
+                    f->bad_inputs = true;
+    }
+}
+
+Status fmu_set(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, const void *values) {
+    for (size_t i = 0; i < n; i++)
+        set_one(f, vr[i], kind, type, values, i);
+    check_inputs(f);
+    return STATUS_OK;
+}
+
+/* Fmi2Dialect.get_string: this FMU has no String variables. */
+static void vr_list(Text *t, const uint32_t vr[], size_t n) {
+    APPEND(t, "[");
+    for (size_t i = 0; i < n; i++)
+        APPEND(t, "{s}{d}", i ? ", " : "", (long long)(int32_t)vr[i]);
+    APPEND(t, "]");
+}
+
+Status fmu_get_string(Fmu *f, const uint32_t vr[], size_t n, const char *values[]) {
+    Text t = {.len = 0};
+    APPEND(&t, "getString: value references ");
+    vr_list(&t, vr, n);
+    APPEND(&t, ": this FMU has no String variables");
+    fmu_log(f, STATUS_ERROR, t.text);
+    for (size_t i = 0; i < n; i++)
+        values[i] = "";
+    return STATUS_OK;
+}
+
+Status fmu_set_string(Fmu *f, const uint32_t vr[], size_t n) {
+    Text t = {.len = 0};
+    APPEND(&t, "setString: value references ");
+    vr_list(&t, vr, n);
+    APPEND(&t, ": this FMU has no String variables; ignored");
+    fmu_log(f, STATUS_ERROR, t.text);
+    return STATUS_OK;
+}
+
+/* -- FMU states (state.py): one block, a header and the bytes of the instance's state ------- */
+static size_t state_size(void) {
+    return sizeof(FmuStateHeader) + FMU_TABLES.n_slots * sizeof(Slot) + FMU_MODEL.size;
+}
+
+static uint64_t token_hash(void) {
+    uint64_t h = 14695981039346656037ULL; /* FNV-1a */
+    for (const char *c = FMU_TABLES.token; *c; c++)
+        h = (h ^ (unsigned char)*c) * 1099511628211ULL;
+    return h;
+}
+
+static uint64_t layout(void) { return ((uint64_t)FMU_TABLES.n_slots << 32) ^ (uint64_t)FMU_MODEL.size; }
+
+static Slot *state_slots(FmuStateHeader *s) { return (Slot *)(void *)((char *)s + sizeof(FmuStateHeader)); }
+
+static void *state_model(FmuStateHeader *s) {
+    return (char *)s + sizeof(FmuStateHeader) + FMU_TABLES.n_slots * sizeof(Slot);
+}
+
+static bool ours(const void *state) {
+    const FmuStateHeader *s = state;
+    return s != NULL && memcmp(s->magic, STATE_MAGIC, sizeof STATE_MAGIC) == 0 && s->size == state_size();
+}
+
+/* StateStore._get_fmu_state: a new state, or the one given written over. */
+Status fmu_get_state(Fmu *f, void **state) {
+    FmuStateHeader *s = ours(*state) ? *state : allocate(&f->host, state_size());
+    if (s == NULL) {
+        fmu_log(f, STATUS_ERROR, "getFMUstate: cannot allocate the state");
+        return STATUS_ERROR;
+    }
+    memcpy(s->magic, STATE_MAGIC, sizeof STATE_MAGIC);
+    s->size = state_size();
+    s->token = token_hash();
+    s->layout = layout();
+    s->valid = true;
+    s->invalid[0] = '\0';
+    s->core = f->core;
+    memcpy(state_slots(s), f->slots, FMU_TABLES.n_slots * sizeof(Slot));
+    memcpy(state_model(s), f->model, FMU_MODEL.size);
+    *state = s;
+    return STATUS_OK;
+}
+
+/* StateStore._set_fmu_state: a state is taken whole, or not at all (then logged). */
+Status fmu_set_state(Fmu *f, const void *state) {
+    FmuStateHeader *s = (FmuStateHeader *)(uintptr_t)state;
+    if (!ours(s) || !s->valid) {
+        Text t = {.len = 0};
+        APPEND(&t, "setFMUstate: not a state of this FMU ({q}); state not (fully) restored",
+               ours(s) ? s->invalid : "no state of a native FMU");
+        fmu_log(f, STATUS_ERROR, t.text);
+        return STATUS_OK;
+    }
+    f->core = s->core;
+    memcpy(f->slots, state_slots(s), FMU_TABLES.n_slots * sizeof(Slot));
+    memcpy(f->model, state_model(s), FMU_MODEL.size);
+    check_inputs(f);
+    return STATUS_OK;
+}
+
+Status fmu_free_state(Fmu *f, void **state) {
+    if (state && *state) {
+        release(&f->host, *state);
+        *state = NULL;
+    }
+    return STATUS_OK;
+}
+
+Status fmu_state_size(Fmu *f, const void *state, size_t *size) {
+    (void)f;
+    (void)state;
+    *size = state_size();
+    return STATUS_OK;
+}
+
+Status fmu_serialize_state(Fmu *f, const void *state, char bytes[], size_t size) {
+    if (!ours(state) || size < state_size()) {
+        fmu_log(f, STATUS_ERROR, ours(state) ? "serializeFMUstate: the buffer is smaller than the state's size"
+                                             : "serializeFMUstate: not a state of this FMU");
+        return STATUS_ERROR;
+    }
+    memcpy(bytes, state, state_size());
+    return STATUS_OK;
+}
+
+/* Why the bytes of a state are no state of this FMU (NULL: they are): checked whole before any of
+ * it is taken, as state._checked does. */
+static const char *unreadable(const FmuStateHeader *s, size_t size, ModelError *err) {
+    if (size != state_size() || memcmp(s->magic, STATE_MAGIC, sizeof STATE_MAGIC) != 0)
+        return "cannot deserialize the FMU state: not the bytes of a native FMU's state of this size";
+    if (s->token != token_hash() || s->layout != layout())
+        return "cannot deserialize the FMU state: a state of another FMU or build";
+    unsigned char valid, failed; /* bools from bytes: read as bytes */
+    memcpy(&valid, &s->valid, 1);
+    memcpy(&failed, &s->core.init_failed, 1);
+    if (valid != 1 || failed > 1 || (unsigned)s->core.mode >= MODE_COUNT ||
+        !memchr(s->core.init_error, 0, MODEL_MESSAGE_SIZE))
+        return "cannot deserialize the FMU state: its mode or messages are no instance's";
+    if (FMU_MODEL.check && FMU_MODEL.check(state_model((FmuStateHeader *)(uintptr_t)s), err))
+        return err->message;
+    return NULL;
+}
+
+/* Each Boolean's slot from bytes made a bool (any byte but 0 is true). */
+static void booleans(Slot *slots) {
+    for (size_t i = 0; i < FMU_TABLES.n_variables; i++) {
+        const VarInfo *v = &FMU_TABLES.variables[i];
+        if (v->kind == SLOT_BOOLEAN && v->causality != CAUSALITY_INDEPENDENT) {
+            unsigned char byte;
+            memcpy(&byte, &slots[v->slot], 1);
+            slots[v->slot].boolean = byte != 0;
+        }
+    }
+}
+
+/* StateStore._fmu_state_from_bytes: a state, or one that says why it is none (never a failure). */
+Status fmu_deserialize_state(Fmu *f, const char bytes[], size_t size, void **state) {
+    FmuStateHeader *s = allocate(&f->host, state_size());
+    if (s == NULL) {
+        fmu_log(f, STATUS_ERROR, "deSerializeFMUstate: cannot allocate the state");
+        return STATUS_ERROR;
+    }
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    const char *why = size >= sizeof(FmuStateHeader) ? NULL : "cannot deserialize the FMU state: too few bytes";
+    if (why == NULL) {
+        memcpy(s, bytes, size < state_size() ? size : state_size());
+        why = unreadable(s, size, &err);
+    }
+    if (why != NULL) {
+        Text t = {.len = 0};
+        APPEND(&t, "{s}", why);
+        memset(s, 0, state_size());
+        memcpy(s->invalid, t.text, t.len + 1 < sizeof s->invalid ? t.len + 1 : sizeof s->invalid - 1);
+    }
+    memcpy(s->magic, STATE_MAGIC, sizeof STATE_MAGIC);
+    s->size = state_size();
+    s->valid = why == NULL;
+    booleans(state_slots(s));
+    *state = s;
+    return STATUS_OK;
+}
