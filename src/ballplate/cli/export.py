@@ -23,6 +23,15 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from ..analysis.case import fmu_folder
     from ..fmu.build import build_fmus
 
+    if args.native:
+        if args.fmi != 2:
+            raise ValueError("--native: the native FMUs are FMI 2.0 only (--fmi 2)")
+        from ..fmu.cbuild import build_natives
+
+        for model, path in build_natives(args.build_dir, quiet=False).items():
+            print(f"{model}: {path}")
+        return OK
+
     for model, path in build_fmus(
         fmu_folder(args.build_dir, args.fmi),
         force=args.force,
@@ -99,6 +108,12 @@ def _add_build(sub) -> None:
         action="store_true",
         help="make FMUs that run in a Python 3.11+ of the host instead (smaller; needsExecutionTool=true); "
         "also what the build makes, with a warning, when its Python has no shared libpython",
+    )
+    p.add_argument(
+        "--native",
+        action="store_true",
+        help="build the native FMUs instead (FMI 2.0; the model in C, no Python): BUILD_DIR/native/MODEL.fmu, "
+        "of each model whose C adapter exists; needs the ziglang package (or BALLPLATE_CC)",
     )
     p.set_defaults(func=_cmd_build)
 

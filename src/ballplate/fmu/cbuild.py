@@ -1,0 +1,177 @@
+"""Building the native FMUs: FMI 2.0 co-simulation FMUs whose binary is the C model (src/ballplate/cmodel/)
+under the FMU core in C, no Python inside or needed.
+
+A native FMU is the pythonfmu FMU's twin: the same model description (every variable's name, value
+reference, causality, variability, initial, start, unit and description, the units, the log
+categories, the model structure), but for its generationTool and guid, and a binary
+`binaries/linux64/MODEL.so` linked from
+- the core: `fmi2.c` (the FMI 2.0 functions) over `fmu.c` (fmu.h: modes, variables, messages, states);
+- the model adapter `ADAPTERS[model]` (`plant_fmu.c`), which defines FMU_MODEL;
+- the variable tables, generated at build time by ctables from the model description and the
+  adapter script's `PARTS` (tables.c and generated.h, in the build's temporary folder);
+- the C model files the adapter needs: every `name.c` beside a `"name.h"` that the adapter
+  includes, directly or through those headers and sources (so an adapter is one file: what it
+  includes decides what is linked).
+The standard's headers are fmu/native/vendor/fmi's. The compiler is toolchain.py's (zig cc for
+x86_64-linux-gnu.2.17), so the binary needs libc and libm of glibc 2.17 or newer, and nothing else
+(toolchain.audit checks it; documentation/externalDependencies.txt says so).
+
+The pythonfmu FMU is built first if missing or stale (build.build_fmus into the same build folder):
+its model description is the native one's source. The guid is a digest of everything that decides
+the native FMU (that model description without its guid, the C sources, the flags, the
+toolchain), so that the same sources give the same FMU bytes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import re
+import tempfile
+import time
+import uuid
+import zipfile
+from pathlib import Path
+
+from . import build, ctables, native, toolchain
+
+FOLDER = "native"  # under the build folder: BUILD_DIR/native/MODEL.fmu
+ADAPTERS = {"BallPlatePlant": "plant_fmu.c", "TimeStateController": "timestate_fmu.c"}  # model -> its C adapter
+CORE = ("fmi2.c", "fmu.c")
+GENERATION_TOOL = "ballplate native (C model, FMI 2.0 core in C)"
+PLATFORM = "linux64"
+DEPENDENCIES = (
+    "This FMU is native: its binary (binaries/linux64/{model}.so) is the model in C and needs only the C library "
+    "of x86_64 Linux, glibc 2.17 or newer: libc.so.6 and libm.so.6 (symbol versions up to GLIBC_{glibc}). "
+    "No Python, no C++ runtime, nothing else.\nBinaries: binaries/linux64 only.\n"
+)
+_INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.MULTILINE)
+
+
+class NativeBuildError(build.BuildError):
+    """A native FMU could not be built (no toolchain, a source that did not compile, a binary that
+    needs more than libc and libm of glibc 2.17)."""
+
+
+def available(model: str, cmodel: Path = toolchain.CMODEL) -> bool:
+    """Whether the C adapter of `model` exists (the controller's comes later)."""
+    return model in ADAPTERS and (cmodel / ADAPTERS[model]).is_file()
+
+
+def model_sources(adapter: Path) -> tuple[list[Path], list[str]]:
+    """The C model files an adapter needs (every name.c of a "name.h" it includes, transitively
+    through those headers and sources) and the model headers it includes itself (for the tables), in
+    the order first met."""
+    cmodel = adapter.parent
+    own = [h for h in _INCLUDE.findall(adapter.read_text()) if h not in ("fmu.h", "generated.h")]
+    sources, seen, todo = [], set(), [adapter]
+    while todo:
+        for header in _INCLUDE.findall(todo.pop(0).read_text()):
+            if header in seen or not (cmodel / header).is_file():
+                continue
+            seen.add(header)
+            todo.append(cmodel / header)
+            source = cmodel / header.replace(".h", ".c")
+            if source.is_file() and source.name not in CORE:
+                sources.append(source)
+                todo.append(source)
+    return sources, own
+
+
+def _parts(model: str):
+    script = Path(build.FMUS[model]).stem
+    return importlib.import_module(f"ballplate.fmu.adapters.{script}").PARTS
+
+
+def native_description(python_xml: bytes, guid: str) -> bytes:
+    """The pythonfmu FMU's model description with the native FMU's generationTool and guid."""
+    text = python_xml.decode("utf-8")
+    text, n_tool = re.subn(r'generationTool="[^"]*"', f'generationTool="{GENERATION_TOOL}"', text, count=1)
+    text, n_guid = re.subn(r'guid="[^"]*"', f'guid="{guid}"', text, count=1)
+    if n_tool != 1 or n_guid != 1:
+        raise NativeBuildError("the pythonfmu model description has no generationTool or guid to replace")
+    return text.encode("utf-8")
+
+
+def _guid(python_xml: bytes, files: list[Path], tc: toolchain.Toolchain) -> str:
+    h = hashlib.sha256(re.sub(rb'guid="[^"]*"|generationDateAndTime="[^"]*"', b"", python_xml))
+    for path in files:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    h.update(" ".join([*tc.command[1:], *toolchain.FLAGS, toolchain.LINUX_X86_64]).encode())
+    h.update(Path(__file__).read_bytes())
+    return str(uuid.UUID(bytes=h.digest()[:16], version=4))
+
+
+def _python_description(model: str, build_dir: Path) -> bytes:
+    """The model description of the pythonfmu FMU of `model` in build_dir (built first if missing or stale)."""
+    fmus = build.build_fmus(build_dir, fmi=2)
+    with zipfile.ZipFile(fmus[model]) as z:
+        return z.read("modelDescription.xml")
+
+
+def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: bool = True) -> Path:
+    """Build BUILD_DIR/native/MODEL.fmu, the native FMU of `model`; its path. NativeBuildError if it
+    cannot be built (one line: what is missing, or the compiler's output)."""
+    build_dir = Path(build_dir)
+    if not available(model):
+        raise NativeBuildError(f"{model}: no C adapter cmodel/{ADAPTERS.get(model, '?')} yet")
+    try:
+        tc = toolchain.find_toolchain()
+    except toolchain.ToolchainError as exc:
+        raise NativeBuildError(str(exc)) from None
+    started = time.perf_counter()
+    adapter = toolchain.CMODEL / ADAPTERS[model]
+    sources, headers = model_sources(adapter)
+    core = [toolchain.CMODEL / name for name in CORE]
+    header_files = sorted(toolchain.CMODEL.glob("*.h"))
+    python_xml = _python_description(model, build_dir)
+    guid = _guid(python_xml, [*core, adapter, *sources, *header_files, Path(ctables.__file__)], tc)
+    xml = native_description(python_xml, guid)
+    parts = _parts(model)
+    out = build_dir / FOLDER / f"{model}.fmu"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="ballplate_native_") as tmp:
+        tmp = Path(tmp)
+        (tmp / "tables.c").write_text(ctables.generate(model, xml, parts, tuple(headers)))
+        (tmp / "generated.h").write_text(ctables.prototypes(parts, tuple(headers)))
+        binary = tmp / f"{model}.so"
+        try:
+            toolchain.compile_c(
+                [*core, adapter, *sources, tmp / "tables.c"],
+                binary,
+                include_dirs=[tmp, toolchain.CMODEL, native.FMI_HEADERS],
+                toolchain=tc,
+            )
+        except toolchain.ToolchainError as exc:
+            raise NativeBuildError(f"{model}: {exc}") from None
+        problems = toolchain.audit(binary)
+        if problems:
+            raise NativeBuildError(f"{model}: the binary {'; '.join(problems)}")
+        glibc = ".".join(map(str, max(toolchain.elf_needs(binary).glibc_versions(), default=(2, 2, 5))))
+        _zip(out, model, xml, binary.read_bytes(), DEPENDENCIES.format(model=model, glibc=glibc))
+    if not quiet:
+        print(f"built {out} (native, {out.stat().st_size / 1e3:.0f} kB, {time.perf_counter() - started:.1f} s)")
+    return out
+
+
+def _zip(out: Path, model: str, xml: bytes, binary: bytes, dependencies: str) -> None:
+    built = out.with_name(f"{out.stem}.tmp.fmu")  # renamed into place only when complete
+    with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED, compresslevel=9) as z:
+        for name, data, mode in (
+            ("modelDescription.xml", xml, 0o644),
+            (build.DEPENDENCIES_NAME, dependencies.encode(), 0o644),
+            (f"binaries/{PLATFORM}/{model}.so", binary, 0o755),
+        ):
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))  # fixed dates: the same bytes every build
+            info.compress_type, info.external_attr = zipfile.ZIP_DEFLATED, mode << 16
+            z.writestr(info, data, compresslevel=9)
+    built.replace(out)
+
+
+def build_natives(build_dir: Path | str = build.DEFAULT_DEST, quiet: bool = True) -> dict[str, Path]:
+    """Build the native FMU of every model whose C adapter exists; model -> path."""
+    return {m: build_native(m, build_dir, quiet) for m in build.FMUS if available(m)}
+
+
+__all__ = ["ADAPTERS", "FOLDER", "NativeBuildError", "available", "build_native", "build_natives", "model_sources"]
