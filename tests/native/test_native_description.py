@@ -1,0 +1,72 @@
+"""The native plant FMU is the pythonfmu plant's twin on paper: the same model description but for
+its generationTool and guid, the files of a native FMU and no others, a guid its binary checks."""
+
+import re
+import zipfile
+
+import pytest
+from fmpy import read_model_description
+
+from ballplate.fmu import cbuild
+from helpers.fmu import _callbacks
+
+ATTRIBUTES = ("name", "valueReference", "causality", "variability", "initial", "start", "unit", "description")
+
+
+def variables(fmu: str) -> list[tuple]:
+    md = read_model_description(fmu)
+    return [(*(getattr(v, a) for a in ATTRIBUTES), v.type) for v in md.modelVariables]
+
+
+def xml(fmu: str) -> str:
+    with zipfile.ZipFile(fmu) as z:
+        return z.read("modelDescription.xml").decode("utf-8")
+
+
+def test_every_variable_is_declared_as_the_pythonfmu_plant_declares_it(plants):
+    python, native = variables(plants["pythonfmu"]), variables(plants["native"])
+    assert len(native) == 46
+    assert [v[0] for v in native] == [v[0] for v in python]  # names, in the same order
+    assert native == python
+
+
+def test_the_model_description_differs_from_the_pythonfmu_one_only_in_generation_tool_and_guid(plants):
+    python, native = xml(plants["pythonfmu"]), xml(plants["native"])
+    tool, guid = (re.search(rf'{a}="([^"]*)"', native).group(1) for a in ("generationTool", "guid"))
+    assert tool == cbuild.GENERATION_TOOL
+    assert guid != re.search(r'guid="([^"]*)"', python).group(1)
+    assert re.search(r'generationTool="([^"]*)"', python).group(1) != tool
+    assert native == re.sub(r'generationTool="[^"]*"', f'generationTool="{tool}"', python, count=1).replace(
+        re.search(r'guid="([^"]*)"', python).group(1), guid, 1
+    )
+
+
+def test_the_fmu_holds_its_description_dependencies_and_one_linux64_binary(plants):
+    with zipfile.ZipFile(plants["native"]) as z:
+        names = sorted(z.namelist())
+        dependencies = z.read("documentation/externalDependencies.txt").decode()
+    assert names == [
+        "binaries/linux64/BallPlatePlant.so",
+        "documentation/externalDependencies.txt",
+        "modelDescription.xml",
+    ]
+    assert "libc.so.6 and libm.so.6" in dependencies and "No Python" in dependencies
+
+
+def test_the_binary_refuses_an_instantiation_with_the_pythonfmu_plants_guid_and_says_why(plants):
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    log = []
+    md = read_model_description(plants["native"])
+    python_guid = read_model_description(plants["pythonfmu"]).guid
+    fmu = FMU2Slave(
+        guid=python_guid, unzipDirectory=extract(plants["native"]), modelIdentifier="BallPlatePlant", instanceName="i"
+    )
+    callbacks = _callbacks(log.append)
+    with pytest.raises(Exception, match="instantiate"):
+        fmu.instantiate(callbacks=callbacks, loggingOn=False)
+    assert log == [(4, "fmi2Instantiate: the GUID is not this FMU's (its modelDescription.xml has it)")]
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=fmu.unzipDirectory, modelIdentifier="BallPlatePlant", instanceName="i")
+    fmu.instantiate(callbacks=callbacks, loggingOn=False)  # its own guid: an instance
+    fmu.freeInstance()
