@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 from fmpy.util import read_csv
-from test_cli_fuzz import run_main  # cli.main in a folder: its exit code, stdout and stderr
+from test_cli_fuzz import commands, run_main  # each command's parser; cli.main in a folder: exit code, stdout, stderr
 
 
 def ballplate(*args, cwd=None):
@@ -62,6 +62,26 @@ def test_help_lists_every_option(command, words):
     assert proc.returncode == 0
     for w in words:
         assert w in proc.stdout, w
+
+
+# `ballplate ARGS` as `python -m ballplate` runs it, then one more line: whether numpy was imported
+HELP_IMPORTS = """import runpy, sys
+sys.argv = ["ballplate", *sys.argv[1:]]
+try:
+    runpy.run_module("ballplate", run_name="__main__", alter_sys=True)
+except SystemExit as exc:
+    code = exc.code
+print(f"exit {code}, numpy imported: {'numpy' in sys.modules}")
+"""
+
+
+@pytest.mark.parametrize("command", [None, *commands()])
+def test_help_imports_no_numpy(command):
+    """--help builds every parser (their ranges, the built-in sweeps' and figures' names) and answers at once."""
+    args = [command, "--help"] if command else ["--help"]
+    proc = subprocess.run([sys.executable, "-c", HELP_IMPORTS, *args], capture_output=True, text=True, timeout=120)
+    assert proc.stdout.startswith("usage: ballplate"), proc.stderr
+    assert proc.stdout.splitlines()[-1] == "exit 0, numpy imported: False"
 
 
 def test_simulate_runs_the_paper_case_end_to_end(fmus, tmp_path):
@@ -246,6 +266,30 @@ def spy(monkeypatch, module, name: str, result=None, call: bool = False) -> list
 
     monkeypatch.setattr(module, name, watch)
     return seen
+
+
+BUILDING = (  # what `simulate` says before it builds the FMUs into b/
+    r"simulate: building BallPlatePlant.fmu and TimeStateController.fmu "
+    r"\((self-contained|host-Python), FMI 2.0\) into b"
+)
+
+
+def test_a_command_that_builds_the_fmus_says_so_in_one_line_on_stderr_before_it_builds(monkeypatch, tmp_path):
+    from ballplate.fmu import build
+
+    seen = spy(monkeypatch, build, "_build_one", call=True)
+    argv = ["simulate", "--stop-time", "0.001", "--no-plot", "--build-dir", "b", "--out", "run.csv"]
+    code, out, err = run_main(argv, tmp_path)
+    assert code == 3, err
+    assert len(seen) == 2 and re.fullmatch(rf"(ballplate: warning: .*\n)?{BUILDING}\n", seen[0][0]), seen[0][0]
+    assert err == seen[0][0]  # the one line, said before the first FMU was built; nothing after it
+    assert out.startswith("<built-in paper>: gauss-seidel, h = 0.001 s, 1 steps to t = 0.001 s\n")  # stdout: the run's
+
+
+def test_a_command_whose_fmus_are_up_to_date_says_nothing_of_a_build(fmus, tmp_path):
+    build_dir = str(Path(fmus["BallPlatePlant"]).parent)
+    code, out, err = run_main(["simulate", "--stop-time", "0.001", "--no-plot", "--build-dir", build_dir], tmp_path)
+    assert code == 3 and err == "" and "csv: results/paper.csv" in out
 
 
 def test_export_ssp_of_a_scenario_names_the_ssp_after_it(monkeypatch, tmp_path):

@@ -10,6 +10,7 @@ measurements interleaved, so that the ratios hold on a noisy shared machine:
 3. in-process: the library's reference loop (plant + controller, no FMI), paper case;
 4. co-simulation: our master with our two FMUs, paper case, ratio to (3);
 5. cold start: `ballplate simulate` on the paper case in a fresh process, split into phases;
+6. one plan of the scheduled family at each prediction horizon (bench_plan.py);
 and fmpy's `simulate_fmu` on the plant FMU alone, for comparison.
 
 Per-step figures are for the active part of the paper case (the first 10 s, before the
@@ -29,8 +30,9 @@ import time
 import zipfile
 from pathlib import Path
 
+from . import bench_plan
 from .bench_floor import build_passthrough, floor_us, pass_system
-from .case import PLANT
+from .roles import PLANT
 
 
 def master_us(comps, conns, n_steps: int, h: float = 1e-3, order=None) -> float:
@@ -177,6 +179,8 @@ def run(
         out(f"{name:<{width}}  {value:>14}  {ratio}")
     _print_cold(cold_med, cold, plot, out)
     figures = _print_builds(builds, instantiation, out)
+    for line in bench_plan.lines(repeats=1):  # the scheduler's one plan per excursion, by horizon
+        out(line)
     return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures}
 
 
@@ -185,11 +189,12 @@ def _measure(
 ) -> tuple[dict[str, list[float]], list[dict[str, float]], dict[str, dict], dict[str, float | None]]:
     """The samples of `run`, interleaved after a warm-up: µs per step of each loop (`repeats` each),
     the phases (s) of `cold` cold starts, the build figures and the cold instantiation (s) per kind."""
+    from ..cosim.scenario import resolve
     from ..fmu.build import build_fmus
-    from .case import paper_scenario
+    from .builtin import load_scenario
 
-    ours = build_fmus(build_dir)
-    sc = paper_scenario(build_dir)
+    ours = build_fmus(build_dir)  # built once: the paper case runs on these
+    sc = resolve(load_scenario(), ours)
     samples: dict[str, list[float]] = {k: [] for k in ("floor", "master_pass", "in_process", "cosim", "simulate_fmu")}
     with tempfile.TemporaryDirectory(prefix="ballplate_bench_") as tmp:
         tmp = Path(tmp)
@@ -287,7 +292,7 @@ def sweep_memory(
     memory every `every` runs; returns (runs done, worker MB, child MB) rows."""
     from . import sweep as sweeps
 
-    sw = sweeps.load(sweeps.BUILTIN / "robustness.toml")
+    sw = sweeps.load("robustness")
     base, data = sweeps.prepare(sw, build_dir)
     marks = []
     t0 = time.perf_counter()

@@ -12,9 +12,10 @@ from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..analysis import runlimits
-from ..analysis.runlimits import MAX_STEPS, PLOT_SUFFIXES
-from ..analysis.sweep_files import BUILTIN, builtin_names
+from ..analysis import builtin_sweeps
+from ..analysis.outputs import PLOT_SUFFIXES
+from ..cosim import options
+from ..cosim.options import MAX_STEPS
 from .exits import BAD_COMMAND_LINE
 
 __all__ = ["DEFAULT_BUILD", "MAX_STEPS", "PLOT_SUFFIXES", "Number", "Parser", "Whole"]
@@ -214,12 +215,12 @@ def output_folder(value: str) -> str:
 
 def sweep_file(value: str) -> str:
     """argparse type: a sweep file, or the name of a built-in sweep."""
-    if value and not Path(value).suffix and (BUILTIN / f"{value}.toml").is_file():
+    if value and not Path(value).suffix and (builtin_sweeps.FOLDER / f"{value}.toml").is_file():
         return value
     try:
         return input_file(value)
     except argparse.ArgumentTypeError:
-        names = ", ".join(builtin_names())
+        names = ", ".join(builtin_sweeps.names())
         raise argparse.ArgumentTypeError(f"{value!r}: no such file nor built-in sweep ({names})") from None
 
 
@@ -231,7 +232,7 @@ def animation_file(value: str) -> str:
 def check_steps(stop_time: float, step: float, start_time: float = 0.0) -> None:
     """A run of at least one and at most MAX_STEPS steps of `step` s from start_time to stop_time (s);
     else ValueError naming both options, --stop-time and --step."""
-    runlimits.check_steps(stop_time, step, start_time, stop_name="--stop-time", step_name="--step")
+    options.check_steps(stop_time, step, start_time, stop_name="--stop-time", step_name="--step")
 
 
 def add_fmi(p: argparse.ArgumentParser) -> None:
