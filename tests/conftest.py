@@ -82,5 +82,7 @@ def fmus3(tmp_path_factory):
     """Both FMUs as FMI 3.0 FMUs (pythonfmu3), built once per test session into a temporary folder."""
     from ballplate.fmu.build import build_fmus
 
-    paths = build_fmus(tmp_path_factory.mktemp("fmus3"), fmi=3)
+    paths = build_fmus(
+        tmp_path_factory.mktemp("fmus3") / "fmi3", fmi=3
+    )  # BUILD_DIR/fmi3, as `ballplate build` puts them
     return {name: str(path) for name, path in paths.items()}

@@ -21,6 +21,18 @@ def native_fmus(fmus) -> dict[str, str]:
 
 
 @pytest.fixture(scope="session")
+def native_fmus3(fmus3) -> dict[str, str]:
+    """model -> the native FMI 3.0 FMU of every model whose C adapter exists, built beside the session's
+    pythonfmu3 FMUs (BUILD_DIR/fmi3: BUILD_DIR/native/fmi3/MODEL.fmu)."""
+    try:
+        toolchain.find_toolchain()
+    except toolchain.ToolchainError as exc:
+        pytest.skip(str(exc))
+    built = cbuild.build_natives(Path(fmus3["BallPlatePlant"]).parent.parent, fmi=3)
+    return {model: str(path) for model, path in built.items()}
+
+
+@pytest.fixture(scope="session")
 def plants(fmus, native_fmus) -> dict[str, str]:
     """The plant of each kind: "pythonfmu" and "native" -> its FMU."""
     return {"pythonfmu": fmus["BallPlatePlant"], "native": native_fmus["BallPlatePlant"]}

@@ -33,7 +33,7 @@ def test_every_variable_is_declared_as_the_pythonfmu_plant_declares_it(plants):
 def test_the_model_description_differs_from_the_pythonfmu_one_only_in_generation_tool_and_guid(plants):
     python, native = xml(plants["pythonfmu"]), xml(plants["native"])
     tool, guid = (re.search(rf'{a}="([^"]*)"', native).group(1) for a in ("generationTool", "guid"))
-    assert tool == cbuild.GENERATION_TOOL
+    assert tool == cbuild.GENERATION_TOOL.format(fmi=2)
     assert guid != re.search(r'guid="([^"]*)"', python).group(1)
     assert re.search(r'generationTool="([^"]*)"', python).group(1) != tool
     assert native == re.sub(r'generationTool="[^"]*"', f'generationTool="{tool}"', python, count=1).replace(

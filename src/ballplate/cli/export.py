@@ -24,11 +24,9 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from ..fmu.build import build_fmus
 
     if args.native:
-        if args.fmi != 2:
-            raise ValueError("--native: the native FMUs are FMI 2.0 only (--fmi 2)")
         from ..fmu.cbuild import build_natives
 
-        for model, path in build_natives(args.build_dir, quiet=False).items():
+        for model, path in build_natives(args.build_dir, quiet=False, fmi=args.fmi).items():
             print(f"{model}: {path}")
         return OK
 
@@ -112,8 +110,9 @@ def _add_build(sub) -> None:
     p.add_argument(
         "--native",
         action="store_true",
-        help="build the native FMUs instead (FMI 2.0; the model in C, no Python): BUILD_DIR/native/MODEL.fmu, "
-        "of each model whose C adapter exists; needs the ziglang package (or BALLPLATE_CC)",
+        help="build the native FMUs instead (the model in C, no Python): BUILD_DIR/native/MODEL.fmu (--fmi 3: "
+        "BUILD_DIR/native/fmi3/MODEL.fmu), of each model whose C adapter exists; needs the ziglang package (or "
+        "BALLPLATE_CC)",
     )
     p.set_defaults(func=_cmd_build)
 

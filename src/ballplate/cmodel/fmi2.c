@@ -104,37 +104,37 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     REQUIRE(c);
-    return (fmi2Status)fmu_get(COMPONENT(c), vr, nvr, SLOT_REAL, "Real", value);
+    return (fmi2Status)fmu_get(COMPONENT(c), vr, nvr, SLOT_REAL, "Real", value, nvr);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     REQUIRE(c);
-    return (fmi2Status)fmu_get(COMPONENT(c), vr, nvr, SLOT_INTEGER, "Integer", value);
+    return (fmi2Status)fmu_get(COMPONENT(c), vr, nvr, SLOT_INTEGER, "Integer", value, nvr);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     REQUIRE(c);
-    return (fmi2Status)fmu_get(COMPONENT(c), vr, nvr, SLOT_BOOLEAN, "Boolean", value);
+    return (fmi2Status)fmu_get(COMPONENT(c), vr, nvr, SLOT_BOOLEAN, "Boolean", value, nvr);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     REQUIRE(c);
-    return (fmi2Status)fmu_get_string(COMPONENT(c), vr, nvr, value);
+    return (fmi2Status)fmu_get_string(COMPONENT(c), vr, nvr, value, nvr);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     REQUIRE(c);
-    return (fmi2Status)fmu_set(COMPONENT(c), vr, nvr, SLOT_REAL, "Real", value);
+    return (fmi2Status)fmu_set(COMPONENT(c), vr, nvr, SLOT_REAL, "Real", value, nvr);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     REQUIRE(c);
-    return (fmi2Status)fmu_set(COMPONENT(c), vr, nvr, SLOT_INTEGER, "Integer", value);
+    return (fmi2Status)fmu_set(COMPONENT(c), vr, nvr, SLOT_INTEGER, "Integer", value, nvr);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
     REQUIRE(c);
-    return (fmi2Status)fmu_set(COMPONENT(c), vr, nvr, SLOT_BOOLEAN, "Boolean", value);
+    return (fmi2Status)fmu_set(COMPONENT(c), vr, nvr, SLOT_BOOLEAN, "Boolean", value, nvr);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {

@@ -4,6 +4,7 @@
 #include "fmu.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -133,6 +134,7 @@ static int start(Fmu *f, ModelError *err) {
     memset(f->model, 0, FMU_MODEL.size);
     f->core.mode = MODE_INSTANTIATED;
     f->core.time = 0.0;
+    f->core.time_from_first_step = FMU_TABLES.fmi_version == 3; /* pythonfmu3 never calls setup_experiment */
     f->core.init_failed = false;
     f->core.init_error[0] = '\0';
     f->bad_inputs = false;
@@ -224,6 +226,8 @@ Status fmu_enter_initialization_mode(Fmu *f) {
 Status fmu_exit_initialization_mode(Fmu *f) {
     if (!allows(f, CALL_EXIT_INITIALIZATION_MODE))
         return STATUS_OK;
+    if (f->core.time_from_first_step)
+        f->core.time = NAN; /* no step is where this is: the first one sets it (may_step) */
     ModelError err = {.kind = ERR_NONE, .message = ""};
     if (FMU_MODEL.initialize(f->model, f->slots, &err)) {
         f->core.init_failed = true;
@@ -260,8 +264,10 @@ static void non_finite_inputs(const Fmu *f, Text *t) {
     }
 }
 
-/* SafeSlave._refuse_step: why a doStep cannot run (FMI 2.0: the start time is known). */
-static void why_not(const Fmu *f, double t, double h, Text *out) {
+/* SafeSlave._refuse_step: whether a doStep that is not plainly allowed may run after all (the
+ * first doStep of an FMI 3.0 instance says where time starts: true, the time set), else why not
+ * into out (false). */
+static bool may_step(Fmu *f, double t, double h, Text *out) {
     if (!(ALLOWED[CALL_DO_STEP] & BIT(f->core.mode))) {
         APPEND(out, "doStep called in state '{s}': the FMU must be initialised first "
                     "(enterInitializationMode, exitInitializationMode)",
@@ -274,18 +280,24 @@ static void why_not(const Fmu *f, double t, double h, Text *out) {
         APPEND(out, "input ");
         non_finite_inputs(f, out);
         APPEND(out, ": must be finite");
+    } else if (f->core.time_from_first_step && isfinite(t)) {
+        f->core.time = t;
+        f->core.time_from_first_step = false;
+        return true;
     } else {
         APPEND(out, "currentCommunicationPoint = {r} s is not where the last step ended ({r} s)", t, f->core.time);
     }
+    return false;
 }
 
 /* SafeSlave.do_step */
 Status fmu_do_step(Fmu *f, double t, double h) {
     double scale = fabs(f->core.time) > 1.0 ? fabs(f->core.time) : 1.0; /* Python's max(1.0, abs(time)) */
     Text why = {.len = 0};
-    if (!(ALLOWED[CALL_DO_STEP] & BIT(f->core.mode)) || f->core.init_failed || f->bad_inputs ||
-        !(0.0 < h && h < INFINITY) || !(fabs(t - f->core.time) <= 1e-9 * scale)) {
-        why_not(f, t, h, &why);
+    if ((!(ALLOWED[CALL_DO_STEP] & BIT(f->core.mode)) || f->core.init_failed || f->bad_inputs ||
+         !(0.0 < h && h < INFINITY) || !(fabs(t - f->core.time) <= 1e-9 * scale)) &&
+        !may_step(f, t, h, &why)) {
+        /* refused: why says it */
     } else {
         ModelError err = {.kind = ERR_NONE, .message = ""};
         if (FMU_MODEL.step(f->model, f->slots, t, h, &err) == 0) {
@@ -311,21 +323,50 @@ static const VarInfo *variable(uint32_t vr) {
     return NULL;
 }
 
+/* FMI 3.0's fmi3Boolean is a C bool, FMI 2.0's fmi2Boolean an int. */
+#define BOOLEANS_ARE_BOOL (FMU_TABLES.fmi_version == 3)
+
 /* A value as the Python's repr shows it (an int32 for an Integer, True/False for a Boolean). */
-static void shown(Text *t, SlotKind kind, const void *values, size_t i) {
-    if (kind == SLOT_REAL)
+static void shown_one(Text *t, SlotKind kind, const void *values, size_t i) {
+    if (kind == SLOT_REAL) {
         APPEND(t, "{r}", ((const double *)values)[i]);
-    else if (kind == SLOT_BOOLEAN)
-        APPEND(t, "{s}", ((const int *)values)[i] ? "True" : "False");
-    else
+    } else if (kind == SLOT_BOOLEAN) {
+        bool b = BOOLEANS_ARE_BOOL ? ((const bool *)values)[i] : ((const int *)values)[i] != 0;
+        APPEND(t, "{s}", b ? "True" : "False");
+    } else if (kind == SLOT_INT64) {
+        APPEND(t, "{d}", (long long)((const int64_t *)values)[i]);
+    } else if (kind == SLOT_UNSIGNED) {
+        char digits[24];
+        snprintf(digits, sizeof digits, "%llu", (unsigned long long)((const uint64_t *)values)[i]);
+        APPEND(t, "{s}", digits);
+    } else {
         APPEND(t, "{d}", (long long)((const int32_t *)values)[i]);
+    }
+}
+
+/* Variables._set_one's `shown`: one value as itself, several (an array's) as a list. */
+static void shown(Text *t, SlotKind kind, const void *values, size_t first, size_t k) {
+    if (k == 1) {
+        shown_one(t, kind, values, first);
+        return;
+    }
+    APPEND(t, "[");
+    for (size_t j = 0; j < k; j++) {
+        APPEND(t, "{s}", j ? ", " : "");
+        shown_one(t, kind, values, first + j);
+    }
+    APPEND(t, "]");
 }
 
 static void store(Slot *slot, SlotKind kind, const void *values, size_t i) {
     if (kind == SLOT_REAL)
         slot->real = ((const double *)values)[i];
     else if (kind == SLOT_BOOLEAN)
-        slot->boolean = ((const int *)values)[i] != 0;
+        slot->boolean = BOOLEANS_ARE_BOOL ? ((const bool *)values)[i] : ((const int *)values)[i] != 0;
+    else if (kind == SLOT_UNSIGNED)
+        slot->unsigned_ = ((const uint64_t *)values)[i];
+    else if (kind == SLOT_INT64)
+        slot->integer = ((const int64_t *)values)[i];
     else
         slot->integer = ((const int32_t *)values)[i];
 }
@@ -333,16 +374,24 @@ static void store(Slot *slot, SlotKind kind, const void *values, size_t i) {
 static void fetch(const Slot *slot, SlotKind kind, void *values, size_t i) {
     if (kind == SLOT_REAL)
         ((double *)values)[i] = slot->real;
+    else if (kind == SLOT_BOOLEAN && BOOLEANS_ARE_BOOL)
+        ((bool *)values)[i] = slot->boolean;
     else if (kind == SLOT_BOOLEAN)
         ((int *)values)[i] = slot->boolean;
+    else if (kind == SLOT_UNSIGNED)
+        ((uint64_t *)values)[i] = slot->unsigned_;
+    else if (kind == SLOT_INT64)
+        ((int64_t *)values)[i] = slot->integer;
     else
         ((int32_t *)values)[i] = (int32_t)slot->integer;
 }
 
 static void fallback(SlotKind kind, void *values, size_t i) {
-    Slot none = {.integer = 0};
+    Slot none = {.unsigned_ = 0};
     if (kind == SLOT_REAL)
         none.real = NAN;
+    else if (kind == SLOT_BOOLEAN)
+        none.boolean = false;
     fetch(&none, kind, values, i);
 }
 
@@ -354,18 +403,38 @@ static void describe(Text *t, uint32_t vr, const VarInfo *v) {
         APPEND(t, "{s} (value reference {d}, {s})", v->name, (long long)(int32_t)vr, v->type_name);
 }
 
+/* Variables._size: the values of a value reference (an array its elements; 1 for no variable). */
+static size_t size_of(const VarInfo *v) { return v == NULL ? 1 : v->count; }
+
+/* The values of variable v (of the right kind) into values[at..], at most `room` of them. */
+static void fetch_variable(const Fmu *f, const VarInfo *v, void *values, size_t at, size_t room) {
+    for (size_t k = 0; k < v->count && k < room; k++) {
+        if (v->causality == CAUSALITY_INDEPENDENT) {
+            Slot time = {.real = f->core.time};
+            fetch(&time, SLOT_REAL, values, at + k);
+        } else {
+            fetch(&f->slots[v->slot + k], v->kind, values, at + k);
+        }
+    }
+}
+
 /* Variables._get and _get_each: the values, and for a value reference of another type (or none)
- * the fallback and one error naming them all. */
-Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, void *values) {
+ * the fallback for each of its values and one error naming them all. */
+Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, void *values,
+               size_t n_values) {
     bool bad = false;
+    size_t at = 0;
     for (size_t i = 0; i < n; i++) {
         const VarInfo *v = variable(vr[i]);
-        if (v != NULL && v->kind == kind && v->causality != CAUSALITY_INDEPENDENT) {
-            fetch(&f->slots[v->slot], kind, values, i);
+        size_t size = size_of(v);
+        if (v != NULL && v->kind == kind) {
+            fetch_variable(f, v, values, at, at < n_values ? n_values - at : 0);
         } else {
-            fallback(kind, values, i);
+            for (size_t k = 0; k < size && at + k < n_values; k++)
+                fallback(kind, values, at + k);
             bad = true;
         }
+        at += size;
     }
     if (!bad)
         return STATUS_OK;
@@ -386,11 +455,12 @@ Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char 
     return STATUS_OK;
 }
 
-/* Variables._set_one */
-static void set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const void *values, size_t i) {
+/* Variables._set_one: the k values at values[first..] for value reference vr. */
+static void set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const void *values, size_t first,
+                    size_t k) {
     const VarInfo *v = variable(vr);
     Text t = {.len = 0}, value = {.len = 0};
-    shown(&value, kind, values, i);
+    shown(&value, kind, values, first, k);
     if (v == NULL) {
         APPEND(&t, "{s}Set{s}: value reference {d} is not a variable of this FMU; value {s} ignored", f->prefix, type,
                (long long)(int32_t)vr, value.text);
@@ -403,7 +473,8 @@ static void set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const 
         else
             APPEND(&t, NOT_SETTABLE[v->causality], v->name, value.text);
     } else {
-        store(&f->slots[v->slot], kind, values, i);
+        for (size_t j = 0; j < k; j++)
+            store(&f->slots[v->slot + j], kind, values, first + j);
         return;
     }
     fmu_log(f, STATUS_ERROR, t.text);
@@ -421,9 +492,17 @@ static void check_inputs(Fmu *f) {
     }
 }
 
-Status fmu_set(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, const void *values) {
-    for (size_t i = 0; i < n; i++)
-        set_one(f, vr[i], kind, type, values, i);
+/* Variables._set: each value reference takes as many of the values as it has (an array its
+ * elements), as far as they go. */
+Status fmu_set(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, const void *values,
+               size_t n_values) {
+    size_t at = 0;
+    for (size_t i = 0; i < n; i++) {
+        size_t size = size_of(variable(vr[i]));
+        size_t k = at >= n_values ? 0 : (n_values - at < size ? n_values - at : size);
+        set_one(f, vr[i], kind, type, values, at, k);
+        at += size;
+    }
     check_inputs(f);
     return STATUS_OK;
 }
@@ -436,20 +515,23 @@ static void vr_list(Text *t, const uint32_t vr[], size_t n) {
     APPEND(t, "]");
 }
 
-Status fmu_get_string(Fmu *f, const uint32_t vr[], size_t n, const char *values[]) {
+/* Fmi3Dialect.get_string says fmi3GetString, Fmi2Dialect.get_string getString. */
+static const char *string_call(const char *fmi3, const char *fmi2) { return FMU_TABLES.fmi_version == 3 ? fmi3 : fmi2; }
+
+Status fmu_get_string(Fmu *f, const uint32_t vr[], size_t n, const char *values[], size_t n_values) {
     Text t = {.len = 0};
-    APPEND(&t, "getString: value references ");
+    APPEND(&t, "{s}: value references ", string_call("fmi3GetString", "getString"));
     vr_list(&t, vr, n);
     APPEND(&t, ": this FMU has no String variables");
     fmu_log(f, STATUS_ERROR, t.text);
-    for (size_t i = 0; i < n; i++)
+    for (size_t i = 0; i < n_values; i++)
         values[i] = "";
     return STATUS_OK;
 }
 
 Status fmu_set_string(Fmu *f, const uint32_t vr[], size_t n) {
     Text t = {.len = 0};
-    APPEND(&t, "setString: value references ");
+    APPEND(&t, "{s}: value references ", string_call("fmi3SetString", "setString"));
     vr_list(&t, vr, n);
     APPEND(&t, ": this FMU has no String variables; ignored");
     fmu_log(f, STATUS_ERROR, t.text);
@@ -550,10 +632,11 @@ static const char *unreadable(const FmuStateHeader *s, size_t size, ModelError *
         return "cannot deserialize the FMU state: not the bytes of a native FMU's state of this size";
     if (s->token != token_hash() || s->layout != layout())
         return "cannot deserialize the FMU state: a state of another FMU or build";
-    unsigned char valid, failed; /* bools from bytes: read as bytes */
+    unsigned char valid, failed, first; /* bools from bytes: read as bytes */
     memcpy(&valid, &s->valid, 1);
     memcpy(&failed, &s->core.init_failed, 1);
-    if (valid != 1 || failed > 1 || (unsigned)s->core.mode >= MODE_COUNT ||
+    memcpy(&first, &s->core.time_from_first_step, 1);
+    if (valid != 1 || failed > 1 || first > 1 || (unsigned)s->core.mode >= MODE_COUNT ||
         !memchr(s->core.init_error, 0, MODEL_MESSAGE_SIZE))
         return "cannot deserialize the FMU state: its mode or messages are no instance's";
     if (FMU_MODEL.check && FMU_MODEL.check(state_model((FmuStateHeader *)(uintptr_t)s), err))

@@ -85,6 +85,7 @@ typedef struct {
     double time;
     bool init_failed;
     char init_error[MODEL_MESSAGE_SIZE]; /* the message of the failed initialisation */
+    bool time_from_first_step; /* FMI 3.0: the start time never reaches the FMU, the first doStep says it */
 } CoreState;
 
 /* The categories a message may have (pythonfmu's log_categories), as bits. */
@@ -131,11 +132,16 @@ Status fmu_exit_initialization_mode(Fmu *f);
 Status fmu_terminate(Fmu *f);
 Status fmu_do_step(Fmu *f, double t, double h);
 
-/* Get and set by value reference; `type` is the FMI type's name ("Real", ...), kind its slot kind.
- * values: n doubles, int32s or ints (fmi2Boolean) after the kind. */
-Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, void *values);
-Status fmu_set(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, const void *values);
-Status fmu_get_string(Fmu *f, const uint32_t vr[], size_t n, const char *values[]);
+/* Get and set by value reference; `type` is the FMI type's name ("Real", "Float64", ...), kind its
+ * slot kind. values: n_values doubles, int32s, uint64s or booleans after the kind (FMI 2.0's
+ * fmi2Boolean is an int, FMI 3.0's fmi3Boolean a bool); an FMI 3.0 array takes as many values as
+ * it has elements, so n_values is the sum of the variables' sizes (FMI 2.0: n). The independent
+ * variable (FMI 3.0's time) is the time of the last step's end. */
+Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, void *values,
+               size_t n_values);
+Status fmu_set(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, const void *values,
+               size_t n_values);
+Status fmu_get_string(Fmu *f, const uint32_t vr[], size_t n, const char *values[], size_t n_values);
 Status fmu_set_string(Fmu *f, const uint32_t vr[], size_t n);
 
 /* FMU states (void *: an FmuStateHeader and what follows it). */

@@ -21,7 +21,8 @@ typedef union {
     bool boolean;      /* Boolean */
 } Slot;
 
-typedef enum { SLOT_REAL, SLOT_INTEGER, SLOT_UNSIGNED, SLOT_BOOLEAN } SlotKind;
+/* SLOT_INT64: no variable has it; the kind of FMI 3.0's Int64 calls, which every value reference refuses. */
+typedef enum { SLOT_REAL, SLOT_INTEGER, SLOT_UNSIGNED, SLOT_BOOLEAN, SLOT_INT64 } SlotKind;
 
 typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_INDEPENDENT } Causality;
 

@@ -1,11 +1,13 @@
-"""Building the native FMUs: FMI 2.0 co-simulation FMUs whose binary is the C model (src/ballplate/cmodel/)
-under the FMU core in C, no Python inside or needed.
+"""Building the native FMUs: FMI 2.0 and 3.0 co-simulation FMUs whose binary is the C model
+(src/ballplate/cmodel/) under the FMU core in C, no Python inside or needed.
 
 A native FMU is the pythonfmu FMU's twin: the same model description (every variable's name, value
 reference, causality, variability, initial, start, unit and description, the units, the log
-categories, the model structure), but for its generationTool and guid, and a binary
-`binaries/linux64/MODEL.so` linked from
-- the core: `fmi2.c` (the FMI 2.0 functions) over `fmu.c` (fmu.h: modes, variables, messages, states);
+categories, the model structure), but for its generationTool and guid (FMI 3.0: instantiationToken),
+and a binary `binaries/linux64/MODEL.so` (FMI 3.0: `binaries/x86_64-linux/`) linked from
+- the core: `fmi2.c` (the FMI 2.0 functions) or `fmi3.c` (FMI 3.0; the functions it does not support
+  answered as the pythonfmu3 kind's loader answers them, fmu/native/fmi3_unsupported.h) over `fmu.c`
+  (fmu.h: modes, variables, messages, states);
 - the model adapter `ADAPTERS[model]` (`plant_fmu.c`), which defines FMU_MODEL;
 - the variable tables, generated at build time by ctables from the model description and the
   adapter script's `PARTS` (tables.c and generated.h, in the build's temporary folder);
@@ -16,10 +18,10 @@ The standard's headers are fmu/native/vendor/fmi's. The compiler is toolchain.py
 x86_64-linux-gnu.2.17), so the binary needs libc and libm of glibc 2.17 or newer, and nothing else
 (toolchain.audit checks it; documentation/externalDependencies.txt says so).
 
-The pythonfmu FMU is built first if missing or stale (build.build_fmus into the same build folder):
-its model description is the native one's source. The guid is a digest of everything that decides
-the native FMU (that model description without its guid, the C sources, the flags, the
-toolchain), so that the same sources give the same FMU bytes.
+The pythonfmu FMU of the same FMI version is built first if missing or stale (build.build_fmus into
+the same build folder, FMI 3.0 into its fmi3/): its model description is the native one's source.
+The guid is a digest of everything that decides the native FMU (that model description without its
+guid, the C sources, the flags, the toolchain), so that the same sources give the same FMU bytes.
 """
 
 from __future__ import annotations
@@ -35,15 +37,17 @@ from pathlib import Path
 
 from . import build, ctables, native, toolchain
 
-FOLDER = "native"  # under the build folder: BUILD_DIR/native/MODEL.fmu
+FOLDER = "native"  # under the build folder: BUILD_DIR/native/MODEL.fmu, FMI 3.0 BUILD_DIR/native/fmi3/MODEL.fmu
 ADAPTERS = {"BallPlatePlant": "plant_fmu.c", "TimeStateController": "timestate_fmu.c"}  # model -> its C adapter
-CORE = ("fmi2.c", "fmu.c")
-GENERATION_TOOL = "ballplate native (C model, FMI 2.0 core in C)"
-PLATFORM = "linux64"
+CORE = {2: ("fmi2.c", "fmu.c"), 3: ("fmi3.c", "fmu.c")}  # by FMI version
+SHARED_HEADERS = {2: (), 3: ("fmi3_unsupported.h",)}  # of fmu/native/, shared with the pythonfmu kind's loader
+GENERATION_TOOL = "ballplate native (C model, FMI {fmi}.0 core in C)"
+PLATFORM = {2: "linux64", 3: "x86_64-linux"}
+TOKEN = {2: "guid", 3: "instantiationToken"}  # the model description's attribute that identifies the FMU
 DEPENDENCIES = (
-    "This FMU is native: its binary (binaries/linux64/{model}.so) is the model in C and needs only the C library "
+    "This FMU is native: its binary (binaries/{platform}/{model}.so) is the model in C and needs only the C library "
     "of x86_64 Linux, glibc 2.17 or newer: libc.so.6 and libm.so.6 (symbol versions up to GLIBC_{glibc}). "
-    "No Python, no C++ runtime, nothing else.\nBinaries: binaries/linux64 only.\n"
+    "No Python, no C++ runtime, nothing else.\nBinaries: binaries/{platform} only.\n"
 )
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.MULTILINE)
 
@@ -72,7 +76,7 @@ def model_sources(adapter: Path) -> tuple[list[Path], list[str]]:
             seen.add(header)
             todo.append(cmodel / header)
             source = cmodel / header.replace(".h", ".c")
-            if source.is_file() and source.name not in CORE:
+            if source.is_file() and not any(source.name in core for core in CORE.values()):
                 sources.append(source)
                 todo.append(source)
     return sources, own
@@ -83,18 +87,20 @@ def _parts(model: str):
     return importlib.import_module(f"ballplate.fmu.adapters.{script}").PARTS
 
 
-def native_description(python_xml: bytes, guid: str) -> bytes:
-    """The pythonfmu FMU's model description with the native FMU's generationTool and guid."""
+def native_description(python_xml: bytes, guid: str, fmi: int = 2) -> bytes:
+    """The pythonfmu FMU's model description with the native FMU's generationTool and guid (FMI 3.0:
+    instantiationToken)."""
     text = python_xml.decode("utf-8")
-    text, n_tool = re.subn(r'generationTool="[^"]*"', f'generationTool="{GENERATION_TOOL}"', text, count=1)
-    text, n_guid = re.subn(r'guid="[^"]*"', f'guid="{guid}"', text, count=1)
+    tool = GENERATION_TOOL.format(fmi=fmi)
+    text, n_tool = re.subn(r'generationTool="[^"]*"', f'generationTool="{tool}"', text, count=1)
+    text, n_guid = re.subn(rf'\b{TOKEN[fmi]}="[^"]*"', f'{TOKEN[fmi]}="{guid}"', text, count=1)
     if n_tool != 1 or n_guid != 1:
-        raise NativeBuildError("the pythonfmu model description has no generationTool or guid to replace")
+        raise NativeBuildError(f"the pythonfmu model description has no generationTool or {TOKEN[fmi]} to replace")
     return text.encode("utf-8")
 
 
 def _guid(python_xml: bytes, files: list[Path], tc: toolchain.Toolchain) -> str:
-    h = hashlib.sha256(re.sub(rb'guid="[^"]*"|generationDateAndTime="[^"]*"', b"", python_xml))
+    h = hashlib.sha256(re.sub(rb'\b(guid|instantiationToken|generationDateAndTime)="[^"]*"', b"", python_xml))
     for path in files:
         h.update(path.name.encode())
         h.update(path.read_bytes())
@@ -103,17 +109,26 @@ def _guid(python_xml: bytes, files: list[Path], tc: toolchain.Toolchain) -> str:
     return str(uuid.UUID(bytes=h.digest()[:16], version=4))
 
 
-def _python_description(model: str, build_dir: Path) -> bytes:
-    """The model description of the pythonfmu FMU of `model` in build_dir (built first if missing or stale)."""
-    fmus = build.build_fmus(build_dir, fmi=2)
+def _python_description(model: str, build_dir: Path, fmi: int) -> bytes:
+    """The model description of the pythonfmu FMU of `model` and FMI version `fmi` under build_dir (built
+    first if missing or stale)."""
+    fmus = build.build_fmus(build_dir / build.STANDARDS[fmi].folder, fmi=fmi)
     with zipfile.ZipFile(fmus[model]) as z:
         return z.read("modelDescription.xml")
 
 
-def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: bool = True) -> Path:
-    """Build BUILD_DIR/native/MODEL.fmu, the native FMU of `model`; its path. NativeBuildError if it
-    cannot be built (one line: what is missing, or the compiler's output)."""
+def native_folder(build_dir: Path | str, fmi: int = 2) -> Path:
+    """Where the native FMUs of FMI version `fmi` are built under a build folder: BUILD_DIR/native(/fmi3)."""
+    return Path(build_dir) / FOLDER / build.STANDARDS[fmi].folder
+
+
+def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: bool = True, fmi: int = 2) -> Path:
+    """Build the native FMU of `model` and FMI version `fmi` (2 or 3) into BUILD_DIR/native/MODEL.fmu
+    (FMI 3.0: BUILD_DIR/native/fmi3/MODEL.fmu); its path. NativeBuildError if it cannot be built (one
+    line: what is missing, or the compiler's output)."""
     build_dir = Path(build_dir)
+    if fmi not in CORE:
+        raise NativeBuildError(f"FMI version {fmi!r}: must be one of {sorted(CORE)}")
     if not available(model):
         raise NativeBuildError(f"{model}: no C adapter cmodel/{ADAPTERS.get(model, '?')} yet")
     try:
@@ -123,13 +138,14 @@ def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: 
     started = time.perf_counter()
     adapter = toolchain.CMODEL / ADAPTERS[model]
     sources, headers = model_sources(adapter)
-    core = [toolchain.CMODEL / name for name in CORE]
+    core = [toolchain.CMODEL / name for name in CORE[fmi]]
+    shared = [native.HERE / name for name in SHARED_HEADERS[fmi]]
     header_files = sorted(toolchain.CMODEL.glob("*.h"))
-    python_xml = _python_description(model, build_dir)
-    guid = _guid(python_xml, [*core, adapter, *sources, *header_files, Path(ctables.__file__)], tc)
-    xml = native_description(python_xml, guid)
+    python_xml = _python_description(model, build_dir, fmi)
+    guid = _guid(python_xml, [*core, adapter, *sources, *header_files, *shared, Path(ctables.__file__)], tc)
+    xml = native_description(python_xml, guid, fmi)
     parts = _parts(model)
-    out = build_dir / FOLDER / f"{model}.fmu"
+    out = native_folder(build_dir, fmi) / f"{model}.fmu"
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="ballplate_native_") as tmp:
         tmp = Path(tmp)
@@ -140,7 +156,7 @@ def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: 
             toolchain.compile_c(
                 [*core, adapter, *sources, tmp / "tables.c"],
                 binary,
-                include_dirs=[tmp, toolchain.CMODEL, native.FMI_HEADERS],
+                include_dirs=[tmp, toolchain.CMODEL, native.HERE, native.FMI_HEADERS],
                 toolchain=tc,
             )
         except toolchain.ToolchainError as exc:
@@ -149,19 +165,20 @@ def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: 
         if problems:
             raise NativeBuildError(f"{model}: the binary {'; '.join(problems)}")
         glibc = ".".join(map(str, max(toolchain.elf_needs(binary).glibc_versions(), default=(2, 2, 5))))
-        _zip(out, model, xml, binary.read_bytes(), DEPENDENCIES.format(model=model, glibc=glibc))
+        dependencies = DEPENDENCIES.format(model=model, glibc=glibc, platform=PLATFORM[fmi])
+        _zip(out, f"binaries/{PLATFORM[fmi]}/{model}.so", xml, binary.read_bytes(), dependencies)
     if not quiet:
         print(f"built {out} (native, {out.stat().st_size / 1e3:.0f} kB, {time.perf_counter() - started:.1f} s)")
     return out
 
 
-def _zip(out: Path, model: str, xml: bytes, binary: bytes, dependencies: str) -> None:
+def _zip(out: Path, binary_name: str, xml: bytes, binary: bytes, dependencies: str) -> None:
     built = out.with_name(f"{out.stem}.tmp.fmu")  # renamed into place only when complete
     with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED, compresslevel=9) as z:
         for name, data, mode in (
             ("modelDescription.xml", xml, 0o644),
             (build.DEPENDENCIES_NAME, dependencies.encode(), 0o644),
-            (f"binaries/{PLATFORM}/{model}.so", binary, 0o755),
+            (binary_name, binary, 0o755),
         ):
             info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))  # fixed dates: the same bytes every build
             info.compress_type, info.external_attr = zipfile.ZIP_DEFLATED, mode << 16
@@ -169,9 +186,18 @@ def _zip(out: Path, model: str, xml: bytes, binary: bytes, dependencies: str) ->
     built.replace(out)
 
 
-def build_natives(build_dir: Path | str = build.DEFAULT_DEST, quiet: bool = True) -> dict[str, Path]:
-    """Build the native FMU of every model whose C adapter exists; model -> path."""
-    return {m: build_native(m, build_dir, quiet) for m in build.FMUS if available(m)}
+def build_natives(build_dir: Path | str = build.DEFAULT_DEST, quiet: bool = True, fmi: int = 2) -> dict[str, Path]:
+    """Build the native FMU of FMI version `fmi` of every model whose C adapter exists; model -> path."""
+    return {m: build_native(m, build_dir, quiet, fmi) for m in build.FMUS if available(m)}
 
 
-__all__ = ["ADAPTERS", "FOLDER", "NativeBuildError", "available", "build_native", "build_natives", "model_sources"]
+__all__ = [
+    "ADAPTERS",
+    "FOLDER",
+    "NativeBuildError",
+    "available",
+    "build_native",
+    "build_natives",
+    "model_sources",
+    "native_folder",
+]

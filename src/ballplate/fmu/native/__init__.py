@@ -30,7 +30,7 @@ from pathlib import Path
 
 PYHOST_SOURCES = ("pyhost_common.c", "pyhost.c", "pyhost_find.c", "pyhost_start.c")
 SOURCES = {2: (*PYHOST_SOURCES, "wrapper.c", "fmi2.c"), 3: (*PYHOST_SOURCES, "wrapper.c", "fmi3.c")}  # by FMI version
-HEADERS = ("pyhost_common.h", "pyhost.h", "pyhost_internal.h", "wrapper.h")
+HEADERS = ("pyhost_common.h", "pyhost.h", "pyhost_internal.h", "wrapper.h", "fmi3_unsupported.h")
 STANDARD_HEADERS = {
     2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),  # in FMI_HEADERS
     3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),

@@ -9,13 +9,12 @@
  * prefixed (FMI3_FUNCTION_PREFIX unset, as in any binary FMU): the compiler checks each definition
  * against them. */
 #include "vendor/fmi/fmi3Functions.h"
+#include "fmi3_unsupported.h"
 #include "wrapper.h"
 
 #include <pthread.h>
 #include <stddef.h>
 #include <stdlib.h>
-
-typedef const fmi3ValueReference *VRS;
 
 /* X(name, parameters, arguments): forwarded to the wrapper, with the instance first. */
 #define FMI3_FORWARDED(X)                                                                                          \
@@ -53,74 +52,6 @@ typedef const fmi3ValueReference *VRS;
     X(fmi3DoStep, (fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_prior_state, fmi3Boolean *event,   \
       fmi3Boolean *terminate, fmi3Boolean *early, fmi3Float64 *last), (c, t, h, no_prior_state, event, terminate,  \
       early, last))
-
-/* X(name, parameters, what the message says): answered here, fmi3Error. */
-#define FMI3_REFUSED(X)                                                                                            \
-    X(fmi3GetFloat32, (fmi3Instance c, VRS vr, size_t nvr, fmi3Float32 v[], size_t n), "no Float32 variables")     \
-    X(fmi3GetInt8, (fmi3Instance c, VRS vr, size_t nvr, fmi3Int8 v[], size_t n), "no Int8 variables")              \
-    X(fmi3GetUInt8, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt8 v[], size_t n), "no UInt8 variables")           \
-    X(fmi3GetInt16, (fmi3Instance c, VRS vr, size_t nvr, fmi3Int16 v[], size_t n), "no Int16 variables")           \
-    X(fmi3GetUInt16, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt16 v[], size_t n), "no UInt16 variables")        \
-    X(fmi3GetUInt32, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt32 v[], size_t n), "no UInt32 variables")        \
-    X(fmi3SetFloat32, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Float32 v[], size_t n), "no Float32 variables") \
-    X(fmi3SetInt8, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Int8 v[], size_t n), "no Int8 variables")        \
-    X(fmi3SetUInt8, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt8 v[], size_t n), "no UInt8 variables")     \
-    X(fmi3SetInt16, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Int16 v[], size_t n), "no Int16 variables")     \
-    X(fmi3SetUInt16, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt16 v[], size_t n), "no UInt16 variables")  \
-    X(fmi3SetUInt32, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt32 v[], size_t n), "no UInt32 variables")  \
-    X(fmi3GetBinary, (fmi3Instance c, VRS vr, size_t nvr, size_t sizes[], fmi3Binary v[], size_t n),               \
-      "no Binary variables")                                                                                       \
-    X(fmi3SetBinary, (fmi3Instance c, VRS vr, size_t nvr, const size_t sizes[], const fmi3Binary v[], size_t n),   \
-      "no Binary variables")                                                                                       \
-    X(fmi3GetClock, (fmi3Instance c, VRS vr, size_t nvr, fmi3Clock v[]), "no clocks")                              \
-    X(fmi3SetClock, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Clock v[]), "no clocks")                        \
-    X(fmi3GetNumberOfVariableDependencies, (fmi3Instance c, fmi3ValueReference vr, size_t *n),                     \
-      "no per-element dependencies (providesPerElementDependencies=\"false\"); the model description has them")   \
-    X(fmi3GetVariableDependencies, (fmi3Instance c, fmi3ValueReference dependent, size_t element[],                \
-      fmi3ValueReference independents[], size_t elements[], fmi3DependencyKind kinds[], size_t n),                \
-      "no per-element dependencies (providesPerElementDependencies=\"false\"); the model description has them")   \
-    X(fmi3GetDirectionalDerivative, (fmi3Instance c, VRS unknowns, size_t nu, VRS knowns, size_t nk,              \
-      const fmi3Float64 seed[], size_t ns, fmi3Float64 sensitivity[], size_t n), "no directional derivatives")     \
-    X(fmi3GetAdjointDerivative, (fmi3Instance c, VRS unknowns, size_t nu, VRS knowns, size_t nk,                  \
-      const fmi3Float64 seed[], size_t ns, fmi3Float64 sensitivity[], size_t n), "no adjoint derivatives")         \
-    X(fmi3GetOutputDerivatives, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Int32 orders[], fmi3Float64 v[],    \
-      size_t n), "no output derivatives (maxOutputDerivativeOrder=\"0\")")                                         \
-    X(fmi3GetIntervalDecimal, (fmi3Instance c, VRS vr, size_t nvr, fmi3Float64 v[], fmi3IntervalQualifier q[]),    \
-      "no clocks")                                                                                                 \
-    X(fmi3GetIntervalFraction, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt64 counters[], fmi3UInt64 res[],       \
-      fmi3IntervalQualifier q[]), "no clocks")                                                                     \
-    X(fmi3GetShiftDecimal, (fmi3Instance c, VRS vr, size_t nvr, fmi3Float64 v[]), "no clocks")                     \
-    X(fmi3GetShiftFraction, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt64 counters[], fmi3UInt64 res[]),         \
-      "no clocks")                                                                                                 \
-    X(fmi3SetIntervalDecimal, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Float64 v[]), "no clocks")            \
-    X(fmi3SetIntervalFraction, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt64 counters[],                   \
-      const fmi3UInt64 res[]), "no clocks")                                                                        \
-    X(fmi3SetShiftDecimal, (fmi3Instance c, VRS vr, size_t nvr, const fmi3Float64 v[]), "no clocks")               \
-    X(fmi3SetShiftFraction, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt64 counters[],                      \
-      const fmi3UInt64 res[]), "no clocks")                                                                        \
-    X(fmi3EvaluateDiscreteStates, (fmi3Instance c), "no event mode (hasEventMode=\"false\")")                      \
-    X(fmi3EnterEventMode, (fmi3Instance c), "no event mode (hasEventMode=\"false\")")                              \
-    X(fmi3UpdateDiscreteStates, (fmi3Instance c, fmi3Boolean *update, fmi3Boolean *terminate,                      \
-      fmi3Boolean *nominals_changed, fmi3Boolean *values_changed, fmi3Boolean *next_defined, fmi3Float64 *next),   \
-      "no event mode (hasEventMode=\"false\")")                                                                    \
-    X(fmi3ActivateModelPartition, (fmi3Instance c, fmi3ValueReference clock, fmi3Float64 t),                       \
-      "a co-simulation FMU, not for Scheduled Execution")                                                          \
-    X(fmi3EnterContinuousTimeMode, (fmi3Instance c), "a co-simulation FMU, not for Model Exchange")                \
-    X(fmi3CompletedIntegratorStep, (fmi3Instance c, fmi3Boolean no_prior_state, fmi3Boolean *event,                \
-      fmi3Boolean *terminate), "a co-simulation FMU, not for Model Exchange")                                      \
-    X(fmi3SetTime, (fmi3Instance c, fmi3Float64 t), "a co-simulation FMU, not for Model Exchange")                 \
-    X(fmi3SetContinuousStates, (fmi3Instance c, const fmi3Float64 x[], size_t n),                                  \
-      "a co-simulation FMU, not for Model Exchange")                                                               \
-    X(fmi3GetContinuousStateDerivatives, (fmi3Instance c, fmi3Float64 dx[], size_t n),                             \
-      "a co-simulation FMU, not for Model Exchange")                                                               \
-    X(fmi3GetEventIndicators, (fmi3Instance c, fmi3Float64 z[], size_t n),                                         \
-      "a co-simulation FMU, not for Model Exchange")                                                               \
-    X(fmi3GetContinuousStates, (fmi3Instance c, fmi3Float64 x[], size_t n),                                        \
-      "a co-simulation FMU, not for Model Exchange")                                                               \
-    X(fmi3GetNominalsOfContinuousStates, (fmi3Instance c, fmi3Float64 x[], size_t n),                              \
-      "a co-simulation FMU, not for Model Exchange")                                                               \
-    X(fmi3GetNumberOfEventIndicators, (fmi3Instance c, size_t *n), "a co-simulation FMU, not for Model Exchange")  \
-    X(fmi3GetNumberOfContinuousStates, (fmi3Instance c, size_t *n), "a co-simulation FMU, not for Model Exchange")
 
 /* The wrapper's functions, of the standard's types, set once by wrapper_ready from wrapped_symbols. */
 static struct {
@@ -169,7 +100,7 @@ static void refuse(fmi3Instance c, const char *function, const char *why)
     while (entry && entry->instance != c) entry = entry->next;
     if (entry && entry->log) {
         char message[512];
-        pyhost_put(message, sizeof message, "%s: not supported by this FMU: %s", function, why);
+        pyhost_put(message, sizeof message, FMI3_UNSUPPORTED_FORMAT, function, why);
         entry->log(entry->environment, fmi3Error, "logStatusError", message);
     }
     pthread_mutex_unlock(&lock);
@@ -214,8 +145,7 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi
 {
     (void)name, (void)token, (void)resources, (void)visible, (void)logging_on;
     if (log_message)
-        log_message(environment, fmi3Error, "logStatusError", "fmi3InstantiateModelExchange: this is a "
-                    "co-simulation FMU; use fmi3InstantiateCoSimulation");
+        log_message(environment, fmi3Error, "logStatusError", FMI3_NO_MODEL_EXCHANGE);
     return NULL;
 }
 
@@ -230,8 +160,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token
     (void)name, (void)token, (void)resources, (void)visible, (void)logging_on, (void)clock_update;
     (void)lock_preemption, (void)unlock_preemption;
     if (log_message)
-        log_message(environment, fmi3Error, "logStatusError", "fmi3InstantiateScheduledExecution: this is a "
-                    "co-simulation FMU; use fmi3InstantiateCoSimulation");
+        log_message(environment, fmi3Error, "logStatusError", FMI3_NO_SCHEDULED_EXECUTION);
     return NULL;
 }
 
