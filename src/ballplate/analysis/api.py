@@ -77,6 +77,7 @@ def simulate(
     step: float | None = None,
     start: Mapping[str, float | int | bool] | Iterable[str] | None = None,
     fmi: int = 2,
+    native: bool = False,
     algorithm: str | None = None,
     order: str | Sequence[str] | None = None,
     every: int | None = None,
@@ -97,6 +98,8 @@ def simulate(
         start: start values to override, {"instance.variable": value} (a number or a bool, in the
             variable's unit), or the command line's "instance.variable=value" texts (`--set`).
         fmi: the FMI version of the built-in FMUs, 2 or 3.
+        native: the native kind of the built-in FMUs (the model in C, BUILD_DIR/native) for every model
+            whose C adapter exists, the pythonfmu kind for the others; False: the pythonfmu kind.
         algorithm: "gauss-seidel" or "jacobi"; None: the scenario's (gauss-seidel).
         order: the Gauss-Seidel stepping order, a list or "plant,controller"; None: the scenario's.
         every: log every N-th communication point; None: the scenario's (1).
@@ -117,7 +120,7 @@ def simulate(
             it, before any build.
         MasterError: a scenario that cannot be used (ScenarioError, also for a bad "--set" text), or
             a run that cannot start or finish (an unknown variable, an FMU's error).
-        BuildError: the FMUs could not be built.
+        BuildError: the FMUs could not be built (NativeBuildError, a BuildError: the native ones).
     """
     t0 = time.perf_counter()
     if fmi not in STANDARDS or isinstance(fmi, bool):
@@ -137,7 +140,9 @@ def simulate(
         resume=resume,
         progress=progress,
     )
-    sc = builtin.resolve_fmus(sc, Path(_path("build_dir", build_dir)), fmi)
+    if not isinstance(native, bool):
+        raise ValueError(f"native {native!r}: must be True or False")
+    sc = builtin.resolve_fmus(sc, Path(_path("build_dir", build_dir)), fmi, native)
     setup = time.perf_counter() - t0
     return _result(runs.run_and_summarise(sc, options, png), keep, setup)
 

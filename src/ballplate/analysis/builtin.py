@@ -17,6 +17,7 @@ from pathlib import Path
 from ..cosim import scenario as scenarios
 from ..cosim.scenario import Scenario
 from ..cosim.system import Connection
+from ..fmu import cbuild
 from ..fmu.build import FMUS, STANDARDS, build_fmus
 from .outputs import default_csv
 
@@ -38,16 +39,27 @@ def fmu_folder(build_dir: str | Path, fmi: int = 2) -> Path:
     return Path(build_dir) / STANDARDS[fmi].folder
 
 
-def resolve_fmus(sc: Scenario, build_dir: str | Path, fmi: int = 2) -> Scenario:
-    """The scenario with its built-in FMUs, of FMI version `fmi`, built (if missing or stale) under
-    build_dir and the components pointed at them. A scenario names their variables as FMI 2.0 does:
-    for FMI 3.0, the connections to and from the members of an array (ball_qw of ball_q) become its
-    elements (ball_q[1])."""
+def built_in_fmus(build_dir: str | Path, fmi: int = 2, native: bool = False) -> dict[str, Path]:
+    """model -> the built-in FMU of FMI version `fmi` under build_dir, built if missing or stale: the
+    pythonfmu kind (BUILD_DIR, FMI 3.0 BUILD_DIR/fmi3), or with `native` the native kind of every
+    model whose C adapter exists (BUILD_DIR/native, .../native/fmi3; cbuild.NativeBuildError if it
+    cannot be built) and the pythonfmu kind of the others."""
+    fmus = build_fmus(fmu_folder(build_dir, fmi), fmi=fmi)
+    if native:
+        fmus.update(cbuild.build_natives(build_dir, fmi=fmi))
+    return fmus
+
+
+def resolve_fmus(sc: Scenario, build_dir: str | Path, fmi: int = 2, native: bool = False) -> Scenario:
+    """The scenario with its built-in FMUs, of FMI version `fmi` (and the native kind where it exists,
+    with `native`: `built_in_fmus`), built (if missing or stale) under build_dir and the components
+    pointed at them. A scenario names their variables as FMI 2.0 does: for FMI 3.0, the connections
+    to and from the members of an array (ball_qw of ball_q) become its elements (ball_q[1])."""
     if not sc.named_fmus:
         return sc
     if fmi == 3:
         sc = for_fmi3(sc)
-    return scenarios.resolve(sc, build_fmus(fmu_folder(build_dir, fmi), fmi=fmi))
+    return scenarios.resolve(sc, built_in_fmus(build_dir, fmi, native))
 
 
 def paper_scenario(build_dir: str | Path) -> Scenario:

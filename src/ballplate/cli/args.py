@@ -247,6 +247,16 @@ def add_fmi(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_native(p: argparse.ArgumentParser) -> None:
+    """Add --native: the native kind of the built-in FMUs where it exists."""
+    p.add_argument(
+        "--native",
+        action="store_true",
+        help="use the native built-in FMUs (the model in C, no Python; BUILD_DIR/native, built with the "
+        "ziglang package) of every model whose C adapter exists, the pythonfmu ones of the others",
+    )
+
+
 def add_build_dir(p: argparse.ArgumentParser, *aliases: str) -> None:
     """Add --build-dir (and its `aliases`): the folder the FMUs are built in."""
     p.add_argument(

@@ -14,6 +14,7 @@ from .args import (
     PLOT_SUFFIXES,
     add_build_dir,
     add_fmi,
+    add_native,
     animation_file,
     check_steps,
     input_file,
@@ -62,6 +63,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         step=args.step,
         start=args.set or [],
         fmi=args.fmi,
+        native=args.native,
         algorithm=args.algorithm,
         order=args.order,
         every=args.every,
@@ -161,6 +163,7 @@ def _add_simulate(sub) -> None:
     )
     p.add_argument("scenario", nargs="?", type=input_file, help="scenario TOML file (default: the built-in paper case)")
     add_fmi(p)
+    add_native(p)
     p.add_argument("--stop-time", type=number(0, unit="s"), help="simulated time, s (default from the scenario: 30)")
     p.add_argument(
         "--step", type=number(0, unit="s"), help="communication step h, s (default from the scenario: 0.001)"

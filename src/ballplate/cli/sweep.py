@@ -12,6 +12,7 @@ from ..analysis import builtin_sweeps
 from .args import (
     PLOT_SUFFIXES,
     add_build_dir,
+    add_native,
     input_file,
     number,
     output_file,
@@ -61,6 +62,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         keep_runs=Path(args.keep_runs).resolve() if args.keep_runs else None,
         run_timeout=args.run_timeout,
         tls=tls if all(tls) else None,
+        native=args.native,
     )
     for line in sweeps.summary_lines(rows) + (sweeps.table_lines(rows) if args.table else []):
         print(line)
@@ -131,6 +133,7 @@ def _add_sweep(sub) -> None:
         "a failed run) and its run information to DIR, to replay or animate it (DIR must be on a disk the "
         "workers share)",
     )
+    add_native(p)
     add_build_dir(p)
     p.set_defaults(func=_cmd_sweep)
 

@@ -122,6 +122,16 @@ def native_folder(build_dir: Path | str, fmi: int = 2) -> Path:
     return Path(build_dir) / FOLDER / build.STANDARDS[fmi].folder
 
 
+def _built_token(fmu: Path, fmi: int) -> str | None:
+    """The guid (FMI 3.0: instantiationToken) of a native FMU already built, None if there is none."""
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            found = re.search(rf'\b{TOKEN[fmi]}="([^"]*)"', z.read("modelDescription.xml").decode("utf-8"))
+    except (OSError, KeyError, zipfile.BadZipFile, UnicodeDecodeError):
+        return None
+    return found.group(1) if found else None
+
+
 def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: bool = True, fmi: int = 2) -> Path:
     """Build the native FMU of `model` and FMI version `fmi` (2 or 3) into BUILD_DIR/native/MODEL.fmu
     (FMI 3.0: BUILD_DIR/native/fmi3/MODEL.fmu); its path. NativeBuildError if it cannot be built (one
@@ -146,6 +156,8 @@ def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: 
     xml = native_description(python_xml, guid, fmi)
     parts = _parts(model)
     out = native_folder(build_dir, fmi) / f"{model}.fmu"
+    if _built_token(out, fmi) == guid:  # up to date: the token is a digest of everything it is built from
+        return out
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="ballplate_native_") as tmp:
         tmp = Path(tmp)

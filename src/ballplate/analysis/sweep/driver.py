@@ -85,12 +85,14 @@ def run_sweep(
     keep_runs: Path | None = None,
     run_timeout: float | None = None,
     tls: tuple[str, str, str] | None = None,
+    native: bool = False,
 ) -> list[dict]:
     """Run every run of the sweep on Dask; rows go to out.with_suffix('.csv') as they finish, and to
     `out` (Parquet) at the end. With resume, runs already in the CSV are not run again. With
     keep_runs (a folder the workers can write), each run's CSV is kept there (see run_one).
     run_timeout: each run's wall-time limit, s (None: `default_timeout`, 0: none). tls: (CA file,
-    certificate, key) of the client for a tls:// scheduler (else Dask's configuration decides)."""
+    certificate, key) of the client for a tls:// scheduler (else Dask's configuration decides). native:
+    the native built-in FMUs where they exist (builtin.built_in_fmus)."""
     runs = sweep.runs()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -98,7 +100,7 @@ def run_sweep(
     done = _rows_to_keep(csv_path, out, resume)
     done_ids = {int(r["run"]) for r in done}
     todo = [r for r in runs if r["run"] not in done_ids]
-    base, fmu_data = prepare(sweep, build_dir)
+    base, fmu_data = prepare(sweep, build_dir, native)
     columns = ["run", *[a for a in runs[0] if a != "run"], *METRICS]
     timeout = default_timeout(sweep) if run_timeout is None else run_timeout
     with _client(scheduler, workers, tls) as client:

@@ -39,14 +39,15 @@ def _fmu_files(fmu_data: dict[str, bytes]) -> dict[str, Path]:
     return out
 
 
-def prepare(sweep: Sweep, build_dir: Path) -> tuple:
-    """The base scenario with each component's FMU named by a key, and the FMU files' bytes by key.
+def prepare(sweep: Sweep, build_dir: Path, native: bool = False) -> tuple:
+    """The base scenario with each component's FMU named by a key, and the FMU files' bytes by key
+    (with `native`, the native built-in FMUs where they exist).
 
     Both travel to the workers, which read no file of ours.
     """
     from .. import builtin
 
-    sc = builtin.resolve_fmus(builtin.load_scenario(sweep.scenario), Path(build_dir))
+    sc = builtin.resolve_fmus(builtin.load_scenario(sweep.scenario), Path(build_dir), native=native)
     fmu_data = {Path(comp.fmu).name: Path(comp.fmu).read_bytes() for comp in sc.components}
     return sc.replace(components=tuple(dataclasses.replace(c, fmu=Path(c.fmu).name) for c in sc.components)), fmu_data
 

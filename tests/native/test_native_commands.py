@@ -1,0 +1,50 @@
+"""The native kind through the commands: `native=True` in ballplate.simulate() and `--native` on the command
+line run the native built-in FMUs where a C adapter exists (the plant, for now) and the pythonfmu ones of
+the others, with the same CSV bytes; a native FMU already built is not built again."""
+
+import json
+from pathlib import Path
+
+import pytest
+from test_cli_fuzz import run_main
+
+import ballplate
+from ballplate.cli.exits import NOT_CONVERGED
+from ballplate.fmu import cbuild
+
+
+@pytest.fixture(scope="module")
+def build_dir(fmus, native_fmus) -> Path:
+    """The session's build folder: its pythonfmu FMUs, and its native/ ones."""
+    return Path(fmus["BallPlatePlant"]).parent
+
+
+def test_simulate_with_native_writes_the_pythonfmu_runs_csv_bytes(build_dir, tmp_path):
+    python = ballplate.simulate(stop_time=1.0, build_dir=build_dir, csv=tmp_path / "python.csv")
+    native = ballplate.simulate(stop_time=1.0, build_dir=build_dir, csv=tmp_path / "native.csv", native=True)
+    assert native.csv.read_bytes() == python.csv.read_bytes()
+    files = {c["model"]: c["file"] for c in json.loads(native.csv.with_suffix(".run.json").read_text())["components"]}
+    assert Path(files["BallPlatePlant"]) == build_dir / "native" / "BallPlatePlant.fmu"
+    assert Path(files["TimeStateController"]) == build_dir / "TimeStateController.fmu"  # no C adapter yet
+
+
+def test_native_that_is_not_a_bool_is_one_clear_error(build_dir):
+    with pytest.raises(ValueError, match=r"native 'yes': must be True or False"):
+        ballplate.simulate(stop_time=0.01, build_dir=build_dir, native="yes")
+
+
+def test_the_command_line_runs_the_native_plant_with_native(build_dir, tmp_path):
+    code, _, err = run_main(
+        ["simulate", "--native", "--stop-time", "0.2", "--out", "n.csv", "--no-plot", "--build-dir", str(build_dir)],
+        tmp_path,
+    )
+    assert code == NOT_CONVERGED, err  # it ran: 0.2 s is too short to settle
+    run = json.loads((tmp_path / "n.run.json").read_text())
+    assert [Path(c["file"]).parent.name for c in run["components"] if c["model"] == "BallPlatePlant"] == ["native"]
+
+
+def test_a_native_fmu_already_built_from_the_same_sources_is_not_built_again(build_dir, native_fmus):
+    path = Path(native_fmus["BallPlatePlant"])
+    before = path.stat().st_mtime_ns
+    assert cbuild.build_native("BallPlatePlant", build_dir) == path
+    assert path.stat().st_mtime_ns == before
