@@ -48,3 +48,25 @@ def test_a_native_fmu_already_built_from_the_same_sources_is_not_built_again(bui
     before = path.stat().st_mtime_ns
     assert cbuild.build_native("BallPlatePlant", build_dir) == path
     assert path.stat().st_mtime_ns == before
+
+
+def test_a_sweep_with_native_runs_the_native_plant_with_the_same_rows(build_dir, native_fmus, tmp_path):
+    from ballplate.analysis import sweep as sweeps
+
+    path = tmp_path / "two.toml"
+    path.write_text(
+        '[sweep]\nname = "two"\nseed = 3\nsamples = 2\nstop_time = 0.3\n\n'
+        '[axes]\n"plant.xb0" = { uniform = [-0.03, 0.03] }\n'
+    )
+    sw = sweeps.load(path)
+    rows = {}
+    for native in (False, True):
+        base, data = sweeps.prepare(sw, build_dir, native)
+        plant = next(c.fmu for c in base.components if "Plant" in c.fmu)
+        assert (data[plant] == Path(native_fmus["BallPlatePlant"]).read_bytes()) is native
+        rows[native] = [sweeps.run_one(r, base, sw.stop_time, sw.step, data) for r in sw.runs()]
+    assert len(rows[True]) == len(rows[False]) == 2
+    for python, native in zip(rows[False], rows[True]):
+        assert native.keys() == python.keys()
+        for key in python.keys() - {"wall_time"}:
+            assert repr(native[key]) == repr(python[key]), key  # repr: nan is nan
