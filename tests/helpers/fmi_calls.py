@@ -62,7 +62,7 @@ class Script:
             return self.call("exitInitializationMode")
         if kind in ("set", "get"):
             v = self.vars[args[0]]
-            return self.call(f"{kind}{v.type}", [v.valueReference], *([args[1]] if kind == "set" else []))
+            return self.call(f"{kind}{v.type}", [v.valueReference], *([[args[1]]] if kind == "set" else []))
         if kind == "step":
             h = args[0] if args else STEP
             t = args[1] if len(args) > 1 else self.t
