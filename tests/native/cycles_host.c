@@ -5,9 +5,12 @@
  * (Real or Integer, by value reference: parameters and inputs), exitInitializationMode, 10 steps of
  * 1 ms, getFMUstate, serialize, deserialize into a second state, setFMUstate of it, both states
  * freed, 2 more steps, terminate, reset, one more initialisation and step, freeInstance; besides,
- * every cycle one fmi2Instantiate with a wrong GUID, which must fail (NULL). Prints "cycles N
- * messages M" (M: messages the FMU logged) and exits 0 when every call answered as expected
- * (fmi2OK), 1 otherwise (the call on stderr), 2 on a usage or load error.
+ * every cycle one fmi2Instantiate with a wrong GUID, which must fail (NULL). The host's
+ * allocateMemory and freeMemory (calloc and free) count their calls: an FMU whose model description
+ * says canNotUseMemoryManagementFunctions makes none. Prints "cycles N messages M allocated A freed
+ * F" (M: messages the FMU logged; A, F: its calls of allocateMemory and of freeMemory with a block)
+ * and exits 0 when every call answered as expected (fmi2OK), 1 otherwise (the call on stderr), 2 on
+ * a usage or load error.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
@@ -44,7 +47,18 @@ typedef struct {
     fmi2DeSerializeFMUstateTYPE *deserialize;
 } Api;
 
-static long messages;
+static long messages, allocated, freed;
+
+static void *allocate(size_t n, size_t size) {
+    allocated++;
+    return calloc(n, size);
+}
+
+static void release(void *p) {
+    if (p != NULL)
+        freed++;
+    free(p);
+}
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...) {
@@ -110,8 +124,16 @@ static int states(const Api *api, fmi2Component c, int cycle) {
     return 0;
 }
 
+/* terminate, reset, and one more initialisation and step from t = 0 */
+static int restart(const Api *api, fmi2Component c, const Start *starts, int n_starts, int cycle) {
+    double t = 0.0;
+    CHECK(api->terminate(c));
+    CHECK(api->reset(c));
+    return initialise(api, c, starts, n_starts, cycle) || steps(api, c, &t, 1, cycle);
+}
+
 static int cycle_once(const Api *api, const char *guid, const Start *starts, int n_starts, int cycle) {
-    const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    const fmi2CallbackFunctions callbacks = {logger, allocate, release, NULL, NULL};
     if (api->instantiate("wrong", fmi2CoSimulation, "not-the-guid", "", &callbacks, fmi2False, fmi2True) != NULL) {
         fprintf(stderr, "cycles_host: cycle %d: an instance with a wrong GUID\n", cycle);
         return 1;
@@ -124,10 +146,8 @@ static int cycle_once(const Api *api, const char *guid, const Start *starts, int
     double t = 0.0;
     int failed = initialise(api, c, starts, n_starts, cycle) || steps(api, c, &t, 10, cycle) ||
                  states(api, c, cycle) || steps(api, c, &t, 2, cycle);
-    if (!failed && api->terminate(c) == fmi2OK && api->reset(c) == fmi2OK) {
-        t = 0.0;
-        failed = initialise(api, c, starts, n_starts, cycle) || steps(api, c, &t, 1, cycle);
-    }
+    if (!failed)
+        failed = restart(api, c, starts, n_starts, cycle);
     api->free_instance(c);
     return failed;
 }
@@ -167,6 +187,6 @@ int main(int argc, char **argv) {
     for (int cycle = 0; cycle < n && !failed; cycle++)
         failed = cycle_once(&api, argv[2], starts, n_starts, cycle);
     dlclose(lib);
-    printf("cycles %d messages %ld\n", failed ? -1 : n, messages);
+    printf("cycles %d messages %ld allocated %ld freed %ld\n", failed ? -1 : n, messages, allocated, freed);
     return failed ? 1 : 0;
 }
