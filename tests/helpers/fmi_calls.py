@@ -28,7 +28,12 @@ class Script:
     """One fresh instance (logging on, instance name "inst") running a list of operations:
     ("init",), ("exit",), ("set", NAME, VALUE), ("get", NAME), ("step", [H, [T]]) (T default where the
     last step ended), ("steps", N) (N steps of STEP until one is refused), ("raw", METHOD, *ARGS) (an
-    fmpy FMU2Slave method)."""
+    fmpy FMU2Slave method), and FMU states kept by the script: ("save",) (getFMUstate, overwriting the
+    saved one), ("restore",) (setFMUstate of it), ("serialize",) (its bytes kept), ("deserialize",)
+    (a new state from the kept bytes, then setFMUstate of it), ("corrupt", OFFSET) (the kept bytes'
+    byte at OFFSET inverted, from the end if negative), ("truncate", K) (their last K bytes dropped); a
+    state's answer is ("ok",) or the status, and a state taken (no error logged) puts the script's
+    time back to the saved one."""
 
     def __init__(self, fmu: str):
         self.md = read_model_description(fmu)
@@ -45,6 +50,8 @@ class Script:
         self._callbacks = _callbacks(self.log.append)
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         self.t = 0.0
+        self.state, self.state_t = None, 0.0
+        self.serialized, self.serialized_t = b"", 0.0
 
     def call(self, method: str, *args):
         """("ok", the answer's repr) or ("status", the fmi2Status of a call that did not return OK)."""
@@ -79,9 +86,52 @@ class Script:
             return "all ok"
         if kind == "raw":
             return self.call(*args)
+        if kind in ("save", "restore", "serialize", "deserialize", "corrupt", "truncate"):
+            return self._state_op(kind, *args)
         raise ValueError(f"no such operation {kind!r}")
 
+    def _state_op(self, kind: str, *args):
+        try:
+            if kind == "save":
+                self.state, self.state_t = self.fmu.getFMUstate() if self.state is None else self._get_over(), self.t
+            elif kind == "restore":
+                self._taken(self.fmu.setFMUstate, self.state, self.state_t)
+            elif kind == "serialize":
+                self.serialized, self.serialized_t = bytes(self.fmu.serializeFMUstate(self.state)), self.state_t
+            elif kind == "deserialize":
+                state = self.fmu.deSerializeFMUstate(self.serialized)
+                try:
+                    self._taken(self.fmu.setFMUstate, state, self.serialized_t)
+                finally:
+                    self.fmu.freeFMUstate(state)
+            elif kind == "corrupt":
+                (offset,) = args
+                b = bytearray(self.serialized)
+                b[offset] ^= 0xFF
+                self.serialized = bytes(b)
+            else:
+                self.serialized = self.serialized[: -args[0]]
+        except FMICallException as exc:
+            return ("status", exc.status)
+        return ("ok",)
+
+    def _taken(self, set_state, state, t: float) -> None:
+        """set_state(state); the script's time t unless the FMU logged an error (the state not taken)."""
+        before = len(self.log)
+        set_state(state)
+        if all(status < 3 for status, _ in self.log[before:]):
+            self.t = t
+
+    def _get_over(self):
+        """getFMUstate into the state saved before (fmi2GetFMUstate with a state given)."""
+        from ctypes import byref
+
+        self.fmu.fmi2GetFMUstate(self.fmu.component, byref(self.state))
+        return self.state
+
     def close(self):
+        if self.state is not None:
+            self.fmu.freeFMUstate(self.state)
         self.call("terminate")
         self.fmu.freeInstance()
 
