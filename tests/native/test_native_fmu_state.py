@@ -6,6 +6,7 @@ and log as on the pythonfmu plant; bytes that are no state of it are refused, th
 from __future__ import annotations
 
 import math
+import struct
 
 import pytest
 
@@ -189,3 +190,63 @@ def test_a_run_stopped_at_a_checkpoint_and_resumed_writes_the_uninterrupted_runs
     p1, p2 = (tmp_path / "p1.csv").read_bytes(), (tmp_path / "p2.csv").read_bytes()
     assert p1.count(b"\n") == 1791 and p2.count(b"\n") == 2212  # the header and the rows of each part
     assert p1 + p2[p2.index(b"\n") + 1 :] == (tmp_path / "full.csv").read_bytes()
+
+
+def _delay_offset(fmu: str) -> tuple[bytes, int]:
+    """The bytes of a native state (sensor_delay 3, after 10 steps) and where in them the model keeps
+    its sensor's latency: the last place the int64 3 lies where a state of latency 5 has 5 (the first is
+    the parameter's slot, before the model's bytes)."""
+    found = []
+    for delay in (3, 5):
+        slave = Slave(fmu, start=dict(sensor_delay=delay, sensor_noise=1e-4))
+        for _ in range(10):
+            slave.step()
+        state = slave.get_state()
+        found.append(bytes(slave.serialize(state)))
+        slave.free_state(state)
+        slave.close()
+    a, b = found
+    at = [i for i in range(len(a) - 7) if a[i : i + 8] == struct.pack("<q", 3) and b[i : i + 8] == struct.pack("<q", 5)]
+    assert len(at) == 2, at
+    return a, at[-1]
+
+
+@pytest.mark.parametrize(
+    "delay, says",
+    [
+        (2000, "the state's sensor_delay = 2000 is outside [0, 1000]"),
+        (-1, "the state's sensor_delay = -1 is outside [0, 1000]"),
+        (0, "readings) is not one of latency 0"),  # the pipe holds the 4 readings of latency 3
+    ],
+)
+def test_a_state_whose_sensor_pipe_would_index_out_of_bounds_is_refused(plants, delay, says):
+    data, at = _delay_offset(plants["native"])
+    messages: list = []
+    slave = Slave(plants["native"], start=dict(sensor_delay=3, sensor_noise=1e-4), logging=True, logger=messages.append)
+    try:
+        slave.step()
+        where = slave.get(*TRACKED)
+        state = slave.deserialize(data[:at] + struct.pack("<q", delay) + data[at + 8 :])
+        slave.set_state(state)
+        slave.free_state(state)
+        assert [status for status, _ in messages] == [3] and says in messages[0][1], messages
+        assert slave.get(*TRACKED) == where
+        slave.step()
+    finally:
+        slave.close()
+
+
+def test_the_same_bytes_with_the_latency_rewritten_as_it_was_are_taken(plants):
+    # the control of the test above: only the latency written there makes the refusal
+    data, at = _delay_offset(plants["native"])
+    messages: list = []
+    slave = Slave(plants["native"], start=dict(sensor_delay=3, sensor_noise=1e-4), logging=True, logger=messages.append)
+    try:
+        state = slave.deserialize(data[:at] + struct.pack("<q", 3) + data[at + 8 :])
+        slave.set_state(state)
+        slave.free_state(state)
+        slave.t = 10e-3  # within the FMU's 1e-9 of where the state's tenth step ended; not where this one is
+        slave.step()
+        assert messages == []
+    finally:
+        slave.close()
