@@ -133,12 +133,6 @@ void schedule_margins(const Geometry *geometry, size_t n, const double *xe, cons
     }
 }
 
-/* keeps_limits as it goes: the smallest margin so far (inf before the first row) and safe so far. */
-typedef struct {
-    double smallest;
-    bool safe;
-} Kept;
-
 static const Kept KEPT_START = {INFINITY, true};
 
 /* One row of keeps_limits' loop. */
@@ -157,6 +151,17 @@ static void kept_result(const Limits *limits, Kept kept, double *smallest, bool 
     if (kept.smallest == INFINITY) kept.smallest = 1.0;
     *smallest = kept.smallest;
     *safe = kept.safe && kept.smallest >= limits->safe_margin;
+}
+
+Kept schedule_kept_start(void) { return KEPT_START; }
+
+void schedule_keep_row(const Geometry *geometry, const Limits *limits, const double e[2], const double v[2], double x,
+                       double y, Kept *kept) {
+    keep_row(geometry, limits, e, v, x, y, kept);
+}
+
+void schedule_kept_result(const Limits *limits, Kept kept, double *smallest, bool *safe) {
+    kept_result(limits, kept, smallest, safe);
 }
 
 void schedule_keeps_limits(const Geometry *geometry, const Limits *limits, size_t n, const double *e,

@@ -130,6 +130,20 @@ void schedule_margins(const Geometry *geometry, size_t n, const double *xe, cons
 void schedule_keeps_limits(const Geometry *geometry, const Limits *limits, size_t n, const double *e,
                            const double *v, const double *bx, const double *by, double *smallest, bool *safe);
 
+/* keeps_limits as it goes, for a path made row by row (attitude.check): the smallest margin so far
+ * (inf before the first row) and whether every row so far kept the limits. Start with
+ * schedule_kept_start, add each row (e, v, bx, by) in the path's order with schedule_keep_row, and
+ * schedule_kept_result gives what keeps_limits returns for those rows. */
+typedef struct {
+    double smallest;
+    bool safe;
+} Kept;
+
+Kept schedule_kept_start(void);
+void schedule_keep_row(const Geometry *geometry, const Limits *limits, const double e[2], const double v[2], double x,
+                       double y, Kept *kept);
+void schedule_kept_result(const Limits *limits, Kept kept, double *smallest, bool *safe);
+
 /* schedule.reach(out, back, direction, c, tau0, threshold): into *s; ZeroDivisionError (threshold
  * 0) and math.log's ValueError (ERR_ARITHMETIC, ERR_VALUE). */
 int schedule_reach(const Modes *out, const Modes *back, int direction, const pycomplex c[4], double tau0,
