@@ -550,12 +550,12 @@ def test_allowed_values_at_the_bounds_run_without_a_traceback(work, case, tmp_pa
 
 
 def test_an_unexpected_error_is_one_line_naming_its_type_and_debug_shows_the_traceback(work, monkeypatch):
-    import ballplate.analysis.case as case
+    import ballplate.analysis.plot as plot
 
     def broken(*a, **k):
         raise KeyError("boom")
 
-    monkeypatch.setattr(case, "draw_csv", broken)
+    monkeypatch.setattr(plot, "draw_csv", broken)
     run = str(work["dir"] / "run.csv")
     code, _, err = run_main(["plot", run], work["dir"])
     assert code == 1 and err.strip() == (
