@@ -1,4 +1,5 @@
-"""The C model's files (pantograph.c, orientation.c, sensor.c, plant.c) keep the rules of
+"""The C model's files (the plant's: pantograph.c, orientation.c, sensor.c, plant.c; the controller's:
+linalg.c, lq.c, schedule.c, attitude.c ...) keep the rules of
 cmodel/README.md that a compiler or the compiled library can show: no warning with -Wall -Wextra,
 no stack frame over 16 KiB, no function over 60 lines, no writable global data, no allocation."""
 
@@ -10,7 +11,9 @@ import pytest
 from ballplate.fmu import toolchain
 from helpers import cmodel
 
-FILES = [toolchain.CMODEL / f"{name}.c" for name in cmodel.MODULES]
+# the controller's files, dependencies first (all linked together by the last test)
+CONTROLLER = ("linalg", "lq", "schedule", "attitude")
+FILES = [toolchain.CMODEL / f"{name}.c" for name in (*cmodel.MODULES, *CONTROLLER)]
 
 
 @pytest.fixture(scope="module")
