@@ -118,3 +118,14 @@ size_t h_texts(size_t n, const double *x, const char *spec, char *out, size_t ca
     }
     return used;
 }
+
+/* py_hypot_n (version 0), py_hypot_n_311 (1) or py_hypot_n_312 (2) of n cases of `width`
+ * coordinates each (x: rows of width). */
+void h_hypot_n(int version, size_t n, size_t width, const double *x, double *out)
+{
+    for (size_t i = 0; i < n; i++) {
+        const double *row = x + width * i;
+        out[i] = version == 0 ? py_hypot_n(width, row) : version == 1 ? py_hypot_n_311(width, row)
+                                                                     : py_hypot_n_312(width, row);
+    }
+}

@@ -333,3 +333,30 @@ def test_compat_has_no_writable_global_data(compiled, tmp_path):
     assert {
         name: size for name, size in sections.items() if name in (".data", ".bss", ".tdata", ".tbss") and size
     } == {}
+
+
+def hypot_n(lib, version: int, rows: list[list[float]], width: int) -> list[float]:
+    out = (ctypes.c_double * len(rows))()
+    flat = (ctypes.c_double * max(1, width * len(rows)))(*(x for row in rows for x in row))
+    lib.lib.h_hypot_n.argtypes = [ctypes.c_int, ctypes.c_size_t, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_void_p]
+    lib.lib.h_hypot_n(version, len(rows), width, flat, out)
+    return list(out)
+
+
+@pytest.mark.parametrize("width", [0, 1, 2, 3, 4, 8])
+def test_hypot_of_n_coordinates_is_this_pythons(lib, width):
+    """math.hypot(*x) (ControllerParams' goal_is_rotation takes it of 4): random rows of each kind,
+    rows of close magnitudes, subnormal rows and the special values in every place."""
+    r = rng(f"hypot n {width}")
+    rows = [cases.sample(r, width, ALL_KINDS) for _ in range(20000)]
+    rows += [[2.0 ** r.uniform(-60, 60) * r.uniform(0.5, 2.0) for _ in range(width)] for _ in range(5000)]
+    rows += [cases.sample(r, width, ("subnormal",)) for _ in range(5000)]
+    specials = [0.0, -0.0, math.inf, -math.inf, math.nan, 5e-324, 1.7976931348623157e308, 1.0]
+    rows += [[specials[(k + j) % len(specials)] for j in range(width)] for k in range(len(specials))]
+    rows += [[s] + [1.0] * (width - 1) for s in specials] if width else []
+    version = 1 if sys.version_info < (3, 12) else 2
+    got = hypot_n(lib, version, rows, width)
+    assert same_bits(got, [math.hypot(*row) for row in rows])
+    assert same_bits(hypot_n(lib, 0, rows, width), hypot_n(lib, 2, rows, width))  # py_hypot_n is 3.12's by default
+    if width == 2:
+        assert same_bits(got, lib.binary(cases.HYPOT_OF_THIS_PYTHON, [a for a, _ in rows], [b for _, b in rows])[0])

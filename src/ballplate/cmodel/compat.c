@@ -270,16 +270,19 @@ static const double RAD_TO_DEG = 180.0 / PY_MATH_PI;
 double py_degrees(double x) { return x * RAD_TO_DEG; }
 double py_radians(double x) { return x * DEG_TO_RAD; }
 
-/* math_hypot's arguments: the magnitudes, the larger (NaN never larger), whether a NaN is there. */
-static int hypot_args(double *v, double x, double y, double *max)
+/* math_hypot's arguments: the n magnitudes into v, the larger (NaN never larger), whether a NaN is
+ * there. */
+static int hypot_args(size_t n, double *v, const double *x, double *max)
 {
-    v[0] = fabs(x);
-    v[1] = fabs(y);
+    int found_nan = 0;
     *max = 0.0;
-    for (int i = 0; i < 2; i++)
+    for (size_t i = 0; i < n; i++) {
+        v[i] = fabs(x[i]);
+        found_nan |= isnan(v[i]);
         if (v[i] > *max)
             *max = v[i];
-    return isnan(v[0]) || isnan(v[1]);
+    }
+    return found_nan;
 }
 
 /* One term of 3.11's compensated sum: csum += x, frac += what that lost. */
@@ -299,21 +302,21 @@ static void split_311(double x, double *hi, double *lo)
     *lo = x - *hi;
 }
 
-/* 3.11's vector_norm (mathmodule.c) of two magnitudes, for a finite nonzero max. */
-static double vector_norm_311(const double *vec, double max)
+/* 3.11's vector_norm (mathmodule.c) of n >= 2 magnitudes, for a finite nonzero max. */
+static double vector_norm_311(size_t n, const double *vec, double max)
 {
     double csum = 1.0, frac1 = 0.0, frac2 = 0.0, frac3 = 0.0, hi, lo, x;
     int max_e;
     frexp(max, &max_e);
     if (max_e < -1023) { /* ldexp(1.0, -max_e) would overflow: divide by max instead */
-        for (int i = 0; i < 2; i++) {
+        for (size_t i = 0; i < n; i++) {
             x = vec[i] / max;
             sum_311(&csum, &frac1, x * x);
         }
         return max * sqrt(csum - 1.0 + frac1);
     }
     double scale = ldexp(1.0, -max_e);
-    for (int i = 0; i < 2; i++) {
+    for (size_t i = 0; i < n; i++) {
         split_311(vec[i] * scale, &hi, &lo);
         sum_311(&csum, &frac1, hi * hi);
         sum_311(&csum, &frac2, 2.0 * hi * lo);
@@ -328,17 +331,20 @@ static double vector_norm_311(const double *vec, double max)
     return (h + x / (2.0 * h)) / scale;
 }
 
-/* 3.12's vector_norm (mathmodule.c, dl_mul with fma and dl_fast_sum) of two magnitudes, for a
- * finite nonzero max. */
-static double vector_norm_312(double a, double b, double max)
+/* 3.12's vector_norm (mathmodule.c, dl_mul with fma and dl_fast_sum) of n >= 2 magnitudes, for a
+ * finite nonzero max; vec is scaled in place where they are subnormal, as CPython does. */
+static double vector_norm_312(size_t n, double *vec, double max)
 {
-    double csum = 1.0, frac1 = 0.0, frac2 = 0.0, vec[2] = {a, b};
+    double csum = 1.0, frac1 = 0.0, frac2 = 0.0;
     int max_e;
     frexp(max, &max_e);
-    if (max_e < -1023) /* convert subnormals to normals */
-        return DBL_MIN * vector_norm_312(a / DBL_MIN, b / DBL_MIN, max / DBL_MIN);
+    if (max_e < -1023) { /* convert subnormals to normals */
+        for (size_t i = 0; i < n; i++)
+            vec[i] /= DBL_MIN;
+        return DBL_MIN * vector_norm_312(n, vec, max / DBL_MIN);
+    }
     double scale = ldexp(1.0, -max_e);
-    for (int i = 0; i < 2; i++) {
+    for (size_t i = 0; i < n; i++) {
         double x = vec[i] * scale;
         double hi = x * x, lo = fma(x, x, -hi); /* dl_mul: lossless squaring */
         double s = csum + hi;                    /* dl_fast_sum: lossless addition */
@@ -357,30 +363,32 @@ static double vector_norm_312(double a, double b, double max)
     return h / scale;
 }
 
-double py_hypot_311(double x, double y)
+/* math_hypot of n coordinates with one version's vector_norm (312: 1, 311: 0). */
+static double hypot_n(size_t n, const double *x, int v312)
 {
-    double v[2], max;
-    int found_nan = hypot_args(v, x, y, &max);
+    double v[PY_HYPOT_MAX], max;
+    if (n > PY_HYPOT_MAX)
+        return PY_NAN; /* not a call the model makes */
+    int found_nan = hypot_args(n, v, x, &max);
     if (isinf(max))
         return max; /* an infinity wins over a NaN */
     if (found_nan)
         return PY_NAN;
-    if (max == 0.0)
+    if (max == 0.0 || n <= 1)
         return max;
-    return vector_norm_311(v, max);
+    return v312 ? vector_norm_312(n, v, max) : vector_norm_311(n, v, max);
+}
+
+double py_hypot_311(double x, double y)
+{
+    const double v[2] = {x, y};
+    return hypot_n(2, v, 0);
 }
 
 double py_hypot_312(double x, double y)
 {
-    double v[2], max;
-    int found_nan = hypot_args(v, x, y, &max);
-    if (isinf(max))
-        return max;
-    if (found_nan)
-        return PY_NAN;
-    if (max == 0.0)
-        return max;
-    return vector_norm_312(v[0], v[1], max);
+    const double v[2] = {x, y};
+    return hypot_n(2, v, 1);
 }
 
 double py_hypot(double x, double y)
@@ -389,6 +397,18 @@ double py_hypot(double x, double y)
     return py_hypot_311(x, y);
 #else
     return py_hypot_312(x, y);
+#endif
+}
+
+double py_hypot_n_311(size_t n, const double *x) { return hypot_n(n, x, 0); }
+double py_hypot_n_312(size_t n, const double *x) { return hypot_n(n, x, 1); }
+
+double py_hypot_n(size_t n, const double *x)
+{
+#ifdef PYCOMPAT_HYPOT_311
+    return hypot_n(n, x, 0);
+#else
+    return hypot_n(n, x, 1);
 #endif
 }
 

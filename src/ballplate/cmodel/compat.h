@@ -121,6 +121,13 @@ double py_hypot(double x, double y);
 double py_hypot_311(double x, double y);
 double py_hypot_312(double x, double y);
 
+/* math.hypot(*x) of n coordinates (n <= PY_HYPOT_MAX; NaN for more): the same vector_norm of each
+ * version (math.hypot() is 0.0, math.hypot(x) abs(x)). */
+#define PY_HYPOT_MAX 8
+double py_hypot_n(size_t n, const double *x);
+double py_hypot_n_311(size_t n, const double *x);
+double py_hypot_n_312(size_t n, const double *x);
+
 /* math.ceil(x), math.floor(x) of a float: libm ceil / floor, then PyLong_FromDouble (an int):
  * OverflowError "cannot convert float infinity to integer", ValueError "cannot convert float NaN
  * to integer". Python's int has no bound; here PY_INT_RANGE records a result outside int64
