@@ -53,7 +53,9 @@ def random_loops(r: random.Random, count: int) -> list[attitude.Loop]:
         a = r.uniform(-0.05, 0.05), r.uniform(-0.05, 0.05)
         leg = r.uniform(-0.05, 0.05), r.uniform(-0.05, 0.05)
         phi = r.uniform(-math.pi, math.pi)
-        loop = attitude.Loop(*a, *leg, r.uniform(0.0, 0.05), r.choice((1.0, -1.0)), math.cos(phi), math.sin(phi), r.choice((1.0, 2.0)))
+        loop = attitude.Loop(
+            *a, *leg, r.uniform(0.0, 0.05), r.choice((1.0, -1.0)), math.cos(phi), math.sin(phi), r.choice((1.0, 2.0))
+        )
         out.append(attitude._timed(loop, r.uniform(0.05, 1.0), r.choice((0.01, 0.005, 0.02, 0.013))))
     return out
 
@@ -69,10 +71,31 @@ def test_approaches_headings_and_constants(lib):
 def test_leg_and_circle_rotations(lib):
     r = rng("rotations")
     legs = [[r.gauss(0.0, 0.05), r.gauss(0.0, 0.05), r.uniform(0.005, 0.05)] for _ in range(200)]
-    legs += [[0.0, -0.0, 0.02], [0.01, 0.02, 0.0], [0.01, 0.02, -0.0], [math.inf, math.nan, 0.02], [1e300, -1e300, 1e-300]]
+    legs += [
+        [0.0, -0.0, 0.02],
+        [0.01, 0.02, 0.0],
+        [0.01, 0.02, -0.0],
+        [math.inf, math.nan, 0.02],
+        [1e300, -1e300, 1e-300],
+    ]
     assert lib.bulk("leg_rotation", legs, 3).differences([outcome(attitude.leg_rotation, *row) for row in legs]) == []
-    circles = [[r.uniform(0.0, 0.1), r.choice((1.0, -1.0)), r.gauss(0.0, 1.0), r.gauss(0.0, 1.0), r.choice((1.0, 2.0, 3.0)), r.uniform(0.005, 0.05)] for _ in range(200)]
-    circles += [[0.01, 1.0, 1.0, 0.0, 1.0, 0.0], [math.inf, -1.0, 0.0, 1.0, 2.0, 0.02], [0.01, 1.0, 1.0, 0.0, math.nan, 0.02], [0.0, -1.0, -0.0, 0.0, 1.0, 1e-320]]
+    circles = [
+        [
+            r.uniform(0.0, 0.1),
+            r.choice((1.0, -1.0)),
+            r.gauss(0.0, 1.0),
+            r.gauss(0.0, 1.0),
+            r.choice((1.0, 2.0, 3.0)),
+            r.uniform(0.005, 0.05),
+        ]
+        for _ in range(200)
+    ]
+    circles += [
+        [0.01, 1.0, 1.0, 0.0, 1.0, 0.0],
+        [math.inf, -1.0, 0.0, 1.0, 2.0, 0.02],
+        [0.01, 1.0, 1.0, 0.0, math.nan, 0.02],
+        [0.0, -1.0, -0.0, 0.0, 1.0, 1e-320],
+    ]
     expected = [outcome(attitude.circle_rotation, *row) for row in circles]
     assert lib.bulk("circle_rotation", circles, 3).differences(expected) == []
 
@@ -95,8 +118,21 @@ def test_duration_and_profile(lib):
     loops = random_loops(r, 40) + [attitude.Loop(*[0.0] * 9, times=(1e308, 1e308, -1e308, 0.1, 5e-324))]
     got = lib.bulk("duration", [cases.loop_row(loop) for loop in loops], 1)
     assert got.differences([(loop.duration, 0, "") for loop in loops], to_row=lambda v: [v]) == []
-    us = [[r.uniform(-0.5, 1.5)] for _ in range(500)] + [[0.0], [-0.0], [1.0], [0.5], [1e-300], [math.inf], [-math.inf], [math.nan], [1e103]]
-    assert lib.bulk("profile", us, 1).differences([(attitude._profile(u), 0, "") for u, in us], to_row=lambda v: [v]) == []
+    us = [[r.uniform(-0.5, 1.5)] for _ in range(500)] + [
+        [0.0],
+        [-0.0],
+        [1.0],
+        [0.5],
+        [1e-300],
+        [math.inf],
+        [-math.inf],
+        [math.nan],
+        [1e103],
+    ]
+    assert (
+        lib.bulk("profile", us, 1).differences([(attitude._profile(u), 0, "") for (u,) in us], to_row=lambda v: [v])
+        == []
+    )
 
 
 def times_to_try(loop: attitude.Loop, r: random.Random) -> list[float]:
@@ -125,7 +161,10 @@ def test_position(lib):
 def test_timed(lib):
     r = rng("timed")
     raw = [loop._replace(times=(0.0,) * 5) for loop in random_loops(r, 80)]
-    rows = [[*cases.loop_row(loop), r.choice((SPEED, 0.05, 1.0, 3.0)), r.choice((H, 0.005, 0.02, 0.0137, 1e-5))] for loop in raw]
+    rows = [
+        [*cases.loop_row(loop), r.choice((SPEED, 0.05, 1.0, 3.0)), r.choice((H, 0.005, 0.02, 0.0137, 1e-5))]
+        for loop in raw
+    ]
     base = raw[0]
     rows += [
         [*cases.loop_row(base), 0.0, H],  # a speed of 0: ZeroDivisionError
@@ -137,11 +176,18 @@ def test_timed(lib):
         [*cases.loop_row(base), -SPEED, H],
         [*cases.loop_row(base._replace(radius=math.inf)), SPEED, H],  # math.ceil(inf)
         [*cases.loop_row(base._replace(turns=math.nan)), SPEED, H],  # no circle time: nan > 0 is False
-        [*cases.loop_row(base._replace(ax=0.0, ay=0.0, lx=0.0, ly=-0.0, radius=0.0)), 0.0, H],  # nothing to fly: no division
+        [
+            *cases.loop_row(base._replace(ax=0.0, ay=0.0, lx=0.0, ly=-0.0, radius=0.0)),
+            0.0,
+            H,
+        ],  # nothing to fly: no division
         [*cases.loop_row(base._replace(ax=1e300)), SPEED, 1e-300],  # a count beyond int64: the float still exact
         [*cases.loop_row(base), SPEED, 5e-324],
     ]
-    expected = [outcome(lambda row: cases.loop_row(attitude._timed(cases.loop_of(row[:14]), row[14], row[15])), row) for row in rows]
+    expected = [
+        outcome(lambda row: cases.loop_row(attitude._timed(cases.loop_of(row[:14]), row[14], row[15])), row)
+        for row in rows
+    ]
     assert lib.bulk("timed", rows, 14).differences(expected) == []
     assert {k for _, k, _ in expected} == {0, ERR_ARITHMETIC, ERR_VALUE}
 
@@ -208,7 +254,17 @@ def test_check(lib):
             z0 = (r.uniform(-0.14, 0.14), r.uniform(-0.14, 0.14))
             lim = r.choice(limits)
             theta, h = r.uniform(-10.0, 10.0), r.choice((H, 0.005, 0.02))
-            rows.append([*cases.loop_row(loop), *cases.geometry_row(g), *cases.schedule_cases.limits_row(lim), *e0, *z0, theta, h])
+            rows.append(
+                [
+                    *cases.loop_row(loop),
+                    *cases.geometry_row(g),
+                    *cases.schedule_cases.limits_row(lim),
+                    *e0,
+                    *z0,
+                    theta,
+                    h,
+                ]
+            )
             expected.append(outcome(lambda *a: cases.choice_row(attitude.check(*a)), loop, g, lim, e0, z0, theta, h))
     loop = rows[0][:14]
     edges = [  # a singular start, unreachable ones, an infinite board angle, a step of 0 (sampled's first)
@@ -222,7 +278,11 @@ def test_check(lib):
     ]
     for e0, z0, theta, h in edges:
         rows.append([*loop, *cases.geometry_row(g), *cases.schedule_cases.limits_row(limits[0]), *e0, *z0, theta, h])
-        expected.append(outcome(lambda *a: cases.choice_row(attitude.check(*a)), cases.loop_of(loop), g, limits[0], e0, z0, theta, h))
+        expected.append(
+            outcome(
+                lambda *a: cases.choice_row(attitude.check(*a)), cases.loop_of(loop), g, limits[0], e0, z0, theta, h
+            )
+        )
     got = lib.bulk("check", rows, 16)
     assert got.differences(expected) == []
     assert {k for _, k, _ in expected} == {0, ERR_ARITHMETIC, ERR_VALUE}
@@ -300,10 +360,20 @@ def test_plan(lib):
         lim = schedule.Limits() if j % 3 else schedule.Limits(safe_margin=0.6, ball_edge=0.1)
         outcomes.append(compare_plan(lib, rotation, R, g, lim, e0, z0, r.uniform(-1.0, 1.0), SPEED, H))
     # near the edge of the board and of the workspace: no loop is safe, the gentlest is chosen
-    outcomes.append(compare_plan(lib, (0.0, 2.0, 0.5), R, g, schedule.Limits(safe_margin=0.99), (0.0, 0.35), (0.0, 0.0), 0.0, SPEED, H))
-    outcomes.append(compare_plan(lib, (1.0, 0.0, 0.0), R, g, schedule.Limits(), (0.2, 0.25), (0.12, 0.0), 0.4, SPEED, H))
+    outcomes.append(
+        compare_plan(
+            lib, (0.0, 2.0, 0.5), R, g, schedule.Limits(safe_margin=0.99), (0.0, 0.35), (0.0, 0.0), 0.0, SPEED, H
+        )
+    )
+    outcomes.append(
+        compare_plan(lib, (1.0, 0.0, 0.0), R, g, schedule.Limits(), (0.2, 0.25), (0.12, 0.0), 0.4, SPEED, H)
+    )
     assert {w[0].safe for w in outcomes if w[0] is not None} == {True, False}
-    assert compare_plan(lib, (0.0, 0.0, 1e-13), R, g, schedule.Limits(), (0.0, 0.35), (0.0, 0.0), 0.0, SPEED, H) == (None, 0, "")
+    assert compare_plan(lib, (0.0, 0.0, 1e-13), R, g, schedule.Limits(), (0.0, 0.35), (0.0, 0.0), 0.0, SPEED, H) == (
+        None,
+        0,
+        "",
+    )
     # refusals: check's math.cos(inf) at the first candidate, candidates' division
     for args in (
         ((0.5, 0.0, 0.0), R, g, schedule.Limits(), (0.0, 0.35), (0.0, 0.0), math.inf, SPEED, H),

@@ -13,9 +13,9 @@ import pytest
 
 from ballplate.fmu import toolchain
 from ballplate.model import contract, plant
-from ballplate.model.contract import Budget, Command, ControllerState, MEASUREMENT_DOC, Measurement
+from ballplate.model.contract import MEASUREMENT_DOC, Budget, Command, ControllerState, Measurement
 from helpers import controller_cases as cases
-from helpers.cmodel import STRIDE, ERR_VALUE, Results, doubles, flat, same
+from helpers.cmodel import ERR_VALUE, STRIDE, Results, doubles, flat, same
 
 SEED = 20261226
 
@@ -34,10 +34,20 @@ def rule(lib, which: int, params) -> Results:
     n = len(params)
     out = (ctypes.c_double * (4 * n))(*([math.nan] * (4 * n)))
     kinds, msg = (ctypes.c_int * n)(), ctypes.create_string_buffer(n * STRIDE)
-    lib.h_rules.argtypes = [ctypes.c_int, ctypes.c_size_t, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_size_t]
+    lib.h_rules.argtypes = [
+        ctypes.c_int,
+        ctypes.c_size_t,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+        ctypes.c_char_p,
+        ctypes.c_size_t,
+    ]
     lib.h_rules(which, n, doubles(flat(cases.params_row(p) for p in params)), out, kinds, msg, STRIDE)
     raw = msg.raw
-    return Results(list(out), 4, list(kinds), [raw[k * STRIDE : (k + 1) * STRIDE].split(b"\0", 1)[0].decode() for k in range(n)])
+    return Results(
+        list(out), 4, list(kinds), [raw[k * STRIDE : (k + 1) * STRIDE].split(b"\0", 1)[0].decode() for k in range(n)]
+    )
 
 
 def expected_rule(f, p):
@@ -48,7 +58,16 @@ def expected_rule(f, p):
 def test_restart_not_below_stop(lib):
     r = random.Random(f"{SEED}-restart")
     pairs = [(r.uniform(0.0, 2e-6), 1e-6) for _ in range(100)]
-    pairs += [(0.0, 1e-6), (-0.0, 1e-6), (1e-6, 1e-6), (math.nextafter(1e-6, 0.0), 1e-6), (5e-324, 1e-300), (math.inf, 1.0), (math.nan, 1.0), (0.5, math.nan)]
+    pairs += [
+        (0.0, 1e-6),
+        (-0.0, 1e-6),
+        (1e-6, 1e-6),
+        (math.nextafter(1e-6, 0.0), 1e-6),
+        (5e-324, 1e-300),
+        (math.inf, 1.0),
+        (math.nan, 1.0),
+        (0.5, math.nan),
+    ]
     params = [cases.unchecked_params(eps_restart=a, eps_stop=b) for a, b in pairs]
     got = rule(lib, 0, params)
     assert got.differences([expected_rule(contract.restart_not_below_stop, p) for p in params]) == []
@@ -62,8 +81,18 @@ def test_restart_not_below_stop(lib):
 def test_goal_is_rotation(lib):
     r = random.Random(f"{SEED}-goal")
     goals = [tuple(r.gauss(0.0, 1.0) * 10.0 ** r.uniform(-8, 0) for _ in range(4)) for _ in range(300)]
-    goals += [(0.0, 0.0, 0.0, 0.0), (-0.0, 0.0, -0.0, 0.0), (1e-6, 0.0, 0.0, 0.0), (math.nextafter(1e-6, 1.0), 0.0, 0.0, 0.0)]
-    goals += [(5e-7, 5e-7, 5e-7, 5e-7), (5e-7, 5e-7, 5e-7, math.nextafter(5e-7, 1.0)), (1e-300, 1e-310, 5e-324, 0.0), (math.nan, 0.0, 0.0, 0.0)]
+    goals += [
+        (0.0, 0.0, 0.0, 0.0),
+        (-0.0, 0.0, -0.0, 0.0),
+        (1e-6, 0.0, 0.0, 0.0),
+        (math.nextafter(1e-6, 1.0), 0.0, 0.0, 0.0),
+    ]
+    goals += [
+        (5e-7, 5e-7, 5e-7, 5e-7),
+        (5e-7, 5e-7, 5e-7, math.nextafter(5e-7, 1.0)),
+        (1e-300, 1e-310, 5e-324, 0.0),
+        (math.nan, 0.0, 0.0, 0.0),
+    ]
     params = [cases.unchecked_params(q_goal_w=w, q_goal_x=x, q_goal_y=y, q_goal_z=z) for w, x, y, z in goals]
     got = rule(lib, 1, params)
     assert got.differences([expected_rule(contract.goal_is_rotation, p) for p in params]) == []
@@ -79,7 +108,16 @@ def test_goal_reachable(lib):
     r = random.Random(f"{SEED}-reach")
     g = contract.Geometry()
     goals = [(r.uniform(-0.5, 0.55), r.uniform(-0.5, 0.5)) for _ in range(300)]
-    goals += [(0.0, 0.0), (g.d, 0.0), (0.0, 2.0 * g.l), (g.d, 2.0 * g.l), (0.0, math.nextafter(2.0 * g.l, 0.0)), (1e300, 0.0), (math.inf, 0.0), (0.0, math.nan)]
+    goals += [
+        (0.0, 0.0),
+        (g.d, 0.0),
+        (0.0, 2.0 * g.l),
+        (g.d, 2.0 * g.l),
+        (0.0, math.nextafter(2.0 * g.l, 0.0)),
+        (1e300, 0.0),
+        (math.inf, 0.0),
+        (0.0, math.nan),
+    ]
     params = [cases.unchecked_params(x_g=x, y_g=y) for x, y in goals]
     got = rule(lib, 2, params)
     assert got.differences([expected_rule(contract.goal_reachable, p) for p in params]) == []

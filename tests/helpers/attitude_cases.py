@@ -77,7 +77,9 @@ class Lib:
         width_in = len(rows[0]) if rows else 0
         out = (ctypes.c_double * max(1, count * width_out))(*([math.nan] * (count * width_out)))
         kinds, msg = (ctypes.c_int * max(1, count))(), ctypes.create_string_buffer(max(1, count) * STRIDE)
-        self.lib.h_bulk(OPS.index(op), count, doubles(flat(rows) or [0.0]), width_in, out, width_out, kinds, msg, STRIDE)
+        self.lib.h_bulk(
+            OPS.index(op), count, doubles(flat(rows) or [0.0]), width_in, out, width_out, kinds, msg, STRIDE
+        )
         raw = msg.raw
         messages = [raw[k * STRIDE : (k + 1) * STRIDE].split(b"\0", 1)[0].decode() for k in range(count)]
         return Results(list(out), width_out, list(kinds)[:count], messages)

@@ -103,8 +103,11 @@ def state_row(st: ControllerState) -> list[float]:
 def state_of(row) -> ControllerState:
     """The ControllerState a row stands for (its ints ints, its bools bools, None where flagged)."""
     r = list(row)
-    b = lambda v: v != 0.0
     i = int
+
+    def b(v: float) -> bool:
+        return v != 0.0
+
     head, r = r[:11], r[11:]
     dl, r = r[:7], r[7:]
     eb, r = r[:6], r[6:]
@@ -154,8 +157,13 @@ def command_of(row) -> Command:
 def random_measurement(r, g=None) -> contract.Measurement:
     """A measurement near the goal box (not a consistent plant state)."""
     return contract.Measurement(
-        r.uniform(-0.03, 0.03), r.uniform(-0.03, 0.03), r.uniform(-0.1, 0.1), 0.35 + r.uniform(-0.1, 0.1),
-        r.uniform(-1.0, 1.0), r.uniform(0.5, 2.5), r.uniform(0.5, 2.5),
+        r.uniform(-0.03, 0.03),
+        r.uniform(-0.03, 0.03),
+        r.uniform(-0.1, 0.1),
+        0.35 + r.uniform(-0.1, 0.1),
+        r.uniform(-1.0, 1.0),
+        r.uniform(0.5, 2.5),
+        r.uniform(0.5, 2.5),
         *_unit(r),
     )
 
