@@ -12,7 +12,7 @@ from ballplate.fmu import toolchain
 from helpers import cmodel
 
 # the controller's files, dependencies first (all linked together by the last test)
-CONTROLLER = ("linalg", "lq", "schedule", "attitude", "contract", "loops")
+CONTROLLER = ("linalg", "lq", "schedule", "attitude", "contract", "loops", "timestate")
 FILES = [toolchain.CMODEL / f"{name}.c" for name in (*cmodel.MODULES, *CONTROLLER)]
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ballplate.model import plant, timestate
 from ballplate.model.contract import ControllerParams, Measurement
+from ballplate.model.lq import LqWeights
 from helpers import controller_cases as cases
 from helpers.cmodel import STRIDE, doubles, flat, outcome, same
 
@@ -42,10 +43,14 @@ class Twin:
         self.params = params
         self.memory = ctypes.create_string_buffer(lib.h_controller_size())
         msg = ctypes.create_string_buffer(STRIDE)
-        rows = flat(family or [[0.0] * 4])
+        rows = flat([[w.q_ball, w.q_board, w.q_psi, w.r_mu] for w in family or [LqWeights()]])
         n = -1 if family is None else len(family)
         self.python, self.init_kind, self.init_message = outcome(
-            lambda: timestate.TimeStateController(params) if family is None else timestate.TimeStateController(params, family)
+            lambda: (
+                timestate.TimeStateController(params)
+                if family is None
+                else timestate.TimeStateController(params, family)
+            )
         )
         self.c_kind = lib.h_init(self.memory, doubles(cases.params_row(params)), doubles(rows), n, msg, STRIDE)
         self.c_message = msg.value.decode()
@@ -71,7 +76,9 @@ class Twin:
         py_state = cases.state_row(self.python.state)
         if not same(list(state), py_state):
             diff = [i for i, (a, b) in enumerate(zip(state, py_state)) if not same([a], [b])]
-            raise Mismatch(f"step {k}: states differ at {diff}: C {[state[i] for i in diff]}, Python {[py_state[i] for i in diff]}")
+            raise Mismatch(
+                f"step {k}: states differ at {diff}: C {[state[i] for i in diff]}, Python {[py_state[i] for i in diff]}"
+            )
         return want
 
     def set_state(self, st) -> None:
@@ -83,7 +90,16 @@ class Twin:
         self.lib.h_reset(self.memory)
 
 
-def closed_loop(twin: Twin, pp: plant.PlantParams, start: dict, h: float, steps: int, delay: int = 0, disturb=None, stop_converged: bool = True):
+def closed_loop(
+    twin: Twin,
+    pp: plant.PlantParams,
+    start: dict,
+    h: float,
+    steps: int,
+    delay: int = 0,
+    disturb=None,
+    stop_converged: bool = True,
+):
     """The plant (Python) driven by the twin's commands for up to `steps` steps, Gauss-Seidel (delay 0)
     or each command acting `delay` steps late; disturb(k, y) -> y changes what the controller reads.
     Returns the Python's outcomes, step by step; ends at an error, the ball leaving the board, or
