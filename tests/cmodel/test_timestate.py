@@ -16,7 +16,7 @@ import random
 import pytest
 
 from ballplate.fmu import toolchain
-from ballplate.model import plant, timestate
+from ballplate.model import plant, schedule, timestate
 from ballplate.model.contract import AUTO_DELAY, ControllerParams, Measurement, OrientationMode, TurnRule
 from ballplate.model.lq import LqWeights
 from ballplate.model.pantograph import Geometry
@@ -267,3 +267,42 @@ def test_a_state_saved_and_restored_part_way_and_reset(lib):
     other.reset()
     assert same(other.state_row(), cases.state_row(timestate.ControllerState()))
     assert len(out) == 150
+
+
+def test_the_phase_machines_edges(lib):
+    pp = plant.PlantParams()
+    start = starts(1, 19)[0]
+    # at the goal from the first sample: converged without an excursion
+    twin = tc.Twin(lib, ControllerParams())
+    out = tc.closed_loop(twin, pp, dict(xe0=0.0, ye0=0.35, theta_e0=0.0, xb0=0.0, yb0=0.0), H, 3)
+    assert last(out).converged and twin.python.state.budget.excursions == 0
+    # no path keeps limits this strict: the gentlest is flown, and every re-check plans again
+    strict = ControllerParams(limits=schedule.Limits(safe_margin=0.999), recheck=0.3)
+    out = tc.closed_loop(tc.Twin(lib, strict), pp, start, H, 400)
+    assert out[-1][1] == ERR_NONE and len({o[0].design for o in out}) >= 1
+    # readings being averaged at rest are dropped when it moves off (orientation_samples 3, pushed)
+    twin = tc.Twin(lib, ControllerParams(orientation_mode=OrientationMode.ATTITUDE, orientation_samples=3))
+    out = tc.closed_loop(twin, pp, start, H, 1400, disturb=push_once(twin), stop_converged=False)
+    assert out[-1][1] == ERR_NONE
+
+
+def test_the_predictor_and_the_rest_state_at_their_edges(lib):
+    pp = plant.PlantParams()
+    y = Measurement.of(plant.outputs(pp, plant.initial_state(pp, **starts(1, 23)[0])))
+    # command_delay 1: the plant model refuses a last command beyond its max_joint_speed (50 rad/s,
+    # PlantParams' default, whatever the plant's), and the step with it
+    twin = tc.Twin(lib, ControllerParams(command_delay=1))
+    st = timestate.ControllerState()
+    st.last_q_dot = (60.0, 0.0, 0.0)
+    twin.set_state(st)
+    want = twin.step(y, H)
+    assert want[1] == ERR_VALUE and "60.0" in want[2]
+    # motor lag: a rest pose out of reach is no rest state (y itself is controlled)
+    twin = tc.Twin(lib, ControllerParams(motor_lag=0.1, turn_rule=TurnRule.PREDICTIVE))
+    st = timestate.ControllerState()
+    st.motor_speeds = ((math.pi - y.q1) / 0.1, -y.q2 / 0.1, 5.0)  # at rest q1 = pi, q2 = 0: the elbows too far apart
+    twin.set_state(st)
+    assert (
+        timestate.forward_or_none(Geometry(), y.q1 + 0.1 * st.motor_speeds[0], y.q2 + 0.1 * st.motor_speeds[1]) is None
+    )
+    assert twin.step(y, H)[1] == ERR_NONE
