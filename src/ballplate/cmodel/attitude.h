@@ -107,8 +107,8 @@ int attitude_check(const Loop *loop, const Geometry *geometry, const Limits *lim
 /* What candidates makes: its loops in the order made, their keys (duration / fraction) and the
  * sorted order (order[i]: the index in loops of the i-th candidate, as the Python's stable sort
  * puts them: a stable merge sort, which orders any keys without NaN as list.sort does; a NaN key,
- * which needs infinite piece times of both signs and so a step or speed outside their ranges, may
- * be placed elsewhere than timsort places it). */
+ * made only by a step or speed outside their ranges (h = inf: 0 * inf s), may be placed elsewhere
+ * than timsort places it). */
 typedef struct {
     size_t count;
     Loop loops[ATTITUDE_MAX_CANDIDATES];
