@@ -101,7 +101,7 @@ def test_settings_take_effect(build_dir, tmp_path, monkeypatch):
 
 def test_fmi3_runs_the_paper_case_as_fmi2_does(build_dir, fmus3, tmp_path):
     both = tmp_path / "build"
-    shutil.copytree(build_dir, both)
+    shutil.copytree(build_dir, both, ignore=shutil.ignore_patterns("fmi3", "native"))  # the FMI 2.0 ones only
     shutil.copytree(Path(fmus3["BallPlatePlant"]).parent, both / "fmi3")  # up to date: not built again
     r2 = ballplate.simulate(stop_time=0.2, start={"plant.xb0": 0.01}, fmi=2, build_dir=both)
     r3 = ballplate.simulate(stop_time=0.2, start={"plant.xb0": 0.01}, fmi=3, build_dir=both)

@@ -103,5 +103,5 @@ def test_every_turn_rule_converges_through_the_fmus_as_in_process(fmus, index, r
     sc = paper_system(fmus, controller={"turn_rule": index})
     r = simulate(sc.components, sc.connections, stop_time=T, step=H, order=sc.order)
     first = assert_converges_and_stays(chi(r), r["controller.converged"].astype(bool))
-    ref = reference.run(controller_params=ControllerParams(turn_rule=rule), t_stop=T, stop_when_converged=True)
+    ref = reference.run(controller_params=ControllerParams(turn_rule=index), t_stop=T, stop_when_converged=True)
     assert r["time"][first] == pytest.approx(ref.t_converged + H, abs=1e-9)  # the flag shows one row later here

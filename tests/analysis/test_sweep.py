@@ -66,7 +66,7 @@ def test_failed_runs_are_rows_with_their_message_and_the_others_converge(dask_ro
     _, rows = dask_rows
     failed = [r for r in rows if r["error"]]
     assert [r["controller.q_psi"] for r in failed] == [-50.0] * 3
-    assert all("positive semidefinite" in r["error"] and not r["converged"] for r in failed)
+    assert all("q_psi = -50.0: must be in [0, 10000]" in r["error"] and not r["converged"] for r in failed)
     ok = [r for r in rows if not r["error"]]
     assert all(
         r["converged"] and 5 < r["t_1e6"] < 20 and r["sim_time"] == pytest.approx(r["t_1e6"], abs=2e-3) for r in ok

@@ -1,4 +1,4 @@
-/* The tests' entry points to attitude.c (tests/cmodel/test_attitude.py binds them through
+/* The tests' entry points to attitude.c (tests/cmodel/test_c_attitude.py binds them through
  * tests/helpers/attitude_cases.py): flat arrays of doubles in and out, a Loop as 14 doubles (its
  * fields in order, then times), an AttitudeWork in memory the caller owns (size from h_work_size),
  * each case's error as its kind and message at a stride of `stride` bytes. attitude.c is included,

@@ -1,4 +1,4 @@
-/* The tests' entry points to contract.c (tests/cmodel/test_contract.py binds them through
+/* The tests' entry points to contract.c (tests/cmodel/test_c_contract.py binds them through
  * tests/helpers/controller_cases.py): the structs as rows of doubles (controller_rows.h), each
  * case's error as its kind and message at a stride of `stride` bytes. Test code, not the model. */
 #include <string.h>

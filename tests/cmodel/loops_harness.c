@@ -1,4 +1,4 @@
-/* The tests' entry points to loops.c (tests/cmodel/test_loops.py binds them): the controller's
+/* The tests' entry points to loops.c (tests/cmodel/test_c_loops.py binds them): the controller's
  * structs as rows of doubles (controller_rows.h), one case or a sequence of cases a call, each
  * case's error as its kind and message at a stride of `stride` bytes. Test code, not the model. */
 #include <stdlib.h>

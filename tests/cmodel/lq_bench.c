@@ -1,7 +1,7 @@
 /* lq_bench REPEAT q_ball q_board q_psi r_mu [q_ball ...]: the LQ design (LqWeights_gains: two
  * CARE solutions) of each set of weights, all of them REPEAT times; then each design's gains K+
  * and K- as 16 C99 hex floats on a line, or "error KIND MESSAGE". For measuring the C design's
- * cost (valgrind --tool=callgrind: REPEAT 1 less REPEAT 0) and, in tests/cmodel/test_lq.py,
+ * cost (valgrind --tool=callgrind: REPEAT 1 less REPEAT 0) and, in tests/cmodel/test_c_lq.py,
  * checking that what it measures is the Python's design. Test code, not the model. */
 #include <stdio.h>
 #include <stdlib.h>

@@ -1,4 +1,4 @@
-/* The tests' entry points to schedule.c (tests/cmodel/test_schedule.py binds them): flat arrays of
+/* The tests' entry points to schedule.c (tests/cmodel/test_c_schedule.py binds them): flat arrays of
  * doubles in and out, a Design or Modes in memory the caller owns (sizes from h_sizes), each case's
  * error as its kind and message at a stride of `stride` bytes. schedule.c is included, to reach its
  * static functions (_point). Test code, not the model. */

@@ -1,4 +1,4 @@
-/* The tests' entry points to timestate.c (tests/cmodel/test_timestate.py binds them): a controller
+/* The tests' entry points to timestate.c (tests/cmodel/test_c_timestate.py binds them): a controller
  * in memory the caller owns (h_controller_size bytes), the structs as rows of doubles
  * (controller_rows.h), each error as its kind and message. Test code, not the model. */
 #include <string.h>

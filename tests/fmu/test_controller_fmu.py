@@ -150,7 +150,7 @@ def test_bad_parameters_and_nan_inputs_are_discarded_with_a_message_and_the_host
     for label in ("mu3_max", "weights", "goal", "eps", "inf input"):
         assert f"{label}: 2" in out, out
     assert "after fix: ok" in out and "alive" in out
-    assert "mu3_max = 0.0" in out and "r_mu = -1.0: must be finite and > 0" in out and "out of reach" in out
+    assert "mu3_max = 0.0" in out and "r_mu = -1.0: must be in [0.0001, 10000]" in out and "out of reach" in out
     assert "input theta_e = inf" in out
 
 
