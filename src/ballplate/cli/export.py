@@ -23,6 +23,13 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from ..analysis.builtin import fmu_folder
     from ..fmu.build import build_fmus
 
+    if args.native:
+        from ..fmu.cbuild import build_natives
+
+        for model, path in build_natives(args.build_dir, quiet=False, fmi=args.fmi).items():
+            print(f"{model}: {path}")
+        return OK
+
     for model, path in build_fmus(
         fmu_folder(args.build_dir, args.fmi),
         force=args.force,
@@ -99,6 +106,13 @@ def _add_build(sub) -> None:
         action="store_true",
         help="make FMUs that run in a Python 3.11+ of the host instead (smaller; needsExecutionTool=true); "
         "also what the build makes, with a warning, when its Python has no shared libpython",
+    )
+    p.add_argument(
+        "--native",
+        action="store_true",
+        help="build the native FMUs instead (the model in C, no Python): BUILD_DIR/native/MODEL.fmu (--fmi 3: "
+        "BUILD_DIR/native/fmi3/MODEL.fmu), of each model whose C adapter exists; needs the ziglang package (or "
+        "BALLPLATE_CC)",
     )
     p.set_defaults(func=_cmd_build)
 
