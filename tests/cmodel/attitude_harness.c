@@ -9,14 +9,7 @@
 
 #define LOOP_DOUBLES 14
 
-static void report(int result, const ModelError *e, size_t i, int *kind, char *msg, size_t stride) {
-    kind[i] = result;
-    msg[i * stride] = '\0';
-    if (result) {
-        strncpy(msg + i * stride, e->message, stride - 1);
-        msg[i * stride + stride - 1] = '\0';
-    }
-}
+#include "harness_report.h"
 
 static Loop loop_in(const double *v) {
     Loop loop = {v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], {v[9], v[10], v[11], v[12], v[13]}};

@@ -6,14 +6,7 @@
 #include "contract.h"
 #include "controller_rows.h"
 
-static void report(int result, const ModelError *e, size_t i, int *kind, char *msg, size_t stride) {
-    kind[i] = result;
-    msg[i * stride] = '\0';
-    if (result) {
-        strncpy(msg + i * stride, e->message, stride - 1);
-        msg[i * stride + stride - 1] = '\0';
-    }
-}
+#include "harness_report.h"
 
 /* Each rule (0 restart_not_below_stop, 1 goal_is_rotation, 2 goal_reachable, 3 q_goal) on n rows of
  * params; out: q_goal (4) for rule 3, else restart_threshold and budget. */

@@ -7,14 +7,7 @@
 #include "controller_rows.h"
 #include "loops.h"
 
-static void report(int result, const ModelError *e, size_t i, int *kind, char *msg, size_t stride) {
-    kind[i] = result;
-    msg[i * stride] = '\0';
-    if (result) {
-        strncpy(msg + i * stride, e->message, stride - 1);
-        msg[i * stride + stride - 1] = '\0';
-    }
-}
+#include "harness_report.h"
 
 /* measured (q 4, norm) and is_rotation (1) per measurement: out 6 a case. */
 void h_measured(size_t n, const double *ys, double *out) {

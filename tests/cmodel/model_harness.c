@@ -12,14 +12,7 @@
 #include "sensor.h"
 
 /* Record case i's error (kind and message) or its absence. */
-static void report(int result, const ModelError *e, size_t i, int *kind, char *msg, size_t stride) {
-    kind[i] = result;
-    msg[i * stride] = '\0';
-    if (result) {
-        strncpy(msg + i * stride, e->message, stride - 1);
-        msg[i * stride + stride - 1] = '\0';
-    }
-}
+#include "harness_report.h"
 
 static void pose_out(const Pose *p, double *out) {
     const double v[14] = {p->xe,  p->ye,  p->phi1,      p->phi2,      p->j11,      p->j12,      p->j21,

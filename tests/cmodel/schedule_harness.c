@@ -7,14 +7,7 @@
 
 #include "schedule.c"
 
-static void report(int result, const ModelError *e, size_t i, int *kind, char *msg, size_t stride) {
-    kind[i] = result;
-    msg[i * stride] = '\0';
-    if (result) {
-        strncpy(msg + i * stride, e->message, stride - 1);
-        msg[i * stride + stride - 1] = '\0';
-    }
-}
+#include "harness_report.h"
 
 /* sizeof(Modes), sizeof(Design) */
 size_t h_sizes(int which) { return which == 0 ? sizeof(Modes) : sizeof(Design); }

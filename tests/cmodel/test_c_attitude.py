@@ -24,11 +24,7 @@ R, SPEED, H = 0.02, 0.25, 0.01  # the controller's defaults: ball radius, loop s
 
 
 @pytest.fixture(scope="module")
-def lib(tmp_path_factory):
-    try:
-        toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+def lib(tmp_path_factory, c_toolchain):
     return cases.Lib(cases.compile_library(tmp_path_factory.mktemp("attitude") / "attitude_test.so", toolchain))
 
 

@@ -21,11 +21,7 @@ SEED = 20261226
 
 
 @pytest.fixture(scope="module")
-def lib(tmp_path_factory):
-    try:
-        toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+def lib(tmp_path_factory, c_toolchain):
     out = tmp_path_factory.mktemp("contract") / "contract_test.so"
     return ctypes.CDLL(str(cases.compile_library(out, toolchain, "contract_harness.c", (*cases.SOURCES, "contract.c"))))
 

@@ -39,11 +39,7 @@ P, D, I, S, N = ctypes.c_void_p, ctypes.c_double, ctypes.POINTER(ctypes.c_int), 
 
 
 @pytest.fixture(scope="module")
-def lib(tmp_path_factory):
-    try:
-        toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+def lib(tmp_path_factory, c_toolchain):
     out = tmp_path_factory.mktemp("loops") / "loops_test.so"
     lib = ctypes.CDLL(
         str(cases.compile_library(out, toolchain, "loops_harness.c", (*cases.SOURCES, "contract.c", "loops.c")))

@@ -6,7 +6,6 @@ beyond, _check, predict (both directions, tau_max finite, small and inf, tau0 be
 and infinite inputs, the bound SCHEDULE_MAX_ROWS), plan (seeded starts, one design, one direction,
 None) and Limits' rule. The binding is tests/helpers/schedule_cases.py."""
 
-import cmath
 import math
 import random
 
@@ -24,11 +23,7 @@ WEIGHTS = [lq.LqWeights(), *schedule.FAMILY]  # the fixed design, then the famil
 
 
 @pytest.fixture(scope="module")
-def lib(tmp_path_factory):
-    try:
-        toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+def lib(tmp_path_factory, c_toolchain):
     return cases.Lib(cases.compile_library(tmp_path_factory.mktemp("schedule") / "schedule_test.so", toolchain))
 
 
@@ -69,7 +64,9 @@ def test_a_refused_design_is_refused_with_the_pythons_message(lib):
 def test_modes_of_random_closed_loops(lib):
     r = rng("modes")
     gains = [[[r.uniform(-5.0, 5.0) for _ in range(4)] for _ in range(2)] for _ in range(60)]
-    matrices = [lq.closed_loop(k) for k in gains] + [[[r.gauss(0.0, 1.0) for _ in range(4)] for _ in range(4)] for _ in range(30)]
+    matrices = [lq.closed_loop(k) for k in gains] + [
+        [[r.gauss(0.0, 1.0) for _ in range(4)] for _ in range(4)] for _ in range(30)
+    ]
     matrices.append([[0.0] * 4 for _ in range(4)])  # singular V? eig of 0 is the identity's vectors
     got = lib.modes_init(matrices)
     expected = [outcome(lambda m: cases.modes_row(schedule.Modes(m)), m) for m in matrices]
@@ -78,7 +75,17 @@ def test_modes_of_random_closed_loops(lib):
 
 def xs(r: random.Random, count: int) -> list[list[float]]:
     rows = [[r.gauss(0.0, 0.05) for _ in range(4)] for _ in range(count)]
-    return rows + [[0.0, -0.0, 0.0, 0.0], [1e-300, -1e300, 5e-324, 1.0], [math.inf, 0.0, 0.0, 0.0], [math.nan, 1.0, 2.0, 3.0]]
+    return rows + [
+        [0.0, -0.0, 0.0, 0.0],
+        [1e-300, -1e300, 5e-324, 1.0],
+        [math.inf, 0.0, 0.0, 0.0],
+        [math.nan, 1.0, 2.0, 3.0],
+    ]
+
+
+def _complexes(row: list[float]) -> list[complex]:
+    """The 4 complex numbers of a row of (real, imaginary) pairs."""
+    return [complex(row[2 * j], row[2 * j + 1]) for j in range(4)]
 
 
 def test_coordinates_at_modal_path_and_apply(lib, designs):
@@ -91,12 +98,16 @@ def test_coordinates_at_modal_path_and_apply(lib, designs):
             s = [r.uniform(-30.0, 30.0) for _ in x[:-6]] + [0.0, -0.0, 1e3, -1e3, math.inf, math.nan]
             rows = [[*xi, si] for xi, si in zip(x, s)]
             coords = lib.modes_op(c_modes, 0, rows)
-            flat_c = lambda x: [v for z in modes.coordinates(x) for v in (z.real, z.imag)]
+
+            def flat_c(x, modes=modes):
+                return [v for z in modes.coordinates(x) for v in (z.real, z.imag)]
+
             assert coords.differences([outcome(flat_c, row[:4]) for row in rows]) == []
-            assert lib.modes_op(c_modes, 1, rows).differences([outcome(modes.at, row[:4], row[4]) for row in rows]) == []
+            assert (
+                lib.modes_op(c_modes, 1, rows).differences([outcome(modes.at, row[:4], row[4]) for row in rows]) == []
+            )
             modal_rows = [[*flat_c(row[:4]), row[4]] for row in rows[:-2]]
-            c_of = lambda row: [complex(row[2 * j], row[2 * j + 1]) for j in range(4)]
-            expected_modal = [outcome(modes._modal, c_of(row), row[8]) for row in modal_rows]
+            expected_modal = [outcome(modes._modal, _complexes(row), row[8]) for row in modal_rows]
             assert lib.modes_op(c_modes, 2, modal_rows).differences(expected_modal) == []
             path, kind, message = lib.modes_path(c_modes, False, x[0], s[:30])
             assert kind == 0 and all(same(a, b) for a, b in zip(path, modes.path(x[0], s[:30])))
@@ -127,7 +138,18 @@ def test_reach(lib, designs):
             assert lib.reach(c_out, c_back, rows).differences(python, to_row=lambda v: [v]) == []
             # the modes of the other design's direction: some do not decay
             rows2 = [[-direction, *row[1:]] for row in rows]
-            python2 = [outcome(schedule.reach, out, back, -direction, [complex(row[1 + 2 * j], row[2 + 2 * j]) for j in range(4)], row[9], row[10]) for row in rows2]
+            python2 = [
+                outcome(
+                    schedule.reach,
+                    out,
+                    back,
+                    -direction,
+                    [complex(row[1 + 2 * j], row[2 + 2 * j]) for j in range(4)],
+                    row[9],
+                    row[10],
+                )
+                for row in rows2
+            ]
             assert lib.reach(c_out, c_back, rows2).differences(python2, to_row=lambda v: [v]) == []
 
 
@@ -138,13 +160,24 @@ def test_point_margins_and_keeps_limits(lib):
     for _ in range(3000):
         rows.append([g.l, g.d, r.uniform(-0.5, 0.5), r.uniform(-0.2, 0.6), r.gauss(0.0, 1.0), r.gauss(0.0, 1.0)])
     rows += [[g.l, g.d, 0.0, 0.0, 1.0, 1.0], [g.l, g.d, g.d, 0.0, 1.0, 1.0], [g.l, g.d, -0.0, -0.0, 0.0, 0.0]]
-    rows += [[g.l, g.d, math.nan, 0.3, 0.0, 0.0], [g.l, g.d, 0.1, math.inf, 0.0, 0.0], [g.l, g.d, 1e-160, 1e-170, 1e300, 0.0]]
-    rows += [[g.l, g.d, 0.5 * g.d, 2.0 * g.l, 0.1, 0.1], [g.l, g.d, 0.5 * g.d, math.sqrt(g.l**2 - 0.25 * g.d**2) * 2.0, 0.0, 0.0]]
+    rows += [
+        [g.l, g.d, math.nan, 0.3, 0.0, 0.0],
+        [g.l, g.d, 0.1, math.inf, 0.0, 0.0],
+        [g.l, g.d, 1e-160, 1e-170, 1e300, 0.0],
+    ]
+    rows += [
+        [g.l, g.d, 0.5 * g.d, 2.0 * g.l, 0.1, 0.1],
+        [g.l, g.d, 0.5 * g.d, math.sqrt(g.l**2 - 0.25 * g.d**2) * 2.0, 0.0, 0.0],
+    ]
     expected = [v for row in rows for v in schedule._point(*row)]
     assert same(lib.point(rows), expected)
     xe, ye = [row[2] for row in rows], [row[3] for row in rows]
     assert same(lib.margins(g, xe, ye), schedule.margins(g, xe, ye))
-    for limits in (schedule.Limits(), schedule.Limits(safe_margin=0.0, max_joint_speed=1e3, max_board_speed=1e3), unchecked_limits(board_half_width=math.nan)):
+    for limits in (
+        schedule.Limits(),
+        schedule.Limits(safe_margin=0.0, max_joint_speed=1e3, max_board_speed=1e3),
+        unchecked_limits(board_half_width=math.nan),
+    ):
         for start in range(0, 3000, 250):
             part = rows[start : start + 250] + ([rows[-3]] if start == 0 else [])
             e = [(row[2], row[3]) for row in part]
@@ -154,7 +187,9 @@ def test_point_margins_and_keeps_limits(lib):
             got = lib.keeps_limits(g, limits, e, v, bx, by)
             want = schedule.keeps_limits(g, limits, e, v, bx, by)
             assert same([got[0]], [want[0]]) and got[1] == want[1]
-    assert lib.keeps_limits(g, schedule.Limits(), [], [], [], []) == schedule.keeps_limits(g, schedule.Limits(), [], [], [], [])
+    assert lib.keeps_limits(g, schedule.Limits(), [], [], [], []) == schedule.keeps_limits(
+        g, schedule.Limits(), [], [], [], []
+    )
 
 
 def test_check(lib, designs):
@@ -170,14 +205,20 @@ def test_check(lib, designs):
                 want = outcome(schedule._check, g, (0.0, 0.35), limits, xi, tau, gain, mu3)
                 assert got[1:] == want[1:] and same(list(got[0][:1]), [want[0][0]]) and got[0][1] == want[0][1]
     got = lib.check(g, (0.0, 0.35), limits, xi[:3], [0.0, math.inf, 1.0], expected[0].k_plus, 2.0)
-    assert got[1:] == outcome(schedule._check, g, (0.0, 0.35), limits, xi[:3], [0.0, math.inf, 1.0], expected[0].k_plus, 2.0)[1:]
+    assert (
+        got[1:]
+        == outcome(schedule._check, g, (0.0, 0.35), limits, xi[:3], [0.0, math.inf, 1.0], expected[0].k_plus, 2.0)[1:]
+    )
 
 
 def compare_path(got, want) -> bool:
     if want is None or got is None:
         return got is want
-    return got.turn == want.turn and len(got.xi) == len(want.xi) and same(got.tau, want.tau) and all(
-        same(a, b) for a, b in zip(got.xi, want.xi)
+    return (
+        got.turn == want.turn
+        and len(got.xi) == len(want.xi)
+        and same(got.tau, want.tau)
+        and all(same(a, b) for a, b in zip(got.xi, want.xi))
     )
 
 
@@ -252,7 +293,9 @@ def test_plan(lib, designs):
             for n, directions in ((9, (1, -1)), (1, (1,)), (4, (-1,))):
                 for mu3 in (2.0, 0.7):
                     got = lib.plan(c_family, n, g, (0.0, 0.35), lim, xi0, tau0, 5e-7, 4.0 * math.pi, mu3, directions)
-                    want = outcome(schedule.plan, family[:n], g, (0.0, 0.35), lim, xi0, tau0, 5e-7, 4.0 * math.pi, mu3, directions)
+                    want = outcome(
+                        schedule.plan, family[:n], g, (0.0, 0.35), lim, xi0, tau0, 5e-7, 4.0 * math.pi, mu3, directions
+                    )
                     assert got[1:] == want[1:]
                     assert (got[0] is None) == (want[0] is None)
                     if want[0] is not None:
@@ -260,11 +303,20 @@ def test_plan(lib, designs):
                         assert same(got[0][2:5], want[0][2:5])
     # mu3 0: the Python's ZeroDivisionError
     got = lib.plan(c_family, 2, g, (0.0, 0.35), limits, cases_[0][0], 0.1, 5e-7, 4.0 * math.pi, 0.0)
-    assert got[1:] == outcome(schedule.plan, family[:2], g, (0.0, 0.35), limits, cases_[0][0], 0.1, 5e-7, 4.0 * math.pi, 0.0)[1:]
+    assert (
+        got[1:]
+        == outcome(schedule.plan, family[:2], g, (0.0, 0.35), limits, cases_[0][0], 0.1, 5e-7, 4.0 * math.pi, 0.0)[1:]
+    )
 
 
 def test_ball_edge_within_board(lib):
-    rows = [cases.limits_row(unchecked_limits(ball_edge=b, board_half_width=w)) for b, w in ((0.02, 0.15), (0.15, 0.15), (0.2, 0.15), (math.nan, 0.1), (0.0, 1e-300))]
-    expected = [outcome(schedule.ball_edge_within_board, unchecked_limits(ball_edge=row[2], board_half_width=row[1])) for row in rows]
+    rows = [
+        cases.limits_row(unchecked_limits(ball_edge=b, board_half_width=w))
+        for b, w in ((0.02, 0.15), (0.15, 0.15), (0.2, 0.15), (math.nan, 0.1), (0.0, 1e-300))
+    ]
+    expected = [
+        outcome(schedule.ball_edge_within_board, unchecked_limits(ball_edge=row[2], board_half_width=row[1]))
+        for row in rows
+    ]
     expected = [(None, 0, "") if v is None else (None, 1, v) for v, _, _ in expected]
     assert lib.ball_edge_within_board(rows).differences(expected) == []

@@ -30,11 +30,7 @@ SEED = 20261228
 
 
 @pytest.fixture(scope="module")
-def lib(tmp_path_factory):
-    try:
-        toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
-        pytest.skip(str(exc))
+def lib(tmp_path_factory, c_toolchain):
     return tc.compile_library(tmp_path_factory.mktemp("timestate") / "timestate_test.so", toolchain)
 
 

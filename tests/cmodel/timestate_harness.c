@@ -6,14 +6,7 @@
 #include "controller_rows.h"
 #include "timestate.h"
 
-static void report(int result, const ModelError *e, size_t i, int *kind, char *msg, size_t stride) {
-    kind[i] = result;
-    msg[i * stride] = '\0';
-    if (result) {
-        strncpy(msg + i * stride, e->message, stride - 1);
-        msg[i * stride + stride - 1] = '\0';
-    }
-}
+#include "harness_report.h"
 
 size_t h_controller_size(void) { return sizeof(TimeStateController); }
 

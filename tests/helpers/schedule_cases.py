@@ -96,7 +96,9 @@ class Lib:
         return Results(list(out), width, list(kinds)[:count], messages)
 
     def modes_init(self, matrices) -> Results:
-        return self._bulk(self.lib.h_modes_init, len(matrices), MODES_OUT, doubles([x for m in matrices for x in flat(m)]))
+        return self._bulk(
+            self.lib.h_modes_init, len(matrices), MODES_OUT, doubles([x for m in matrices for x in flat(m)])
+        )
 
     def designs(self, weights) -> tuple[ctypes.Array, list[tuple[list[float], int, str]]]:
         """Designs of the weights in one array of C Designs, and each one's (values, kind, message)."""
@@ -125,7 +127,9 @@ class Lib:
     def modes_path(self, modes: int, apply: bool, x, s) -> tuple[list[list[float]], int, str]:
         out = (ctypes.c_double * max(1, 4 * len(s)))()
         msg = ctypes.create_string_buffer(STRIDE)
-        kind = self.lib.h_modes_path(modes, int(apply), doubles(flat(x) if apply else list(x)), len(s), doubles(s), out, msg, STRIDE)
+        kind = self.lib.h_modes_path(
+            modes, int(apply), doubles(flat(x) if apply else list(x)), len(s), doubles(s), out, msg, STRIDE
+        )
         values = list(out)
         return [values[4 * k : 4 * k + 4] for k in range(len(s))], kind, _message(msg)
 
@@ -145,7 +149,9 @@ class Lib:
     def keeps_limits(self, geometry, limits, e, v, bx, by) -> tuple[float, bool]:
         out = (ctypes.c_double * 2)()
         g = doubles([geometry.l, geometry.d])
-        self.lib.h_keeps_limits(g, doubles(limits_row(limits)), len(bx), doubles(flat(e)), doubles(flat(v)), doubles(bx), doubles(by), out)
+        self.lib.h_keeps_limits(
+            g, doubles(limits_row(limits)), len(bx), doubles(flat(e)), doubles(flat(v)), doubles(bx), doubles(by), out
+        )
         return out[0], bool(out[1])
 
     def check(self, geometry, goal, limits, xi, tau, gain, mu3) -> tuple[object, int, str]:
@@ -153,7 +159,17 @@ class Lib:
         msg = ctypes.create_string_buffer(STRIDE)
         g = doubles([geometry.l, geometry.d])
         kind = self.lib.h_check(
-            g, doubles(goal), doubles(limits_row(limits)), len(tau), doubles(flat(xi)), doubles(tau), doubles(flat(gain)), mu3, out, msg, STRIDE
+            g,
+            doubles(goal),
+            doubles(limits_row(limits)),
+            len(tau),
+            doubles(flat(xi)),
+            doubles(tau),
+            doubles(flat(gain)),
+            mu3,
+            out,
+            msg,
+            STRIDE,
         )
         return ((out[0], bool(out[1])) if kind == 0 else None), kind, _message(msg)
 
@@ -163,7 +179,14 @@ class Lib:
         turn, kind = ctypes.c_long(), ctypes.c_int()
         msg = ctypes.create_string_buffer(STRIDE)
         rows = self.lib.h_predict(
-            design, doubles([direction, *xi0, tau0, threshold, tau_max, grid]), out, capacity, ctypes.byref(turn), ctypes.byref(kind), msg, STRIDE
+            design,
+            doubles([direction, *xi0, tau0, threshold, tau_max, grid]),
+            out,
+            capacity,
+            ctypes.byref(turn),
+            ctypes.byref(kind),
+            msg,
+            STRIDE,
         )
         if kind.value or rows < 0:
             return None, kind.value, _message(msg)
