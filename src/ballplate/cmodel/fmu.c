@@ -57,6 +57,11 @@ static void grow(Text *t, int written) {
 }
 #define APPEND(t, ...) grow((t), model_format((t)->text + (t)->len, sizeof((t)->text) - (t)->len, __VA_ARGS__))
 
+/* An empty message, set up where a step may need one: only its length and first byte are written
+ * (an initialiser such as {.len = 0} would clear all of its 4 KiB on every step). */
+#define EMPTY_TEXT(t) ((t).len = 0, (t).text[0] = '\0')
+#define NO_ERROR(e) ((e).kind = ERR_NONE, (e).message[0] = '\0')
+
 /* -- memory and messages ------------------------------------------------------------------- */
 static void *allocate(const Host *host, size_t size) {
     void *p = host->allocate ? host->allocate(1, size) : calloc(1, size);
@@ -293,13 +298,15 @@ static bool may_step(Fmu *f, double t, double h, Text *out) {
 /* SafeSlave.do_step */
 Status fmu_do_step(Fmu *f, double t, double h) {
     double scale = fabs(f->core.time) > 1.0 ? fabs(f->core.time) : 1.0; /* Python's max(1.0, abs(time)) */
-    Text why = {.len = 0};
+    Text why;
+    EMPTY_TEXT(why);
     if ((!(ALLOWED[CALL_DO_STEP] & BIT(f->core.mode)) || f->core.init_failed || f->bad_inputs ||
          !(0.0 < h && h < INFINITY) || !(fabs(t - f->core.time) <= 1e-9 * scale)) &&
         !may_step(f, t, h, &why)) {
         /* refused: why says it */
     } else {
-        ModelError err = {.kind = ERR_NONE, .message = ""};
+        ModelError err;
+        NO_ERROR(err);
         if (FMU_MODEL.step(f->model, f->slots, t, h, &err) == 0) {
             f->core.time = t + h;
             f->last_successful_time = t + h;
@@ -459,6 +466,11 @@ Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char 
 static void set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const void *values, size_t first,
                     size_t k) {
     const VarInfo *v = variable(vr);
+    if (v != NULL && v->kind == kind && (SETTABLE[v->causality] & BIT(f->core.mode))) {
+        for (size_t j = 0; j < k; j++)
+            store(&f->slots[v->slot + j], kind, values, first + j);
+        return;
+    }
     Text t = {.len = 0}, value = {.len = 0};
     shown(&value, kind, values, first, k);
     if (v == NULL) {
@@ -467,15 +479,10 @@ static void set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const 
     } else if (v->kind != kind) {
         APPEND(&t, "{s}Set{s} on {s} (value reference {d}), which is {s}: wrong type, value {s} ignored; use {s}Set{s}",
                f->prefix, type, v->name, (long long)(int32_t)vr, v->type_name, value.text, f->prefix, v->type_name);
-    } else if (!(SETTABLE[v->causality] & BIT(f->core.mode))) {
-        if (v->causality == CAUSALITY_INPUT)
-            APPEND(&t, NOT_SETTABLE[v->causality], v->name, MODE_NAMES[f->core.mode], value.text);
-        else
-            APPEND(&t, NOT_SETTABLE[v->causality], v->name, value.text);
+    } else if (v->causality == CAUSALITY_INPUT) { /* not settable now */
+        APPEND(&t, NOT_SETTABLE[v->causality], v->name, MODE_NAMES[f->core.mode], value.text);
     } else {
-        for (size_t j = 0; j < k; j++)
-            store(&f->slots[v->slot + j], kind, values, first + j);
-        return;
+        APPEND(&t, NOT_SETTABLE[v->causality], v->name, value.text);
     }
     fmu_log(f, STATUS_ERROR, t.text);
 }
