@@ -11,6 +11,8 @@ measurements interleaved, so that the ratios hold on a noisy shared machine:
 4. co-simulation: our master with our two FMUs, paper case, ratio to (3);
 5. cold start: `ballplate simulate` on the paper case in a fresh process, split into phases;
 6. one plan of the scheduled family at each prediction horizon (bench_plan.py);
+7. the native kind: its build, and the pair's instructions in a plain C host (callgrind) beside the
+   pythonfmu kind's (bench_native.py);
 and fmpy's `simulate_fmu` on the plant FMU alone, for comparison.
 
 Per-step figures are for the active part of the paper case (the first 10 s, before the
@@ -30,7 +32,7 @@ import time
 import zipfile
 from pathlib import Path
 
-from . import bench_plan
+from . import bench_native, bench_plan
 from .bench_floor import build_passthrough, floor_us, pass_system
 from .roles import PLANT
 
@@ -165,9 +167,16 @@ def machine() -> str:
 
 
 def run(
-    build_dir: Path, repeats: int = 5, n_steps: int = 10000, cold: int = 3, plot: bool = True, out=print
+    build_dir: Path,
+    repeats: int = 5,
+    n_steps: int = 10000,
+    cold: int = 3,
+    plot: bool = True,
+    out=print,
+    callgrind_pythonfmu: bool = False,
 ) -> dict[str, float]:
-    """Measure everything, print the table, return the medians (µs per step, s for the cold start)."""
+    """Measure everything, print the table, return the medians (µs per step, s for the cold start) and
+    the native kind's figures (bench_native; with callgrind_pythonfmu the pythonfmu kind's counts too)."""
     samples, colds, builds, instantiation = _measure(build_dir, repeats, n_steps, cold, plot)
     med = {k: statistics.median(v) for k, v in samples.items()}
     cold_med = {k: statistics.median(c[k] for c in colds) for k in colds[0]} if colds else {}
@@ -181,7 +190,8 @@ def run(
     figures = _print_builds(builds, instantiation, out)
     for line in bench_plan.lines(repeats=1):  # the scheduler's one plan per excursion, by horizon
         out(line)
-    return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures}
+    native = bench_native.report(build_dir, callgrind_pythonfmu, out)
+    return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures, **native}
 
 
 def _measure(

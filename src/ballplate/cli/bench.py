@@ -23,7 +23,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.sweep_runs:  # (the sweep builds the FMUs when stale)
         sweep_memory(Path(args.build_dir), runs=args.sweep_runs, every=max(1, args.sweep_runs // 10))
         return OK
-    run(Path(args.build_dir), repeats=args.repeats, n_steps=args.steps, cold=args.cold, plot=not args.no_plot)
+    run(
+        Path(args.build_dir),
+        repeats=args.repeats,
+        n_steps=args.steps,
+        cold=args.cold,
+        plot=not args.no_plot,
+        callgrind_pythonfmu=args.callgrind_pythonfmu,
+    )
     return OK
 
 
@@ -60,6 +67,11 @@ def _add_bench(sub) -> None:
         "--cold", type=whole(0, 100), default=3, help="fresh `ballplate simulate` processes timed (default 3)"
     )
     p.add_argument("--no-plot", action="store_true", help="time the cold start without drawing the plot")
+    p.add_argument(
+        "--callgrind-pythonfmu",
+        action="store_true",
+        help="also count the pythonfmu pair's instructions in a C host beside the native pair's (minutes)",
+    )
     p.add_argument(
         "--sweep-runs",
         type=whole(0, 100_000),
