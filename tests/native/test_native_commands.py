@@ -70,3 +70,20 @@ def test_a_sweep_with_native_runs_the_native_plant_with_the_same_rows(build_dir,
         assert native.keys() == python.keys()
         for key in python.keys() - {"wall_time"}:
             assert repr(native[key]) == repr(python[key]), key  # repr: nan is nan
+
+
+def test_validate_with_native_checks_the_native_plant_and_the_ssp_of_it(build_dir, tmp_path):
+    code, out, err = run_main(["validate", "--native", "--build-dir", str(build_dir)], tmp_path)
+    assert code == 0, out + err
+    assert f"{build_dir / 'native' / 'BallPlatePlant.fmu'}: ok" in out
+    assert f"{build_dir / 'native' / 'BallPlate.ssp'}: ok" in out
+
+
+def test_export_ssp_with_native_packs_the_native_plant(build_dir, native_fmus, tmp_path):
+    import zipfile
+
+    code, out, err = run_main(["export-ssp", "--native", "--out", "n.ssp", "--build-dir", str(build_dir)], tmp_path)
+    assert code == 0, err
+    with zipfile.ZipFile(tmp_path / "n.ssp") as z:
+        packed = {n: z.read(n) for n in z.namelist() if n.endswith(".fmu")}
+    assert Path(native_fmus["BallPlatePlant"]).read_bytes() in packed.values()

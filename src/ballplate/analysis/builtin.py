@@ -34,9 +34,10 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     return sc if sc.csv is not None else sc.replace(csv=str(default_csv(path)))
 
 
-def fmu_folder(build_dir: str | Path, fmi: int = 2) -> Path:
-    """Where the built-in FMUs of FMI version `fmi` are built under a build folder: it, or it/fmi3."""
-    return Path(build_dir) / STANDARDS[fmi].folder
+def fmu_folder(build_dir: str | Path, fmi: int = 2, native: bool = False) -> Path:
+    """Where the built-in FMUs of FMI version `fmi` are built under a build folder: it, or it/fmi3;
+    with `native`, where the native ones are: it/native, or it/native/fmi3."""
+    return cbuild.native_folder(build_dir, fmi) if native else Path(build_dir) / STANDARDS[fmi].folder
 
 
 def built_in_fmus(build_dir: str | Path, fmi: int = 2, native: bool = False) -> dict[str, Path]:

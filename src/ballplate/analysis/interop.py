@@ -12,12 +12,15 @@ from . import builtin
 DESCRIPTION = "ball between floor and board, pantograph plant and time-state controller"
 
 
-def export_scenario_ssp(scenario: str | Path | None, build_dir: Path, out: Path | None = None, fmi: int = 2) -> Path:
+def export_scenario_ssp(
+    scenario: str | Path | None, build_dir: Path, out: Path | None = None, fmi: int = 2, native: bool = False
+) -> Path:
     """Write the SSP of a scenario (default: the paper case) as SSP importers step it (Jacobi, see
-    `builtin.for_jacobi`), with its FMUs (the built-in ones of FMI version `fmi`), to out (default
-    BallPlate.ssp beside those FMUs: BUILD_DIR/ or BUILD_DIR/fmi3/)."""
-    sc = builtin.resolve_fmus(builtin.for_jacobi(builtin.load_scenario(scenario)), build_dir, fmi)
-    out = Path(out) if out else builtin.fmu_folder(build_dir, fmi) / "BallPlate.ssp"
+    `builtin.for_jacobi`), with its FMUs (the built-in ones of FMI version `fmi`; with `native` the
+    native ones where they exist, `builtin.built_in_fmus`), to out (default BallPlate.ssp beside those
+    FMUs: BUILD_DIR/ or BUILD_DIR/fmi3/, with `native` BUILD_DIR/native/ or BUILD_DIR/native/fmi3/)."""
+    sc = builtin.resolve_fmus(builtin.for_jacobi(builtin.load_scenario(scenario)), build_dir, fmi, native)
+    out = Path(out) if out else builtin.fmu_folder(build_dir, fmi, native) / "BallPlate.ssp"
     return export_ssp(sc, {c.name: Path(c.fmu) for c in sc.components}, out, DESCRIPTION)
 
 

@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .args import add_build_dir, add_fmi, input_file, number, output_file, output_folder
+from .args import add_build_dir, add_fmi, add_native, input_file, number, output_file, output_folder
 from .exits import ERROR, OK
 
 
@@ -47,8 +47,8 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else None
     if out is None and args.scenario:  # named after its scenario, beside the FMUs: a copied scenario has its own
-        out = fmu_folder(Path(args.build_dir), args.fmi) / f"{Path(args.scenario).stem}.ssp"
-    ssp = export_scenario_ssp(args.scenario, Path(args.build_dir), out, args.fmi)
+        out = fmu_folder(Path(args.build_dir), args.fmi, args.native) / f"{Path(args.scenario).stem}.ssp"
+    ssp = export_scenario_ssp(args.scenario, Path(args.build_dir), out, args.fmi, args.native)
     print(f"ssp: {ssp}")
     note = left_out(ssp)
     if note:  # FMI 3.0 arrays: those inputs keep their start values in an SSP tool
@@ -57,11 +57,10 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
 
 
 def _cmd_export_crosscheck(args: argparse.Namespace) -> int:
-    from ..analysis.builtin import fmu_folder
+    from ..analysis.builtin import built_in_fmus
     from ..analysis.crosscheck import export_crosscheck
-    from ..fmu.build import build_fmus
 
-    fmus = build_fmus(fmu_folder(Path(args.build_dir), args.fmi), fmi=args.fmi)
+    fmus = built_in_fmus(Path(args.build_dir), args.fmi, args.native)
     length = {} if args.stop_time is None else {"stop_time": args.stop_time}
     for model, folder in export_crosscheck(args.dir, fmus, fmi=args.fmi, **length).items():
         print(f"{model}: {folder}")
@@ -69,16 +68,15 @@ def _cmd_export_crosscheck(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from ..analysis.builtin import fmu_folder
+    from ..analysis.builtin import built_in_fmus
     from ..analysis.interop import export_scenario_ssp, validate
-    from ..fmu.build import build_fmus
 
     build_dir = Path(args.build_dir)
     fmus = [Path(f) for f in args.fmus] if args.fmus else []
     ssps = [Path(f) for f in args.ssp] if args.ssp else []
     if not args.fmus and not args.ssp:  # nothing named: our FMUs (built when stale) and the SSP of them
-        fmus = list(build_fmus(fmu_folder(build_dir, args.fmi), fmi=args.fmi).values())
-        ssps = [export_scenario_ssp(None, build_dir, fmi=args.fmi)]
+        fmus = list(built_in_fmus(build_dir, args.fmi, args.native).values())
+        ssps = [export_scenario_ssp(None, build_dir, fmi=args.fmi, native=args.native)]
     n_problems = 0
     for path, problems in validate(fmus, ssps):
         print(f"{path}: {'ok' if not problems else f'{len(problems)} problem(s)'}")
@@ -132,9 +130,10 @@ def _add_export_ssp(sub) -> None:
         type=output_file(".ssp"),
         help="SSP file (default beside the FMUs, BUILD_DIR/ or "
         "BUILD_DIR/fmi3/ with --fmi 3: BallPlate.ssp for the paper case, NAME.ssp for a scenario file "
-        "NAME.toml)",
+        "NAME.toml; with --native BUILD_DIR/native/)",
     )
     add_fmi(p)
+    add_native(p)
     add_build_dir(p)
     p.set_defaults(func=_cmd_export_ssp)
 
@@ -158,6 +157,7 @@ def _add_export_crosscheck(sub) -> None:
         default=None,
         help="length of the signals, s (default 12: the paper case settles at 9.524 s)",
     )
+    add_native(p)
     add_build_dir(p)
     p.set_defaults(func=_cmd_export_crosscheck)
 
@@ -173,5 +173,6 @@ def _add_validate(sub) -> None:
     p.add_argument("--fmu", dest="fmus", action="append", type=input_file, help="an FMU to validate (repeatable)")
     p.add_argument("--ssp", action="append", type=input_file, help="an SSP to validate (repeatable)")
     add_fmi(p)
+    add_native(p)
     add_build_dir(p)
     p.set_defaults(func=_cmd_validate)
