@@ -170,6 +170,7 @@ CASES = {
             "--algorithm": st.sampled_from(["euler", "", "JACOBI"]),
             "--order": st.sampled_from(["plant", "plant,plant", "plant,nosuch", "", ",", "controller,plant,plant"]),
             "--fmi": FMI,
+            "--native": FLAG,
             "--no-plot": FLAG,
             "--timings": FLAG,
         },
@@ -192,13 +193,19 @@ CASES = {
         {"": CSV_IN, "--out": out_files(".gif"), "--fps": RANGE, "--speed": RANGE, "--ball-radius": RANGE},
     ),
     "report": (["{run}"], {"": CSV_IN, "--out": out_files(".html")}),
-    "build": ([], {"--build-dir": OUT_FOLDERS, "--fmi": FMI, "--force": FLAG, "--host-python": FLAG}),
+    "build": (
+        [],
+        {"--build-dir": OUT_FOLDERS, "--fmi": FMI, "--force": FLAG, "--host-python": FLAG, "--native": FLAG},
+    ),
     "export-ssp": (
         ["--build-dir", "{fmus}", "--out", "out/x.ssp"],
-        {"": TOML_IN, "--out": out_files(".ssp"), "--fmi": FMI, "--build-dir": OUT_FOLDERS},
+        {"": TOML_IN, "--out": out_files(".ssp"), "--fmi": FMI, "--native": FLAG, "--build-dir": OUT_FOLDERS},
     ),
-    "export-crosscheck": (["xc"], {"": OUT_FOLDERS, "--stop-time": RANGE, "--fmi": FMI, "--build-dir": OUT_FOLDERS}),
-    "validate": ([], {"--fmu": FMU_IN, "--ssp": FMU_IN, "--fmi": FMI, "--build-dir": OUT_FOLDERS}),
+    "export-crosscheck": (
+        ["xc"],
+        {"": OUT_FOLDERS, "--stop-time": RANGE, "--fmi": FMI, "--native": FLAG, "--build-dir": OUT_FOLDERS},
+    ),
+    "validate": ([], {"--fmu": FMU_IN, "--ssp": FMU_IN, "--fmi": FMI, "--native": FLAG, "--build-dir": OUT_FOLDERS}),
     "sweep": (
         ["{tiny}", "--build-dir", "{fmus}"],
         {
@@ -213,6 +220,7 @@ CASES = {
             "--tls-cert": FILE_IN | st.just("{run}"),
             "--tls-key": FILE_IN | st.just("{run}"),
             "--run-timeout": RANGE,
+            "--native": FLAG,
             "--resume": FLAG,
             "--table": FLAG,
             "--build-dir": OUT_FOLDERS,
@@ -246,6 +254,7 @@ CASES = {
             "--steps": RANGE,
             "--cold": RANGE,
             "--no-plot": FLAG,
+            "--callgrind-pythonfmu": FLAG,
             "--sweep-runs": RANGE,
             "--build-dir": OUT_FOLDERS,
         },
