@@ -200,6 +200,6 @@ void h_ball_edge_within_board(size_t n, const double *limits, double *out, int *
     for (size_t i = 0; i < n; i++) {
         ModelError e;
         Limits lim = limits_in(limits + 6 * i);
-        report(ball_edge_within_board(&lim, &e), &e, i, kind, msg, stride);
+        report(schedule_ball_edge_within_board(&lim, &e), &e, i, kind, msg, stride);
     }
 }

@@ -300,7 +300,7 @@ Status fmu_do_step(Fmu *f, double t, double h) {
         /* refused: why says it */
     } else {
         ModelError err = {.kind = ERR_NONE, .message = ""};
-        if (FMU_MODEL.step(f->model, f->slots, t, h, &err) == 0) {
+        if (FMU_MODEL.step(f->model, f->slots, t, h, f, &err) == 0) {
             f->core.time = t + h;
             f->last_successful_time = t + h;
             return STATUS_OK;
@@ -539,8 +539,10 @@ Status fmu_set_string(Fmu *f, const uint32_t vr[], size_t n) {
 }
 
 /* -- FMU states (state.py): one block, a header and the bytes of the instance's state ------- */
+#define KEPT (FMU_MODEL.size - FMU_MODEL.scratch) /* the model's bytes a state holds: all but its scratch */
+
 static size_t state_size(void) {
-    return sizeof(FmuStateHeader) + FMU_TABLES.n_slots * sizeof(Slot) + FMU_MODEL.size;
+    return sizeof(FmuStateHeader) + FMU_TABLES.n_slots * sizeof(Slot) + KEPT;
 }
 
 static uint64_t token_hash(void) {
@@ -550,7 +552,7 @@ static uint64_t token_hash(void) {
     return h;
 }
 
-static uint64_t layout(void) { return ((uint64_t)FMU_TABLES.n_slots << 32) ^ (uint64_t)FMU_MODEL.size; }
+static uint64_t layout(void) { return ((uint64_t)FMU_TABLES.n_slots << 32) ^ (uint64_t)KEPT; }
 
 static Slot *state_slots(FmuStateHeader *s) { return (Slot *)(void *)((char *)s + sizeof(FmuStateHeader)); }
 
@@ -578,7 +580,7 @@ Status fmu_get_state(Fmu *f, void **state) {
     s->invalid[0] = '\0';
     s->core = f->core;
     memcpy(state_slots(s), f->slots, FMU_TABLES.n_slots * sizeof(Slot));
-    memcpy(state_model(s), f->model, FMU_MODEL.size);
+    memcpy(state_model(s), f->model, KEPT);
     *state = s;
     return STATUS_OK;
 }
@@ -595,7 +597,7 @@ Status fmu_set_state(Fmu *f, const void *state) {
     }
     f->core = s->core;
     memcpy(f->slots, state_slots(s), FMU_TABLES.n_slots * sizeof(Slot));
-    memcpy(f->model, state_model(s), FMU_MODEL.size);
+    memcpy(f->model, state_model(s), KEPT);
     check_inputs(f);
     return STATUS_OK;
 }

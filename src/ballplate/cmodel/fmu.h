@@ -46,10 +46,15 @@ typedef enum {
 /* The FMI status numbers (fmi2Status, fmi3Status). */
 typedef enum { STATUS_OK, STATUS_WARNING, STATUS_DISCARD, STATUS_ERROR, STATUS_FATAL } Status;
 
+typedef struct Fmu Fmu; /* an instance (below) */
+
 /* What a model adapter gives the core: `extern const FmuModel FMU_MODEL` in MODEL_fmu.c. Each
  * function returns 0, or an ErrorKind with err's message (the Python exception's str()). */
 typedef struct {
     size_t size; /* bytes of the adapter's state (a plain struct), allocated zeroed by the core */
+    /* The trailing bytes of it that are work storage, which no step reads before it writes them
+     * (the controller's attitude.plan candidates): an FMU state leaves them out (0: none). */
+    size_t scratch;
     /* At instantiation and reset (the Python's __init__): constants, and the outputs' values
      * before initialisation into the slots (which hold the start values). A failure fails the
      * instantiation (logged at fatal level). */
@@ -60,8 +65,10 @@ typedef struct {
     int (*initialize)(void *model, Slot *slots, ModelError *err);
     /* doStep over [t, t + h] (the adapter's _step), once the core has checked the mode, the
      * parameters, h, t and the inputs: reads its inputs from the slots, publishes its outputs. A
-     * failure is logged as "step at t = T s refused: MESSAGE" and the step discarded. */
-    int (*step)(void *model, Slot *slots, double t, double h, ModelError *err);
+     * failure is logged as "step at t = T s refused: MESSAGE" and the step discarded. The adapter's
+     * own warnings of a step that goes on (the Python's self._warning) go to fmu_log(fmu,
+     * STATUS_WARNING, message); fmu is for messages only. */
+    int (*step)(void *model, Slot *slots, double t, double h, const Fmu *fmu, ModelError *err);
     /* Whether a model state from bytes (a deserialised FMU state) is one the adapter can run: 0,
      * or ERR_VALUE with what is wrong (indices out of their bounds, ...). NULL: any is. */
     int (*check)(const void *model, ModelError *err);
@@ -91,7 +98,7 @@ typedef struct {
 /* The categories a message may have (pythonfmu's log_categories), as bits. */
 enum { CATEGORY_WARNING = 1, CATEGORY_DISCARD = 2, CATEGORY_ERROR = 4, CATEGORY_FATAL = 8, CATEGORY_ALL = 16 };
 
-typedef struct {
+struct Fmu {
     Host host;
     char *instance_name;
     const char *prefix; /* of the FMI functions as messages name them: "fmi2" */
@@ -104,7 +111,7 @@ typedef struct {
     bool wants_to_terminate;     /* and fmi2GetBooleanStatus(fmi2Terminated): after a discarded step */
     Slot *slots;
     void *model;
-} Fmu;
+};
 
 /* An FMU state: a header, the core's state, the slots, the model's bytes, in one block (the
  * serialised form is the block itself). A state that could not be made or read carries why. */

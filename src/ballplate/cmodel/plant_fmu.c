@@ -80,10 +80,10 @@ static int initialize(void *model, Slot *slots, ModelError *err) {
  * board in completes (the state reached, read by the sensor) and is refused; any other refusal
  * leaves the state, and takes no reading. The outputs are published either way; an error there
  * is the one reported (the Python's `finally` raises it instead). */
-static int step(void *model, Slot *slots, double t, double h, ModelError *err) {
+static int step(void *model, Slot *slots, double t, double h, const Fmu *fmu, ModelError *err) {
     PlantModel *m = model;
     JointSpeeds u;
-    (void)t;
+    (void)t, (void)fmu; /* the plant warns of nothing */
     read_JointSpeeds(slots, &u);
     int kind = plant_step(&m->params, &m->constants, &m->state, u.q1_dot, u.q2_dot, u.q3_dot, h, true, &m->state, err);
     bool moved = kind == 0 || kind == ERR_BALL_LEFT_BOARD;
@@ -107,4 +107,11 @@ static int check(const void *model, ModelError *err) {
     return 0;
 }
 
-const FmuModel FMU_MODEL = {sizeof(PlantModel), instantiate, initialize, step, check};
+const FmuModel FMU_MODEL = {
+    .size = sizeof(PlantModel),
+    .scratch = 0,
+    .instantiate = instantiate,
+    .initialize = initialize,
+    .step = step,
+    .check = check,
+};

@@ -7,7 +7,7 @@
 
 #include "linalg.h"
 
-int ball_edge_within_board(const Limits *limits, ModelError *err) {
+int schedule_ball_edge_within_board(const Limits *limits, ModelError *err) {
     if (limits->ball_edge < limits->board_half_width) return 0;
     return model_fail(err, ERR_VALUE, "ball_edge = {r} m: must be in [0, board_half_width)", limits->ball_edge);
 }

@@ -51,7 +51,7 @@ typedef struct {
 } Limits;
 
 /* schedule.ball_edge_within_board, Limits' rule: 0, or ERR_VALUE with the Python's message. */
-int ball_edge_within_board(const Limits *limits, ModelError *err);
+int schedule_ball_edge_within_board(const Limits *limits, ModelError *err);
 
 /* schedule.Modes: expm(F s) x of a 4 x 4 F from its eigen-decomposition F = V diag(lam) V^-1. */
 typedef struct {
