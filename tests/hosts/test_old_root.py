@@ -5,18 +5,21 @@ generation), run by cs_host inside it by chroot. The root is made once by deboot
 The pythonfmu kind carries a CPython built against glibc 2.35, so it cannot load there: the host
 must say so in a line that names the missing symbol version, never crash. The native kind (built
 for glibc 2.17) is the one meant to run there: its plant runs inside as outside, to round-off (the
-root's libm is glibc 2.31's)."""
+root's libm is glibc 2.31's), and the native pair (plant and controller) runs the paper case there and
+settles when it does outside, at 9.524 s."""
 
 import dataclasses
 import tempfile
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ballplate.analysis import builtin, hosts
 from ballplate.cosim import scenario
 from ballplate.fmu import cbuild, toolchain
+from ballplate.model.reference import time_to
 from helpers.oldroot import debian11_root, glibc_of
 
 
@@ -43,14 +46,21 @@ def test_the_pythonfmu_kind_is_refused_in_the_root_with_the_glibc_it_needs(root,
 
 
 @pytest.fixture(scope="module")
-def native_plant(fmus, c_toolchain) -> Path:
-    """The session's native plant (built beside its pythonfmu FMUs; reused when up to date)."""
-    return cbuild.build_native("BallPlatePlant", Path(fmus["BallPlatePlant"]).parent)
+def natives(fmus, c_toolchain) -> dict[str, Path]:
+    """The session's native FMUs, the plant and the controller (built beside its pythonfmu FMUs; reused
+    when up to date)."""
+    return cbuild.build_natives(Path(fmus["BallPlatePlant"]).parent)
 
 
-def test_the_native_plant_needs_nothing_newer_than_glibc_2_17(native_plant, tmp_path):
-    with zipfile.ZipFile(native_plant) as z:
-        binary = Path(z.extract("binaries/linux64/BallPlatePlant.so", tmp_path))
+@pytest.fixture(scope="module")
+def native_plant(natives) -> Path:
+    return natives["BallPlatePlant"]
+
+
+@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
+def test_the_native_fmu_needs_nothing_newer_than_glibc_2_17(natives, tmp_path, model):
+    with zipfile.ZipFile(natives[model]) as z:
+        binary = Path(z.extract(f"binaries/linux64/{model}.so", tmp_path))
     assert toolchain.audit(binary) == []
     assert max(toolchain.elf_needs(binary).glibc_versions()) <= (2, 17)
 
@@ -72,3 +82,23 @@ def test_the_native_plant_runs_in_the_root_as_it_runs_outside_to_round_off(root,
     # 2.36's to the last bit: the same to round-off, not the same bits (both kinds agree on one host)
     worst = max(abs(a - b) / max(1.0, abs(b)) for r, q in zip(inside, outside) for a, b in zip(r, q))
     assert worst < 1e-12, worst
+
+
+PAPER_SETTLES = 9.524  # s: the paper case's |chi| <= 1e-6 from then on (README, the in-process loop)
+
+
+def test_the_native_pair_runs_the_paper_case_in_the_root_and_settles_at_the_paper_time(root, host, natives, tmp_path):
+    sc = dataclasses.replace(scenario.resolve(builtin.load_scenario(), natives), stop_time=12.0)
+    record = ("controller.chi_norm", "controller.mu3", "plant.xb", "plant.theta_e")
+    rows = {}
+    for where, base in (("inside", root / "tmp"), ("outside", tmp_path)):
+        with tempfile.TemporaryDirectory(prefix="units_", dir=base) as units:
+            plan = hosts.from_scenario(sc, {c.name: c.fmu for c in sc.components}, Path(units), record)
+            rows[where] = hosts.run(host, plan, root=root if where == "inside" else None)[0][0]
+    inside, outside = rows["inside"], rows["outside"]
+    assert len(inside) == len(outside) == 12001
+    settles = {where: time_to(*np.array(rows[where])[:, :2].T, 1e-6) for where in rows}
+    assert settles == {"inside": PAPER_SETTLES, "outside": PAPER_SETTLES}
+    assert inside[-1][2] == 0.0  # at rest at the goal: mu3 0
+    worst = max(abs(a - b) / max(1.0, abs(b)) for r, q in zip(inside, outside) for a, b in zip(r, q))
+    assert worst < 1e-9, worst  # round-off of glibc 2.31's libm, amplified by the loop over 12 s

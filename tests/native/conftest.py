@@ -10,7 +10,7 @@ from ballplate.fmu import cbuild, toolchain
 
 @pytest.fixture(scope="session")
 def native_fmus(fmus) -> dict[str, str]:
-    """model -> the native FMU of every model whose C adapter exists (the plant, for now); the
+    """model -> the native FMU of every model whose C adapter exists (the plant and the controller); the
     tests skip, saying why, without a C toolchain (the ziglang package, or $BALLPLATE_CC)."""
     try:
         toolchain.find_toolchain()

@@ -1,6 +1,6 @@
 """The native kind through the commands: `native=True` in ballplate.simulate() and `--native` on the command
-line run the native built-in FMUs where a C adapter exists (the plant, for now) and the pythonfmu ones of
-the others, with the same CSV bytes; a native FMU already built is not built again."""
+line run the native built-in FMUs where a C adapter exists (the plant and the controller) and the pythonfmu
+ones of the others, with the same CSV bytes; a native FMU already built is not built again."""
 
 import json
 from pathlib import Path
@@ -25,7 +25,7 @@ def test_simulate_with_native_writes_the_pythonfmu_runs_csv_bytes(build_dir, tmp
     assert native.csv.read_bytes() == python.csv.read_bytes()
     files = {c["model"]: c["file"] for c in json.loads(native.csv.with_suffix(".run.json").read_text())["components"]}
     assert Path(files["BallPlatePlant"]) == build_dir / "native" / "BallPlatePlant.fmu"
-    assert Path(files["TimeStateController"]) == build_dir / "TimeStateController.fmu"  # no C adapter yet
+    assert Path(files["TimeStateController"]) == build_dir / "native" / "TimeStateController.fmu"
 
 
 def test_native_that_is_not_a_bool_is_one_clear_error(build_dir):
@@ -33,14 +33,14 @@ def test_native_that_is_not_a_bool_is_one_clear_error(build_dir):
         ballplate.simulate(stop_time=0.01, build_dir=build_dir, native="yes")
 
 
-def test_the_command_line_runs_the_native_plant_with_native(build_dir, tmp_path):
+def test_the_command_line_runs_the_native_pair_with_native(build_dir, tmp_path):
     code, _, err = run_main(
         ["simulate", "--native", "--stop-time", "0.2", "--out", "n.csv", "--no-plot", "--build-dir", str(build_dir)],
         tmp_path,
     )
     assert code == NOT_CONVERGED, err  # it ran: 0.2 s is too short to settle
     run = json.loads((tmp_path / "n.run.json").read_text())
-    assert [Path(c["file"]).parent.name for c in run["components"] if c["model"] == "BallPlatePlant"] == ["native"]
+    assert [Path(c["file"]).parent.name for c in run["components"]] == ["native", "native"]
 
 
 def test_a_native_fmu_already_built_from_the_same_sources_is_not_built_again(build_dir, native_fmus):
@@ -50,7 +50,7 @@ def test_a_native_fmu_already_built_from_the_same_sources_is_not_built_again(bui
     assert path.stat().st_mtime_ns == before
 
 
-def test_a_sweep_with_native_runs_the_native_plant_with_the_same_rows(build_dir, native_fmus, tmp_path):
+def test_a_sweep_with_native_runs_the_native_pair_with_the_same_rows(build_dir, native_fmus, tmp_path):
     from ballplate.analysis import sweep as sweeps
 
     path = tmp_path / "two.toml"
@@ -62,8 +62,9 @@ def test_a_sweep_with_native_runs_the_native_plant_with_the_same_rows(build_dir,
     rows = {}
     for native in (False, True):
         base, data = sweeps.prepare(sw, build_dir, native)
-        plant = next(c.fmu for c in base.components if "Plant" in c.fmu)
-        assert (data[plant] == Path(native_fmus["BallPlatePlant"]).read_bytes()) is native
+        for model in ("BallPlatePlant", "TimeStateController"):
+            fmu = next(c.fmu for c in base.components if model in c.fmu)
+            assert (data[fmu] == Path(native_fmus[model]).read_bytes()) is native
         rows[native] = [sweeps.run_one(r, base, sw.stop_time, sw.step, data) for r in sw.runs()]
     assert len(rows[True]) == len(rows[False]) == 2
     for python, native in zip(rows[False], rows[True]):

@@ -1,13 +1,15 @@
 """The native plant FMU is the pythonfmu plant's twin on paper: the same model description but for
 its generationTool and guid, the files of a native FMU and no others, a guid its binary checks."""
 
+import dataclasses
 import re
 import zipfile
 
 import pytest
 from fmpy import read_model_description
 
-from ballplate.fmu import cbuild
+from ballplate.fmu import cbuild, ctables, toolchain
+from ballplate.model import declared
 from helpers.fmu import _callbacks
 
 ATTRIBUTES = ("name", "valueReference", "causality", "variability", "initial", "start", "unit", "description")
@@ -70,3 +72,24 @@ def test_the_binary_refuses_an_instantiation_with_the_pythonfmu_plants_guid_and_
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=fmu.unzipDirectory, modelIdentifier="BallPlatePlant", instanceName="i")
     fmu.instantiate(callbacks=callbacks, loggingOn=False)  # its own guid: an instance
     fmu.freeInstance()
+
+
+def _sets(cls: type) -> list[type]:
+    """A parameter set and the sets nested in it, nested first."""
+    nested = [declared.declaration(f) for f in dataclasses.fields(cls)]
+    return [s for d in nested if isinstance(d, declared.Group) for s in _sets(d.cls)] + [cls]
+
+
+@pytest.mark.parametrize("model, rules", [("BallPlatePlant", 1), ("TimeStateController", 5)])
+def test_each_rule_of_the_fmus_parameter_sets_is_a_c_function_named_module_name(model, rules):
+    # the generated build_ functions call them by that name (ctables._c_rule): a rule named otherwise in C
+    # would fail the build
+    sources = "".join(p.read_text() for p in toolchain.CMODEL.glob("*.c"))
+    names = [
+        ctables._c_rule(r) for cls in cbuild._parts(model).parameters for s in _sets(cls) for r in declared.rules(s)
+    ]
+    assert len(names) == rules
+    for name in names:
+        module, function = name.split("_", 1)
+        assert re.search(rf"^int {name}\(", sources, re.M), name
+        assert not re.search(rf"^int {function}\(", sources, re.M), function  # not bare as well

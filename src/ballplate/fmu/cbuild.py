@@ -8,7 +8,7 @@ and a binary `binaries/linux64/MODEL.so` (FMI 3.0: `binaries/x86_64-linux/`) lin
 - the core: `fmi2.c` (the FMI 2.0 functions) or `fmi3.c` (FMI 3.0; the functions it does not support
   answered as the pythonfmu3 kind's loader answers them, fmu/native/fmi3_unsupported.h) over `fmu.c`
   (fmu.h: modes, variables, messages, states);
-- the model adapter `ADAPTERS[model]` (`plant_fmu.c`), which defines FMU_MODEL;
+- the model adapter `ADAPTERS[model]` (`plant_fmu.c`, `timestate_fmu.c`), which defines FMU_MODEL;
 - the variable tables, generated at build time by ctables from the model description and the
   adapter script's `PARTS` (tables.c and generated.h, in the build's temporary folder);
 - the C model files the adapter needs: every `name.c` beside a `"name.h"` that the adapter
@@ -58,7 +58,7 @@ class NativeBuildError(build.BuildError):
 
 
 def available(model: str, cmodel: Path = toolchain.CMODEL) -> bool:
-    """Whether the C adapter of `model` exists (the controller's comes later)."""
+    """Whether the C adapter of `model` exists (cmodel/ADAPTERS[model])."""
     return model in ADAPTERS and (cmodel / ADAPTERS[model]).is_file()
 
 

@@ -12,7 +12,8 @@ The C file (see cmodel/tables.h) holds:
 - `build_CLASS(slots, &params, err)` for each parameter set of the FMU: its nested sets first, then
   the check of declared.check on the values the host set: each range in field order ("name = value
   unit: must be RANGE", the Python's message), then the fields from their slots (the internal ones at
-  their defaults), then each rule of the set's RULES, a hand-written C function of the same name;
+  their defaults), then each rule of the set's RULES, a hand-written C function named module_name as
+  cmodel/README.md names functions (schedule.ball_edge_within_board: schedule_ball_edge_within_board);
 - `read_CLASS(slots, &inputs)` and `publish_CLASS(&outputs, slots)` for the signals.
 """
 
