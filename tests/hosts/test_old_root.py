@@ -85,20 +85,30 @@ def test_the_native_plant_runs_in_the_root_as_it_runs_outside_to_round_off(root,
 
 
 PAPER_SETTLES = 9.524  # s: the paper case's |chi| <= 1e-6 from then on (README, the in-process loop)
+RECORD = ("plant.xb", "plant.yb", "plant.xe", "plant.ye", "plant.theta_e", "controller.chi_norm", "controller.mu3")
+
+
+def settle_times(rows: list[list[float]]) -> tuple[float, float]:
+    """When |chi| is <= 1e-6 from then on: from the plant's outputs at each sample (the goal (0, 0.35) m,
+    as c_host computes it), and from the controller's chi_norm, which in the row of t_k + h is the |chi|
+    it measured at t_k (the controller steps first)."""
+    a = np.array(rows)
+    t, (xb, yb, xe, ye, theta), chi_norm = a[:, 0], a[:, 1:6].T, a[:, 6]
+    chi = np.sqrt(xb**2 + yb**2 + xe**2 + (ye - 0.35) ** 2 + theta**2)
+    return time_to(t, chi, 1e-6), time_to(t[:-1], chi_norm[1:], 1e-6)
 
 
 def test_the_native_pair_runs_the_paper_case_in_the_root_and_settles_at_the_paper_time(root, host, natives, tmp_path):
     sc = dataclasses.replace(scenario.resolve(builtin.load_scenario(), natives), stop_time=12.0)
-    record = ("controller.chi_norm", "controller.mu3", "plant.xb", "plant.theta_e")
     rows = {}
     for where, base in (("inside", root / "tmp"), ("outside", tmp_path)):
         with tempfile.TemporaryDirectory(prefix="units_", dir=base) as units:
-            plan = hosts.from_scenario(sc, {c.name: c.fmu for c in sc.components}, Path(units), record)
+            plan = hosts.from_scenario(sc, {c.name: c.fmu for c in sc.components}, Path(units), RECORD)
             rows[where] = hosts.run(host, plan, root=root if where == "inside" else None)[0][0]
     inside, outside = rows["inside"], rows["outside"]
     assert len(inside) == len(outside) == 12001
-    settles = {where: time_to(*np.array(rows[where])[:, :2].T, 1e-6) for where in rows}
-    assert settles == {"inside": PAPER_SETTLES, "outside": PAPER_SETTLES}
-    assert inside[-1][2] == 0.0  # at rest at the goal: mu3 0
+    for where in rows:
+        assert settle_times(rows[where]) == pytest.approx((PAPER_SETTLES, PAPER_SETTLES), abs=1e-9), where
+    assert inside[-1][7] == 0.0  # at rest at the goal: mu3 0
     worst = max(abs(a - b) / max(1.0, abs(b)) for r, q in zip(inside, outside) for a, b in zip(r, q))
     assert worst < 1e-9, worst  # round-off of glibc 2.31's libm, amplified by the loop over 12 s

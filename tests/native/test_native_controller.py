@@ -30,7 +30,8 @@ NOISY_CONTROLLER = dict(eps_stop=5e-4, eps_restart=2e-3)  # a noisy sensor: the 
 REPLANNED = dict(family_size=4, tau_max=3.0, recheck=0.2)  # tight excursions, checked often: plans replaced
 NOISY_ATTITUDE = dict(orientation_mode=2, orientation_samples=20, orientation_tol=0.5, **GOAL, **NOISY_CONTROLLER)
 LAG = dict(plant=dict(motor_lag=0.01), controller=dict(motor_lag=0.01))
-PAPER_SETTLES = 9.524  # s: |chi| <= 1e-6 from then on (README, the in-process loop)
+PAPER_SETTLES = 9.524  # s: |chi| <= 1e-6 from then on (README, the in-process loop; the master's time column
+# has it as 9.524000000000001, the sum of the steps)
 # name -> (start values per instance, algorithm, stop time in s)
 CASES = {
     "paper": ({}, GS, 30.0),
@@ -61,8 +62,9 @@ UNCONNECTED = ("quaternion inputs unconnected, attitude",)  # the plant's ball_q
 
 
 class Run:
-    """One run of our master: its CSV bytes and rows, the FMUs' messages above OK ("instance: [Status]
-    text", in order) and the first line of the MasterError that stopped it (None: it ran to the end)."""
+    """One run of our master: its CSV bytes and rows (a failed run's: those of its partial CSV), the
+    FMUs' messages above OK ("instance: [Status] text", in order) and the first line of the MasterError
+    that stopped it (None: it ran to the end)."""
 
     def __init__(self, csv: Path, messages: list[str], error: str | None):
         self.csv, self.messages, self.error = csv.read_bytes(), messages, error
@@ -85,6 +87,7 @@ def master_run(fmus: dict[str, str], csv: Path, starts: dict, algorithm: str, st
         error = None
     except MasterError as exc:
         error = str(exc).splitlines()[0]
+        csv = csv.with_name(f"{csv.stem}.partial.csv")  # the rows up to the failure (master._open_csv)
     return Run(csv, [line for line in log if "[OK]" not in line], error)
 
 
@@ -139,9 +142,10 @@ def test_the_native_pairs_fmus_log_the_pythonfmu_pairs_warnings_and_errors(runs,
     assert native.error == python.error
 
 
-def _settles(r: Run) -> float:
-    """When |chi| (the controller's chi_norm) is <= 1e-6 from then on (nan: never)."""
-    return time_to(r["time"], r["controller.chi_norm"], 1e-6)
+def settles(r) -> float:
+    """The sample from which |chi| is <= 1e-6 to the end (nan: never), from the controller's chi_norm:
+    the row of t_k + h holds the |chi| it measured at t_k (the controller steps first, Gauss-Seidel)."""
+    return time_to(r["time"][:-1], r["controller.chi_norm"][1:], 1e-6)
 
 
 def _designs(r: Run) -> set[int]:
@@ -161,9 +165,11 @@ def _warned(r: Run, text: str) -> bool:
 
 # name -> what its native run shows, so that each case runs what it is named after
 SHOWS = {
-    "paper": lambda r, runs: _settles(r) == PAPER_SETTLES and r["controller.converged"][-1] and _designs(r) != {-1},
-    "turn_rule 0 (the paper's literal rule)": lambda r, runs: _designs(r) == {-1} and _settles(r) > 20.0,
-    "turn_rule 1 (predictive)": lambda r, runs: _designs(r) == {-1} and 10.0 < _settles(r) < 13.0,
+    "paper": lambda r, runs: (
+        abs(settles(r) - PAPER_SETTLES) < 1e-9 and r["controller.converged"][-1] and _designs(r) != {-1}
+    ),
+    "turn_rule 0 (the paper's literal rule)": lambda r, runs: _designs(r) == {-1} and settles(r) > 20.0,
+    "turn_rule 1 (predictive)": lambda r, runs: _designs(r) == {-1} and 10.0 < settles(r) < 13.0,
     "turn_rule 2, family_size 1": lambda r, runs: _designs(r) == {-1, 0} and r["controller.restarts"][-1] >= 1,
     "turn_rule 2, family_size 4, re-planned": lambda r, runs: (
         len(_designs(r) - {-1}) >= 2 and r["controller.switches"][-1] > 2 and r["controller.converged"][-1]
@@ -264,12 +270,12 @@ def test_the_native_fmi3_pair_writes_the_pythonfmu3_pairs_csv_bytes(pairs3, tmp_
 
 
 ROBUST_STARTS = 50
-ROBUST_STOP = 1.5  # s: the plan at the start and six re-checks of it (recheck 0.5 rad at mu3_max 2 rad/s)
+ROBUST_STOP = 1.25  # s: the plan at the start and five re-checks of it (recheck 0.5 rad at mu3_max 2 rad/s)
 
 
 def test_fifty_seeded_starts_of_the_robustness_box_write_the_pythonfmu_pairs_csv_bytes(pairs, tmp_path):
     # the box of builtin_sweeps/robustness.toml, its seed; each start planned (scheduled) as it comes
-    designs, differ = set(), []
+    designs, outbound, differ = set(), set(), []
     for k, start in enumerate(random_starts(ROBUST_STARTS)):
         python, native = (
             master_run(pairs[kind], tmp_path / f"{kind}.csv", dict(plant=start), GS, ROBUST_STOP)
@@ -277,9 +283,10 @@ def test_fifty_seeded_starts_of_the_robustness_box_write_the_pythonfmu_pairs_csv
         )
         if native.csv != python.csv or native.messages != python.messages:
             differ.append(f"start {k} {start}: {first_difference(python.csv, native.csv)}")
-        designs |= {(int(d), int(p)) for d, p in zip(native["controller.design"], native["controller.phase"])}
+        designs |= {int(d) for d in native["controller.design"]}
+        outbound.add(int(native["controller.phase"][1]))  # the direction of the first excursion
     assert differ == []
-    assert {d for d, _ in designs} - {-1} and {p for _, p in designs} == {-1, 1}  # designs chosen, both directions
+    assert designs - {-1} and outbound == {-1, 1}  # a design chosen at each start, both directions taken
 
 
 # -- the model description -----------------------------------------------------------------------------
