@@ -1,19 +1,20 @@
 """The C model's files (the plant's: pantograph.c, orientation.c, sensor.c, plant.c; the controller's:
-linalg.c, lq.c, schedule.c, attitude.c ...) keep the rules of
-cmodel/README.md that a compiler or the compiled library can show: no warning with -Wall -Wextra,
-no stack frame over 16 KiB, no function over 60 lines, no writable global data, no allocation."""
+linalg.c, lq.c, schedule.c, attitude.c ...) and the FMU adapters (plant_fmu.c, timestate_fmu.c) keep
+the rules of cmodel/README.md that a compiler or the compiled library can show: no warning with -Wall
+-Wextra, no stack frame over 16 KiB, no function over 60 lines, no writable global data, no allocation."""
 
 import re
 import subprocess
 
 import pytest
 
-from ballplate.fmu import toolchain
+from ballplate.fmu import cbuild, ctables, toolchain
 from helpers import cmodel
 
 # the controller's files, dependencies first (all linked together by the last test)
 CONTROLLER = ("linalg", "lq", "schedule", "attitude", "contract", "loops", "timestate")
 FILES = [toolchain.CMODEL / f"{name}.c" for name in (*cmodel.MODULES, *CONTROLLER)]
+ADAPTERS = {model: toolchain.CMODEL / name for model, name in cbuild.ADAPTERS.items()}  # model -> MODEL_fmu.c
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +46,19 @@ def function_lengths(text: str) -> dict[str, int]:
     return lengths
 
 
-@pytest.mark.parametrize("source", FILES, ids=lambda p: p.name)
+@pytest.mark.parametrize("model", list(ADAPTERS))
+def test_an_adapter_compiles_without_warnings_and_no_stack_frame_over_16_kib(tc, model, tmp_path):
+    # with the declarations of its generated tables (generated.h, from the model's parts alone)
+    adapter = ADAPTERS[model]
+    _, headers = cbuild.model_sources(adapter)
+    (tmp_path / "generated.h").write_text(ctables.prototypes(cbuild._parts(model), tuple(headers)))
+    cmd = [*tc.command, *tc.target_flags(toolchain.LINUX_X86_64), *toolchain.FLAGS, "-Werror"]
+    cmd += ["-Wframe-larger-than=16384", f"-I{tmp_path}", f"-I{toolchain.CMODEL}", "-c", str(adapter)]
+    proc = subprocess.run([*cmd, "-o", str(tmp_path / "x.o")], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.parametrize("source", [*FILES, *ADAPTERS.values()], ids=lambda p: p.name)
 def test_no_function_is_over_60_lines(source):
     lengths = function_lengths(source.read_text())
     assert len(lengths) >= 5
