@@ -136,3 +136,14 @@ def test_each_threads_run_of_the_native_pair_gives_the_bits_of_the_run_alone(hos
     assert len(runs) == max(threads, 1)
     for k, rows in enumerate(runs):
         assert rows == alone, f"thread {k}"
+
+
+@pytest.mark.skipif(VALGRIND is None, reason="valgrind is not installed")
+def test_helgrind_finds_no_data_race_among_8_threads_of_the_native_pair(host, pair_alone, tmp_path):
+    plan, _ = pair_alone
+    short = hosts.HostRun(plan.units, plan.starts, plan.connections, plan.record[:2], plan.step, 0.05)
+    cmd = [VALGRIND, "--tool=helgrind", "--error-limit=no", str(host), *short.arguments()]
+    proc = subprocess.run([*cmd, "--out", str(tmp_path / "rows"), "--threads", "8"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "ERROR SUMMARY: 0 errors" in proc.stderr, proc.stderr[-3000:]
+    assert len(list(tmp_path.glob("rows.*"))) == 8
