@@ -5,18 +5,21 @@ generation), run by cs_host inside it by chroot. The root is made once by deboot
 The pythonfmu kind carries a CPython built against glibc 2.35, so it cannot load there: the host
 must say so in a line that names the missing symbol version, never crash. The native kind (built
 for glibc 2.17) is the one meant to run there: its plant runs inside as outside, to round-off (the
-root's libm is glibc 2.31's)."""
+root's libm is glibc 2.31's), and the native pair (plant and controller) runs the paper case there and
+settles when it does outside, at 9.524 s."""
 
 import dataclasses
 import tempfile
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ballplate.analysis import builtin, hosts
 from ballplate.cosim import scenario
 from ballplate.fmu import cbuild, toolchain
+from ballplate.model.reference import time_to
 from helpers.oldroot import debian11_root, glibc_of
 
 
@@ -43,14 +46,21 @@ def test_the_pythonfmu_kind_is_refused_in_the_root_with_the_glibc_it_needs(root,
 
 
 @pytest.fixture(scope="module")
-def native_plant(fmus, c_toolchain) -> Path:
-    """The session's native plant (built beside its pythonfmu FMUs; reused when up to date)."""
-    return cbuild.build_native("BallPlatePlant", Path(fmus["BallPlatePlant"]).parent)
+def natives(fmus, c_toolchain) -> dict[str, Path]:
+    """The session's native FMUs, the plant and the controller (built beside its pythonfmu FMUs; reused
+    when up to date)."""
+    return cbuild.build_natives(Path(fmus["BallPlatePlant"]).parent)
 
 
-def test_the_native_plant_needs_nothing_newer_than_glibc_2_17(native_plant, tmp_path):
-    with zipfile.ZipFile(native_plant) as z:
-        binary = Path(z.extract("binaries/linux64/BallPlatePlant.so", tmp_path))
+@pytest.fixture(scope="module")
+def native_plant(natives) -> Path:
+    return natives["BallPlatePlant"]
+
+
+@pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
+def test_the_native_fmu_needs_nothing_newer_than_glibc_2_17(natives, tmp_path, model):
+    with zipfile.ZipFile(natives[model]) as z:
+        binary = Path(z.extract(f"binaries/linux64/{model}.so", tmp_path))
     assert toolchain.audit(binary) == []
     assert max(toolchain.elf_needs(binary).glibc_versions()) <= (2, 17)
 
@@ -72,3 +82,33 @@ def test_the_native_plant_runs_in_the_root_as_it_runs_outside_to_round_off(root,
     # 2.36's to the last bit: the same to round-off, not the same bits (both kinds agree on one host)
     worst = max(abs(a - b) / max(1.0, abs(b)) for r, q in zip(inside, outside) for a, b in zip(r, q))
     assert worst < 1e-12, worst
+
+
+PAPER_SETTLES = 9.524  # s: the paper case's |chi| <= 1e-6 from then on (README, the in-process loop)
+RECORD = ("plant.xb", "plant.yb", "plant.xe", "plant.ye", "plant.theta_e", "controller.chi_norm", "controller.mu3")
+
+
+def settle_times(rows: list[list[float]]) -> tuple[float, float]:
+    """When |chi| is <= 1e-6 from then on: from the plant's outputs at each sample (the goal (0, 0.35) m,
+    as c_host computes it), and from the controller's chi_norm, which in the row of t_k + h is the |chi|
+    it measured at t_k (the controller steps first)."""
+    a = np.array(rows)
+    t, (xb, yb, xe, ye, theta), chi_norm = a[:, 0], a[:, 1:6].T, a[:, 6]
+    chi = np.sqrt(xb**2 + yb**2 + xe**2 + (ye - 0.35) ** 2 + theta**2)
+    return time_to(t, chi, 1e-6), time_to(t[:-1], chi_norm[1:], 1e-6)
+
+
+def test_the_native_pair_runs_the_paper_case_in_the_root_and_settles_at_the_paper_time(root, host, natives, tmp_path):
+    sc = dataclasses.replace(scenario.resolve(builtin.load_scenario(), natives), stop_time=12.0)
+    rows = {}
+    for where, base in (("inside", root / "tmp"), ("outside", tmp_path)):
+        with tempfile.TemporaryDirectory(prefix="units_", dir=base) as units:
+            plan = hosts.from_scenario(sc, {c.name: c.fmu for c in sc.components}, Path(units), RECORD)
+            rows[where] = hosts.run(host, plan, root=root if where == "inside" else None)[0][0]
+    inside, outside = rows["inside"], rows["outside"]
+    assert len(inside) == len(outside) == 12001
+    for where in rows:
+        assert settle_times(rows[where]) == pytest.approx((PAPER_SETTLES, PAPER_SETTLES), abs=1e-9), where
+    assert inside[-1][7] == 0.0  # at rest at the goal: mu3 0
+    worst = max(abs(a - b) / max(1.0, abs(b)) for r, q in zip(inside, outside) for a, b in zip(r, q))
+    assert worst < 1e-9, worst  # round-off of glibc 2.31's libm, amplified by the loop over 12 s
