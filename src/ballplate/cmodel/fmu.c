@@ -323,8 +323,17 @@ Status fmu_do_step(Fmu *f, double t, double h) {
 }
 
 /* -- variables (variables.py) -------------------------------------------------------------- */
+/* The variable of value reference vr, NULL for none. The tables list the variables by rising,
+ * consecutive value references (pythonfmu numbers them so): the one at vr's place is looked at
+ * first, and only a table made otherwise is searched. */
 static const VarInfo *variable(uint32_t vr) {
-    for (size_t i = 0; i < FMU_TABLES.n_variables; i++)
+    size_t n = FMU_TABLES.n_variables;
+    if (n > 0 && vr >= FMU_TABLES.variables[0].vr) {
+        size_t guess = vr - FMU_TABLES.variables[0].vr;
+        if (guess < n && FMU_TABLES.variables[guess].vr == vr)
+            return &FMU_TABLES.variables[guess];
+    }
+    for (size_t i = 0; i < n; i++)
         if (FMU_TABLES.variables[i].vr == vr)
             return &FMU_TABLES.variables[i];
     return NULL;
@@ -462,14 +471,18 @@ Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char 
     return STATUS_OK;
 }
 
-/* Variables._set_one: the k values at values[first..] for value reference vr. */
-static void set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const void *values, size_t first,
+/* Variables._set_one: the k values at values[first..] for value reference vr. Whether it stored a
+ * value that is not finite (so that the inputs must be checked again). */
+static bool set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const void *values, size_t first,
                     size_t k) {
     const VarInfo *v = variable(vr);
     if (v != NULL && v->kind == kind && (SETTABLE[v->causality] & BIT(f->core.mode))) {
-        for (size_t j = 0; j < k; j++)
+        bool finite = true;
+        for (size_t j = 0; j < k; j++) {
             store(&f->slots[v->slot + j], kind, values, first + j);
-        return;
+            finite = finite && (kind != SLOT_REAL || isfinite(f->slots[v->slot + j].real));
+        }
+        return !finite;
     }
     Text t = {.len = 0}, value = {.len = 0};
     shown(&value, kind, values, first, k);
@@ -485,6 +498,7 @@ static void set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const 
         APPEND(&t, NOT_SETTABLE[v->causality], v->name, value.text);
     }
     fmu_log(f, STATUS_ERROR, t.text);
+    return false;
 }
 
 /* Variables._check_inputs: whether an input is not finite (stored; the next doStep refuses). */
@@ -504,13 +518,15 @@ static void check_inputs(Fmu *f) {
 Status fmu_set(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, const void *values,
                size_t n_values) {
     size_t at = 0;
+    bool non_finite = false;
     for (size_t i = 0; i < n; i++) {
         size_t size = size_of(variable(vr[i]));
         size_t k = at >= n_values ? 0 : (n_values - at < size ? n_values - at : size);
-        set_one(f, vr[i], kind, type, values, at, k);
+        non_finite = set_one(f, vr[i], kind, type, values, at, k) || non_finite;
         at += size;
     }
-    check_inputs(f);
+    if (f->bad_inputs || non_finite) /* else every input is as finite as it was */
+        check_inputs(f);
     return STATUS_OK;
 }
 
