@@ -149,6 +149,7 @@ def test_bench_prints_every_figure_with_its_ratio(fmus):
     assert "x floor (target <= 1.2)" in out and "x in-process (target <= 2)" in out
     assert "imports" in out and "run" in out and "csv" in out
     assert "7. native FMUs: build" in out and "7. native pair in a C host (callgrind)" in out
+    assert "x that floor (target <= 1.3)" in out and "x faster (target >= 5), the same rows" in out
 
 
 def test_validate_reports_no_problem_for_the_fmus_and_the_ssp(fmus):

@@ -13,6 +13,8 @@ measurements interleaved, so that the ratios hold on a noisy shared machine:
 6. one plan of the scheduled family at each prediction horizon (bench_plan.py);
 7. the native kind: its build, and the pair's instructions in a plain C host (callgrind) beside the
    pythonfmu kind's (bench_native.py);
+8. our master on the native pair against its floor with native pass-through FMUs;
+9. the first runs of the robustness sweep with each kind, one after another, and whether their rows agree;
 and fmpy's `simulate_fmu` on the plant FMU alone, for comparison.
 
 Per-step figures are for the active part of the paper case (the first 10 s, before the
@@ -190,7 +192,7 @@ def run(
     figures = _print_builds(builds, instantiation, out)
     for line in bench_plan.lines(repeats=1):  # the scheduler's one plan per excursion, by horizon
         out(line)
-    native = bench_native.report(build_dir, callgrind_pythonfmu, out)
+    native = bench_native.report(build_dir, callgrind_pythonfmu, out, repeats, n_steps)
     return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures, **native}
 
 

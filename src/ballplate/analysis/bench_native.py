@@ -112,9 +112,17 @@ def build_figures(build_dir: Path) -> tuple[dict[str, Path], float, dict[str, in
     return fmus, seconds, {m: p.stat().st_size for m, p in fmus.items()}
 
 
-def report(build_dir: Path, callgrind_pythonfmu: bool = False, out=print) -> dict[str, float]:
-    """Print the native kind's lines of `ballplate bench` (its build, and its instruction counts beside the
-    pythonfmu kind's) and return their figures."""
+def report(
+    build_dir: Path,
+    callgrind_pythonfmu: bool = False,
+    out=print,
+    repeats: int = 5,
+    n_steps: int = 10000,
+    sweep_runs: int = 6,
+) -> dict[str, float]:
+    """Print the native kind's lines of `ballplate bench` (7: its build, and its instruction counts beside
+    the pythonfmu kind's; 8: our master on it against its native floor; 9: sweep runs of each kind) and
+    return their figures."""
     from ..fmu import build, cbuild
 
     try:
@@ -143,7 +151,97 @@ def report(build_dir: Path, callgrind_pythonfmu: bool = False, out=print) -> dic
     for kind, c in counts.items():
         if c is not None:
             figures.update({f"instructions_step_{kind}": c.per_step, f"instructions_one_step_{kind}": c.one_step})
+    for part, more in (master_lines(build_dir, repeats, n_steps), sweep_lines(build_dir, sweep_runs)):
+        for line in part:
+            out(line)
+        figures.update(more)
     return figures
 
 
-__all__ = ["Counts", "available", "build_figures", "lines", "pair_counts", "report"]
+PASSTHROUGH = Path(__file__).with_name("passthrough_fmu.c")
+
+
+def build_passthrough(build_dir: Path, dest: Path) -> dict[str, Path]:
+    """Native pass-through FMUs of every model with a native FMU, into dest: the model's variables
+    over the FMU core, a step that computes nothing (passthrough_fmu.c)."""
+    from ..fmu import build, cbuild
+
+    return {
+        m: cbuild.build_native(m, build_dir, adapter=PASSTHROUGH, out=dest / f"{m}.fmu")
+        for m in build.FMUS
+        if cbuild.available(m)
+    }
+
+
+MASTER_TARGET = 1.3  # the native pair through our master over its floor with native pass-through FMUs
+SWEEP_TARGET = 5.0  # the pythonfmu kind's wall time of sweep runs over the native kind's
+
+
+def master_lines(build_dir: Path, repeats: int, n_steps: int) -> tuple[list[str], dict[str, float]]:
+    """Line 8: µs per step of our master on the native pair (paper case) and on native pass-through
+    FMUs of the same variables (its floor there), interleaved, medians of `repeats`."""
+    import statistics
+
+    from ..cosim.scenario import resolve
+    from .bench import master_us
+    from .builtin import built_in_fmus
+
+    with tempfile.TemporaryDirectory(prefix="ballplate_bench_pass_") as tmp:
+        systems = {
+            "native": built_in_fmus(build_dir, native=True),
+            "pass": build_passthrough(build_dir, Path(tmp)),
+        }
+        scs = {k: resolve(load_scenario(), {m: str(p) for m, p in f.items()}) for k, f in systems.items()}
+        samples: dict[str, list[float]] = {k: [] for k in scs}
+        for sc in scs.values():  # warm-up
+            master_us(sc.components, sc.connections, 100, order=sc.order)
+        for _ in range(repeats):
+            for k, sc in scs.items():
+                samples[k].append(master_us(sc.components, sc.connections, n_steps, order=sc.order))
+    med = {k: statistics.median(v) for k, v in samples.items()}
+    ratio = med["native"] / med["pass"]
+    return [
+        f"8. our master, native pass-through FMUs (its floor with native FMUs)  {med['pass']:.1f} µs/step",
+        f"8. our master, native pair, paper case  {med['native']:.1f} µs/step  {ratio:.2f} x that floor "
+        f"(target <= {MASTER_TARGET})",
+    ], {"master_pass_native": med["pass"], "cosim_native": med["native"]}
+
+
+def sweep_lines(build_dir: Path, runs: int) -> tuple[list[str], dict[str, float]]:
+    """Line 9: the wall time of the first `runs` runs of the robustness sweep, one after another as a
+    sweep worker runs them, with each kind, and whether their rows are the same."""
+    import time
+
+    from . import sweep as sweeps
+
+    sw = sweeps.load("robustness")
+    todo = sw.runs()[:runs]
+    seconds, rows = {}, {}
+    for kind in ("native", "pythonfmu"):
+        base, data = sweeps.prepare(sw, build_dir, kind == "native")
+        t0 = time.perf_counter()
+        rows[kind] = [sweeps.run_one(r, base, sw.stop_time, sw.step, data) for r in todo]
+        seconds[kind] = time.perf_counter() - t0
+    same = all(
+        {k: repr(v) for k, v in a.items() if k != "wall_time"} == {k: repr(v) for k, v in b.items() if k != "wall_time"}
+        for a, b in zip(rows["native"], rows["pythonfmu"])
+    )
+    speedup = seconds["pythonfmu"] / seconds["native"]
+    return [
+        f"9. robustness sweep, first {runs} runs in one worker: native {seconds['native']:.2f} s, pythonfmu "
+        f"{seconds['pythonfmu']:.2f} s: {speedup:.1f} x faster (target >= {SWEEP_TARGET:g}), "
+        f"{'the same rows' if same else 'ROWS DIFFER'}"
+    ], {"sweep_s_native": seconds["native"], "sweep_s_pythonfmu": seconds["pythonfmu"], "sweep_same_rows": same}
+
+
+__all__ = [
+    "Counts",
+    "available",
+    "build_figures",
+    "build_passthrough",
+    "lines",
+    "master_lines",
+    "pair_counts",
+    "report",
+    "sweep_lines",
+]

@@ -132,10 +132,18 @@ def _built_token(fmu: Path, fmi: int) -> str | None:
     return found.group(1) if found else None
 
 
-def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: bool = True, fmi: int = 2) -> Path:
+def build_native(
+    model: str,
+    build_dir: Path | str = build.DEFAULT_DEST,
+    quiet: bool = True,
+    fmi: int = 2,
+    adapter: Path | None = None,
+    out: Path | None = None,
+) -> Path:
     """Build the native FMU of `model` and FMI version `fmi` (2 or 3) into BUILD_DIR/native/MODEL.fmu
     (FMI 3.0: BUILD_DIR/native/fmi3/MODEL.fmu); its path. NativeBuildError if it cannot be built (one
-    line: what is missing, or the compiler's output)."""
+    line: what is missing, or the compiler's output). `adapter` and `out`: another C adapter over the
+    same variables (the bench's pass-through one, analysis/passthrough_fmu.c) and where its FMU goes."""
     build_dir = Path(build_dir)
     if fmi not in CORE:
         raise NativeBuildError(f"FMI version {fmi!r}: must be one of {sorted(CORE)}")
@@ -146,8 +154,8 @@ def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: 
     except toolchain.ToolchainError as exc:
         raise NativeBuildError(str(exc)) from None
     started = time.perf_counter()
-    adapter = toolchain.CMODEL / ADAPTERS[model]
-    sources, headers = model_sources(adapter)
+    sources, headers = model_sources(toolchain.CMODEL / ADAPTERS[model])
+    adapter = Path(adapter) if adapter is not None else toolchain.CMODEL / ADAPTERS[model]
     core = [toolchain.CMODEL / name for name in CORE[fmi]]
     shared = [native.HERE / name for name in SHARED_HEADERS[fmi]]
     header_files = sorted(toolchain.CMODEL.glob("*.h"))
@@ -155,7 +163,7 @@ def build_native(model: str, build_dir: Path | str = build.DEFAULT_DEST, quiet: 
     guid = _guid(python_xml, [*core, adapter, *sources, *header_files, *shared, Path(ctables.__file__)], tc)
     xml = native_description(python_xml, guid, fmi)
     parts = _parts(model)
-    out = native_folder(build_dir, fmi) / f"{model}.fmu"
+    out = Path(out) if out is not None else native_folder(build_dir, fmi) / f"{model}.fmu"
     if _built_token(out, fmi) == guid:  # up to date: the token is a digest of everything it is built from
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
