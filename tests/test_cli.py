@@ -133,7 +133,9 @@ def test_plot_draws_a_png_from_a_reference_csv(tmp_path):
 def test_bench_prints_every_figure_with_its_ratio(fmus):
     build_dir = Path(fmus["BallPlatePlant"]).parent
     proc = ballplate(
-        "bench", "--repeats", "1", "--steps", "300", "--cold", "1", "--no-plot", "--build-dir", str(build_dir)
+        "bench",
+        *("--repeats", "1", "--steps", "300", "--cold", "1", "--no-plot", "--build-dir", str(build_dir)),
+        *("--native-sweep", "1", "--no-callgrind"),  # the counts: tests/native/test_native_bench.py
     )
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
@@ -148,7 +150,10 @@ def test_bench_prints_every_figure_with_its_ratio(fmus):
         assert label in out, label
     assert "x floor (target <= 1.2)" in out and "x in-process (target <= 2)" in out
     assert "imports" in out and "run" in out and "csv" in out
-    assert "7. native FMUs: build" in out and "7. native pair in a C host (callgrind)" in out
+    assert (
+        "7. native FMUs: build" in out
+        and "7. native pair in a C host (callgrind): not measured (--no-callgrind)" in out
+    )
     assert "x that floor (target <= 1.3)" in out and "x faster (target >= 5), the same rows" in out
 
 

@@ -255,6 +255,8 @@ CASES = {
             "--cold": RANGE,
             "--no-plot": FLAG,
             "--callgrind-pythonfmu": FLAG,
+            "--no-callgrind": FLAG,
+            "--native-sweep": RANGE,
             "--sweep-runs": RANGE,
             "--build-dir": OUT_FOLDERS,
         },
@@ -532,7 +534,13 @@ ALLOWED = {
     "compare at its lower bounds": [(["compare", "--starts", "1", "--workers", "1", "--out", "c"], 0)],
     "compare --quick with --starts": [(["compare", "--quick", "--starts", "5"], 2)],
     "bench at its lower bounds": [
-        (["bench", "--build-dir", "{fmus}", "--repeats", "1", "--steps", "5", "--cold", "0", "--no-plot"], 0),
+        (
+            [
+                *("bench", "--build-dir", "{fmus}", "--repeats", "1", "--steps", "5", "--cold", "0", "--no-plot"),
+                *("--native-sweep", "0", "--no-callgrind"),
+            ],
+            0,
+        ),
         (["bench", "--build-dir", "{fmus}", "--sweep-runs", "1"], 0),
     ],
     "docs-figures": [(["docs-figures", "paper", "--build-dir", "{fmus}", "--out", "f", "--workers", "1"], 0)],

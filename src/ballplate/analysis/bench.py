@@ -176,6 +176,8 @@ def run(
     plot: bool = True,
     out=print,
     callgrind_pythonfmu: bool = False,
+    callgrind: bool = True,
+    native_sweep: int = 6,
 ) -> dict[str, float]:
     """Measure everything, print the table, return the medians (µs per step, s for the cold start) and
     the native kind's figures (bench_native; with callgrind_pythonfmu the pythonfmu kind's counts too)."""
@@ -192,7 +194,7 @@ def run(
     figures = _print_builds(builds, instantiation, out)
     for line in bench_plan.lines(repeats=1):  # the scheduler's one plan per excursion, by horizon
         out(line)
-    native = bench_native.report(build_dir, callgrind_pythonfmu, out, repeats, n_steps)
+    native = bench_native.report(build_dir, callgrind_pythonfmu, out, repeats, n_steps, native_sweep, callgrind)
     return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures, **native}
 
 

@@ -119,6 +119,7 @@ def report(
     repeats: int = 5,
     n_steps: int = 10000,
     sweep_runs: int = 6,
+    callgrind: bool = True,
 ) -> dict[str, float]:
     """Print the native kind's lines of `ballplate bench` (7: its build, and its instruction counts beside
     the pythonfmu kind's; 8: our master on it against its native floor; 9: sweep runs of each kind) and
@@ -137,21 +138,17 @@ def report(
     )
     figures = {"build_s_native": seconds, **{f"bytes_native_{m}": b for m, b in sizes.items()}}
     missing = [m for m in build.FMUS if m not in natives]
-    why = available()
-    if missing or why:
-        reason = why or f"{', '.join(missing)} has no native FMU yet"
-        out(f"7. native pair in a C host (callgrind): not measured ({reason})")
+    why = available() if callgrind else "--no-callgrind"
+    if missing:
+        out(f"7. native pair: not measured ({', '.join(missing)} has no native FMU yet)")
         return figures
-    with tempfile.TemporaryDirectory(prefix="ballplate_bench_host_") as tmp:
-        host = hosts.compile_host(Path(tmp) / "cs_host")
-        counts: dict[str, Counts | None] = {"native": pair_counts(host, natives)}
-        counts["pythonfmu"] = pair_counts(host, build.build_fmus(build_dir)) if callgrind_pythonfmu else None
-    for line in lines(counts, {"pythonfmu": "slow under callgrind: --callgrind-pythonfmu measures it"}):
-        out(line)
-    for kind, c in counts.items():
-        if c is not None:
-            figures.update({f"instructions_step_{kind}": c.per_step, f"instructions_one_step_{kind}": c.one_step})
-    for part, more in (master_lines(build_dir, repeats, n_steps), sweep_lines(build_dir, sweep_runs)):
+    if why is None:
+        figures.update(_counted(build_dir, natives, callgrind_pythonfmu, out))
+    else:
+        out(f"7. native pair in a C host (callgrind): not measured ({why})")
+    parts = [master_lines(build_dir, repeats, n_steps)]
+    parts += [sweep_lines(build_dir, sweep_runs)] if sweep_runs else [(["9. robustness sweep: not timed"], {})]
+    for part, more in parts:
         for line in part:
             out(line)
         figures.update(more)
@@ -171,6 +168,23 @@ def build_passthrough(build_dir: Path, dest: Path) -> dict[str, Path]:
         for m in build.FMUS
         if cbuild.available(m)
     }
+
+
+def _counted(build_dir: Path, natives: Mapping[str, Path], callgrind_pythonfmu: bool, out) -> dict[str, float]:
+    """Line 7's instruction counts of the native pair (and the pythonfmu pair's if asked), printed; their figures."""
+    from ..fmu import build
+
+    with tempfile.TemporaryDirectory(prefix="ballplate_bench_host_") as tmp:
+        host = hosts.compile_host(Path(tmp) / "cs_host")
+        counts: dict[str, Counts | None] = {"native": pair_counts(host, natives)}
+        counts["pythonfmu"] = pair_counts(host, build.build_fmus(build_dir)) if callgrind_pythonfmu else None
+    for line in lines(counts, {"pythonfmu": "slow under callgrind: --callgrind-pythonfmu measures it"}):
+        out(line)
+    figures = {}
+    for kind, c in counts.items():
+        if c is not None:
+            figures.update({f"instructions_step_{kind}": c.per_step, f"instructions_one_step_{kind}": c.one_step})
+    return figures
 
 
 MASTER_TARGET = 1.3  # the native pair through our master over its floor with native pass-through FMUs

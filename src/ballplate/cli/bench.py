@@ -30,6 +30,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         cold=args.cold,
         plot=not args.no_plot,
         callgrind_pythonfmu=args.callgrind_pythonfmu,
+        callgrind=not args.no_callgrind,
+        native_sweep=args.native_sweep,
     )
     return OK
 
@@ -67,6 +69,16 @@ def _add_bench(sub) -> None:
         "--cold", type=whole(0, 100), default=3, help="fresh `ballplate simulate` processes timed (default 3)"
     )
     p.add_argument("--no-plot", action="store_true", help="time the cold start without drawing the plot")
+    p.add_argument(
+        "--no-callgrind", action="store_true", help="leave out the native pair's instruction counts (line 7)"
+    )
+    p.add_argument(
+        "--native-sweep",
+        type=whole(0, 400),
+        default=6,
+        metavar="N",
+        help="robustness runs timed with each kind, one after another (line 9; default 6; 0: none)",
+    )
     p.add_argument(
         "--callgrind-pythonfmu",
         action="store_true",
