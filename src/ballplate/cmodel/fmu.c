@@ -471,11 +471,10 @@ Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char 
     return STATUS_OK;
 }
 
-/* Variables._set_one: the k values at values[first..] for value reference vr. Whether it stored a
- * value that is not finite (so that the inputs must be checked again). */
-static bool set_one(Fmu *f, uint32_t vr, SlotKind kind, const char *type, const void *values, size_t first,
-                    size_t k) {
-    const VarInfo *v = variable(vr);
+/* Variables._set_one: the k values at values[first..] for value reference vr (its variable v, NULL for
+ * none). Whether it stored a value that is not finite (so that the inputs must be checked again). */
+static bool set_one(Fmu *f, uint32_t vr, const VarInfo *v, SlotKind kind, const char *type, const void *values,
+                    size_t first, size_t k) {
     if (v != NULL && v->kind == kind && (SETTABLE[v->causality] & BIT(f->core.mode))) {
         bool finite = true;
         for (size_t j = 0; j < k; j++) {
@@ -520,9 +519,10 @@ Status fmu_set(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char 
     size_t at = 0;
     bool non_finite = false;
     for (size_t i = 0; i < n; i++) {
-        size_t size = size_of(variable(vr[i]));
+        const VarInfo *v = variable(vr[i]);
+        size_t size = size_of(v);
         size_t k = at >= n_values ? 0 : (n_values - at < size ? n_values - at : size);
-        non_finite = set_one(f, vr[i], kind, type, values, at, k) || non_finite;
+        non_finite = set_one(f, vr[i], v, kind, type, values, at, k) || non_finite;
         at += size;
     }
     if (f->bad_inputs || non_finite) /* else every input is as finite as it was */
