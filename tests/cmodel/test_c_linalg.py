@@ -305,15 +305,19 @@ def test_eigvalsh_of_the_weights_is_pythons(lib):
     assert cases.differences(linalg.eigvalsh, lib.eigvalsh, [(a,) for a in matrices]) == []
 
 
-def test_eigvalsh_sorts_as_pythons_sorted_ties_signed_zeros_and_nans(lib):
-    """A diagonal matrix is returned as sorted() orders its diagonal: equal values (0.0 and -0.0) in
-    their order (a stable sort), NaNs where Python's comparisons leave them."""
+def test_eigvalsh_sorts_ascending_ties_in_order_and_nans_last(lib):
+    """A diagonal matrix is returned as its diagonal sorted: equal values (0.0 and -0.0) in their order
+    (a stable sort), NaNs after every number, in both languages and on every Python."""
     r = rng("sorted")
     pool = [0.0, -0.0, 1.0, -1.0, 2.0, math.inf, -math.inf, math.nan, 1e-300]
     diagonals = [[r.choice(pool) for _ in range(n)] for n in range(1, 17) for _ in range(40)]
     diagonals += [[float(k) for k in range(n, 0, -1)] for n in (2, 5, 16)] + [[3.0, 2.0, 2.0, 1.0]]
     matrices = [[[d[i] if i == j else 0.0 for j in range(len(d))] for i in range(len(d))] for d in diagonals]
     assert cases.differences(linalg.eigvalsh, lib.eigvalsh, [(a,) for a in matrices]) == []
+    for d, m in zip(diagonals, matrices):
+        got = linalg.eigvalsh(m)
+        numbers = [x for x in got if not math.isnan(x)]
+        assert numbers == sorted(x for x in d if not math.isnan(x)) and all(map(math.isnan, got[len(numbers):]))
 
 
 def test_a_jacobi_iteration_that_does_not_converge_is_refused_as_python_does(lib):

@@ -502,36 +502,26 @@ int linalg_eigvals(int n, const pycomplex *a, pycomplex *lam, ModelError *err)
     return 0;
 }
 
-/* sorted() of n floats as CPython 3.11's list.sort orders them (Objects/listobject.c): below 64
- * items one natural run (count_run: ascending, or strictly descending and reversed), then binary
- * insertion of the rest (binarysort), comparing with <. Any stable sort gives the same order
- * without NaNs; with them, this is the order Python's comparisons give. */
+/* The order of _nans_last in linalg.py: ascending, NaNs after every number. */
+static int ascending_nans_last(double a, double b)
+{
+    return !isnan(a) && (isnan(b) || a < b);
+}
+
+/* sorted(x, key=_nans_last): a stable binary insertion sort. The order is a strict weak order (equal
+ * values such as 0.0 and -0.0 keep their places), so any stable sort gives Python's result. */
 static void sort_floats(int n, double *x)
 {
-    if (n < 2)
-        return;
-    int run = 2;
-    if (x[1] < x[0]) {
-        while (run < n && x[run] < x[run - 1])
-            run++;
-        for (int i = 0, j = run - 1; i < j; i++, j--) {
-            double swap = x[i];
-            x[i] = x[j], x[j] = swap;
-        }
-    } else {
-        while (run < n && !(x[run] < x[run - 1]))
-            run++;
-    }
-    for (int start = run; start < n; start++) {
+    for (int start = 1; start < n; start++) {
         double pivot = x[start];
         int l = 0, r = start;
-        do {
+        while (l < r) {
             int p = l + ((r - l) >> 1);
-            if (pivot < x[p])
+            if (ascending_nans_last(pivot, x[p]))
                 r = p;
             else
                 l = p + 1;
-        } while (l < r);
+        }
         for (int p = start; p > l; p--)
             x[p] = x[p - 1];
         x[l] = pivot;

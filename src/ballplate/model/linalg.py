@@ -247,9 +247,16 @@ def eigvals(a: Matrix) -> list[complex]:
     return [t[k][k] for k in range(len(t))]
 
 
+def _nans_last(x: float) -> tuple[bool, float]:
+    """A total order for sorting floats: ascending, NaNs after every number. Plain sorted() leaves NaNs
+    where its merge happens to compare them, which differs between Python versions (3.13's runs)."""
+    return (x != x, x)
+
+
 def eigvalsh(a: Matrix) -> list[float]:
-    """The eigenvalues of a real symmetric matrix, ascending, by cyclic Jacobi rotations (each one
-    zeroes an off-diagonal pair) until the off-diagonal part is negligible."""
+    """The eigenvalues of a real symmetric matrix, ascending (NaNs last, equal values such as 0.0 and -0.0
+    in their order), by cyclic Jacobi rotations (each one zeroes an off-diagonal pair) until the
+    off-diagonal part is negligible."""
     n = len(a)
     m = [[float(x) for x in row] for row in a]
     for _ in range(MAX_JACOBI_SWEEPS):
@@ -261,7 +268,7 @@ def eigvalsh(a: Matrix) -> list[float]:
         for i in range(n):
             diagonal += m[i][i] * m[i][i]
         if off <= (EPS * EPS) * diagonal or off == 0.0:
-            return sorted(m[i][i] for i in range(n))
+            return sorted((m[i][i] for i in range(n)), key=_nans_last)
         for p in range(n - 1):
             for q in range(p + 1, n):
                 if m[p][q] == 0.0:
