@@ -2,6 +2,7 @@
 row per field."""
 
 import dataclasses
+import inspect
 import math
 import re
 from pathlib import Path
@@ -85,7 +86,8 @@ def test_the_command_lines_step_count_names_its_options():
 
 
 def test_every_field_is_documented_in_one_row_of_the_docstring_in_field_order():
-    rows = re.findall(r"^        (\w+): ", RunOptions.__doc__.split("Attributes:")[1], flags=re.M)
+    # cleandoc: 3.13 strips a docstring's common indent at compile time, 3.11 and 3.12 keep it
+    rows = re.findall(r"^    (\w+): ", inspect.cleandoc(RunOptions.__doc__).split("Attributes:")[1], flags=re.M)
     assert tuple(rows) == FIELDS
 
 
