@@ -317,7 +317,7 @@ def test_eigvalsh_sorts_ascending_ties_in_order_and_nans_last(lib):
     for d, m in zip(diagonals, matrices):
         got = linalg.eigvalsh(m)
         numbers = [x for x in got if not math.isnan(x)]
-        assert numbers == sorted(x for x in d if not math.isnan(x)) and all(map(math.isnan, got[len(numbers):]))
+        assert numbers == sorted(x for x in d if not math.isnan(x)) and all(map(math.isnan, got[len(numbers) :]))
 
 
 def test_a_jacobi_iteration_that_does_not_converge_is_refused_as_python_does(lib):
