@@ -55,6 +55,12 @@ def test_the_fmu_holds_its_description_dependencies_and_one_linux64_binary(plant
     assert "libc.so.6 and libm.so.6" in dependencies and "No Python" in dependencies
 
 
+def test_the_build_tells_the_native_kind_from_the_pythonfmu_kinds(plants):
+    from ballplate.fmu.build import fmu_kind
+
+    assert (fmu_kind(plants["native"]), fmu_kind(plants["pythonfmu"])) == ("native", "self-contained")
+
+
 def test_the_binary_refuses_an_instantiation_with_the_pythonfmu_plants_guid_and_says_why(plants):
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave

@@ -287,9 +287,12 @@ def build_fmus(
 
 
 def fmu_kind(fmu: Path | str) -> str:
-    """'self-contained' or 'host-Python': which kind a built FMU is."""
+    """Which kind a built FMU is: 'native' (the model in C, no Python in it: ballplate build --native), or
+    a pythonfmu FMU that is 'self-contained' (it carries its Python runtime) or 'host-Python'."""
     with zipfile.ZipFile(fmu) as z:
         names = z.namelist()
+    if not any(n.startswith("resources/") for n in names):
+        return "native"
     carries = any(f"/{runtime_module.FOLDER}/{runtime_module.MODULE_LIST}" in n for n in names)
     return "self-contained" if carries else "host-Python"
 
