@@ -69,8 +69,8 @@ def paper_run():
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory):
-    """Both FMUs, built once per test session into a temporary folder."""
+def pythonfmu_fmus(tmp_path_factory) -> dict[str, str]:
+    """Both pythonfmu FMUs (FMI 2.0), built once per test session into a temporary folder: model -> path."""
     from ballplate.fmu.build import build_fmus
 
     paths = build_fmus(tmp_path_factory.mktemp("fmus"))
@@ -78,11 +78,44 @@ def fmus(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def fmus3(tmp_path_factory):
-    """Both FMUs as FMI 3.0 FMUs (pythonfmu3), built once per test session into a temporary folder."""
+def pythonfmu_fmus3(tmp_path_factory) -> dict[str, str]:
+    """Both FMUs as FMI 3.0 FMUs (pythonfmu3), built once per test session into BUILD_DIR/fmi3 of a
+    temporary folder, as `ballplate build --fmi 3` puts them."""
     from ballplate.fmu.build import build_fmus
 
-    paths = build_fmus(
-        tmp_path_factory.mktemp("fmus3") / "fmi3", fmi=3
-    )  # BUILD_DIR/fmi3, as `ballplate build` puts them
+    paths = build_fmus(tmp_path_factory.mktemp("fmus3") / "fmi3", fmi=3)
     return {name: str(path) for name, path in paths.items()}
+
+
+@pytest.fixture(scope="session")
+def fmus(pythonfmu_fmus) -> dict[str, str]:
+    """Both FMUs of the pythonfmu kind (FMI 2.0). In tests/fmu it is overridden: each of those tests
+    runs once per kind (tests/fmu/conftest.py)."""
+    return pythonfmu_fmus
+
+
+@pytest.fixture(scope="session")
+def fmus3(pythonfmu_fmus3) -> dict[str, str]:
+    """Both FMUs of the pythonfmu kind as FMI 3.0 FMUs; overridden in tests/fmu as `fmus` is."""
+    return pythonfmu_fmus3
+
+
+@pytest.fixture(scope="session")
+def native_fmus(pythonfmu_fmus, c_toolchain) -> dict[str, str]:
+    """model -> the native FMU (the model in C: ballplate build --native) of every model whose C adapter
+    exists (the plant and the controller), built beside the session's pythonfmu FMUs, whose model
+    descriptions they copy (BUILD_DIR/native/MODEL.fmu); skips without a C toolchain."""
+    from ballplate.fmu import cbuild
+
+    built = cbuild.build_natives(Path(pythonfmu_fmus["BallPlatePlant"]).parent)
+    return {model: str(path) for model, path in built.items()}
+
+
+@pytest.fixture(scope="session")
+def native_fmus3(pythonfmu_fmus3, c_toolchain) -> dict[str, str]:
+    """model -> the native FMI 3.0 FMU of every model whose C adapter exists, built beside the session's
+    pythonfmu3 FMUs (BUILD_DIR/native/fmi3/MODEL.fmu)."""
+    from ballplate.fmu import cbuild
+
+    built = cbuild.build_natives(Path(pythonfmu_fmus3["BallPlatePlant"]).parent.parent, fmi=3)
+    return {model: str(path) for model, path in built.items()}

@@ -52,10 +52,10 @@ def fmu_messages(log: str) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def extracted(fmus, tmp_path_factory):
+def extracted(pythonfmu_fmus, tmp_path_factory):
     root = tmp_path_factory.mktemp("extracted")
     for model in MODELS:
-        with zipfile.ZipFile(fmus[model]) as z:
+        with zipfile.ZipFile(pythonfmu_fmus[model]) as z:
             z.extractall(root / model)
     return {m: root / m for m in MODELS}
 
@@ -88,8 +88,8 @@ def run_c_host(exe, extracted, stop_time, more, env=None, wrap=()):
 
 @needs_checker
 @pytest.mark.parametrize("model", MODELS)
-def test_the_checker_runs_each_fmu_alone_with_its_defaults_in_a_bare_environment(fmus, model, tmp_path):
-    proc, log = checker("-h", "1e-3", "-s", "10", "-l", "3", "-o", "out.csv", fmus[model], cwd=tmp_path)
+def test_the_checker_runs_each_fmu_alone_with_its_defaults_in_a_bare_environment(pythonfmu_fmus, model, tmp_path):
+    proc, log = checker("-h", "1e-3", "-s", "10", "-l", "3", "-o", "out.csv", pythonfmu_fmus[model], cwd=tmp_path)
     assert proc.returncode == 0, log
     assert proc.stderr == ""  # nothing of the FMU's (a Python warning, say) on the host's stderr
     assert len(read_csv(str(tmp_path / "out.csv"))) > 400
@@ -102,17 +102,17 @@ def test_the_checker_runs_each_fmu_alone_with_its_defaults_in_a_bare_environment
 
 @needs_checker
 @pytest.mark.parametrize("model", MODELS)
-def test_ten_fresh_checker_processes_of_each_fmu_all_exit_0(fmus, model, tmp_path):
+def test_ten_fresh_checker_processes_of_each_fmu_all_exit_0(pythonfmu_fmus, model, tmp_path):
     codes = [
-        checker("-h", "1e-3", "-s", "10", "-l", "3", "-o", "out.csv", fmus[model], cwd=tmp_path)[0].returncode
+        checker("-h", "1e-3", "-s", "10", "-l", "3", "-o", "out.csv", pythonfmu_fmus[model], cwd=tmp_path)[0].returncode
         for _ in range(10)
     ]
     assert codes == [0] * 10
 
 
 @pytest.fixture(scope="module")
-def crosscheck_dir(fmus, tmp_path_factory):
-    return crosscheck.export_crosscheck(tmp_path_factory.mktemp("xc"), {k: Path(v) for k, v in fmus.items()})
+def crosscheck_dir(pythonfmu_fmus, tmp_path_factory):
+    return crosscheck.export_crosscheck(tmp_path_factory.mktemp("xc"), {k: Path(v) for k, v in pythonfmu_fmus.items()})
 
 
 @needs_checker
@@ -224,11 +224,11 @@ def test_a_python_that_cannot_run_the_fmu_fails_instantiation_with_one_logged_me
 # -- Python hosts ------------------------------------------------------------------------
 
 
-def test_a_python_host_keeps_one_libpython_its_own(fmus, tmp_path):
+def test_a_python_host_keeps_one_libpython_its_own(pythonfmu_fmus, tmp_path):
     code = (
         "from fmpy import simulate_fmu; import sys; "
-        f"simulate_fmu({fmus['BallPlatePlant']!r}, stop_time=0.01, output_interval=1e-3); "
-        f"simulate_fmu({fmus['TimeStateController']!r}, stop_time=0.01, output_interval=1e-3); "
+        f"simulate_fmu({pythonfmu_fmus['BallPlatePlant']!r}, stop_time=0.01, output_interval=1e-3); "
+        f"simulate_fmu({pythonfmu_fmus['TimeStateController']!r}, stop_time=0.01, output_interval=1e-3); "
         "maps = open('/proc/self/maps').read().split(); "
         "print(sorted({p for p in maps if '/libpython3' in p}))"
     )

@@ -52,7 +52,7 @@ def names(fmu: str) -> set[str]:
         return set(z.namelist())
 
 
-def test_build_is_skipped_when_up_to_date_and_redone_when_forced(fmus, tmp_path):
+def test_build_is_skipped_when_up_to_date_and_redone_when_forced(pythonfmu_fmus, tmp_path):
     first = build_fmus(tmp_path)
     stamps = {m: p.stat().st_mtime_ns for m, p in first.items()}
     again = build_fmus(tmp_path)
@@ -62,25 +62,27 @@ def test_build_is_skipped_when_up_to_date_and_redone_when_forced(fmus, tmp_path)
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_each_fmu_carries_exactly_the_model_the_adapter_base_its_script_and_pythonfmus_runtime(fmus, model):
+def test_each_fmu_carries_exactly_the_model_the_adapter_base_its_script_and_pythonfmus_runtime(pythonfmu_fmus, model):
     package, _ = private_names(model, source_digest(adapter_script(model)))
     inside = {
-        n.removeprefix(f"resources/{package}/") for n in names(fmus[model]) if n.startswith(f"resources/{package}/")
+        n.removeprefix(f"resources/{package}/")
+        for n in names(pythonfmu_fmus[model])
+        if n.startswith(f"resources/{package}/")
     }
     assert inside == bundled(model), sorted(inside ^ bundled(model))
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_nothing_is_bundled_under_a_name_a_host_could_import(fmus, model):
+def test_nothing_is_bundled_under_a_name_a_host_could_import(pythonfmu_fmus, model):
     package, entry = private_names(model, source_digest(adapter_script(model)))
-    top = {n.split("/")[1] for n in names(fmus[model]) if n.startswith("resources/")}
+    top = {n.split("/")[1] for n in names(pythonfmu_fmus[model]) if n.startswith("resources/")}
     assert top == {package, f"{entry}.py", "slavemodule.txt", "build_digest.txt"}
-    assert not any("__pycache__" in n for n in names(fmus[model]))
+    assert not any("__pycache__" in n for n in names(pythonfmu_fmus[model]))
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_the_linux64_binary_is_the_loader_and_the_wrapper_sits_beside_it(fmus, model):
-    with zipfile.ZipFile(fmus[model]) as z:
+def test_the_linux64_binary_is_the_loader_and_the_wrapper_sits_beside_it(pythonfmu_fmus, model):
+    with zipfile.ZipFile(pythonfmu_fmus[model]) as z:
         loader = z.read(f"binaries/linux64/{model}.so")
         wrapper = z.read(f"binaries/linux64/{model}{native.WRAPPER_SUFFIX}")
         assert not [n for n in z.namelist() if n.startswith("binaries/") and not n.startswith("binaries/linux64/")]
@@ -89,10 +91,10 @@ def test_the_linux64_binary_is_the_loader_and_the_wrapper_sits_beside_it(fmus, m
     assert b"_Py_NoneStruct" in wrapper  # pythonfmu's wrapper does
 
 
-def test_the_private_names_differ_between_the_fmus_and_follow_the_digest(fmus):
+def test_the_private_names_differ_between_the_fmus_and_follow_the_digest(pythonfmu_fmus):
     digests = {m: source_digest(adapter_script(m)) for m in MODELS}
     for model in MODELS:
-        with zipfile.ZipFile(fmus[model]) as z:
+        with zipfile.ZipFile(pythonfmu_fmus[model]) as z:
             assert z.read(DIGEST_NAME).decode() == digests[model]
             assert z.read("resources/slavemodule.txt").decode() == private_names(model, digests[model])[1]
     assert private_names(MODELS[0], digests[MODELS[0]])[0] != private_names(MODELS[1], digests[MODELS[1]])[0]

@@ -23,7 +23,8 @@ def test_the_capability_flags_are_the_ones_the_build_claims(fmus, model):
     cs = read_model_description(fmus[model]).coSimulation
     for flag, value in CAPABILITIES.items():
         assert getattr(cs, flag) == value, flag
-    assert not cs.needsExecutionTool and fmu_kind(fmus[model]) == "self-contained"  # it carries its Python
+    # no tool needed: a pythonfmu FMU carries its Python, a native one has none
+    assert not cs.needsExecutionTool and fmu_kind(fmus[model]) in ("self-contained", "native")
     assert cs.canHandleVariableCommunicationStepSize and not cs.canInterpolateInputs
 
 

@@ -18,9 +18,9 @@ MODELS = ("BallPlatePlant", "TimeStateController")
 
 
 @pytest.fixture(scope="module")
-def ssp(fmus, tmp_path_factory):
+def ssp(pythonfmu_fmus, tmp_path_factory):
     return interop.export_scenario_ssp(
-        None, Path(fmus["BallPlatePlant"]).parent, tmp_path_factory.mktemp("exit") / "BallPlate.ssp"
+        None, Path(pythonfmu_fmus["BallPlatePlant"]).parent, tmp_path_factory.mktemp("exit") / "BallPlate.ssp"
     )
 
 
@@ -38,27 +38,27 @@ def without_loader(fmu: str, out: Path) -> Path:
 
 @needs_valgrind
 @pytest.mark.parametrize("model", MODELS)
-def test_an_fmpy_host_has_no_invalid_access_in_the_fmu_binary_at_exit(fmus, model):
-    proc, bad = fmu_binary_errors([sys.executable, str(SCRIPTS / "host_exit.py"), "fmpy", fmus[model]])
+def test_an_fmpy_host_has_no_invalid_access_in_the_fmu_binary_at_exit(pythonfmu_fmus, model):
+    proc, bad = fmu_binary_errors([sys.executable, str(SCRIPTS / "host_exit.py"), "fmpy", pythonfmu_fmus[model]])
     assert proc.returncode == 0 and "done" in proc.stdout, proc.stderr[-3000:]
     assert bad == [], bad[0]
 
 
 @needs_valgrind
-def test_the_detector_sees_the_defect_in_pythonfmus_wrapper_without_our_loader(fmus, tmp_path):
+def test_the_detector_sees_the_defect_in_pythonfmus_wrapper_without_our_loader(pythonfmu_fmus, tmp_path):
     # the same host on the FMU as pythonfmu would build it: the invalid read in finalizePythonInterpreter
-    bare = without_loader(fmus["BallPlatePlant"], tmp_path / "BallPlatePlant.fmu")
+    bare = without_loader(pythonfmu_fmus["BallPlatePlant"], tmp_path / "BallPlatePlant.fmu")
     proc, bad = fmu_binary_errors([sys.executable, str(SCRIPTS / "host_exit.py"), "fmpy", str(bare)])
     assert "done" in proc.stdout, proc.stderr[-3000:]
     assert bad and "finalizePythonInterpreter" in bad[0]
 
 
 @pytest.mark.parametrize("host", ["fmpy plant", "fmpy controller", "our master", "libcosim"])
-def test_fresh_host_processes_all_exit_with_rc_0(fmus, ssp, host):
+def test_fresh_host_processes_all_exit_with_rc_0(pythonfmu_fmus, ssp, host):
     args = {
-        "fmpy plant": ["fmpy", fmus["BallPlatePlant"]],
-        "fmpy controller": ["fmpy", fmus["TimeStateController"]],
-        "our master": ["master", fmus["BallPlatePlant"], fmus["TimeStateController"]],
+        "fmpy plant": ["fmpy", pythonfmu_fmus["BallPlatePlant"]],
+        "fmpy controller": ["fmpy", pythonfmu_fmus["TimeStateController"]],
+        "our master": ["master", pythonfmu_fmus["BallPlatePlant"], pythonfmu_fmus["TimeStateController"]],
         "libcosim": ["libcosim", str(ssp)],
     }[host]
     codes = [run_script("host_exit.py", *args) for _ in range(6)]

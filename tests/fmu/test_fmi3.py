@@ -16,6 +16,7 @@ from fmpy.validation import validate_fmu
 
 from ballplate.analysis.builtin import array_members
 from ballplate.cosim.master import simulate
+from ballplate.fmu.build import fmu_kind
 from helpers.fmu import SCRIPTS, Slave, compile_c_host, replay_from_state, run_script
 from helpers.systems import paper_system
 from helpers.valgrind import VALGRIND, fmu_binary_errors
@@ -252,7 +253,8 @@ def test_a_c_host_couples_the_fmi3_fmus_in_a_bare_environment_and_converges_as_p
     settled = float(next(line for line in proc.stdout.splitlines() if line.startswith("settled ")).split()[1])
     assert settled == paper_run.trajectory.time_to(1e-6)
     assert "converged 1" in proc.stdout and "reopened steps 50" in proc.stdout
-    assert "[plant 0] ballplate: started the Python runtime this FMU carries" in proc.stdout
+    started = "[plant 0] ballplate: started the Python runtime this FMU carries" in proc.stdout
+    assert started == (fmu_kind(fmus3["BallPlatePlant"]) == "self-contained")  # the native kind has no Python
 
 
 def test_the_ssp_of_the_fmi3_pair_passes_the_ssp_schema_and_fmpy(fmus3, tmp_path):

@@ -16,18 +16,20 @@ from helpers.fmu import run_script
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def sequence(*fmus, change_host=False) -> list[str]:
+def sequence(*pythonfmu_fmus, change_host=False) -> list[str]:
     """The result digests of fmpy.simulate_fmu of each FMU in turn, in one fresh process."""
-    proc = run_script("fmu_sequence.py", *(["--change-host-ballplate"] if change_host else []), *fmus, timeout=300)
+    proc = run_script(
+        "fmu_sequence.py", *(["--change-host-ballplate"] if change_host else []), *pythonfmu_fmus, timeout=300
+    )
     assert proc.returncode == 0 and "done" in proc.stdout, proc.stdout + proc.stderr[-3000:]
     assert "sys.path clean" in proc.stdout  # no FMU's folder left for the host's imports
-    return [line.split()[1] for line in proc.stdout.splitlines()[: len(fmus)]]
+    return [line.split()[1] for line in proc.stdout.splitlines()[: len(pythonfmu_fmus)]]
 
 
 @pytest.fixture(scope="module")
-def alone(fmus):
+def alone(pythonfmu_fmus):
     """Each FMU's result in a process of its own."""
-    return {model: sequence(path)[0] for model, path in fmus.items()}
+    return {model: sequence(path)[0] for model, path in pythonfmu_fmus.items()}
 
 
 @pytest.mark.parametrize(
@@ -37,19 +39,21 @@ def alone(fmus):
         ("TimeStateController", "BallPlatePlant", "TimeStateController"),
     ],
 )
-def test_fmus_one_after_another_in_one_process_each_give_what_they_give_alone(fmus, alone, order):
+def test_fmus_one_after_another_in_one_process_each_give_what_they_give_alone(pythonfmu_fmus, alone, order):
     # fmpy deletes each FMU's folder after its run: the next FMU must not depend on it
-    assert sequence(*(fmus[m] for m in order)) == [alone[m] for m in order]
+    assert sequence(*(pythonfmu_fmus[m] for m in order)) == [alone[m] for m in order]
 
 
-def test_a_host_whose_own_ballplate_is_changed_runs_the_fmus_with_their_code(fmus, alone):
-    assert sequence(fmus["BallPlatePlant"], fmus["TimeStateController"], change_host=True) == [
+def test_a_host_whose_own_ballplate_is_changed_runs_the_fmus_with_their_code(pythonfmu_fmus, alone):
+    assert sequence(pythonfmu_fmus["BallPlatePlant"], pythonfmu_fmus["TimeStateController"], change_host=True) == [
         alone["BallPlatePlant"],
         alone["TimeStateController"],
     ]
 
 
-def test_two_builds_of_the_plant_that_differ_run_side_by_side_each_with_its_own_numbers(fmus, alone, tmp_path):
+def test_two_builds_of_the_plant_that_differ_run_side_by_side_each_with_its_own_numbers(
+    pythonfmu_fmus, alone, tmp_path
+):
     # a variant of this checkout with another default start of the ball, built in a process of its own
     src = tmp_path / "src"
     shutil.copytree(PACKAGE_DIR, src / "ballplate", ignore=shutil.ignore_patterns("__pycache__"))
@@ -79,4 +83,8 @@ def test_two_builds_of_the_plant_that_differ_run_side_by_side_each_with_its_own_
     variant = str(tmp_path / "v" / "BallPlatePlant.fmu")
     variant_alone = sequence(variant)[0]
     assert variant_alone != alone["BallPlatePlant"]
-    assert sequence(variant, fmus["BallPlatePlant"], variant) == [variant_alone, alone["BallPlatePlant"], variant_alone]
+    assert sequence(variant, pythonfmu_fmus["BallPlatePlant"], variant) == [
+        variant_alone,
+        alone["BallPlatePlant"],
+        variant_alone,
+    ]

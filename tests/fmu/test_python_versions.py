@@ -30,9 +30,15 @@ def versions(python: str) -> tuple[str, str]:
     return tuple(subprocess.run([python, "-c", code], capture_output=True, text=True, check=True).stdout.split())
 
 
-def paper_case(python: str, fmus: dict, out: Path) -> Path:
+def paper_case(python: str, pythonfmu_fmus: dict, out: Path) -> Path:
     proc = subprocess.run(
-        [python, str(SCRIPTS / "paper_case.py"), fmus["BallPlatePlant"], fmus["TimeStateController"], str(out)],
+        [
+            python,
+            str(SCRIPTS / "paper_case.py"),
+            pythonfmu_fmus["BallPlatePlant"],
+            pythonfmu_fmus["TimeStateController"],
+            str(out),
+        ],
         capture_output=True,
         text=True,
         timeout=600,
@@ -50,24 +56,24 @@ def assert_same_run(theirs: Path, ours: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def here(fmus, tmp_path_factory):
+def here(pythonfmu_fmus, tmp_path_factory):
     """The paper case on this Python's FMUs, in a host of this Python."""
-    return paper_case(sys.executable, fmus, tmp_path_factory.mktemp("here") / "paper.csv")
+    return paper_case(sys.executable, pythonfmu_fmus, tmp_path_factory.mktemp("here") / "paper.csv")
 
 
 @pytest.mark.parametrize("other", OTHERS)
-def test_fmus_built_here_run_in_a_host_of_another_python_bit_for_bit(fmus, here, other, tmp_path):
+def test_fmus_built_here_run_in_a_host_of_another_python_bit_for_bit(pythonfmu_fmus, here, other, tmp_path):
     (python, _), (our_python, _) = versions(other), versions(sys.executable)
     assert python != our_python
-    assert_same_run(paper_case(other, fmus, tmp_path / "paper.csv"), here)
+    assert_same_run(paper_case(other, pythonfmu_fmus, tmp_path / "paper.csv"), here)
 
 
 @pytest.mark.parametrize("other", OTHERS)
 def test_fmus_built_by_another_python_run_in_a_host_of_this_one_bit_for_bit(here, other, tmp_path):
     build = (
         f"import sys; sys.path.insert(0, {str(ROOT / 'src')!r}); from ballplate.fmu.build import build_fmus; "
-        f"build_fmus({str(tmp_path / 'fmus')!r})"
+        f"build_fmus({str(tmp_path / 'pythonfmu_fmus')!r})"
     )
     subprocess.run([other, "-c", build], check=True, capture_output=True, timeout=600)
-    theirs = {m: str(tmp_path / "fmus" / f"{m}.fmu") for m in ("BallPlatePlant", "TimeStateController")}
+    theirs = {m: str(tmp_path / "pythonfmu_fmus" / f"{m}.fmu") for m in ("BallPlatePlant", "TimeStateController")}
     assert_same_run(paper_case(sys.executable, theirs, tmp_path / "paper.csv"), here)

@@ -190,9 +190,10 @@ def _crafted(s, **changes):
     return s.deserialize(json.dumps(state).encode())
 
 
-def test_a_state_that_gives_an_unsigned_seed_a_fraction_is_refused_and_the_seed_still_reads(fmus3):
+def test_a_state_that_gives_an_unsigned_seed_a_fraction_is_refused_and_the_seed_still_reads(pythonfmu_fmus3):
+    # pythonfmu's state is JSON; the native kind's is binary (tests/native/test_native_fmu_state.py)
     messages = []
-    s = Slave(fmus3["BallPlatePlant"], logging=True, logger=messages.append)
+    s = Slave(pythonfmu_fmus3["BallPlatePlant"], logging=True, logger=messages.append)
     try:
         s.set_state(_crafted(s, sensor_seed=1.5))  # getUInt64 raised in Python on it: Fatal
         assert s.fmu.getUInt64([s.vr("sensor_seed")]) == [1]  # its start value
@@ -201,9 +202,10 @@ def test_a_state_that_gives_an_unsigned_seed_a_fraction_is_refused_and_the_seed_
     assert any("state gives sensor_seed = 1.5, which is no int" in m for status, m in messages if status == 3)
 
 
-def test_a_state_with_an_unknown_variable_is_refused_whole(fmus):
+def test_a_state_with_an_unknown_variable_is_refused_whole(pythonfmu_fmus):
+    # pythonfmu's state is JSON; the native kind's is binary (tests/native/test_native_fmu_state.py)
     messages = []
-    s = Slave(fmus["BallPlatePlant"], logging=True, logger=messages.append)
+    s = Slave(pythonfmu_fmus["BallPlatePlant"], logging=True, logger=messages.append)
     try:
         s.set_state(_crafted(s, xb=0.5, no_such_variable=1.0))  # xb, before it, was taken
         assert s.get("xb") == 0.03

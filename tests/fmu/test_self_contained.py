@@ -46,19 +46,19 @@ def read(fmu, name: str) -> str:
 
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_each_fmu_is_self_contained_and_at_most_4_mb(fmus, fmus3, model, fmi):
-    fmu = (fmus if fmi == 2 else fmus3)[model]
+def test_each_fmu_is_self_contained_and_at_most_4_mb(pythonfmu_fmus, pythonfmu_fmus3, model, fmi):
+    fmu = (pythonfmu_fmus if fmi == 2 else pythonfmu_fmus3)[model]
     assert build.fmu_kind(fmu) == "self-contained"
     assert os.path.getsize(fmu) <= 4_000_000
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_the_fmu_says_it_needs_no_tool_and_names_the_glibc_it_needs(fmus, model):
-    assert read_model_description(fmus[model]).coSimulation.needsExecutionTool is False
-    text = read(fmus[model], build.DEPENDENCIES_NAME)
+def test_the_fmu_says_it_needs_no_tool_and_names_the_glibc_it_needs(pythonfmu_fmus, model):
+    assert read_model_description(pythonfmu_fmus[model]).coSimulation.needsExecutionTool is False
+    text = read(pythonfmu_fmus[model], build.DEPENDENCIES_NAME)
     glibc = re.search(r"glibc (\d+)\.(\d+) or newer", text)
     assert glibc and "nothing else" in text
-    with zipfile.ZipFile(fmus[model]) as z:
+    with zipfile.ZipFile(pythonfmu_fmus[model]) as z:
         loader = z.read(f"binaries/linux64/{model}.so")
     assert b"glibc %d.%d or newer" in loader  # the loader checks it (the numbers are compiled in)
     assert (
@@ -69,20 +69,20 @@ def test_the_fmu_says_it_needs_no_tool_and_names_the_glibc_it_needs(fmus, model)
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_the_runtime_holds_only_standard_library_modules_and_no_numpy(fmus, model):
-    modules = read(fmus[model], "binaries/linux64/python/modules.txt").split()
+def test_the_runtime_holds_only_standard_library_modules_and_no_numpy(pythonfmu_fmus, model):
+    modules = read(pythonfmu_fmus[model], "binaries/linux64/python/modules.txt").split()
     assert "json" in modules and "encodings" in modules
     assert not [m for m in modules if m.split(".")[0] in ("numpy", "scipy", "control", "fmpy", "ballplate")]
-    with zipfile.ZipFile(fmus[model]) as z:
+    with zipfile.ZipFile(pythonfmu_fmus[model]) as z:
         inner = zipfile.ZipFile(z.open(f"binaries/linux64/python/python{sys.version_info[0]}{sys.version_info[1]}.zip"))
         pyc = {n.removesuffix(".pyc").removesuffix("/__init__").replace("/", ".") for n in inner.namelist()}
     assert pyc <= set(modules) and "json" in pyc
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_only_linux_binaries_are_shipped(fmus, fmus3, model):
-    assert {n.split("/")[1] for n in names(fmus[model]) if n.startswith("binaries/")} == {"linux64"}
-    assert {n.split("/")[1] for n in names(fmus3[model]) if n.startswith("binaries/")} == {"x86_64-linux"}
+def test_only_linux_binaries_are_shipped(pythonfmu_fmus, pythonfmu_fmus3, model):
+    assert {n.split("/")[1] for n in names(pythonfmu_fmus[model]) if n.startswith("binaries/")} == {"linux64"}
+    assert {n.split("/")[1] for n in names(pythonfmu_fmus3[model]) if n.startswith("binaries/")} == {"x86_64-linux"}
 
 
 @pytest.fixture(scope="module")
@@ -128,12 +128,12 @@ def test_the_build_refuses_fmu_code_that_needs_more_than_the_standard_library(tm
         runtime.imported_modules(res, "needs_numpy")
 
 
-def test_python_hosts_give_the_same_bits_with_either_kind(fmus, host_python_fmus, tmp_path):
+def test_python_hosts_give_the_same_bits_with_either_kind(pythonfmu_fmus, host_python_fmus, tmp_path):
     from ballplate.cosim.master import simulate
     from helpers.systems import paper_system
 
     csvs = []
-    for i, fmu_set in enumerate((fmus, {k: str(v) for k, v in host_python_fmus.items()})):
+    for i, fmu_set in enumerate((pythonfmu_fmus, {k: str(v) for k, v in host_python_fmus.items()})):
         sc = paper_system(fmu_set)
         csvs.append(tmp_path / f"run{i}.csv")
         simulate(sc.components, sc.connections, stop_time=2.0, step=1e-3, order=sc.order, csv=csvs[-1], keep=False)
@@ -141,10 +141,13 @@ def test_python_hosts_give_the_same_bits_with_either_kind(fmus, host_python_fmus
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_fmpy_simulate_fmu_gives_the_same_bits_with_either_kind(fmus, host_python_fmus, model):
+def test_fmpy_simulate_fmu_gives_the_same_bits_with_either_kind(pythonfmu_fmus, host_python_fmus, model):
     from fmpy import simulate_fmu
 
-    runs = [simulate_fmu(str(f), stop_time=0.5, output_interval=1e-3) for f in (fmus[model], host_python_fmus[model])]
+    runs = [
+        simulate_fmu(str(f), stop_time=0.5, output_interval=1e-3)
+        for f in (pythonfmu_fmus[model], host_python_fmus[model])
+    ]
     assert runs[0].dtype == runs[1].dtype and runs[0].tobytes() == runs[1].tobytes()
 
 
@@ -156,9 +159,9 @@ def c_host(tmp_path_factory):
     return compile_c_host("c_host", tmp_path_factory.mktemp("c_host_np"))
 
 
-def extract(fmus: dict, folder: Path) -> dict[str, Path]:
+def extract(pythonfmu_fmus: dict, folder: Path) -> dict[str, Path]:
     for model in MODELS:
-        with zipfile.ZipFile(fmus[model]) as z:
+        with zipfile.ZipFile(pythonfmu_fmus[model]) as z:
             z.extractall(folder / model)
     return {m: folder / m for m in MODELS}
 
@@ -178,8 +181,8 @@ def test_the_namespace_really_has_no_python(tmp_path):
 @needs_namespace
 @needs_checker
 @pytest.mark.parametrize("model", MODELS)
-def test_with_no_python_the_checker_runs_each_fmu_with_its_defaults(fmus, model, tmp_path):
-    keep = (tmp_path, Path(fmus[model]).parent, Path(CHECKER))
+def test_with_no_python_the_checker_runs_each_fmu_with_its_defaults(pythonfmu_fmus, model, tmp_path):
+    keep = (tmp_path, Path(pythonfmu_fmus[model]).parent, Path(CHECKER))
     proc = in_no_python(
         [
             CHECKER,
@@ -193,7 +196,7 @@ def test_with_no_python_the_checker_runs_each_fmu_with_its_defaults(fmus, model,
             "3",
             "-o",
             tmp_path / "out.csv",
-            fmus[model],
+            pythonfmu_fmus[model],
         ],
         keep,
         env={"TMPDIR": str(tmp_path)},
@@ -206,8 +209,8 @@ def test_with_no_python_the_checker_runs_each_fmu_with_its_defaults(fmus, model,
 
 
 @pytest.fixture(scope="module")
-def extracted(fmus, tmp_path_factory):
-    return extract(fmus, tmp_path_factory.mktemp("extracted_np"))
+def extracted(pythonfmu_fmus, tmp_path_factory):
+    return extract(pythonfmu_fmus, tmp_path_factory.mktemp("extracted_np"))
 
 
 def c_host_in_no_python(c_host, dirs, stop_time, more, env=None):
@@ -235,8 +238,10 @@ def test_with_no_python_the_c_host_runs_on_a_thread_with_a_256_kib_stack(c_host,
 
 
 @needs_namespace
-def test_with_no_python_the_controller_steps_on_after_the_plant_and_its_folder_are_gone(c_host, fmus, tmp_path):
-    dirs = extract(fmus, tmp_path)  # the plant's loader started the runtime from the plant's folder
+def test_with_no_python_the_controller_steps_on_after_the_plant_and_its_folder_are_gone(
+    c_host, pythonfmu_fmus, tmp_path
+):
+    dirs = extract(pythonfmu_fmus, tmp_path)  # the plant's loader started the runtime from the plant's folder
     proc = c_host_in_no_python(c_host, dirs, 0.5, 400, env={"C_HOST_DELETE_PLANT": "1"})
     assert proc.returncode == 0 and proc.stderr == "", proc.stdout[-3000:] + proc.stderr
     assert "alone steps 400" in proc.stdout and not dirs["BallPlatePlant"].exists()
@@ -266,11 +271,16 @@ def other_build(tmp_path_factory):
 
 
 @needs_namespace
-def test_with_no_python_fmus_of_two_builds_run_together(c_host, fmus, other_build, tmp_path, paper_run):
-    assert read(fmus["BallPlatePlant"], build.DIGEST_NAME) != read(other_build["BallPlatePlant"], build.DIGEST_NAME)
+def test_with_no_python_fmus_of_two_builds_run_together(c_host, pythonfmu_fmus, other_build, tmp_path, paper_run):
+    assert read(pythonfmu_fmus["BallPlatePlant"], build.DIGEST_NAME) != read(
+        other_build["BallPlatePlant"], build.DIGEST_NAME
+    )
     dirs = {
         **extract(
-            {"BallPlatePlant": other_build["BallPlatePlant"], "TimeStateController": fmus["TimeStateController"]},
+            {
+                "BallPlatePlant": other_build["BallPlatePlant"],
+                "TimeStateController": pythonfmu_fmus["TimeStateController"],
+            },
             tmp_path,
         )
     }
@@ -281,9 +291,9 @@ def test_with_no_python_fmus_of_two_builds_run_together(c_host, fmus, other_buil
 
 
 @needs_namespace
-def test_with_no_python_the_fmi3_pair_runs_the_paper_case_in_a_c_host(fmus3, tmp_path, paper_run):
+def test_with_no_python_the_fmi3_pair_runs_the_paper_case_in_a_c_host(pythonfmu_fmus3, tmp_path, paper_run):
     exe = compile_c_host("c_host3", tmp_path)
-    dirs = extract(fmus3, tmp_path)
+    dirs = extract(pythonfmu_fmus3, tmp_path)
     proc = in_no_python([exe, dirs["BallPlatePlant"], dirs["TimeStateController"], 12, "0.001", 50], (tmp_path,))
     assert proc.returncode == 0 and proc.stderr == "", proc.stdout[-3000:] + proc.stderr
     settled = float(re.search(r"^settled (\S+)$", proc.stdout, re.M).group(1))
