@@ -131,10 +131,12 @@ def test_plot_draws_a_png_from_a_reference_csv(tmp_path):
 
 
 def test_bench_prints_every_figure_with_its_ratio(fmus):
+    # at the lower bounds of --repeats and --steps (the fuzz test leaves them to this one); --cold and
+    # --native-sweep at 1, so that their rows are printed
     build_dir = Path(fmus["BallPlatePlant"]).parent
     proc = ballplate(
         "bench",
-        *("--repeats", "1", "--steps", "300", "--cold", "1", "--no-plot", "--build-dir", str(build_dir)),
+        *("--repeats", "1", "--steps", "5", "--cold", "1", "--no-plot", "--build-dir", str(build_dir)),
         *("--native-sweep", "1", "--no-callgrind"),  # the counts: tests/native/test_native_bench.py
     )
     assert proc.returncode == 0, proc.stderr

@@ -533,16 +533,9 @@ ALLOWED = {
     ],  # one run: nothing swept to map
     "compare at its lower bounds": [(["compare", "--starts", "1", "--workers", "1", "--out", "c"], 0)],
     "compare --quick with --starts": [(["compare", "--quick", "--starts", "5"], 2)],
-    "bench at its lower bounds": [
-        (
-            [
-                *("bench", "--build-dir", "{fmus}", "--repeats", "1", "--steps", "5", "--cold", "0", "--no-plot"),
-                *("--native-sweep", "0", "--no-callgrind"),
-            ],
-            0,
-        ),
-        (["bench", "--build-dir", "{fmus}", "--sweep-runs", "1"], 0),
-    ],
+    # bench's other lower bounds (--repeats 1, --steps 5): tests/test_cli.py's bench test runs at them (a
+    # bench costs a minute: its builds)
+    "bench at its lower bounds": [(["bench", "--build-dir", "{fmus}", "--sweep-runs", "1"], 0)],
     "docs-figures": [(["docs-figures", "paper", "--build-dir", "{fmus}", "--out", "f", "--workers", "1"], 0)],
 }
 EXITS = {"simulate": {0, 1, 3}, "reference": {0, 1, 3}}  # what each command may give; the others: 0, 1 (2: a

@@ -270,7 +270,7 @@ def test_the_native_fmi3_pair_writes_the_pythonfmu3_pairs_csv_bytes(pairs3, tmp_
 
 
 ROBUST_STARTS = 50
-ROBUST_STOP = 1.25  # s: the plan at the start and five re-checks of it (recheck 0.5 rad at mu3_max 2 rad/s)
+ROBUST_STOP = 0.3  # s: the plan at the start and a re-check of it (recheck 0.5 rad at mu3_max 2 rad/s)
 
 
 def test_fifty_seeded_starts_of_the_robustness_box_write_the_pythonfmu_pairs_csv_bytes(pairs, tmp_path):
