@@ -111,8 +111,8 @@ static int segment_point(const Segment *seg, double radius, double u, double out
     }
     double ang = p[2] + u * p[3];
     py_err e = {PY_OK, NULL};
-    double c = py_cos(ang, &e);
-    double s = py_sin(ang, &e);
+    double c, s;
+    py_cos_sin(ang, &c, &s, &e);
     if (e.type != PY_OK) return model_from_py(err, &e);
     out[0] = p[0] + radius * c;
     out[1] = p[1] + radius * s;
@@ -230,8 +230,7 @@ int attitude_check(const Loop *loop, const Geometry *geometry, const Limits *lim
                    const double z0[2], double theta_e, double h, Choice *out, ModelError *err) {
     py_err trig = {PY_OK, NULL}; /* raised after sampled, as the Python computes cos, sin after it */
     Checked ck = {geometry, limits, e0, z0, 0.0, 0.0, h};
-    ck.cs = py_cos(theta_e, &trig);
-    ck.sn = py_sin(theta_e, &trig);
+    py_cos_sin(theta_e, &ck.cs, &ck.sn, &trig);
     Sampler s;
     Sampler_init(&s, loop, h);
     Kept kept = schedule_kept_start();

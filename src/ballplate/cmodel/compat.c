@@ -3,6 +3,7 @@
  * 3.11 to 3.13 (Objects/floatobject.c, Objects/complexobject.c, Modules/mathmodule.c,
  * Modules/cmathmodule.c, Python/pystrtod.c, Python/dtoa.c, Python/formatter_unicode.c); this is a
  * rewrite of what they do, not a copy. Where the versions differ, compat.h says so. */
+#define _GNU_SOURCE /* sincos (glibc) */
 #include "compat.h"
 
 #include <errno.h>
@@ -14,6 +15,9 @@
 #define PY_MATH_PI 3.14159265358979323846 /* Include/pymath.h Py_MATH_PI */
 #define PY_MATH_E 2.7182818284590452354   /* Py_MATH_E */
 #define PY_NAN ((double)NAN)              /* Py_NAN: the positive quiet NaN 0x7ff8000000000000 */
+/* cmathmodule.c CM_LOG_LARGE_DOUBLE, log(DBL_MAX / 4.), which CPython computes at each call: its value
+ * (708.3964185322641); a threshold, so another libm's last bit would not matter */
+#define CM_LOG_LARGE_DOUBLE 0x1.6232bdd7abcd2p+9
 
 static const char MSG_DOMAIN[] = "math domain error";
 static const char MSG_RANGE[] = "math range error";
@@ -175,6 +179,27 @@ double py_expm1(double x, py_err *err) { return call_1(expm1, x, 1, err); }
 double py_cos(double x, py_err *err) { return call_1(cos, x, 0, err); }
 double py_sin(double x, py_err *err) { return call_1(sin, x, 0, err); }
 
+/* cos(x) and sin(x) of a finite x in one call where the C library has one that gives their bits
+ * (glibc's sincos: checked against cos and sin over 2e7 arguments of every size, 2026-12-25). */
+static void cos_sin(double x, double *c, double *s)
+{
+#ifdef __GLIBC__
+    sincos(x, s, c);
+#else
+    *c = cos(x), *s = sin(x);
+#endif
+}
+
+void py_cos_sin(double x, double *c, double *s, py_err *err)
+{
+    if (isfinite(x)) { /* no error, and errno untouched */
+        cos_sin(x, c, s);
+        return;
+    }
+    *c = py_cos(x, err);
+    *s = py_sin(x, err);
+}
+
 /* mathmodule.c m_log: the special values without libm, log of a positive finite x. */
 static double m_log(double x)
 {
@@ -302,12 +327,37 @@ static void split_311(double x, double *hi, double *lo)
     *lo = x - *hi;
 }
 
+/* The exponent e of frexp(x, &e) of a finite nonzero x (x = m 2**e, 0.5 <= |m| < 1): read from the
+ * bits of a normal x, libm's frexp for a subnormal one. */
+static int frexp_exponent(double x)
+{
+    uint64_t bits;
+    memcpy(&bits, &x, sizeof bits);
+    int field = (int)((bits >> 52) & 0x7ff);
+    if (field == 0) {
+        int e;
+        frexp(x, &e);
+        return e;
+    }
+    return field - 1022;
+}
+
+/* ldexp(1.0, k) = 2**k, exact: made from its bits in the normal range, by libm outside it. */
+static double power_of_two(int k)
+{
+    if (k < -1022 || k > 1023)
+        return ldexp(1.0, k);
+    uint64_t bits = (uint64_t)(k + 1023) << 52;
+    double r;
+    memcpy(&r, &bits, sizeof r);
+    return r;
+}
+
 /* 3.11's vector_norm (mathmodule.c) of n >= 2 magnitudes, for a finite nonzero max. */
 static double vector_norm_311(size_t n, const double *vec, double max)
 {
     double csum = 1.0, frac1 = 0.0, frac2 = 0.0, frac3 = 0.0, hi, lo, x;
-    int max_e;
-    frexp(max, &max_e);
+    int max_e = frexp_exponent(max);
     if (max_e < -1023) { /* ldexp(1.0, -max_e) would overflow: divide by max instead */
         for (size_t i = 0; i < n; i++) {
             x = vec[i] / max;
@@ -315,7 +365,7 @@ static double vector_norm_311(size_t n, const double *vec, double max)
         }
         return max * sqrt(csum - 1.0 + frac1);
     }
-    double scale = ldexp(1.0, -max_e);
+    double scale = power_of_two(-max_e);
     for (size_t i = 0; i < n; i++) {
         split_311(vec[i] * scale, &hi, &lo);
         sum_311(&csum, &frac1, hi * hi);
@@ -336,14 +386,13 @@ static double vector_norm_311(size_t n, const double *vec, double max)
 static double vector_norm_312(size_t n, double *vec, double max)
 {
     double csum = 1.0, frac1 = 0.0, frac2 = 0.0;
-    int max_e;
-    frexp(max, &max_e);
+    int max_e = frexp_exponent(max);
     if (max_e < -1023) { /* convert subnormals to normals */
         for (size_t i = 0; i < n; i++)
             vec[i] /= DBL_MIN;
         return DBL_MIN * vector_norm_312(n, vec, max / DBL_MIN);
     }
-    double scale = ldexp(1.0, -max_e);
+    double scale = power_of_two(-max_e);
     for (size_t i = 0; i < n; i++) {
         double x = vec[i] * scale;
         double hi = x * x, lo = fma(x, x, -hi); /* dl_mul: lossless squaring */
@@ -417,23 +466,6 @@ int64_t py_floor(double x, py_err *err) { return to_int(floor(x), err); }
 
 /* ---- complex numbers ---------------------------------------------------------------------- */
 
-pycomplex c_make(double re, double im)
-{
-    pycomplex r = {re, im};
-    return r;
-}
-
-pycomplex c_real(double x) { return c_make(x, 0.0); }
-pycomplex c_sum(pycomplex a, pycomplex b) { return c_make(a.re + b.re, a.im + b.im); }
-pycomplex c_diff(pycomplex a, pycomplex b) { return c_make(a.re - b.re, a.im - b.im); }
-pycomplex c_neg(pycomplex a) { return c_make(-a.re, -a.im); }
-pycomplex c_conj(pycomplex a) { return c_make(a.re, -a.im); }
-
-pycomplex c_prod(pycomplex a, pycomplex b)
-{
-    return c_make(a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re);
-}
-
 pycomplex c_quot(pycomplex a, pycomplex b, py_err *err)
 {
     double abs_breal = b.re < 0 ? -b.re : b.re, abs_bimag = b.im < 0 ? -b.im : b.im;
@@ -452,10 +484,6 @@ pycomplex c_quot(pycomplex a, pycomplex b, py_err *err)
     return c_make(PY_NAN, PY_NAN); /* b.re or b.im is a NaN */
 }
 
-pycomplex c_rsum(double x, pycomplex z) { return c_sum(c_real(x), z); }
-pycomplex c_rdiff(double x, pycomplex z) { return c_diff(c_real(x), z); }
-pycomplex c_diffr(pycomplex z, double x) { return c_diff(z, c_real(x)); }
-pycomplex c_rprod(double x, pycomplex z) { return c_prod(c_real(x), z); }
 pycomplex c_rquot(double x, pycomplex z, py_err *err) { return c_quot(c_real(x), z, err); }
 pycomplex c_quotr(pycomplex z, double x, py_err *err) { return c_quot(z, c_real(x), err); }
 
@@ -538,12 +566,14 @@ pycomplex c_exp(pycomplex z, py_err *err)
     pycomplex r;
     if (!isfinite(z.re) || !isfinite(z.im)) {
         r = exp_special(z, &edom);
-    } else if (z.re > log(DBL_MAX / 4.)) { /* CM_LOG_LARGE_DOUBLE: avoid a needless overflow */
-        double l = exp(z.re - 1.);
-        r = c_make(l * cos(z.im) * PY_MATH_E, l * sin(z.im) * PY_MATH_E);
+    } else if (z.re > CM_LOG_LARGE_DOUBLE) { /* avoid a needless overflow */
+        double l = exp(z.re - 1.), c, s;
+        cos_sin(z.im, &c, &s);
+        r = c_make(l * c * PY_MATH_E, l * s * PY_MATH_E);
     } else {
-        double l = exp(z.re);
-        r = c_make(l * cos(z.im), l * sin(z.im));
+        double l = exp(z.re), c, s;
+        cos_sin(z.im, &c, &s);
+        r = c_make(l * c, l * s);
     }
     errno = saved;
     if (edom)

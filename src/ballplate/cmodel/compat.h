@@ -83,6 +83,8 @@ double py_exp(double x, py_err *err);
 double py_expm1(double x, py_err *err);
 double py_cos(double x, py_err *err);
 double py_sin(double x, py_err *err);
+/* c, s = math.cos(x), math.sin(x): the same bits and errors, in one libm call where it can */
+void py_cos_sin(double x, double *c, double *s, py_err *err);
 
 /* math.log(x) of a float: loghelper -> math_1(m_log, can_overflow 0): ValueError "math domain
  * error" for x <= 0 and -inf. */
@@ -143,21 +145,33 @@ typedef struct {
     double re, im;
 } pycomplex;
 
-pycomplex c_make(double re, double im); /* complex(re, im) */
+/* The arithmetic below is inline (a prediction does millions of these); its bits are those of the
+ * functions it names, as -ffp-contract=off keeps every product rounded. */
+
+static inline pycomplex c_make(double re, double im) /* complex(re, im) */
+{
+    pycomplex r = {re, im};
+    return r;
+}
 
 /* complex(x) of a float, and the operand a float becomes in 3.11-3.13 when mixed with a complex
  * (complexobject.c TO_COMPLEX): (x, 0.0). So x * z is c_prod(c_real(x), z), whose imaginary part is
  * x*z.im + 0.0*z.re: -0.0 * complex(1, 1) is (-0.0+0j) and 2.0 * complex(-0.0, -0.0) is -0j (real
  * +0.0); x + z has imaginary part 0.0 + z.im, +0.0 for z.im == -0.0. (3.14 mixes without making x
  * complex, and its signed zeros differ: not mirrored.) */
-pycomplex c_real(double x);
+static inline pycomplex c_real(double x) { return c_make(x, 0.0); }
 
-pycomplex c_sum(pycomplex a, pycomplex b);  /* a + b: _Py_c_sum */
-pycomplex c_diff(pycomplex a, pycomplex b); /* a - b: _Py_c_diff */
-pycomplex c_neg(pycomplex a);               /* -a: _Py_c_neg */
-pycomplex c_conj(pycomplex a);              /* a.conjugate(): complex_conjugate_impl */
-pycomplex c_prod(pycomplex a, pycomplex b); /* a * b: _Py_c_prod (3.11-3.13: no recovery of
-                                               infinities from nan+nanj; 3.14 added it) */
+/* a + b, a - b, -a (_Py_c_sum, _Py_c_diff, _Py_c_neg) and a.conjugate() */
+static inline pycomplex c_sum(pycomplex a, pycomplex b) { return c_make(a.re + b.re, a.im + b.im); }
+static inline pycomplex c_diff(pycomplex a, pycomplex b) { return c_make(a.re - b.re, a.im - b.im); }
+static inline pycomplex c_neg(pycomplex a) { return c_make(-a.re, -a.im); }
+static inline pycomplex c_conj(pycomplex a) { return c_make(a.re, -a.im); }
+
+/* a * b: _Py_c_prod (3.11-3.13: no recovery of infinities from nan+nanj; 3.14 added it) */
+static inline pycomplex c_prod(pycomplex a, pycomplex b)
+{
+    return c_make(a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re);
+}
 
 /* a / b: _Py_c_quot (Smith's algorithm; 3.11-3.13 without the recovery of infinities and zeros
  * that 3.14 added): ZeroDivisionError "complex division by zero" for b == 0 (complex_div). */
@@ -165,10 +179,10 @@ pycomplex c_quot(pycomplex a, pycomplex b, py_err *err);
 
 /* float and complex mixed, as 3.11-3.13 do it (see c_real): x + z, x - z, z - x, x * z (also z * x:
  * c_prod is commutative to the bit), x / z, z / x. */
-pycomplex c_rsum(double x, pycomplex z);
-pycomplex c_rdiff(double x, pycomplex z);
-pycomplex c_diffr(pycomplex z, double x);
-pycomplex c_rprod(double x, pycomplex z);
+static inline pycomplex c_rsum(double x, pycomplex z) { return c_sum(c_real(x), z); }
+static inline pycomplex c_rdiff(double x, pycomplex z) { return c_diff(c_real(x), z); }
+static inline pycomplex c_diffr(pycomplex z, double x) { return c_diff(z, c_real(x)); }
+static inline pycomplex c_rprod(double x, pycomplex z) { return c_prod(c_real(x), z); }
 pycomplex c_rquot(double x, pycomplex z, py_err *err);
 pycomplex c_quotr(pycomplex z, double x, py_err *err);
 

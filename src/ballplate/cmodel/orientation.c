@@ -51,8 +51,8 @@ static int half_angle(double angle, double *aw, double *k, ModelError *err) {
         return 0;
     }
     py_err e = {PY_OK, NULL};
-    double s = py_sin(0.5 * angle, &e);
-    double c = py_cos(0.5 * angle, &e);
+    double c, s; /* s, c = math.sin(0.5 * angle), math.cos(...): the same error either way */
+    py_cos_sin(0.5 * angle, &c, &s, &e);
     if (e.type != PY_OK) return model_from_py(err, &e);
     *k = s / angle;
     *aw = c;

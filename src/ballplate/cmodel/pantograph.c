@@ -53,10 +53,8 @@ static int meet(double l, double d, double q1, double q2, const double cs[4], Po
 int pantograph_forward(const Geometry *g, double q1, double q2, Pose *pose, ModelError *err) {
     py_err e = {PY_OK, NULL};
     double cs[4];
-    cs[0] = py_cos(q1, &e); /* c1, s1 = math.cos(q1), math.sin(q1); ValueError for an infinite angle */
-    cs[1] = py_sin(q1, &e);
-    cs[2] = py_cos(q2, &e);
-    cs[3] = py_sin(q2, &e);
+    py_cos_sin(q1, &cs[0], &cs[1], &e); /* c1, s1 = math.cos(q1), math.sin(q1); ValueError for an infinite angle */
+    py_cos_sin(q2, &cs[2], &cs[3], &e);
     if (e.type != PY_OK) return model_from_py(err, &e);
     return meet(g->l, g->d, q1, q2, cs, pose, err);
 }

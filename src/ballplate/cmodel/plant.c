@@ -36,7 +36,8 @@ void plant_constants(PlantConstants *out) {
  * an infinite board angle raise ValueError. */
 static int on_board(const PlantParams *p, double theta_e, double xb, double yb, bool *on, ModelError *err) {
     py_err e = {PY_OK, NULL};
-    double c = py_cos(theta_e, &e), s = py_sin(theta_e, &e);
+    double c, s;
+    py_cos_sin(theta_e, &c, &s, &e);
     if (e.type != PY_OK) return model_from_py(err, &e);
     double w = p->board_half_width;
     *on = fabs(c * xb + s * yb) <= w && fabs(-s * xb + c * yb) <= w;

@@ -185,7 +185,8 @@ static int check_row(const Checker *ck, const double *gain, const double x[4], d
     py_err pe = {PY_OK, NULL};
     const double *k = gain;
     double e[2] = {x[2] + ck->goal[0], x[3] + ck->goal[1]};
-    double c = py_cos(t, &pe), s = py_sin(t, &pe);
+    double c, s;
+    py_cos_sin(t, &c, &s, &pe);
     if (pe.type != PY_OK) return model_from_py(err, &pe);
     double bx = c * x[0] + s * x[1], by = -s * x[0] + c * x[1];
     double mu1 = -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3]);
