@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from ballplate.cosim.master import simulate
+from ballplate.fmu.build import fmu_kind
 from ballplate.model import orientation, reference
 from ballplate.model.contract import OrientationMode, goal_fields
 from ballplate.model.timestate import LOOP, ControllerParams
@@ -136,6 +137,15 @@ def test_the_fmi3_pair_reaches_the_goal_orientation_as_the_fmi2_pair_does(fmus3,
         assert np.array_equal(r[f"plant.ball_q[{i}]"], orientation_run[f"plant.ball_q{c}"])
 
 
+def _build_dir_of(fmus) -> list[str]:
+    """The command line's options that run `fmus`: its build folder (the pythonfmu kind's; the native
+    FMUs are in its native/ folder, and --build-dir on that folder would build pythonfmu FMUs there)."""
+    plant = Path(fmus["BallPlatePlant"])
+    if fmu_kind(plant) == "native":
+        return ["--build-dir", str(plant.parent.parent), "--native"]
+    return ["--build-dir", str(plant.parent)]
+
+
 def simulate_unconnected(fmus, tmp_path, *args) -> subprocess.CompletedProcess:
     """`ballplate simulate` on the paper scenario without its four links to the controller's ball_q*
     inputs (so they keep their start values, 1, 0, 0, 0)."""
@@ -154,8 +164,7 @@ def simulate_unconnected(fmus, tmp_path, *args) -> subprocess.CompletedProcess:
             "--no-plot",
             "--out",
             str(tmp_path / "out.csv"),
-            "--build-dir",
-            str(Path(fmus["BallPlatePlant"]).parent),
+            *_build_dir_of(fmus),
             *args,
         ],
         capture_output=True,
