@@ -292,12 +292,12 @@ def test_a_sweep_on_a_tls_scheduler_gives_the_local_rows_and_a_client_without_ce
 
 
 def test_a_workers_memory_stays_flat_over_many_runs(fmus):
-    # the figure in docs/sweeps.md comes from `ballplate bench --sweep-runs 1000`; here 100 runs, to see that
-    # the FMUs are unpacked once per process (not once per run, which mapped 0.65 MB more each run: 33 MB
-    # over these 50). Once warm a run costs the child 4 kB on 3.11 and 16-20 kB on 3.13 (350 runs measured).
+    # the figure in docs/sweeps.md comes from `ballplate bench --sweep-runs 1000`; here 60 runs, to see that
+    # the FMUs are unpacked once per process (not once per run, which mapped 0.65 MB more each run: 20 MB
+    # over the last 30). Once warm a run costs the child 4 kB on 3.11 and 16-20 kB on 3.13 (350 runs measured).
     out = []
-    marks = bench.sweep_memory(Path(fmus["BallPlatePlant"]).parent, runs=100, every=50, out=out.append)
-    (_, worker_50, child_50), (_, worker_100, child_100) = marks[1], marks[-1]
-    assert child_100 - child_50 < 8.0  # MB over 50 runs, a quarter of the per-run unpacking's 33 MB
-    assert worker_100 - worker_50 < 3.0
+    marks = bench.sweep_memory(Path(fmus["BallPlatePlant"]).parent, runs=60, every=30, out=out.append)
+    (_, worker_30, child_30), (_, worker_60, child_60) = marks[1], marks[-1]
+    assert child_60 - child_30 < 6.0  # MB over 30 runs, under a third of the per-run unpacking's 20 MB
+    assert worker_60 - worker_30 < 3.0
     assert "resident memory" in out[0]

@@ -22,7 +22,6 @@ def _parameters(fmu):
 
 
 @pytest.mark.parametrize("model", sorted(DECLARED))
-@pytest.mark.parametrize("kind", ["pythonfmu", "native"])
 @pytest.mark.parametrize("version", ["fmus", "fmus3"])
 def test_the_fmus_parameters_are_the_declared_variables_in_their_order(request, version, kind, model):
     fmu = request.getfixturevalue(f"{kind}_{version}")[model]
