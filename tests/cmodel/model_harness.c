@@ -207,26 +207,28 @@ void h_step(size_t n, const double *params, const double *state, const double *c
         PlantParams p = params_in(params + PLANT_PARAMS * i);
         PlantState s = state_in(state + 13 * i), t;
         const double *c = cmd + 5 * i;
-        int r = plant_step(&p, &k, &s, c[0], c[1], c[2], c[3], c[4] != 0.0, &t, &e);
+        int r = plant_step(&p, &k, &s, c[0], c[1], c[2], c[3], c[4] != 0.0, NULL, &t, &e);
         if (!r || r == ERR_BALL_LEFT_BOARD) state_out(&t, out + 13 * i);
         report(r, &e, i, kind, msg, stride);
     }
 }
 
 /* One plant stepped n times from state with cmd (q1_dot, q2_dot, q3_dot, h) per step: the states
- * after each (out, 13 per step), until the first error (its kind and message); the steps made. */
+ * after each (out, 13 per step), until the first error (its kind and message); the steps made. The
+ * steps share a PoseCache, as the FMU's do. */
 size_t h_run(const double *params, const double *state, size_t n, const double *cmd, int attitude, double *out,
              int *kind, char *msg, size_t size) {
     PlantConstants k;
     plant_constants(&k);
     PlantParams p = params_in(params);
     PlantState s = state_in(state);
+    PoseCache poses = {0};
     ModelError e;
     *kind = 0;
     msg[0] = '\0';
     for (size_t i = 0; i < n; i++) {
         const double *c = cmd + 4 * i;
-        int r = plant_step(&p, &k, &s, c[0], c[1], c[2], c[3], attitude != 0, &s, &e);
+        int r = plant_step(&p, &k, &s, c[0], c[1], c[2], c[3], attitude != 0, &poses, &s, &e);
         if (r == ERR_BALL_LEFT_BOARD) state_out(&s, out + 13 * i);
         if (r) {
             report(r, &e, 0, kind, msg, size);
@@ -245,7 +247,7 @@ void h_outputs(size_t n, const double *params, const double *state, double *out,
         PlantParams p = params_in(params + PLANT_PARAMS * i);
         PlantState s = state_in(state + 13 * i);
         PlantOutputs o;
-        int r = plant_outputs(&p, &s, &o, &e);
+        int r = plant_outputs(&p, &s, NULL, &o, &e);
         if (!r) {
             const double v[20] = {o.q1,      o.q2,      o.q3,      o.xe,      o.ye,         o.theta_e,
                                   o.xb,      o.yb,      o.x_ball,  o.y_ball,  o.on_board,   o.singularity_margin,

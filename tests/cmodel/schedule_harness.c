@@ -16,14 +16,14 @@ static void complexes_out(int n, const pycomplex *z, double *out) {
     for (int k = 0; k < n; k++) out[2 * k] = z[k].re, out[2 * k + 1] = z[k].im;
 }
 
-/* Modes as 8 + 32 + 32 + 2 = 74 doubles: lam, v, vinv (re, im each), v_norm, gain. */
-#define MODES_OUT 74
+/* Modes as 8 + 32 + 32 + 3 = 75 doubles: lam, v, vinv (re, im each), v_norm, vinv_norm, gain. */
+#define MODES_OUT 75
 
 static void modes_out(const Modes *m, double *out) {
     complexes_out(4, m->lam, out);
     complexes_out(16, m->v, out + 8);
     complexes_out(16, m->vinv, out + 40);
-    out[72] = m->v_norm, out[73] = m->gain;
+    out[72] = m->v_norm, out[73] = m->vinv_norm, out[74] = m->gain;
 }
 
 /* n cases of Modes(F): F 16 per case, out MODES_OUT per case. */
@@ -59,7 +59,8 @@ const void *h_design_modes(const void *design, int which) {
 }
 
 /* Modes operations on mem (a Modes), n cases of in (x0..x3, s): op 0 coordinates (8 out: re, im),
- * 1 at (4 out), 2 _modal of the coordinates given as in (c0.re, c0.im, ..., c3.im, s) (4 out). */
+ * 1 at (4 out), 2 _modal of the coordinates given as in (c0.re, c0.im, ..., c3.im, s) (4 out),
+ * 3 exceeds of (c0.re, ..., c3.im, s, threshold) (1 out: 1 or 0). */
 void h_modes_op(const void *mem, int op, size_t n, const double *in, double *out, int *kind, char *msg,
                 size_t stride) {
     const Modes *m = mem;
@@ -72,6 +73,10 @@ void h_modes_op(const void *mem, int op, size_t n, const double *in, double *out
             complexes_out(4, c, out + 8 * i);
         } else if (op == 1) {
             r = Modes_at(m, in + 5 * i, in[5 * i + 4], out + 8 * i, &e);
+        } else if (op == 3) {
+            const double *v = in + 10 * i;
+            pycomplex c[4] = {{v[0], v[1]}, {v[2], v[3]}, {v[4], v[5]}, {v[6], v[7]}};
+            out[8 * i] = Modes_exceeds(m, c, v[8], v[9]) ? 1.0 : 0.0;
         } else {
             const double *v = in + 9 * i;
             pycomplex c[4] = {{v[0], v[1]}, {v[2], v[3]}, {v[4], v[5]}, {v[6], v[7]}};
@@ -106,7 +111,7 @@ void h_reach(const void *out_modes, const void *back_modes, size_t n, const doub
 void h_point(size_t n, const double *in, double *out) {
     for (size_t i = 0; i < n; i++) {
         const double *v = in + 6 * i;
-        point(v[0], v[1], v[2], v[3], v[4], v[5], out + 2 * i, out + 2 * i + 1);
+        point(v[0], v[1], v[2], v[3], v[4], v[5], INFINITY, out + 2 * i, out + 2 * i + 1);
     }
 }
 

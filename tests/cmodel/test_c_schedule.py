@@ -118,78 +118,57 @@ def test_coordinates_at_modal_path_and_apply(lib, designs):
             assert (kind, message) == outcome(modes.path, x[0], [1.0, 2.0, 1e6, -1e6])[1:]
 
 
-def test_reach(lib, designs):
+def test_the_landing_bound_is_claimed_only_where_the_pythons_landing_is_above_the_threshold(lib, designs):
+    # Modes_exceeds lets the C's turn test skip a landing (the Python computes every one): a claim is
+    # a promise that the Python's _modal there is above the threshold
     memory, _, expected = designs
-    r = rng("reach")
+    r = rng("exceeds")
+    claimed = near = 0
     for k, design in enumerate(expected):
-        for direction in (1, -1):
-            out, back = design.loops(direction)
-            c_out = lib.modes_at(memory, k, "up" if direction > 0 else "down")
-            c_back = lib.modes_at(memory, k, "down" if direction > 0 else "up")
-            rows, python = [], []
-            for j in range(60):
-                c = [complex(r.gauss(0.0, 0.1), r.gauss(0.0, 0.1)) for _ in range(4)]
-                if j == 0:
-                    c = [0j] * 4
-                tau0 = [r.uniform(-20.0, 20.0), 0.0, -0.0, 1e3][j % 4]
-                threshold = [10.0 ** r.uniform(-12.0, 0.0), 0.0, 5e-324, 1e300, math.inf][j % 5]
-                rows.append([direction, *(v for z in c for v in (z.real, z.imag)), tau0, threshold])
-                python.append(outcome(schedule.reach, out, back, direction, c, tau0, threshold))
-            assert lib.reach(c_out, c_back, rows).differences(python, to_row=lambda v: [v]) == []
-            # the modes of the other design's direction: some do not decay
-            rows2 = [[-direction, *row[1:]] for row in rows]
-            python2 = [
-                outcome(
-                    schedule.reach,
-                    out,
-                    back,
-                    -direction,
-                    [complex(row[1 + 2 * j], row[2 + 2 * j]) for j in range(4)],
-                    row[9],
-                    row[10],
-                )
-                for row in rows2
-            ]
-            assert lib.reach(c_out, c_back, rows2).differences(python2, to_row=lambda v: [v]) == []
+        for which in ("up", "down"):
+            modes, c_modes = getattr(design, which), lib.modes_at(memory, k, which)
+            rows = []
+            for x in xs(r, 60):
+                c = modes.coordinates(x)
+                s = r.uniform(-30.0, 30.0)
+                y = modes._modal(c, s)
+                landing = math.sqrt(sum(v * v for v in y))
+                for threshold in (10.0 ** r.uniform(-12.0, 0.0), 0.49 * landing, 0.2 * landing, 0.1 * landing):
+                    rows.append([*(v for z in c for v in (z.real, z.imag)), s, threshold])
+            rows += [[*row[:8], edge, 1e-6] for row, edge in zip(rows, (1e3, -1e3, 800.0, math.inf, math.nan))]
+            got = lib.modes_op(c_modes, 3, rows)
+            for i, row in enumerate(rows):
+                if got.value(i)[0]:
+                    c, s, threshold = _complexes(row), row[8], row[9]
+                    y = modes._modal(c, s)
+                    assert math.sqrt(sum(v * v for v in y)) > threshold, row
+                    claimed += 1
+                    near += threshold > 0.05 * math.sqrt(sum(v * v for v in y))
+            assert all(got.value(i)[0] == 0.0 for i in range(len(rows) - 2, len(rows)))  # s inf, nan: never
+    assert claimed > 500 and near > 5  # the shortcut is taken, also with a threshold within 20x of the landing
 
 
-def test_point_margins_and_keeps_limits(lib):
-    r = rng("point")
-    g = Geometry()
-    rows = []
-    for _ in range(3000):
-        rows.append([g.l, g.d, r.uniform(-0.5, 0.5), r.uniform(-0.2, 0.6), r.gauss(0.0, 1.0), r.gauss(0.0, 1.0)])
-    rows += [[g.l, g.d, 0.0, 0.0, 1.0, 1.0], [g.l, g.d, g.d, 0.0, 1.0, 1.0], [g.l, g.d, -0.0, -0.0, 0.0, 0.0]]
-    rows += [
-        [g.l, g.d, math.nan, 0.3, 0.0, 0.0],
-        [g.l, g.d, 0.1, math.inf, 0.0, 0.0],
-        [g.l, g.d, 1e-160, 1e-170, 1e300, 0.0],
-    ]
-    rows += [
-        [g.l, g.d, 0.5 * g.d, 2.0 * g.l, 0.1, 0.1],
-        [g.l, g.d, 0.5 * g.d, math.sqrt(g.l**2 - 0.25 * g.d**2) * 2.0, 0.0, 0.0],
-    ]
-    expected = [v for row in rows for v in schedule._point(*row)]
-    assert same(lib.point(rows), expected)
-    xe, ye = [row[2] for row in rows], [row[3] for row in rows]
-    assert same(lib.margins(g, xe, ye), schedule.margins(g, xe, ye))
-    for limits in (
-        schedule.Limits(),
-        schedule.Limits(safe_margin=0.0, max_joint_speed=1e3, max_board_speed=1e3),
-        unchecked_limits(board_half_width=math.nan),
-    ):
-        for start in range(0, 3000, 250):
-            part = rows[start : start + 250] + ([rows[-3]] if start == 0 else [])
-            e = [(row[2], row[3]) for row in part]
-            v = [(row[4] * 0.1, row[5] * 0.1) for row in part]
-            bx = [r.uniform(-0.14, 0.14) for _ in part]
-            by = [r.uniform(-0.14, 0.14) for _ in part]
-            got = lib.keeps_limits(g, limits, e, v, bx, by)
-            want = schedule.keeps_limits(g, limits, e, v, bx, by)
-            assert same([got[0]], [want[0]]) and got[1] == want[1]
-    assert lib.keeps_limits(g, schedule.Limits(), [], [], [], []) == schedule.keeps_limits(
-        g, schedule.Limits(), [], [], [], []
-    )
+def test_keeps_limits_at_near_ties_of_the_margin_and_the_board_speed(lib):
+    # the C skips math.hypot where the outcome is certain: rows whose margins are a few ulps apart
+    # (which row is the smallest is decided by hypot's last bit) and board speeds a few ulps from the
+    # limit give the Python's bits
+    r = rng("ties")
+    g, limits = Geometry(), schedule.Limits(safe_margin=0.0, max_joint_speed=1e3)
+    for _ in range(200):
+        xe, ye = r.uniform(-0.1, 0.25), r.uniform(0.15, 0.4)
+        e = [(math.nextafter(xe, xe + k), math.nextafter(ye, ye - k)) for k in (1, -1) for _ in range(3)]
+        e = [(x + j * 2e-17, y) for j, (x, y) in enumerate(e)] + [(xe, ye)] * 2
+        angle, vmax = r.uniform(0.0, 2.0 * math.pi), limits.max_board_speed
+        speeds = [vmax * (1.0 + j * 2.2e-16) for j in range(-4, 4)]
+        v = [(s * math.cos(angle), s * math.sin(angle)) for s in speeds]
+        for order in (e, e[::-1]):
+            bx, by = [0.0] * len(order), [0.0] * len(order)
+            got = lib.keeps_limits(g, limits, order, v, bx, by)
+            want = schedule.keeps_limits(g, limits, order, v, bx, by)
+            assert same([got[0]], [want[0]]) and got[1] == want[1], (order, v)
+        for k in range(len(v)):  # each speed alone: safe exactly where hypot(v) <= max_board_speed
+            got = lib.keeps_limits(g, limits, e[:1], v[k : k + 1], [0.0], [0.0])
+            assert got[1] == schedule.keeps_limits(g, limits, e[:1], v[k : k + 1], [0.0], [0.0])[1]
 
 
 def test_check(lib, designs):

@@ -15,7 +15,7 @@ from helpers.cmodel import STRIDE, Results, doubles, flat, outcome
 
 HARNESS = Path(__file__).resolve().parents[1] / "cmodel" / "schedule_harness.c"
 SOURCES = ("compat.c", "errors.c", "linalg.c", "lq.c", "pantograph.c")  # schedule.c through the harness
-MODES_OUT = 74
+MODES_OUT = 75
 
 
 def compile_library(out: Path, toolchain, harness: Path = HARNESS, sources: Sequence[str] = SOURCES) -> Path:
@@ -31,12 +31,12 @@ def compile_library(out: Path, toolchain, harness: Path = HARNESS, sources: Sequ
 
 
 def modes_row(m: schedule.Modes) -> list[float]:
-    """What the harness writes of a Modes: lam, V, V^-1 (re, im each), v_norm, gain."""
+    """What the harness writes of a Modes: lam, V, V^-1 (re, im each), v_norm, vinv_norm, gain."""
     out = []
     for z in [*m.lam, *(x for row in m.v for x in row), *(x for row in m.vinv for x in row)]:
         z = complex(z)
         out += [z.real, z.imag]
-    return out + [m.v_norm, m.gain]
+    return out + [m.v_norm, m.vinv_norm, m.gain]
 
 
 def design_row(d: schedule.Design) -> list[float]:

@@ -142,8 +142,6 @@ int64_t py_round(double x, py_err *err)
     return to_int(rounded, err);
 }
 
-double py_min(double a, double b) { return b < a ? b : a; }
-double py_max(double a, double b) { return b > a ? b : a; }
 
 /* ---- the math module -------------------------------------------------------------------- */
 

@@ -70,8 +70,8 @@ int64_t py_round(double x, py_err *err);
 /* min(a, b) and max(a, b) of two floats: Python/bltinmodule.c min_max keeps the first argument
  * unless the second compares less (greater): min(0.0, -0.0) is 0.0, min(nan, 1.0) is nan and
  * min(1.0, nan) is 1.0 (unlike C's fmin). */
-double py_min(double a, double b);
-double py_max(double a, double b);
+static inline double py_min(double a, double b) { return b < a ? b : a; }
+static inline double py_max(double a, double b) { return b > a ? b : a; }
 
 /* ---- the math module (Modules/mathmodule.c) ---------------------------------------------- */
 

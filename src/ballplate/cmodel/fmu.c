@@ -64,9 +64,11 @@ static void grow(Text *t, int written) {
 
 /* -- memory and messages ------------------------------------------------------------------- */
 static void *allocate(const Host *host, size_t size) {
-    void *p = host->allocate ? host->allocate(1, size) : calloc(1, size);
+    if (!host->allocate)
+        return calloc(1, size);
+    void *p = host->allocate(1, size);
     if (p)
-        memset(p, 0, size);
+        memset(p, 0, size); /* (FMI asks a host's allocateMemory for zeroed memory; not every host's gives it) */
     return p;
 }
 
@@ -133,10 +135,9 @@ static bool allows(const Fmu *f, Call call) {
 
 /* -- instances ----------------------------------------------------------------------------- */
 /* SafeSlave.__init__ (pythonfmu makes one at instantiation and at reset): start values, the
- * first mode, the model's instantiation. */
+ * first mode, the model's instantiation, on a model whose memory is all zeros. */
 static int start(Fmu *f, ModelError *err) {
     memcpy(f->slots, FMU_TABLES.starts, FMU_TABLES.n_slots * sizeof(Slot));
-    memset(f->model, 0, FMU_MODEL.size);
     f->core.mode = MODE_INSTANTIATED;
     f->core.time = 0.0;
     f->core.time_from_first_step = FMU_TABLES.fmi_version == 3; /* pythonfmu3 never calls setup_experiment */
@@ -195,6 +196,7 @@ void fmu_free(Fmu *f) {
 /* fmi2Reset: pythonfmu makes a new Python instance (the wrapper's logger and status stay). */
 Status fmu_reset(Fmu *f) {
     ModelError err = {.kind = ERR_NONE, .message = ""};
+    memset(f->model, 0, FMU_MODEL.size);
     if (start(f, &err)) {
         fmu_log(f, STATUS_ERROR, err.message);
         return STATUS_ERROR;

@@ -3,6 +3,7 @@
 #include "pantograph.h"
 
 #include <math.h>
+#include <string.h>
 
 int pantograph_d_below_two_l(const Geometry *g, ModelError *err) {
     if (g->d < 2.0 * g->l) return 0;
@@ -48,6 +49,27 @@ static int meet(double l, double d, double q1, double q2, const double cs[4], Po
     *pose = (Pose){xe,        ye,        py_atan2(u1y, u1x), py_atan2(u2y, u2x), j11, j12, j21, j22,
                    dphi1_dq1, dphi1_dq2, a1,                 a2,                 a3,  py_min(py_min(a1, a2), a3)};
     return 0;
+}
+
+void pantograph_cache_put(PoseCache *cache, const Geometry *g, double q1, double q2, const Pose *pose) {
+    if (cache == NULL) return;
+    const double key[4] = {g->l, g->d, q1, q2};
+    unsigned k = cache->next % POSE_CACHE_SIZE;
+    memcpy(cache->key[k], key, sizeof key);
+    cache->pose[k] = *pose;
+    cache->next = (k + 1) % POSE_CACHE_SIZE;
+    if (cache->filled < POSE_CACHE_SIZE) cache->filled++;
+}
+
+int pantograph_forward_cached(PoseCache *cache, const Geometry *g, double q1, double q2, Pose *pose, ModelError *err) {
+    if (cache != NULL) {
+        const double key[4] = {g->l, g->d, q1, q2};
+        for (unsigned k = 0; k < cache->filled && k < POSE_CACHE_SIZE; k++)
+            if (memcmp(cache->key[k], key, sizeof key) == 0) return *pose = cache->pose[k], 0;
+    }
+    int kind = pantograph_forward(g, q1, q2, pose, err);
+    if (!kind) pantograph_cache_put(cache, g, q1, q2, pose);
+    return kind;
 }
 
 int pantograph_forward(const Geometry *g, double q1, double q2, Pose *pose, ModelError *err) {

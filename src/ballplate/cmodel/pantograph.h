@@ -35,10 +35,26 @@ typedef struct {
 /* pantograph.d_below_two_l, Geometry's rule: 0, or ERR_VALUE with the Python's message. */
 int pantograph_d_below_two_l(const Geometry *g, ModelError *err);
 
-/* pantograph.forward (without the Python's cache, an optimisation only): the pose at motor angles
- * q1, q2 into *pose. ERR_KINEMATICS when the distal links cannot meet, ERR_SINGULARITY when they
+/* pantograph.forward, uncached (pantograph_forward_cached below keeps poses): the pose at motor
+ * angles q1, q2 into *pose. ERR_KINEMATICS when the distal links cannot meet, ERR_SINGULARITY when they
  * are collinear, ERR_VALUE "math domain error" for an infinite angle (math.cos raises). */
 int pantograph_forward(const Geometry *g, double q1, double q2, Pose *pose, ModelError *err);
+
+/* The last poses forward gave, per instance (the Python caches them in an lru_cache of _forward):
+ * a pose is taken from it only for the same bits of (l, d, q1, q2), so it is what forward would
+ * compute. A cache of all zeros is empty. */
+#define POSE_CACHE_SIZE 2
+typedef struct {
+    double key[POSE_CACHE_SIZE][4]; /* l, d, q1, q2 */
+    Pose pose[POSE_CACHE_SIZE];
+    unsigned filled, next;
+} PoseCache;
+
+/* forward through cache (NULL: none): a pose it holds, else computed and kept. */
+int pantograph_forward_cached(PoseCache *cache, const Geometry *g, double q1, double q2, Pose *pose, ModelError *err);
+
+/* Keep in cache (NULL: none) the pose that forward gives at (q1, q2). */
+void pantograph_cache_put(PoseCache *cache, const Geometry *g, double q1, double q2, const Pose *pose);
 
 /* pantograph.forward_or_none: *found is false where forward raises a KinematicsError (or one of
  * its subclasses), which it catches; *pose is written when found. The ValueError of an infinite

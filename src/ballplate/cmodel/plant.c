@@ -307,11 +307,11 @@ static int roll(const PlantParams *p, const PlantConstants *k, const double u[3]
 
 /* The start of step: the applied speeds u, h, the pose, the ball on the board. */
 static int start(const PlantParams *p, const PlantState *state, const double commanded[3], double h, double u[3],
-                 Pose *pose0, ModelError *err) {
+                 PoseCache *poses, Pose *pose0, ModelError *err) {
     int kind = applied(p, commanded, u, err);
     if (kind) return kind;
     if (!(0.0 < h && h < INFINITY)) return model_fail(err, ERR_VALUE, "h = {r} s: must be finite and > 0", h);
-    kind = pantograph_forward(&p->geometry, state->q1, state->q2, pose0, err);
+    kind = pantograph_forward_cached(poses, &p->geometry, state->q1, state->q2, pose0, err);
     if (kind) return kind;
     bool on;
     kind = on_board(p, pose0->phi1 + state->q3, state->xb, state->yb, &on, err);
@@ -323,12 +323,13 @@ static int start(const PlantParams *p, const PlantState *state, const double com
 }
 
 int plant_step(const PlantParams *params, const PlantConstants *constants, const PlantState *state, double q1_dot,
-               double q2_dot, double q3_dot, double h, bool attitude, PlantState *out, ModelError *err) {
+               double q2_dot, double q3_dot, double h, bool attitude, PoseCache *poses, PlantState *out,
+               ModelError *err) {
     const double commanded[3] = {q1_dot, q2_dot, q3_dot};
     const PlantState s = *state;
     double u[3];
     Rolling r;
-    int kind = start(params, &s, commanded, h, u, &r.pose0, err);
+    int kind = start(params, &s, commanded, h, u, poses, &r.pose0, err);
     if (kind) return kind;
     bool lagging = params->motor_lag != 0.0;
     r.w[0] = lagging ? s.w1 : u[0], r.w[1] = lagging ? s.w2 : u[1], r.w[2] = lagging ? s.w3 : u[2];
@@ -347,6 +348,7 @@ int plant_step(const PlantParams *params, const PlantConstants *constants, const
     r.turned = s.ball_angle;
     kind = roll(params, constants, u, n_sub, dt, attitude, &r, err);
     if (kind) return kind;
+    pantograph_cache_put(poses, &params->geometry, r.q1, r.q2, &r.pose0); /* (pose0: forward of r.q1, r.q2) */
     PlantState reached = {r.q1,     r.q2,     r.q3,     r.z.re,   r.z.im,   r.quat.w, r.quat.x,
                           r.quat.y, r.quat.z, r.turned, r.w[0],   r.w[1],   r.w[2]};
     bool on;
@@ -359,9 +361,10 @@ int plant_step(const PlantParams *params, const PlantConstants *constants, const
     return 0;
 }
 
-int plant_outputs(const PlantParams *params, const PlantState *state, PlantOutputs *out, ModelError *err) {
+int plant_outputs(const PlantParams *params, const PlantState *state, PoseCache *poses, PlantOutputs *out,
+                  ModelError *err) {
     Pose pose;
-    int kind = pantograph_forward(&params->geometry, state->q1, state->q2, &pose, err);
+    int kind = pantograph_forward_cached(poses, &params->geometry, state->q1, state->q2, &pose, err);
     if (kind) return kind;
     double theta_e = pose.phi1 + state->q3;
     bool on;

@@ -113,11 +113,14 @@ int plant_initial_state(const PlantParams *params, double xe0, double ye0, doubl
  * written (the state is not advanced): ERR_VALUE for a refused speed or h, ERR_KINEMATICS,
  * ERR_SINGULARITY, and the errors the Python's arithmetic raises (ERR_VALUE "math domain error",
  * ERR_ARITHMETIC ...) for parameters or states no check lets through. state and out may be the
- * same. */
+ * same. poses (NULL: none): the instance's PoseCache (the start's pose is the last step's end). */
 int plant_step(const PlantParams *params, const PlantConstants *constants, const PlantState *state, double q1_dot,
-               double q2_dot, double q3_dot, double h, bool attitude, PlantState *out, ModelError *err);
+               double q2_dot, double q3_dot, double h, bool attitude, PoseCache *poses, PlantState *out,
+               ModelError *err);
 
-/* plant.outputs: the errors of forward and math.cos (an infinite board angle). */
-int plant_outputs(const PlantParams *params, const PlantState *state, PlantOutputs *out, ModelError *err);
+/* plant.outputs: the errors of forward and math.cos (an infinite board angle). poses (NULL: none):
+ * the instance's PoseCache, which plant_step leaves holding the pose it reached. */
+int plant_outputs(const PlantParams *params, const PlantState *state, PoseCache *poses, PlantOutputs *out,
+                  ModelError *err);
 
 #endif /* BALLPLATE_PLANT_H */

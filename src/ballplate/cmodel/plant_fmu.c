@@ -16,6 +16,7 @@ typedef struct {
     PlantParams params;
     PlantState state;
     Sensor sensor;
+    PoseCache poses; /* the last poses of the state (pantograph.h) */
 } PlantModel;
 
 static Quaternion quaternion(const PlantState *s) { /* _quaternion */
@@ -23,10 +24,10 @@ static Quaternion quaternion(const PlantState *s) { /* _quaternion */
     return q;
 }
 
-/* The plant's outputs of the state now into the slots. */
-static int publish_plant(const PlantModel *m, Slot *slots, ModelError *err) {
+/* The plant's outputs of the state now into the slots (the pose from m's PoseCache). */
+static int publish_plant(PlantModel *m, Slot *slots, ModelError *err) {
     PlantOutputs out;
-    int kind = plant_outputs(&m->params, &m->state, &out, err);
+    int kind = plant_outputs(&m->params, &m->state, &m->poses, &out, err);
     if (kind)
         return kind;
     publish_PlantOutputs(&out, slots);
@@ -85,7 +86,8 @@ static int step(void *model, Slot *slots, double t, double h, const Fmu *fmu, Mo
     JointSpeeds u;
     (void)t, (void)fmu; /* the plant warns of nothing */
     read_JointSpeeds(slots, &u);
-    int kind = plant_step(&m->params, &m->constants, &m->state, u.q1_dot, u.q2_dot, u.q3_dot, h, true, &m->state, err);
+    int kind = plant_step(&m->params, &m->constants, &m->state, u.q1_dot, u.q2_dot, u.q3_dot, h, true, &m->poses,
+                          &m->state, err);
     bool moved = kind == 0 || kind == ERR_BALL_LEFT_BOARD;
     int late = publish_plant(m, slots, err);
     if (!late && moved)

@@ -26,8 +26,8 @@ int Modes_init(Modes *m, const double *F, ModelError *err) {
     linalg_complex(4, 4, F, f);
     if (linalg_eig(4, f, m->lam, m->v, err)) return (int)err->kind;
     if (linalg_inv_complex(4, m->v, m->vinv, err)) return (int)err->kind;
-    m->v_norm = frobenius(16, m->v);
-    m->gain = m->v_norm * frobenius(16, m->vinv);
+    m->v_norm = frobenius(16, m->v), m->vinv_norm = frobenius(16, m->vinv);
+    m->gain = m->v_norm * m->vinv_norm;
     return 0;
 }
 
@@ -52,6 +52,19 @@ int Modes_modal(const Modes *m, const pycomplex c[4], double s, double out[4], M
                      .re;
     }
     return 0;
+}
+
+bool Modes_exceeds(const Modes *m, const pycomplex c[4], double s, double threshold) {
+    if (!(m->gain <= SCHEDULE_EXCEEDS_GAIN)) return false;
+    double bound = 0.0;
+    for (int k = 0; k < 4; k++) {
+        pycomplex z = c_rprod(s, m->lam[k]); /* as Modes_modal forms it */
+        double size = sqrt(c[k].re * c[k].re + c[k].im * c[k].im);
+        if (!(z.re <= SCHEDULE_EXCEEDS_EXP && fabs(z.im) < INFINITY && size < INFINITY))
+            return false; /* (c_exp could overflow or refuse: let Modes_modal say) */
+        bound = py_max(bound, size * exp(z.re));
+    }
+    return bound > 2.0 * threshold * m->vinv_norm;
 }
 
 int Modes_at(const Modes *m, const double x[4], double s, double out[4], ModelError *err) {
@@ -100,9 +113,15 @@ double Path_tau_turn(const Path *path) { return path->tau[path->turn]; }
 
 /* ---- limits ------------------------------------------------------------------------------- */
 
+#define POINT_NORMAL 1e-290 /* m^2: r^2 at least this is a normal number far from the subnormals */
+
 /* schedule._point: the smallest singularity measure at E = (xe, ye) (margin) and the largest joint
- * speed that moves E at (vx, vy) (q_dot). l > 0 (Geometry's range), so no division raises. */
-static void point(double l, double d, double xe, double ye, double vx, double vy, double *margin, double *q_dot) {
+ * speed that moves E at (vx, vy) (q_dot). l > 0 (Geometry's range), so no division raises.
+ * The margin is the Python's bits, or, where it is certainly above `above` (so that min(above,
+ * margin) is `above` in any case), a value within 1e-12 of them with sqrt(r^2) in place of
+ * math.hypot(r): the two differ by a few ulps, and CPython's hypot costs 150 instructions. */
+static void point(double l, double d, double xe, double ye, double vx, double vy, double above, double *margin,
+                  double *q_dot) {
     double rx1 = xe - 0.0, ry1 = ye, rx2 = xe - d, ry2 = ye;
     double r1_sq = rx1 * rx1 + ry1 * ry1, r2_sq = rx2 * rx2 + ry2 * ry2;
     if (r1_sq == 0.0 || r2_sq == 0.0) {
@@ -114,10 +133,18 @@ static void point(double l, double d, double xe, double ye, double vx, double vy
     double k1 = 1.0 * sqrt(py_max(h1_sq, 0.0) / r1_sq), k2 = -1.0 * sqrt(py_max(h2_sq, 0.0) / r2_sq);
     double ax1 = 0.5 * rx1 - k1 * ry1, ay1 = 0.5 * ry1 + k1 * rx1;
     double ax2 = 0.5 * rx2 - k2 * ry2, ay2 = 0.5 * ry2 + k2 * rx2;
-    double serial1 = h1_sq > 0 ? py_hypot(rx1, ry1) / l * sqrt(h1_sq) / l : 0.0;
-    double serial2 = h2_sq > 0 ? py_hypot(rx2, ry2) / l * sqrt(h2_sq) / l : 0.0;
     double ux1 = rx1 - ax1, uy1 = ry1 - ay1, ux2 = rx2 - ax2, uy2 = ry2 - ay2;
-    *margin = py_min(py_min(serial1, serial2), fabs(ux1 / l * (uy2 / l) - uy1 / l * (ux2 / l)));
+    double parallel = fabs(ux1 / l * (uy2 / l) - uy1 / l * (ux2 / l));
+    /* (r^2 normal: its sqrt is within 2 ulps of hypot's r; h^2 > 0 < r^2 < 4 l^2 where hypot is called) */
+    bool rough = above < INFINITY && r1_sq >= POINT_NORMAL && r2_sq >= POINT_NORMAL;
+    double serial1 = h1_sq > 0 ? (rough ? sqrt(r1_sq) : py_hypot(rx1, ry1)) / l * sqrt(h1_sq) / l : 0.0;
+    double serial2 = h2_sq > 0 ? (rough ? sqrt(r2_sq) : py_hypot(rx2, ry2)) / l * sqrt(h2_sq) / l : 0.0;
+    *margin = py_min(py_min(serial1, serial2), parallel);
+    if (rough && !(*margin * (1.0 - 1e-12) > above)) { /* it may be the smallest: the Python's bits */
+        serial1 = h1_sq > 0 ? py_hypot(rx1, ry1) / l * sqrt(h1_sq) / l : 0.0;
+        serial2 = h2_sq > 0 ? py_hypot(rx2, ry2) / l * sqrt(h2_sq) / l : 0.0;
+        *margin = py_min(py_min(serial1, serial2), parallel);
+    }
     double den1 = ax1 * uy1 - ay1 * ux1, den2 = ax2 * uy2 - ay2 * ux2;
     if (den1 == 0.0 || den2 == 0.0) {
         *q_dot = INFINITY;
@@ -126,10 +153,21 @@ static void point(double l, double d, double xe, double ye, double vx, double vy
     *q_dot = py_max(py_max(0.0, fabs((vx * ux1 + vy * uy1) / den1)), fabs((vx * ux2 + vy * uy2) / den2));
 }
 
+/* math.hypot(vx, vy) <= limit: decided by vx^2 + vy^2 where that is 1e-9 away from limit^2 (round-off
+ * cannot cross it; limit^2 normal), by CPython's hypot where it is not. */
+static bool within(double vx, double vy, double limit) {
+    if (limit > 1e-100 && limit < 1e100) {
+        double s = vx * vx + vy * vy, l2 = limit * limit;
+        if (s < l2 * (1.0 - 1e-9)) return true;
+        if (s > l2 * (1.0 + 1e-9)) return false;
+    }
+    return py_hypot(vx, vy) <= limit;
+}
+
 void schedule_margins(const Geometry *geometry, size_t n, const double *xe, const double *ye, double *out) {
     for (size_t i = 0; i < n; i++) {
         double q_dot;
-        point(geometry->l, geometry->d, xe[i], ye[i], 0.0, 0.0, out + i, &q_dot);
+        point(geometry->l, geometry->d, xe[i], ye[i], 0.0, 0.0, INFINITY, out + i, &q_dot);
     }
 }
 
@@ -140,10 +178,10 @@ static void keep_row(const Geometry *g, const Limits *limits, const double e[2],
                      double y, Kept *kept) {
     double edge = limits->board_half_width - limits->ball_edge;
     double margin, q_dot;
-    point(g->l, g->d, e[0], e[1], v[0], v[1], &margin, &q_dot);
+    point(g->l, g->d, e[0], e[1], v[0], v[1], kept->smallest, &margin, &q_dot);
     kept->smallest = py_min(kept->smallest, margin);
     kept->safe = kept->safe && fabs(x) <= edge && fabs(y) <= edge && q_dot <= limits->max_joint_speed &&
-                 py_hypot(v[0], v[1]) <= limits->max_board_speed;
+                 within(v[0], v[1], limits->max_board_speed);
 }
 
 /* keeps_limits' result from the rows kept. */
@@ -268,14 +306,17 @@ static int outbound(const Flight *f, const pycomplex c[4], double span, double n
         if (i >= SCHEDULE_MAX_ROWS) return too_long("outbound", err);
         double si = (double)i == nm1 ? span : (double)i * step + 0.0;
         double tau = f->tau0 + f->dir * si;
-        double x[4], y[4];
-        if (Modes_modal(f->out, c, f->dir * si, x, err)) return (int)err->kind;
-        if (take(sink, i, x, tau, err)) return (int)err->kind;
+        if (Modes_modal(f->out, c, f->dir * si, x_turn, err)) return (int)err->kind;
+        if (take(sink, i, x_turn, tau, err)) return (int)err->kind;
         *turn = i, *tau_turn = tau;
-        memcpy(x_turn, x, sizeof x);
         if (f->dir * tau > 0) {
-            if (Modes_at(f->back, x, -tau, y, err)) return (int)err->kind;
-            if (sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3]) <= f->threshold) break;
+            pycomplex c_back[4];
+            Modes_coordinates(f->back, x_turn, c_back);
+            if (!Modes_exceeds(f->back, c_back, -tau, f->threshold)) { /* (else certainly no turn here) */
+                double y[4];
+                if (Modes_modal(f->back, c_back, -tau, y, err)) return (int)err->kind;
+                if (sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3]) <= f->threshold) break;
+            }
         }
         if (si > limit || (double)i == nm1) break;
     }

@@ -59,11 +59,23 @@ typedef struct {
     pycomplex v[16];    /* V, rows */
     pycomplex vinv[16]; /* V^-1, rows */
     double v_norm;      /* |V| (Frobenius) */
+    double vinv_norm;   /* |V^-1| (Frobenius) */
     double gain;        /* |V| |V^-1| */
 } Modes;
 
 /* Modes(F): the errors of linalg.eig and linalg.inv. */
 int Modes_init(Modes *m, const double *F, ModelError *err);
+
+/* Whether |expm(F s) x| for the modal coordinates c is certainly above threshold, by a bound with no
+ * complex exponential: it is at least max_k |c_k| exp(Re(lam_k) s) / |V^-1| (each c_k exp(lam_k s)
+ * is a row of V^-1 times it). Claimed only with room for round-off (a factor 2, and modes with
+ * |V| |V^-1| <= SCHEDULE_EXCEEDS_GAIN: Modes_modal's round-off relative to the bound is about 1e-15
+ * times that) and where Modes_modal could not fail (exponents below SCHEDULE_EXCEEDS_EXP, where
+ * cmath.exp cannot overflow); false where unsure. predict's turn test skips the landing where it
+ * is claimed: the Python computes it there and finds it above (a shortcut that keeps the bits). */
+#define SCHEDULE_EXCEEDS_GAIN 1e8
+#define SCHEDULE_EXCEEDS_EXP 700.0
+bool Modes_exceeds(const Modes *m, const pycomplex c[4], double s, double threshold);
 
 /* Modes.coordinates(x): V^-1 x. */
 void Modes_coordinates(const Modes *m, const double x[4], pycomplex c[4]);

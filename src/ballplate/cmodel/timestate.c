@@ -141,10 +141,10 @@ static int predict(const TimeStateController *c, const Measurement *y, double h,
     double norm = loops_measured(y, q);
     PlantState s = {y->q1, y->q2, q3, y->xb, y->yb, q[0], q[1], q[2], q[3], 0.0, 0.0, 0.0, 0.0};
     const double *u = c->state.last_q_dot;
-    if (plant_step(pp, &c->plant_constants, &s, u[0], u[1], u[2], h, loops_is_rotation(norm), &s, err))
+    if (plant_step(pp, &c->plant_constants, &s, u[0], u[1], u[2], h, loops_is_rotation(norm), NULL, &s, err))
         return (int)err->kind;
     PlantOutputs o;
-    if (plant_outputs(pp, &s, &o, err)) return (int)err->kind;
+    if (plant_outputs(pp, &s, NULL, &o, err)) return (int)err->kind;
     *out = Measurement_of(&o, NULL, 0);
     return 0;
 }

@@ -87,8 +87,8 @@ class Modes:
         self.lam, self.v = linalg.eig(F)
         self.vinv = linalg.inv(self.v)
         # |expm(F s) x| <= gain max_k |exp(lam_k s)| |x| (Frobenius norms bound the 2-norms), for `reach`
-        self.v_norm = _frobenius(self.v)
-        self.gain = self.v_norm * _frobenius(self.vinv)
+        self.v_norm, self.vinv_norm = _frobenius(self.v), _frobenius(self.vinv)
+        self.gain = self.v_norm * self.vinv_norm
 
     def coordinates(self, x: Sequence[float]) -> list[complex]:
         """The modal coordinates V^-1 x of x."""
