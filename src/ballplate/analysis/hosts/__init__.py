@@ -10,6 +10,7 @@ bit for bit. Used by the tests (old-glibc root, small stacks, threads, valgrind)
 
 from __future__ import annotations
 
+import array
 import os
 import shutil
 import subprocess
@@ -120,9 +121,10 @@ def from_scenario(sc, fmus: Mapping[str, str | os.PathLike], dest: Path, record:
     return HostRun(units, starts, connections, tuple(record), sc.step, sc.stop_time)
 
 
-def read_records(path: Path) -> list[list[float]]:
-    """The rows cs_host wrote: t and the recorded values, exact (hex floats)."""
-    return [[float.fromhex(x) for x in line.split()] for line in path.read_text().splitlines()]
+def read_records(path: Path, width: int) -> list[list[float]]:
+    """The rows cs_host wrote, `width` doubles each (t and the recorded values), exact (machine order)."""
+    values = array.array("d", path.read_bytes())
+    return [list(values[k : k + width]) for k in range(0, len(values), width)]
 
 
 def run(
@@ -155,4 +157,4 @@ def run(
         if proc.returncode != 0:
             raise HostError(f"cs_host exited {proc.returncode}:\n{proc.stderr.strip()}")
         files = [Path(f"{out}.{k}") for k in range(threads)] if threads else [out]
-        return [read_records(f) for f in files], proc
+        return [read_records(f, 1 + len(plan.record)) for f in files], proc

@@ -12,8 +12,8 @@
  *           --set I r|i|b VR VALUE ...          a start value of instance I (its index, from 0)
  *           --connect I VR J VR ...             Real output VR of I to Real input VR of J
  *           --record I VR ...                   a Real variable written to FILE at every point
- * FILE gets one line per communication point: t and the recorded values as C99 hex floats (%a: the
- * exact bits); with --threads N, FILE.0 ... FILE.N-1, one whole run per thread, each with its own
+ * FILE gets one row per communication point: t and the recorded values, as doubles in the machine's
+ * byte order (the exact bits); with --threads N, FILE.0 ... FILE.N-1, one whole run per thread, each with its own
  * instances. --stack runs each run on a thread with that stack size. --cycles N first instantiates,
  * initialises, steps once and frees every instance N times (for valgrind). Exit status: 0 when every
  * call returned OK or Warning, 1 when a call failed (the call, the time and the status on stderr, the
@@ -51,6 +51,10 @@ typedef struct {
 typedef struct { int i; char type; fmi2ValueReference vr; double value; } Start;
 typedef struct { int from; fmi2ValueReference out; int to; fmi2ValueReference in; } Link;
 typedef struct { int i; fmi2ValueReference vr; } Record;
+typedef struct { /* the links from one instance to another, passed on in one get and one set */
+    int from, to, n;
+    fmi2ValueReference out[MAX_LINKS], in[MAX_LINKS];
+} Transfer;
 
 typedef struct {
     Fmu fmus[MAX_FMUS];
@@ -59,6 +63,8 @@ typedef struct {
     int n_starts;
     Link links[MAX_LINKS];
     int n_links;
+    Transfer transfers[MAX_FMUS * MAX_FMUS];
+    int n_transfers;
     Record records[MAX_LINKS];
     int n_records;
     double step, stop;
@@ -157,14 +163,27 @@ static void free_all(const Setup *s, fmi2Component *c) {
     }
 }
 
-/* pass the outputs of instance `from` (every instance for -1) on to the inputs they feed */
-static int pass_on(const Setup *s, fmi2Component *c, int from, double t) {
+/* the links grouped by (from, to) instance, in the order of their first link */
+static void group_links(Setup *s) {
     for (int k = 0; k < s->n_links; k++) {
         const Link *l = &s->links[k];
-        if (from >= 0 && l->from != from) continue;
-        double v;
-        if (check(s->fmus[l->from].get_real(c[l->from], &l->out, 1, &v), "fmi2GetReal", &s->fmus[l->from], t) ||
-            check(s->fmus[l->to].set_real(c[l->to], &l->in, 1, &v), "fmi2SetReal", &s->fmus[l->to], t))
+        int g = 0;
+        while (g < s->n_transfers && !(s->transfers[g].from == l->from && s->transfers[g].to == l->to)) g++;
+        Transfer *x = &s->transfers[g];
+        if (g == s->n_transfers) x->from = l->from, x->to = l->to, x->n = 0, s->n_transfers++;
+        x->out[x->n] = l->out, x->in[x->n] = l->in, x->n++;
+    }
+}
+
+/* pass the outputs of instance `from` (every instance for -1) on to the inputs they feed */
+static int pass_on(const Setup *s, fmi2Component *c, int from, double t) {
+    for (int k = 0; k < s->n_transfers; k++) {
+        const Transfer *x = &s->transfers[k];
+        if (from >= 0 && x->from != from) continue;
+        double v[MAX_LINKS];
+        if (check(s->fmus[x->from].get_real(c[x->from], x->out, (size_t)x->n, v), "fmi2GetReal", &s->fmus[x->from],
+                  t) ||
+            check(s->fmus[x->to].set_real(c[x->to], x->in, (size_t)x->n, v), "fmi2SetReal", &s->fmus[x->to], t))
             return 1;
     }
     return 0;
@@ -172,21 +191,20 @@ static int pass_on(const Setup *s, fmi2Component *c, int from, double t) {
 
 static int record(const Setup *s, fmi2Component *c, double t, FILE *out) {
     if (!out) return 0;
-    fprintf(out, "%a", t);
+    double row[MAX_LINKS + 1] = {t};
     for (int k = 0; k < s->n_records; k++) {
-        double v;
         const Record *r = &s->records[k];
-        if (check(s->fmus[r->i].get_real(c[r->i], &r->vr, 1, &v), "fmi2GetReal", &s->fmus[r->i], t)) return 1;
-        fprintf(out, " %a", v);
+        if (check(s->fmus[r->i].get_real(c[r->i], &r->vr, 1, &row[k + 1]), "fmi2GetReal", &s->fmus[r->i], t))
+            return 1;
     }
-    fputc('\n', out);
+    fwrite(row, sizeof row[0], (size_t)s->n_records + 1, out);
     return 0;
 }
 
 /* one whole run: start, the initial outputs, the steps, free */
 static int simulate(const Setup *s, const char *path) {
     fmi2Component c[MAX_FMUS] = {0};
-    FILE *out = path ? fopen(path, "w") : NULL;
+    FILE *out = path ? fopen(path, "wb") : NULL;
     if (path && !out) {
         fprintf(stderr, "cs_host: cannot write %s\n", path);
         return 1;
@@ -305,6 +323,7 @@ int main(int argc, char **argv) {
     static Setup s; /* big; main's own, not shared between runs */
     s.step = 1e-3, s.stop = 1.0;
     parse(&s, argc, argv);
+    group_links(&s);
     for (int i = 0; i < s.n_fmus; i++) load(&s.fmus[i]);
     if (s.cycles && cycles(&s)) return 1;
     int status = run_all(&s);
