@@ -10,6 +10,7 @@ against (bench.py).
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -131,6 +132,7 @@ def floor_us(fmus: dict[str, Path], n_steps: int, h: float = 1e-3) -> float:
         for fmu in insts:
             fmu.terminate()
             fmu.freeInstance()
+        shutil.rmtree(tmp, ignore_errors=True)  # the extracted FMUs (a loaded library needs no file)
 
 
 def _raw_calls(fmu_file: Path, role: str, tmp: str, insts: list) -> tuple:
