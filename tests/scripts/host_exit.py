@@ -16,7 +16,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for help
 def fmpy_host(fmu):
     from fmpy import simulate_fmu
 
-    start = {"q1_dot": 0.1} if "Plant" in Path(fmu).name else {}
+    # the plant moving; the controller on the paper's turn rule, which plans nothing (the exit is what
+    # is tested, and a plan costs 0.4 s, 20 s under valgrind)
+    start = {"q1_dot": 0.1} if "Plant" in Path(fmu).name else {"turn_rule": 0}
     simulate_fmu(fmu, stop_time=0.02, output_interval=1e-3, start_values=start)
 
 
