@@ -159,6 +159,15 @@ def test_bench_prints_every_figure_with_its_ratio(fmus):
     assert "x that floor (target <= 1.3)" in out and "x faster (target >= 5), the same rows" in out
 
 
+def test_bench_native_prints_the_native_kinds_lines_alone(fmus):
+    build_dir = Path(fmus["BallPlatePlant"]).parent
+    proc = ballplate("bench", "--native", "--repeats", "1", "--steps", "5", "--no-callgrind", "--build-dir", str(build_dir))
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "7. native FMUs: build" in out and "x that floor (target <= 1.3)" in out
+    assert "1. floor" not in out and "4. co-simulation" not in out and "x faster" not in out
+
+
 def test_validate_reports_no_problem_for_the_fmus_and_the_ssp(fmus):
     build_dir = Path(fmus["BallPlatePlant"]).parent
     proc = ballplate("validate", "--build-dir", str(build_dir))

@@ -256,6 +256,7 @@ CASES = {
             "--no-plot": FLAG,
             "--callgrind-pythonfmu": FLAG,
             "--no-callgrind": FLAG,
+            "--native": FLAG,
             "--native-sweep": RANGE,
             "--sweep-runs": RANGE,
             "--build-dir": OUT_FOLDERS,

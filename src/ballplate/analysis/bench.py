@@ -198,6 +198,16 @@ def run(
     return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures, **native}
 
 
+def run_native(
+    build_dir: Path, repeats: int = 5, n_steps: int = 10000, out=print, callgrind: bool = True
+) -> dict[str, float]:
+    """The native kind's lines alone (bench_native: 7, its build and instruction counts; 8, our master
+    on it against its floor), without the pythonfmu kind's (1 to 6) and the sweep of both (9)."""
+    out(f"machine: {machine()}")
+    out(f"medians of {repeats} runs of {n_steps} steps (h = 1 ms, active part of the paper case)")
+    return bench_native.report(build_dir, False, out, repeats, n_steps, sweep_runs=0, callgrind=callgrind)
+
+
 def _measure(
     build_dir: Path, repeats: int, n_steps: int, cold: int, plot: bool
 ) -> tuple[dict[str, list[float]], list[dict[str, float]], dict[str, dict], dict[str, float | None]]:

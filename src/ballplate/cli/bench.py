@@ -23,6 +23,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.sweep_runs:  # (the sweep builds the FMUs when stale)
         sweep_memory(Path(args.build_dir), runs=args.sweep_runs, every=max(1, args.sweep_runs // 10))
         return OK
+    if args.native:
+        from ..analysis.bench import run_native
+
+        run_native(Path(args.build_dir), repeats=args.repeats, n_steps=args.steps, callgrind=not args.no_callgrind)
+        return OK
     run(
         Path(args.build_dir),
         repeats=args.repeats,
@@ -78,6 +83,12 @@ def _add_bench(sub) -> None:
         default=6,
         metavar="N",
         help="robustness runs timed with each kind, one after another (line 9; default 6; 0: none)",
+    )
+    p.add_argument(
+        "--native",
+        action="store_true",
+        help="only the native kind: its build, its instruction counts and our master on it against its "
+        "floor (lines 7 and 8; seconds, not minutes)",
     )
     p.add_argument(
         "--callgrind-pythonfmu",
