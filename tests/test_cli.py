@@ -161,7 +161,9 @@ def test_bench_prints_every_figure_with_its_ratio(fmus):
 
 def test_bench_native_prints_the_native_kinds_lines_alone(fmus):
     build_dir = Path(fmus["BallPlatePlant"]).parent
-    proc = ballplate("bench", "--native", "--repeats", "1", "--steps", "5", "--no-callgrind", "--build-dir", str(build_dir))
+    proc = ballplate(
+        "bench", "--native", "--repeats", "1", "--steps", "5", "--no-callgrind", "--build-dir", str(build_dir)
+    )
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert "7. native FMUs: build" in out and "x that floor (target <= 1.3)" in out

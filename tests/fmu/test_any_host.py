@@ -104,7 +104,9 @@ def test_the_checker_runs_each_fmu_alone_with_its_defaults_in_a_bare_environment
 @pytest.mark.parametrize("model", MODELS)
 def test_ten_fresh_checker_processes_of_each_fmu_all_exit_0(pythonfmu_fmus, model, tmp_path):
     codes = [
-        checker("-h", "1e-3", "-s", "0.1", "-l", "3", "-o", "out.csv", pythonfmu_fmus[model], cwd=tmp_path)[0].returncode
+        checker("-h", "1e-3", "-s", "0.1", "-l", "3", "-o", "out.csv", pythonfmu_fmus[model], cwd=tmp_path)[
+            0
+        ].returncode
         for _ in range(10)
     ]
     assert codes == [0] * 10
