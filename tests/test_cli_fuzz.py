@@ -532,7 +532,8 @@ ALLOWED = {
         (["sweep-plot", "{results}", "--out", "sp.svg", "--map", "plant.xb0,plant.yb0"], 0),
         (["sweep-plot", "{results}", "--out", "sp2.png"], 1),
     ],  # one run: nothing swept to map
-    "compare at its lower bounds": [(["compare", "--starts", "1", "--workers", "1", "--out", "c"], 0)],
+    # compare at its lower bounds (--starts 1 --workers 1): tests/analysis/test_compare.py's command-line
+    # test runs at them (a compare costs half a minute)
     "compare --quick with --starts": [(["compare", "--quick", "--starts", "5"], 2)],
     # bench's other lower bounds (--repeats 1, --steps 5): tests/test_cli.py's bench test runs at them (a
     # bench costs a minute: its builds)

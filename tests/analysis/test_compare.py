@@ -21,12 +21,12 @@ def test_a_refused_run_is_an_outcome_with_its_message():
     assert not out.converged and "out of reach" in out.error
 
 
-def test_compare_from_the_command_line(tmp_path):
+def test_compare_from_the_command_line_at_its_lower_bounds(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "ballplate", "compare", "--starts", "2", "--out", str(tmp_path)],
+        [sys.executable, "-m", "ballplate", "compare", "--starts", "1", "--workers", "1", "--out", str(tmp_path)],
         capture_output=True,
         text=True,
         timeout=600,
     )
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
     assert "| scheduled |" in proc.stdout and (tmp_path / "compare.png").is_file()

@@ -179,9 +179,10 @@ def test_the_loader_says_through_the_logger_which_python_it_started(c_host, extr
 
 @needs_valgrind
 def test_the_c_host_has_no_invalid_access_in_the_fmu_binaries(c_host, extracted):
+    # the controller on the paper's turn rule, which plans nothing (a plan is 20 s under valgrind)
     proc, bad = fmu_binary_errors(
         [str(c_host), str(extracted["BallPlatePlant"]), str(extracted["TimeStateController"]), "0.02", "0.001", "10"],
-        env=bare_env(),
+        env={**bare_env(), "C_HOST_TURN_RULE": "0"},
     )
     assert proc.returncode == 0 and "done" in proc.stdout, proc.stdout[-2000:] + proc.stderr[-3000:]
     assert bad == [], bad[0]

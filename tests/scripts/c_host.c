@@ -10,6 +10,8 @@
  * instantiation failed (the FMU logs why), 1 when another call did not return fmi2OK.
  * With C_HOST_STACK_KIB set, everything runs on a thread with a stack of that many KiB (as JVM
  * hosts, musl and thread pools give), not on the main thread.
+ * With C_HOST_TURN_RULE=N, the controller (the FMU with a turn_rule) starts with turn_rule N (0 plans
+ * nothing: cheap under valgrind).
  * With C_HOST_DELETE_PLANT set, after the first run the plant is freed, closed and its folder
  * deleted (as hosts do with temporary folders) while the controller steps on alone, MORE_STEPS
  * steps, half of them in a new instance; it prints "alone steps M" instead of reopening.
@@ -31,6 +33,7 @@ typedef struct {
     fmi2TerminateTYPE *terminate;
     fmi2GetRealTYPE *get_real;
     fmi2SetRealTYPE *set_real;
+    fmi2SetIntegerTYPE *set_integer;
     fmi2GetBooleanTYPE *get_boolean;
     fmi2DoStepTYPE *do_step;
     fmi2FreeInstanceTYPE *free_instance;
@@ -59,6 +62,7 @@ static void load(fmu_t *fmu, const char *model) {
     fmu->terminate = symbol(fmu->lib, "fmi2Terminate");
     fmu->get_real = symbol(fmu->lib, "fmi2GetReal");
     fmu->set_real = symbol(fmu->lib, "fmi2SetReal");
+    fmu->set_integer = symbol(fmu->lib, "fmi2SetInteger");
     fmu->get_boolean = symbol(fmu->lib, "fmi2GetBoolean");
     fmu->do_step = symbol(fmu->lib, "fmi2DoStep");
     fmu->free_instance = symbol(fmu->lib, "fmi2FreeInstance");
@@ -71,7 +75,14 @@ static int start(fmu_t *fmu, const char *name) {
     snprintf(resources, sizeof resources, "file://%s/resources", fmu->dir);
     fmu->c = fmu->instantiate(name, fmi2CoSimulation, fmu->token, resources, &callbacks, fmi2False, fmi2True);
     check_instance(fmu, name);
-    return fmu->setup(fmu->c, fmi2False, 0.0, 0.0, fmi2False, 0.0) | fmu->enter(fmu->c) | fmu->exit_init(fmu->c);
+    int status = fmu->setup(fmu->c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    const char *rule = getenv("C_HOST_TURN_RULE");
+    if (rule && rule[0] && strstr(fmu->xml, "<ScalarVariable name=\"turn_rule\"")) {
+        const unsigned ref = vr(fmu, "turn_rule");
+        const int value = atoi(rule);
+        status |= fmu->set_integer(fmu->c, &ref, 1, &value);
+    }
+    return status | fmu->enter(fmu->c) | fmu->exit_init(fmu->c);
 }
 
 static int get_reals(fmu_t *fmu, const unsigned refs[], size_t n, double values[]) {
