@@ -184,8 +184,7 @@ def run(
     samples, colds, builds, instantiation = _measure(build_dir, repeats, n_steps, cold, plot)
     med = {k: statistics.median(v) for k, v in samples.items()}
     cold_med = {k: statistics.median(c[k] for c in colds) for k in colds[0]} if colds else {}
-    out(f"machine: {machine()}")
-    out(f"medians of {repeats} runs of {n_steps} steps (h = 1 ms, active part of the paper case)")
+    _header(out, repeats, n_steps)
     rows = _step_rows(med)
     width = max(len(r[0]) for r in rows)
     for name, value, ratio in rows:
@@ -198,13 +197,18 @@ def run(
     return {**med, **{f"cold_{k}": v for k, v in cold_med.items()}, **figures, **native}
 
 
+def _header(out, repeats: int, n_steps: int) -> None:
+    """The machine and what the medians are of: the first lines of `run` and `run_native`."""
+    out(f"machine: {machine()}")
+    out(f"medians of {repeats} runs of {n_steps} steps (h = 1 ms, active part of the paper case)")
+
+
 def run_native(
     build_dir: Path, repeats: int = 5, n_steps: int = 10000, out=print, callgrind: bool = True
 ) -> dict[str, float]:
     """The native kind's lines alone (bench_native: 7, its build and instruction counts; 8, our master
     on it against its floor), without the pythonfmu kind's (1 to 6) and the sweep of both (9)."""
-    out(f"machine: {machine()}")
-    out(f"medians of {repeats} runs of {n_steps} steps (h = 1 ms, active part of the paper case)")
+    _header(out, repeats, n_steps)
     return bench_native.report(build_dir, False, out, repeats, n_steps, sweep_runs=0, callgrind=callgrind)
 
 

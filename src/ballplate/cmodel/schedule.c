@@ -115,6 +115,12 @@ double Path_tau_turn(const Path *path) { return path->tau[path->turn]; }
 
 #define POINT_NORMAL 1e-290 /* m^2: r^2 at least this is a normal number far from the subnormals */
 
+/* _point's serial measure of one arm, r / l * sqrt(h^2) / l (0 where h^2 <= 0), with r = math.hypot(rx,
+ * ry), or sqrt(r^2) where `rough` */
+static double serial(double rx, double ry, double r_sq, double h_sq, double l, bool rough) {
+    return h_sq > 0 ? (rough ? sqrt(r_sq) : py_hypot(rx, ry)) / l * sqrt(h_sq) / l : 0.0;
+}
+
 /* schedule._point: the smallest singularity measure at E = (xe, ye) (margin) and the largest joint
  * speed that moves E at (vx, vy) (q_dot). l > 0 (Geometry's range), so no division raises.
  * The margin is the Python's bits, or, where it is certainly above `above` (so that min(above,
@@ -137,14 +143,11 @@ static void point(double l, double d, double xe, double ye, double vx, double vy
     double parallel = fabs(ux1 / l * (uy2 / l) - uy1 / l * (ux2 / l));
     /* (r^2 normal: its sqrt is within 2 ulps of hypot's r; h^2 > 0 < r^2 < 4 l^2 where hypot is called) */
     bool rough = above < INFINITY && r1_sq >= POINT_NORMAL && r2_sq >= POINT_NORMAL;
-    double serial1 = h1_sq > 0 ? (rough ? sqrt(r1_sq) : py_hypot(rx1, ry1)) / l * sqrt(h1_sq) / l : 0.0;
-    double serial2 = h2_sq > 0 ? (rough ? sqrt(r2_sq) : py_hypot(rx2, ry2)) / l * sqrt(h2_sq) / l : 0.0;
-    *margin = py_min(py_min(serial1, serial2), parallel);
-    if (rough && !(*margin * (1.0 - 1e-12) > above)) { /* it may be the smallest: the Python's bits */
-        serial1 = h1_sq > 0 ? py_hypot(rx1, ry1) / l * sqrt(h1_sq) / l : 0.0;
-        serial2 = h2_sq > 0 ? py_hypot(rx2, ry2) / l * sqrt(h2_sq) / l : 0.0;
-        *margin = py_min(py_min(serial1, serial2), parallel);
-    }
+    *margin = py_min(py_min(serial(rx1, ry1, r1_sq, h1_sq, l, rough), serial(rx2, ry2, r2_sq, h2_sq, l, rough)),
+                     parallel);
+    if (rough && !(*margin * (1.0 - 1e-12) > above)) /* it may be the smallest: the Python's bits */
+        *margin = py_min(py_min(serial(rx1, ry1, r1_sq, h1_sq, l, false), serial(rx2, ry2, r2_sq, h2_sq, l, false)),
+                         parallel);
     double den1 = ax1 * uy1 - ay1 * ux1, den2 = ax2 * uy2 - ay2 * ux2;
     if (den1 == 0.0 || den2 == 0.0) {
         *q_dot = INFINITY;
