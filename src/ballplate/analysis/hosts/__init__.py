@@ -29,17 +29,19 @@ class HostError(RuntimeError):
 
 
 def compile_host(dest: str | os.PathLike, target: str | None = None) -> Path:
-    """cs_host compiled into dest (an executable; glibc 2.17's symbols by default)."""
+    """cs_host compiled into dest (an executable; glibc 2.17's symbols by default; a Windows target's
+    .exe loads FMUs' binaries/win64/*.dll)."""
     from ...fmu import toolchain
     from ...fmu.native import FMI_HEADERS
 
     kw = {} if target is None else {"target": target}
+    windows = target is not None and "windows" in target
     return toolchain.compile_c(
         [HOST_SOURCE],
         Path(dest),
         shared=False,
         include_dirs=[FMI_HEADERS],
-        libs=["-ldl", "-lpthread"],
+        libs=[] if windows else ["-ldl", "-lpthread"],
         warnings_as_errors=True,
         **kw,
     )

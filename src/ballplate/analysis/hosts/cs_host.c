@@ -20,19 +20,68 @@
  * FMU's own log before it), 2 on a usage or load error.
  */
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi2Functions.h" /* the FMI standard's (fmu/native/vendor/fmi/) */
 
+/* What differs between the systems: loading a library (dlopen or LoadLibrary), the binaries'
+ * folder and suffix, the resource URI of a folder, and threads (POSIX or Windows). */
+#ifdef _WIN32
+#include <windows.h>
+typedef HMODULE Library;
+#define BINARY "%s/binaries/win64/%s.dll"
+static Library open_library(const char *path) { return LoadLibraryA(path); }
+static void *library_symbol(Library lib, const char *name) { return (void *)GetProcAddress(lib, name); }
+static void close_library(Library lib) { FreeLibrary(lib); }
+static const char *library_error(void) {
+    static char text[64]; /* (a load error is reported once, before any thread starts) */
+    snprintf(text, sizeof text, "Windows error %lu", (unsigned long)GetLastError());
+    return text;
+}
+typedef HANDLE Thread;
+typedef struct { void *(*run)(void *); void *arg; } ThreadStart;
+static DWORD WINAPI thread_main(LPVOID p) {
+    ThreadStart *t = p;
+    t->run(t->arg);
+    return 0;
+}
+static int start_thread(Thread *t, ThreadStart *start, size_t stack) {
+    *t = CreateThread(NULL, stack, thread_main, start, stack ? STACK_SIZE_PARAM_IS_A_RESERVATION : 0, NULL);
+    return *t == NULL;
+}
+static void join_thread(Thread t) {
+    WaitForSingleObject(t, INFINITE);
+    CloseHandle(t);
+}
+#else
+#include <dlfcn.h>
+#include <pthread.h>
+typedef void *Library;
+#define BINARY "%s/binaries/linux64/%s.so"
+static Library open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static void *library_symbol(Library lib, const char *name) { return dlsym(lib, name); }
+static void close_library(Library lib) { dlclose(lib); }
+static const char *library_error(void) { return dlerror(); }
+typedef pthread_t Thread;
+typedef struct { void *(*run)(void *); void *arg; } ThreadStart;
+static int start_thread(Thread *t, ThreadStart *start, size_t stack) {
+    pthread_attr_t attr;
+    pthread_attr_init(&attr);
+    int bad = stack && pthread_attr_setstacksize(&attr, stack) != 0;
+    bad = bad || pthread_create(t, &attr, start->run, start->arg) != 0;
+    pthread_attr_destroy(&attr);
+    return bad;
+}
+static void join_thread(Thread t) { pthread_join(t, NULL); }
+#endif
+
 #define MAX_FMUS 8
 #define MAX_LINKS 128
 
 typedef struct {
-    void *lib;
+    Library lib;
     const char *dir, *model, *guid, *name; /* name: the instance's */
     char resources[4200];
     fmi2InstantiateTYPE *instantiate;
@@ -87,8 +136,8 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
 
 static const fmi2CallbackFunctions CALLBACKS = {logger, calloc, free, NULL, NULL};
 
-static void *symbol(void *lib, const char *model, const char *name) {
-    void *f = dlsym(lib, name);
+static void *symbol(Library lib, const char *model, const char *name) {
+    void *f = library_symbol(lib, name);
     if (!f) {
         fprintf(stderr, "cs_host: %s has no symbol %s\n", model, name);
         exit(2);
@@ -98,13 +147,16 @@ static void *symbol(void *lib, const char *model, const char *name) {
 
 static void load(Fmu *f) {
     char path[4200];
-    snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", f->dir, f->model);
-    f->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    snprintf(path, sizeof path, BINARY, f->dir, f->model);
+    f->lib = open_library(path);
     if (!f->lib) {
-        fprintf(stderr, "cs_host: cannot load %s: %s\n", path, dlerror());
+        fprintf(stderr, "cs_host: cannot load %s: %s\n", path, library_error());
         exit(2);
     }
-    snprintf(f->resources, sizeof f->resources, "file://%s/resources", f->dir);
+    /* file:///C:/dir/resources on Windows (a drive letter after the third slash), file:///dir/... else */
+    snprintf(f->resources, sizeof f->resources, "file://%s%s/resources", f->dir[0] == '/' ? "" : "/", f->dir);
+    for (char *c = f->resources; *c; c++)
+        if (*c == '\\') *c = '/';
     f->instantiate = (fmi2InstantiateTYPE *)symbol(f->lib, f->model, "fmi2Instantiate");
     f->free_instance = (fmi2FreeInstanceTYPE *)symbol(f->lib, f->model, "fmi2FreeInstance");
     f->setup_experiment = (fmi2SetupExperimentTYPE *)symbol(f->lib, f->model, "fmi2SetupExperiment");
@@ -250,31 +302,26 @@ static int run_all(const Setup *s) {
     int n = s->threads > 0 ? s->threads : 1;
     Run runs[64];
     char names[64][4200];
-    pthread_t ids[64];
+    Thread ids[64];
+    ThreadStart starts[64];
     for (int k = 0; k < n; k++) {
         runs[k].setup = s;
         runs[k].status = 0;
         if (s->out && s->threads > 0) snprintf(names[k], sizeof names[k], "%s.%d", s->out, k);
         runs[k].out = s->out ? (s->threads > 0 ? names[k] : s->out) : NULL;
+        starts[k] = (ThreadStart){run_thread, &runs[k]};
     }
     if (s->threads == 0 && s->stack == 0) return simulate(s, runs[0].out);
-    pthread_attr_t attr;
-    pthread_attr_init(&attr);
-    if (s->stack && pthread_attr_setstacksize(&attr, s->stack) != 0) {
-        fprintf(stderr, "cs_host: stack size %zu refused\n", s->stack);
-        return 2;
-    }
     int bad = 0;
     for (int k = 0; k < n; k++)
-        if (pthread_create(&ids[k], &attr, run_thread, &runs[k]) != 0) {
-            fprintf(stderr, "cs_host: cannot start thread %d\n", k);
+        if (start_thread(&ids[k], &starts[k], s->stack)) {
+            fprintf(stderr, "cs_host: cannot start thread %d (stack size %llu)\n", k, (unsigned long long)s->stack);
             return 2;
         }
     for (int k = 0; k < n; k++) {
-        pthread_join(ids[k], NULL);
+        join_thread(ids[k]);
         bad |= runs[k].status;
     }
-    pthread_attr_destroy(&attr);
     return bad;
 }
 
@@ -327,6 +374,6 @@ int main(int argc, char **argv) {
     for (int i = 0; i < s.n_fmus; i++) load(&s.fmus[i]);
     if (s.cycles && cycles(&s)) return 1;
     int status = run_all(&s);
-    for (int i = 0; i < s.n_fmus; i++) dlclose(s.fmus[i].lib);
+    for (int i = 0; i < s.n_fmus; i++) close_library(s.fmus[i].lib);
     return status;
 }
