@@ -18,7 +18,7 @@ import pytest
 
 from ballplate.analysis import builtin, hosts
 from ballplate.cosim import scenario
-from ballplate.fmu import cbuild, toolchain
+from ballplate.fmu import toolchain
 from ballplate.model.reference import time_to
 from helpers.oldroot import debian11_root, glibc_of
 
@@ -46,10 +46,9 @@ def test_the_pythonfmu_kind_is_refused_in_the_root_with_the_glibc_it_needs(root,
 
 
 @pytest.fixture(scope="module")
-def natives(fmus, c_toolchain) -> dict[str, Path]:
-    """The session's native FMUs, the plant and the controller (built beside its pythonfmu FMUs; reused
-    when up to date)."""
-    return cbuild.build_natives(Path(fmus["BallPlatePlant"]).parent)
+def natives(native_fmus) -> dict[str, Path]:
+    """The session's native FMUs, the plant and the controller."""
+    return {model: Path(path) for model, path in native_fmus.items()}
 
 
 @pytest.fixture(scope="module")

@@ -4,6 +4,7 @@ its generationTool and guid, the files of a native FMU and no others, a guid its
 import dataclasses
 import re
 import zipfile
+from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
@@ -43,16 +44,36 @@ def test_the_model_description_differs_from_the_pythonfmu_one_only_in_generation
     )
 
 
-def test_the_fmu_holds_its_description_dependencies_and_one_linux64_binary(plants):
+def test_the_fmu_holds_its_description_dependencies_and_one_binary_per_platform(plants):
     with zipfile.ZipFile(plants["native"]) as z:
         names = sorted(z.namelist())
         dependencies = z.read("documentation/externalDependencies.txt").decode()
     assert names == [
+        "binaries/aarch64-linux/BallPlatePlant.so",
         "binaries/linux64/BallPlatePlant.so",
+        "binaries/win64/BallPlatePlant.dll",
         "documentation/externalDependencies.txt",
         "modelDescription.xml",
     ]
-    assert "libc.so.6 and libm.so.6" in dependencies and "No Python" in dependencies
+    assert "No Python" in dependencies
+    for line in ("binaries/linux64: x86_64 Linux, glibc 2.17", "binaries/aarch64-linux: 64-bit ARM Linux, glibc 2.17"):
+        assert line in dependencies and "libc.so.6 and libm.so.6" in dependencies
+    assert "binaries/win64: 64-bit Windows: KERNEL32.dll and the Universal C Runtime" in dependencies
+
+
+def test_a_system_compiler_builds_for_linux64_alone_and_zig_for_every_platform():
+    from ballplate.fmu import platforms
+
+    assert platforms.buildable(toolchain.Toolchain(("gcc",), zig=False)) == ("linux64",)
+    assert platforms.buildable(toolchain.Toolchain(("zig", "cc"), zig=True)) == ("linux64", "win64", "aarch64-linux")
+
+
+def test_a_platform_that_is_none_is_one_clear_error(plants, tmp_path):
+    message = r"platform darwin64: must be one of linux64, win64, aarch64-linux"
+    with pytest.raises(cbuild.NativeBuildError, match=message):
+        cbuild.build_native(
+            "BallPlatePlant", Path(plants["pythonfmu"]).parent, out=tmp_path / "x.fmu", platform_names=["darwin64"]
+        )
 
 
 def test_the_build_tells_the_native_kind_from_the_pythonfmu_kinds(plants):

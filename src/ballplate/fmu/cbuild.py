@@ -4,7 +4,8 @@
 A native FMU is the pythonfmu FMU's twin: the same model description (every variable's name, value
 reference, causality, variability, initial, start, unit and description, the units, the log
 categories, the model structure), but for its generationTool and guid (FMI 3.0: instantiationToken),
-and a binary `binaries/linux64/MODEL.so` (FMI 3.0: `binaries/x86_64-linux/`) linked from
+and one binary per platform (platforms.py: `binaries/linux64/MODEL.so`, `binaries/win64/MODEL.dll`,
+`binaries/aarch64-linux/MODEL.so`; FMI 3.0: x86_64-linux, x86_64-windows, aarch64-linux), each linked from
 - the core: `fmi2.c` (the FMI 2.0 functions) or `fmi3.c` (FMI 3.0; the functions it does not support
   answered as the pythonfmu3 kind's loader answers them, fmu/native/fmi3_unsupported.h) over `fmu.c`
   (fmu.h: modes, variables, messages, states);
@@ -14,9 +15,11 @@ and a binary `binaries/linux64/MODEL.so` (FMI 3.0: `binaries/x86_64-linux/`) lin
 - the C model files the adapter needs: every `name.c` beside a `"name.h"` that the adapter
   includes, directly or through those headers and sources (so an adapter is one file: what it
   includes decides what is linked).
-The standard's headers are fmu/native/vendor/fmi's. The compiler is toolchain.py's (zig cc for
-x86_64-linux-gnu.2.17), so the binary needs libc and libm of glibc 2.17 or newer, and nothing else
-(toolchain.audit checks it; documentation/externalDependencies.txt says so).
+The standard's headers are fmu/native/vendor/fmi's. The compiler is toolchain.py's (zig cc, with each
+platform's target), so a Linux binary needs libc and libm of glibc 2.17 or newer, a Windows one KERNEL32
+and the Universal C Runtime, and nothing else (platforms.audit checks each;
+documentation/externalDependencies.txt says so). zig builds its MinGW C library the first time it links
+for Windows on a machine (minutes; then it is in zig's cache): the build says so when it will.
 
 The pythonfmu FMU of the same FMI version is built first if missing or stale (build.build_fmus into
 the same build folder, FMI 3.0 into its fmi3/): its model description is the native one's source.
@@ -33,22 +36,29 @@ import tempfile
 import time
 import uuid
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
 
-from . import build, ctables, native, toolchain
+from . import build, ctables, native, platforms, toolchain
 
 FOLDER = "native"  # under the build folder: BUILD_DIR/native/MODEL.fmu, FMI 3.0 BUILD_DIR/native/fmi3/MODEL.fmu
 ADAPTERS = {"BallPlatePlant": "plant_fmu.c", "TimeStateController": "timestate_fmu.c"}  # model -> its C adapter
 CORE = {2: ("fmi2.c", "fmu.c"), 3: ("fmi3.c", "fmu.c")}  # by FMI version
 SHARED_HEADERS = {2: (), 3: ("fmi3_unsupported.h",)}  # of fmu/native/, shared with the pythonfmu kind's loader
 GENERATION_TOOL = "ballplate native (C model, FMI {fmi}.0 core in C)"
-PLATFORM = {2: "linux64", 3: "x86_64-linux"}
+PLATFORM = {2: "linux64", 3: "x86_64-linux"}  # the folder of this machine's kind of binary (x86_64 Linux)
 TOKEN = {2: "guid", 3: "instantiationToken"}  # the model description's attribute that identifies the FMU
 DEPENDENCIES = (
-    "This FMU is native: its binary (binaries/{platform}/{model}.so) is the model in C and needs only the C library "
-    "of x86_64 Linux, glibc 2.17 or newer: libc.so.6 and libm.so.6 (symbol versions up to GLIBC_{glibc}). "
-    "No Python, no C++ runtime, nothing else.\nBinaries: binaries/{platform} only.\n"
+    "This FMU is native: each of its binaries is the model in C and needs only the C library of its platform. "
+    "No Python, no C++ runtime, nothing else.\n"
 )
+NEEDS = {  # what a binary needs, by platform (platforms.audit checks it); {glibc}: the newest symbol version
+    "linux64": "x86_64 Linux, glibc 2.17 or newer: libc.so.6 and libm.so.6 (symbol versions up to GLIBC_{glibc})",
+    "win64": "64-bit Windows: KERNEL32.dll and the Universal C Runtime (api-ms-win-crt-*.dll, part of Windows 10 "
+    "and later, an update on Windows 7 and 8.1)",
+    "aarch64-linux": "64-bit ARM Linux, glibc 2.17 or newer: libc.so.6 and libm.so.6 (symbol versions up to "
+    "GLIBC_{glibc}); FMI 2.0 names no ARM platform, so its folder is FMI 3.0's name",
+}
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.MULTILINE)
 
 
@@ -99,12 +109,12 @@ def native_description(python_xml: bytes, guid: str, fmi: int = 2) -> bytes:
     return text.encode("utf-8")
 
 
-def _guid(python_xml: bytes, files: list[Path], tc: toolchain.Toolchain) -> str:
+def _guid(python_xml: bytes, files: list[Path], tc: toolchain.Toolchain, targets: list[str]) -> str:
     h = hashlib.sha256(re.sub(rb'\b(guid|instantiationToken|generationDateAndTime)="[^"]*"', b"", python_xml))
     for path in files:
         h.update(path.name.encode())
         h.update(path.read_bytes())
-    h.update(" ".join([*tc.command[1:], *toolchain.FLAGS, toolchain.LINUX_X86_64]).encode())
+    h.update(" ".join([*tc.command[1:], *toolchain.FLAGS, *targets]).encode())
     h.update(Path(__file__).read_bytes())
     return str(uuid.UUID(bytes=h.digest()[:16], version=4))
 
@@ -139,11 +149,14 @@ def build_native(
     fmi: int = 2,
     adapter: Path | None = None,
     out: Path | None = None,
+    platform_names: Sequence[str] | None = None,
 ) -> Path:
     """Build the native FMU of `model` and FMI version `fmi` (2 or 3) into BUILD_DIR/native/MODEL.fmu
-    (FMI 3.0: BUILD_DIR/native/fmi3/MODEL.fmu); its path. NativeBuildError if it cannot be built (one
-    line: what is missing, or the compiler's output). `adapter` and `out`: another C adapter over the
-    same variables (the bench's pass-through one, analysis/passthrough_fmu.c) and where its FMU goes."""
+    (FMI 3.0: BUILD_DIR/native/fmi3/MODEL.fmu), with a binary for each of `platform_names`
+    (platforms.PLATFORMS; None: all of them with zig cc, this machine's alone with $BALLPLATE_CC); its
+    path. NativeBuildError if it cannot be built (one line: what is missing, or the compiler's output).
+    `adapter` and `out`: another C adapter over the same variables (the bench's pass-through one,
+    analysis/passthrough_fmu.c) and where its FMU goes."""
     build_dir = Path(build_dir)
     if fmi not in CORE:
         raise NativeBuildError(f"FMI version {fmi!r}: must be one of {sorted(CORE)}")
@@ -151,7 +164,8 @@ def build_native(
         raise NativeBuildError(f"{model}: no C adapter cmodel/{ADAPTERS.get(model, '?')} yet")
     try:
         tc = toolchain.find_toolchain()
-    except toolchain.ToolchainError as exc:
+        chosen = platforms.by_name(platform_names if platform_names is not None else platforms.buildable(tc))
+    except (toolchain.ToolchainError, ValueError) as exc:
         raise NativeBuildError(str(exc)) from None
     started = time.perf_counter()
     sources, headers = model_sources(toolchain.CMODEL / ADAPTERS[model])
@@ -160,55 +174,81 @@ def build_native(
     shared = [native.HERE / name for name in SHARED_HEADERS[fmi]]
     header_files = sorted(toolchain.CMODEL.glob("*.h"))
     python_xml = _python_description(model, build_dir, fmi)
-    guid = _guid(python_xml, [*core, adapter, *sources, *header_files, *shared, Path(ctables.__file__)], tc)
+    files = [*core, adapter, *sources, *header_files, *shared, Path(ctables.__file__), Path(platforms.__file__)]
+    guid = _guid(python_xml, files, tc, [p.target for p in chosen])
     xml = native_description(python_xml, guid, fmi)
     parts = _parts(model)
     out = Path(out) if out is not None else native_folder(build_dir, fmi) / f"{model}.fmu"
     if _built_token(out, fmi) == guid:  # up to date: the token is a digest of everything it is built from
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
+    if not quiet and any(p.windows for p in chosen) and not toolchain.mingw_cached(tc):
+        print("win64: zig builds its MinGW C library first, once per machine (about 4 minutes of CPU)")
     with tempfile.TemporaryDirectory(prefix="ballplate_native_") as tmp:
         tmp = Path(tmp)
         (tmp / "tables.c").write_text(ctables.generate(model, xml, parts, tuple(headers)))
         (tmp / "generated.h").write_text(ctables.prototypes(parts, tuple(headers)))
-        binary = tmp / f"{model}.so"
-        try:
-            toolchain.compile_c(
-                [*core, adapter, *sources, tmp / "tables.c"],
-                binary,
-                include_dirs=[tmp, toolchain.CMODEL, native.HERE, native.FMI_HEADERS],
-                toolchain=tc,
-            )
-        except toolchain.ToolchainError as exc:
-            raise NativeBuildError(f"{model}: {exc}") from None
-        problems = toolchain.audit(binary)
-        if problems:
-            raise NativeBuildError(f"{model}: the binary {'; '.join(problems)}")
-        glibc = ".".join(map(str, max(toolchain.elf_needs(binary).glibc_versions(), default=(2, 2, 5))))
-        dependencies = DEPENDENCIES.format(model=model, glibc=glibc, platform=PLATFORM[fmi])
-        _zip(out, f"binaries/{PLATFORM[fmi]}/{model}.so", xml, binary.read_bytes(), dependencies)
+        binaries, needs = {}, []
+        for platform in chosen:
+            binary = _compile(model, platform, [*core, adapter, *sources, tmp / "tables.c"], tmp, tc)
+            binaries[f"binaries/{platform.folder(fmi)}/{model}{platform.suffix}"] = binary.read_bytes()
+            glibc = "" if platform.windows else _newest_glibc(binary)
+            needs.append(f"binaries/{platform.folder(fmi)}: {NEEDS[platform.name].format(glibc=glibc)}.")
+        dependencies = DEPENDENCIES + "\n".join(needs) + "\n"
+        _zip(out, xml, binaries, dependencies)
     if not quiet:
-        print(f"built {out} (native, {out.stat().st_size / 1e3:.0f} kB, {time.perf_counter() - started:.1f} s)")
+        names, size = ", ".join(p.name for p in chosen), out.stat().st_size / 1e3
+        print(f"built {out} (native: {names}; {size:.0f} kB, {time.perf_counter() - started:.1f} s)")
     return out
 
 
-def _zip(out: Path, binary_name: str, xml: bytes, binary: bytes, dependencies: str) -> None:
+def _compile(model: str, platform: platforms.Platform, sources: list[Path], tmp: Path, tc) -> Path:
+    """The binary of `model` for `platform`, compiled in tmp/PLATFORM/ and audited."""
+    binary = tmp / platform.name / f"{model}{platform.suffix}"
+    binary.parent.mkdir()
+    try:
+        toolchain.compile_c(
+            sources,
+            binary,
+            target=platform.target,
+            include_dirs=[tmp, toolchain.CMODEL, native.HERE, native.FMI_HEADERS],
+            toolchain=tc,
+            object_cache=toolchain.object_cache(),
+        )
+    except toolchain.ToolchainError as exc:
+        raise NativeBuildError(f"{model} ({platform.name}): {exc}") from None
+    problems = platforms.audit(binary, platform)
+    if problems:
+        raise NativeBuildError(f"{model}: the {platform.name} binary {'; '.join(problems)}")
+    return binary
+
+
+def _newest_glibc(binary: Path) -> str:
+    return ".".join(map(str, max(toolchain.elf_needs(binary).glibc_versions(), default=(2, 2, 5))))
+
+
+def _zip(out: Path, xml: bytes, binaries: dict[str, bytes], dependencies: str) -> None:
     built = out.with_name(f"{out.stem}.tmp.fmu")  # renamed into place only when complete
     with zipfile.ZipFile(built, "w", zipfile.ZIP_DEFLATED, compresslevel=9) as z:
-        for name, data, mode in (
-            ("modelDescription.xml", xml, 0o644),
-            (build.DEPENDENCIES_NAME, dependencies.encode(), 0o644),
-            (binary_name, binary, 0o755),
-        ):
+        files = [("modelDescription.xml", xml, 0o644), (build.DEPENDENCIES_NAME, dependencies.encode(), 0o644)]
+        for name, data, mode in files + [(name, data, 0o755) for name, data in binaries.items()]:
             info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))  # fixed dates: the same bytes every build
             info.compress_type, info.external_attr = zipfile.ZIP_DEFLATED, mode << 16
             z.writestr(info, data, compresslevel=9)
     built.replace(out)
 
 
-def build_natives(build_dir: Path | str = build.DEFAULT_DEST, quiet: bool = True, fmi: int = 2) -> dict[str, Path]:
-    """Build the native FMU of FMI version `fmi` of every model whose C adapter exists; model -> path."""
-    return {m: build_native(m, build_dir, quiet, fmi) for m in build.FMUS if available(m)}
+def build_natives(
+    build_dir: Path | str = build.DEFAULT_DEST,
+    quiet: bool = True,
+    fmi: int = 2,
+    platform_names: Sequence[str] | None = None,
+) -> dict[str, Path]:
+    """Build the native FMU of FMI version `fmi` of every model whose C adapter exists, with a binary
+    for each of `platform_names`; model -> path."""
+    return {
+        m: build_native(m, build_dir, quiet, fmi, platform_names=platform_names) for m in build.FMUS if available(m)
+    }
 
 
 __all__ = [

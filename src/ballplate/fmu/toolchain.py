@@ -25,6 +25,8 @@ mirrors CPython's float and complex operations, its math functions and its forma
   and the like where a builtin is exact.
 - `-g0`: no debug information, which zig cc otherwise writes and which carries the build folder's
   paths: without it the same sources give other bytes in another folder.
+- `-s` for a Windows target: no PDB (zig's linker writes one, and the DLL names it with a GUID that
+  depends on the build folder; without it the same sources give the same DLL bytes in any folder).
 - `-std=c11 -O2 -Wall -Wextra` (`-Werror` on request: the tests ask for it; a user's newer compiler
   with new warnings still builds), `-fPIC`, `-fvisibility=hidden` for an FMU (only the FMI functions
   it marks are exported), `-lm`.
@@ -32,6 +34,7 @@ mirrors CPython's float and complex operations, its math functions and its forma
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import os
 import platform
@@ -46,7 +49,6 @@ from pathlib import Path
 
 ENVIRONMENT_VARIABLE = "BALLPLATE_CC"  # a system C compiler instead of zig cc (may carry flags)
 LINUX_X86_64 = "x86_64-linux-gnu.2.17"  # zig's target for linux64 binaries: glibc 2.17 (manylinux2014)
-TARGETS = {"linux64": LINUX_X86_64}  # by FMI platform; x86_64-windows-gnu and aarch64-linux-gnu.2.17 to come
 MAX_GLIBC = (2, 17)  # the newest glibc symbol version a linux binary may need (manylinux2014)
 ALLOWED_LIBRARIES = frozenset({"libc.so.6", "libm.so.6"})  # what a native FMU's binary may link
 FLAGS = ("-std=c11", "-O2", "-g0", "-Wall", "-Wextra", "-ffp-contract=off", "-fno-builtin")  # see the docstring
@@ -103,6 +105,19 @@ def find_toolchain(environ: Mapping[str, str] | None = None) -> Toolchain:
     return Toolchain((sys.executable, "-m", "ziglang", "cc"), zig=True)
 
 
+def zig_cache() -> Path:
+    """zig's global cache folder ($ZIG_GLOBAL_CACHE_DIR, else $XDG_CACHE_HOME/zig, else ~/.cache/zig)."""
+    if os.environ.get("ZIG_GLOBAL_CACHE_DIR"):
+        return Path(os.environ["ZIG_GLOBAL_CACHE_DIR"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "zig"
+
+
+def mingw_cached(tc: Toolchain) -> bool:
+    """Whether zig has built its MinGW C library on this machine (its first link for Windows does, for
+    minutes); True for a system compiler, which never builds one."""
+    return not tc.zig or any(zig_cache().glob("o/*/libmingw32.lib"))
+
+
 def compile_c(
     sources: Iterable[str | os.PathLike],
     out: str | os.PathLike,
@@ -115,26 +130,62 @@ def compile_c(
     warnings_as_errors: bool = False,
     toolchain: Toolchain | None = None,
     libs: Iterable[str] = (),
+    object_cache: str | os.PathLike | None = None,
 ) -> Path:
     """Compile and link the C `sources` into `out` (a shared library, else an executable) for
     `target` with the fixed FLAGS; `defines` are NAME or NAME=VALUE (-D), `include_dirs` -I, `libs`
-    more libraries to link after libm (-ldl, for a host). The
-    path of `out`; ToolchainError with the command and the compiler's output if it fails."""
+    more libraries to link after libm (-ldl, for a host). With `object_cache` (a folder), each source
+    is compiled to an object there, named by a digest of everything it is compiled from (the command,
+    the source, every header of the include folders), and an object already there is linked as it is:
+    the FMI versions, platforms' repeated builds and build folders share their model files' objects.
+    The path of `out`; ToolchainError with the command and the compiler's output if it fails."""
     tc = toolchain or find_toolchain()
     out = Path(out)
     cmd = [*tc.command, *tc.target_flags(target), *FLAGS]
     cmd += ["-Werror"] if warnings_as_errors else []
     cmd += ["-shared", "-fPIC"] if shared else []
     cmd += ["-fvisibility=hidden"] if visibility_hidden else []
+    cmd += ["-s"] if tc.zig and "windows" in target else []  # no PDB: its GUID in the DLL depends on the folder
     cmd += [f"-D{d}" for d in defines] + [f"-I{os.fspath(d)}" for d in include_dirs]
-    cmd += ["-o", str(out), *(os.fspath(s) for s in sources), *LIBS, *libs]
+    inputs = [os.fspath(s) for s in sources]
+    if object_cache is not None:
+        inputs = [_cached_object(cmd, source, include_dirs, Path(object_cache)) for source in inputs]
+    _run([*cmd, "-o", str(out), *inputs, *LIBS, *libs], out)
+    return out
+
+
+def _run(cmd: list[str], out: Path) -> None:
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     except OSError as exc:
         raise ToolchainError(f"cannot run the C compiler {cmd[0]}: {exc}") from exc
     if proc.returncode != 0 or not out.is_file():
         raise ToolchainError(f"compiling failed ({shlex.join(cmd)}):\n{(proc.stderr or proc.stdout).strip()}")
-    return out
+
+
+def _cached_object(cmd: list[str], source: str, include_dirs: Iterable[str | os.PathLike], cache: Path) -> str:
+    """The object of `source` compiled by `cmd` (without -o), from the cache or compiled into it."""
+    flags = [c for c in cmd[1:] if not c.startswith("-I")]  # the folders by their headers, not their paths
+    h = hashlib.sha256("\0".join([*flags, Path(source).name]).encode())
+    h.update(Path(source).read_bytes())
+    for folder in include_dirs:
+        for header in sorted(Path(folder).glob("*.h")):
+            h.update(header.name.encode() + b"\0" + header.read_bytes())
+    obj = cache / f"{h.hexdigest()[:32]}.o"
+    if not obj.is_file():
+        cache.mkdir(parents=True, exist_ok=True)
+        partial = cache / f"{obj.stem}.{os.getpid()}.tmp.o"  # renamed into place when whole
+        _run([*cmd, "-c", "-o", str(partial), source], partial)
+        os.replace(partial, obj)
+    return str(obj)
+
+
+def object_cache() -> Path:
+    """Where the native build keeps its compiled objects: $BALLPLATE_OBJECT_CACHE, else
+    $XDG_CACHE_HOME/ballplate/objects (~/.cache/ballplate/objects). Safe to delete at any time."""
+    if os.environ.get("BALLPLATE_OBJECT_CACHE"):
+        return Path(os.environ["BALLPLATE_OBJECT_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "ballplate" / "objects"
 
 
 @dataclass(frozen=True)
