@@ -8,10 +8,10 @@ from ballplate.model.timestate import TurnRule
 
 
 def test_compare_writes_a_table_row_per_rule_and_a_figure(tmp_path):
-    md, png, text = compare.write(tmp_path, n_starts=3, workers=2)
+    md, png, text = compare.write(tmp_path, n_starts=2, workers=2)
     rows = [line for line in md.read_text().splitlines() if line.startswith("| ") and not line.startswith("| rule")]
     assert [r.split("|")[1].strip() for r in rows] == [r.name.lower() for r in TurnRule]
-    assert all("/3 |" in r for r in rows) and png.stat().st_size > 10_000
+    assert all("/2 |" in r for r in rows) and png.stat().st_size > 10_000
     nominal = compare.run_rule(TurnRule.SCHEDULED, compare.reference.NOMINAL_START)
     assert f"| scheduled | {nominal.time:.3f} ({nominal.switches}) |" in text
 

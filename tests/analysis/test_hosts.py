@@ -52,12 +52,14 @@ def test_our_master_with_shipped_defaults_converges_in_every_order(fmus, paper_r
 
 
 @pytest.fixture(scope="module")
-def ssp_file(fmus, tmp_path_factory):
+def ssp_file(native_fmus, tmp_path_factory):
+    """The paper case's SSP with the native FMUs (30 s in fmpy.ssp and libcosim: a tenth of the pythonfmu
+    kind's time; the kinds write the same bits, tests/native/, and tests/analysis/test_interop.py runs
+    the pythonfmu kind's SSP in both tools)."""
     from pathlib import Path
 
-    return interop.export_scenario_ssp(
-        None, Path(fmus["BallPlatePlant"]).parent, tmp_path_factory.mktemp("hosts") / "BallPlate.ssp"
-    )
+    build_dir = Path(native_fmus["BallPlatePlant"]).parent.parent
+    return interop.export_scenario_ssp(None, build_dir, tmp_path_factory.mktemp("hosts") / "BallPlate.ssp", native=True)
 
 
 def test_fmpy_ssp_without_a_parameter_set_converges(ssp_file):

@@ -75,10 +75,11 @@ def test_jacobi_with_command_delay_converges_and_lags_gauss_seidel_by_one_step(f
     assert max(np.abs(r[c][1:] - gauss_seidel_run[c][:-1]).max() for c in speeds) <= 1e-10  # 1e-13 rad / h
 
 
-def test_jacobi_with_command_delay_forced_to_0_never_settles_each_stop_is_undone_by_the_late_command(fmus):
+def test_jacobi_with_command_delay_forced_to_0_never_settles_each_stop_is_undone_by_the_late_command(native_fmus):
     # forced to 0 under Jacobi, the controller stops on a sample at the goal while its last command still
     # acts: the plant moves on, it starts over. The flag in a row judges the sample of the row before.
-    sc = paper_system(fmus, controller={"command_delay": 0})
+    # (the native pair: 30 s of restarts in a tenth of the pythonfmu kind's time, the same bits, tests/native/)
+    sc = paper_system(native_fmus, controller={"command_delay": 0})
     r = simulate(sc.components, sc.connections, stop_time=30.0, step=1e-3, algorithm="jacobi")
     chi = np.sqrt(
         r["plant.xb"] ** 2

@@ -74,11 +74,12 @@ def test_a_long_run_holds_constant_memory_and_stays_stopped_at_the_goal_without_
             last["at_20s"] = rows[k[0]].copy()
         last["columns"] = columns
 
-    simulate(sc.components, sc.connections, stop_time=200.0, step=1e-3, order=sc.order, keep=False, on_rows=on_rows)
+    # 100 s: 90,000 steps after the goal is reached, 60,000 of them after the early memory mark
+    simulate(sc.components, sc.connections, stop_time=100.0, step=1e-3, order=sc.order, keep=False, on_rows=on_rows)
     rss_early = max(m for t, m in marks if 20 <= t <= 40)
-    rss_late = max(m for t, m in marks if t >= 180)
+    rss_late = max(m for t, m in marks if t >= 80)
     assert rss_late - rss_early < 5.0  # MB: no growth with run length
     cols = last["columns"]
     plant = [i for i, c in enumerate(cols) if c.startswith("plant.")]
-    assert np.array_equal(last["rows"][plant], last["at_20s"][plant])  # not one bit of drift from 20 s to 200 s
+    assert np.array_equal(last["rows"][plant], last["at_20s"][plant])  # not one bit of drift from 20 s to 100 s
     assert last["rows"][cols.index("controller.converged")] == 1

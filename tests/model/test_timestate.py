@@ -138,9 +138,11 @@ def test_mu3_magnitude_is_the_paper_value_except_on_landing_steps(paper_run):
     assert np.mean(mu3 == 2.0) > 0.99
 
 
-def test_fifty_random_starts_converge_within_120_s():
+def test_twenty_random_starts_converge_within_120_s():
+    # twenty of the seeded box's starts in the Python model (the fifty of tests/native/test_native_controller.py
+    # run 2 s each through both kinds of FMU, for the same bits)
     times = []
-    for start in random_starts(50):
+    for start in random_starts(20):
         r = reference.run(start=start, t_stop=120.0, stop_when_converged=True)
         assert r.converged, start
         times.append(r.t_converged)
