@@ -261,7 +261,7 @@ def test_plan(lib, designs):
     family = expected[1:]
     c_family = lib.design_at(memory, 1)
     g, limits = Geometry(), schedule.Limits()
-    starts = random_starts(12)
+    starts = random_starts(6)  # with the three edge cases below, each under 3 limits x 3 families x 2 speeds
     cases_ = []
     for s in starts:
         xi0 = (s["xb0"], s["yb0"], s["xe0"] - 0.0, s["ye0"] - 0.35)

@@ -95,19 +95,29 @@ def lines(counts: Mapping[str, Counts | None], why_not: Mapping[str, str] = {}) 
 
 def build_figures(build_dir: Path) -> tuple[dict[str, Path], float, dict[str, int]]:
     """The native FMUs of build_dir (built there if missing or stale), and the seconds a fresh build of
-    them takes (in a temporary folder beside copies of the pythonfmu FMUs they are made from) and
-    each one's bytes."""
+    their linux64 binaries takes (in a temporary folder beside copies of the pythonfmu FMUs they are made
+    from, with an empty object cache: every source compiled) and each shipped FMU's bytes (every
+    platform's binary)."""
+    import os
     import time
 
-    from ..fmu import build, cbuild
+    from ..fmu import build, cbuild, toolchain
 
     python = build.build_fmus(build_dir)
     with tempfile.TemporaryDirectory(prefix="ballplate_bench_native_") as tmp:
         for path in python.values():
             shutil.copy2(path, Path(tmp) / path.name)  # up to date there: only the native ones are built
-        t0 = time.perf_counter()
-        cbuild.build_natives(tmp)
-        seconds = time.perf_counter() - t0
+        cache = os.environ.get(toolchain.OBJECT_CACHE_VARIABLE)
+        os.environ[toolchain.OBJECT_CACHE_VARIABLE] = str(Path(tmp) / "objects")
+        try:
+            t0 = time.perf_counter()
+            cbuild.build_natives(tmp, platform_names=("linux64",))
+            seconds = time.perf_counter() - t0
+        finally:
+            if cache is None:
+                del os.environ[toolchain.OBJECT_CACHE_VARIABLE]
+            else:
+                os.environ[toolchain.OBJECT_CACHE_VARIABLE] = cache
     fmus = cbuild.build_natives(build_dir)
     return fmus, seconds, {m: p.stat().st_size for m, p in fmus.items()}
 
@@ -132,7 +142,7 @@ def report(
         out(f"7. native FMUs: not built ({exc})")
         return {}
     out(
-        f"7. native FMUs: build {seconds:.1f} s ("
+        f"7. native FMUs: build {seconds:.1f} s (linux64, every object compiled; the FMUs with every platform's: "
         + ", ".join(f"{m} {b / 1e3:.0f} kB" for m, b in sizes.items())
         + "; the pythonfmu kind's: line 6)"
     )

@@ -48,6 +48,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ENVIRONMENT_VARIABLE = "BALLPLATE_CC"  # a system C compiler instead of zig cc (may carry flags)
+OBJECT_CACHE_VARIABLE = "BALLPLATE_OBJECT_CACHE"  # where the compiled objects are kept (object_cache())
 LINUX_X86_64 = "x86_64-linux-gnu.2.17"  # zig's target for linux64 binaries: glibc 2.17 (manylinux2014)
 MAX_GLIBC = (2, 17)  # the newest glibc symbol version a linux binary may need (manylinux2014)
 ALLOWED_LIBRARIES = frozenset({"libc.so.6", "libm.so.6"})  # what a native FMU's binary may link
@@ -183,8 +184,8 @@ def _cached_object(cmd: list[str], source: str, include_dirs: Iterable[str | os.
 def object_cache() -> Path:
     """Where the native build keeps its compiled objects: $BALLPLATE_OBJECT_CACHE, else
     $XDG_CACHE_HOME/ballplate/objects (~/.cache/ballplate/objects). Safe to delete at any time."""
-    if os.environ.get("BALLPLATE_OBJECT_CACHE"):
-        return Path(os.environ["BALLPLATE_OBJECT_CACHE"])
+    if os.environ.get(OBJECT_CACHE_VARIABLE):
+        return Path(os.environ[OBJECT_CACHE_VARIABLE])
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "ballplate" / "objects"
 
 
