@@ -258,3 +258,42 @@ void h_outputs(size_t n, const double *params, const double *state, double *out,
         report(r, &e, i, kind, msg, stride);
     }
 }
+
+/* params and state per case; cmd (q1_dot, q2_dot, q3_dot): plant_derivatives (13 per case) */
+void h_derivatives(size_t n, const double *params, const double *state, const double *cmd, double *out, int *kind,
+                   char *msg, size_t stride) {
+    for (size_t i = 0; i < n; i++) {
+        ModelError e;
+        PlantParams p = params_in(params + PLANT_PARAMS * i);
+        PlantState s = state_in(state + 13 * i), d;
+        const double *c = cmd + 3 * i;
+        int r = plant_derivatives(&p, &s, c[0], c[1], c[2], NULL, &d, &e);
+        if (!r) state_out(&d, out + 13 * i);
+        report(r, &e, i, kind, msg, stride);
+    }
+}
+
+/* params and state per case: plant_event_indicators (2 per case) */
+void h_event_indicators(size_t n, const double *params, const double *state, double *out, int *kind, char *msg,
+                        size_t stride) {
+    for (size_t i = 0; i < n; i++) {
+        ModelError e;
+        PlantParams p = params_in(params + PLANT_PARAMS * i);
+        PlantState s = state_in(state + 13 * i);
+        report(plant_event_indicators(&p, &s, NULL, out + 2 * i, &e), &e, i, kind, msg, stride);
+    }
+}
+
+/* params and state per case; cmd (q1_dot, q2_dot, q3_dot): plant_at_event (13 per case) */
+void h_at_event(size_t n, const double *params, const double *state, const double *cmd, double *out, int *kind,
+                char *msg, size_t stride) {
+    for (size_t i = 0; i < n; i++) {
+        ModelError e;
+        PlantParams p = params_in(params + PLANT_PARAMS * i);
+        PlantState s = state_in(state + 13 * i), t;
+        const double *c = cmd + 3 * i;
+        int r = plant_at_event(&p, &s, c[0], c[1], c[2], &t, &e);
+        if (!r) state_out(&t, out + 13 * i);
+        report(r, &e, i, kind, msg, stride);
+    }
+}

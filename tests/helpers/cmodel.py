@@ -160,6 +160,9 @@ class Model:
         lib.h_run.argtypes = [d, d, n, d, ctypes.c_int, d, i, s, n]
         lib.h_run.restype = n
         lib.h_outputs.argtypes = [n, d, d, d, i, s, n]
+        lib.h_derivatives.argtypes = [n, d, d, d, d, i, s, n]
+        lib.h_event_indicators.argtypes = [n, d, d, d, i, s, n]
+        lib.h_at_event.argtypes = [n, d, d, d, d, i, s, n]
 
     @staticmethod
     def _call(fn, count: int, width: int, *inputs, lead: tuple = (), found: bool | None = None) -> Results:
@@ -221,6 +224,20 @@ class Model:
     def outputs(self, params: Sequence[PlantParams], states: Sequence[PlantState]) -> Results:
         p = doubles(flat(plant_params_row(x) for x in params))
         return self._call(self.lib.h_outputs, len(states), 20, p, doubles(flat(states)))
+
+    def derivatives(self, params: Sequence[PlantParams], states: Sequence[PlantState], commands) -> Results:
+        """commands: rows (q1_dot, q2_dot, q3_dot)."""
+        p = doubles(flat(plant_params_row(x) for x in params))
+        return self._call(self.lib.h_derivatives, len(states), 13, p, doubles(flat(states)), doubles(flat(commands)))
+
+    def event_indicators(self, params: Sequence[PlantParams], states: Sequence[PlantState]) -> Results:
+        p = doubles(flat(plant_params_row(x) for x in params))
+        return self._call(self.lib.h_event_indicators, len(states), 2, p, doubles(flat(states)))
+
+    def at_event(self, params: Sequence[PlantParams], states: Sequence[PlantState], commands) -> Results:
+        """commands: rows (q1_dot, q2_dot, q3_dot)."""
+        p = doubles(flat(plant_params_row(x) for x in params))
+        return self._call(self.lib.h_at_event, len(states), 13, p, doubles(flat(states)), doubles(flat(commands)))
 
     def run(self, params: PlantParams, state: PlantState, commands, attitude: bool = True):
         """One plant stepped with each command (q1_dot, q2_dot, q3_dot, h) in turn: the states after

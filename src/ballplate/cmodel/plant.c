@@ -392,3 +392,64 @@ int plant_outputs(const PlantParams *params, const PlantState *state, PoseCache 
                           state->w3};
     return 0;
 }
+
+/* -- Model Exchange ------------------------------------------------------------------------ */
+int plant_derivatives(const PlantParams *params, const PlantState *state, double q1_dot, double q2_dot,
+                      double q3_dot, PoseCache *poses, PlantState *out, ModelError *err) {
+    const double commanded[3] = {q1_dot, q2_dot, q3_dot};
+    double u[3];
+    int kind = applied(params, commanded, u, err);
+    if (kind) return kind;
+    double lag = params->motor_lag;
+    double r1 = lag == 0.0 ? u[0] : state->w1, r2 = lag == 0.0 ? u[1] : state->w2, r3 = lag == 0.0 ? u[2] : state->w3;
+    Pose p;
+    kind = pantograph_forward_cached(poses, &params->geometry, state->q1, state->q2, &p, err);
+    if (kind) return kind;
+    double xe_dot = p.j11 * r1 + p.j12 * r2, ye_dot = p.j21 * r1 + p.j22 * r2; /* eq. 23-24 */
+    double theta_dot = p.dphi1_dq1 * r1 + p.dphi1_dq2 * r2 + r3;
+    double rho = params->rolling_ratio;
+    double xb_dot = -rho * state->yb * theta_dot - (1.0 - rho) * xe_dot; /* eq. 12 */
+    double yb_dot = rho * state->xb * theta_dot - (1.0 - rho) * ye_dot;  /* eq. 13 */
+    double w[3];
+    kind = orientation_angular_velocity(xe_dot + xb_dot, ye_dot + yb_dot, theta_dot, params->ball_radius, w, err);
+    if (kind) return kind;
+    Quaternion dq = orientation_multiply((Quaternion){0.0, w[0], w[1], w[2]},
+                                         (Quaternion){state->qw, state->qx, state->qy, state->qz});
+    double dw[3] = {0.0, 0.0, 0.0};
+    if (lag != 0.0) dw[0] = (u[0] - state->w1) / lag, dw[1] = (u[1] - state->w2) / lag, dw[2] = (u[2] - state->w3) / lag;
+    double spin = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    *out = (PlantState){r1, r2, r3, xb_dot, yb_dot, 0.5 * dq.w, 0.5 * dq.x, 0.5 * dq.y, 0.5 * dq.z, spin,
+                        dw[0], dw[1], dw[2]};
+    return 0;
+}
+
+int plant_event_indicators(const PlantParams *params, const PlantState *state, PoseCache *poses, double out[2],
+                           ModelError *err) {
+    Pose pose;
+    int kind = pantograph_forward_cached(poses, &params->geometry, state->q1, state->q2, &pose, err);
+    if (kind) return kind;
+    py_err e = {PY_OK, NULL};
+    double c, s;
+    py_cos_sin(pose.phi1 + state->q3, &c, &s, &e);
+    if (e.type != PY_OK) return model_from_py(err, &e);
+    double along = fabs(c * state->xb + s * state->yb), across = fabs(-s * state->xb + c * state->yb);
+    out[0] = params->board_half_width - py_max(along, across);
+    out[1] = pose.margin - params->margin_limit;
+    return 0;
+}
+
+int plant_at_event(const PlantParams *params, const PlantState *state, double q1_dot, double q2_dot, double q3_dot,
+                   PlantState *out, ModelError *err) {
+    const double commanded[3] = {q1_dot, q2_dot, q3_dot};
+    double u[3];
+    int kind = applied(params, commanded, u, err);
+    if (kind) return kind;
+    Quaternion q;
+    kind = orientation_normalised((Quaternion){state->qw, state->qx, state->qy, state->qz}, &q, err);
+    if (kind) return kind;
+    PlantState s = *state;
+    s.qw = q.w, s.qx = q.x, s.qy = q.y, s.qz = q.z;
+    if (params->motor_lag == 0.0) s.w1 = u[0], s.w2 = u[1], s.w3 = u[2];
+    *out = s;
+    return 0;
+}

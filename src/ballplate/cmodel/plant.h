@@ -123,4 +123,25 @@ int plant_step(const PlantParams *params, const PlantConstants *constants, const
 int plant_outputs(const PlantParams *params, const PlantState *state, PoseCache *poses, PlantOutputs *out,
                   ModelError *err);
 
+/* Model Exchange (plant.py's derivatives, event_indicators, at_event): the 13 fields of PlantState
+ * are the continuous states, in their order. */
+#define PLANT_N_STATES 13
+#define PLANT_N_EVENT_INDICATORS 2
+#define QUATERNION_DRIFT 1e-9 /* |q|^2 - 1 beyond which a step event renormalises the orientation */
+
+/* plant.derivatives: d state / dt under the joint speeds held (eq. 12-13, 23-24), into *out; the
+ * errors of applied (ERR_VALUE, a refused speed) and of forward (ERR_KINEMATICS, ...). */
+int plant_derivatives(const PlantParams *params, const PlantState *state, double q1_dot, double q2_dot,
+                      double q3_dot, PoseCache *poses, PlantState *out, ModelError *err);
+
+/* plant.event_indicators: the board's half-width less the ball's larger offset in board axes (m), the
+ * singularity margin less margin_limit (1), into out[0], out[1]. */
+int plant_event_indicators(const PlantParams *params, const PlantState *state, PoseCache *poses, double out[2],
+                           ModelError *err);
+
+/* plant.at_event: the state after an event (the orientation renormalised, with no lag the motor speeds
+ * the applied command), into *out; ERR_VALUE for a refused speed, ERR_ARITHMETIC for |q| = 0. */
+int plant_at_event(const PlantParams *params, const PlantState *state, double q1_dot, double q2_dot, double q3_dot,
+                   PlantState *out, ModelError *err);
+
 #endif /* BALLPLATE_PLANT_H */

@@ -310,6 +310,73 @@ def _turn_ball(
     return orientation.advance(quat, (rx, ry, rz)), turned + math.sqrt(rx * rx + ry * ry + rz * rz)
 
 
+# -- Model Exchange: the state's time derivative and the events a solver must stop at -------------
+# The continuous states, in this order, are the 13 fields of PlantState (rad, m, 1, rad, rad/s); the
+# native FMU's Model Exchange interface names them by the outputs that show them (STATE_OUTPUTS).
+STATE_OUTPUTS = (
+    *("q1", "q2", "q3", "xb", "yb", "ball_qw", "ball_qx", "ball_qy", "ball_qz", "ball_angle"),
+    *("q1_dot_motor", "q2_dot_motor", "q3_dot_motor"),
+)
+EVENT_INDICATORS = ("the ball within the board's edge", "the singularity margin above margin_limit")
+QUATERNION_DRIFT = 1e-9  # |q|^2 - 1 beyond which a step event renormalises the orientation (1)
+
+
+def derivatives(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q3_dot: float) -> PlantState:
+    """d state / dt under the joint speeds (rad/s) held: each field's rate (rad/s, m/s, 1/s, rad/s, rad/s^2).
+
+    The motor angles turn at the speed the motors deliver: the applied command (saturated or refused as
+    a step would, speed_limit_mode) without a lag; with motor_lag T > 0 the motor speeds w are states,
+    dw/dt = (u - w) / T, and the angles turn at w. With no lag w is not used and dw/dt = 0 (the FMU sets
+    w to the applied command at each event). The ball: eq. 12-13 with the rolling ratio rho,
+    d(xb, yb)/dt = rho theta_e_dot ez x (xb, yb) - (1 - rho) (xe_dot, ye_dot), the board's rates from
+    the pantograph's Jacobian (eq. 23-24) and theta_e = phi1 + q3; its angular velocity
+    (orientation.angular_velocity, world axes) from the centre's velocity (xe_dot + xb_dot, ...), and
+    dq/dt = 1/2 omega (x) q (orientation.py: world axes, so omega multiplies from the left, as
+    orientation.advance turns q); the rolled angle at |omega|. Raises ValueError for a refused speed,
+    KinematicsError where the pose is out of reach; neither the board's edge nor the singularity margin
+    is checked here (event_indicators says where they are crossed).
+    """
+    u1, u2, u3 = _applied(params, q1_dot, q2_dot, q3_dot)
+    lag = params.motor_lag
+    r1, r2, r3 = (u1, u2, u3) if lag == 0.0 else (state.w1, state.w2, state.w3)
+    p = forward(params.geometry, state.q1, state.q2)
+    xe_dot, ye_dot = p.j11 * r1 + p.j12 * r2, p.j21 * r1 + p.j22 * r2  # eq. 23-24
+    theta_dot = p.dphi1_dq1 * r1 + p.dphi1_dq2 * r2 + r3
+    rho = params.rolling_ratio
+    xb_dot = -rho * state.yb * theta_dot - (1.0 - rho) * xe_dot  # eq. 12
+    yb_dot = rho * state.xb * theta_dot - (1.0 - rho) * ye_dot  # eq. 13
+    wx, wy, wz = orientation.angular_velocity(xe_dot + xb_dot, ye_dot + yb_dot, theta_dot, params.ball_radius)
+    dq = orientation.multiply((0.0, wx, wy, wz), (state.qw, state.qx, state.qy, state.qz))
+    if lag == 0.0:
+        dw = (0.0, 0.0, 0.0)
+    else:
+        dw = ((u1 - state.w1) / lag, (u2 - state.w2) / lag, (u3 - state.w3) / lag)
+    spin = math.sqrt(wx * wx + wy * wy + wz * wz)
+    return PlantState(r1, r2, r3, xb_dot, yb_dot, 0.5 * dq.w, 0.5 * dq.x, 0.5 * dq.y, 0.5 * dq.z, spin, *dw)
+
+
+def event_indicators(params: PlantParams, state: PlantState) -> tuple[float, float]:
+    """Two functions of the state (m, 1) that are >= 0 where a step may go on and change sign where it
+    may not: the board's half-width less the ball's larger offset in board axes (what _on_board
+    compares: < 0 off the board) and the singularity margin less margin_limit (<= 0 is refused).
+    Raises KinematicsError where the pose is out of reach, ValueError for an infinite board angle."""
+    pose = forward(params.geometry, state.q1, state.q2)
+    theta_e = pose.phi1 + state.q3
+    c, s = math.cos(theta_e), math.sin(theta_e)
+    along, across = abs(c * state.xb + s * state.yb), abs(-s * state.xb + c * state.yb)
+    return params.board_half_width - max(along, across), pose.margin - params.margin_limit
+
+
+def at_event(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q3_dot: float) -> PlantState:
+    """The state after an event (a new held command, a step event): the orientation renormalised
+    (orientation.normalised) and, with no motor lag, the motor speeds the applied command (rad/s), as
+    a step leaves them. Raises ValueError for a refused speed."""
+    u = _applied(params, q1_dot, q2_dot, q3_dot)
+    q = orientation.normalised((state.qw, state.qx, state.qy, state.qz))
+    w = u if params.motor_lag == 0.0 else (state.w1, state.w2, state.w3)
+    return state._replace(qw=q.w, qx=q.x, qy=q.y, qz=q.z, w1=w[0], w2=w[1], w3=w[2])
+
+
 class JointSpeeds(NamedTuple):
     """The plant's inputs: the joint speeds (rad/s) held over a step."""
 
@@ -398,7 +465,13 @@ __all__ = [
     "PlantParams",
     "PlantState",
     "SingularityError",
+    "EVENT_INDICATORS",
+    "QUATERNION_DRIFT",
+    "STATE_OUTPUTS",
     "SpeedLimitMode",
+    "at_event",
+    "derivatives",
+    "event_indicators",
     "initial_state",
     "outputs",
     "step",
