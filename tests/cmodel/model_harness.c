@@ -297,3 +297,15 @@ void h_at_event(size_t n, const double *params, const double *state, const doubl
         report(r, &e, i, kind, msg, stride);
     }
 }
+
+/* params and state per case: plant_check_state (no values) */
+void h_check_state(size_t n, const double *params, const double *state, double *out, int *kind, char *msg,
+                   size_t stride) {
+    (void)out;
+    for (size_t i = 0; i < n; i++) {
+        ModelError e;
+        PlantParams p = params_in(params + PLANT_PARAMS * i);
+        PlantState s = state_in(state + 13 * i);
+        report(plant_check_state(&p, &s, NULL, &e), &e, i, kind, msg, stride);
+    }
+}

@@ -48,6 +48,16 @@ def test_the_event_indicators_are_pythons_and_change_sign_where_the_ball_leaves_
     assert model.event_indicators(params, states).differences(expected) == []
 
 
+def test_the_check_of_a_state_at_an_event_refuses_what_python_refuses(model):
+    params, states, _ = cases("check_state")
+    params += [PlantParams(margin_limit=0.95)]
+    states += [plant.initial_state(PlantParams(), 0.1, 0.28, 0.0, 0.0, 0.0)]  # margin 0.91
+    expected = [cmodel.outcome(plant.check_state, p, s) for p, s in zip(params, states)]
+    kinds = {kind for _, kind, _ in expected}
+    assert kinds == {cmodel.ERR_NONE, cmodel.ERR_KINEMATICS, cmodel.ERR_SINGULARITY}
+    assert model.check_state(params, states).differences(expected) == []
+
+
 def test_the_state_after_an_event_is_pythons(model):
     params, states, cmds = cases("at_event")
     states = [s._replace(qw=s.qw * 1.001) for s in states]  # a drifted orientation, renormalised

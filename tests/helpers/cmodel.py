@@ -163,6 +163,7 @@ class Model:
         lib.h_derivatives.argtypes = [n, d, d, d, d, i, s, n]
         lib.h_event_indicators.argtypes = [n, d, d, d, i, s, n]
         lib.h_at_event.argtypes = [n, d, d, d, d, i, s, n]
+        lib.h_check_state.argtypes = [n, d, d, d, i, s, n]
 
     @staticmethod
     def _call(fn, count: int, width: int, *inputs, lead: tuple = (), found: bool | None = None) -> Results:
@@ -233,6 +234,10 @@ class Model:
     def event_indicators(self, params: Sequence[PlantParams], states: Sequence[PlantState]) -> Results:
         p = doubles(flat(plant_params_row(x) for x in params))
         return self._call(self.lib.h_event_indicators, len(states), 2, p, doubles(flat(states)))
+
+    def check_state(self, params: Sequence[PlantParams], states: Sequence[PlantState]) -> Results:
+        p = doubles(flat(plant_params_row(x) for x in params))
+        return self._call(self.lib.h_check_state, len(states), 0, p, doubles(flat(states)))
 
     def at_event(self, params: Sequence[PlantParams], states: Sequence[PlantState], commands) -> Results:
         """commands: rows (q1_dot, q2_dot, q3_dot)."""

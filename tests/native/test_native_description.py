@@ -1,15 +1,20 @@
 """The native plant FMU is the pythonfmu plant's twin on paper: the same model description but for
-its generationTool and guid, the files of a native FMU and no others, a guid its binary checks."""
+its generationTool and guid, plus its Model Exchange interface (fmu/mexchange.py: the ModelExchange
+element, the states' derivatives and event indicators as local variables after every other, the
+model structure they need, the outputs' dependencies on the states), the files of a native FMU and
+no others, a guid its binary checks."""
 
 import dataclasses
+import difflib
 import re
 import zipfile
 
 import pytest
 from fmpy import read_model_description
+from fmpy.validation import validate_fmu
 
-from ballplate.fmu import cbuild, ctables, toolchain
-from ballplate.model import declared
+from ballplate.fmu import cbuild, ctables, mexchange, toolchain
+from ballplate.model import declared, plant
 from helpers.fmu import _callbacks
 
 ATTRIBUTES = ("name", "valueReference", "causality", "variability", "initial", "start", "unit", "description")
@@ -25,22 +30,45 @@ def xml(fmu: str) -> str:
         return z.read("modelDescription.xml").decode("utf-8")
 
 
-def test_every_variable_is_declared_as_the_pythonfmu_plant_declares_it(plants):
+def test_every_variable_is_declared_as_the_pythonfmu_plant_declares_it_then_come_the_model_exchange_locals(plants):
     python, native = variables(plants["pythonfmu"]), variables(plants["native"])
-    assert len(native) == 46
-    assert [v[0] for v in native] == [v[0] for v in python]  # names, in the same order
-    assert native == python
+    assert len(python) == 46 and native[:46] == python  # no value reference of co-simulation moves
+    locals_ = [f"der({name})" for name in plant.STATE_OUTPUTS] + [name for name, _, _ in mexchange.INDICATORS]
+    assert [(v[0], v[1], v[2], v[3], v[4]) for v in native[46:]] == [
+        (name, 46 + i, "local", "continuous", "calculated") for i, name in enumerate(locals_)
+    ]
 
 
-def test_the_model_description_differs_from_the_pythonfmu_one_only_in_generation_tool_and_guid(plants):
+def test_the_model_description_is_the_pythonfmu_ones_but_for_generation_tool_and_guid_plus_model_exchange(plants):
     python, native = xml(plants["pythonfmu"]), xml(plants["native"])
     tool, guid = (re.search(rf'{a}="([^"]*)"', native).group(1) for a in ("generationTool", "guid"))
     assert tool == cbuild.GENERATION_TOOL.format(fmi=2)
     assert guid != re.search(r'guid="([^"]*)"', python).group(1)
     assert re.search(r'generationTool="([^"]*)"', python).group(1) != tool
-    assert native == re.sub(r'generationTool="[^"]*"', f'generationTool="{tool}"', python, count=1).replace(
+    twin = re.sub(r'generationTool="[^"]*"', f'generationTool="{tool}"', python, count=1).replace(
         re.search(r'guid="([^"]*)"', python).group(1), guid, 1
     )
+    assert native == mexchange.with_model_exchange(twin.encode(), 2).decode()
+
+
+def test_model_exchange_adds_lines_and_changes_only_the_root_and_the_outputs_dependencies(plants):
+    python = xml(plants["pythonfmu"])
+    added = mexchange.with_model_exchange(python.encode(), 2).decode()
+    diff = [d for d in difflib.ndiff(python.splitlines(), added.splitlines()) if d[:1] in "-+"]
+    removed = [d[2:].strip() for d in diff if d.startswith("-")]
+    assert removed[0].startswith("<fmiModelDescription ") and len(removed) == 1 + 26
+    assert all(re.fullmatch(r'<Unknown index="\d+" dependencies=""/>', line) for line in removed[1:])
+    assert '<ModelExchange modelIdentifier="BallPlatePlant" needsExecutionTool="false"' in added
+    assert 'numberOfEventIndicators="2"' in added
+
+
+def test_fmpy_validates_the_description_and_reads_the_states_and_indicators(plants):
+    assert validate_fmu(plants["native"]) == []
+    md = read_model_description(plants["native"], validate=True)
+    assert (md.numberOfContinuousStates, md.numberOfEventIndicators) == (13, 2)
+    assert [d.variable.name for d in md.derivatives] == [f"der({n})" for n in plant.STATE_OUTPUTS]
+    assert [d.variable.derivative.name for d in md.derivatives] == list(plant.STATE_OUTPUTS)
+    assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "BallPlatePlant"
 
 
 def test_the_fmu_holds_its_description_dependencies_and_one_linux64_binary(plants):

@@ -1,4 +1,4 @@
-/* fmi2.c: the FMI 2.0 co-simulation functions of a native FMU, each one call of the core (fmu.h)
+/* fmi2.c: the FMI 2.0 co-simulation (and, for an FMU whose adapter has it, Model Exchange) functions of a native FMU, each one call of the core (fmu.h)
  * with the status pythonfmu's wrapper gives for the same call of the Python FMU: OK for every call
  * the Python base answers (a refusal is logged, not returned), Discard for a refused step, and the
  * wrapper's own answers for what it does not support (fmi2CancelStep, the status inquiries, the
@@ -49,7 +49,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)visible;
     if (functions == NULL || functions->logger == NULL)
         return NULL; /* nothing to say why to */
-    if (fmuType != fmi2CoSimulation) {
+    bool model_exchange = fmuType == fmi2ModelExchange && fmu_n_states() > 0; /* an FMU with the interface */
+    if (fmuType != fmi2CoSimulation && !model_exchange) {
         fatal(functions, instanceName, "fmi2Instantiate: this FMU is for co-simulation only (fmuType fmi2CoSimulation)");
         return NULL;
     }
@@ -60,7 +61,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     /* calloc and free, not the host's memory functions: the model description says
      * canNotUseMemoryManagementFunctions="true", as the pythonfmu FMU's does */
     Host host = {host_logger, NULL, NULL, (void *)functions};
-    return fmu_instantiate(instanceName, "fmi2", &host, loggingOn != fmi2False);
+    return fmu_instantiate(instanceName, "fmi2", &host, loggingOn != fmi2False, model_exchange);
 }
 
 void fmi2FreeInstance(fmi2Component c) { fmu_free(COMPONENT(c)); }
@@ -252,4 +253,73 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
     REQUIRE(c);
     fmu_log_plain(COMPONENT(c), STATUS_DISCARD, "FMI function not supported: fmi2GetStringStatus");
     return fmi2Discard;
+}
+
+/* -- Model Exchange (an FMU whose adapter has FmuModel.exchange; the core's checks, fmu.h) ------ */
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    REQUIRE(c);
+    return (fmi2Status)fmu_enter_event_mode(COMPONENT(c));
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) {
+    REQUIRE(c);
+    if (info == NULL)
+        return fmi2Error;
+    bool more, terminate, nominals, values;
+    Status status = fmu_new_discrete_states(COMPONENT(c), &more, &terminate, &nominals, &values);
+    info->newDiscreteStatesNeeded = more ? fmi2True : fmi2False;
+    info->terminateSimulation = terminate ? fmi2True : fmi2False;
+    info->nominalsOfContinuousStatesChanged = nominals ? fmi2True : fmi2False;
+    info->valuesOfContinuousStatesChanged = values ? fmi2True : fmi2False;
+    info->nextEventTimeDefined = fmi2False; /* the plant has no time events of its own */
+    info->nextEventTime = 0.0;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    REQUIRE(c);
+    return (fmi2Status)fmu_enter_continuous_time_mode(COMPONENT(c));
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    REQUIRE(c);
+    bool event, terminate;
+    Status status = fmu_completed_integrator_step(COMPONENT(c), &event, &terminate);
+    if (enterEventMode)
+        *enterEventMode = event ? fmi2True : fmi2False;
+    if (terminateSimulation)
+        *terminateSimulation = terminate ? fmi2True : fmi2False;
+    return (fmi2Status)status;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    REQUIRE(c);
+    return (fmi2Status)fmu_set_time(COMPONENT(c), time);
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    REQUIRE(c);
+    return (fmi2Status)fmu_set_continuous_states(COMPONENT(c), x, nx);
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    REQUIRE(c);
+    return (fmi2Status)fmu_get_derivatives(COMPONENT(c), derivatives, nx);
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    REQUIRE(c);
+    return (fmi2Status)fmu_get_event_indicators(COMPONENT(c), eventIndicators, ni);
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    REQUIRE(c);
+    return (fmi2Status)fmu_get_continuous_states(COMPONENT(c), x, nx);
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    REQUIRE(c);
+    return (fmi2Status)fmu_get_nominals(COMPONENT(c), x_nominal, nx);
 }

@@ -63,7 +63,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     }
     *logger = (Logger){instanceEnvironment, logMessage};
     Host host = {host_logger, NULL, NULL, logger};
-    Fmu *f = fmu_instantiate(instanceName, "fmi3", &host, loggingOn);
+    Fmu *f = fmu_instantiate(instanceName, "fmi3", &host, loggingOn, false);
     if (f == NULL)
         free(logger);
     return f;

@@ -10,7 +10,10 @@
 
 /* protocol.ALLOWED: the modes in which each call is allowed, one bit per mode. */
 #define BIT(m) (1u << (m))
-#define ANY_MODE (BIT(MODE_INSTANTIATED) | BIT(MODE_INITIALIZATION) | BIT(MODE_STEPPING) | BIT(MODE_TERMINATED))
+#define ANY_MODE                                                                                               \
+    (BIT(MODE_INSTANTIATED) | BIT(MODE_INITIALIZATION) | BIT(MODE_STEPPING) | BIT(MODE_TERMINATED) |          \
+     BIT(MODE_EVENT) | BIT(MODE_CONTINUOUS_TIME))
+#define RUNNING (BIT(MODE_EVENT) | BIT(MODE_CONTINUOUS_TIME))
 static const unsigned ALLOWED[CALL_COUNT] = {
     [CALL_SETUP_EXPERIMENT] = BIT(MODE_INSTANTIATED),
     [CALL_ENTER_INITIALIZATION_MODE] = BIT(MODE_INSTANTIATED),
@@ -22,17 +25,60 @@ static const unsigned ALLOWED[CALL_COUNT] = {
     [CALL_GET_FMU_STATE] = ANY_MODE,
     [CALL_SET_FMU_STATE] = ANY_MODE,
 };
+/* The same for an instance made for Model Exchange (which the Python FMU has not): the FMI 2.0 and
+ * 3.0 state machines' (FMI 2.0.4 section 3.2.3, FMI 3.0 section 3.2), as the Reference FMUs' masks
+ * give them; the states and derivatives once the model is initialised. */
+static const unsigned ALLOWED_ME[CALL_COUNT] = {
+    [CALL_SETUP_EXPERIMENT] = BIT(MODE_INSTANTIATED),
+    [CALL_ENTER_INITIALIZATION_MODE] = BIT(MODE_INSTANTIATED),
+    [CALL_EXIT_INITIALIZATION_MODE] = BIT(MODE_INITIALIZATION),
+    [CALL_DO_STEP] = 0,
+    [CALL_TERMINATE] = RUNNING,
+    [CALL_GET] = ANY_MODE,
+    [CALL_SET] = ANY_MODE,
+    [CALL_GET_FMU_STATE] = ANY_MODE,
+    [CALL_SET_FMU_STATE] = ANY_MODE,
+    [CALL_ENTER_EVENT_MODE] = RUNNING,
+    [CALL_NEW_DISCRETE_STATES] = BIT(MODE_EVENT),
+    [CALL_ENTER_CONTINUOUS_TIME_MODE] = BIT(MODE_EVENT),
+    [CALL_COMPLETED_INTEGRATOR_STEP] = BIT(MODE_CONTINUOUS_TIME),
+    [CALL_SET_TIME] = RUNNING,
+    [CALL_SET_CONTINUOUS_STATES] = BIT(MODE_CONTINUOUS_TIME),
+    [CALL_GET_DERIVATIVES] = RUNNING | BIT(MODE_TERMINATED),
+    [CALL_GET_EVENT_INDICATORS] = RUNNING | BIT(MODE_TERMINATED),
+    [CALL_GET_CONTINUOUS_STATES] = RUNNING | BIT(MODE_TERMINATED),
+    [CALL_GET_NOMINALS] = ANY_MODE,
+};
 /* protocol.SETTABLE: the modes in which a variable of each causality may be set. */
 static const unsigned SETTABLE[] = {
     [CAUSALITY_PARAMETER] = BIT(MODE_INSTANTIATED) | BIT(MODE_INITIALIZATION),
     [CAUSALITY_INPUT] = ANY_MODE,
     [CAUSALITY_OUTPUT] = 0,
     [CAUSALITY_INDEPENDENT] = 0,
+    [CAUSALITY_LOCAL] = 0,
 };
-static const char *const MODE_NAMES[MODE_COUNT] = {"instantiated", "initialization", "stepping", "terminated"};
+static const char *const MODE_NAMES[MODE_COUNT] = {"instantiated", "initialization", "stepping",
+                                                   "terminated",   "event",          "continuous-time"};
 static const char *const CALL_NAMES[CALL_COUNT] = {
-    "SetupExperiment", "EnterInitializationMode", "ExitInitializationMode", "DoStep",      "Terminate",
-    "Get",             "Set",                     "GetFMUstate",            "SetFMUstate",
+    "SetupExperiment",
+    "EnterInitializationMode",
+    "ExitInitializationMode",
+    "DoStep",
+    "Terminate",
+    "Get",
+    "Set",
+    "GetFMUstate",
+    "SetFMUstate",
+    "EnterEventMode",
+    "NewDiscreteStates",
+    "EnterContinuousTimeMode",
+    "CompletedIntegratorStep",
+    "SetTime",
+    "SetContinuousStates",
+    "GetDerivatives",
+    "GetEventIndicators",
+    "GetContinuousStates",
+    "GetNominalsOfContinuousStates",
 };
 /* variables._NOT_SETTABLE */
 static const char *const NOT_SETTABLE[] = {
@@ -40,6 +86,7 @@ static const char *const NOT_SETTABLE[] = {
     [CAUSALITY_INPUT] = "{s} is an input and cannot be set in state '{s}'; value {s} ignored",
     [CAUSALITY_OUTPUT] = "{s} is an output and cannot be set; value {s} ignored",
     [CAUSALITY_INDEPENDENT] = "{s} is an independent and cannot be set; value {s} ignored",
+    [CAUSALITY_LOCAL] = "{s} is a state's derivative and cannot be set; value {s} ignored",
 };
 static const char STATE_MAGIC[8] = "BPSTATE";
 
@@ -111,19 +158,34 @@ void fmu_log(const Fmu *f, Status status, const char *message) {
 
 void fmu_log_plain(const Fmu *f, Status status, const char *message) { deliver(f, status, NULL, 0, message); }
 
-/* SafeSlave._allows: whether `call` is allowed now; if not, say so (protocol.refusal). */
+/* A call's name as the FMI version calls it (FMI 3.0 renamed two of Model Exchange's). */
+static const char *call_name(Call call) {
+    if (FMU_TABLES.fmi_version == 3 && call == CALL_NEW_DISCRETE_STATES)
+        return "UpdateDiscreteStates";
+    if (FMU_TABLES.fmi_version == 3 && call == CALL_GET_DERIVATIVES)
+        return "GetContinuousStateDerivatives";
+    return CALL_NAMES[call];
+}
+
+/* SafeSlave._allows: whether `call` is allowed now; if not, say so (protocol.refusal). A Model
+ * Exchange instance's calls are those of ALLOWED_ME. */
 static bool allows(const Fmu *f, Call call) {
-    if (ALLOWED[call] & BIT(f->core.mode))
+    const unsigned *table = f->model_exchange ? ALLOWED_ME : ALLOWED;
+    if (table[call] & BIT(f->core.mode))
         return true;
     Text t = {.len = 0};
-    APPEND(&t, "{s}{s} called in state '{s}': ", f->prefix, CALL_NAMES[call], MODE_NAMES[f->core.mode]);
-    if (ALLOWED[call] == 0) {
+    APPEND(&t, "{s}{s} called in state '{s}': ", f->prefix, call_name(call), MODE_NAMES[f->core.mode]);
+    if (call >= CALL_ENTER_EVENT_MODE && !f->model_exchange) {
+        APPEND(&t, "this instance is for co-simulation, the call for Model Exchange only; ignored");
+    } else if (call == CALL_DO_STEP && f->model_exchange) {
+        APPEND(&t, "this instance is for Model Exchange, which has no doStep; ignored");
+    } else if (table[call] == 0) {
         APPEND(&t, "allowed in no state; ignored");
     } else {
         APPEND(&t, "allowed only in state ");
         const char *sep = "";
         for (int m = 0; m < MODE_COUNT; m++)
-            if (ALLOWED[call] & BIT(m)) {
+            if (table[call] & BIT(m)) {
                 APPEND(&t, "{s}'{s}'", sep, MODE_NAMES[m]);
                 sep = " or ";
             }
@@ -140,7 +202,8 @@ static int start(Fmu *f, ModelError *err) {
     memcpy(f->slots, FMU_TABLES.starts, FMU_TABLES.n_slots * sizeof(Slot));
     f->core.mode = MODE_INSTANTIATED;
     f->core.time = 0.0;
-    f->core.time_from_first_step = FMU_TABLES.fmi_version == 3; /* pythonfmu3 never calls setup_experiment */
+    /* pythonfmu3 never calls setup_experiment; a Model Exchange instance has its time set */
+    f->core.time_from_first_step = FMU_TABLES.fmi_version == 3 && !f->model_exchange;
     f->core.init_failed = false;
     f->core.init_error[0] = '\0';
     f->bad_inputs = false;
@@ -152,7 +215,8 @@ static void fail_instantiation(const Host *host, const char *instance_name, cons
         host->logger(host->env, instance_name, STATUS_FATAL, "logStatusFatal", message);
 }
 
-Fmu *fmu_instantiate(const char *instance_name, const char *prefix, const Host *host, bool logging_on) {
+Fmu *fmu_instantiate(const char *instance_name, const char *prefix, const Host *host, bool logging_on,
+                     bool model_exchange) {
     const char *name = instance_name ? instance_name : "";
     Fmu *f = allocate(host, sizeof(Fmu));
     if (f == NULL) {
@@ -162,6 +226,7 @@ Fmu *fmu_instantiate(const char *instance_name, const char *prefix, const Host *
     f->host = *host;
     f->prefix = prefix;
     f->logging_on = logging_on;
+    f->model_exchange = model_exchange && FMU_MODEL.exchange != NULL;
     f->last_successful_time = NAN;
     f->instance_name = allocate(host, strlen(name) + 1);
     f->slots = allocate(host, (FMU_TABLES.n_slots ? FMU_TABLES.n_slots : 1) * sizeof(Slot));
@@ -230,6 +295,19 @@ Status fmu_enter_initialization_mode(Fmu *f) {
     return STATUS_OK;
 }
 
+/* A Model Exchange instance's initialisation fails as well where its parameters ask what only a
+ * co-simulation step does (FmuExchange.check). */
+static void exchange_check(Fmu *f) {
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    if (FMU_MODEL.exchange->check && FMU_MODEL.exchange->check(f->model, f->slots, &err)) {
+        f->core.init_failed = true;
+        memcpy(f->core.init_error, err.message, sizeof f->core.init_error);
+        Text t = {.len = 0};
+        APPEND(&t, "invalid parameters for Model Exchange: {s}", err.message);
+        fmu_log(f, STATUS_ERROR, t.text);
+    }
+}
+
 Status fmu_exit_initialization_mode(Fmu *f) {
     if (!allows(f, CALL_EXIT_INITIALIZATION_MODE))
         return STATUS_OK;
@@ -245,8 +323,10 @@ Status fmu_exit_initialization_mode(Fmu *f) {
     } else {
         f->core.init_failed = false;
         f->core.init_error[0] = '\0';
+        if (f->model_exchange)
+            exchange_check(f);
     }
-    f->core.mode = MODE_STEPPING;
+    f->core.mode = f->model_exchange ? MODE_EVENT : MODE_STEPPING;
     return STATUS_OK;
 }
 
@@ -299,6 +379,10 @@ static bool may_step(Fmu *f, double t, double h, Text *out) {
 
 /* SafeSlave.do_step */
 Status fmu_do_step(Fmu *f, double t, double h) {
+    if (f->model_exchange) {
+        allows(f, CALL_DO_STEP);
+        return STATUS_ERROR;
+    }
     double scale = fabs(f->core.time) > 1.0 ? fabs(f->core.time) : 1.0; /* Python's max(1.0, abs(time)) */
     Text why;
     EMPTY_TEXT(why);
@@ -436,10 +520,43 @@ static void fetch_variable(const Fmu *f, const VarInfo *v, void *values, size_t 
     }
 }
 
+#define MAX_STATES 64 /* of any FMU's Model Exchange interface (FmuExchange.n_states) */
+static int derivatives(Fmu *f, double dx[], ModelError *err);
+
+/* Before a Get that reads a local variable, their slots from the model now (the states and inputs as
+ * they are, once the model is initialised; NaN, logged, where it cannot say): the locals' elements are
+ * the states' derivatives, in the states' order, then the event indicators (fmu/mexchange.py). */
+static void refresh_locals(Fmu *f, const uint32_t vr[], size_t n) {
+    bool wanted = false;
+    for (size_t i = 0; i < n && FMU_MODEL.exchange && !wanted; i++) {
+        const VarInfo *v = variable(vr[i]);
+        wanted = v != NULL && v->causality == CAUSALITY_LOCAL;
+    }
+    if (!wanted || f->core.mode == MODE_INSTANTIATED || f->core.mode == MODE_INITIALIZATION)
+        return;
+    const FmuExchange *x = FMU_MODEL.exchange;
+    double values[2 * MAX_STATES];
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    bool ok = x->n_states + x->n_indicators <= 2 * MAX_STATES && derivatives(f, values, &err) == 0 &&
+              x->indicators(f->model, f->slots, values + x->n_states, &err) == 0;
+    if (!ok) {
+        Text t = {.len = 0};
+        APPEND(&t, "the derivatives and event indicators at t = {r} s are nan: {s}", f->core.time, err.message);
+        fmu_log(f, STATUS_ERROR, t.text);
+    }
+    size_t k = 0;
+    for (size_t i = 0; i < FMU_TABLES.n_variables; i++) {
+        const VarInfo *v = &FMU_TABLES.variables[i];
+        for (unsigned j = 0; v->causality == CAUSALITY_LOCAL && j < v->count; j++, k++)
+            f->slots[v->slot + j].real = ok && k < x->n_states + x->n_indicators ? values[k] : NAN;
+    }
+}
+
 /* Variables._get and _get_each: the values, and for a value reference of another type (or none)
  * the fallback for each of its values and one error naming them all. */
 Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, void *values,
                size_t n_values) {
+    refresh_locals(f, vr, n);
     bool bad = false;
     size_t at = 0;
     for (size_t i = 0; i < n; i++) {
@@ -610,9 +727,22 @@ Status fmu_get_state(Fmu *f, void **state) {
     return STATUS_OK;
 }
 
+/* Whether an instance of f's kind can be in mode m (co-simulation steps, Model Exchange has events). */
+static bool mode_of_kind(const Fmu *f, Mode m) {
+    if (m == MODE_STEPPING)
+        return !f->model_exchange;
+    return (m != MODE_EVENT && m != MODE_CONTINUOUS_TIME) || f->model_exchange;
+}
+
 /* StateStore._set_fmu_state: a state is taken whole, or not at all (then logged). */
 Status fmu_set_state(Fmu *f, const void *state) {
     FmuStateHeader *s = (FmuStateHeader *)(uintptr_t)state;
+    if (ours(s) && s->valid && !mode_of_kind(f, s->core.mode)) {
+        fmu_log(f, STATUS_ERROR,
+                f->model_exchange ? "setFMUstate: a state of a co-simulation instance; state not restored"
+                                  : "setFMUstate: a state of a Model Exchange instance; state not restored");
+        return STATUS_OK;
+    }
     if (!ours(s) || !s->valid) {
         Text t = {.len = 0};
         APPEND(&t, "setFMUstate: not a state of this FMU ({q}); state not (fully) restored",
@@ -707,5 +837,172 @@ Status fmu_deserialize_state(Fmu *f, const char bytes[], size_t size, void **sta
     s->valid = why == NULL;
     booleans(state_slots(s));
     *state = s;
+    return STATUS_OK;
+}
+
+/* -- Model Exchange (which the Python FMU has not): FmuExchange's functions under the state machine
+ * of ALLOWED_ME; a refusal is logged and answered STATUS_ERROR, as the standard asks ------------ */
+size_t fmu_n_states(void) { return FMU_MODEL.exchange ? FMU_MODEL.exchange->n_states : 0; }
+
+size_t fmu_n_event_indicators(void) { return FMU_MODEL.exchange ? FMU_MODEL.exchange->n_indicators : 0; }
+
+/* Why the model cannot be evaluated now (into t; false), or true: initialised, inputs finite. */
+static bool evaluable(const Fmu *f, Text *t) {
+    if (f->core.init_failed) {
+        APPEND(t, "invalid parameters ({s})", f->core.init_error);
+    } else if (f->bad_inputs) {
+        APPEND(t, "input ");
+        non_finite_inputs(f, t);
+        APPEND(t, ": must be finite");
+    } else {
+        return true;
+    }
+    return false;
+}
+
+/* The checks of a Model Exchange call: allowed now, on n values where the FMU has `expected`
+ * (SIZE_MAX: any), and, where `evaluate`, a model that can be evaluated. */
+static bool me_allows(Fmu *f, Call call, size_t n, size_t expected, bool evaluate) {
+    if (!allows(f, call))
+        return false;
+    Text t;
+    EMPTY_TEXT(t);
+    if (expected != SIZE_MAX && n != expected) {
+        APPEND(&t, "{s}{s}: {d} values given, the FMU has {d}", f->prefix, call_name(call), (long long)n,
+               (long long)expected);
+    } else if (evaluate) {
+        Text why;
+        EMPTY_TEXT(why);
+        if (evaluable(f, &why))
+            return true;
+        APPEND(&t, "{s}{s} at t = {r} s refused: {s}", f->prefix, call_name(call), f->core.time, why.text);
+    } else {
+        return true;
+    }
+    fmu_log(f, STATUS_ERROR, t.text);
+    return false;
+}
+
+/* A model function's failure at the call `call`, logged. */
+static Status failed(const Fmu *f, Call call, const ModelError *err) {
+    Text t = {.len = 0};
+    APPEND(&t, "{s}{s} at t = {r} s failed: {s}", f->prefix, call_name(call), f->core.time, err->message);
+    fmu_log(f, STATUS_ERROR, t.text);
+    return STATUS_ERROR;
+}
+
+static int derivatives(Fmu *f, double dx[], ModelError *err) {
+    Text why;
+    EMPTY_TEXT(why);
+    if (!evaluable(f, &why))
+        return model_fail(err, ERR_VALUE, "{s}", why.text);
+    return FMU_MODEL.exchange->derivatives(f->model, f->slots, dx, err);
+}
+
+Status fmu_enter_event_mode(Fmu *f) {
+    if (!allows(f, CALL_ENTER_EVENT_MODE))
+        return STATUS_ERROR;
+    f->core.mode = MODE_EVENT;
+    return STATUS_OK;
+}
+
+Status fmu_new_discrete_states(Fmu *f, bool *more, bool *terminate, bool *nominals_changed, bool *values_changed) {
+    *more = false, *terminate = false, *nominals_changed = false, *values_changed = false;
+    if (!me_allows(f, CALL_NEW_DISCRETE_STATES, 0, SIZE_MAX, true)) {
+        *terminate = f->core.mode == MODE_EVENT;
+        return STATUS_ERROR;
+    }
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    bool stop = false;
+    if (FMU_MODEL.exchange->event(f->model, f->slots, values_changed, &stop, &err)) {
+        *terminate = true;
+        return failed(f, CALL_NEW_DISCRETE_STATES, &err);
+    }
+    if (stop) { /* the model cannot go on: as a step that is refused, with its message */
+        Text t = {.len = 0};
+        APPEND(&t, "event at t = {r} s: {s}; the simulation must end here", f->core.time, err.message);
+        fmu_log(f, STATUS_ERROR, t.text);
+        *terminate = true;
+        f->wants_to_terminate = true;
+    }
+    return STATUS_OK;
+}
+
+Status fmu_enter_continuous_time_mode(Fmu *f) {
+    if (!allows(f, CALL_ENTER_CONTINUOUS_TIME_MODE))
+        return STATUS_ERROR;
+    f->core.mode = MODE_CONTINUOUS_TIME;
+    return STATUS_OK;
+}
+
+Status fmu_completed_integrator_step(Fmu *f, bool *enter_event_mode, bool *terminate) {
+    *enter_event_mode = false, *terminate = false;
+    if (!allows(f, CALL_COMPLETED_INTEGRATOR_STEP))
+        return STATUS_ERROR;
+    *enter_event_mode = FMU_MODEL.exchange->step_event(f->model);
+    f->last_successful_time = f->core.time;
+    return STATUS_OK;
+}
+
+Status fmu_set_time(Fmu *f, double time) {
+    if (!allows(f, CALL_SET_TIME))
+        return STATUS_ERROR;
+    if (!isfinite(time)) {
+        Text t = {.len = 0};
+        APPEND(&t, "{s}SetTime: time = {r} s: must be finite; ignored", f->prefix, time);
+        fmu_log(f, STATUS_ERROR, t.text);
+        return STATUS_ERROR;
+    }
+    f->core.time = time;
+    return STATUS_OK;
+}
+
+/* The states as the host sets them: each must be finite (else none is taken). */
+Status fmu_set_continuous_states(Fmu *f, const double x[], size_t n) {
+    if (!me_allows(f, CALL_SET_CONTINUOUS_STATES, n, fmu_n_states(), false))
+        return STATUS_ERROR;
+    for (size_t i = 0; i < n; i++)
+        if (!isfinite(x[i])) {
+            Text t = {.len = 0};
+            APPEND(&t, "{s}SetContinuousStates: state {d} = {r}: must be finite; no state set", f->prefix,
+                   (long long)i, x[i]);
+            fmu_log(f, STATUS_ERROR, t.text);
+            return STATUS_ERROR;
+        }
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    if (FMU_MODEL.exchange->set_states(f->model, f->slots, x, &err))
+        return failed(f, CALL_SET_CONTINUOUS_STATES, &err);
+    return STATUS_OK;
+}
+
+Status fmu_get_derivatives(Fmu *f, double dx[], size_t n) {
+    if (!me_allows(f, CALL_GET_DERIVATIVES, n, fmu_n_states(), true))
+        return STATUS_ERROR;
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    if (FMU_MODEL.exchange->derivatives(f->model, f->slots, dx, &err))
+        return failed(f, CALL_GET_DERIVATIVES, &err);
+    return STATUS_OK;
+}
+
+Status fmu_get_event_indicators(Fmu *f, double z[], size_t n) {
+    if (!me_allows(f, CALL_GET_EVENT_INDICATORS, n, fmu_n_event_indicators(), true))
+        return STATUS_ERROR;
+    ModelError err = {.kind = ERR_NONE, .message = ""};
+    if (FMU_MODEL.exchange->indicators(f->model, f->slots, z, &err))
+        return failed(f, CALL_GET_EVENT_INDICATORS, &err);
+    return STATUS_OK;
+}
+
+Status fmu_get_continuous_states(Fmu *f, double x[], size_t n) {
+    if (!me_allows(f, CALL_GET_CONTINUOUS_STATES, n, fmu_n_states(), false))
+        return STATUS_ERROR;
+    FMU_MODEL.exchange->get_states(f->model, x);
+    return STATUS_OK;
+}
+
+Status fmu_get_nominals(Fmu *f, double x[], size_t n) {
+    if (!me_allows(f, CALL_GET_NOMINALS, n, fmu_n_states(), false))
+        return STATUS_ERROR;
+    FMU_MODEL.exchange->nominals(f->model, x);
     return STATUS_OK;
 }

@@ -26,8 +26,17 @@
 #include "errors.h"
 #include "tables.h"
 
-/* protocol.Mode */
-typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED, MODE_COUNT } Mode;
+/* protocol.Mode, and the two modes of a Model Exchange instance (which the Python FMU has not):
+ * after initialisation it is in event mode or continuous-time mode, never stepping. */
+typedef enum {
+    MODE_INSTANTIATED,
+    MODE_INITIALIZATION,
+    MODE_STEPPING,
+    MODE_TERMINATED,
+    MODE_EVENT,
+    MODE_CONTINUOUS_TIME,
+    MODE_COUNT
+} Mode;
 
 /* protocol.Call */
 typedef enum {
@@ -40,6 +49,17 @@ typedef enum {
     CALL_SET,
     CALL_GET_FMU_STATE,
     CALL_SET_FMU_STATE,
+    /* Model Exchange only */
+    CALL_ENTER_EVENT_MODE,
+    CALL_NEW_DISCRETE_STATES,
+    CALL_ENTER_CONTINUOUS_TIME_MODE,
+    CALL_COMPLETED_INTEGRATOR_STEP,
+    CALL_SET_TIME,
+    CALL_SET_CONTINUOUS_STATES,
+    CALL_GET_DERIVATIVES,
+    CALL_GET_EVENT_INDICATORS,
+    CALL_GET_CONTINUOUS_STATES,
+    CALL_GET_NOMINALS,
     CALL_COUNT
 } Call;
 
@@ -47,6 +67,31 @@ typedef enum {
 typedef enum { STATUS_OK, STATUS_WARNING, STATUS_DISCARD, STATUS_ERROR, STATUS_FATAL } Status;
 
 typedef struct Fmu Fmu; /* an instance (below) */
+
+/* What a model adapter with a Model Exchange interface gives the core besides its co-simulation
+ * functions (FmuModel.exchange). The continuous states are n_states doubles in the adapter's order;
+ * the model description's local variables are their derivatives, in the same order (the core
+ * writes their slots when a host reads one). Each function returns 0, or an ErrorKind with err's
+ * message. */
+typedef struct {
+    size_t n_states;
+    size_t n_indicators;
+    /* After initialize, on a Model Exchange instance: what the parameters ask that only a
+     * co-simulation step can do (0, or ERR_VALUE and why). */
+    int (*check)(const void *model, const Slot *slots, ModelError *err);
+    void (*get_states)(const void *model, double x[]);
+    /* The states from x, and the outputs of them published. */
+    int (*set_states)(void *model, Slot *slots, const double x[], ModelError *err);
+    /* d x / dt now, the inputs read from the slots. */
+    int (*derivatives)(void *model, const Slot *slots, double dx[], ModelError *err);
+    int (*indicators)(void *model, const Slot *slots, double z[], ModelError *err);
+    /* An event (fmi2NewDiscreteStates): the states after it, published; *changed whether they
+     * changed. *stop with err's message: the model cannot go on from here (0 returned). */
+    int (*event)(void *model, Slot *slots, bool *changed, bool *stop, ModelError *err);
+    /* After an integrator step (the states as the host set them): whether an event is wanted. */
+    bool (*step_event)(const void *model);
+    void (*nominals)(const void *model, double x[]);
+} FmuExchange;
 
 /* What a model adapter gives the core: `extern const FmuModel FMU_MODEL` in MODEL_fmu.c. Each
  * function returns 0, or an ErrorKind with err's message (the Python exception's str()). */
@@ -72,6 +117,8 @@ typedef struct {
     /* Whether a model state from bytes (a deserialised FMU state) is one the adapter can run: 0,
      * or ERR_VALUE with what is wrong (indices out of their bounds, ...). NULL: any is. */
     int (*check)(const void *model, ModelError *err);
+    /* The Model Exchange interface (NULL: the FMU is for co-simulation only). */
+    const FmuExchange *exchange;
 } FmuModel;
 
 extern const FmuModel FMU_MODEL;   /* the model adapter's */
@@ -109,6 +156,7 @@ struct Fmu {
     bool bad_inputs; /* an input is not finite: the next doStep is refused */
     double last_successful_time; /* pythonfmu's wrapper: fmi2GetRealStatus(fmi2LastSuccessfulTime) */
     bool wants_to_terminate;     /* and fmi2GetBooleanStatus(fmi2Terminated): after a discarded step */
+    bool model_exchange;         /* instantiated for Model Exchange (FmuModel.exchange), not co-simulation */
     Slot *slots;
     void *model;
 };
@@ -127,7 +175,8 @@ typedef struct {
 
 /* fmi2Instantiate: NULL on failure (logged at fatal level whatever the logging, as nothing else
  * can say why). */
-Fmu *fmu_instantiate(const char *instance_name, const char *prefix, const Host *host, bool logging_on);
+Fmu *fmu_instantiate(const char *instance_name, const char *prefix, const Host *host, bool logging_on,
+                     bool model_exchange);
 void fmu_free(Fmu *f);
 Status fmu_reset(Fmu *f);
 void fmu_set_debug_logging(Fmu *f, bool on, size_t n, const char *const categories[]);
@@ -138,6 +187,23 @@ Status fmu_enter_initialization_mode(Fmu *f);
 Status fmu_exit_initialization_mode(Fmu *f);
 Status fmu_terminate(Fmu *f);
 Status fmu_do_step(Fmu *f, double t, double h);
+
+/* Model Exchange (an instance made with model_exchange; FmuModel.exchange's functions under the
+ * checks of the mode): each returns STATUS_ERROR, logged, for a call its mode does not allow, on a
+ * co-simulation instance, with the wrong number of values, or where the model fails. */
+Status fmu_enter_event_mode(Fmu *f);
+Status fmu_new_discrete_states(Fmu *f, bool *more, bool *terminate, bool *nominals_changed, bool *values_changed);
+Status fmu_enter_continuous_time_mode(Fmu *f);
+Status fmu_completed_integrator_step(Fmu *f, bool *enter_event_mode, bool *terminate);
+Status fmu_set_time(Fmu *f, double time);
+Status fmu_set_continuous_states(Fmu *f, const double x[], size_t n);
+Status fmu_get_derivatives(Fmu *f, double dx[], size_t n);
+Status fmu_get_event_indicators(Fmu *f, double z[], size_t n);
+Status fmu_get_continuous_states(Fmu *f, double x[], size_t n);
+Status fmu_get_nominals(Fmu *f, double x[], size_t n);
+/* The FMU's numbers of continuous states and event indicators (0 and 0 without Model Exchange). */
+size_t fmu_n_states(void);
+size_t fmu_n_event_indicators(void);
 
 /* Get and set by value reference; `type` is the FMI type's name ("Real", "Float64", ...), kind its
  * slot kind. values: n_values doubles, int32s, uint64s or booleans after the kind (FMI 2.0's

@@ -423,6 +423,11 @@ int plant_derivatives(const PlantParams *params, const PlantState *state, double
     return 0;
 }
 
+void plant_nominals(const PlantParams *params, PlantState *out) {
+    double w = params->board_half_width;
+    *out = (PlantState){1.0, 1.0, 1.0, w, w, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
+}
+
 int plant_event_indicators(const PlantParams *params, const PlantState *state, PoseCache *poses, double out[2],
                            ModelError *err) {
     Pose pose;
@@ -436,6 +441,19 @@ int plant_event_indicators(const PlantParams *params, const PlantState *state, P
     out[0] = params->board_half_width - py_max(along, across);
     out[1] = pose.margin - params->margin_limit;
     return 0;
+}
+
+int plant_check_state(const PlantParams *params, const PlantState *state, PoseCache *poses, ModelError *err) {
+    Pose pose;
+    int kind = pantograph_forward_cached(poses, &params->geometry, state->q1, state->q2, &pose, err);
+    if (kind) return kind;
+    bool on;
+    kind = on_board(params, pose.phi1 + state->q3, state->xb, state->yb, &on, err);
+    if (kind) return kind;
+    if (!on)
+        return model_fail(err, ERR_KINEMATICS, "the ball has left the board (" WHERE ")", state->xb, state->yb,
+                          params->board_half_width);
+    return check_margin(params, &pose, err);
 }
 
 int plant_at_event(const PlantParams *params, const PlantState *state, double q1_dot, double q2_dot, double q3_dot,

@@ -134,10 +134,16 @@ int plant_outputs(const PlantParams *params, const PlantState *state, PoseCache 
 int plant_derivatives(const PlantParams *params, const PlantState *state, double q1_dot, double q2_dot,
                       double q3_dot, PoseCache *poses, PlantState *out, ModelError *err);
 
+/* plant.nominals: the states' typical magnitudes (1, the board's half-width for xb and yb). */
+void plant_nominals(const PlantParams *params, PlantState *out);
+
 /* plant.event_indicators: the board's half-width less the ball's larger offset in board axes (m), the
  * singularity margin less margin_limit (1), into out[0], out[1]. */
 int plant_event_indicators(const PlantParams *params, const PlantState *state, PoseCache *poses, double out[2],
                            ModelError *err);
+
+/* plant.check_state: ERR_KINEMATICS with the ball off the board, ERR_SINGULARITY within the margin. */
+int plant_check_state(const PlantParams *params, const PlantState *state, PoseCache *poses, ModelError *err);
 
 /* plant.at_event: the state after an event (the orientation renormalised, with no lag the motor speeds
  * the applied command), into *out; ERR_VALUE for a refused speed, ERR_ARITHMETIC for |q| = 0. */

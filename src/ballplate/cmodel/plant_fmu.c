@@ -2,7 +2,9 @@
  * the plant (plant.h) and its ball sensor (sensor.h) behind the FMU core (fmu.h), through the
  * generated tables (generated.h: build_PlantParams, build_InitialPose, build_SensorParams,
  * read_JointSpeeds, publish_PlantOutputs, publish_SensorOutputs). */
+#include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "fmu.h"
 #include "generated.h"
@@ -109,6 +111,112 @@ static int check(const void *model, ModelError *err) {
     return 0;
 }
 
+/* -- Model Exchange: the 13 fields of PlantState are the continuous states (plant.STATE_OUTPUTS
+ * names the outputs that show them), the derivatives plant.derivatives under the held inputs, the
+ * event indicators plant.event_indicators, an event plant.at_event then plant.check_state. The
+ * sensor is a co-simulation one (noise and latency per communication step): Model Exchange takes
+ * an ideal sensor only, whose outputs are the true ones. */
+static void to_array(const PlantState *s, double x[PLANT_N_STATES]) {
+    const double v[PLANT_N_STATES] = {s->q1, s->q2, s->q3, s->xb, s->yb, s->qw, s->qx,
+                                      s->qy, s->qz, s->ball_angle, s->w1, s->w2, s->w3};
+    for (int i = 0; i < PLANT_N_STATES; i++) x[i] = v[i];
+}
+
+static PlantState from_array(const double x[PLANT_N_STATES]) {
+    return (PlantState){x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11], x[12]};
+}
+
+/* The outputs of the state now: the plant's, and the sensed ones the true ones. */
+static int publish_exact(PlantModel *m, Slot *slots, ModelError *err) {
+    int kind = publish_plant(m, slots, err);
+    if (kind) return kind;
+    const PlantState *s = &m->state;
+    SensorOutputs sensed = {s->xb, s->yb, s->qw, s->qx, s->qy, s->qz};
+    publish_SensorOutputs(&sensed, slots);
+    return 0;
+}
+
+static int me_check(const void *model, const Slot *slots, ModelError *err) {
+    const SensorParams *p = &((const PlantModel *)model)->sensor.params;
+    (void)slots;
+    if (p->sensor_noise != 0.0 || p->sensor_delay != 0 || p->orientation_noise != 0.0)
+        return model_fail(err, ERR_VALUE,
+                          "sensor_noise = {r} m, sensor_delay = {d}, orientation_noise = {r} deg: the sensor's noise "
+                          "and latency are per communication step, for co-simulation only; Model Exchange needs 0, 0, 0",
+                          p->sensor_noise, (long long)p->sensor_delay, p->orientation_noise);
+    return 0;
+}
+
+static void me_get_states(const void *model, double x[]) { to_array(&((const PlantModel *)model)->state, x); }
+
+static int me_set_states(void *model, Slot *slots, const double x[], ModelError *err) {
+    PlantModel *m = model;
+    m->state = from_array(x);
+    return publish_exact(m, slots, err);
+}
+
+static int me_derivatives(void *model, const Slot *slots, double dx[], ModelError *err) {
+    PlantModel *m = model;
+    JointSpeeds u;
+    PlantState d;
+    read_JointSpeeds(slots, &u);
+    int kind = plant_derivatives(&m->params, &m->state, u.q1_dot, u.q2_dot, u.q3_dot, &m->poses, &d, err);
+    if (kind) return kind;
+    to_array(&d, dx);
+    return 0;
+}
+
+static int me_indicators(void *model, const Slot *slots, double z[], ModelError *err) {
+    PlantModel *m = model;
+    (void)slots;
+    return plant_event_indicators(&m->params, &m->state, &m->poses, z, err);
+}
+
+/* An event: the state plant.at_event makes of it, published; a state no step could go on from
+ * (the ball off the board, the margin reached) stops the simulation with the step's message. */
+static int me_event(void *model, Slot *slots, bool *changed, bool *stop, ModelError *err) {
+    PlantModel *m = model;
+    JointSpeeds u;
+    PlantState after;
+    read_JointSpeeds(slots, &u);
+    int kind = plant_at_event(&m->params, &m->state, u.q1_dot, u.q2_dot, u.q3_dot, &after, err);
+    if (kind) return kind;
+    double x[PLANT_N_STATES], y[PLANT_N_STATES];
+    to_array(&m->state, x);
+    to_array(&after, y);
+    *changed = memcmp(x, y, sizeof x) != 0;
+    m->state = after;
+    if ((kind = publish_exact(m, slots, err))) return kind;
+    kind = plant_check_state(&m->params, &m->state, &m->poses, err);
+    *stop = kind == ERR_KINEMATICS || kind == ERR_SINGULARITY;
+    return *stop ? 0 : kind;
+}
+
+/* A step event where the orientation has drifted off the unit sphere (QUATERNION_DRIFT). */
+static bool me_step_event(const void *model) {
+    const PlantState *s = &((const PlantModel *)model)->state;
+    return fabs(s->qw * s->qw + s->qx * s->qx + s->qy * s->qy + s->qz * s->qz - 1.0) > QUATERNION_DRIFT;
+}
+
+static void me_nominals(const void *model, double x[]) {
+    PlantState n;
+    plant_nominals(&((const PlantModel *)model)->params, &n);
+    to_array(&n, x);
+}
+
+static const FmuExchange EXCHANGE = {
+    .n_states = PLANT_N_STATES,
+    .n_indicators = PLANT_N_EVENT_INDICATORS,
+    .check = me_check,
+    .get_states = me_get_states,
+    .set_states = me_set_states,
+    .derivatives = me_derivatives,
+    .indicators = me_indicators,
+    .event = me_event,
+    .step_event = me_step_event,
+    .nominals = me_nominals,
+};
+
 const FmuModel FMU_MODEL = {
     .size = sizeof(PlantModel),
     .scratch = 0,
@@ -116,4 +224,5 @@ const FmuModel FMU_MODEL = {
     .initialize = initialize,
     .step = step,
     .check = check,
+    .exchange = &EXCHANGE,
 };

@@ -24,7 +24,8 @@ typedef union {
 /* SLOT_INT64: no variable has it; the kind of FMI 3.0's Int64 calls, which every value reference refuses. */
 typedef enum { SLOT_REAL, SLOT_INTEGER, SLOT_UNSIGNED, SLOT_BOOLEAN, SLOT_INT64 } SlotKind;
 
-typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_INDEPENDENT } Causality;
+/* CAUSALITY_LOCAL: a state's derivative (Model Exchange), which the core computes when it is read. */
+typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT, CAUSALITY_INDEPENDENT, CAUSALITY_LOCAL } Causality;
 
 typedef struct {
     const char *name;      /* as in the model description */

@@ -35,7 +35,7 @@ import uuid
 import zipfile
 from pathlib import Path
 
-from . import build, ctables, native, toolchain
+from . import build, ctables, mexchange, native, toolchain
 
 FOLDER = "native"  # under the build folder: BUILD_DIR/native/MODEL.fmu, FMI 3.0 BUILD_DIR/native/fmi3/MODEL.fmu
 ADAPTERS = {"BallPlatePlant": "plant_fmu.c", "TimeStateController": "timestate_fmu.c"}  # model -> its C adapter
@@ -160,8 +160,12 @@ def build_native(
     shared = [native.HERE / name for name in SHARED_HEADERS[fmi]]
     header_files = sorted(toolchain.CMODEL.glob("*.h"))
     python_xml = _python_description(model, build_dir, fmi)
-    guid = _guid(python_xml, [*core, adapter, *sources, *header_files, *shared, Path(ctables.__file__)], tc)
-    xml = native_description(python_xml, guid, fmi)
+    guid = _guid(
+        python_xml,
+        [*core, adapter, *sources, *header_files, *shared, *map(Path, (ctables.__file__, mexchange.__file__))],
+        tc,
+    )
+    xml = mexchange.described(model, native_description(python_xml, guid, fmi), fmi)  # the plant: + Model Exchange
     parts = _parts(model)
     out = Path(out) if out is not None else native_folder(build_dir, fmi) / f"{model}.fmu"
     if _built_token(out, fmi) == guid:  # up to date: the token is a digest of everything it is built from

@@ -8,7 +8,9 @@ FMU's `declared.Parts`. The two must name the same variables in the same order (
 
 The C file (see cmodel/tables.h) holds:
 - `FMU_TABLES`: every variable's value reference, type, causality and slots (an FMI 3.0 array has
-  one slot per element), and the start value of every slot (as hex floats: the same bits);
+  one slot per element), and the start value of every slot (as hex floats: the same bits); the
+  local variables of a Model Exchange interface (the states' derivatives, fmu/mexchange.py, after
+  every declared variable) have slots but no declaration;
 - `build_CLASS(slots, &params, err)` for each parameter set of the FMU: its nested sets first, then
   the check of declared.check on the values the host set: each range in field order ("name = value
   unit: must be RANGE", the Python's message), then the fields from their slots (the internal ones at
@@ -34,7 +36,13 @@ _KINDS = {  # FMI type -> slot kind, the C union member
     "UInt64": ("SLOT_UNSIGNED", "unsigned_"),
     "Boolean": ("SLOT_BOOLEAN", "boolean"),
 }
-_CAUSALITY = {"parameter": "PARAMETER", "input": "INPUT", "output": "OUTPUT", "independent": "INDEPENDENT"}
+_CAUSALITY = {
+    "parameter": "PARAMETER",
+    "input": "INPUT",
+    "output": "OUTPUT",
+    "independent": "INDEPENDENT",
+    "local": "LOCAL",
+}
 
 
 class TableError(RuntimeError):
@@ -99,6 +107,11 @@ class Slots:
         wanted, n = list(names), 0
         for v in variables:
             if v.causality == "independent":
+                continue
+            if (
+                v.causality == "local"
+            ):  # a state's derivative (Model Exchange, fmu/mexchange.py): a slot, no declaration
+                n += v.count
                 continue
             members = arrays.get(v.name, (v.name,)) if v.count > 1 else (v.name,)
             if len(members) != v.count:

@@ -355,6 +355,13 @@ def derivatives(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: f
     return PlantState(r1, r2, r3, xb_dot, yb_dot, 0.5 * dq.w, 0.5 * dq.x, 0.5 * dq.y, 0.5 * dq.z, spin, *dw)
 
 
+def nominals(params: PlantParams) -> PlantState:
+    """The states' typical magnitudes, for a solver's absolute tolerances: 1 rad, the board's half-width
+    (m) for the ball's offset, 1 for the quaternion, 1 rad, 1 rad/s."""
+    w = params.board_half_width
+    return PlantState(1.0, 1.0, 1.0, w, w, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+
+
 def event_indicators(params: PlantParams, state: PlantState) -> tuple[float, float]:
     """Two functions of the state (m, 1) that are >= 0 where a step may go on and change sign where it
     may not: the board's half-width less the ball's larger offset in board axes (what _on_board
@@ -365,6 +372,16 @@ def event_indicators(params: PlantParams, state: PlantState) -> tuple[float, flo
     c, s = math.cos(theta_e), math.sin(theta_e)
     along, across = abs(c * state.xb + s * state.yb), abs(-s * state.xb + c * state.yb)
     return params.board_half_width - max(along, across), pose.margin - params.margin_limit
+
+
+def check_state(params: PlantParams, state: PlantState) -> None:
+    """Raises what a step from this state would refuse it for: KinematicsError with the ball off the
+    board, SingularityError at or within the singularity margin (at an event, where an indicator
+    changed sign)."""
+    pose = forward(params.geometry, state.q1, state.q2)
+    if not _on_board(params, pose.phi1 + state.q3, state.xb, state.yb):
+        raise KinematicsError(f"the ball has left the board ({_where(params, state)})")
+    _check_margin(params, pose)
 
 
 def at_event(params: PlantParams, state: PlantState, q1_dot: float, q2_dot: float, q3_dot: float) -> PlantState:
@@ -470,9 +487,11 @@ __all__ = [
     "STATE_OUTPUTS",
     "SpeedLimitMode",
     "at_event",
+    "check_state",
     "derivatives",
     "event_indicators",
     "initial_state",
+    "nominals",
     "outputs",
     "step",
 ]
