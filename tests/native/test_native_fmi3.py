@@ -1,5 +1,6 @@
 """The native plant as an FMI 3.0 FMU (ballplate build --native --fmi 3) is its pythonfmu3 twin: the same
-model description but for generationTool and instantiationToken, the same CSV bytes through our master,
+model description but for generationTool and instantiationToken, plus its Model Exchange interface
+(fmu/mexchange.py), the same CSV bytes through our master,
 and the same answer and the same logged messages to every call of a script of FMI 3.0 calls (arrays,
 the time variable, the first step saying where time starts, wrong types, Int64, String, unsupported
 functions, FMU states)."""
@@ -13,7 +14,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 
 from ballplate.cosim.master import simulate
-from ballplate.fmu import cbuild
+from ballplate.fmu import cbuild, mexchange
 from helpers.systems import paper_system
 
 
@@ -27,14 +28,14 @@ def _xml(fmu: str) -> str:
         return z.read("modelDescription.xml").decode()
 
 
-def test_the_model_description_differs_from_the_pythonfmu3_one_only_in_generation_tool_and_token(plants3):
+def test_the_description_is_the_pythonfmu3_ones_but_for_generation_tool_and_token_plus_model_exchange(plants3):
     python, native = _xml(plants3["pythonfmu"]), _xml(plants3["native"])
     token = re.search(r'instantiationToken="([^"]*)"', native).group(1)
     python_token = re.search(r'instantiationToken="([^"]*)"', python).group(1)
     assert token != python_token
     assert 'generationTool="ballplate native (C model, FMI 3.0 core in C)"' in native
     expected = re.sub(r'generationTool="[^"]*"', f'generationTool="{cbuild.GENERATION_TOOL.format(fmi=3)}"', python)
-    assert native == expected.replace(python_token, token, 1)
+    assert native == mexchange.with_model_exchange(expected.replace(python_token, token, 1).encode(), 3).decode()
 
 
 def test_the_fmu_holds_one_x86_64_linux_binary(plants3):

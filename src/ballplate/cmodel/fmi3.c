@@ -38,6 +38,31 @@ static void host_logger(void *env, const char *instance, int status, const char 
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
+/* An instance of either interface (the function's name for the messages), its token checked. */
+static fmi3Instance instantiate(const char *function, fmi3String instanceName, fmi3String instantiationToken,
+                                fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                fmi3LogMessageCallback logMessage, bool model_exchange) {
+    char message[256];
+    if (instantiationToken == NULL || strcmp(instantiationToken, FMU_TABLES.token) != 0) {
+        snprintf(message, sizeof message,
+                 "%s: the instantiation token is not this FMU's (its modelDescription.xml has it)", function);
+        logMessage(instanceEnvironment, fmi3Fatal, "logStatusFatal", message);
+        return NULL;
+    }
+    Logger *logger = calloc(1, sizeof *logger);
+    if (logger == NULL) {
+        snprintf(message, sizeof message, "%s: out of memory", function);
+        logMessage(instanceEnvironment, fmi3Fatal, "logStatusFatal", message);
+        return NULL;
+    }
+    *logger = (Logger){instanceEnvironment, logMessage};
+    Host host = {host_logger, NULL, NULL, logger};
+    Fmu *f = fmu_instantiate(instanceName, "fmi3", &host, loggingOn, model_exchange);
+    if (f == NULL)
+        free(logger);
+    return f;
+}
+
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
                                          fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
                                          fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
@@ -50,33 +75,25 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     (void)requiredIntermediateVariables, (void)nRequiredIntermediateVariables, (void)intermediateUpdate;
     if (logMessage == NULL)
         return NULL; /* nothing to say why to */
-    if (instantiationToken == NULL || strcmp(instantiationToken, FMU_TABLES.token) != 0) {
-        logMessage(instanceEnvironment, fmi3Fatal, "logStatusFatal",
-                   "fmi3InstantiateCoSimulation: the instantiation token is not this FMU's (its "
-                   "modelDescription.xml has it)");
-        return NULL;
-    }
-    Logger *logger = calloc(1, sizeof *logger);
-    if (logger == NULL) {
-        logMessage(instanceEnvironment, fmi3Fatal, "logStatusFatal", "fmi3InstantiateCoSimulation: out of memory");
-        return NULL;
-    }
-    *logger = (Logger){instanceEnvironment, logMessage};
-    Host host = {host_logger, NULL, NULL, logger};
-    Fmu *f = fmu_instantiate(instanceName, "fmi3", &host, loggingOn, false);
-    if (f == NULL)
-        free(logger);
-    return f;
+    return instantiate("fmi3InstantiateCoSimulation", instanceName, instantiationToken, loggingOn,
+                       instanceEnvironment, logMessage, false);
 }
 
+/* A Model Exchange instance where the adapter has the interface (the plant), else refused as the
+ * pythonfmu3 kind's loader refuses it. */
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
                                           fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage) {
-    (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
-    if (logMessage)
+    (void)resourcePath, (void)visible;
+    if (logMessage == NULL)
+        return NULL;
+    if (fmu_n_states() == 0) {
         logMessage(instanceEnvironment, fmi3Error, "logStatusError", FMI3_NO_MODEL_EXCHANGE);
-    return NULL;
+        return NULL;
+    }
+    return instantiate("fmi3InstantiateModelExchange", instanceName, instantiationToken, loggingOn,
+                       instanceEnvironment, logMessage, true);
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
@@ -109,8 +126,10 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean loggingOn, size_t nCa
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
-    (void)toleranceDefined, (void)tolerance, (void)startTime, (void)stopTimeDefined, (void)stopTime;
+    (void)toleranceDefined, (void)tolerance, (void)stopTimeDefined, (void)stopTime;
     REQUIRE(c);
+    if (INSTANCE(c)->model_exchange) /* its time starts here (a co-simulation one's at its first doStep) */
+        fmu_setup_experiment(INSTANCE(c), startTime);
     return (fmi3Status)fmu_enter_initialization_mode(INSTANCE(c));
 }
 
@@ -242,6 +261,108 @@ static fmi3Status refuse(fmi3Instance c, const char *function, const char *why) 
 #pragma GCC diagnostic ignored "-Wunused-parameter"
 #define REFUSE(name, params, why)                                                                                  \
     fmi3Status name params { return refuse(c, #name, why); }
-FMI3_REFUSED(REFUSE)
+FMI3_REFUSED_ALWAYS(REFUSE)
 #undef REFUSE
 #pragma GCC diagnostic pop
+
+/* -- Model Exchange (an instance of the plant made by fmi3InstantiateModelExchange): the core's
+ * checks (fmu.h); on a co-simulation instance refused as the pythonfmu3 kind's loader refuses them
+ * (the reasons of FMI3_MODEL_EXCHANGE_CALLS) ----------------------------------------------------- */
+#define WHY(name, params, why) static const char WHY_##name[] = why;
+FMI3_MODEL_EXCHANGE_CALLS(WHY)
+#undef WHY
+#define ME_ONLY(c, name)                                                                                           \
+    do {                                                                                                            \
+        REQUIRE(c);                                                                                                 \
+        if (!INSTANCE(c)->model_exchange)                                                                           \
+            return refuse(c, #name, WHY_##name);                                                                    \
+    } while (0)
+
+fmi3Status fmi3EnterEventMode(fmi3Instance c) {
+    ME_ONLY(c, fmi3EnterEventMode);
+    return (fmi3Status)fmu_enter_event_mode(INSTANCE(c));
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime) {
+    ME_ONLY(c, fmi3UpdateDiscreteStates);
+    bool more, terminate, nominals, values;
+    Status status = fmu_new_discrete_states(INSTANCE(c), &more, &terminate, &nominals, &values);
+    if (discreteStatesNeedUpdate)
+        *discreteStatesNeedUpdate = more;
+    if (terminateSimulation)
+        *terminateSimulation = terminate;
+    if (nominalsOfContinuousStatesChanged)
+        *nominalsOfContinuousStatesChanged = nominals;
+    if (valuesOfContinuousStatesChanged)
+        *valuesOfContinuousStatesChanged = values;
+    if (nextEventTimeDefined)
+        *nextEventTimeDefined = fmi3False; /* the plant has no time events of its own */
+    if (nextEventTime)
+        *nextEventTime = 0.0;
+    return (fmi3Status)status;
+}
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) {
+    ME_ONLY(c, fmi3EnterContinuousTimeMode);
+    return (fmi3Status)fmu_enter_continuous_time_mode(INSTANCE(c));
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
+    (void)noSetFMUStatePriorToCurrentPoint;
+    ME_ONLY(c, fmi3CompletedIntegratorStep);
+    bool event, terminate;
+    Status status = fmu_completed_integrator_step(INSTANCE(c), &event, &terminate);
+    if (enterEventMode)
+        *enterEventMode = event;
+    if (terminateSimulation)
+        *terminateSimulation = terminate;
+    return (fmi3Status)status;
+}
+
+fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 time) {
+    ME_ONLY(c, fmi3SetTime);
+    return (fmi3Status)fmu_set_time(INSTANCE(c), time);
+}
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 continuousStates[], size_t nContinuousStates) {
+    ME_ONLY(c, fmi3SetContinuousStates);
+    return (fmi3Status)fmu_set_continuous_states(INSTANCE(c), continuousStates, nContinuousStates);
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 derivatives[], size_t nContinuousStates) {
+    ME_ONLY(c, fmi3GetContinuousStateDerivatives);
+    return (fmi3Status)fmu_get_derivatives(INSTANCE(c), derivatives, nContinuousStates);
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
+    ME_ONLY(c, fmi3GetEventIndicators);
+    return (fmi3Status)fmu_get_event_indicators(INSTANCE(c), eventIndicators, nEventIndicators);
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 continuousStates[], size_t nContinuousStates) {
+    ME_ONLY(c, fmi3GetContinuousStates);
+    return (fmi3Status)fmu_get_continuous_states(INSTANCE(c), continuousStates, nContinuousStates);
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 nominals[], size_t nContinuousStates) {
+    ME_ONLY(c, fmi3GetNominalsOfContinuousStates);
+    return (fmi3Status)fmu_get_nominals(INSTANCE(c), nominals, nContinuousStates);
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *nEventIndicators) {
+    ME_ONLY(c, fmi3GetNumberOfEventIndicators);
+    if (nEventIndicators)
+        *nEventIndicators = fmu_n_event_indicators();
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *nContinuousStates) {
+    ME_ONLY(c, fmi3GetNumberOfContinuousStates);
+    if (nContinuousStates)
+        *nContinuousStates = fmu_n_states();
+    return fmi3OK;
+}

@@ -179,7 +179,7 @@ def _element_attributes(text: str, element: str) -> str:
 def described(model: str, xml: bytes, fmi: int = 2) -> bytes:
     """The native FMU's model description: with the Model Exchange interface for the plant (MODEL),
     the co-simulation one `xml` as it is for any other model."""
-    return with_model_exchange(xml, fmi) if model == MODEL and fmi == 2 else xml  # FMI 3.0: not yet
+    return with_model_exchange(xml, fmi) if model == MODEL else xml
 
 
 def with_model_exchange(xml: bytes, fmi: int = 2) -> bytes:

@@ -16,8 +16,11 @@ typedef const fmi3ValueReference *VRS;
 #define FMI3_NO_SCHEDULED_EXECUTION                                                                                \
     "fmi3InstantiateScheduledExecution: this is a co-simulation FMU; use fmi3InstantiateCoSimulation"
 
-/* X(name, parameters, what the message says): answered fmi3Error. */
-#define FMI3_REFUSED(X)                                                                                            \
+/* X(name, parameters, what the message says): answered fmi3Error; FMI3_REFUSED is all of them, the
+ * pythonfmu3 kind's; the native kind's plant answers the Model Exchange calls (FMI3_MODEL_EXCHANGE_CALLS)
+ * for an instance of Model Exchange and refuses them, as here, for one of co-simulation. */
+#define FMI3_REFUSED(X) FMI3_REFUSED_ALWAYS(X) FMI3_MODEL_EXCHANGE_CALLS(X)
+#define FMI3_REFUSED_ALWAYS(X)                                                                                     \
     X(fmi3GetFloat32, (fmi3Instance c, VRS vr, size_t nvr, fmi3Float32 v[], size_t n), "no Float32 variables")     \
     X(fmi3GetInt8, (fmi3Instance c, VRS vr, size_t nvr, fmi3Int8 v[], size_t n), "no Int8 variables")              \
     X(fmi3GetUInt8, (fmi3Instance c, VRS vr, size_t nvr, fmi3UInt8 v[], size_t n), "no UInt8 variables")           \
@@ -61,12 +64,13 @@ typedef const fmi3ValueReference *VRS;
     X(fmi3SetShiftFraction, (fmi3Instance c, VRS vr, size_t nvr, const fmi3UInt64 counters[],                      \
       const fmi3UInt64 res[]), "no clocks")                                                                        \
     X(fmi3EvaluateDiscreteStates, (fmi3Instance c), "no event mode (hasEventMode=\"false\")")                      \
+    X(fmi3ActivateModelPartition, (fmi3Instance c, fmi3ValueReference clock, fmi3Float64 t),                       \
+      "a co-simulation FMU, not for Scheduled Execution")
+#define FMI3_MODEL_EXCHANGE_CALLS(X)                                                                               \
     X(fmi3EnterEventMode, (fmi3Instance c), "no event mode (hasEventMode=\"false\")")                              \
     X(fmi3UpdateDiscreteStates, (fmi3Instance c, fmi3Boolean *update, fmi3Boolean *terminate,                      \
       fmi3Boolean *nominals_changed, fmi3Boolean *values_changed, fmi3Boolean *next_defined, fmi3Float64 *next),   \
       "no event mode (hasEventMode=\"false\")")                                                                    \
-    X(fmi3ActivateModelPartition, (fmi3Instance c, fmi3ValueReference clock, fmi3Float64 t),                       \
-      "a co-simulation FMU, not for Scheduled Execution")                                                          \
     X(fmi3EnterContinuousTimeMode, (fmi3Instance c), "a co-simulation FMU, not for Model Exchange")                \
     X(fmi3CompletedIntegratorStep, (fmi3Instance c, fmi3Boolean no_prior_state, fmi3Boolean *event,                \
       fmi3Boolean *terminate), "a co-simulation FMU, not for Model Exchange")                                      \
