@@ -40,9 +40,10 @@ COMPARED = ("xb", "yb", "q1", "q2", "q3")
 N_STATES = len(plant.STATE_OUTPUTS)
 
 
-def paper_case(fmus: dict[str, str], stop: float, folder: Path) -> np.ndarray:
-    """The paper case through our master on these FMUs to `stop` s: its CSV (every output, every step)."""
-    sc = paper_system(fmus)
+def paper_case(fmus: dict[str, str], stop: float, folder: Path, **starts: dict) -> np.ndarray:
+    """The paper case through our master on these FMUs to `stop` s (start values per instance):
+    its CSV (every output, every step)."""
+    sc = paper_system(fmus, **starts)
     csv = folder / "paper.csv"
     simulate(sc.components, sc.connections, stop_time=stop, step=H, order=sc.order, csv=csv, keep=False)
     return read_csv(str(csv))
@@ -79,9 +80,12 @@ def after_event_root_function(self, t, y, gout, user_data):
     return 0
 
 
-def run_me(fmu: str, cs: np.ndarray, stop: float, mended: bool = True) -> tuple[np.ndarray, float]:
-    """The plant as a Model Exchange FMU under CVode on the held inputs to `stop`: its outputs every
-    step, and the run's wall time (s); `mended`: with fmpy's root function corrected."""
+def run_me(
+    fmu: str, cs: np.ndarray, stop: float, mended: bool = True, starts: dict | None = None, output=COMPARED
+) -> tuple[np.ndarray, float]:
+    """The plant as a Model Exchange FMU (start values `starts`) under CVode on the held inputs to
+    `stop`: its outputs every step, and the run's wall time (s); `mended`: with fmpy's root function
+    corrected."""
     from fmpy.sundials import CVodeSolver
 
     started = time.perf_counter()
@@ -90,7 +94,7 @@ def run_me(fmu: str, cs: np.ndarray, stop: float, mended: bool = True) -> tuple[
             patch.setattr(CVodeSolver, "g", after_event_root_function)
         result = simulate_fmu(
             fmu, fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10, input=held_inputs(cs, stop),
-            stop_time=stop, output=list(COMPARED), output_interval=H,
+            stop_time=stop, output=list(output), output_interval=H, start_values=starts or {},
         )  # fmt: skip
     return result, time.perf_counter() - started
 
@@ -112,6 +116,16 @@ def test_cvode_lands_where_the_cosimulated_plant_does_at_10_s(me_run, cosimulate
     difference = at(result, name, STOP) - at(cosimulated, f"plant.{name}", STOP)
     print(f"CVode run of {STOP} s took {seconds:.1f} s; {name} differs by {difference:.2e}")
     assert abs(difference) <= 1e-7
+
+
+def test_with_a_motor_lag_cvode_lands_where_the_cosimulated_lagging_plant_does(native_fmus, tmp_path):
+    # the motor speeds are states that follow the command with T = 10 ms; 2 s of the paper case
+    lag, stop, motors = 0.01, 2.0, [f"q{i}_dot_motor" for i in (1, 2, 3)]
+    cs = paper_case(native_fmus, stop, tmp_path, plant=dict(motor_lag=lag), controller=dict(motor_lag=lag))
+    me, _ = run_me(native_fmus["BallPlatePlant"], cs, stop, starts={"motor_lag": lag}, output=[*COMPARED, *motors])
+    for name in (*COMPARED, *motors):
+        assert abs(at(me, name, stop) - at(cs, f"plant.{name}", stop)) <= 1e-7, name
+    assert abs(at(cs, "plant.q1_dot_motor", stop) - at(cs, "controller.q1_dot", stop)) > 1e-4  # it lags
 
 
 def test_the_compared_run_moves_the_board_and_the_ball(cosimulated):
@@ -314,6 +328,20 @@ def raw(fmu, name: str, argtypes: list):
     function = getattr(fmu.dll, name)
     function.argtypes, function.restype = [ctypes.c_void_p, *argtypes], ctypes.c_int
     return function
+
+
+def test_an_fmu_state_taken_in_continuous_time_mode_brings_the_states_back(instance):
+    me = instance()
+    me.start()
+    me.model.enterContinuousTimeMode()
+    saved, before = me.model.getFMUstate(), me.state()
+    x = list(before)
+    x[3] = 0.01
+    me.model.setContinuousStates((ctypes.c_double * N_STATES)(*x), N_STATES)
+    assert me.state().xb == 0.01 and me.model.getReal([me.vr["xb"]]) == [0.01]
+    me.model.setFMUstate(saved)
+    assert me.state() == before and me.model.getReal([me.vr["xb"]]) == [before.xb]
+    me.model.freeFMUstate(saved)
 
 
 def test_a_model_exchange_instance_has_no_do_step(instance):

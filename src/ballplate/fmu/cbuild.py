@@ -3,8 +3,9 @@
 
 A native FMU is the pythonfmu FMU's twin: the same model description (every variable's name, value
 reference, causality, variability, initial, start, unit and description, the units, the log
-categories, the model structure), but for its generationTool and guid (FMI 3.0: instantiationToken),
-and a binary `binaries/linux64/MODEL.so` (FMI 3.0: `binaries/x86_64-linux/`) linked from
+categories, the model structure), but for its generationTool and guid (FMI 3.0: instantiationToken)
+and, for the plant, its Model Exchange interface (mexchange.py), and a binary
+`binaries/linux64/MODEL.so` (FMI 3.0: `binaries/x86_64-linux/`) linked from
 - the core: `fmi2.c` (the FMI 2.0 functions) or `fmi3.c` (FMI 3.0; the functions it does not support
   answered as the pythonfmu3 kind's loader answers them, fmu/native/fmi3_unsupported.h) over `fmu.c`
   (fmu.h: modes, variables, messages, states);
