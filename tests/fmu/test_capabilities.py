@@ -45,12 +45,16 @@ def test_every_real_start_value_in_the_model_description_reads_back_as_the_fmus_
 @pytest.mark.parametrize("model", ["BallPlatePlant", "TimeStateController"])
 def test_outputs_declare_no_direct_dependency_on_inputs(fmus, model):
     md = read_model_description(fmus[model])
-    assert md.outputs and all(u.dependencies == [] for u in md.outputs)
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    assert md.outputs and not any(inputs & {d.name for d in u.dependencies} for u in md.outputs)
+    if md.modelExchange is None:  # co-simulation alone: none at all (the native plant's name its states)
+        assert all(u.dependencies == [] for u in md.outputs)
 
 
 def test_the_plants_initial_outputs_are_calculated_from_the_start_pose_parameters(fmus):
     md = read_model_description(fmus["BallPlatePlant"])
-    deps = {u.variable.name: {v.name for v in u.dependencies} for u in md.initialUnknowns}
+    outputs = [u for u in md.initialUnknowns if u.variable.causality == "output"]  # (and the native's derivatives)
+    deps = {u.variable.name: {v.name for v in u.dependencies} for u in outputs}
     constant = {f"ball_q{c}" for c in "wxyz"} | {"ball_angle", "q1_dot_motor", "q2_dot_motor", "q3_dot_motor"}
     assert set(deps) == {v.name for v in md.modelVariables if v.causality == "output"} - constant  # those start exact
     assert deps["xb_sensed"] == {"xb0", "sensor_noise", "sensor_seed"}

@@ -38,7 +38,8 @@ def test_an_fmi3_array_is_its_declared_members_described_by_its_declaration(fmus
 
 def test_the_outputs_calculated_at_initialisation_depend_on_the_parameters_their_signals_name(fmus):
     md = read_model_description(fmus["BallPlatePlant"])
-    unknowns = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.initialUnknowns}
+    outputs = [u for u in md.initialUnknowns if u.variable.causality == "output"]  # (and the native's derivatives)
+    unknowns = {u.variable.name: sorted(d.name for d in u.dependencies) for u in outputs}
     expected = declared.initial_dependencies(*OUTPUTS["BallPlatePlant"])
     assert unknowns == {name: sorted(params) for name, params in expected.items()}
 

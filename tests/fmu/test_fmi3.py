@@ -50,8 +50,9 @@ def test_every_capability_flag_is_written_and_the_step_may_vary(fmus3, model):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_the_variables_are_the_fmi2_ones_with_wider_types_an_array_and_time(fmus, fmus3, model):
-    two = {v.name: v for v in read_model_description(fmus[model]).modelVariables}
-    three = {v.name: v for v in read_model_description(fmus3[model]).modelVariables}
+    # (the native plant's Model Exchange locals, der(...) and the event indicators: tests/native)
+    two = {v.name: v for v in read_model_description(fmus[model]).modelVariables if v.causality != "local"}
+    three = {v.name: v for v in read_model_description(fmus3[model]).modelVariables if v.causality != "local"}
     arrays = array_members(model)
     members = {m for ms in arrays.values() for m in ms}
     expected = {n for n in two if n not in members} | {"time"} | set(arrays)
@@ -76,16 +77,20 @@ def test_the_variables_are_the_fmi2_ones_with_wider_types_an_array_and_time(fmus
 def test_the_model_structure_has_the_true_dependencies(fmus, fmus3):
     two, three = read_model_description(fmus["BallPlatePlant"]), read_model_description(fmus3["BallPlatePlant"])
     name3 = {v.valueReference: v.name for v in three.modelVariables}
-    assert all(u.dependencies == [] for u in three.outputs)  # no direct feedthrough
+    outputs3 = {v.name for v in three.modelVariables if v.causality == "output"}
+    assert not any(d.causality == "input" for u in three.outputs for d in u.dependencies)  # no direct feedthrough
+    if three.modelExchange is None:  # (the native plant's outputs depend on its states)
+        assert all(u.dependencies == [] for u in three.outputs)
     array_of = {m: a for a, ms in array_members("BallPlatePlant").items() for m in ms}
     initial2 = {}  # an array's members as one unknown (their dependencies together)
-    for u in two.initialUnknowns:
+    for u in (u for u in two.initialUnknowns if u.variable.causality == "output"):  # (the native's derivatives too)
         name = array_of.get(u.variable.name, u.variable.name)
         initial2[name] = sorted(set(initial2.get(name, [])) | {d.name for d in u.dependencies})
     structure = xml(fmus3["BallPlatePlant"]).find("ModelStructure")
     initial3 = {
         name3[int(e.get("valueReference"))]: sorted(name3[int(d)] for d in e.get("dependencies").split())
         for e in structure.findall("InitialUnknown")
+        if name3[int(e.get("valueReference"))] in outputs3
     }
     assert initial3 == initial2
 

@@ -14,8 +14,9 @@ derivatives, event_indicators, at_event and check_state):
 - in `<ModelStructure>`: each output's dependencies on the states it is a function of (OUTPUT_STATES;
   co-simulation's "" said: no input, which stays true), `<Derivatives>` (FMI 2.0) or
   `<ContinuousStateDerivative>` (FMI 3.0) with each derivative's states and inputs
-  (DERIVATIVE_DEPENDS), the derivatives among the initial unknowns (their dependencies left out: all
-  the knowns), and FMI 3.0's `<EventIndicator>`s.
+  (DERIVATIVE_DEPENDS), the derivatives among the initial unknowns (with the parameters, inputs and
+  exact-start states they depend on at initialisation, DERIVATIVE_PARAMETERS), and FMI 3.0's
+  `<EventIndicator>`s.
 The text is edited in place, line by line, so that the rest stays byte for byte the pythonfmu one's.
 """
 
@@ -71,6 +72,17 @@ DERIVATIVE_DEPENDS = {
 }
 
 
+_SPEED_PARAMETERS = ("max_joint_speed", "speed_limit_mode", "motor_lag")  # the applied command, the lag
+_BALL_PARAMETERS = ("l", "d", *_SPEED_PARAMETERS, "rolling_ratio")  # the Jacobian, eq. 12-13
+# state -> the parameters its derivative depends on besides the states and inputs (plant.derivatives)
+DERIVATIVE_PARAMETERS = {
+    **{name: _SPEED_PARAMETERS for name in ("q1", "q2", "q3", *_MOTORS)},
+    "xb": _BALL_PARAMETERS,
+    "yb": _BALL_PARAMETERS,
+    **{name: (*_BALL_PARAMETERS, "ball_radius") for name in (*_QUATERNION, "ball_angle")},
+}
+
+
 class _Variables:
     """The description's variables: name -> (index from 1, value reference, unit); FMI 3.0's ball_q
     array stands for its four elements."""
@@ -82,6 +94,10 @@ class _Variables:
             self.rows[v.get("name")] = (i, int(v.get("valueReference")), element.get("unit"))
         self.next_vr = max(vr for _, vr, _ in self.rows.values()) + 1
         self.count = len(self.rows)
+        # the initial unknowns' dependencies as ModelStructure names them (index or value reference)
+        tag, key = ("Unknown", "index") if fmi == 2 else ("InitialUnknown", "valueReference")
+        found = root.find("ModelStructure").find("InitialUnknowns") if fmi == 2 else root.find("ModelStructure")
+        self.initial = {int(u.get(key)): u.get("dependencies", "").split() for u in found.findall(tag)}
 
     def key(self, name: str) -> str:
         """The variable that holds a state or output of that name (FMI 3.0: an array's element)."""
@@ -114,6 +130,18 @@ def _depends(names: list[str], fmi: int) -> list[str]:
     """The union of the derivative dependencies of the states that one variable holds."""
     members = _QUATERNION if names == ["ball_q"] else names
     return [d for m in members for d in DERIVATIVE_DEPENDS[m]]
+
+
+def _initial_depends(v: _Variables, states: list[str]) -> str:
+    """The knowns a derivative depends on at initialisation: its inputs and parameters, and for each
+    state it depends on that state's own dependencies (a state calculated at initialisation) or the
+    state itself (one whose start is exact)."""
+    members = _QUATERNION if states == ["ball_q"] else states
+    refs = {v.ref(p) for m in members for p in DERIVATIVE_PARAMETERS[m]}
+    for known in _depends(states, v.fmi):
+        ref = v.ref(known)
+        refs |= {int(d) for d in v.initial[ref]} if ref in v.initial else {ref}
+    return " ".join(str(r) for r in sorted(refs))
 
 
 def _fmi2_variable(name: str, vr: int, unit: str, description: str, derivative: int | None) -> str:
@@ -225,12 +253,26 @@ def _structure(text: str, v: _Variables, derivatives: list, indicators: list[int
     )  # fmt: skip
     if fmi == 2:
         text = _insert_before(text, "\t\t<InitialUnknowns>", f"\t\t<Derivatives>\n{derived}\t\t</Derivatives>\n")
-        initial = "".join(f'\t\t\t<Unknown index="{ref}"/>\n' for _, ref, _ in derivatives)
+        initial = "".join(
+            f'\t\t\t<Unknown index="{ref}" dependencies="{_initial_depends(v, states)}"/>\n'
+            for _, ref, states in derivatives
+        )
         return _insert_before(text, "\t\t</InitialUnknowns>", initial)
     text = _insert_before(text, "\t\t<InitialUnknown ", derived)
-    initial = "".join(f'\t\t<InitialUnknown valueReference="{ref}"/>\n' for _, ref, _ in derivatives)
+    initial = "".join(
+        f'\t\t<InitialUnknown valueReference="{ref}" dependencies="{_initial_depends(v, states)}"/>\n'
+        for _, ref, states in derivatives
+    )
     events = "".join(f'\t\t<EventIndicator valueReference="{ref}"/>\n' for ref in indicators)
     return _insert_before(text, "\t</ModelStructure>", initial + events)
 
 
-__all__ = ["DERIVATIVE_DEPENDS", "INDICATORS", "MODEL", "OUTPUT_STATES", "described", "with_model_exchange"]
+__all__ = [
+    "DERIVATIVE_DEPENDS",
+    "DERIVATIVE_PARAMETERS",
+    "INDICATORS",
+    "MODEL",
+    "OUTPUT_STATES",
+    "described",
+    "with_model_exchange",
+]
