@@ -330,6 +330,33 @@ def raw(fmu, name: str, argtypes: list):
     return function
 
 
+def test_a_drifting_quaternion_asks_for_a_step_event_which_renormalises_it(instance):
+    me = instance()
+    me.start()
+    me.model.enterContinuousTimeMode()
+    x = list(me.state())
+    x[5] = 1.0 + 1e-8  # |q|^2 - 1 = 2e-8, beyond plant.QUATERNION_DRIFT
+    me.model.setContinuousStates((ctypes.c_double * N_STATES)(*x), N_STATES)
+    assert me.model.completedIntegratorStep() == (True, False)
+    me.model.enterEventMode()
+    _, terminate, _, changed, _, _ = me.model.newDiscreteStates()
+    assert changed and not terminate and me.state().qw == 1.0
+    me.model.enterContinuousTimeMode()
+    assert me.model.completedIntegratorStep() == (False, False)
+
+
+def test_the_controller_has_no_model_exchange_interface(native_fmus):
+    fmu, log = native_fmus["TimeStateController"], []
+    md = read_model_description(fmu)
+    assert md.modelExchange is None
+    model = FMU2Model(
+        guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier="TimeStateController", instanceName="c"
+    )
+    with pytest.raises(Exception, match="instantiate"):
+        model.instantiate(callbacks=_callbacks(log.append), loggingOn=True)
+    assert log == [(4, "fmi2Instantiate: this FMU is for co-simulation only (fmuType fmi2CoSimulation)")]
+
+
 def test_an_fmu_state_taken_in_continuous_time_mode_brings_the_states_back(instance):
     me = instance()
     me.start()
