@@ -3,7 +3,8 @@
 and set an FMU state, step, terminate, reset, initialise and step again, free; and an instantiation
 with a wrong GUID) make no memory error and leak nothing: the plant, the controller (on its start
 inputs, predictive, with its motor lag and orientation watch on), and fewer cycles of the controller
-scheduling over two designs (each cycle plans twice: 20 ms a cycle, 50 times that under valgrind)."""
+scheduling over two designs (each cycle plans twice: 20 ms a cycle, 50 times that under valgrind);
+and 50 lives of the plant's Model Exchange instance (me_host.c: Euler steps, events, an FMU state)."""
 
 from __future__ import annotations
 
@@ -115,4 +116,31 @@ def test_the_cycles_leak_no_block(under_valgrind, config):
     assert total >= 4 * config.cycles, log[-3000:]  # the instances' blocks and their states' went through the heap
     assert count(r"definitely lost: ([\d,]+) bytes", log) == 0, log[-3000:]
     assert count(r"indirectly lost: ([\d,]+) bytes", log) == 0, log[-3000:]
+    assert count(r"in use at exit: ([\d,]+) bytes", log) == 0, log[-3000:]
+
+
+# -- the plant's Model Exchange interface (tests/native/me_host.c) ------------------------------------
+ME_LIVES = 50  # each: 200 Euler steps, 20 events, an FMU state through bytes, one refused call
+
+
+@pytest.fixture(scope="module")
+def me_under_valgrind(c_toolchain, native_fmus, tmp_path_factory) -> subprocess.CompletedProcess:
+    """me_host's lives of the native plant's Model Exchange instance under valgrind's memcheck."""
+    folder = tmp_path_factory.mktemp("me_host")
+    host = toolchain.compile_c(
+        [HOST.with_name("me_host.c")], folder / "me_host", shared=False, include_dirs=[FMI_HEADERS], libs=["-ldl"],
+        warnings_as_errors=True,
+    )  # fmt: skip
+    binary, guid = arguments(native_fmus["BallPlatePlant"], folder, Cycles("BallPlatePlant", 0, {}, 0))[:2]
+    cmd = [VALGRIND, "--error-limit=no", "--leak-check=full", "--show-leak-kinds=all", str(host), binary, guid]
+    return subprocess.run([*cmd, str(ME_LIVES)], capture_output=True, text=True, timeout=900)
+
+
+def test_model_exchange_lives_answer_as_expected_with_no_memory_error_and_no_leak(me_under_valgrind):
+    # each life's one message: the refused call (a wrong number of states)
+    log = me_under_valgrind.stderr
+    assert me_under_valgrind.returncode == 0, log[-3000:]
+    assert me_under_valgrind.stdout == f"lives {ME_LIVES} messages {ME_LIVES}\n"
+    assert "ERROR SUMMARY:" in log and count(r"ERROR SUMMARY: ([\d,]+) errors", log) == 0, log[-3000:]
+    assert count(r"definitely lost: ([\d,]+) bytes", log) == 0, log[-3000:]
     assert count(r"in use at exit: ([\d,]+) bytes", log) == 0, log[-3000:]
