@@ -523,16 +523,11 @@ static void fetch_variable(const Fmu *f, const VarInfo *v, void *values, size_t 
 #define MAX_STATES 64 /* of any FMU's Model Exchange interface (FmuExchange.n_states) */
 static int derivatives(Fmu *f, double dx[], ModelError *err);
 
-/* Before a Get that reads a local variable, their slots from the model now (the states and inputs as
+/* When a Get reads a local variable, their slots from the model now (the states and inputs as
  * they are, once the model is initialised; NaN, logged, where it cannot say): the locals' elements are
  * the states' derivatives, in the states' order, then the event indicators (fmu/mexchange.py). */
-static void refresh_locals(Fmu *f, const uint32_t vr[], size_t n) {
-    bool wanted = false;
-    for (size_t i = 0; i < n && FMU_MODEL.exchange && !wanted; i++) {
-        const VarInfo *v = variable(vr[i]);
-        wanted = v != NULL && v->causality == CAUSALITY_LOCAL;
-    }
-    if (!wanted || f->core.mode == MODE_INSTANTIATED || f->core.mode == MODE_INITIALIZATION)
+static void refresh_locals(Fmu *f) {
+    if (f->core.mode == MODE_INSTANTIATED || f->core.mode == MODE_INITIALIZATION)
         return;
     const FmuExchange *x = FMU_MODEL.exchange;
     double values[2 * MAX_STATES];
@@ -552,17 +547,30 @@ static void refresh_locals(Fmu *f, const uint32_t vr[], size_t n) {
     }
 }
 
+/* The values of the local variables among vr[] (of kind Real) again, their slots refreshed first. */
+__attribute__((noinline)) static void fetch_locals(Fmu *f, const uint32_t vr[], size_t n, void *values,
+                                                   size_t n_values) {
+    refresh_locals(f);
+    size_t at = 0;
+    for (size_t i = 0; i < n; i++) {
+        const VarInfo *v = variable(vr[i]);
+        if (v != NULL && v->causality == CAUSALITY_LOCAL && v->kind == SLOT_REAL)
+            fetch_variable(f, v, values, at, at < n_values ? n_values - at : 0);
+        at += size_of(v);
+    }
+}
+
 /* Variables._get and _get_each: the values, and for a value reference of another type (or none)
  * the fallback for each of its values and one error naming them all. */
 Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char *type, void *values,
                size_t n_values) {
-    refresh_locals(f, vr, n);
-    bool bad = false;
+    bool bad = false, locals = false;
     size_t at = 0;
     for (size_t i = 0; i < n; i++) {
         const VarInfo *v = variable(vr[i]);
         size_t size = size_of(v);
         if (v != NULL && v->kind == kind) {
+            locals |= v->causality == CAUSALITY_LOCAL;
             fetch_variable(f, v, values, at, at < n_values ? n_values - at : 0);
         } else {
             for (size_t k = 0; k < size && at + k < n_values; k++)
@@ -571,6 +579,8 @@ Status fmu_get(Fmu *f, const uint32_t vr[], size_t n, SlotKind kind, const char 
         }
         at += size;
     }
+    if (locals) /* their slots from the model now, and their values again (no step reads them: done here) */
+        fetch_locals(f, vr, n, values, n_values);
     if (!bad)
         return STATUS_OK;
     Text t = {.len = 0};
