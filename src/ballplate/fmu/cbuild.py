@@ -1,11 +1,12 @@
-"""Building the native FMUs: FMI 2.0 and 3.0 co-simulation FMUs whose binary is the C model
+"""Building the native FMUs: FMI 2.0 and 3.0 FMUs (co-simulation; the plant also Model Exchange) whose binary is the C model
 (src/ballplate/cmodel/) under the FMU core in C, no Python inside or needed.
 
 A native FMU is the pythonfmu FMU's twin: the same model description (every variable's name, value
 reference, causality, variability, initial, start, unit and description, the units, the log
-categories, the model structure), but for its generationTool and guid (FMI 3.0: instantiationToken),
-and one binary per platform (platforms.py: `binaries/linux64/MODEL.so`, `binaries/win64/MODEL.dll`,
-`binaries/aarch64-linux/MODEL.so`; FMI 3.0: x86_64-linux, x86_64-windows, aarch64-linux), each linked from
+categories, the model structure), but for its generationTool and guid (FMI 3.0: instantiationToken)
+and, for the plant, its Model Exchange interface (mexchange.py), and one binary per platform
+(platforms.py: `binaries/linux64/MODEL.so`, `binaries/win64/MODEL.dll`, `binaries/aarch64-linux/MODEL.so`;
+FMI 3.0: x86_64-linux, x86_64-windows, aarch64-linux), each linked from
 - the core: `fmi2.c` (the FMI 2.0 functions) or `fmi3.c` (FMI 3.0; the functions it does not support
   answered as the pythonfmu3 kind's loader answers them, fmu/native/fmi3_unsupported.h) over `fmu.c`
   (fmu.h: modes, variables, messages, states);
@@ -39,7 +40,7 @@ import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import build, ctables, native, platforms, toolchain
+from . import build, ctables, mexchange, native, platforms, toolchain
 
 FOLDER = "native"  # under the build folder: BUILD_DIR/native/MODEL.fmu, FMI 3.0 BUILD_DIR/native/fmi3/MODEL.fmu
 ADAPTERS = {"BallPlatePlant": "plant_fmu.c", "TimeStateController": "timestate_fmu.c"}  # model -> its C adapter
@@ -174,9 +175,10 @@ def build_native(
     shared = [native.HERE / name for name in SHARED_HEADERS[fmi]]
     header_files = sorted(toolchain.CMODEL.glob("*.h"))
     python_xml = _python_description(model, build_dir, fmi)
-    files = [*core, adapter, *sources, *header_files, *shared, Path(ctables.__file__), Path(platforms.__file__)]
+    own = (ctables.__file__, mexchange.__file__, platforms.__file__)
+    files = [*core, adapter, *sources, *header_files, *shared, *map(Path, own)]
     guid = _guid(python_xml, files, tc, [p.target for p in chosen])
-    xml = native_description(python_xml, guid, fmi)
+    xml = mexchange.described(model, native_description(python_xml, guid, fmi), fmi)  # the plant: + Model Exchange
     parts = _parts(model)
     out = Path(out) if out is not None else native_folder(build_dir, fmi) / f"{model}.fmu"
     if _built_token(out, fmi) == guid:  # up to date: the token is a digest of everything it is built from
