@@ -73,3 +73,18 @@ def test_the_model_has_no_writable_global_data_and_allocates_nothing(tmp_path):
     imported = set(toolchain.elf_needs(out).symbols)
     assert {"cos", "sin", "atan2", "pow"} <= imported
     assert imported & {"malloc", "calloc", "realloc", "free", "aligned_alloc", "posix_memalign"} == set()
+
+
+@pytest.mark.parametrize("platform", ["win64", "aarch64-linux"])
+def test_every_file_and_the_fmu_core_compile_without_warnings_for_the_other_platforms(tc, platform, tmp_path):
+    from ballplate.fmu import native, platforms
+
+    core = [toolchain.CMODEL / name for name in ("fmu.c", "fmi2.c", "fmi3.c")]
+    cmd = [*tc.command, *tc.target_flags(platforms.PLATFORMS[platform].target), *toolchain.FLAGS, "-Werror"]
+    cmd += [f"-I{toolchain.CMODEL}", f"-I{native.HERE}", f"-I{native.FMI_HEADERS}", "-c"]
+    warned = {}
+    for source in FILES + core:  # one at a time: zig cannot write several COFF objects in one call
+        proc = subprocess.run([*cmd, str(source)], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+        if proc.returncode != 0:
+            warned[source.name] = proc.stderr
+    assert warned == {}

@@ -1,5 +1,5 @@
-"""Building the native FMUs: FMI 2.0 and 3.0 FMUs (co-simulation; the plant also Model Exchange) whose binary is the C model
-(src/ballplate/cmodel/) under the FMU core in C, no Python inside or needed.
+"""Building the native FMUs: FMI 2.0 and 3.0 FMUs (co-simulation; the plant also Model Exchange) whose
+binary is the C model (src/ballplate/cmodel/) under the FMU core in C, no Python inside or needed.
 
 A native FMU is the pythonfmu FMU's twin: the same model description (every variable's name, value
 reference, causality, variability, initial, start, unit and description, the units, the log
