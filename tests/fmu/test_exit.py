@@ -37,9 +37,10 @@ def without_loader(fmu: str, out: Path) -> Path:
 
 
 @needs_valgrind
-@pytest.mark.parametrize("model", MODELS)
-def test_an_fmpy_host_has_no_invalid_access_in_the_fmu_binary_at_exit(pythonfmu_fmus, model):
-    proc, bad = fmu_binary_errors([sys.executable, str(SCRIPTS / "host_exit.py"), "fmpy", pythonfmu_fmus[model]])
+def test_an_fmpy_host_of_both_fmus_has_no_invalid_access_in_their_binaries_at_exit(pythonfmu_fmus):
+    # one host process (one interpreter under valgrind) that runs the plant, then the controller
+    fmus = [pythonfmu_fmus[model] for model in MODELS]
+    proc, bad = fmu_binary_errors([sys.executable, str(SCRIPTS / "host_exit.py"), "fmpy", *fmus])
     assert proc.returncode == 0 and "done" in proc.stdout, proc.stderr[-3000:]
     assert bad == [], bad[0]
 

@@ -1,7 +1,7 @@
 """One short run in a fresh host process that then exits normally (the exit is what is tested).
 
 Usage:
-    python host_exit.py fmpy FMU                   fmpy.simulate_fmu of one FMU
+    python host_exit.py fmpy FMU [FMU ...]         fmpy.simulate_fmu of each FMU in turn
     python host_exit.py master PLANT CONTROLLER    our master on the paper case
     python host_exit.py libcosim SSP               libcosim on the SSP
 Prints "done" before exiting; the exit code is the host's.
@@ -13,13 +13,14 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for helpers
 
 
-def fmpy_host(fmu):
+def fmpy_host(*fmus):
     from fmpy import simulate_fmu
 
     # the plant moving; the controller on the paper's turn rule, which plans nothing (the exit is what
     # is tested, and a plan costs 0.4 s, 20 s under valgrind)
-    start = {"q1_dot": 0.1} if "Plant" in Path(fmu).name else {"turn_rule": 0}
-    simulate_fmu(fmu, stop_time=0.02, output_interval=1e-3, start_values=start)
+    for fmu in fmus:
+        start = {"q1_dot": 0.1} if "Plant" in Path(fmu).name else {"turn_rule": 0}
+        simulate_fmu(fmu, stop_time=0.02, output_interval=1e-3, start_values=start)
 
 
 def master_host(plant, controller):
