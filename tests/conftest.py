@@ -100,40 +100,26 @@ def fmus3(pythonfmu_fmus3) -> dict[str, str]:
     return pythonfmu_fmus3
 
 
-def _native_build(tmp_path_factory, build_dir: Path, fmi: int) -> dict[str, str]:
+def _native_build(build_dir: Path, fmi: int) -> dict[str, str]:
     """The native FMUs of FMI version `fmi` (every platform's binary: what `ballplate build --native`
-    ships) in build_dir/native(/fmi3), built once per test session: the pytest-xdist workers share one
-    build (a file lock; the FMU's guid is a digest of its sources, so a worker finds the other's up to
-    date) and each takes a copy beside its own pythonfmu FMUs."""
-    import fcntl
-    import shutil
-
+    ships) in build_dir/native(/fmi3), beside the pythonfmu FMUs whose descriptions they copy. Each
+    pytest-xdist worker builds its own (from its own pythonfmu FMUs, whose generationDateAndTime the
+    native descriptions keep); the object cache makes the second build a link (seconds)."""
     from ballplate.fmu import cbuild
 
-    base = tmp_path_factory.getbasetemp()
-    shared = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / f"native-shared-fmi{fmi}"
-    shared.mkdir(exist_ok=True)
-    folder = cbuild.native_folder(build_dir, fmi)
-    folder.mkdir(parents=True, exist_ok=True)
-    built = {}
-    with open(shared / ".lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        for model in cbuild.ADAPTERS:
-            fmu = cbuild.build_native(model, build_dir, fmi=fmi, out=shared / f"{model}.fmu")
-            built[model] = str(shutil.copy2(fmu, folder / fmu.name))
-    return built
+    return {model: str(path) for model, path in cbuild.build_natives(build_dir, fmi=fmi).items()}
 
 
 @pytest.fixture(scope="session")
-def native_fmus(pythonfmu_fmus, c_toolchain, tmp_path_factory) -> dict[str, str]:
+def native_fmus(pythonfmu_fmus, c_toolchain) -> dict[str, str]:
     """model -> the native FMU (the model in C: ballplate build --native, a binary per platform) of every
     model whose C adapter exists (the plant and the controller), built beside the session's pythonfmu
     FMUs, whose model descriptions they copy (BUILD_DIR/native/MODEL.fmu); skips without a C toolchain."""
-    return _native_build(tmp_path_factory, Path(pythonfmu_fmus["BallPlatePlant"]).parent, 2)
+    return _native_build(Path(pythonfmu_fmus["BallPlatePlant"]).parent, 2)
 
 
 @pytest.fixture(scope="session")
-def native_fmus3(pythonfmu_fmus3, c_toolchain, tmp_path_factory) -> dict[str, str]:
+def native_fmus3(pythonfmu_fmus3, c_toolchain) -> dict[str, str]:
     """model -> the native FMI 3.0 FMU of every model whose C adapter exists, built beside the session's
     pythonfmu3 FMUs (BUILD_DIR/native/fmi3/MODEL.fmu)."""
-    return _native_build(tmp_path_factory, Path(pythonfmu_fmus3["BallPlatePlant"]).parent.parent, 3)
+    return _native_build(Path(pythonfmu_fmus3["BallPlatePlant"]).parent.parent, 3)

@@ -311,14 +311,16 @@ def test_the_model_description_differs_from_the_pythonfmu_one_only_in_generation
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_the_fmu_holds_its_description_dependencies_and_one_binary(request, fmi):
+def test_the_fmu_holds_its_description_dependencies_and_one_binary_per_platform(request, fmi):
+    from ballplate.fmu import platforms
+
     native = request.getfixturevalue("native_fmus3" if fmi == 3 else "native_fmus")["TimeStateController"]
     with zipfile.ZipFile(native) as z:
         names = sorted(z.namelist())
         dependencies = z.read("documentation/externalDependencies.txt").decode()
-    binary = f"binaries/{cbuild.PLATFORM[fmi]}/TimeStateController.so"
-    assert names == [binary, "documentation/externalDependencies.txt", "modelDescription.xml"]
-    assert binary in dependencies and "No Python" in dependencies
+    binaries = [f"binaries/{p.folder(fmi)}/TimeStateController{p.suffix}" for p in platforms.PLATFORMS.values()]
+    assert names == sorted([*binaries, "documentation/externalDependencies.txt", "modelDescription.xml"])
+    assert all(f"{b.rsplit('/', 1)[0]}: " in dependencies for b in binaries) and "No Python" in dependencies
 
 
 # -- refusals: the same answers and messages from both kinds -------------------------------------------

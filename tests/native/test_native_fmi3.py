@@ -38,16 +38,19 @@ def test_the_description_is_the_pythonfmu3_ones_but_for_generation_tool_and_toke
     assert native == mexchange.with_model_exchange(expected.replace(python_token, token, 1).encode(), 3).decode()
 
 
-def test_the_fmu_holds_one_x86_64_linux_binary(plants3):
+def test_the_fmu_holds_one_binary_per_platform_in_fmi3s_folders(plants3):
     with zipfile.ZipFile(plants3["native"]) as z:
         names = sorted(z.namelist())
         dependencies = z.read("documentation/externalDependencies.txt").decode()
     assert names == [
+        "binaries/aarch64-linux/BallPlatePlant.so",
         "binaries/x86_64-linux/BallPlatePlant.so",
+        "binaries/x86_64-windows/BallPlatePlant.dll",
         "documentation/externalDependencies.txt",
         "modelDescription.xml",
     ]
-    assert "binaries/x86_64-linux/BallPlatePlant.so" in dependencies and "glibc 2.17" in dependencies
+    assert "binaries/x86_64-linux: x86_64 Linux, glibc 2.17" in dependencies
+    assert "binaries/x86_64-windows: 64-bit Windows" in dependencies
 
 
 def test_the_paper_case_with_the_native_plant_writes_the_pythonfmu3_pairs_csv_bytes(fmus3, plants3, tmp_path):
