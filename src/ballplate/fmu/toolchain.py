@@ -68,6 +68,7 @@ class Toolchain:
 
     command: tuple[str, ...]
     zig: bool
+    home: str | None = None  # zig's folder (the ziglang package): where zig cc runs, see compile_c
 
     def target_flags(self, target: str) -> list[str]:
         """The flags that select `target`: zig's -target; none for a system compiler, which must be
@@ -100,10 +101,11 @@ def find_toolchain(environ: Mapping[str, str] | None = None) -> Toolchain:
             "no C toolchain for the native FMUs: install the ziglang package (pip install ziglang) "
             f"or set {ENVIRONMENT_VARIABLE} to a C compiler"
         )
-    zig = Path(spec.origin).with_name("zig.exe" if sys.platform == "win32" else "zig")
+    home = Path(spec.origin).resolve().parent
+    zig = home / ("zig.exe" if sys.platform == "win32" else "zig")
     if zig.is_file():
-        return Toolchain((str(zig), "cc"), zig=True)
-    return Toolchain((sys.executable, "-m", "ziglang", "cc"), zig=True)
+        return Toolchain((str(zig), "cc"), zig=True, home=str(home))
+    return Toolchain((sys.executable, "-m", "ziglang", "cc"), zig=True, home=str(home))
 
 
 def zig_cache() -> Path:
@@ -141,30 +143,38 @@ def compile_c(
     the FMI versions, platforms' repeated builds and build folders share their model files' objects.
     The path of `out`; ToolchainError with the command and the compiler's output if it fails."""
     tc = toolchain or find_toolchain()
-    out = Path(out)
+    out = Path(os.path.abspath(out))  # absolute: zig cc runs in its own folder (below)
     cmd = [*tc.command, *tc.target_flags(target), *FLAGS]
     cmd += ["-Werror"] if warnings_as_errors else []
     cmd += ["-shared", "-fPIC"] if shared else []
     cmd += ["-fvisibility=hidden"] if visibility_hidden else []
     cmd += ["-s"] if tc.zig and "windows" in target else []  # no PDB: its GUID in the DLL depends on the folder
-    cmd += [f"-D{d}" for d in defines] + [f"-I{os.fspath(d)}" for d in include_dirs]
-    inputs = [os.fspath(s) for s in sources]
+    include_dirs = [os.path.abspath(d) for d in include_dirs]
+    cmd += [f"-D{d}" for d in defines] + [f"-I{d}" for d in include_dirs]
+    inputs = [os.path.abspath(s) for s in sources]
     if object_cache is not None:
-        inputs = [_cached_object(cmd, source, include_dirs, Path(object_cache)) for source in inputs]
-    _run([*cmd, "-o", str(out), *inputs, *LIBS, *libs], out)
+        cache = Path(os.path.abspath(object_cache))
+        inputs = [_cached_object(cmd, source, include_dirs, cache, tc.home) for source in inputs]
+    _run([*cmd, "-o", str(out), *inputs, *LIBS, *libs], out, tc.home)
     return out
 
 
-def _run(cmd: list[str], out: Path) -> None:
+def _run(cmd: list[str], out: Path, cwd: str | None = None) -> None:
+    """Run the compiler; zig cc in its own folder (`cwd`): zig names its C libraries' sources relative to
+    the working folder when they lie under it, and the name is part of the cache key of the C library
+    it builds, so that a build started in its venv's parent (as .ci/run's are) built zig's MinGW C
+    library again (minutes) for what another folder had built."""
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=cwd)
     except OSError as exc:
         raise ToolchainError(f"cannot run the C compiler {cmd[0]}: {exc}") from exc
     if proc.returncode != 0 or not out.is_file():
         raise ToolchainError(f"compiling failed ({shlex.join(cmd)}):\n{(proc.stderr or proc.stdout).strip()}")
 
 
-def _cached_object(cmd: list[str], source: str, include_dirs: Iterable[str | os.PathLike], cache: Path) -> str:
+def _cached_object(
+    cmd: list[str], source: str, include_dirs: Iterable[str | os.PathLike], cache: Path, cwd: str | None
+) -> str:
     """The object of `source` compiled by `cmd` (without -o), from the cache or compiled into it."""
     flags = [c for c in cmd[1:] if not c.startswith("-I")]  # the folders by their headers, not their paths
     h = hashlib.sha256("\0".join([*flags, Path(source).name]).encode())
@@ -176,7 +186,7 @@ def _cached_object(cmd: list[str], source: str, include_dirs: Iterable[str | os.
     if not obj.is_file():
         cache.mkdir(parents=True, exist_ok=True)
         partial = cache / f"{obj.stem}.{os.getpid()}.tmp.o"  # renamed into place when whole
-        _run([*cmd, "-c", "-o", str(partial), source], partial)
+        _run([*cmd, "-c", "-o", str(partial), source], partial, cwd)
         os.replace(partial, obj)
     return str(obj)
 
