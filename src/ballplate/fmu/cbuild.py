@@ -20,7 +20,8 @@ The standard's headers are fmu/native/vendor/fmi's. The compiler is toolchain.py
 platform's target), so a Linux binary needs libc and libm of glibc 2.17 or newer, a Windows one KERNEL32
 and the Universal C Runtime, and nothing else (platforms.audit checks each;
 documentation/externalDependencies.txt says so). zig builds its MinGW C library the first time it links
-for Windows on a machine (minutes; then it is in zig's cache): the build says so when it will.
+for Windows (minutes, once per zig installation: a venv's ziglang; then it is in zig's cache): the build
+says so when it may.
 
 The pythonfmu FMU of the same FMI version is built first if missing or stale (build.build_fmus into
 the same build folder, FMI 3.0 into its fmi3/): its model description is the native one's source.
@@ -185,7 +186,7 @@ def build_native(
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
     if not quiet and any(p.windows for p in chosen) and not toolchain.mingw_cached(tc):
-        print("win64: zig builds its MinGW C library first, once per machine (about 4 minutes of CPU)")
+        print("win64: zig builds its MinGW C library first, once per zig installation (about 4 minutes of CPU)")
     with tempfile.TemporaryDirectory(prefix="ballplate_native_") as tmp:
         tmp = Path(tmp)
         (tmp / "tables.c").write_text(ctables.generate(model, xml, parts, tuple(headers)))
