@@ -165,7 +165,8 @@ def _run(cmd: list[str], out: Path, cwd: str | None = None) -> None:
     it builds, so that a build started in its venv's parent (as .ci/run's are) built zig's MinGW C
     library again (minutes) for what another folder had built."""
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=cwd)
+        # 30 min: zig's first Windows link builds its MinGW C library, and another build waits for it
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800, cwd=cwd)
     except OSError as exc:
         raise ToolchainError(f"cannot run the C compiler {cmd[0]}: {exc}") from exc
     if proc.returncode != 0 or not out.is_file():
